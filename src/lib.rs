@@ -1,0 +1,23 @@
+//! vbisweep: large parametric sweeps of vehicle–bridge interaction.
+//!
+//! The flow is one-directional, one module per stage, plain data between them:
+//!
+//! ```text
+//! sweep file ─► sweep (validated) ─► modal_model ─► scenario batch ─► backend (stepper)
+//!                                                                      └► metrics ─► output
+//! ```
+
+pub mod backend;
+pub mod error;
+pub mod history;
+pub mod metrics;
+pub mod modal_model;
+pub mod output;
+pub mod run;
+pub mod scenario;
+pub mod static_solve;
+pub mod stepper;
+pub mod sweep;
+pub mod vehicle;
+
+pub use error::{Error, InputError, Result};

@@ -1,0 +1,141 @@
+//! The modal model: what every structure model produces and every stepper consumes.
+//!
+//! A modal model is shared, read-only data (the *Model* of the Model/Data split): natural
+//! circular frequencies ω_i (ascending), modal damping ratios, the support positions, the
+//! rail lines, the structure's total mass, and mass-normalised mode shapes φ_i(x, rail).
+//! Structure models (the analytic simply supported beam here; FE beams, plates and imported
+//! modes later) only have to fill a [`ModalModel`]; the steppers never see which one it was.
+
+pub mod simply_supported;
+
+pub use simply_supported::SimplySupportedBeam;
+
+/// Evaluates every mode shape (and its slope dφ/dx) at one point of one rail line.
+///
+/// Implementations must return 0 outside the structure (x < 0 or x > length): the track
+/// there is the rigid approach or exit ramp. The steppers are generic over this trait, so
+/// the choice of shape representation is made once per run, not inside the time loop.
+pub trait ShapeEval: Sync {
+    /// Fill `phi[i] = φ_i(x, rail)` and `dphi[i] = dφ_i/dx (x, rail)` for every mode i.
+    fn eval(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]);
+}
+
+/// The mode-shape representations a modal model may carry.
+#[derive(Debug, Clone)]
+pub enum ModeShapes {
+    /// φ_i(x) = amplitude · sin(iπx/length), i = 1..n (simply supported beam).
+    Sine(SineShapes),
+}
+
+/// Analytic shapes of a simply supported uniform span.
+#[derive(Debug, Clone)]
+pub struct SineShapes {
+    pub length: f64,
+    /// sqrt(2 / (m L)): the mass-normalising amplitude.
+    pub amplitude: f64,
+    pub modes: usize,
+}
+
+impl ShapeEval for SineShapes {
+    #[inline]
+    fn eval(&self, x: f64, _rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
+        let n = self.modes;
+        let (phi, dphi) = (&mut phi[..n], &mut dphi[..n]);
+        if !(0.0..=self.length).contains(&x) {
+            phi.fill(0.0);
+            dphi.fill(0.0);
+            return;
+        }
+        // sin(iθ), cos(iθ) by the Chebyshev recurrence: one sin_cos per point instead of
+        // one per mode (the stepper calls this once per contact per step).
+        let k = std::f64::consts::PI / self.length;
+        let (s1, c1) = (k * x).sin_cos();
+        let two_c1 = 2.0 * c1;
+        let (mut s_prev, mut c_prev) = (0.0, 1.0);
+        let (mut s, mut c) = (s1, c1);
+        for i in 0..n {
+            let ki = k * (i + 1) as f64;
+            phi[i] = self.amplitude * s;
+            dphi[i] = self.amplitude * ki * c;
+            let s_next = two_c1 * s - s_prev;
+            let c_next = two_c1 * c - c_prev;
+            s_prev = s;
+            c_prev = c;
+            s = s_next;
+            c = c_next;
+        }
+    }
+}
+
+/// Plain data shared by every scenario of a sweep.
+#[derive(Debug, Clone)]
+pub struct ModalModel {
+    /// Natural circular frequencies ω_i (rad/s), ascending.
+    pub omega: Vec<f64>,
+    /// Support positions x along the track (span boundaries), ascending, first 0, last `length`.
+    pub supports: Vec<f64>,
+    /// Length of the structure (m).
+    pub length: f64,
+    /// Lateral positions of the rail lines (m); one line for a beam model.
+    pub rails: Vec<f64>,
+    /// Total mass of the structure (kg), the reference of the mass-ratio axis.
+    pub total_mass: f64,
+    /// Short description of each mode's shape ("bending", "torsion", …).
+    pub kinds: Vec<&'static str>,
+    pub shapes: ModeShapes,
+}
+
+impl ModalModel {
+    pub fn modes(&self) -> usize {
+        self.omega.len()
+    }
+
+    /// Span lengths from the support positions.
+    pub fn spans(&self) -> Vec<f64> {
+        self.supports.windows(2).map(|w| w[1] - w[0]).collect()
+    }
+
+    /// Mid-span positions, one per span.
+    pub fn mid_spans(&self) -> Vec<f64> {
+        self.supports
+            .windows(2)
+            .map(|w| 0.5 * (w[0] + w[1]))
+            .collect()
+    }
+
+    /// First natural frequency f_1 (Hz).
+    pub fn first_frequency_hz(&self) -> f64 {
+        self.omega[0] / (2.0 * std::f64::consts::PI)
+    }
+
+    /// v_cr = 2 · l_1 · f_1 (SPEC 2.1): the speed at which a constant force crosses the
+    /// first span in half a period of the first mode.
+    pub fn critical_speed(&self) -> f64 {
+        2.0 * self.spans()[0] * self.first_frequency_hz()
+    }
+
+    /// Mode shapes at one point (allocates: for set-up and reporting, not the time loop).
+    pub fn shapes_at(&self, x: f64, rail: usize) -> Vec<f64> {
+        let n = self.modes();
+        let mut phi = vec![0.0; n];
+        let mut dphi = vec![0.0; n];
+        match &self.shapes {
+            ModeShapes::Sine(s) => s.eval(x, rail, &mut phi, &mut dphi),
+        }
+        phi
+    }
+}
+
+/// Calls `f` with the concrete shape evaluator, so that generic code is monomorphised
+/// once per run instead of matching on the representation inside the time loop.
+pub fn with_shapes<R>(model: &ModalModel, f: impl ShapeVisitor<Output = R>) -> R {
+    match &model.shapes {
+        ModeShapes::Sine(s) => f.visit(s),
+    }
+}
+
+/// A generic closure over the shape evaluator (Rust closures cannot be generic).
+pub trait ShapeVisitor {
+    type Output;
+    fn visit<S: ShapeEval>(self, shapes: &S) -> Self::Output;
+}

@@ -1,0 +1,149 @@
+//! `vbisweep run` and `vbisweep bench`: sweep → batch → backend → outputs.
+
+use std::io::IsTerminal;
+use std::path::Path;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::backend::{ScenarioResult, cpu};
+use crate::error::{Error, InputError, Result};
+use crate::output::{self, RunTiming};
+use crate::scenario::ScenarioBatch;
+use crate::sweep::{Axis, AxisName, Sweep, axes};
+
+/// Which backend runs the scenarios.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Backend {
+    /// A hardware GPU when there is one, else the CPU.
+    Auto,
+    Cpu,
+    Gpu,
+}
+
+/// Resolves the backend; only the CPU backend exists in this version.
+pub fn resolve_backend(b: Backend) -> Result<Backend> {
+    match b {
+        Backend::Auto | Backend::Cpu => Ok(Backend::Cpu),
+        Backend::Gpu => Err(Error::Input(InputError::new(
+            "(command line)",
+            "--backend",
+            "gpu",
+            "auto or cpu: this build has no GPU backend yet",
+        ))),
+    }
+}
+
+/// A finished run.
+pub struct RunOutcome {
+    pub batch: ScenarioBatch,
+    pub results: Vec<ScenarioResult>,
+    pub timing: RunTiming,
+}
+
+fn progress_bar(len: usize) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(len as u64);
+    pb.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} scenarios  {per_sec}  ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    pb
+}
+
+/// Runs every scenario of the sweep on the CPU with `threads` threads (0: all cores).
+pub fn run_sweep(sweep: &Sweep, threads: usize) -> Result<RunOutcome> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Run(format!("thread pool: {e}")))?;
+    let batch = sweep.batch(0..sweep.scenario_count());
+    let pb = progress_bar(batch.len());
+    let start = Instant::now();
+    let results = pool.install(|| cpu::run_batch(sweep, &batch, &|| pb.inc(1)));
+    let wall_seconds = start.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    let timing = RunTiming {
+        wall_seconds,
+        scenario_steps: batch.scenario_steps(),
+        threads: pool.current_num_threads(),
+    };
+    Ok(RunOutcome {
+        batch,
+        results,
+        timing,
+    })
+}
+
+/// `vbisweep run`: runs the sweep and writes `scenarios.csv` and `summary.json` into `out`.
+pub fn run_to_dir(sweep: &Sweep, out: &Path, threads: usize) -> Result<serde_json::Value> {
+    std::fs::create_dir_all(out).map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
+    let outcome = run_sweep(sweep, threads)?;
+    output::write_csv(
+        &out.join("scenarios.csv"),
+        sweep,
+        &outcome.batch,
+        &outcome.results,
+    )?;
+    let summary = output::summary(sweep, &outcome.batch, &outcome.results, outcome.timing);
+    let path = out.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Run(e.to_string()))?;
+    std::fs::write(&path, text + "\n")
+        .map_err(|e| Error::Run(format!("{}: {e}", path.display())))?;
+    Ok(summary)
+}
+
+/// The fixed bench sweep (SPEC §4: `sweeps/bench/`), compiled into the binary.
+pub const BENCH_SWEEP: &str = include_str!("../sweeps/bench/bench.toml");
+
+/// `vbisweep bench`: the bench sweep with its speed axis resampled to `scenarios` speeds.
+pub fn bench(scenarios: Option<usize>, threads: usize) -> Result<serde_json::Value> {
+    let mut sweep = Sweep::from_str(BENCH_SWEEP, Path::new("sweeps/bench/bench.toml"))?;
+    if let Some(n) = scenarios {
+        if n == 0 {
+            return Err(Error::Input(InputError::new(
+                "(command line)",
+                "--scenarios",
+                0,
+                "at least 1 scenario",
+            )));
+        }
+        let speed = sweep
+            .axes
+            .iter_mut()
+            .find(|a| a.name == AxisName::Speed)
+            .ok_or_else(|| Error::Run("the bench sweep has no speed axis".into()))?;
+        let (from, to) = (
+            speed.values[0],
+            *speed.values.last().unwrap_or(&speed.values[0]),
+        );
+        *speed = Axis {
+            name: AxisName::Speed,
+            values: axes::range(from, to, n, false),
+        };
+    }
+    let outcome = run_sweep(&sweep, threads)?;
+    let t = outcome.timing;
+    let iterations: u64 = outcome
+        .results
+        .iter()
+        .map(|r| r.metrics.total_iterations)
+        .sum();
+    let steps: u64 = outcome.results.iter().map(|r| r.metrics.steps as u64).sum();
+    let health = output::Health::of(0, &outcome.results);
+    Ok(serde_json::json!({
+        "backend": "cpu",
+        "precision": "f64",
+        "method": sweep.settings.method,
+        "threads": t.threads,
+        "scenarios": outcome.results.len(),
+        "scenario_steps": t.scenario_steps,
+        "seconds": t.wall_seconds,
+        "scenario_steps_per_s": t.scenario_steps as f64 / t.wall_seconds.max(1e-12),
+        "mean_iterations_per_step": iterations as f64 / steps.max(1) as f64,
+        "unconverged": health.unconverged,
+        "nonfinite": health.nonfinite,
+    }))
+}

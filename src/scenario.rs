@@ -1,0 +1,121 @@
+//! The scenario batch: every scenario's parameters with a leading scenario axis
+//! (structure of arrays), the *Data* beside the shared modal model. Any parameter may be
+//! shared or vary per scenario; the CPU backend reads it one scenario at a time.
+
+use crate::stepper::{ScenarioInput, window_steps};
+use crate::sweep::{AxisName, Sweep, axes};
+use crate::vehicle::{Car, VehicleParams};
+
+/// How the pitch inertia follows a varied car mass (SPEC 1.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PitchInertiaScaling {
+    /// I scales with the mass (constant radius of gyration): the default.
+    RadiusOfGyration,
+    /// I stays as given.
+    Fixed,
+}
+
+/// Parameters of scenarios `first_id .. first_id + len`, one entry per scenario.
+#[derive(Debug, Clone, Default)]
+pub struct ScenarioBatch {
+    pub first_id: usize,
+    pub speed: Vec<f64>,
+    pub car_mass: Vec<f64>,
+    pub pitch_inertia: Vec<f64>,
+    pub axle_spacing: Vec<f64>,
+    pub contact_stiffness: Vec<f64>,
+    pub damping_ratio: Vec<f64>,
+    /// Time steps of each scenario's window.
+    pub steps: Vec<usize>,
+}
+
+impl ScenarioBatch {
+    pub fn len(&self) -> usize {
+        self.speed.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.speed.is_empty()
+    }
+
+    /// Expands the sweep's axes for the given ids (SPEC 2.1: last axis fastest).
+    pub fn from_sweep(sweep: &Sweep, ids: std::ops::Range<usize>) -> ScenarioBatch {
+        let mut b = ScenarioBatch {
+            first_id: ids.start,
+            ..Default::default()
+        };
+        let base = &sweep.vehicle;
+        let mut idx = Vec::new();
+        for id in ids {
+            axes::decompose(&sweep.axes, id, &mut idx);
+            let mut speed = sweep.speed.unwrap_or(f64::NAN);
+            let mut mass = base.mass;
+            let mut spacing = base.axle_spacing;
+            let mut stiffness = base.contact_stiffness;
+            let mut zeta = sweep.damping_ratio;
+            for (axis, &k) in sweep.axes.iter().zip(&idx) {
+                let v = axis.values[k];
+                match axis.name {
+                    AxisName::Speed => speed = v,
+                    AxisName::SpeedRatio => speed = v * sweep.critical_speed,
+                    AxisName::CarMass => mass = v,
+                    AxisName::MassRatio => mass = v * sweep.modal_model.total_mass,
+                    AxisName::AxleSpacing => spacing = v,
+                    AxisName::SpanRatio => spacing = v * sweep.first_span(),
+                    AxisName::ContactStiffness => stiffness = v,
+                    AxisName::DampingRatio => zeta = v,
+                }
+            }
+            let inertia = match sweep.pitch_inertia_scaling {
+                PitchInertiaScaling::RadiusOfGyration => base.pitch_inertia * mass / base.mass,
+                PitchInertiaScaling::Fixed => base.pitch_inertia,
+            };
+            b.speed.push(speed);
+            b.car_mass.push(mass);
+            b.pitch_inertia.push(inertia);
+            b.axle_spacing.push(spacing);
+            b.contact_stiffness.push(stiffness);
+            b.damping_ratio.push(zeta);
+            let car = Car::new(&b.vehicle(base, b.len() - 1), sweep.modal_model.rails.len());
+            b.steps.push(window_steps(
+                sweep.modal_model.length,
+                &car,
+                speed,
+                sweep.end,
+                sweep.free_vibration,
+                sweep.settings.newmark.dt,
+            ));
+        }
+        b
+    }
+
+    /// The vehicle of scenario `j` (batch index).
+    pub fn vehicle(&self, base: &VehicleParams, j: usize) -> VehicleParams {
+        VehicleParams {
+            mass: self.car_mass[j],
+            pitch_inertia: self.pitch_inertia[j],
+            axle_spacing: self.axle_spacing[j],
+            contact_stiffness: self.contact_stiffness[j],
+            ..*base
+        }
+    }
+
+    /// The stepper input of scenario `j` (batch index).
+    pub fn input(&self, sweep: &Sweep, j: usize) -> ScenarioInput {
+        ScenarioInput {
+            car: Car::new(
+                &self.vehicle(&sweep.vehicle, j),
+                sweep.modal_model.rails.len(),
+            ),
+            speed: self.speed[j],
+            damping_ratio: self.damping_ratio[j],
+            steps: self.steps[j],
+        }
+    }
+
+    /// Sum of the window steps: the scenario-steps of the batch.
+    pub fn scenario_steps(&self) -> u64 {
+        self.steps.iter().map(|&s| s as u64).sum()
+    }
+}

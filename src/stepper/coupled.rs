@@ -1,0 +1,135 @@
+//! The exact coupled step (SPEC 1.5): the structure's modal matrix is diagonal and the
+//! coupling has the rank of the contact count, so the step's system is solved by
+//! eliminating the modal coordinates (q = u + D⁻¹ Φ F) and solving for the contact forces
+//! and the car DOFs: a ≤ 4×4 Schur complement and a 2×2 car system, never a dense
+//! factorisation of the whole system.
+//!
+//!   F = S⁻¹ (G Lᵀ y + h),   S = I + Ψᵀ D⁻¹ Φ,   h = r − Ψᵀ u
+//!   (a0 M + L S⁻¹ G Lᵀ) y = rhs − L S⁻¹ h
+
+use nalgebra::{Matrix4, Matrix4x3};
+
+use super::{Coupling, Scratch, StepSolution, StepTerms, dot, lever_dot};
+use crate::vehicle::{MAX_CONTACTS, MAX_DOFS, solve2};
+
+/// Coupled solve; `UNILATERAL` selects the contact law at compile time.
+pub(crate) struct Coupled<const UNILATERAL: bool>;
+
+impl<const UNILATERAL: bool> Coupling for Coupled<UNILATERAL> {
+    #[inline]
+    fn solve(
+        &self,
+        t: &StepTerms,
+        _q0: &[f64],
+        _force_prev: &[f64; MAX_CONTACTS],
+        active: &mut [bool; MAX_CONTACTS],
+        scratch: &mut Scratch,
+        q1: &mut [f64],
+    ) -> StepSolution {
+        let (y, force, iterations, converged) = coupled_solve::<UNILATERAL>(t, active, scratch, q1);
+        StepSolution {
+            y,
+            force,
+            iterations,
+            converged,
+        }
+    }
+}
+
+/// Solves the coupled linear system described by `t`, writing q into `q_out`.
+/// Also used for the static reference (a0 = 0, no history), see `static_solve`.
+#[inline(always)]
+pub(crate) fn coupled_solve<const UNILATERAL: bool>(
+    t: &StepTerms,
+    active: &mut [bool; MAX_CONTACTS],
+    scratch: &mut Scratch,
+    q_out: &mut [f64],
+) -> ([f64; MAX_DOFS], [f64; MAX_CONTACTS], u32, bool) {
+    let (n, nc) = (t.n, t.nc);
+    // u = D⁻¹ rq: the structure's step with no contact force; D⁻¹ φ_d per contact.
+    for i in 0..n {
+        scratch.u[i] = t.dinv[i] * t.rq[i];
+    }
+    for d in 0..nc {
+        for i in 0..n {
+            scratch.dphi[d * n + i] = t.dinv[i] * t.phi[d * n + i];
+        }
+    }
+    let mut coupling = [[0.0; MAX_CONTACTS]; MAX_CONTACTS];
+    let mut h = [0.0; MAX_CONTACTS];
+    for c in 0..nc {
+        let psi = &t.psi[c * n..(c + 1) * n];
+        for (d, cd) in coupling[c].iter_mut().enumerate().take(nc) {
+            *cd = dot(psi, &scratch.dphi[d * n..(d + 1) * n]);
+        }
+        h[c] = t.r[c] - dot(psi, &scratch.u[..n]);
+    }
+
+    let trials = if UNILATERAL { 2 * nc + 2 } else { 1 };
+    let mut y = [0.0; MAX_DOFS];
+    let mut force = [0.0; MAX_CONTACTS];
+    for trial in 1..=trials {
+        // Inactive (or unused) contacts keep an identity row: F_c = 0.
+        let mut s = Matrix4::<f64>::identity();
+        let mut rhs = Matrix4x3::<f64>::zeros();
+        for c in 0..nc {
+            if UNILATERAL && !active[c] {
+                continue;
+            }
+            for d in 0..nc {
+                if !UNILATERAL || active[d] {
+                    s[(c, d)] += coupling[c][d];
+                }
+            }
+            rhs[(c, 0)] = t.g[c] * t.lever[c][0];
+            rhs[(c, 1)] = t.g[c] * t.lever[c][1];
+            rhs[(c, 2)] = h[c];
+        }
+        let Some(x) = s.lu().solve(&rhs) else {
+            return (
+                [f64::NAN; MAX_DOFS],
+                [f64::NAN; MAX_CONTACTS],
+                trial as u32,
+                false,
+            );
+        };
+        let mut a = [[t.car_diag[0], 0.0], [0.0, t.car_diag[1]]];
+        let mut b = t.car_rhs;
+        for c in 0..nc {
+            let l = &t.lever[c];
+            for p in 0..MAX_DOFS {
+                a[p][0] += l[p] * x[(c, 0)];
+                a[p][1] += l[p] * x[(c, 1)];
+                b[p] -= l[p] * x[(c, 2)];
+            }
+        }
+        y = solve2(a, b);
+        for (c, f) in force.iter_mut().enumerate().take(nc) {
+            *f = x[(c, 0)] * y[0] + x[(c, 1)] * y[1] + x[(c, 2)];
+        }
+        q_out[..n].copy_from_slice(&scratch.u[..n]);
+        for d in 0..nc {
+            let f = force[d];
+            for (qi, p) in q_out[..n].iter_mut().zip(&scratch.dphi[d * n..(d + 1) * n]) {
+                *qi += p * f;
+            }
+        }
+        if !UNILATERAL {
+            return (y, force, trial as u32, true);
+        }
+        // The force each spring would carry at this solution; compressive ⇒ in contact.
+        let mut settled = true;
+        for c in 0..nc {
+            let f = t.g[c] * lever_dot(&t.lever[c], &y)
+                - dot(&t.psi[c * n..(c + 1) * n], &q_out[..n])
+                + t.r[c];
+            let now_active = f <= 0.0;
+            settled &= now_active == active[c];
+            active[c] = now_active;
+        }
+        if settled {
+            return (y, force, trial as u32, true);
+        }
+    }
+    (y, force, trials as u32, false)
+}

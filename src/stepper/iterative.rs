@@ -1,0 +1,122 @@
+//! The paper's iterative coupling (SPEC 1.5, after Yang & Fonder): alternate between the
+//! car's Newmark equation (given the rail displacements) and the diagonal modal Newmark
+//! equation (given the contact forces) until the modal coordinates stop changing.
+
+use super::{Coupling, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_solve};
+use crate::vehicle::{MAX_CONTACTS, MAX_DOFS, solve2};
+
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Settings {
+    pub tolerance: f64,
+    pub floor: f64,
+    pub relaxation: f64,
+    pub max_iterations: u32,
+}
+
+/// Iterative coupling; `UNILATERAL` selects the contact law at compile time.
+pub(crate) struct Iterative<const UNILATERAL: bool>(pub Settings);
+
+impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
+    #[inline]
+    fn solve(
+        &self,
+        t: &StepTerms,
+        q0: &[f64],
+        force_prev: &[f64; MAX_CONTACTS],
+        active: &mut [bool; MAX_CONTACTS],
+        scratch: &mut Scratch,
+        q1: &mut [f64],
+    ) -> StepSolution {
+        let n = t.n;
+        let s = &self.0;
+        // Predictor: the structure's answer to last step's contact forces at the new
+        // positions. It has the same fixed point as q0 and is usually within a few
+        // tolerances of it, so the iteration starts close.
+        modal_solve(t, force_prev, &mut scratch.q_k);
+        let mut iterations = 0;
+        loop {
+            iterations += 1;
+            // Rail terms ψ_c · q⁽ᵏ⁾ (the rail displacement, plus its rate with a damper).
+            let mut rail = [0.0; MAX_CONTACTS];
+            for (c, rc) in rail.iter_mut().enumerate().take(t.nc) {
+                *rc = dot(&t.psi[c * n..(c + 1) * n], &scratch.q_k[..n]);
+            }
+            let (y, force, car_ok) = car_solve::<UNILATERAL>(t, &rail, active);
+            modal_solve(t, &force, &mut scratch.q_prime);
+
+            let (mut diff2, mut step2, mut norm2) = (0.0, 0.0, 0.0);
+            for i in 0..n {
+                let qp = scratch.q_prime[i];
+                let d = qp - scratch.q_k[i];
+                let e = qp - q0[i];
+                diff2 += d * d;
+                step2 += e * e;
+                norm2 += qp * qp;
+            }
+            // NaN compares false: a blown-up iteration never counts as converged.
+            let converged =
+                car_ok && diff2.sqrt() <= s.tolerance * (step2.sqrt() + s.floor * norm2.sqrt());
+            if converged || iterations >= s.max_iterations {
+                q1[..n].copy_from_slice(&scratch.q_prime[..n]);
+                return StepSolution {
+                    y,
+                    force,
+                    iterations,
+                    converged,
+                };
+            }
+            for (qk, qp) in scratch.q_k[..n].iter_mut().zip(&scratch.q_prime[..n]) {
+                *qk += s.relaxation * (qp - *qk);
+            }
+        }
+    }
+}
+
+/// The car's Newmark equation with the rail terms held fixed:
+/// (a0 M + Σ_active g_c l_c l_cᵀ) y = rhs − Σ_active l_c (r_c − rail_c).
+/// With the unilateral law the active set is found by trial (a contact is active when its
+/// force is compressive); returns false if that search does not settle.
+#[inline(always)]
+fn car_solve<const UNILATERAL: bool>(
+    t: &StepTerms,
+    rail: &[f64; MAX_CONTACTS],
+    active: &mut [bool; MAX_CONTACTS],
+) -> ([f64; MAX_DOFS], [f64; MAX_CONTACTS], bool) {
+    let trials = if UNILATERAL { 2 * t.nc + 2 } else { 1 };
+    let mut y = [0.0; MAX_DOFS];
+    let mut force = [0.0; MAX_CONTACTS];
+    for _ in 0..trials {
+        let mut a = [[t.car_diag[0], 0.0], [0.0, t.car_diag[1]]];
+        let mut b = t.car_rhs;
+        for c in 0..t.nc {
+            if UNILATERAL && !active[c] {
+                continue;
+            }
+            let l = &t.lever[c];
+            for p in 0..MAX_DOFS {
+                for q in 0..MAX_DOFS {
+                    a[p][q] += t.g[c] * l[p] * l[q];
+                }
+                b[p] -= l[p] * (t.r[c] - rail[c]);
+            }
+        }
+        y = solve2(a, b);
+        let mut settled = true;
+        for c in 0..t.nc {
+            let f = t.g[c] * lever_dot(&t.lever[c], &y) - rail[c] + t.r[c];
+            if UNILATERAL {
+                // Compression is F ≤ 0 (the spring pushes the rail down).
+                let now_active = f <= 0.0;
+                settled &= now_active == active[c];
+                active[c] = now_active;
+                force[c] = if now_active { f } else { 0.0 };
+            } else {
+                force[c] = f;
+            }
+        }
+        if settled {
+            return (y, force, true);
+        }
+    }
+    (y, force, false)
+}

@@ -1,0 +1,571 @@
+//! Time stepping of one scenario: modal superposition + Newmark, with the structure–car
+//! coupling solved inside every step (SPEC 1.4, 1.5).
+//!
+//! [`simulate`] takes everything it touches explicitly (the shared modal model, the
+//! scenario's car and speed, the solver settings, an observer) and returns the scenario's
+//! metrics. The coupling method, the contact law, the shape representation and the
+//! observer are type parameters, chosen once in [`run_scenario`]; the time loop itself
+//! neither allocates nor branches on configuration.
+
+mod coupled;
+mod iterative;
+pub mod newmark;
+
+pub(crate) use coupled::coupled_solve;
+pub use newmark::Newmark;
+
+use crate::metrics::{MetricsAccumulator, ScenarioMetrics};
+use crate::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
+use crate::vehicle::{Car, ContactLaw, MAX_CONTACTS, MAX_DOFS};
+
+/// How structure and car are coupled inside a step (SPEC 1.5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// The paper's fixed-point iteration (Yang & Fonder) with relaxation.
+    Iterative,
+    /// The exact solve of the coupled step (Schur complement over the contacts).
+    Coupled,
+}
+
+/// Solver settings shared by every scenario of a run.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct SolverSettings {
+    pub method: Method,
+    pub contact: ContactLaw,
+    pub newmark: Newmark,
+    /// ε of the convergence test ‖q′ − q⁽ᵏ⁾‖ ≤ ε (‖q′ − q₀‖ + floor).
+    pub tolerance: f64,
+    /// floor = tolerance_floor · ‖q′‖: keeps the test meaningful when the structure barely
+    /// moves within a step (relative, so it needs no units).
+    pub tolerance_floor: f64,
+    /// Relaxation η ∈ (0, 1].
+    pub relaxation: f64,
+    pub max_iterations: u32,
+}
+
+impl SolverSettings {
+    /// The paper's settings: iterative, average acceleration, ε = 1e-8, η = 1.
+    pub fn paper(dt: f64) -> SolverSettings {
+        SolverSettings {
+            method: Method::Iterative,
+            contact: ContactLaw::Bilateral,
+            newmark: Newmark::average_acceleration(dt),
+            tolerance: 1e-8,
+            tolerance_floor: 1e-6,
+            relaxation: 1.0,
+            max_iterations: 100,
+        }
+    }
+}
+
+/// Points whose deflection is tracked: the mid-spans first, then the monitor points.
+#[derive(Debug, Clone)]
+pub struct TrackedPoints {
+    pub x: Vec<f64>,
+    /// φ at each point, point-major (points × modes), on rail line 0.
+    pub phi: Vec<f64>,
+}
+
+impl TrackedPoints {
+    pub fn new(model: &ModalModel, monitor: &[f64]) -> TrackedPoints {
+        let x: Vec<f64> = model
+            .mid_spans()
+            .into_iter()
+            .chain(monitor.iter().copied())
+            .collect();
+        let phi = x.iter().flat_map(|&xp| model.shapes_at(xp, 0)).collect();
+        TrackedPoints { x, phi }
+    }
+}
+
+/// One scenario's dynamic inputs.
+#[derive(Debug, Clone, Copy)]
+pub struct ScenarioInput {
+    pub car: Car,
+    /// Constant speed v (m/s).
+    pub speed: f64,
+    /// Modal damping ratio of every mode.
+    pub damping_ratio: f64,
+    /// Number of time steps of the window.
+    pub steps: usize,
+}
+
+/// What an observer sees after each step (and once at t = 0).
+pub struct Snapshot<'a> {
+    pub time: f64,
+    pub step: usize,
+    pub contact_x: &'a [f64],
+    /// Mode shapes at each contact, contact-major.
+    pub contact_phi: &'a [f64],
+    pub q: &'a [f64],
+    pub qd: &'a [f64],
+    pub omega: &'a [f64],
+    pub y: [f64; MAX_DOFS],
+    pub ydd: [f64; MAX_DOFS],
+    /// Force of each contact on the structure (upward positive).
+    pub force: &'a [f64],
+    pub wheels: &'a [f64],
+    pub point_deflection: &'a [f64],
+    pub iterations: u32,
+}
+
+/// Receives every step of a scenario (time histories). [`NoObserver`] compiles away.
+pub trait Observer {
+    const ACTIVE: bool;
+    fn record(&mut self, snapshot: &Snapshot);
+}
+
+/// The observer of sweeps: records nothing.
+pub struct NoObserver;
+
+impl Observer for NoObserver {
+    const ACTIVE: bool = false;
+    #[inline(always)]
+    fn record(&mut self, _: &Snapshot) {}
+}
+
+/// Per-step contact terms shared by the coupling solvers. For contact c:
+/// F_c(y, q) = g_c lever_c·y − ψ_c·q + r_c, with g_c = k_c + a1 c_c,
+/// ψ_c = g_c φ_c + c_c v φ′_c (the convective part of ẇ) and r_c the velocity history.
+pub(crate) struct StepTerms<'a> {
+    pub n: usize,
+    pub nc: usize,
+    pub phi: &'a [f64],
+    pub psi: &'a [f64],
+    pub g: [f64; MAX_CONTACTS],
+    pub r: [f64; MAX_CONTACTS],
+    pub lever: &'a [[f64; MAX_DOFS]; MAX_CONTACTS],
+    /// 1 / (ω² + a0 + a1 2ζω) per mode.
+    pub dinv: &'a [f64],
+    /// Modal effective load without contact forces.
+    pub rq: &'a [f64],
+    /// Diagonal of the car's effective mass term (a0 M; padded DOFs 1).
+    pub car_diag: [f64; MAX_DOFS],
+    /// Car effective load without contact forces (inertia history + gravity).
+    pub car_rhs: [f64; MAX_DOFS],
+}
+
+/// Scratch vectors of a coupling solver, allocated once per scenario.
+pub(crate) struct Scratch {
+    pub q_k: Vec<f64>,
+    pub q_prime: Vec<f64>,
+    pub u: Vec<f64>,
+    /// dinv ⊙ φ_c, contact-major.
+    pub dphi: Vec<f64>,
+}
+
+impl Scratch {
+    pub(crate) fn new(n: usize) -> Scratch {
+        Scratch {
+            q_k: vec![0.0; n],
+            q_prime: vec![0.0; n],
+            u: vec![0.0; n],
+            dphi: vec![0.0; n * MAX_CONTACTS],
+        }
+    }
+}
+
+/// Result of one step's coupling solve (q1 is written in place).
+pub(crate) struct StepSolution {
+    pub y: [f64; MAX_DOFS],
+    pub force: [f64; MAX_CONTACTS],
+    pub iterations: u32,
+    pub converged: bool,
+}
+
+/// A coupling method: solves the step's structure + car equations for q1, y1, F.
+pub(crate) trait Coupling {
+    fn solve(
+        &self,
+        t: &StepTerms,
+        q0: &[f64],
+        force_prev: &[f64; MAX_CONTACTS],
+        active: &mut [bool; MAX_CONTACTS],
+        scratch: &mut Scratch,
+        q1: &mut [f64],
+    ) -> StepSolution;
+}
+
+/// The force model: the contact forces are given, the step is one modal solve.
+pub(crate) struct Prescribed {
+    pub force: [f64; MAX_CONTACTS],
+}
+
+impl Coupling for Prescribed {
+    #[inline]
+    fn solve(
+        &self,
+        t: &StepTerms,
+        _q0: &[f64],
+        _force_prev: &[f64; MAX_CONTACTS],
+        _active: &mut [bool; MAX_CONTACTS],
+        _scratch: &mut Scratch,
+        q1: &mut [f64],
+    ) -> StepSolution {
+        modal_solve(t, &self.force, q1);
+        StepSolution {
+            y: [0.0; MAX_DOFS],
+            force: self.force,
+            iterations: 1,
+            converged: true,
+        }
+    }
+}
+
+/// q = dinv ⊙ (rq + Σ_c φ_c F_c): the diagonal modal Newmark solve.
+#[inline(always)]
+pub(crate) fn modal_solve(t: &StepTerms, force: &[f64; MAX_CONTACTS], q: &mut [f64]) {
+    let n = t.n;
+    q[..n].copy_from_slice(&t.rq[..n]);
+    for c in 0..t.nc {
+        let f = force[c];
+        for (qi, p) in q[..n].iter_mut().zip(&t.phi[c * n..(c + 1) * n]) {
+            *qi += p * f;
+        }
+    }
+    for (qi, d) in q[..n].iter_mut().zip(&t.dinv[..n]) {
+        *qi *= d;
+    }
+}
+
+#[inline(always)]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[inline(always)]
+pub(crate) fn lever_dot(l: &[f64; MAX_DOFS], y: &[f64; MAX_DOFS]) -> f64 {
+    l[0] * y[0] + l[1] * y[1]
+}
+
+/// Time window of a crossing: (steps, window seconds).
+pub fn window_steps(
+    model_length: f64,
+    car: &Car,
+    speed: f64,
+    end: WindowEnd,
+    tail: f64,
+    dt: f64,
+) -> usize {
+    let last = car.offset[..car.contacts]
+        .iter()
+        .cloned()
+        .fold(0.0, f64::max);
+    let travel = match end {
+        WindowEnd::RearLeaves => model_length + last,
+        WindowEnd::FrontAtEnd => model_length,
+    };
+    let t_end = travel / speed + tail;
+    // The window covers the end event: round up, forgiving the last ulp of the division.
+    (t_end / dt * (1.0 - 1e-12)).ceil().max(1.0) as usize
+}
+
+/// Where the time window ends (SPEC 1.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WindowEnd {
+    /// The last axle leaves x = L (default).
+    RearLeaves,
+    /// The front axle reaches x = L (the paper's stage 1 to stage 3).
+    FrontAtEnd,
+}
+
+/// Runs one scenario, choosing the monomorphised stepper for its configuration.
+pub fn run_scenario<O: Observer>(
+    model: &ModalModel,
+    points: &TrackedPoints,
+    input: &ScenarioInput,
+    settings: &SolverSettings,
+    observer: &mut O,
+) -> ScenarioMetrics {
+    struct Visit<'a, O: Observer> {
+        model: &'a ModalModel,
+        points: &'a TrackedPoints,
+        input: &'a ScenarioInput,
+        settings: &'a SolverSettings,
+        observer: &'a mut O,
+    }
+    impl<O: Observer> ShapeVisitor for Visit<'_, O> {
+        type Output = ScenarioMetrics;
+        fn visit<S: ShapeEval>(self, shapes: &S) -> ScenarioMetrics {
+            let Visit {
+                model,
+                points,
+                input,
+                settings,
+                observer,
+            } = self;
+            let s = settings;
+            let iterative = || iterative::Settings {
+                tolerance: s.tolerance,
+                floor: s.tolerance_floor,
+                relaxation: s.relaxation,
+                max_iterations: s.max_iterations,
+            };
+            let unilateral = s.contact == ContactLaw::Unilateral;
+            if input.car.dofs == 0 {
+                let p = Prescribed {
+                    force: input.car.prescribed_force,
+                };
+                return simulate(model, shapes, points, input, s, &p, observer);
+            }
+            match (s.method, unilateral) {
+                (Method::Iterative, false) => {
+                    let c = iterative::Iterative::<false>(iterative());
+                    simulate(model, shapes, points, input, s, &c, observer)
+                }
+                (Method::Iterative, true) => {
+                    let c = iterative::Iterative::<true>(iterative());
+                    simulate(model, shapes, points, input, s, &c, observer)
+                }
+                (Method::Coupled, false) => simulate(
+                    model,
+                    shapes,
+                    points,
+                    input,
+                    s,
+                    &coupled::Coupled::<false>,
+                    observer,
+                ),
+                (Method::Coupled, true) => simulate(
+                    model,
+                    shapes,
+                    points,
+                    input,
+                    s,
+                    &coupled::Coupled::<true>,
+                    observer,
+                ),
+            }
+        }
+    }
+    with_shapes(
+        model,
+        Visit {
+            model,
+            points,
+            input,
+            settings,
+            observer,
+        },
+    )
+}
+
+/// The time loop of one scenario.
+fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
+    model: &ModalModel,
+    shapes: &S,
+    points: &TrackedPoints,
+    input: &ScenarioInput,
+    settings: &SolverSettings,
+    coupling: &C,
+    observer: &mut O,
+) -> ScenarioMetrics {
+    let n = model.modes();
+    let nb = &settings.newmark;
+    let car = &input.car;
+    let nc = car.contacts;
+    let v = input.speed;
+    let np = points.x.len();
+
+    // --- set-up (allocations happen here, once per scenario) ---
+    let zeta = input.damping_ratio;
+    let cmodal: Vec<f64> = model.omega.iter().map(|w| 2.0 * zeta * w).collect();
+    let dinv: Vec<f64> = model
+        .omega
+        .iter()
+        .zip(&cmodal)
+        .map(|(w, c)| 1.0 / (w * w + nb.a0 + nb.a1 * c))
+        .collect();
+    let mut q = vec![0.0; n];
+    let mut qd = vec![0.0; n];
+    let mut qdd = vec![0.0; n];
+    let mut q1 = vec![0.0; n];
+    let mut rq = vec![0.0; n];
+    let mut vq = vec![0.0; n];
+    let mut phi = vec![0.0; n * MAX_CONTACTS];
+    let mut dphi = vec![0.0; n * MAX_CONTACTS];
+    let mut psi = vec![0.0; n * MAX_CONTACTS];
+    let mut wpoint = vec![0.0; np];
+    let mut scratch = Scratch::new(n);
+    let mut xc = [0.0; MAX_CONTACTS];
+    let car_diag = {
+        let mut d = [1.0; MAX_DOFS];
+        for (k, dk) in d.iter_mut().enumerate().take(car.dofs) {
+            *dk = nb.a0 * car.mass[k];
+        }
+        d
+    };
+
+    // --- initial state: car in equilibrium on the rigid ramp, structure at rest ---
+    let mut y = if car.dofs > 0 {
+        car.rigid_ground_equilibrium()
+    } else {
+        [0.0; MAX_DOFS]
+    };
+    let y_start = y;
+    let mut yd = [0.0; MAX_DOFS];
+    let mut ydd = [0.0; MAX_DOFS];
+    let mut force = [0.0; MAX_CONTACTS];
+    for c in 0..nc {
+        xc[c] = -car.offset[c];
+        force[c] = if car.dofs > 0 {
+            car.stiffness[c] * lever_dot(&car.lever[c], &y)
+        } else {
+            car.prescribed_force[c]
+        };
+        shapes.eval(
+            xc[c],
+            car.rail[c],
+            &mut phi[c * n..(c + 1) * n],
+            &mut dphi[c * n..(c + 1) * n],
+        );
+        for (a, p) in qdd.iter_mut().zip(&phi[c * n..(c + 1) * n]) {
+            *a += p * force[c];
+        }
+    }
+    let mut active = [true; MAX_CONTACTS];
+    let mut acc = MetricsAccumulator::new(np, car.static_wheel_load, settings.contact);
+    point_deflections(points, &q, &mut wpoint);
+    acc.record_points(&wpoint);
+    acc.record_contacts(
+        0.0,
+        0.0,
+        &force[..nc],
+        &car.wheels[..nc],
+        &active[..nc],
+        &xc[..nc],
+    );
+    if O::ACTIVE {
+        observer.record(&Snapshot {
+            time: 0.0,
+            step: 0,
+            contact_x: &xc[..nc],
+            contact_phi: &phi[..nc * n],
+            q: &q,
+            qd: &qd,
+            omega: &model.omega,
+            y,
+            ydd,
+            force: &force[..nc],
+            wheels: &car.wheels[..nc],
+            point_deflection: &wpoint,
+            iterations: 0,
+        });
+    }
+
+    let mut g = [0.0; MAX_CONTACTS];
+    for c in 0..nc {
+        g[c] = car.stiffness[c] + nb.a1 * car.damping[c];
+    }
+
+    for step in 1..=input.steps {
+        let time = step as f64 * nb.dt;
+        // History terms of the structure and the car.
+        for i in 0..n {
+            vq[i] = nb.velocity_history(q[i], qd[i], qdd[i]);
+            rq[i] = nb.inertia_history(q[i], qd[i], qdd[i]) + cmodal[i] * vq[i];
+        }
+        let mut vy = [0.0; MAX_DOFS];
+        let mut car_rhs = [0.0; MAX_DOFS];
+        for k in 0..car.dofs {
+            vy[k] = nb.velocity_history(y[k], yd[k], ydd[k]);
+            car_rhs[k] =
+                car.mass[k] * nb.inertia_history(y[k], yd[k], ydd[k]) + car.gravity_load[k];
+        }
+        // Contact positions and shapes at t1: once per contact per step.
+        let mut r = [0.0; MAX_CONTACTS];
+        for c in 0..nc {
+            xc[c] = v * time - car.offset[c];
+            let (pc, dc) = (&mut phi[c * n..(c + 1) * n], &mut dphi[c * n..(c + 1) * n]);
+            shapes.eval(xc[c], car.rail[c], pc, dc);
+            let cd = car.damping[c];
+            let cv = cd * v;
+            for ((s, p), d) in psi[c * n..(c + 1) * n]
+                .iter_mut()
+                .zip(pc.iter())
+                .zip(dc.iter())
+            {
+                *s = g[c] * p + cv * d;
+            }
+            r[c] = cd * (dot(pc, &vq) - lever_dot(&car.lever[c], &vy));
+        }
+        let terms = StepTerms {
+            n,
+            nc,
+            phi: &phi,
+            psi: &psi,
+            g,
+            r,
+            lever: &car.lever,
+            dinv: &dinv,
+            rq: &rq,
+            car_diag,
+            car_rhs,
+        };
+        let sol = coupling.solve(&terms, &q, &force, &mut active, &mut scratch, &mut q1);
+
+        // Newmark update of structure and car.
+        for i in 0..n {
+            let (vel, a) = nb.update(q[i], qd[i], qdd[i], q1[i]);
+            q[i] = q1[i];
+            qd[i] = vel;
+            qdd[i] = a;
+        }
+        for k in 0..car.dofs {
+            let (vel, a) = nb.update(y[k], yd[k], ydd[k], sol.y[k]);
+            y[k] = sol.y[k];
+            yd[k] = vel;
+            ydd[k] = a;
+        }
+        force = sol.force;
+
+        point_deflections(points, &q, &mut wpoint);
+        acc.record_solver(sol.iterations, sol.converged);
+        let finite = (q.iter().sum::<f64>() + y[0] + y[1] + yd[0] + yd[1]).is_finite();
+        if finite {
+            acc.record_points(&wpoint);
+            acc.record_contacts(
+                time,
+                nb.dt,
+                &force[..nc],
+                &car.wheels[..nc],
+                &active[..nc],
+                &xc[..nc],
+            );
+            acc.record_car(ydd[0].abs(), (y[0] - y_start[0]).abs());
+        }
+        if O::ACTIVE {
+            observer.record(&Snapshot {
+                time,
+                step,
+                contact_x: &xc[..nc],
+                contact_phi: &phi[..nc * n],
+                q: &q,
+                qd: &qd,
+                omega: &model.omega,
+                y,
+                ydd,
+                force: &force[..nc],
+                wheels: &car.wheels[..nc],
+                point_deflection: &wpoint,
+                iterations: sol.iterations,
+            });
+        }
+        if !finite {
+            // A blown-up scenario stops here; what it computed so far is kept and flagged.
+            acc.mark_nonfinite(time);
+            break;
+        }
+    }
+    acc.finish()
+}
+
+#[inline(always)]
+fn point_deflections(points: &TrackedPoints, q: &[f64], w: &mut [f64]) {
+    let n = q.len();
+    for (p, wp) in w.iter_mut().enumerate() {
+        *wp = dot(&points.phi[p * n..(p + 1) * n], q);
+    }
+}

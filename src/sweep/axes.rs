@@ -1,0 +1,218 @@
+//! Sweep axes (SPEC 2.1): lists or ranges, expanded as a Cartesian product in file order,
+//! last axis fastest. A scenario's id is its index in that order.
+
+use crate::error::InputError;
+
+/// The quantities a sweep can vary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AxisName {
+    Speed,
+    SpeedRatio,
+    CarMass,
+    MassRatio,
+    AxleSpacing,
+    SpanRatio,
+    ContactStiffness,
+    DampingRatio,
+}
+
+impl AxisName {
+    pub const ALL: [AxisName; 8] = [
+        AxisName::Speed,
+        AxisName::SpeedRatio,
+        AxisName::CarMass,
+        AxisName::MassRatio,
+        AxisName::AxleSpacing,
+        AxisName::SpanRatio,
+        AxisName::ContactStiffness,
+        AxisName::DampingRatio,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AxisName::Speed => "speed",
+            AxisName::SpeedRatio => "speed_ratio",
+            AxisName::CarMass => "car_mass",
+            AxisName::MassRatio => "mass_ratio",
+            AxisName::AxleSpacing => "axle_spacing",
+            AxisName::SpanRatio => "span_ratio",
+            AxisName::ContactStiffness => "contact_stiffness",
+            AxisName::DampingRatio => "damping_ratio",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<AxisName> {
+        AxisName::ALL.into_iter().find(|a| a.as_str() == s)
+    }
+
+    /// Which physical quantity the axis sets (two axes of one quantity cannot be combined).
+    pub fn quantity(self) -> &'static str {
+        match self {
+            AxisName::Speed | AxisName::SpeedRatio => "speed",
+            AxisName::CarMass | AxisName::MassRatio => "car mass",
+            AxisName::AxleSpacing | AxisName::SpanRatio => "axle spacing",
+            AxisName::ContactStiffness => "contact stiffness",
+            AxisName::DampingRatio => "damping ratio",
+        }
+    }
+
+    /// Checks one value; returns what was expected on failure.
+    fn check(self, v: f64) -> Result<(), &'static str> {
+        if !v.is_finite() {
+            return Err("a finite number");
+        }
+        match self {
+            AxisName::DampingRatio if !(0.0..1.0).contains(&v) => Err("a damping ratio in [0, 1)"),
+            AxisName::DampingRatio => Ok(()),
+            _ if v <= 0.0 => Err("a positive number"),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// One axis with its values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    pub name: AxisName,
+    pub values: Vec<f64>,
+}
+
+/// Parses one `[sweep]` entry: a list of numbers, or `{ from, to, steps, scale = "linear" | "log" }`.
+pub fn parse_axis(file: &str, key: &str, value: &toml::Value) -> Result<Axis, InputError> {
+    let full = format!("sweep.{key}");
+    let name = AxisName::parse(key).ok_or_else(|| {
+        let names: Vec<_> = AxisName::ALL.iter().map(|a| a.as_str()).collect();
+        InputError::new(
+            file,
+            &full,
+            value,
+            format!("an axis name, one of {}", names.join(", ")),
+        )
+    })?;
+    let number = |k: &str, v: &toml::Value| -> Result<f64, InputError> {
+        match v {
+            toml::Value::Float(f) => Ok(*f),
+            toml::Value::Integer(i) => Ok(*i as f64),
+            _ => Err(InputError::new(file, k, v, "a number")),
+        }
+    };
+    let values = match value {
+        toml::Value::Array(items) => {
+            if items.is_empty() {
+                return Err(InputError::new(
+                    file,
+                    &full,
+                    value,
+                    "a non-empty list of values",
+                ));
+            }
+            items
+                .iter()
+                .enumerate()
+                .map(|(i, v)| number(&format!("{full}[{i}]"), v))
+                .collect::<Result<Vec<_>, _>>()?
+        }
+        toml::Value::Table(t) => {
+            for k in t.keys() {
+                if !["from", "to", "steps", "scale"].contains(&k.as_str()) {
+                    return Err(InputError::new(
+                        file,
+                        format!("{full}.{k}"),
+                        &t[k],
+                        "one of the keys from, to, steps, scale",
+                    ));
+                }
+            }
+            let get = |k: &str| {
+                t.get(k).ok_or_else(|| {
+                    InputError::new(file, format!("{full}.{k}"), "(missing)", "a value")
+                })
+            };
+            let from = number(&format!("{full}.from"), get("from")?)?;
+            let to = number(&format!("{full}.to"), get("to")?)?;
+            let steps_v = get("steps")?;
+            let steps = match steps_v {
+                toml::Value::Integer(i) if *i >= 1 => *i as usize,
+                _ => {
+                    return Err(InputError::new(
+                        file,
+                        format!("{full}.steps"),
+                        steps_v,
+                        "an integer ≥ 1",
+                    ));
+                }
+            };
+            let log = match t.get("scale") {
+                None => false,
+                Some(toml::Value::String(s)) if s == "linear" => false,
+                Some(toml::Value::String(s)) if s == "log" => true,
+                Some(v) => {
+                    return Err(InputError::new(
+                        file,
+                        format!("{full}.scale"),
+                        v,
+                        "\"linear\" or \"log\"",
+                    ));
+                }
+            };
+            if log && (from <= 0.0 || to <= 0.0) {
+                return Err(InputError::new(
+                    file,
+                    &full,
+                    value,
+                    "positive from and to with scale = \"log\"",
+                ));
+            }
+            range(from, to, steps, log)
+        }
+        _ => {
+            return Err(InputError::new(
+                file,
+                &full,
+                value,
+                "a list of numbers or { from, to, steps }",
+            ));
+        }
+    };
+    for (i, &v) in values.iter().enumerate() {
+        name.check(v)
+            .map_err(|e| InputError::new(file, format!("{full}[{i}]"), v, e))?;
+    }
+    Ok(Axis { name, values })
+}
+
+/// `steps` values from `from` to `to` inclusive (one value: `from`).
+pub fn range(from: f64, to: f64, steps: usize, log: bool) -> Vec<f64> {
+    if steps == 1 {
+        return vec![from];
+    }
+    (0..steps)
+        .map(|i| {
+            let s = i as f64 / (steps - 1) as f64;
+            if i == steps - 1 {
+                to
+            } else if log {
+                (from.ln() + s * (to.ln() - from.ln())).exp()
+            } else {
+                from + s * (to - from)
+            }
+        })
+        .collect()
+}
+
+/// Number of scenarios of a product of axes.
+pub fn scenario_count(axes: &[Axis]) -> usize {
+    axes.iter().map(|a| a.values.len()).product()
+}
+
+/// The value index on each axis of scenario `id` (last axis fastest).
+pub fn decompose(axes: &[Axis], mut id: usize, out: &mut Vec<usize>) {
+    out.clear();
+    out.resize(axes.len(), 0);
+    for (k, a) in axes.iter().enumerate().rev() {
+        let len = a.values.len();
+        out[k] = id % len;
+        id /= len;
+    }
+}
