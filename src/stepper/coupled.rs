@@ -21,7 +21,7 @@ impl<const UNILATERAL: bool> Coupling for Coupled<UNILATERAL> {
         &self,
         t: &StepTerms,
         _q0: &[f64],
-        _force_prev: &[f64; MAX_CONTACTS],
+        _force_guess: &[f64; MAX_CONTACTS],
         active: &mut [bool; MAX_CONTACTS],
         scratch: &mut Scratch,
         q1: &mut [f64],

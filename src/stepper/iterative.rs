@@ -22,17 +22,17 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
         &self,
         t: &StepTerms,
         q0: &[f64],
-        force_prev: &[f64; MAX_CONTACTS],
+        force_guess: &[f64; MAX_CONTACTS],
         active: &mut [bool; MAX_CONTACTS],
         scratch: &mut Scratch,
         q1: &mut [f64],
     ) -> StepSolution {
         let n = t.n;
         let s = &self.0;
-        // Predictor: the structure's answer to last step's contact forces at the new
-        // positions. It has the same fixed point as q0 and is usually within a few
-        // tolerances of it, so the iteration starts close.
-        modal_solve(t, force_prev, &mut scratch.q_k);
+        // Predictor: the structure's answer, at the new positions, to the contact forces
+        // extrapolated from the last two steps. The fixed point is the same; the start is
+        // much closer than q0.
+        modal_solve(t, force_guess, &mut scratch.q_k);
         let mut iterations = 0;
         loop {
             iterations += 1;

@@ -180,7 +180,7 @@ pub(crate) trait Coupling {
         &self,
         t: &StepTerms,
         q0: &[f64],
-        force_prev: &[f64; MAX_CONTACTS],
+        force_guess: &[f64; MAX_CONTACTS],
         active: &mut [bool; MAX_CONTACTS],
         scratch: &mut Scratch,
         q1: &mut [f64],
@@ -198,7 +198,7 @@ impl Coupling for Prescribed {
         &self,
         t: &StepTerms,
         _q0: &[f64],
-        _force_prev: &[f64; MAX_CONTACTS],
+        _force_guess: &[f64; MAX_CONTACTS],
         _active: &mut [bool; MAX_CONTACTS],
         _scratch: &mut Scratch,
         q1: &mut [f64],
@@ -425,6 +425,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
             *a += p * force[c];
         }
     }
+    let mut force_old = force;
     let mut active = [true; MAX_CONTACTS];
     let mut acc = MetricsAccumulator::new(np, car.static_wheel_load, settings.contact);
     point_deflections(points, &q, &mut wpoint);
@@ -504,7 +505,12 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
             car_diag,
             car_rhs,
         };
-        let sol = coupling.solve(&terms, &q, &force, &mut active, &mut scratch, &mut q1);
+        // Contact forces extrapolated linearly in time: the iterative coupling's predictor.
+        let mut force_guess = [0.0; MAX_CONTACTS];
+        for c in 0..nc {
+            force_guess[c] = 2.0 * force[c] - force_old[c];
+        }
+        let sol = coupling.solve(&terms, &q, &force_guess, &mut active, &mut scratch, &mut q1);
 
         // Newmark update of structure and car.
         for i in 0..n {
@@ -519,6 +525,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
             yd[k] = vel;
             ydd[k] = a;
         }
+        force_old = force;
         force = sol.force;
 
         point_deflections(points, &q, &mut wpoint);
