@@ -60,7 +60,7 @@ impl Observer for Recorder {
             row.push(dot(&s.contact_phi[c * n..(c + 1) * n], s.q));
         }
         for c in 0..nc {
-            row.push(-s.force[c] / s.wheels[c]);
+            row.push(-s.force[c] / s.wheels[c] + 0.0);
         }
         for k in 0..self.dofs {
             row.push(s.y[k]);

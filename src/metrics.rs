@@ -128,7 +128,8 @@ impl MetricsAccumulator {
     ) {
         let mut airborne = false;
         for c in 0..force.len() {
-            let compression = -force[c] / wheels[c];
+            // + 0.0 turns the −0.0 of a lifted wheel into 0.
+            let compression = -force[c] / wheels[c] + 0.0;
             self.m.min_contact_force = self.m.min_contact_force.min(compression);
             let lost = match self.law {
                 ContactLaw::Bilateral => compression < 0.0,

@@ -1,0 +1,57 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::Path;
+
+use vbisweep::backend::ScenarioResult;
+use vbisweep::history::{History, scenario_history};
+use vbisweep::metrics::ScenarioMetrics;
+use vbisweep::run::run_sweep;
+use vbisweep::sweep::Sweep;
+
+pub fn sweep(text: &str) -> Sweep {
+    Sweep::from_str(text, Path::new("test.toml")).unwrap_or_else(|e| panic!("bad test sweep: {e}"))
+}
+
+pub fn run(text: &str) -> (Sweep, Vec<ScenarioResult>) {
+    let s = sweep(text);
+    let out = run_sweep(&s, 0).expect("run");
+    (s, out.results)
+}
+
+pub fn history(text: &str, id: usize) -> (History, ScenarioMetrics) {
+    scenario_history(&sweep(text), id).expect("history")
+}
+
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1e-300)
+}
+
+/// The paper's car on the 3.6 m simply supported stand-in structure (the bench sweep's).
+pub fn paper_car(method: &str, extra_car: &str, extra_solver: &str, sweep: &str) -> String {
+    format!(
+        r#"
+[structure]
+kind = "simply_supported"
+modes = 8
+length = 3.6
+EI = 241.4
+mass_per_length = 2.942
+[car]
+model = "rigid_car"
+mass = 4.335
+pitch_inertia = 0.012045
+axle_spacing = 0.126
+contact_stiffness = 1e5
+{extra_car}
+[motion]
+speed = 1.05
+[solver]
+method = "{method}"
+dt = 5e-4
+{extra_solver}
+[sweep]
+{sweep}
+"#
+    )
+}
