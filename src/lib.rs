@@ -7,6 +7,9 @@
 //!                                                                      └► metrics ─► output
 //! ```
 
+// Numerical kernels index several arrays with one index; iterator chains would obscure them.
+#![allow(clippy::needless_range_loop)]
+
 pub mod backend;
 pub mod error;
 pub mod history;

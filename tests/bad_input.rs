@@ -32,8 +32,12 @@ fn temp_dir(tag: &str) -> PathBuf {
 }
 
 fn vbisweep(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_vbisweep")).args(args).output().expect("spawn vbisweep");
-    let text = String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout);
+    let out = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+        .args(args)
+        .output()
+        .expect("spawn vbisweep");
+    let text =
+        String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout);
     (out.status.code().unwrap_or(-1), text)
 }
 
@@ -43,40 +47,185 @@ fn run_text(tag: &str, text: &str) -> (i32, String) {
     let file = dir.join(format!("{tag}.toml"));
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
-    vbisweep(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()])
+    vbisweep(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ])
 }
 
 /// (name, text to replace, replacement, words the message must contain)
 const CASES: &[(&str, &str, &str, &[&str])] = &[
-    ("unknown_key", "contact_stiffness = 1e5", "contact_stiffness = 1e5\nstiffnes = 3", &["stiffnes", "expected one of"]),
+    (
+        "unknown_key",
+        "contact_stiffness = 1e5",
+        "contact_stiffness = 1e5\nstiffnes = 3",
+        &["stiffnes", "expected one of"],
+    ),
     ("unknown_section", "[motion]", "[motoin]", &["motoin"]),
-    ("wrong_type", "mass = 4.335", "mass = \"heavy\"", &["mass", "heavy", "expected f64"]),
-    ("zero_mass", "mass = 4.335", "mass = 0.0", &["car.mass", "0", "positive"]),
-    ("negative_mass", "mass = 4.335", "mass = -4.0", &["car.mass", "-4", "positive"]),
-    ("nan_mass", "mass = 4.335", "mass = nan", &["car.mass", "NaN"]),
-    ("zero_stiffness", "contact_stiffness = 1e5", "contact_stiffness = 0.0", &["car.contact_stiffness", "positive"]),
-    ("negative_stiffness_axis", "speed_ratio = [0.05, 0.1]", "contact_stiffness = [1e5, -1.0]", &["sweep.contact_stiffness[1]", "-1", "positive"]),
-    ("zero_dt", "dt = 5e-4", "dt = 0.0", &["solver.dt", "positive"]),
-    ("negative_speed", "speed = 1.05", "speed = -1.05", &["motion.speed", "-1.05"]),
-    ("nan_speed_axis", "speed_ratio = [0.05, 0.1]", "speed = [1.0, nan]", &["sweep.speed[1]", "NaN", "finite"]),
-    ("empty_axis", "speed_ratio = [0.05, 0.1]", "speed_ratio = []", &["sweep.speed_ratio", "non-empty"]),
-    ("zero_steps", "speed_ratio = [0.05, 0.1]", "speed_ratio = { from = 0.05, to = 0.1, steps = 0 }", &["sweep.speed_ratio.steps", "0"]),
-    ("range_unknown_key", "speed_ratio = [0.05, 0.1]", "speed_ratio = { from = 0.05, to = 0.1, step = 3 }", &["sweep.speed_ratio.step"]),
-    ("unknown_axis", "speed_ratio = [0.05, 0.1]", "sped = [1.0]", &["sweep.sped", "axis name"]),
-    ("two_speed_axes", "speed_ratio = [0.05, 0.1]", "speed_ratio = [0.05]\nspeed = [1.0]", &["sweep.speed", "speed_ratio"]),
-    ("zero_critical_speed", "speed = 1.05", "critical_speed = 0.0", &["motion.critical_speed", "positive"]),
-    ("no_speed", "speed = 1.05\n[solver]\ndt = 5e-4\n[sweep]\nspeed_ratio = [0.05, 0.1]", "[solver]\ndt = 5e-4\n[sweep]\nmass_ratio = [0.4]", &["motion.speed", "missing"]),
-    ("two_speeds", "speed = 1.05", "speed = 1.05\nspeed_kmh = 3.0", &["motion.speed_kmh", "only one"]),
-    ("relaxation_above_one", "dt = 5e-4", "dt = 5e-4\nrelaxation = 1.5", &["solver.relaxation", "1.5", "(0, 1]"]),
-    ("zero_modes", "modes = 8", "modes = 0", &["structure.modes", "0"]),
-    ("negative_modes", "modes = 8", "modes = -2", &["modes", "-2"]),
-    ("damping_ratio_one", "modes = 8", "modes = 8\ndamping_ratio = 1.0", &["structure.damping_ratio", "[0, 1)"]),
-    ("bad_model", "model = \"rigid_car\"", "model = \"bus\"", &["bus", "rigid_car"]),
-    ("bad_contact_law", "contact_stiffness = 1e5", "contact_stiffness = 1e5\ncontact = \"sticky\"", &["sticky", "unilateral"]),
-    ("missing_pitch_inertia", "pitch_inertia = 0.012045", "", &["car.pitch_inertia", "missing"]),
-    ("pitch_on_oscillator", "model = \"rigid_car\"", "model = \"oscillator\"", &["car.pitch_inertia", "oscillator"]),
-    ("monitor_off_structure", "[sweep]", "[output]\nmonitor = [4.0]\n[sweep]", &["output.monitor[0]", "4"]),
-    ("unimplemented_structure", "kind = \"simply_supported\"", "kind = \"plate\"", &["structure.kind", "plate"]),
+    (
+        "wrong_type",
+        "mass = 4.335",
+        "mass = \"heavy\"",
+        &["mass", "heavy", "expected f64"],
+    ),
+    (
+        "zero_mass",
+        "mass = 4.335",
+        "mass = 0.0",
+        &["car.mass", "0", "positive"],
+    ),
+    (
+        "negative_mass",
+        "mass = 4.335",
+        "mass = -4.0",
+        &["car.mass", "-4", "positive"],
+    ),
+    (
+        "nan_mass",
+        "mass = 4.335",
+        "mass = nan",
+        &["car.mass", "NaN"],
+    ),
+    (
+        "zero_stiffness",
+        "contact_stiffness = 1e5",
+        "contact_stiffness = 0.0",
+        &["car.contact_stiffness", "positive"],
+    ),
+    (
+        "negative_stiffness_axis",
+        "speed_ratio = [0.05, 0.1]",
+        "contact_stiffness = [1e5, -1.0]",
+        &["sweep.contact_stiffness[1]", "-1", "positive"],
+    ),
+    (
+        "zero_dt",
+        "dt = 5e-4",
+        "dt = 0.0",
+        &["solver.dt", "positive"],
+    ),
+    (
+        "negative_speed",
+        "speed = 1.05",
+        "speed = -1.05",
+        &["motion.speed", "-1.05"],
+    ),
+    (
+        "nan_speed_axis",
+        "speed_ratio = [0.05, 0.1]",
+        "speed = [1.0, nan]",
+        &["sweep.speed[1]", "NaN", "finite"],
+    ),
+    (
+        "empty_axis",
+        "speed_ratio = [0.05, 0.1]",
+        "speed_ratio = []",
+        &["sweep.speed_ratio", "non-empty"],
+    ),
+    (
+        "zero_steps",
+        "speed_ratio = [0.05, 0.1]",
+        "speed_ratio = { from = 0.05, to = 0.1, steps = 0 }",
+        &["sweep.speed_ratio.steps", "0"],
+    ),
+    (
+        "range_unknown_key",
+        "speed_ratio = [0.05, 0.1]",
+        "speed_ratio = { from = 0.05, to = 0.1, step = 3 }",
+        &["sweep.speed_ratio.step"],
+    ),
+    (
+        "unknown_axis",
+        "speed_ratio = [0.05, 0.1]",
+        "sped = [1.0]",
+        &["sweep.sped", "axis name"],
+    ),
+    (
+        "two_speed_axes",
+        "speed_ratio = [0.05, 0.1]",
+        "speed_ratio = [0.05]\nspeed = [1.0]",
+        &["sweep.speed", "speed_ratio"],
+    ),
+    (
+        "zero_critical_speed",
+        "speed = 1.05",
+        "critical_speed = 0.0",
+        &["motion.critical_speed", "positive"],
+    ),
+    (
+        "no_speed",
+        "speed = 1.05\n[solver]\ndt = 5e-4\n[sweep]\nspeed_ratio = [0.05, 0.1]",
+        "[solver]\ndt = 5e-4\n[sweep]\nmass_ratio = [0.4]",
+        &["motion.speed", "missing"],
+    ),
+    (
+        "two_speeds",
+        "speed = 1.05",
+        "speed = 1.05\nspeed_kmh = 3.0",
+        &["motion.speed_kmh", "only one"],
+    ),
+    (
+        "relaxation_above_one",
+        "dt = 5e-4",
+        "dt = 5e-4\nrelaxation = 1.5",
+        &["solver.relaxation", "1.5", "(0, 1]"],
+    ),
+    (
+        "zero_modes",
+        "modes = 8",
+        "modes = 0",
+        &["structure.modes", "0"],
+    ),
+    (
+        "negative_modes",
+        "modes = 8",
+        "modes = -2",
+        &["modes", "-2"],
+    ),
+    (
+        "damping_ratio_one",
+        "modes = 8",
+        "modes = 8\ndamping_ratio = 1.0",
+        &["structure.damping_ratio", "[0, 1)"],
+    ),
+    (
+        "bad_model",
+        "model = \"rigid_car\"",
+        "model = \"bus\"",
+        &["bus", "rigid_car"],
+    ),
+    (
+        "bad_contact_law",
+        "contact_stiffness = 1e5",
+        "contact_stiffness = 1e5\ncontact = \"sticky\"",
+        &["sticky", "unilateral"],
+    ),
+    (
+        "missing_pitch_inertia",
+        "pitch_inertia = 0.012045",
+        "",
+        &["car.pitch_inertia", "missing"],
+    ),
+    (
+        "pitch_on_oscillator",
+        "model = \"rigid_car\"",
+        "model = \"oscillator\"",
+        &["car.pitch_inertia", "oscillator"],
+    ),
+    (
+        "monitor_off_structure",
+        "[sweep]",
+        "[output]\nmonitor = [4.0]\n[sweep]",
+        &["output.monitor[0]", "4"],
+    ),
+    (
+        "unimplemented_structure",
+        "kind = \"simply_supported\"",
+        "kind = \"plate\"",
+        &["structure.kind", "plate"],
+    ),
     ("syntax", "mass = 4.335", "mass = = 4", &["line"]),
 ];
 
@@ -89,7 +238,10 @@ fn every_bad_input_exits_2_and_names_the_key() {
         let text = GOOD.replacen(from, to, 1);
         let (code, msg) = run_text(name, &text);
         assert_eq!(code, 2, "{name}: exit code {code}, message: {msg}");
-        assert!(msg.contains(&format!("{name}.toml")), "{name}: message does not name the file: {msg}");
+        assert!(
+            msg.contains(&format!("{name}.toml")),
+            "{name}: message does not name the file: {msg}"
+        );
         for w in *words {
             assert!(msg.contains(w), "{name}: message lacks `{w}`: {msg}");
         }
@@ -107,7 +259,10 @@ fn bad_command_line_values_exit_2() {
     let o = out.to_str().unwrap();
     let (code, msg) = vbisweep(&["history", f, "--scenario", "2", "--out", o]);
     assert_eq!(code, 2, "{msg}");
-    assert!(msg.contains("--scenario") && msg.contains('2') && msg.contains("0 to 1"), "{msg}");
+    assert!(
+        msg.contains("--scenario") && msg.contains('2') && msg.contains("0 to 1"),
+        "{msg}"
+    );
     let (code, msg) = vbisweep(&["run", "/nonexistent/sweep.toml", "--out", o]);
     assert_eq!(code, 2, "{msg}");
     assert!(msg.contains("/nonexistent/sweep.toml"), "{msg}");

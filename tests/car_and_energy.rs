@@ -28,7 +28,10 @@ fn bounce_frequencies_match_table_3() {
     for (k, f) in TABLE3_K.iter().zip(TABLE3_BOUNCE) {
         let ours = paper_car(*k).rigid_ground_frequencies()[0];
         // The paper rounds to 4–5 significant digits.
-        assert!(rel(ours, f) < 5e-4, "k = {k}: bounce {ours} Hz, paper {f} Hz");
+        assert!(
+            rel(ours, f) < 5e-4,
+            "k = {k}: bounce {ours} Hz, paper {f} Hz"
+        );
     }
 }
 
@@ -39,7 +42,10 @@ fn pitch_frequencies_follow_from_i_and_s_and_differ_from_table_3_by_a_constant_f
     for (k, f_paper) in TABLE3_K.iter().zip(TABLE3_ROTATION) {
         let ours = paper_car(*k).rigid_ground_frequencies()[1];
         let closed_form = (k * 0.126f64.powi(2) / 0.012045).sqrt() / (2.0 * PI);
-        assert!(rel(ours, closed_form) < 1e-12, "k = {k}: {ours} vs {closed_form}");
+        assert!(
+            rel(ours, closed_form) < 1e-12,
+            "k = {k}: {ours} vs {closed_form}"
+        );
         ratios.push(f_paper / ours);
     }
     // Recorded finding (README): the paper's rotation column is 1.449 × what I = 0.012045
@@ -65,7 +71,10 @@ fn heave_and_pitch_decouple_on_the_one_line_beam_model_too() {
     };
     let one_line = Car::new(&p, 1);
     assert_eq!((two_lines.contacts, one_line.contacts), (4, 2));
-    let (a, b) = (two_lines.rigid_ground_frequencies(), one_line.rigid_ground_frequencies());
+    let (a, b) = (
+        two_lines.rigid_ground_frequencies(),
+        one_line.rigid_ground_frequencies(),
+    );
     assert!(rel(a[0], b[0]) < 1e-14 && rel(a[1], b[1]) < 1e-14);
     assert_eq!(two_lines.static_wheel_load, one_line.static_wheel_load);
 }
@@ -98,7 +107,11 @@ fn tail_energy(text: &str) -> Vec<f64> {
     let (h, _) = history(text, 0);
     let t = h.series("time");
     let e = h.series("structure_energy");
-    t.iter().zip(e).filter(|(t, _)| **t > 10.0 / 20.0 + 1e-9).map(|(_, e)| e).collect()
+    t.iter()
+        .zip(e)
+        .filter(|(t, _)| **t > 10.0 / 20.0 + 1e-9)
+        .map(|(_, e)| e)
+        .collect()
 }
 
 #[test]
@@ -108,9 +121,15 @@ fn undamped_free_vibration_keeps_its_energy() {
     assert!(e[0] > 0.0);
     let drift = e.iter().map(|x| rel(*x, e[0])).fold(0.0, f64::max);
     // Exactly conserved by the scheme; what is left is rounding over 2000 steps.
-    assert!(drift < 1e-10, "average-acceleration Newmark must conserve energy: drift {drift}");
+    assert!(
+        drift < 1e-10,
+        "average-acceleration Newmark must conserve energy: drift {drift}"
+    );
     // The check can fail: Newmark with numerical dissipation (γ > 1/2) loses energy.
-    let e = tail_energy(&free_vibration_case("newmark = { gamma = 0.6, beta = 0.3025 }", 0.0));
+    let e = tail_energy(&free_vibration_case(
+        "newmark = { gamma = 0.6, beta = 0.3025 }",
+        0.0,
+    ));
     assert!(*e.last().unwrap() < 0.99 * e[0]);
 }
 
@@ -119,11 +138,20 @@ fn modal_damping_removes_energy_at_the_expected_rate() {
     // Each mode decays as exp(−2 ζ ω t) in energy; the slowest is mode 1.
     let zeta = 0.01;
     let e = tail_energy(&free_vibration_case("", zeta));
-    assert!(e.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-12)), "energy must not grow");
+    assert!(
+        e.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-12)),
+        "energy must not grow"
+    );
     let w1 = (PI / 10.0f64).powi(2) * (1e7f64 / 1000.0).sqrt();
     let expected = (-2.0 * zeta * w1 * 2.0).exp();
     let ratio = e.last().unwrap() / e[0];
     // Higher modes decay faster, and the energy also oscillates between them: a bound, not an equality.
-    assert!(ratio < expected * 1.05, "ratio {ratio}, single-mode bound {expected}");
-    assert!(ratio > expected * 0.5, "ratio {ratio}, single-mode bound {expected}");
+    assert!(
+        ratio < expected * 1.05,
+        "ratio {ratio}, single-mode bound {expected}"
+    );
+    assert!(
+        ratio > expected * 0.5,
+        "ratio {ratio}, single-mode bound {expected}"
+    );
 }

@@ -16,7 +16,10 @@ fn max_difference(a: &[ScenarioResult], b: &[ScenarioResult]) -> f64 {
         d = d.max(rel(x.metrics.max_down[0], y.metrics.max_down[0]));
         d = d.max(rel(x.daf(0), y.daf(0)));
         // Forces relative to the static wheel load (the min can pass through zero).
-        d = d.max((x.metrics.min_contact_force - y.metrics.min_contact_force).abs() / x.metrics.static_wheel_load);
+        d = d.max(
+            (x.metrics.min_contact_force - y.metrics.min_contact_force).abs()
+                / x.metrics.static_wheel_load,
+        );
     }
     d
 }
@@ -26,14 +29,22 @@ fn iterative_and_coupled_agree_to_the_tolerance() {
     let (_, coupled) = run(&paper_car("coupled", "", "", SPEEDS));
     let mut previous = f64::INFINITY;
     for tol in [1e-6, 1e-9] {
-        let (_, iterative) = run(&paper_car("iterative", "", &format!("tolerance = {tol:e}"), SPEEDS));
+        let (_, iterative) = run(&paper_car(
+            "iterative",
+            "",
+            &format!("tolerance = {tol:e}"),
+            SPEEDS,
+        ));
         for r in coupled.iter().chain(&iterative) {
             assert_eq!(r.metrics.status().as_str(), "ok");
         }
         let d = max_difference(&coupled, &iterative);
         assert!(d < 100.0 * tol, "tolerance {tol}: difference {d}");
         // The difference is the iteration's: it shrinks with the tolerance.
-        assert!(d < previous / 10.0, "tolerance {tol}: difference {d} after {previous}");
+        assert!(
+            d < previous / 10.0,
+            "tolerance {tol}: difference {d} after {previous}"
+        );
         previous = d;
     }
     // The coupled step is one solve per step; the iteration needs a few.
@@ -44,12 +55,17 @@ fn iterative_and_coupled_agree_to_the_tolerance() {
 fn stiff_contact_coupled_is_right_plain_iteration_flags_relaxed_iteration_recovers() {
     let stiff = "[sweep]\ncontact_stiffness = [1e8]";
     let axis = "speed = [1.05]";
-    let text = |method: &str, solver: &str| paper_car(method, "", solver, axis).replace("[sweep]", stiff);
+    let text =
+        |method: &str, solver: &str| paper_car(method, "", solver, axis).replace("[sweep]", stiff);
 
     let (_, coupled) = run(&text("coupled", ""));
     let c = &coupled[0];
     assert_eq!(c.metrics.status().as_str(), "ok");
-    assert!(c.daf(0).is_finite() && c.daf(0) > 1.0 && c.daf(0) < 2.0, "coupled DAF {}", c.daf(0));
+    assert!(
+        c.daf(0).is_finite() && c.daf(0) > 1.0 && c.daf(0) < 2.0,
+        "coupled DAF {}",
+        c.daf(0)
+    );
 
     // η = 1: the fixed-point map has an eigenvalue beyond −1 here; the steps that do not
     // converge are counted and the scenario is flagged, not passed off as a result.
@@ -61,9 +77,21 @@ fn stiff_contact_coupled_is_right_plain_iteration_flags_relaxed_iteration_recove
     // η = 0.3 converges to the coupled answer.
     let (_, relaxed) = run(&text("iterative", "relaxation = 0.3"));
     assert_eq!(relaxed[0].metrics.status().as_str(), "ok");
-    assert!(rel(relaxed[0].daf(0), c.daf(0)) < 1e-6, "{} vs {}", relaxed[0].daf(0), c.daf(0));
+    assert!(
+        rel(relaxed[0].daf(0), c.daf(0)) < 1e-6,
+        "{} vs {}",
+        relaxed[0].daf(0),
+        c.daf(0)
+    );
     // With a tight tolerance it meets the coupled step to rounding-level accuracy,
     // contact forces included (they carry the stiff spring's sensitivity).
-    let (_, tight) = run(&text("iterative", "relaxation = 0.3\ntolerance = 1e-12\nmax_iterations = 400"));
-    assert!(max_difference(&coupled, &tight) < 1e-6, "{}", max_difference(&coupled, &tight));
+    let (_, tight) = run(&text(
+        "iterative",
+        "relaxation = 0.3\ntolerance = 1e-12\nmax_iterations = 400",
+    ));
+    assert!(
+        max_difference(&coupled, &tight) < 1e-6,
+        "{}",
+        max_difference(&coupled, &tight)
+    );
 }

@@ -47,9 +47,13 @@ fn analytic_daf(alpha: f64, modes: usize) -> f64 {
     let v = alpha * v_cr();
     let t_end = L / v;
     let samples = 200_000;
-    let max_down = (0..=samples).map(|k| -w_mid(t_end * k as f64 / samples as f64, v, modes)).fold(f64::MIN, f64::max);
+    let max_down = (0..=samples)
+        .map(|k| -w_mid(t_end * k as f64 / samples as f64, v, modes))
+        .fold(f64::MIN, f64::max);
     let a2 = 2.0 / (M * L);
-    let stat: f64 = (1..=modes).map(|i| a2 * (i as f64 * PI / 2.0).sin().powi(2) * MASS * G / omega(i).powi(2)).sum();
+    let stat: f64 = (1..=modes)
+        .map(|i| a2 * (i as f64 * PI / 2.0).sin().powi(2) * MASS * G / omega(i).powi(2))
+        .sum();
     max_down / stat
 }
 
@@ -76,7 +80,14 @@ speed_ratio = {axis}
 #[test]
 fn daf_follows_the_analytic_series_from_slow_to_critical() {
     let alphas: Vec<f64> = (1..=20).map(|k| 0.05 * k as f64).collect();
-    let list = format!("[{}]", alphas.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", "));
+    let list = format!(
+        "[{}]",
+        alphas
+            .iter()
+            .map(|a| a.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     let modes = 5;
     // ω_5 dt = 0.25: Newmark's period error on the stiffest mode kept is (ω dt)²/12 ≈ 0.5 %,
     // on a mode that carries 1/625 of the static mid-span deflection.
@@ -85,13 +96,22 @@ fn daf_follows_the_analytic_series_from_slow_to_critical() {
     for (alpha, r) in alphas.iter().zip(&results) {
         let engine = r.daf(0);
         let exact = analytic_daf(*alpha, modes);
-        assert!(rel(engine, exact) < 1e-3, "α = {alpha}: engine DAF {engine}, analytic {exact}");
+        assert!(
+            rel(engine, exact) < 1e-3,
+            "α = {alpha}: engine DAF {engine}, analytic {exact}"
+        );
         dafs.push(engine);
     }
     // Fryba's undamped curve peaks near α ≈ 0.6 at about 1.7.
-    let (k, peak) = dafs.iter().enumerate().fold((0, 0.0), |b, (k, &d)| if d > b.1 { (k, d) } else { b });
+    let (k, peak) = dafs
+        .iter()
+        .enumerate()
+        .fold((0, 0.0), |b, (k, &d)| if d > b.1 { (k, d) } else { b });
     let alpha_peak = alphas[k];
-    assert!((0.5..=0.7).contains(&alpha_peak), "peak at α = {alpha_peak}");
+    assert!(
+        (0.5..=0.7).contains(&alpha_peak),
+        "peak at α = {alpha_peak}"
+    );
     assert!((1.65..=1.8).contains(&peak), "peak DAF {peak}");
 }
 
@@ -99,11 +119,18 @@ fn daf_follows_the_analytic_series_from_slow_to_critical() {
 fn daf_tends_to_one_as_the_force_slows_down() {
     let (_, results) = run(&force_sweep(5, 2e-3, "[0.02, 0.005]"));
     let exact = analytic_daf(0.02, 5);
-    assert!(rel(results[0].daf(0), exact) < 1e-3, "{} vs {exact}", results[0].daf(0));
+    assert!(
+        rel(results[0].daf(0), exact) < 1e-3,
+        "{} vs {exact}",
+        results[0].daf(0)
+    );
     // Quasi-static crossing: the static reference is the same modal model's, so DAF → 1.
     let slow = results[1].daf(0);
     assert!((slow - 1.0).abs() < 0.01, "DAF at α = 0.005: {slow}");
-    assert!((results[0].daf(0) - 1.0).abs() > (slow - 1.0).abs(), "DAF must approach 1 as α → 0");
+    assert!(
+        (results[0].daf(0) - 1.0).abs() > (slow - 1.0).abs(),
+        "DAF must approach 1 as α → 0"
+    );
 }
 
 #[test]
@@ -116,9 +143,15 @@ fn one_mode_history_matches_the_closed_form() {
         let t = h.series("time");
         let w = h.series("w_mid_1");
         let scale = w.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-        let err = t.iter().zip(&w).map(|(&t, &w)| (w - w_mid(t, v, 1)).abs()).fold(0.0, f64::max);
+        let err = t
+            .iter()
+            .zip(&w)
+            .map(|(&t, &w)| (w - w_mid(t, v, 1)).abs())
+            .fold(0.0, f64::max);
         // Newmark's phase error over the crossing: ~ (ω dt)²/12 · ω T ≈ 1e-5 · … of the amplitude.
-        assert!(err < 1e-4 * scale, "α = {alpha}: max error {err} of {scale}");
+        assert!(
+            err < 1e-4 * scale,
+            "α = {alpha}: max error {err} of {scale}"
+        );
     }
 }
-

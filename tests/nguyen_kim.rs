@@ -47,7 +47,11 @@ fn rk4(v: f64, h: f64, every: usize) -> Vec<(f64, f64, f64)> {
     let a = (2.0 / (m * L)).sqrt();
     let phi = |t: f64| {
         let x = v * t;
-        if (0.0..=L).contains(&x) { a * (PI * x / L).sin() } else { 0.0 }
+        if (0.0..=L).contains(&x) {
+            a * (PI * x / L).sin()
+        } else {
+            0.0
+        }
     };
     let f = |t: f64, s: [f64; 4]| {
         let p = phi(t);
@@ -68,7 +72,14 @@ fn rk4(v: f64, h: f64, every: usize) -> Vec<(f64, f64, f64)> {
             break;
         }
         let k1 = f(t, s);
-        let add = |s: [f64; 4], d: [f64; 4], c: f64| [s[0] + c * d[0], s[1] + c * d[1], s[2] + c * d[2], s[3] + c * d[3]];
+        let add = |s: [f64; 4], d: [f64; 4], c: f64| {
+            [
+                s[0] + c * d[0],
+                s[1] + c * d[1],
+                s[2] + c * d[2],
+                s[3] + c * d[3],
+            ]
+        };
         let k2 = f(t + h / 2.0, add(s, k1, h / 2.0));
         let k3 = f(t + h / 2.0, add(s, k2, h / 2.0));
         let k4 = f(t + h, add(s, k3, h));
@@ -90,8 +101,15 @@ fn errors(speed_kmh: f64, dt: f64) -> (f64, f64) {
     let acc = h.series("car_heave_accel");
     let t = h.series("time");
     let n = reference.len().min(w.len());
-    assert!(n + 1 >= w.len(), "windows differ: {} vs {}", reference.len(), w.len());
-    let range = |xs: &[f64]| xs.iter().cloned().fold(f64::MIN, f64::max) - xs.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(
+        n + 1 >= w.len(),
+        "windows differ: {} vs {}",
+        reference.len(),
+        w.len()
+    );
+    let range = |xs: &[f64]| {
+        xs.iter().cloned().fold(f64::MIN, f64::max) - xs.iter().cloned().fold(f64::MAX, f64::min)
+    };
     let ref_w: Vec<f64> = reference.iter().map(|r| r.1).collect();
     let ref_a: Vec<f64> = reference.iter().map(|r| r.2).collect();
     let mut ew: f64 = 0.0;
@@ -101,7 +119,11 @@ fn errors(speed_kmh: f64, dt: f64) -> (f64, f64) {
         ew = ew.max((w[k] - ref_w[k]).abs());
         ea = ea.max((acc[k] - ref_a[k]).abs());
     }
-    eprintln!("{speed_kmh} km/h, dt {dt}: deflection error {:.2e}, acceleration error {:.2e}", ew / range(&ref_w), ea / range(&ref_a));
+    eprintln!(
+        "{speed_kmh} km/h, dt {dt}: deflection error {:.2e}, acceleration error {:.2e}",
+        ew / range(&ref_w),
+        ea / range(&ref_a)
+    );
     (ew / range(&ref_w), ea / range(&ref_a))
 }
 
@@ -123,6 +145,9 @@ fn histories_match_an_independent_rk4_at_50_and_360_kmh() {
         // And the error is the integrator's, not a modelling difference: it falls as dt²
         // (16× for a 4× smaller step).
         let (ew2, ea2) = errors(speed, 2.5e-4);
-        assert!(ew2 < ew / 10.0 && ea2 < ea / 10.0, "{speed} km/h: not second order: {ew}->{ew2}, {ea}->{ea2}");
+        assert!(
+            ew2 < ew / 10.0 && ea2 < ea / 10.0,
+            "{speed} km/h: not second order: {ew}->{ew2}, {ea}->{ea2}"
+        );
     }
 }

@@ -31,12 +31,21 @@ fn axes_expand_in_file_order_last_axis_fastest() {
     assert_eq!(part.first_id, 7);
     assert_eq!(part.car_mass[0], b.car_mass[7]);
     assert!(s.overridden.iter().any(|o| o.starts_with("car.mass")));
-    assert!(s.overridden.iter().any(|o| o.starts_with("car.contact_stiffness")));
+    assert!(
+        s.overridden
+            .iter()
+            .any(|o| o.starts_with("car.contact_stiffness"))
+    );
 }
 
 #[test]
 fn ratio_axes_use_their_references() {
-    let s = sweep(&paper_car("coupled", "pitch_inertia_scaling = \"fixed\"", "", "speed_ratio = [0.1]\nspan_ratio = [0.5]\ncar_mass = [2.0]"));
+    let s = sweep(&paper_car(
+        "coupled",
+        "pitch_inertia_scaling = \"fixed\"",
+        "",
+        "speed_ratio = [0.1]\nspan_ratio = [0.5]\ncar_mass = [2.0]",
+    ));
     let b = s.batch(0..1);
     // v_cr = 2 l1 f1 for the simply supported span: l1 ω1 / π.
     let w1 = (std::f64::consts::PI / 3.6f64).powi(2) * (241.4f64 / 2.942).sqrt();
@@ -45,13 +54,21 @@ fn ratio_axes_use_their_references() {
     assert!(rel(b.axle_spacing[0], 0.5 * 3.6) < 1e-12);
     assert_eq!(b.pitch_inertia[0], 0.012045);
     // A given critical speed wins over the computed one (the paper quotes 38.236 m/s).
-    let s = sweep(&paper_car("coupled", "", "", "speed_ratio = [0.1]").replace("speed = 1.05", "critical_speed = 38.236"));
+    let s = sweep(
+        &paper_car("coupled", "", "", "speed_ratio = [0.1]")
+            .replace("speed = 1.05", "critical_speed = 38.236"),
+    );
     assert!(rel(s.batch(0..1).speed[0], 3.8236) < 1e-12);
 }
 
 #[test]
 fn a_blown_up_scenario_is_flagged_and_its_neighbours_are_unaffected() {
-    let (_, mixed) = run(&paper_car("coupled", "", "", "contact_stiffness = [1e5, 1e300, 2e5]"));
+    let (_, mixed) = run(&paper_car(
+        "coupled",
+        "",
+        "",
+        "contact_stiffness = [1e5, 1e300, 2e5]",
+    ));
     assert_eq!(mixed[1].metrics.status().as_str(), "nonfinite");
     assert!(mixed[1].metrics.nonfinite_time.is_some());
     let (_, a) = run(&paper_car("coupled", "", "", "contact_stiffness = [1e5]"));
@@ -66,11 +83,19 @@ fn run_writes_the_csv_and_summary_of_the_contract() {
     let dir = std::env::temp_dir().join(format!("vbisweep-out-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("s.toml");
-    let text = paper_car("iterative", "", "", "speed_ratio = [0.05, 0.1, 0.15]").replace("[sweep]", "[output]\nmonitor = [0.45, 2.7]\n[sweep]");
+    let text = paper_car("iterative", "", "", "speed_ratio = [0.05, 0.1, 0.15]")
+        .replace("[sweep]", "[output]\nmonitor = [0.45, 2.7]\n[sweep]");
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
     let st = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
-        .args(["run", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"])
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+        ])
         .status()
         .unwrap();
     assert!(st.success());
@@ -78,10 +103,29 @@ fn run_writes_the_csv_and_summary_of_the_contract() {
     let header: Vec<String> = rdr.headers().unwrap().iter().map(String::from).collect();
     assert_eq!(header, csv_header(1, 2));
     let spec_order = [
-        "id", "speed", "speed_ratio", "car_mass", "mass_ratio", "axle_spacing", "span_ratio", "contact_stiffness",
-        "damping_ratio", "max_down_1", "static_down_1", "daf_1", "min_contact_force", "min_contact_ratio",
-        "loss_of_contact", "loss_time", "max_car_accel", "mean_iterations", "max_iterations", "unconverged_steps",
-        "status", "max_down_m1", "max_down_m2",
+        "id",
+        "speed",
+        "speed_ratio",
+        "car_mass",
+        "mass_ratio",
+        "axle_spacing",
+        "span_ratio",
+        "contact_stiffness",
+        "damping_ratio",
+        "max_down_1",
+        "static_down_1",
+        "daf_1",
+        "min_contact_force",
+        "min_contact_ratio",
+        "loss_of_contact",
+        "loss_time",
+        "max_car_accel",
+        "mean_iterations",
+        "max_iterations",
+        "unconverged_steps",
+        "status",
+        "max_down_m1",
+        "max_down_m2",
     ];
     assert_eq!(&header[..spec_order.len()], &spec_order);
     let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
@@ -95,15 +139,33 @@ fn run_writes_the_csv_and_summary_of_the_contract() {
         assert!(rel(daf, max_down / stat) < 1e-12);
         assert!(stat > 0.0 && max_down > 0.0, "downward positive");
     }
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    for key in ["name", "scenarios", "backend", "precision", "wall_seconds", "scenario_steps_per_s", "counts", "derived"] {
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "name",
+        "scenarios",
+        "backend",
+        "precision",
+        "wall_seconds",
+        "scenario_steps_per_s",
+        "counts",
+        "derived",
+    ] {
         assert!(summary.get(key).is_some(), "summary.json lacks {key}");
     }
     assert_eq!(summary["scenarios"], 3);
     assert_eq!(summary["backend"], "cpu");
     assert_eq!(summary["precision"], "f64");
-    for key in ["first_frequency_hz", "critical_speed", "structure_mass", "static_wheel_load"] {
-        assert!(summary["derived"][key].as_f64().unwrap() > 0.0, "derived.{key}");
+    for key in [
+        "first_frequency_hz",
+        "critical_speed",
+        "structure_mass",
+        "static_wheel_load",
+    ] {
+        assert!(
+            summary["derived"][key].as_f64().unwrap() > 0.0,
+            "derived.{key}"
+        );
     }
     for key in ["loss_of_contact", "unconverged", "nonfinite"] {
         assert!(summary["counts"][key].is_u64(), "counts.{key}");

@@ -35,10 +35,23 @@ fn wheels_lift_off_carry_no_force_while_airborne_and_land_again() {
             if force[c][k] == 0.0 {
                 off += 1;
                 // Off the rail means the spring would be in tension: the wheel is above it.
-                assert!(elongation > -1e-12, "t = {}: contact {c} lifted but compressed ({elongation})", t[k]);
+                assert!(
+                    elongation > -1e-12,
+                    "t = {}: contact {c} lifted but compressed ({elongation})",
+                    t[k]
+                );
             } else {
-                assert!(force[c][k] > 0.0, "t = {}: unilateral force {} < 0", t[k], force[c][k]);
-                assert!(elongation < 1e-12, "t = {}: contact {c} pulls ({elongation})", t[k]);
+                assert!(
+                    force[c][k] > 0.0,
+                    "t = {}: unilateral force {} < 0",
+                    t[k],
+                    force[c][k]
+                );
+                assert!(
+                    elongation < 1e-12,
+                    "t = {}: contact {c} pulls ({elongation})",
+                    t[k]
+                );
             }
             if k > 0 && force[c][k - 1] == 0.0 && force[c][k] > 0.0 {
                 landings += 1;
@@ -48,15 +61,35 @@ fn wheels_lift_off_carry_no_force_while_airborne_and_land_again() {
         if off == 2 {
             both_off += 1;
             // Both wheels off: free flight, the body falls at g and does not spin up.
-            assert!((za[k] + g).abs() < 1e-6, "t = {}: heave acceleration {} in flight", t[k], za[k]);
-            assert!(ta[k].abs() < 1e-6, "t = {}: pitch acceleration {} in flight", t[k], ta[k]);
+            assert!(
+                (za[k] + g).abs() < 1e-6,
+                "t = {}: heave acceleration {} in flight",
+                t[k],
+                za[k]
+            );
+            assert!(
+                ta[k].abs() < 1e-6,
+                "t = {}: pitch acceleration {} in flight",
+                t[k],
+                ta[k]
+            );
         }
     }
-    assert!(both_off > 50, "the car should fly: {both_off} steps with both wheels off");
-    assert!(landings >= 2, "the wheels should land again: {landings} landings");
+    assert!(
+        both_off > 50,
+        "the car should fly: {both_off} steps with both wheels off"
+    );
+    assert!(
+        landings >= 2,
+        "the wheels should land again: {landings} landings"
+    );
     assert!(m.loss.is_some());
     let dt = 2e-4;
-    assert!((m.airborne_time - airborne_steps as f64 * dt).abs() < 1e-9, "airborne time {}", m.airborne_time);
+    assert!(
+        (m.airborne_time - airborne_steps as f64 * dt).abs() < 1e-9,
+        "airborne time {}",
+        m.airborne_time
+    );
     assert_eq!(m.min_contact_force, 0.0);
 }
 
@@ -66,7 +99,9 @@ fn bilateral_on_the_same_case_flags_loss_of_contact_with_its_time() {
     let t = h.series("time");
     let f1 = h.series("contact_force_1");
     let f2 = h.series("contact_force_2");
-    let first = (0..t.len()).find(|&k| f1[k] < 0.0 || f2[k] < 0.0).expect("tension somewhere");
+    let first = (0..t.len())
+        .find(|&k| f1[k] < 0.0 || f2[k] < 0.0)
+        .expect("tension somewhere");
     let loss = m.loss.expect("bilateral run must flag the loss of contact");
     assert_eq!(loss.time, t[first]);
     assert!(m.min_contact_force < 0.0);
@@ -80,9 +115,21 @@ fn bilateral_on_the_same_case_flags_loss_of_contact_with_its_time() {
 #[test]
 fn iterative_unilateral_agrees_with_coupled_unilateral() {
     let (_, c) = run(&case("coupled", "unilateral"));
-    let (_, i) = run(&case("iterative", "unilateral").replace("dt = 2e-4", "dt = 2e-4\ntolerance = 1e-10"));
+    let (_, i) =
+        run(&case("iterative", "unilateral").replace("dt = 2e-4", "dt = 2e-4\ntolerance = 1e-10"));
     assert_eq!(i[0].metrics.status().as_str(), "ok");
-    assert_eq!(c[0].metrics.loss.unwrap().time, i[0].metrics.loss.unwrap().time);
-    assert!(rel(c[0].daf(0), i[0].daf(0)) < 1e-6, "{} vs {}", c[0].daf(0), i[0].daf(0));
-    assert!((c[0].metrics.airborne_time - i[0].metrics.airborne_time).abs() < 0.01 * c[0].metrics.airborne_time);
+    assert_eq!(
+        c[0].metrics.loss.unwrap().time,
+        i[0].metrics.loss.unwrap().time
+    );
+    assert!(
+        rel(c[0].daf(0), i[0].daf(0)) < 1e-6,
+        "{} vs {}",
+        c[0].daf(0),
+        i[0].daf(0)
+    );
+    assert!(
+        (c[0].metrics.airborne_time - i[0].metrics.airborne_time).abs()
+            < 0.01 * c[0].metrics.airborne_time
+    );
 }

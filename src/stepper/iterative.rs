@@ -30,7 +30,7 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
         let n = t.n;
         let s = &self.0;
         // Predictor: the structure's answer, at the new positions, to the contact forces
-        // extrapolated from the last two steps. The fixed point is the same; the start is
+        // extrapolated from the last three steps. The fixed point is the same; the start is
         // much closer than q0.
         modal_solve(t, force_guess, &mut scratch.q_k);
         let mut iterations = 0;

@@ -426,6 +426,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
         }
     }
     let mut force_old = force;
+    let mut force_old2 = force;
     let mut active = [true; MAX_CONTACTS];
     let mut acc = MetricsAccumulator::new(np, car.static_wheel_load, settings.contact);
     point_deflections(points, &q, &mut wpoint);
@@ -505,10 +506,10 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
             car_diag,
             car_rhs,
         };
-        // Contact forces extrapolated linearly in time: the iterative coupling's predictor.
+        // Contact forces extrapolated quadratically in time: the iterative coupling's predictor.
         let mut force_guess = [0.0; MAX_CONTACTS];
         for c in 0..nc {
-            force_guess[c] = 2.0 * force[c] - force_old[c];
+            force_guess[c] = 3.0 * force[c] - 3.0 * force_old[c] + force_old2[c];
         }
         let sol = coupling.solve(&terms, &q, &force_guess, &mut active, &mut scratch, &mut q1);
 
@@ -525,6 +526,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
             yd[k] = vel;
             ydd[k] = a;
         }
+        force_old2 = force_old;
         force_old = force;
         force = sol.force;
 

@@ -525,7 +525,9 @@ fn build(raw: RawSweep, file: &str, path: &Path) -> std::result::Result<Sweep, I
         None => 0.0,
         Some(t) => check_non_negative(file, "motion.free_vibration", t)?,
     };
-    if has_axis(&[AxisName::MassRatio]) && !(modal_model.total_mass > 0.0) {
+    if has_axis(&[AxisName::MassRatio])
+        && modal_model.total_mass.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+    {
         return Err(InputError::new(
             file,
             "sweep.mass_ratio",
