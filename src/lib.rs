@@ -16,6 +16,7 @@ pub mod history;
 pub mod metrics;
 pub mod modal_model;
 pub mod output;
+pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod static_solve;

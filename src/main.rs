@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 
 use vbisweep::run::{self, Backend};
 use vbisweep::sweep::Sweep;
+use vbisweep::sweep::structure::structure_from_file;
 use vbisweep::{Error, Result};
 
 #[derive(Parser)]
@@ -47,6 +48,12 @@ enum Command {
         file: PathBuf,
         #[arg(long)]
         json: bool,
+        /// Also write the mode shapes (modes.csv) and a plot of them (modes.svg) into DIR.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also write the modes in the imported-modes CSV format (kind = "modes_file").
+        #[arg(long)]
+        export: Option<PathBuf>,
     },
     /// Throughput on the fixed bench sweep (sweeps/bench/bench.toml).
     Bench {
@@ -115,32 +122,31 @@ fn execute(command: Command) -> Result<()> {
             );
             Ok(())
         }
-        Command::Modes { file, json } => {
-            let sweep = Sweep::from_file(&file)?;
-            let m = &sweep.modal_model;
-            let modes: Vec<_> = m
-                .omega
-                .iter()
-                .zip(&m.kinds)
-                .enumerate()
-                .map(|(i, (w, k))| serde_json::json!({"mode": i + 1, "frequency_hz": w / (2.0 * std::f64::consts::PI), "kind": k}))
-                .collect();
+        Command::Modes {
+            file,
+            json,
+            out,
+            export,
+        } => {
+            let structure = structure_from_file(&file)?;
+            let m = &structure.modal_model;
+            if let Some(path) = export {
+                vbisweep::modal_model::modes_file::write(m, &path, 401)
+                    .map_err(|e| Error::Run(format!("{}: {e}", path.display())))?;
+                eprintln!("modes written to {}", path.display());
+            }
+            if let Some(dir) = out {
+                vbisweep::report::write_mode_shapes(m, &dir)?;
+                eprintln!("mode shapes written to {}", dir.display());
+            }
             if json {
-                let doc = serde_json::json!({"total_mass": m.total_mass, "modes": modes});
+                let doc = vbisweep::report::modes_json(m);
                 println!(
                     "{}",
                     serde_json::to_string_pretty(&doc).map_err(|e| Error::Run(e.to_string()))?
                 );
             } else {
-                println!("total mass: {} kg", m.total_mass);
-                println!("{:>4}  {:>14}  kind", "mode", "frequency (Hz)");
-                for (i, (w, k)) in m.omega.iter().zip(&m.kinds).enumerate() {
-                    println!(
-                        "{:>4}  {:>14.6}  {k}",
-                        i + 1,
-                        w / (2.0 * std::f64::consts::PI)
-                    );
-                }
+                print!("{}", vbisweep::report::modes_table(m));
             }
             Ok(())
         }

@@ -6,8 +6,13 @@
 //! Structure models (the analytic simply supported beam here; FE beams, plates and imported
 //! modes later) only have to fill a [`ModalModel`]; the steppers never see which one it was.
 
+pub mod fe_beam;
+pub mod hermite;
+pub mod modes_file;
 pub mod simply_supported;
 
+pub use fe_beam::{FeBeam, FeError, Restraint, Support};
+pub use hermite::HermiteShapes;
 pub use simply_supported::SimplySupportedBeam;
 
 /// Evaluates every mode shape (and its slope dφ/dx) at one point of one rail line.
@@ -25,6 +30,9 @@ pub trait ShapeEval: Sync {
 pub enum ModeShapes {
     /// φ_i(x) = amplitude · sin(iπx/length), i = 1..n (simply supported beam).
     Sine(SineShapes),
+    /// Cubic Hermite interpolation of nodal values and slopes along each rail line: the
+    /// exact field of Hermite beam elements, and the form imported modes take.
+    Hermite(HermiteShapes),
 }
 
 /// Analytic shapes of a simply supported uniform span.
@@ -114,15 +122,21 @@ impl ModalModel {
         2.0 * self.spans()[0] * self.first_frequency_hz()
     }
 
-    /// Mode shapes at one point (allocates: for set-up and reporting, not the time loop).
-    pub fn shapes_at(&self, x: f64, rail: usize) -> Vec<f64> {
+    /// Mode shapes and slopes at one point (allocates: for set-up and reporting).
+    pub fn shapes_and_slopes_at(&self, x: f64, rail: usize) -> (Vec<f64>, Vec<f64>) {
         let n = self.modes();
         let mut phi = vec![0.0; n];
         let mut dphi = vec![0.0; n];
         match &self.shapes {
             ModeShapes::Sine(s) => s.eval(x, rail, &mut phi, &mut dphi),
+            ModeShapes::Hermite(h) => h.eval(x, rail, &mut phi, &mut dphi),
         }
-        phi
+        (phi, dphi)
+    }
+
+    /// Mode shapes at one point (allocates: for set-up and reporting, not the time loop).
+    pub fn shapes_at(&self, x: f64, rail: usize) -> Vec<f64> {
+        self.shapes_and_slopes_at(x, rail).0
     }
 }
 
@@ -131,6 +145,7 @@ impl ModalModel {
 pub fn with_shapes<R>(model: &ModalModel, f: impl ShapeVisitor<Output = R>) -> R {
     match &model.shapes {
         ModeShapes::Sine(s) => f.visit(s),
+        ModeShapes::Hermite(h) => f.visit(h),
     }
 }
 

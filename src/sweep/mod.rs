@@ -7,6 +7,7 @@
 //! was expected.
 
 pub mod axes;
+pub mod structure;
 
 use std::path::{Path, PathBuf};
 
@@ -15,10 +16,11 @@ use serde::Deserialize;
 pub use axes::{Axis, AxisName};
 
 use crate::error::{Error, InputError, Result};
-use crate::modal_model::{ModalModel, SimplySupportedBeam};
+use crate::modal_model::ModalModel;
 use crate::scenario::{PitchInertiaScaling, ScenarioBatch};
 use crate::stepper::{Method, Newmark, SolverSettings, WindowEnd};
 use crate::vehicle::{ContactLaw, VehicleKind, VehicleParams};
+use structure::RawStructure;
 
 /// Standard gravity used unless `[car] gravity` says otherwise (m/s²).
 pub const STANDARD_GRAVITY: f64 = 9.81;
@@ -36,36 +38,6 @@ struct RawSweep {
     sweep: toml::Table,
     #[serde(default)]
     output: RawOutput,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-enum StructureKind {
-    SimplySupported,
-    Beam,
-    Plate,
-    ModesFile,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawStructure {
-    kind: StructureKind,
-    modes: usize,
-    damping_ratio: Option<f64>,
-    // simply_supported
-    length: Option<f64>,
-    #[serde(rename = "EI")]
-    ei: Option<f64>,
-    mass_per_length: Option<f64>,
-    // beam / plate / modes_file (SPEC §4): recognised so that the error says what is missing.
-    spans: Option<toml::Value>,
-    elements_per_span: Option<toml::Value>,
-    section: Option<toml::Value>,
-    springs: Option<toml::Value>,
-    masses: Option<toml::Value>,
-    supports: Option<toml::Value>,
-    path: Option<toml::Value>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -163,7 +135,8 @@ impl Sweep {
             file: file.clone(),
             message: e.to_string().trim_end().to_string(),
         })?;
-        build(raw, &file, path).map_err(Error::Input)
+        let structure = structure::build(raw.structure.clone(), path)?;
+        build(raw, structure, &file, path).map_err(Error::Input)
     }
 
     pub fn scenario_count(&self) -> usize {
@@ -224,7 +197,12 @@ fn not_used<T: std::fmt::Debug>(
     }
 }
 
-fn build(raw: RawSweep, file: &str, path: &Path) -> std::result::Result<Sweep, InputError> {
+fn build(
+    raw: RawSweep,
+    structure: structure::Structure,
+    file: &str,
+    path: &Path,
+) -> std::result::Result<Sweep, InputError> {
     let name = raw.name.clone().unwrap_or_else(|| {
         path.file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -232,72 +210,8 @@ fn build(raw: RawSweep, file: &str, path: &Path) -> std::result::Result<Sweep, I
     });
 
     // --- structure → modal model ---
-    let s = &raw.structure;
-    if s.modes == 0 {
-        return Err(InputError::new(
-            file,
-            "structure.modes",
-            0,
-            "at least 1 mode",
-        ));
-    }
-    let modal_model = match s.kind {
-        StructureKind::SimplySupported => {
-            for (key, v) in [
-                ("spans", &s.spans),
-                ("elements_per_span", &s.elements_per_span),
-                ("section", &s.section),
-                ("springs", &s.springs),
-                ("masses", &s.masses),
-                ("supports", &s.supports),
-                ("path", &s.path),
-            ] {
-                not_used(
-                    file,
-                    &format!("structure.{key}"),
-                    v,
-                    "kind = \"simply_supported\" takes length, EI, mass_per_length",
-                )?;
-            }
-            let why = "kind = \"simply_supported\"";
-            SimplySupportedBeam {
-                length: required(file, "structure.length", s.length, why)?,
-                ei: required(file, "structure.EI", s.ei, why)?,
-                mass_per_length: required(
-                    file,
-                    "structure.mass_per_length",
-                    s.mass_per_length,
-                    why,
-                )?,
-            }
-            .modal_model(s.modes)
-        }
-        other => {
-            let k = match other {
-                StructureKind::Beam => "beam",
-                StructureKind::Plate => "plate",
-                _ => "modes_file",
-            };
-            return Err(InputError::new(
-                file,
-                "structure.kind",
-                format!("\"{k}\""),
-                "\"simply_supported\" (the FE beam, plate and imported-modes models are not in this version yet)",
-            ));
-        }
-    };
-    let damping_ratio = match s.damping_ratio {
-        None => 0.0,
-        Some(z) if z.is_finite() && (0.0..1.0).contains(&z) => z,
-        Some(z) => {
-            return Err(InputError::new(
-                file,
-                "structure.damping_ratio",
-                z,
-                "a damping ratio in [0, 1)",
-            ));
-        }
-    };
+    let modal_model = structure.modal_model;
+    let damping_ratio = structure.damping_ratio;
 
     // --- axes ---
     let mut axis_list = Vec::new();

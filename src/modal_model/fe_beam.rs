@@ -1,0 +1,294 @@
+//! Structure model 2 (SPEC 1.1.2): a multi-span Euler–Bernoulli beam by finite elements.
+//!
+//! Hermite cubic elements with consistent mass; supports with any vertical and rotational
+//! restraint (fixed, free or a stiffness); grounded springs and point masses placed
+//! exactly (a node is inserted where one falls between nodes). The generalized symmetric
+//! eigenproblem K φ = ω² M φ is reduced to a standard one by the Cholesky factor of M
+//! (M = L Lᵀ, C = L⁻¹ K L⁻ᵀ) and solved densely with nalgebra: the models here have a few
+//! hundred DOFs, where a dense symmetric solver takes milliseconds and needs no extra crate.
+//! The eigenvectors of C are orthonormal, so φ = L⁻ᵀ v is mass-normalised (φᵀMφ = 1).
+
+use nalgebra::{DMatrix, SymmetricEigen};
+
+use super::{HermiteShapes, ModalModel, ModeShapes};
+
+/// Restraint of one DOF at a support.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Restraint {
+    Fixed,
+    Free,
+    /// A grounded spring on the DOF (N/m, or N·m/rad for a rotation).
+    Stiffness(f64),
+}
+
+/// A support at x.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Support {
+    pub x: f64,
+    pub vertical: Restraint,
+    pub rotational: Restraint,
+}
+
+/// A multi-span beam model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FeBeam {
+    pub spans: Vec<f64>,
+    pub elements_per_span: usize,
+    /// Bending stiffness EI (N·m²).
+    pub ei: f64,
+    /// Mass per unit length (kg/m).
+    pub mass_per_length: f64,
+    pub supports: Vec<Support>,
+    /// Grounded vertical springs (x, k).
+    pub springs: Vec<(f64, f64)>,
+    /// Point masses (x, m).
+    pub masses: Vec<(f64, f64)>,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FeError {
+    #[error(
+        "the model has a rigid-body or mechanism mode (ω² = {omega2:e} rad²/s², tiny beside the bending scale {scale:e}): add supports or springs"
+    )]
+    Mechanism { omega2: f64, scale: f64 },
+    #[error("{requested} modes requested but the model has only {available} degrees of freedom")]
+    TooManyModes { requested: usize, available: usize },
+    #[error("the mass matrix is not positive definite")]
+    MassNotPositive,
+}
+
+impl FeBeam {
+    /// Pinned supports (vertical fixed, rotation free) at every span end.
+    pub fn pinned_supports(spans: &[f64]) -> Vec<Support> {
+        let mut x = 0.0;
+        let mut s = vec![Support {
+            x,
+            vertical: Restraint::Fixed,
+            rotational: Restraint::Free,
+        }];
+        for l in spans {
+            x += l;
+            s.push(Support {
+                x,
+                vertical: Restraint::Fixed,
+                rotational: Restraint::Free,
+            });
+        }
+        s
+    }
+
+    pub fn length(&self) -> f64 {
+        self.spans.iter().sum()
+    }
+
+    /// Span boundaries: 0, l1, l1 + l2, …
+    pub fn span_ends(&self) -> Vec<f64> {
+        let mut ends = vec![0.0];
+        for l in &self.spans {
+            ends.push(ends[ends.len() - 1] + l);
+        }
+        ends
+    }
+
+    /// Node positions: a uniform mesh of each span, plus a node at every support, spring
+    /// and mass that does not already fall on one.
+    pub fn nodes(&self) -> Vec<f64> {
+        let ends = self.span_ends();
+        let mut x: Vec<f64> = Vec::new();
+        for (j, l) in self.spans.iter().enumerate() {
+            for e in 0..self.elements_per_span {
+                x.push(ends[j] + l * e as f64 / self.elements_per_span as f64);
+            }
+        }
+        x.push(self.length());
+        let tol = 1e-9 * self.length();
+        let extra = self
+            .supports
+            .iter()
+            .map(|s| s.x)
+            .chain(self.springs.iter().map(|s| s.0))
+            .chain(self.masses.iter().map(|m| m.0));
+        for p in extra.collect::<Vec<_>>() {
+            if !x.iter().any(|&xn| (xn - p).abs() <= tol) {
+                x.push(p);
+            }
+        }
+        x.sort_by(f64::total_cmp);
+        x
+    }
+
+    /// Global stiffness and mass matrices (2 DOFs per node: w, θ), restraints by stiffness
+    /// included, and the list of DOFs removed by fixed restraints.
+    pub fn assemble(&self, nodes: &[f64]) -> (DMatrix<f64>, DMatrix<f64>, Vec<bool>) {
+        let nd = 2 * nodes.len();
+        let mut k = DMatrix::zeros(nd, nd);
+        let mut m = DMatrix::zeros(nd, nd);
+        let (ei, rho) = (self.ei, self.mass_per_length);
+        for e in 0..nodes.len() - 1 {
+            let h = nodes[e + 1] - nodes[e];
+            let ke = [
+                [12.0, 6.0 * h, -12.0, 6.0 * h],
+                [6.0 * h, 4.0 * h * h, -6.0 * h, 2.0 * h * h],
+                [-12.0, -6.0 * h, 12.0, -6.0 * h],
+                [6.0 * h, 2.0 * h * h, -6.0 * h, 4.0 * h * h],
+            ];
+            let me = [
+                [156.0, 22.0 * h, 54.0, -13.0 * h],
+                [22.0 * h, 4.0 * h * h, 13.0 * h, -3.0 * h * h],
+                [54.0, 13.0 * h, 156.0, -22.0 * h],
+                [-13.0 * h, -3.0 * h * h, -22.0 * h, 4.0 * h * h],
+            ];
+            let (kf, mf) = (ei / h.powi(3), rho * h / 420.0);
+            for a in 0..4 {
+                for b in 0..4 {
+                    k[(2 * e + a, 2 * e + b)] += kf * ke[a][b];
+                    m[(2 * e + a, 2 * e + b)] += mf * me[a][b];
+                }
+            }
+        }
+        let node_of = |x: f64| {
+            nodes
+                .iter()
+                .enumerate()
+                .min_by(|a, b| (a.1 - x).abs().total_cmp(&(b.1 - x).abs()))
+                .map(|(i, _)| i)
+                .unwrap_or(0)
+        };
+        let mut fixed = vec![false; nd];
+        for s in &self.supports {
+            let i = node_of(s.x);
+            for (dof, r) in [(2 * i, s.vertical), (2 * i + 1, s.rotational)] {
+                match r {
+                    Restraint::Fixed => fixed[dof] = true,
+                    Restraint::Free => {}
+                    Restraint::Stiffness(ks) => k[(dof, dof)] += ks,
+                }
+            }
+        }
+        for &(x, ks) in &self.springs {
+            let i = node_of(x);
+            k[(2 * i, 2 * i)] += ks;
+        }
+        for &(x, mp) in &self.masses {
+            let i = node_of(x);
+            m[(2 * i, 2 * i)] += mp;
+        }
+        (k, m, fixed)
+    }
+
+    /// The first `modes` modes.
+    pub fn modal_model(&self, modes: usize) -> Result<ModalModel, FeError> {
+        let nodes = self.nodes();
+        let (k, m, fixed) = self.assemble(&nodes);
+        let free: Vec<usize> = (0..fixed.len()).filter(|&d| !fixed[d]).collect();
+        let nf = free.len();
+        if modes > nf {
+            return Err(FeError::TooManyModes {
+                requested: modes,
+                available: nf,
+            });
+        }
+        let kf = DMatrix::from_fn(nf, nf, |i, j| k[(free[i], free[j])]);
+        let mf = DMatrix::from_fn(nf, nf, |i, j| m[(free[i], free[j])]);
+        let chol = mf.cholesky().ok_or(FeError::MassNotPositive)?;
+        let l = chol.l();
+        // C = L⁻¹ K L⁻ᵀ (symmetric).
+        let linv_k = l
+            .solve_lower_triangular(&kf)
+            .ok_or(FeError::MassNotPositive)?;
+        let c = l
+            .solve_lower_triangular(&linv_k.transpose())
+            .ok_or(FeError::MassNotPositive)?;
+        let c = 0.5 * (&c + c.transpose());
+        let eig = SymmetricEigen::new(c);
+        let mut order: Vec<usize> = (0..nf).collect();
+        order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+
+        let length = self.length();
+        let scale = (std::f64::consts::PI / length).powi(4) * self.ei / self.mass_per_length;
+        let lowest = eig.eigenvalues[order[0]];
+        if lowest < 1e-3 * scale {
+            return Err(FeError::Mechanism {
+                omega2: lowest,
+                scale,
+            });
+        }
+
+        let lt = l.transpose();
+        let nn = nodes.len();
+        let mut value = vec![0.0; nn * modes];
+        let mut slope = vec![0.0; nn * modes];
+        let mut omega = Vec::with_capacity(modes);
+        for (i, &col) in order.iter().take(modes).enumerate() {
+            omega.push(eig.eigenvalues[col].sqrt());
+            let v = eig.eigenvectors.column(col).into_owned();
+            let phi = lt
+                .solve_upper_triangular(&v)
+                .ok_or(FeError::MassNotPositive)?;
+            // Sign: the largest vertical displacement is positive (deterministic output).
+            let mut full = vec![0.0; 2 * nn];
+            for (j, &d) in free.iter().enumerate() {
+                full[d] = phi[j];
+            }
+            let peak = (0..nn)
+                .map(|n| full[2 * n])
+                .fold(0.0f64, |a, w| if w.abs() > a.abs() { w } else { a });
+            let sign = if peak < 0.0 { -1.0 } else { 1.0 };
+            for n in 0..nn {
+                value[n * modes + i] = sign * full[2 * n];
+                slope[n * modes + i] = sign * full[2 * n + 1];
+            }
+        }
+        let total_mass =
+            self.mass_per_length * length + self.masses.iter().map(|m| m.1).sum::<f64>();
+        Ok(ModalModel {
+            omega,
+            supports: self.span_ends(),
+            length,
+            rails: vec![0.0],
+            total_mass,
+            kinds: vec!["bending"; modes],
+            shapes: ModeShapes::Hermite(HermiteShapes {
+                modes,
+                x: vec![nodes],
+                value: vec![value],
+                slope: vec![slope],
+            }),
+        })
+    }
+}
+
+/// Bending stiffness and mass per length of the paper's composite section (SPEC 1.1.2):
+/// a plate (E_p, width b, thickness h, density ρ_p) with `count` identical rails
+/// (E_r, A_r, I_r, ρ_r) whose neutral axis is `offset` above the plate's mid-plane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompositeSection {
+    pub plate_e: f64,
+    pub plate_width: f64,
+    pub plate_thickness: f64,
+    pub plate_density: f64,
+    pub rail_e: f64,
+    pub rail_area: f64,
+    pub rail_inertia: f64,
+    pub rail_density: f64,
+    pub rail_count: f64,
+    pub offset: f64,
+}
+
+impl CompositeSection {
+    /// EI = E_p b h³/12 + n E_r I_r + (E_p A_p · n E_r A_r)/(E_p A_p + n E_r A_r) · e².
+    pub fn ei(&self) -> f64 {
+        let ap = self.plate_width * self.plate_thickness;
+        let ep_ap = self.plate_e * ap;
+        let er_ar = self.rail_count * self.rail_e * self.rail_area;
+        self.plate_e * self.plate_width * self.plate_thickness.powi(3) / 12.0
+            + self.rail_count * self.rail_e * self.rail_inertia
+            + ep_ap * er_ar / (ep_ap + er_ar) * self.offset * self.offset
+    }
+
+    /// m = ρ_p b h + n ρ_r A_r.
+    pub fn mass_per_length(&self) -> f64 {
+        self.plate_density * self.plate_width * self.plate_thickness
+            + self.rail_count * self.rail_density * self.rail_area
+    }
+}

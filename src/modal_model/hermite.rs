@@ -1,0 +1,109 @@
+//! Mode shapes as cubic Hermite interpolation of nodal values and slopes.
+//!
+//! This is the exact displacement field of Hermite (Euler–Bernoulli) beam elements, so an
+//! FE beam's modes are evaluated between nodes exactly as the FE model defines them; and
+//! it is the form imported modes are brought into (slopes given, or from a cubic spline).
+
+use super::ShapeEval;
+
+/// Nodal values and slopes of every mode along each rail line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HermiteShapes {
+    pub modes: usize,
+    /// Per rail line: node positions, strictly increasing.
+    pub x: Vec<Vec<f64>>,
+    /// Per rail line: φ at the nodes, node-major (node · modes + mode).
+    pub value: Vec<Vec<f64>>,
+    /// Per rail line: dφ/dx at the nodes, node-major.
+    pub slope: Vec<Vec<f64>>,
+}
+
+impl HermiteShapes {
+    /// The structure covers [x_first, x_last] of each line; outside it the ramp has φ = 0.
+    pub fn extent(&self, rail: usize) -> (f64, f64) {
+        let x = &self.x[rail];
+        (x[0], x[x.len() - 1])
+    }
+}
+
+impl ShapeEval for HermiteShapes {
+    #[inline]
+    fn eval(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
+        let n = self.modes;
+        let (phi, dphi) = (&mut phi[..n], &mut dphi[..n]);
+        let nodes = &self.x[rail];
+        let last = nodes.len() - 1;
+        if !(x >= nodes[0] && x <= nodes[last]) {
+            phi.fill(0.0);
+            dphi.fill(0.0);
+            return;
+        }
+        // Element e spans nodes e and e + 1 (the last node belongs to the last element).
+        let e = nodes
+            .partition_point(|&xn| xn <= x)
+            .saturating_sub(1)
+            .min(last - 1);
+        let h = nodes[e + 1] - nodes[e];
+        let s = (x - nodes[e]) / h;
+        let (s2, s3) = (s * s, s * s * s);
+        let n1 = 1.0 - 3.0 * s2 + 2.0 * s3;
+        let n2 = h * (s - 2.0 * s2 + s3);
+        let n3 = 3.0 * s2 - 2.0 * s3;
+        let n4 = h * (s3 - s2);
+        let d1 = (6.0 * s2 - 6.0 * s) / h;
+        let d2 = 1.0 - 4.0 * s + 3.0 * s2;
+        let d3 = (6.0 * s - 6.0 * s2) / h;
+        let d4 = 3.0 * s2 - 2.0 * s;
+        let v = &self.value[rail];
+        let t = &self.slope[rail];
+        let (a, b) = (e * n, (e + 1) * n);
+        for i in 0..n {
+            phi[i] = n1 * v[a + i] + n2 * t[a + i] + n3 * v[b + i] + n4 * t[b + i];
+            dphi[i] = d1 * v[a + i] + d2 * t[a + i] + d3 * v[b + i] + d4 * t[b + i];
+        }
+    }
+}
+
+/// Slopes of the natural cubic spline through (x, y): the C² interpolant used when
+/// imported modes give values only.
+pub fn spline_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    if n < 2 {
+        return vec![0.0; n];
+    }
+    if n == 2 {
+        let d = (y[1] - y[0]) / (x[1] - x[0]);
+        return vec![d, d];
+    }
+    // Tridiagonal system for the slopes with natural (zero second derivative) ends.
+    let h: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
+    let delta: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect();
+    let mut a = vec![0.0; n]; // sub-diagonal
+    let mut b = vec![0.0; n]; // diagonal
+    let mut c = vec![0.0; n]; // super-diagonal
+    let mut r = vec![0.0; n];
+    b[0] = 2.0;
+    c[0] = 1.0;
+    r[0] = 3.0 * delta[0];
+    for i in 1..n - 1 {
+        a[i] = h[i];
+        b[i] = 2.0 * (h[i - 1] + h[i]);
+        c[i] = h[i - 1];
+        r[i] = 3.0 * (h[i] * delta[i - 1] + h[i - 1] * delta[i]);
+    }
+    a[n - 1] = 1.0;
+    b[n - 1] = 2.0;
+    r[n - 1] = 3.0 * delta[n - 2];
+    // Thomas algorithm.
+    for i in 1..n {
+        let w = a[i] / b[i - 1];
+        b[i] -= w * c[i - 1];
+        r[i] -= w * r[i - 1];
+    }
+    let mut d = vec![0.0; n];
+    d[n - 1] = r[n - 1] / b[n - 1];
+    for i in (0..n - 1).rev() {
+        d[i] = (r[i] - c[i] * d[i + 1]) / b[i];
+    }
+    d
+}
