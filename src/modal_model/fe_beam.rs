@@ -225,15 +225,18 @@ impl FeBeam {
             let phi = lt
                 .solve_upper_triangular(&v)
                 .ok_or(FeError::MassNotPositive)?;
-            // Sign: the largest vertical displacement is positive (deterministic output).
             let mut full = vec![0.0; 2 * nn];
             for (j, &d) in free.iter().enumerate() {
                 full[d] = phi[j];
             }
-            let peak = (0..nn)
+            // Sign as the analytic sine's: the first clearly non-zero deflection from x = 0 is
+            // positive (deterministic output, comparable with closed forms).
+            let peak = (0..nn).map(|n| full[2 * n].abs()).fold(0.0, f64::max);
+            let first = (0..nn)
                 .map(|n| full[2 * n])
-                .fold(0.0f64, |a, w| if w.abs() > a.abs() { w } else { a });
-            let sign = if peak < 0.0 { -1.0 } else { 1.0 };
+                .find(|w| w.abs() > 1e-3 * peak)
+                .unwrap_or(1.0);
+            let sign = if first < 0.0 { -1.0 } else { 1.0 };
             for n in 0..nn {
                 value[n * modes + i] = sign * full[2 * n];
                 slope[n * modes + i] = sign * full[2 * n + 1];
