@@ -13,6 +13,7 @@
 pub mod backend;
 pub mod error;
 pub mod history;
+pub mod identify;
 pub mod metrics;
 pub mod modal_model;
 pub mod output;

@@ -55,6 +55,11 @@ enum Command {
         #[arg(long)]
         export: Option<PathBuf>,
     },
+    /// Parameter identification: Young's modulus from a frequency (Eq. 8), model updating.
+    Identify {
+        #[command(subcommand)]
+        what: Identify,
+    },
     /// Throughput on the fixed bench sweep (sweeps/bench/bench.toml).
     Bench {
         #[arg(long, value_enum, default_value = "cpu")]
@@ -66,6 +71,55 @@ enum Command {
         json: bool,
         #[arg(long, default_value_t = 0)]
         threads: usize,
+    },
+}
+
+#[derive(Subcommand)]
+enum Identify {
+    /// Young's modulus of a beam specimen from its k-th frequency, or (with --modulus) the inverse.
+    Modulus {
+        #[arg(long, value_enum)]
+        boundary: vbisweep::identify::Boundary,
+        /// Mode number k (1, 2, …).
+        #[arg(long, default_value_t = 1)]
+        mode: usize,
+        /// Specimen length l (m).
+        #[arg(long)]
+        length: f64,
+        /// Density ρ (kg/m³).
+        #[arg(long)]
+        density: f64,
+        /// Cross-section area A (m²).
+        #[arg(long)]
+        area: f64,
+        /// Second moment of area I (m⁴).
+        #[arg(long)]
+        inertia: f64,
+        /// Measured frequency f_k (Hz): gives E.
+        #[arg(long, conflicts_with = "modulus", required_unless_present = "modulus")]
+        frequency: Option<f64>,
+        /// Young's modulus E (Pa): gives f_k.
+        #[arg(long)]
+        modulus: Option<f64>,
+    },
+    /// Fit parameters of a model file to measured frequencies and write the updated model.
+    Update {
+        model: PathBuf,
+        /// Measured frequencies (Hz) of modes 1, 2, …, comma separated.
+        #[arg(long, value_delimiter = ',', required = true)]
+        measured: Vec<f64>,
+        /// PATH=LOWER:UPPER, a key of [structure] (e.g. section.offset_ratio, springs[*].k); repeatable.
+        #[arg(long = "param", required = true)]
+        params: Vec<String>,
+        /// Where to write the updated model file.
+        #[arg(long)]
+        out: PathBuf,
+        /// Published frequencies to show beside ours, as LABEL=f1,f2,… (e.g. the paper's FE).
+        #[arg(long)]
+        compare: Option<String>,
+        /// Also write the comparison table (Markdown) here.
+        #[arg(long)]
+        table: Option<PathBuf>,
     },
 }
 
@@ -150,6 +204,7 @@ fn execute(command: Command) -> Result<()> {
             }
             Ok(())
         }
+        Command::Identify { what } => identify(what),
         Command::Bench {
             backend,
             scenarios,
@@ -176,6 +231,70 @@ fn execute(command: Command) -> Result<()> {
                     b["mean_iterations_per_step"].as_f64().unwrap_or(0.0)
                 );
             }
+            Ok(())
+        }
+    }
+}
+
+fn identify(what: Identify) -> Result<()> {
+    use vbisweep::identify::{self as id, Parameter, Specimen};
+    use vbisweep::InputError;
+    match what {
+        Identify::Modulus { boundary, mode, length, density, area, inertia, frequency, modulus } => {
+            for (key, v) in [("--length", length), ("--density", density), ("--area", area), ("--inertia", inertia)]
+                .into_iter()
+                .chain(frequency.map(|f| ("--frequency", f)))
+                .chain(modulus.map(|e| ("--modulus", e)))
+            {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(InputError::new("(command line)", key, v, "a positive number").into());
+                }
+            }
+            if mode == 0 {
+                return Err(InputError::new("(command line)", "--mode", 0, "a mode number ≥ 1").into());
+            }
+            let s = Specimen { boundary, length, density, area, inertia };
+            let beta = id::wave_number(boundary, mode);
+            match (frequency, modulus) {
+                (Some(f), _) => println!("E = {:.6e} Pa  (β_{mode} l = {beta:.6}, f_{mode} = {f} Hz)", id::modulus_from_frequency(&s, mode, f)),
+                (None, Some(e)) => println!("f_{mode} = {:.6} Hz  (β_{mode} l = {beta:.6}, E = {e:e} Pa)", id::frequency_from_modulus(&s, mode, e)),
+                (None, None) => unreachable!("clap requires one"),
+            }
+            Ok(())
+        }
+        Identify::Update { model, measured, params, out, compare, table } => {
+            let params = params.iter().map(|p| Parameter::parse(p)).collect::<std::result::Result<Vec<_>, _>>()?;
+            let outcome = id::update(&model, &params, &measured)?;
+            for ((p, a), b) in params.iter().zip(&outcome.initial_values).zip(&outcome.values) {
+                println!("{}: {a} → {b}  (bounds {} … {})", p.path, p.lower, p.upper);
+            }
+            println!("cost Σ(relative error)² = {:.4e} after {} iterations\n", outcome.cost, outcome.iterations);
+            let extra: Vec<(String, Vec<f64>)> = match &compare {
+                None => vec![],
+                Some(c) => {
+                    let bad = || InputError::new("(command line)", "--compare", c, "LABEL=f1,f2,… with one frequency per measured mode");
+                    let (label, list) = c.split_once('=').ok_or_else(bad)?;
+                    let f: Vec<f64> = list.split(',').map(|x| x.trim().parse()).collect::<std::result::Result<_, _>>().map_err(|_| bad())?;
+                    if f.len() != measured.len() {
+                        return Err(bad().into());
+                    }
+                    vec![(label.to_string(), f)]
+                }
+            };
+            let initial = outcome.initial_frequencies[..measured.len()].to_vec();
+            let mut cols: Vec<(&str, &[f64])> = extra.iter().map(|(l, f)| (l.as_str(), f.as_slice())).collect();
+            cols.push(("initial model", &initial));
+            let text = id::comparison_table(&measured, &cols, "updated model", &outcome.frequencies[..measured.len()]);
+            print!("{text}");
+            let mut doc = format!("# Updated by `vbisweep identify update` from {}: ", model.display());
+            doc += &params.iter().zip(&outcome.values).map(|(p, v)| format!("{} = {v}", p.path)).collect::<Vec<_>>().join(", ");
+            doc += "\n";
+            doc += &toml::to_string(&outcome.updated).map_err(|e| Error::Run(e.to_string()))?;
+            std::fs::write(&out, doc).map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
+            if let Some(t) = table {
+                std::fs::write(&t, text).map_err(|e| Error::Run(format!("{}: {e}", t.display())))?;
+            }
+            eprintln!("updated model written to {}", out.display());
             Ok(())
         }
     }
