@@ -87,14 +87,28 @@ pub struct Parameter {
 impl Parameter {
     /// Parses `PATH=LO:HI`.
     pub fn parse(s: &str) -> std::result::Result<Parameter, InputError> {
-        let bad = || InputError::new("(command line)", "--param", s, "PATH=LOWER:UPPER, e.g. section.offset_ratio=1.0:3.0");
+        let bad = || {
+            InputError::new(
+                "(command line)",
+                "--param",
+                s,
+                "PATH=LOWER:UPPER, e.g. section.offset_ratio=1.0:3.0",
+            )
+        };
         let (path, range) = s.split_once('=').ok_or_else(bad)?;
         let (lo, hi) = range.split_once(':').ok_or_else(bad)?;
-        let (lower, upper): (f64, f64) = (lo.trim().parse().map_err(|_| bad())?, hi.trim().parse().map_err(|_| bad())?);
+        let (lower, upper): (f64, f64) = (
+            lo.trim().parse().map_err(|_| bad())?,
+            hi.trim().parse().map_err(|_| bad())?,
+        );
         if !(lower.is_finite() && upper.is_finite() && lower < upper) {
             return Err(bad());
         }
-        Ok(Parameter { path: path.trim().to_string(), lower, upper })
+        Ok(Parameter {
+            path: path.trim().to_string(),
+            lower,
+            upper,
+        })
     }
 }
 
@@ -104,7 +118,10 @@ fn segments(path: &str) -> Vec<(String, Option<Option<usize>>)> {
         .map(|seg| match seg.split_once('[') {
             Some((key, rest)) => {
                 let idx = rest.trim_end_matches(']');
-                (key.to_string(), Some(if idx == "*" { None } else { idx.parse().ok() }))
+                (
+                    key.to_string(),
+                    Some(if idx == "*" { None } else { idx.parse().ok() }),
+                )
             }
             None => (seg.to_string(), None),
         })
@@ -122,11 +139,15 @@ fn set_path(v: &mut toml::Value, segs: &[(String, Option<Option<usize>>)], x: f6
             _ => 0,
         };
     };
-    let Some(child) = v.as_table_mut().and_then(|t| t.get_mut(key)) else { return 0 };
+    let Some(child) = v.as_table_mut().and_then(|t| t.get_mut(key)) else {
+        return 0;
+    };
     match index {
         None => set_path(child, rest, x),
         Some(idx) => {
-            let Some(items) = child.as_array_mut() else { return 0 };
+            let Some(items) = child.as_array_mut() else {
+                return 0;
+            };
             match idx {
                 None => items.iter_mut().map(|it| set_path(it, rest, x)).sum(),
                 Some(i) => items.get_mut(*i).map_or(0, |it| set_path(it, rest, x)),
@@ -194,7 +215,11 @@ impl Fit<'_> {
     }
 
     fn cost_of(&self, f: &[f64]) -> f64 {
-        self.measured.iter().zip(f).map(|(m, f)| ((f - m) / m).powi(2)).sum()
+        self.measured
+            .iter()
+            .zip(f)
+            .map(|(m, f)| ((f - m) / m).powi(2))
+            .sum()
     }
 }
 
@@ -203,35 +228,72 @@ impl CostFunction for Fit<'_> {
     type Output = f64;
     fn cost(&self, u: &Vec<f64>) -> std::result::Result<f64, argmin::core::Error> {
         // A candidate the model refuses (a mechanism, …) is simply a bad candidate.
-        Ok(self.frequencies(&self.table_at(u)).map(|f| self.cost_of(&f)).unwrap_or(f64::MAX))
+        Ok(self
+            .frequencies(&self.table_at(u))
+            .map(|f| self.cost_of(&f))
+            .unwrap_or(f64::MAX))
     }
 }
 
 /// Fits `params` of the model file at `path` to `measured` frequencies (Hz, modes 1, 2, …).
 pub fn update(path: &Path, params: &[Parameter], measured: &[f64]) -> Result<UpdateOutcome> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::Input(InputError::new(&file, "(file)", &file, format!("a readable model file ({e})"))))?;
-    let table: toml::Table =
-        toml::from_str(&text).map_err(|e| Error::Parse { file: file.clone(), message: e.to_string().trim_end().to_string() })?;
-    let structure = table
-        .get("structure")
-        .ok_or_else(|| Error::Input(InputError::new(&file, "structure", "(missing)", "a [structure] section")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Error::Input(InputError::new(
+            &file,
+            "(file)",
+            &file,
+            format!("a readable model file ({e})"),
+        ))
+    })?;
+    let table: toml::Table = toml::from_str(&text).map_err(|e| Error::Parse {
+        file: file.clone(),
+        message: e.to_string().trim_end().to_string(),
+    })?;
+    let structure = table.get("structure").ok_or_else(|| {
+        Error::Input(InputError::new(
+            &file,
+            "structure",
+            "(missing)",
+            "a [structure] section",
+        ))
+    })?;
     if params.is_empty() {
-        return Err(Error::Input(InputError::new("(command line)", "--param", "(none)", "at least one parameter to fit")));
+        return Err(Error::Input(InputError::new(
+            "(command line)",
+            "--param",
+            "(none)",
+            "at least one parameter to fit",
+        )));
     }
     if measured.is_empty() || measured.iter().any(|f| !(f.is_finite() && *f > 0.0)) {
-        return Err(Error::Input(InputError::new("(command line)", "--measured", format!("{measured:?}"), "positive measured frequencies (Hz)")));
+        return Err(Error::Input(InputError::new(
+            "(command line)",
+            "--measured",
+            format!("{measured:?}"),
+            "positive measured frequencies (Hz)",
+        )));
     }
     let segs: Vec<_> = params.iter().map(|p| segments(&p.path)).collect();
     let mut initial_values = Vec::new();
     for (p, s) in params.iter().zip(&segs) {
         let v = get_path(structure, s).ok_or_else(|| {
-            Error::Input(InputError::new(&file, format!("structure.{}", p.path), "(not found)", "a numeric key of the model file to fit"))
+            Error::Input(InputError::new(
+                &file,
+                format!("structure.{}", p.path),
+                "(not found)",
+                "a numeric key of the model file to fit",
+            ))
         })?;
         initial_values.push(v);
     }
-    let fit = Fit { table: &table, params, segs, measured, path };
+    let fit = Fit {
+        table: &table,
+        params,
+        segs,
+        measured,
+        path,
+    };
     let u0: Vec<f64> = params
         .iter()
         .zip(&initial_values)
@@ -243,7 +305,10 @@ pub fn update(path: &Path, params: &[Parameter], measured: &[f64]) -> Result<Upd
             &file,
             "structure.modes",
             initial_frequencies.len(),
-            format!("at least as many modes as measured frequencies ({})", measured.len()),
+            format!(
+                "at least as many modes as measured frequencies ({})",
+                measured.len()
+            ),
         )));
     }
     // Start inside the bounds (sin u = ±1 would sit on a bound where the map is flat).
@@ -254,7 +319,9 @@ pub fn update(path: &Path, params: &[Parameter], measured: &[f64]) -> Result<Upd
         v[k] += 0.3;
         simplex.push(v);
     }
-    let solver = NelderMead::new(simplex).with_sd_tolerance(1e-14).map_err(|e| Error::Run(e.to_string()))?;
+    let solver = NelderMead::new(simplex)
+        .with_sd_tolerance(1e-14)
+        .map_err(|e| Error::Run(e.to_string()))?;
     let res = Executor::new(fit, solver)
         .configure(|s| s.max_iters(2000))
         .run()
@@ -279,7 +346,12 @@ pub fn update(path: &Path, params: &[Parameter], measured: &[f64]) -> Result<Upd
 
 /// Markdown comparison table: mode, measured, model, difference (%), and optional extra
 /// columns (e.g. another model's frequencies) before ours.
-pub fn comparison_table(measured: &[f64], extra: &[(&str, &[f64])], ours_label: &str, ours: &[f64]) -> String {
+pub fn comparison_table(
+    measured: &[f64],
+    extra: &[(&str, &[f64])],
+    ours_label: &str,
+    ours: &[f64],
+) -> String {
     let mut s = String::from("| mode | measured (Hz) |");
     for (name, _) in extra {
         s += &format!(" {name} (Hz) | diff. |");

@@ -237,44 +237,102 @@ fn execute(command: Command) -> Result<()> {
 }
 
 fn identify(what: Identify) -> Result<()> {
-    use vbisweep::identify::{self as id, Parameter, Specimen};
     use vbisweep::InputError;
+    use vbisweep::identify::{self as id, Parameter, Specimen};
     match what {
-        Identify::Modulus { boundary, mode, length, density, area, inertia, frequency, modulus } => {
-            for (key, v) in [("--length", length), ("--density", density), ("--area", area), ("--inertia", inertia)]
-                .into_iter()
-                .chain(frequency.map(|f| ("--frequency", f)))
-                .chain(modulus.map(|e| ("--modulus", e)))
+        Identify::Modulus {
+            boundary,
+            mode,
+            length,
+            density,
+            area,
+            inertia,
+            frequency,
+            modulus,
+        } => {
+            for (key, v) in [
+                ("--length", length),
+                ("--density", density),
+                ("--area", area),
+                ("--inertia", inertia),
+            ]
+            .into_iter()
+            .chain(frequency.map(|f| ("--frequency", f)))
+            .chain(modulus.map(|e| ("--modulus", e)))
             {
                 if !(v.is_finite() && v > 0.0) {
-                    return Err(InputError::new("(command line)", key, v, "a positive number").into());
+                    return Err(
+                        InputError::new("(command line)", key, v, "a positive number").into(),
+                    );
                 }
             }
             if mode == 0 {
-                return Err(InputError::new("(command line)", "--mode", 0, "a mode number ≥ 1").into());
+                return Err(
+                    InputError::new("(command line)", "--mode", 0, "a mode number ≥ 1").into(),
+                );
             }
-            let s = Specimen { boundary, length, density, area, inertia };
+            let s = Specimen {
+                boundary,
+                length,
+                density,
+                area,
+                inertia,
+            };
             let beta = id::wave_number(boundary, mode);
             match (frequency, modulus) {
-                (Some(f), _) => println!("E = {:.6e} Pa  (β_{mode} l = {beta:.6}, f_{mode} = {f} Hz)", id::modulus_from_frequency(&s, mode, f)),
-                (None, Some(e)) => println!("f_{mode} = {:.6} Hz  (β_{mode} l = {beta:.6}, E = {e:e} Pa)", id::frequency_from_modulus(&s, mode, e)),
+                (Some(f), _) => println!(
+                    "E = {:.6e} Pa  (β_{mode} l = {beta:.6}, f_{mode} = {f} Hz)",
+                    id::modulus_from_frequency(&s, mode, f)
+                ),
+                (None, Some(e)) => println!(
+                    "f_{mode} = {:.6} Hz  (β_{mode} l = {beta:.6}, E = {e:e} Pa)",
+                    id::frequency_from_modulus(&s, mode, e)
+                ),
                 (None, None) => unreachable!("clap requires one"),
             }
             Ok(())
         }
-        Identify::Update { model, measured, params, out, compare, table } => {
-            let params = params.iter().map(|p| Parameter::parse(p)).collect::<std::result::Result<Vec<_>, _>>()?;
+        Identify::Update {
+            model,
+            measured,
+            params,
+            out,
+            compare,
+            table,
+        } => {
+            let params = params
+                .iter()
+                .map(|p| Parameter::parse(p))
+                .collect::<std::result::Result<Vec<_>, _>>()?;
             let outcome = id::update(&model, &params, &measured)?;
-            for ((p, a), b) in params.iter().zip(&outcome.initial_values).zip(&outcome.values) {
+            for ((p, a), b) in params
+                .iter()
+                .zip(&outcome.initial_values)
+                .zip(&outcome.values)
+            {
                 println!("{}: {a} → {b}  (bounds {} … {})", p.path, p.lower, p.upper);
             }
-            println!("cost Σ(relative error)² = {:.4e} after {} iterations\n", outcome.cost, outcome.iterations);
+            println!(
+                "cost Σ(relative error)² = {:.4e} after {} iterations\n",
+                outcome.cost, outcome.iterations
+            );
             let extra: Vec<(String, Vec<f64>)> = match &compare {
                 None => vec![],
                 Some(c) => {
-                    let bad = || InputError::new("(command line)", "--compare", c, "LABEL=f1,f2,… with one frequency per measured mode");
+                    let bad = || {
+                        InputError::new(
+                            "(command line)",
+                            "--compare",
+                            c,
+                            "LABEL=f1,f2,… with one frequency per measured mode",
+                        )
+                    };
                     let (label, list) = c.split_once('=').ok_or_else(bad)?;
-                    let f: Vec<f64> = list.split(',').map(|x| x.trim().parse()).collect::<std::result::Result<_, _>>().map_err(|_| bad())?;
+                    let f: Vec<f64> = list
+                        .split(',')
+                        .map(|x| x.trim().parse())
+                        .collect::<std::result::Result<_, _>>()
+                        .map_err(|_| bad())?;
                     if f.len() != measured.len() {
                         return Err(bad().into());
                     }
@@ -282,17 +340,34 @@ fn identify(what: Identify) -> Result<()> {
                 }
             };
             let initial = outcome.initial_frequencies[..measured.len()].to_vec();
-            let mut cols: Vec<(&str, &[f64])> = extra.iter().map(|(l, f)| (l.as_str(), f.as_slice())).collect();
+            let mut cols: Vec<(&str, &[f64])> = extra
+                .iter()
+                .map(|(l, f)| (l.as_str(), f.as_slice()))
+                .collect();
             cols.push(("initial model", &initial));
-            let text = id::comparison_table(&measured, &cols, "updated model", &outcome.frequencies[..measured.len()]);
+            let text = id::comparison_table(
+                &measured,
+                &cols,
+                "updated model",
+                &outcome.frequencies[..measured.len()],
+            );
             print!("{text}");
-            let mut doc = format!("# Updated by `vbisweep identify update` from {}: ", model.display());
-            doc += &params.iter().zip(&outcome.values).map(|(p, v)| format!("{} = {v}", p.path)).collect::<Vec<_>>().join(", ");
+            let mut doc = format!(
+                "# Updated by `vbisweep identify update` from {}: ",
+                model.display()
+            );
+            doc += &params
+                .iter()
+                .zip(&outcome.values)
+                .map(|(p, v)| format!("{} = {v}", p.path))
+                .collect::<Vec<_>>()
+                .join(", ");
             doc += "\n";
             doc += &toml::to_string(&outcome.updated).map_err(|e| Error::Run(e.to_string()))?;
             std::fs::write(&out, doc).map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
             if let Some(t) = table {
-                std::fs::write(&t, text).map_err(|e| Error::Run(format!("{}: {e}", t.display())))?;
+                std::fs::write(&t, text)
+                    .map_err(|e| Error::Run(format!("{}: {e}", t.display())))?;
             }
             eprintln!("updated model written to {}", out.display());
             Ok(())

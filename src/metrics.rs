@@ -90,7 +90,8 @@ impl MetricsAccumulator {
     pub fn new(points: usize, static_wheel_load: f64, law: ContactLaw) -> Self {
         MetricsAccumulator {
             m: ScenarioMetrics {
-                max_down: vec![f64::NEG_INFINITY; points],
+                // Written every step: keep it off other threads' cache lines (see stepper::padded).
+                max_down: crate::stepper::padded_with(points, f64::NEG_INFINITY),
                 min_contact_force: f64::INFINITY,
                 static_wheel_load,
                 loss: None,

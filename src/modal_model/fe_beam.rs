@@ -251,12 +251,12 @@ impl FeBeam {
             rails: vec![0.0],
             total_mass,
             kinds: vec!["bending"; modes],
-            shapes: ModeShapes::Hermite(HermiteShapes {
+            shapes: ModeShapes::Hermite(HermiteShapes::new(
                 modes,
-                x: vec![nodes],
-                value: vec![value],
-                slope: vec![slope],
-            }),
+                vec![nodes],
+                vec![value],
+                vec![slope],
+            )),
         })
     }
 }

@@ -16,9 +16,70 @@ pub struct HermiteShapes {
     pub value: Vec<Vec<f64>>,
     /// Per rail line: dφ/dx at the nodes, node-major.
     pub slope: Vec<Vec<f64>>,
+    /// Per rail line: element lookup, see [`ElementIndex`].
+    pub index: Vec<ElementIndex>,
+}
+
+/// Finds the element holding x in O(1): equal bins over the line, each holding the
+/// element that contains the bin's start; a short forward scan finishes the search. This
+/// replaces a binary search (unpredictable branches) in the time loop.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElementIndex {
+    x0: f64,
+    inv_width: f64,
+    first: Vec<u32>,
+}
+
+impl ElementIndex {
+    pub fn new(nodes: &[f64]) -> ElementIndex {
+        let elements = nodes.len() - 1;
+        let bins = 4 * elements;
+        let (x0, x1) = (nodes[0], nodes[elements]);
+        let width = (x1 - x0) / bins as f64;
+        let first = (0..bins)
+            .map(|b| {
+                let xb = x0 + b as f64 * width;
+                (nodes.partition_point(|&xn| xn <= xb).saturating_sub(1)).min(elements - 1) as u32
+            })
+            .collect();
+        ElementIndex {
+            x0,
+            inv_width: 1.0 / width,
+            first,
+        }
+    }
+
+    /// The element e with nodes[e] ≤ x ≤ nodes[e + 1] (x inside the line).
+    #[inline(always)]
+    pub fn element(&self, nodes: &[f64], x: f64) -> usize {
+        let b = (((x - self.x0) * self.inv_width) as usize).min(self.first.len() - 1);
+        let mut e = self.first[b] as usize;
+        let last = nodes.len() - 2;
+        while e < last && x > nodes[e + 1] {
+            e += 1;
+        }
+        e
+    }
 }
 
 impl HermiteShapes {
+    /// Builds the table from nodal values and slopes per rail line.
+    pub fn new(
+        modes: usize,
+        x: Vec<Vec<f64>>,
+        value: Vec<Vec<f64>>,
+        slope: Vec<Vec<f64>>,
+    ) -> HermiteShapes {
+        let index = x.iter().map(|xs| ElementIndex::new(xs)).collect();
+        HermiteShapes {
+            modes,
+            x,
+            value,
+            slope,
+            index,
+        }
+    }
+
     /// The structure covers [x_first, x_last] of each line; outside it the ramp has φ = 0.
     pub fn extent(&self, rail: usize) -> (f64, f64) {
         let x = &self.x[rail];
@@ -28,7 +89,7 @@ impl HermiteShapes {
 
 impl ShapeEval for HermiteShapes {
     #[inline]
-    fn eval(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
+    fn eval<const SLOPES: bool>(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
         let n = self.modes;
         let (phi, dphi) = (&mut phi[..n], &mut dphi[..n]);
         let nodes = &self.x[rail];
@@ -59,7 +120,9 @@ impl ShapeEval for HermiteShapes {
         let (a, b) = (e * n, (e + 1) * n);
         for i in 0..n {
             phi[i] = n1 * v[a + i] + n2 * t[a + i] + n3 * v[b + i] + n4 * t[b + i];
-            dphi[i] = d1 * v[a + i] + d2 * t[a + i] + d3 * v[b + i] + d4 * t[b + i];
+            if SLOPES {
+                dphi[i] = d1 * v[a + i] + d2 * t[a + i] + d3 * v[b + i] + d4 * t[b + i];
+            }
         }
     }
 }

@@ -21,8 +21,9 @@ pub use simply_supported::SimplySupportedBeam;
 /// there is the rigid approach or exit ramp. The steppers are generic over this trait, so
 /// the choice of shape representation is made once per run, not inside the time loop.
 pub trait ShapeEval: Sync {
-    /// Fill `phi[i] = φ_i(x, rail)` and `dphi[i] = dφ_i/dx (x, rail)` for every mode i.
-    fn eval(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]);
+    /// Fill `phi[i] = φ_i(x, rail)` and, when `SLOPES`, `dphi[i] = dφ_i/dx (x, rail)` for
+    /// every mode i (the slopes are only needed with contact dampers).
+    fn eval<const SLOPES: bool>(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]);
 }
 
 /// The mode-shape representations a modal model may carry.
@@ -46,7 +47,7 @@ pub struct SineShapes {
 
 impl ShapeEval for SineShapes {
     #[inline]
-    fn eval(&self, x: f64, _rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
+    fn eval<const SLOPES: bool>(&self, x: f64, _rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
         let n = self.modes;
         let (phi, dphi) = (&mut phi[..n], &mut dphi[..n]);
         if !(0.0..=self.length).contains(&x) {
@@ -64,7 +65,9 @@ impl ShapeEval for SineShapes {
         for i in 0..n {
             let ki = k * (i + 1) as f64;
             phi[i] = self.amplitude * s;
-            dphi[i] = self.amplitude * ki * c;
+            if SLOPES {
+                dphi[i] = self.amplitude * ki * c;
+            }
             let s_next = two_c1 * s - s_prev;
             let c_next = two_c1 * c - c_prev;
             s_prev = s;
@@ -128,8 +131,8 @@ impl ModalModel {
         let mut phi = vec![0.0; n];
         let mut dphi = vec![0.0; n];
         match &self.shapes {
-            ModeShapes::Sine(s) => s.eval(x, rail, &mut phi, &mut dphi),
-            ModeShapes::Hermite(h) => h.eval(x, rail, &mut phi, &mut dphi),
+            ModeShapes::Sine(s) => s.eval::<true>(x, rail, &mut phi, &mut dphi),
+            ModeShapes::Hermite(h) => h.eval::<true>(x, rail, &mut phi, &mut dphi),
         }
         (phi, dphi)
     }

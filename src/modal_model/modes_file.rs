@@ -353,15 +353,14 @@ pub fn parse(text: &str, file: &str, modes: usize) -> Result<ModalModel, InputEr
         rails,
         total_mass,
         kinds: vec!["imported"; modes],
-        shapes: ModeShapes::Hermite(HermiteShapes {
+        shapes: ModeShapes::Hermite(HermiteShapes::new(
             modes,
-            x: hx
-                .into_iter()
+            hx.into_iter()
                 .map(|xs| xs.iter().map(|x| x - x0).collect())
                 .collect(),
-            value: hv,
-            slope: hs,
-        }),
+            hv,
+            hs,
+        )),
     })
 }
 

@@ -9,7 +9,9 @@
 
 use nalgebra::{Matrix4, Matrix4x3};
 
-use super::{Coupling, Scratch, StepSolution, StepTerms, dot, lever_dot};
+use super::{
+    Coupling, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response, prepare_modal,
+};
 use crate::vehicle::{MAX_CONTACTS, MAX_DOFS, solve2};
 
 /// Coupled solve; `UNILATERAL` selects the contact law at compile time.
@@ -47,14 +49,7 @@ pub(crate) fn coupled_solve<const UNILATERAL: bool>(
 ) -> ([f64; MAX_DOFS], [f64; MAX_CONTACTS], u32, bool) {
     let (n, nc) = (t.n, t.nc);
     // u = D⁻¹ rq: the structure's step with no contact force; D⁻¹ φ_d per contact.
-    for i in 0..n {
-        scratch.u[i] = t.dinv[i] * t.rq[i];
-    }
-    for d in 0..nc {
-        for i in 0..n {
-            scratch.dphi[d * n + i] = t.dinv[i] * t.phi[d * n + i];
-        }
-    }
+    prepare_modal(t, scratch);
     let mut coupling = [[0.0; MAX_CONTACTS]; MAX_CONTACTS];
     let mut h = [0.0; MAX_CONTACTS];
     for c in 0..nc {
@@ -107,13 +102,7 @@ pub(crate) fn coupled_solve<const UNILATERAL: bool>(
         for (c, f) in force.iter_mut().enumerate().take(nc) {
             *f = x[(c, 0)] * y[0] + x[(c, 1)] * y[1] + x[(c, 2)];
         }
-        q_out[..n].copy_from_slice(&scratch.u[..n]);
-        for d in 0..nc {
-            let f = force[d];
-            for (qi, p) in q_out[..n].iter_mut().zip(&scratch.dphi[d * n..(d + 1) * n]) {
-                *qi += p * f;
-            }
-        }
+        modal_response(n, nc, &scratch.u, &scratch.dphi, &force, q_out);
         if !UNILATERAL {
             return (y, force, trial as u32, true);
         }

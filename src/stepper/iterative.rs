@@ -2,7 +2,9 @@
 //! car's Newmark equation (given the rail displacements) and the diagonal modal Newmark
 //! equation (given the contact forces) until the modal coordinates stop changing.
 
-use super::{Coupling, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_solve};
+use super::{
+    Coupling, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response, prepare_modal,
+};
 use crate::vehicle::{MAX_CONTACTS, MAX_DOFS, solve2};
 
 #[derive(Debug, Clone, Copy)]
@@ -32,32 +34,50 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
         // Predictor: the structure's answer, at the new positions, to the contact forces
         // extrapolated from the last three steps. The fixed point is the same; the start is
         // much closer than q0.
-        modal_solve(t, force_guess, &mut scratch.q_k);
+        prepare_modal(t, scratch);
+        let Scratch {
+            q_k,
+            q_prime,
+            u,
+            dphi,
+        } = scratch;
+        let nc = t.nc;
+        modal_response(n, nc, u, dphi, force_guess, q_k);
+        // Rail terms ψ_c · q⁽ᵏ⁾ (the rail displacement, plus its rate with a damper).
+        let mut rail = [0.0; MAX_CONTACTS];
+        for (c, rc) in rail.iter_mut().enumerate().take(nc) {
+            *rc = dot(&t.psi[c * n..(c + 1) * n], &q_k[..n]);
+        }
         let mut iterations = 0;
         loop {
             iterations += 1;
-            // Rail terms ψ_c · q⁽ᵏ⁾ (the rail displacement, plus its rate with a damper).
-            let mut rail = [0.0; MAX_CONTACTS];
-            for (c, rc) in rail.iter_mut().enumerate().take(t.nc) {
-                *rc = dot(&t.psi[c * n..(c + 1) * n], &scratch.q_k[..n]);
-            }
             let (y, force, car_ok) = car_solve::<UNILATERAL>(t, &rail, active);
-            modal_solve(t, &force, &mut scratch.q_prime);
-
+            // One pass over the modes: q′ = u + Σ_c D⁻¹φ_c F_c, the norms of the convergence
+            // test, the relaxed next iterate and its rail terms.
             let (mut diff2, mut step2, mut norm2) = (0.0, 0.0, 0.0);
+            let mut next_rail = [0.0; MAX_CONTACTS];
             for i in 0..n {
-                let qp = scratch.q_prime[i];
-                let d = qp - scratch.q_k[i];
+                let mut qp = u[i];
+                for c in 0..nc {
+                    qp += dphi[c * n + i] * force[c];
+                }
+                q_prime[i] = qp;
+                let d = qp - q_k[i];
                 let e = qp - q0[i];
                 diff2 += d * d;
                 step2 += e * e;
                 norm2 += qp * qp;
+                let qn = q_k[i] + s.relaxation * d;
+                q_k[i] = qn;
+                for c in 0..nc {
+                    next_rail[c] += t.psi[c * n + i] * qn;
+                }
             }
             // NaN compares false: a blown-up iteration never counts as converged.
             let converged =
                 car_ok && diff2.sqrt() <= s.tolerance * (step2.sqrt() + s.floor * norm2.sqrt());
             if converged || iterations >= s.max_iterations {
-                q1[..n].copy_from_slice(&scratch.q_prime[..n]);
+                q1[..n].copy_from_slice(&q_prime[..n]);
                 return StepSolution {
                     y,
                     force,
@@ -65,9 +85,7 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
                     converged,
                 };
             }
-            for (qk, qp) in scratch.q_k[..n].iter_mut().zip(&scratch.q_prime[..n]) {
-                *qk += s.relaxation * (qp - *qk);
-            }
+            rail = next_rail;
         }
     }
 }

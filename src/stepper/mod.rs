@@ -158,12 +158,26 @@ pub(crate) struct Scratch {
 impl Scratch {
     pub(crate) fn new(n: usize) -> Scratch {
         Scratch {
-            q_k: vec![0.0; n],
-            q_prime: vec![0.0; n],
-            u: vec![0.0; n],
-            dphi: vec![0.0; n * MAX_CONTACTS],
+            q_k: padded(n),
+            q_prime: padded(n),
+            u: padded(n),
+            dphi: padded(n * MAX_CONTACTS),
         }
     }
+}
+
+/// A zeroed vector of `len` with at least one cache line of spare capacity after its data:
+/// scenarios on different threads allocate from the same heap, and without the gap their
+/// small, hot state vectors can share cache lines (false sharing cost ~15 % on two cores).
+pub(crate) fn padded(len: usize) -> Vec<f64> {
+    padded_with(len, 0.0)
+}
+
+/// [`padded`], filled with `value`.
+pub(crate) fn padded_with(len: usize, value: f64) -> Vec<f64> {
+    let mut v = Vec::with_capacity(len.div_ceil(8) * 8 + 8);
+    v.resize(len, value);
+    v
 }
 
 /// Result of one step's coupling solve (q1 is written in place).
@@ -229,6 +243,40 @@ pub(crate) fn modal_solve(t: &StepTerms, force: &[f64; MAX_CONTACTS], q: &mut [f
     }
 }
 
+/// Fills `scratch.u = D⁻¹ rq` (the step with no contact force) and `scratch.dphi` =
+/// D⁻¹ φ_c per contact, so that a modal solve becomes q = u + Σ_c dphi_c F_c.
+#[inline(always)]
+pub(crate) fn prepare_modal(t: &StepTerms, scratch: &mut Scratch) {
+    let n = t.n;
+    for i in 0..n {
+        scratch.u[i] = t.dinv[i] * t.rq[i];
+    }
+    for c in 0..t.nc {
+        for i in 0..n {
+            scratch.dphi[c * n + i] = t.dinv[i] * t.phi[c * n + i];
+        }
+    }
+}
+
+/// q = u + Σ_c dphi_c F_c (after [`prepare_modal`]).
+#[inline(always)]
+pub(crate) fn modal_response(
+    n: usize,
+    nc: usize,
+    u: &[f64],
+    dphi: &[f64],
+    force: &[f64; MAX_CONTACTS],
+    q: &mut [f64],
+) {
+    q[..n].copy_from_slice(&u[..n]);
+    for c in 0..nc {
+        let f = force[c];
+        for (qi, p) in q[..n].iter_mut().zip(&dphi[c * n..(c + 1) * n]) {
+            *qi += p * f;
+        }
+    }
+}
+
 #[inline(always)]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
@@ -289,6 +337,25 @@ pub fn run_scenario<O: Observer>(
     impl<O: Observer> ShapeVisitor for Visit<'_, O> {
         type Output = ScenarioMetrics;
         fn visit<S: ShapeEval>(self, shapes: &S) -> ScenarioMetrics {
+            fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
+                model: &ModalModel,
+                shapes: &S,
+                points: &TrackedPoints,
+                input: &ScenarioInput,
+                settings: &SolverSettings,
+                coupling: &C,
+                observer: &mut O,
+            ) -> ScenarioMetrics {
+                if input.car.damping.iter().any(|&c| c != 0.0) {
+                    crate::stepper::simulate::<S, C, O, true>(
+                        model, shapes, points, input, settings, coupling, observer,
+                    )
+                } else {
+                    crate::stepper::simulate::<S, C, O, false>(
+                        model, shapes, points, input, settings, coupling, observer,
+                    )
+                }
+            }
             let Visit {
                 model,
                 points,
@@ -352,8 +419,8 @@ pub fn run_scenario<O: Observer>(
     )
 }
 
-/// The time loop of one scenario.
-fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
+/// The time loop of one scenario; `DAMPED` (contact dampers present) adds the slope terms.
+fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
     model: &ModalModel,
     shapes: &S,
     points: &TrackedPoints,
@@ -371,23 +438,22 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
 
     // --- set-up (allocations happen here, once per scenario) ---
     let zeta = input.damping_ratio;
-    let cmodal: Vec<f64> = model.omega.iter().map(|w| 2.0 * zeta * w).collect();
-    let dinv: Vec<f64> = model
-        .omega
-        .iter()
-        .zip(&cmodal)
-        .map(|(w, c)| 1.0 / (w * w + nb.a0 + nb.a1 * c))
-        .collect();
-    let mut q = vec![0.0; n];
-    let mut qd = vec![0.0; n];
-    let mut qdd = vec![0.0; n];
-    let mut q1 = vec![0.0; n];
-    let mut rq = vec![0.0; n];
-    let mut vq = vec![0.0; n];
-    let mut phi = vec![0.0; n * MAX_CONTACTS];
-    let mut dphi = vec![0.0; n * MAX_CONTACTS];
-    let mut psi = vec![0.0; n * MAX_CONTACTS];
-    let mut wpoint = vec![0.0; np];
+    let mut cmodal = padded(n);
+    let mut dinv = padded(n);
+    for (i, w) in model.omega.iter().enumerate() {
+        cmodal[i] = 2.0 * zeta * w;
+        dinv[i] = 1.0 / (w * w + nb.a0 + nb.a1 * cmodal[i]);
+    }
+    let mut q = padded(n);
+    let mut qd = padded(n);
+    let mut qdd = padded(n);
+    let mut q1 = padded(n);
+    let mut rq = padded(n);
+    let mut vq = padded(n);
+    let mut phi = padded(n * MAX_CONTACTS);
+    let mut dphi = padded(n * MAX_CONTACTS);
+    let mut psi = padded(n * MAX_CONTACTS);
+    let mut wpoint = padded(np);
     let mut scratch = Scratch::new(n);
     let mut xc = [0.0; MAX_CONTACTS];
     let car_diag = {
@@ -415,7 +481,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
         } else {
             car.prescribed_force[c]
         };
-        shapes.eval(
+        shapes.eval::<DAMPED>(
             xc[c],
             car.rail[c],
             &mut phi[c * n..(c + 1) * n],
@@ -481,17 +547,23 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
         for c in 0..nc {
             xc[c] = v * time - car.offset[c];
             let (pc, dc) = (&mut phi[c * n..(c + 1) * n], &mut dphi[c * n..(c + 1) * n]);
-            shapes.eval(xc[c], car.rail[c], pc, dc);
-            let cd = car.damping[c];
-            let cv = cd * v;
-            for ((s, p), d) in psi[c * n..(c + 1) * n]
-                .iter_mut()
-                .zip(pc.iter())
-                .zip(dc.iter())
-            {
-                *s = g[c] * p + cv * d;
+            shapes.eval::<DAMPED>(xc[c], car.rail[c], pc, dc);
+            if DAMPED {
+                let cd = car.damping[c];
+                let cv = cd * v;
+                for ((s, p), d) in psi[c * n..(c + 1) * n]
+                    .iter_mut()
+                    .zip(pc.iter())
+                    .zip(dc.iter())
+                {
+                    *s = g[c] * p + cv * d;
+                }
+                r[c] = cd * (dot(pc, &vq) - lever_dot(&car.lever[c], &vy));
+            } else {
+                for (s, p) in psi[c * n..(c + 1) * n].iter_mut().zip(pc.iter()) {
+                    *s = g[c] * p;
+                }
             }
-            r[c] = cd * (dot(pc, &vq) - lever_dot(&car.lever[c], &vy));
         }
         let terms = StepTerms {
             n,
