@@ -249,6 +249,129 @@ fn every_bad_input_exits_2_and_names_the_key() {
     }
 }
 
+const GOOD_BEAM: &str = r#"
+[structure]
+kind = "beam"
+modes = 4
+spans = [0.9, 0.9]
+elements_per_span = 8
+section = { EI = 241.4, mass_per_length = 2.942 }
+springs = [ { x = 0.45, k = 8548.0 } ]
+masses = [ { x = 1.35, m = 0.05 } ]
+[car]
+model = "force"
+mass = 4.335
+[motion]
+speed = 1.05
+[solver]
+dt = 1e-3
+"#;
+
+const BEAM_CASES: &[(&str, &str, &str, &[&str])] = &[
+    (
+        "beam_no_spans",
+        "spans = [0.9, 0.9]",
+        "spans = []",
+        &["structure.spans", "at least one"],
+    ),
+    (
+        "beam_negative_span",
+        "spans = [0.9, 0.9]",
+        "spans = [0.9, -0.9]",
+        &["structure.spans[1]", "-0.9"],
+    ),
+    (
+        "beam_spring_off_beam",
+        "x = 0.45, k",
+        "x = 2.45, k",
+        &["structure.springs[0].x", "2.45"],
+    ),
+    (
+        "beam_negative_spring",
+        "k = 8548.0",
+        "k = -1.0",
+        &["structure.springs[0].k", "-1"],
+    ),
+    (
+        "beam_zero_mass",
+        "m = 0.05",
+        "m = 0.0",
+        &["structure.masses[0].m"],
+    ),
+    (
+        "beam_two_sections",
+        "mass_per_length = 2.942 }",
+        "mass_per_length = 2.942, offset = 0.005 }",
+        &["structure.section"],
+    ),
+    (
+        "beam_section_unknown_key",
+        "EI = 241.4,",
+        "EJ = 241.4,",
+        &["EJ"],
+    ),
+    (
+        "beam_zero_elements",
+        "elements_per_span = 8",
+        "elements_per_span = 0",
+        &["structure.elements_per_span"],
+    ),
+    (
+        "beam_mechanism",
+        "springs = [ { x = 0.45, k = 8548.0 } ]\nmasses = [ { x = 1.35, m = 0.05 } ]",
+        "supports = [ { x = 0.0, vertical = \"fixed\", rotational = \"free\" } ]",
+        &["mechanism"],
+    ),
+    (
+        "beam_bad_restraint",
+        "masses = [ { x = 1.35, m = 0.05 } ]",
+        "supports = [ { x = 0.0, vertical = \"hinged\", rotational = \"free\" } ]",
+        &["structure.supports[0].vertical", "hinged"],
+    ),
+    (
+        "beam_too_many_modes",
+        "modes = 4",
+        "modes = 400",
+        &["400", "degrees of freedom"],
+    ),
+    (
+        "beam_with_length",
+        "modes = 4",
+        "modes = 4\nlength = 3.0",
+        &["structure.length"],
+    ),
+    (
+        "missing_modes_file",
+        "kind = \"beam\"\nmodes = 4\nspans = [0.9, 0.9]\nelements_per_span = 8\nsection = { EI = 241.4, mass_per_length = 2.942 }\nsprings = [ { x = 0.45, k = 8548.0 } ]\nmasses = [ { x = 1.35, m = 0.05 } ]",
+        "kind = \"modes_file\"\nmodes = 4\npath = \"nowhere.csv\"",
+        &["nowhere.csv", "readable"],
+    ),
+    (
+        "missing_model_file",
+        "kind = \"beam\"",
+        "model_file = \"nowhere.toml\"\nkind = \"beam\"",
+        &["structure.model_file", "nowhere.toml"],
+    ),
+];
+
+#[test]
+fn every_bad_structure_exits_2_and_names_the_key() {
+    let (code, msg) = run_text("good_beam", GOOD_BEAM);
+    assert_eq!(code, 0, "the good file must run: {msg}");
+    for (name, from, to, words) in BEAM_CASES {
+        assert!(GOOD_BEAM.contains(from), "{name}: test text not found");
+        let (code, msg) = run_text(name, &GOOD_BEAM.replacen(from, to, 1));
+        assert_eq!(code, 2, "{name}: exit code {code}, message: {msg}");
+        assert!(
+            msg.contains(&format!("{name}.toml")),
+            "{name}: message does not name the file: {msg}"
+        );
+        for w in *words {
+            assert!(msg.contains(w), "{name}: message lacks `{w}`: {msg}");
+        }
+    }
+}
+
 #[test]
 fn bad_command_line_values_exit_2() {
     let dir = temp_dir("cli");

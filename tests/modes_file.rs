@@ -204,6 +204,13 @@ fn malformed_files_name_row_and_column() {
             &["row 3", "column x", "positive"],
         ),
     ];
+    let d = dir("malformed");
+    let model = d.join("model.toml");
+    std::fs::write(
+        &model,
+        "[structure]\nkind = \"modes_file\"\nmodes = 2\npath = \"m.csv\"\n",
+    )
+    .unwrap();
     for (name, from, to, words) in cases {
         assert!(good.contains(from), "{name}");
         let text = good.replacen(from, to, 1);
@@ -213,6 +220,17 @@ fn malformed_files_name_row_and_column() {
         assert!(e.contains("m.csv"), "{name}: {e}");
         for w in *words {
             assert!(e.contains(w), "{name}: `{w}` missing from: {e}");
+        }
+        // The same through the command line: exit 2, the same message.
+        std::fs::write(d.join("m.csv"), &text).unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+            .args(["modes", model.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{name}");
+        let msg = String::from_utf8_lossy(&out.stderr);
+        for w in *words {
+            assert!(msg.contains(w), "{name}: `{w}` missing from: {msg}");
         }
     }
     // More modes asked for than the file has.

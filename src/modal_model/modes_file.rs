@@ -39,18 +39,18 @@ fn err(
     InputError::new(file, format!("row {row}, column {col}"), value, expected)
 }
 
-/// Reads a modes file (`file` names it in errors; `modes` keeps the first that many).
-pub fn read(path: &Path, modes: usize) -> Result<ModalModel, InputError> {
-    let file = path.display().to_string();
+/// Reads a modes file (`modes` keeps the first that many). `named_in` is the file whose
+/// `structure.path` names it: an unreadable path is that file's error.
+pub fn read(path: &Path, modes: usize, named_in: &str) -> Result<ModalModel, InputError> {
     let text = std::fs::read_to_string(path).map_err(|e| {
         InputError::new(
-            &file,
+            named_in,
             "structure.path",
-            path.display(),
+            format!("\"{}\"", path.display()),
             format!("a readable modes file ({e})"),
         )
     })?;
-    parse(&text, &file, modes)
+    parse(&text, &path.display().to_string(), modes)
 }
 
 /// Parses modes-file text.

@@ -363,7 +363,7 @@ fn build_model(
                 s.path.as_ref(),
                 "the modes CSV file",
             )?;
-            modes_file::read(&dir.join(rel), modes)?
+            modes_file::read(&dir.join(rel), modes, file)?
         }
         StructureKind::Plate => {
             return Err(InputError::new(
