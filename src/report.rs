@@ -57,43 +57,57 @@ pub fn write_mode_shapes(m: &ModalModel, dir: &Path) -> Result<()> {
     }
     w.flush().map_err(|e| io(&csv_path, &e))?;
 
+    // One panel per mode (small multiples read better in a report than one crowded chart).
     let svg_path = dir.join("modes.svg");
-    let peak = shapes.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs())) * 1.1;
-    let root = SVGBackend::new(&svg_path, (1000, 620)).into_drawing_area();
+    let cols = 2usize;
+    let rows = m.modes().div_ceil(cols);
+    let root = SVGBackend::new(&svg_path, (1100, 60 + 230 * rows as u32)).into_drawing_area();
     let draw = || -> std::result::Result<(), Box<dyn std::error::Error>> {
         root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption("Mass-normalised mode shapes", ("sans-serif", 24))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..m.length, -peak..peak)?;
-        chart
-            .configure_mesh()
-            .x_desc("x (m)")
-            .y_desc("φ (kg^-1/2)")
-            .draw()?;
-        for i in 0..m.modes() {
-            let color = Palette99::pick(i).to_rgba();
-            let label = format!("mode {} — {:.3} Hz", i + 1, m.omega[i] / TWO_PI);
+        let root = root.titled("Mass-normalised mode shapes φ_i(x)", ("sans-serif", 26))?;
+        let panels = root.split_evenly((rows, cols));
+        for (i, panel) in panels.iter().enumerate().take(m.modes()) {
+            let peak = shapes
+                .iter()
+                .map(|p| p[i].abs())
+                .fold(0.0, f64::max)
+                .max(1e-300)
+                * 1.15;
+            let mut chart = ChartBuilder::on(panel)
+                .caption(
+                    format!(
+                        "mode {} — {:.3} Hz ({})",
+                        i + 1,
+                        m.omega[i] / TWO_PI,
+                        m.kinds[i]
+                    ),
+                    ("sans-serif", 18),
+                )
+                .margin(8)
+                .x_label_area_size(32)
+                .y_label_area_size(60)
+                .build_cartesian_2d(0.0..m.length, -peak..peak)?;
             chart
-                .draw_series(LineSeries::new(
-                    xs.iter().zip(&shapes).map(|(x, p)| (*x, p[i])),
-                    color.stroke_width(2),
-                ))?
-                .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+                .configure_mesh()
+                .x_desc("x (m)")
+                .y_desc("φ (kg^-1/2)")
+                .x_labels(8)
+                .y_labels(5)
+                .y_label_formatter(&|v| {
+                    format!("{:.2}", if v.abs() < 1e-9 * peak { 0.0 } else { *v })
+                })
+                .draw()?;
+            let color = Palette99::pick(i).to_rgba();
+            chart.draw_series(LineSeries::new(
+                xs.iter().zip(&shapes).map(|(x, p)| (*x, p[i])),
+                color.stroke_width(2),
+            ))?;
+            chart.draw_series(
+                m.supports
+                    .iter()
+                    .map(|&s| TriangleMarker::new((s, -0.0), 7, BLACK.filled())),
+            )?;
         }
-        for &s in &m.supports {
-            chart.draw_series(std::iter::once(Circle::new((s, 0.0), 4, BLACK.filled())))?;
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()?;
         root.present()?;
         Ok(())
     };
