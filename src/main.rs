@@ -6,7 +6,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use vbisweep::run::{self, Backend};
+use vbisweep::backend::gpu::Precision;
+use vbisweep::run::{self, Backend, Executor};
 use vbisweep::sweep::Sweep;
 use vbisweep::sweep::structure::structure_from_file;
 use vbisweep::{Error, Result};
@@ -31,6 +32,9 @@ enum Command {
         out: PathBuf,
         #[arg(long, value_enum, default_value = "auto")]
         backend: Backend,
+        /// Kernel arithmetic on the GPU (default f32; f64 needs SHADER_F64); the CPU is f64.
+        #[arg(long, value_enum)]
+        precision: Option<Precision>,
         /// Worker threads (0: one per core).
         #[arg(long, default_value_t = 0)]
         threads: usize,
@@ -64,6 +68,8 @@ enum Command {
     Bench {
         #[arg(long, value_enum, default_value = "cpu")]
         backend: Backend,
+        #[arg(long, value_enum)]
+        precision: Option<Precision>,
         /// Number of scenarios (speeds spread over the bench range).
         #[arg(long)]
         scenarios: Option<usize>,
@@ -140,11 +146,12 @@ fn execute(command: Command) -> Result<()> {
             sweep,
             out,
             backend,
+            precision,
             threads,
         } => {
-            run::resolve_backend(backend)?;
             let sweep = Sweep::from_file(&sweep)?;
-            let s = run::run_to_dir(&sweep, &out, threads)?;
+            let exec = Executor::new(backend, precision, threads)?;
+            let s = run::run_to_dir(&sweep, &out, &exec)?;
             let c = &s["counts"];
             eprintln!(
                 "{}: {} scenarios in {:.2} s ({:.3e} scenario-steps/s) — ok {}, unconverged {}, nonfinite {}, loss of contact {} → {}",
@@ -207,12 +214,13 @@ fn execute(command: Command) -> Result<()> {
         Command::Identify { what } => identify(what),
         Command::Bench {
             backend,
+            precision,
             scenarios,
             json,
             threads,
         } => {
-            run::resolve_backend(backend)?;
-            let b = run::bench(scenarios, threads)?;
+            let exec = Executor::new(backend, precision, threads)?;
+            let b = run::bench(scenarios, &exec)?;
             if json {
                 println!(
                     "{}",

@@ -172,6 +172,17 @@ impl Health {
     }
 }
 
+/// Which backend ran, as `summary.json` reports it.
+#[derive(Debug, Clone)]
+pub struct BackendInfo {
+    pub backend: &'static str,
+    pub adapter: Option<String>,
+    pub precision: &'static str,
+    /// GPU: useful scenario-steps / scenario-steps executed in lockstep.
+    pub lockstep_efficiency: Option<f64>,
+    pub batches: Option<usize>,
+}
+
 /// Timing of a run.
 #[derive(Debug, Clone, Copy)]
 pub struct RunTiming {
@@ -186,6 +197,7 @@ pub fn summary(
     batch: &ScenarioBatch,
     results: &[ScenarioResult],
     timing: RunTiming,
+    backend: &BackendInfo,
 ) -> serde_json::Value {
     let health = Health::of(batch.first_id, results);
     let model = &sweep.modal_model;
@@ -200,9 +212,11 @@ pub fn summary(
         "sweep_file": sweep.file.display().to_string(),
         "version": env!("CARGO_PKG_VERSION"),
         "scenarios": results.len(),
-        "backend": "cpu",
-        "adapter": null,
-        "precision": "f64",
+        "backend": backend.backend,
+        "adapter": backend.adapter,
+        "precision": backend.precision,
+        "lockstep_efficiency": backend.lockstep_efficiency,
+        "gpu_batches": backend.batches,
         "threads": timing.threads,
         "wall_seconds": timing.wall_seconds,
         "scenario_steps": timing.scenario_steps,

@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
+use crate::backend::gpu::{self, Gpu, Precision};
 use crate::backend::{ScenarioResult, cpu};
 use crate::error::{Error, InputError, Result};
 use crate::output::{self, RunTiming};
@@ -15,22 +16,60 @@ use crate::sweep::{Axis, AxisName, Sweep, axes};
 /// Which backend runs the scenarios.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Backend {
-    /// A hardware GPU when there is one, else the CPU.
+    /// A hardware GPU when there is one, else the CPU (never a software GPU).
     Auto,
     Cpu,
+    /// Any GPU adapter, software ones (Mesa's lavapipe) included; an error if there is none.
     Gpu,
 }
 
-/// Resolves the backend; only the CPU backend exists in this version.
-pub fn resolve_backend(b: Backend) -> Result<Backend> {
-    match b {
-        Backend::Auto | Backend::Cpu => Ok(Backend::Cpu),
-        Backend::Gpu => Err(Error::Input(InputError::new(
-            "(command line)",
-            "--backend",
-            "gpu",
-            "auto or cpu: this build has no GPU backend yet",
-        ))),
+/// Where a run executes, decided once from the command line.
+pub enum Executor {
+    Cpu { threads: usize },
+    Gpu { gpu: Box<Gpu>, precision: Precision },
+}
+
+impl Executor {
+    /// Resolves `--backend` and `--precision` (None: f32 on the GPU, f64 on the CPU).
+    pub fn new(backend: Backend, precision: Option<Precision>, threads: usize) -> Result<Executor> {
+        let gpu_error = |why: String| {
+            Error::Input(InputError::new(
+                "(command line)",
+                "--backend",
+                "gpu",
+                format!("a GPU adapter: {why}"),
+            ))
+        };
+        let exec = match backend {
+            Backend::Cpu => Executor::Cpu { threads },
+            Backend::Gpu => Executor::Gpu {
+                gpu: Box::new(gpu::open(true).map_err(gpu_error)?),
+                precision: precision.unwrap_or(Precision::F32),
+            },
+            Backend::Auto => match gpu::open(false) {
+                Ok(g) => Executor::Gpu {
+                    gpu: Box::new(g),
+                    precision: precision.unwrap_or(Precision::F32),
+                },
+                Err(_) => Executor::Cpu { threads },
+            },
+        };
+        if let (Executor::Cpu { .. }, Some(Precision::F32)) = (&exec, precision) {
+            return Err(Error::Input(InputError::new(
+                "(command line)",
+                "--precision",
+                "f32",
+                "f64 on the CPU backend",
+            )));
+        }
+        Ok(exec)
+    }
+
+    pub fn backend_name(&self) -> &'static str {
+        match self {
+            Executor::Cpu { .. } => "cpu",
+            Executor::Gpu { .. } => "gpu",
+        }
     }
 }
 
@@ -39,55 +78,97 @@ pub struct RunOutcome {
     pub batch: ScenarioBatch,
     pub results: Vec<ScenarioResult>,
     pub timing: RunTiming,
+    pub backend: output::BackendInfo,
 }
 
-fn progress_bar(len: usize) -> ProgressBar {
+fn progress_bar(len: usize, unit: &str) -> ProgressBar {
     if !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
     let pb = ProgressBar::new(len as u64);
     pb.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} scenarios  {per_sec}  ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template(&format!(
+            "{{bar:40}} {{pos}}/{{len}} {unit}  {{per_sec}}  ETA {{eta}}"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     pb
 }
 
 /// Runs every scenario of the sweep on the CPU with `threads` threads (0: all cores).
 pub fn run_sweep(sweep: &Sweep, threads: usize) -> Result<RunOutcome> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Error::Run(format!("thread pool: {e}")))?;
+    run_sweep_on(sweep, &Executor::Cpu { threads })
+}
+
+/// Runs every scenario of the sweep on the chosen backend.
+pub fn run_sweep_on(sweep: &Sweep, exec: &Executor) -> Result<RunOutcome> {
     let batch = sweep.batch(0..sweep.scenario_count());
-    let pb = progress_bar(batch.len());
+    let pb = progress_bar(batch.len(), "scenarios");
     let start = Instant::now();
-    let results = pool.install(|| cpu::run_batch(sweep, &batch, &|| pb.inc(1)));
+    let (results, threads, backend) = match exec {
+        Executor::Cpu { threads } => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(*threads)
+                .build()
+                .map_err(|e| Error::Run(format!("thread pool: {e}")))?;
+            let results = pool.install(|| cpu::run_batch(sweep, &batch, &|| pb.inc(1)));
+            let info = output::BackendInfo {
+                backend: "cpu",
+                adapter: None,
+                precision: "f64",
+                lockstep_efficiency: None,
+                batches: None,
+            };
+            (results, pool.current_num_threads(), info)
+        }
+        Executor::Gpu { gpu, precision } => {
+            let (results, stats) =
+                gpu::run_batch(gpu, sweep, &batch, *precision, &|k| pb.inc(k as u64))?;
+            let info = output::BackendInfo {
+                backend: "gpu",
+                adapter: Some(gpu.adapter_name.clone()),
+                precision: match precision {
+                    Precision::F32 => "f32",
+                    Precision::F64 => "f64",
+                },
+                lockstep_efficiency: Some(stats.lockstep_efficiency),
+                batches: Some(stats.batches),
+            };
+            (results, 1, info)
+        }
+    };
     let wall_seconds = start.elapsed().as_secs_f64();
     pb.finish_and_clear();
     let timing = RunTiming {
         wall_seconds,
         scenario_steps: batch.scenario_steps(),
-        threads: pool.current_num_threads(),
+        threads,
     };
     Ok(RunOutcome {
         batch,
         results,
         timing,
+        backend,
     })
 }
 
 /// `vbisweep run`: runs the sweep and writes `scenarios.csv` and `summary.json` into `out`.
-pub fn run_to_dir(sweep: &Sweep, out: &Path, threads: usize) -> Result<serde_json::Value> {
+pub fn run_to_dir(sweep: &Sweep, out: &Path, exec: &Executor) -> Result<serde_json::Value> {
     std::fs::create_dir_all(out).map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
-    let outcome = run_sweep(sweep, threads)?;
+    let outcome = run_sweep_on(sweep, exec)?;
     output::write_csv(
         &out.join("scenarios.csv"),
         sweep,
         &outcome.batch,
         &outcome.results,
     )?;
-    let summary = output::summary(sweep, &outcome.batch, &outcome.results, outcome.timing);
+    let summary = output::summary(
+        sweep,
+        &outcome.batch,
+        &outcome.results,
+        outcome.timing,
+        &outcome.backend,
+    );
     let path = out.join("summary.json");
     let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Run(e.to_string()))?;
     std::fs::write(&path, text + "\n")
@@ -99,7 +180,7 @@ pub fn run_to_dir(sweep: &Sweep, out: &Path, threads: usize) -> Result<serde_jso
 pub const BENCH_SWEEP: &str = include_str!("../sweeps/bench/bench.toml");
 
 /// `vbisweep bench`: the bench sweep with its speed axis resampled to `scenarios` speeds.
-pub fn bench(scenarios: Option<usize>, threads: usize) -> Result<serde_json::Value> {
+pub fn bench(scenarios: Option<usize>, exec: &Executor) -> Result<serde_json::Value> {
     let mut sweep = Sweep::from_str(BENCH_SWEEP, Path::new("sweeps/bench/bench.toml"))?;
     if let Some(n) = scenarios {
         if n == 0 {
@@ -124,7 +205,7 @@ pub fn bench(scenarios: Option<usize>, threads: usize) -> Result<serde_json::Val
             values: axes::range(from, to, n, false),
         };
     }
-    let outcome = run_sweep(&sweep, threads)?;
+    let outcome = run_sweep_on(&sweep, exec)?;
     let t = outcome.timing;
     let iterations: u64 = outcome
         .results
@@ -133,9 +214,11 @@ pub fn bench(scenarios: Option<usize>, threads: usize) -> Result<serde_json::Val
         .sum();
     let steps: u64 = outcome.results.iter().map(|r| r.metrics.steps as u64).sum();
     let health = output::Health::of(0, &outcome.results);
+    let b = &outcome.backend;
     Ok(serde_json::json!({
-        "backend": "cpu",
-        "precision": "f64",
+        "backend": b.backend,
+        "adapter": b.adapter,
+        "precision": b.precision,
         "method": sweep.settings.method,
         "threads": t.threads,
         "scenarios": outcome.results.len(),
@@ -143,6 +226,7 @@ pub fn bench(scenarios: Option<usize>, threads: usize) -> Result<serde_json::Val
         "seconds": t.wall_seconds,
         "scenario_steps_per_s": t.scenario_steps as f64 / t.wall_seconds.max(1e-12),
         "mean_iterations_per_step": iterations as f64 / steps.max(1) as f64,
+        "lockstep_efficiency": b.lockstep_efficiency,
         "unconverged": health.unconverged,
         "nonfinite": health.nonfinite,
     }))

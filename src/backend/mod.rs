@@ -2,6 +2,7 @@
 //! one [`ScenarioResult`] per scenario, in batch order.
 
 pub mod cpu;
+pub mod gpu;
 
 use crate::metrics::ScenarioMetrics;
 

@@ -25,9 +25,9 @@ pub struct HermiteShapes {
 /// replaces a binary search (unpredictable branches) in the time loop.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ElementIndex {
-    x0: f64,
-    inv_width: f64,
-    first: Vec<u32>,
+    pub(crate) x0: f64,
+    pub(crate) inv_width: f64,
+    pub(crate) first: Vec<u32>,
 }
 
 impl ElementIndex {
