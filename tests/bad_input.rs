@@ -389,9 +389,19 @@ fn bad_command_line_values_exit_2() {
     let (code, msg) = vbisweep(&["run", "/nonexistent/sweep.toml", "--out", o]);
     assert_eq!(code, 2, "{msg}");
     assert!(msg.contains("/nonexistent/sweep.toml"), "{msg}");
-    let (code, msg) = vbisweep(&["run", f, "--out", o, "--backend", "gpu"]);
+    // No adapter (only a backend this build lacks is allowed): a clear error, exit 2.
+    let out = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+        .args(["run", f, "--out", o, "--backend", "gpu"])
+        .env("WGPU_BACKEND", "dx12")
+        .output()
+        .unwrap();
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{msg}");
+    assert!(msg.contains("--backend") && msg.contains("no GPU adapter"), "{msg}");
+    // --precision f32 is a GPU choice: refused on the CPU.
+    let (code, msg) = vbisweep(&["run", f, "--out", o, "--backend", "cpu", "--precision", "f32"]);
     assert_eq!(code, 2, "{msg}");
-    assert!(msg.contains("--backend") && msg.contains("gpu"), "{msg}");
+    assert!(msg.contains("--precision"), "{msg}");
     let (code, _) = vbisweep(&["run", f, "--out", o, "--backend", "tpu"]);
     assert_eq!(code, 2);
     let (code, msg) = vbisweep(&["bench", "--scenarios", "0"]);

@@ -39,6 +39,8 @@ pub struct Gpu {
     pub software: bool,
     pub has_f64: bool,
     limits: wgpu::Limits,
+    /// Caps the scenarios per batch (tests use it to force several batches).
+    pub batch_limit: Option<usize>,
 }
 
 /// Opens the first adapter (Vulkan; `WGPU_BACKEND` may narrow it). `allow_software`
@@ -78,6 +80,7 @@ pub fn open(allow_software: bool) -> std::result::Result<Gpu, String> {
         software: info.device_type == wgpu::DeviceType::Cpu,
         has_f64,
         limits,
+        batch_limit: None,
     })
 }
 
@@ -404,6 +407,8 @@ fn run_typed<R: Real>(
     let (model_data, bins, consts) = model_buffer(sweep, &points);
     let source = shader_source::<R>(sweep, &points, &first_car, damped, &consts);
     let dev = &gpu.device;
+    // Shader or pipeline errors come back as errors, not as wgpu's default panic.
+    let scope = dev.push_error_scope(wgpu::ErrorFilter::Validation);
     let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("step.wgsl"),
         source: wgpu::ShaderSource::Wgsl(Cow::Owned(source)),
@@ -416,6 +421,9 @@ fn run_typed<R: Real>(
         compilation_options: Default::default(),
         cache: None,
     });
+    if let Some(e) = pollster::block_on(scope.pop()) {
+        return Err(Error::Run(format!("GPU kernel ({}): {e}", gpu.adapter_name)));
+    }
     let to_r = |v: &[f64]| -> Vec<R> { v.iter().map(|&x| R::from(x)).collect() };
     let storage = |label: &str, contents: &[u8], extra: wgpu::BufferUsages| {
         dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -442,7 +450,7 @@ fn run_typed<R: Real>(
     let per_binding = (gpu.limits.max_storage_buffer_binding_size as usize)
         / (st.stride.max(PARAM_STRIDE).max(ms) * real_bytes);
     let per_dispatch = gpu.limits.max_compute_workgroups_per_dimension as usize * 64;
-    let batch_size = per_binding.min(per_dispatch).clamp(1, 1 << 20);
+    let batch_size = per_binding.min(per_dispatch).min(gpu.batch_limit.unwrap_or(usize::MAX)).clamp(1, 1 << 20);
 
     // Sort by step count so that a batch's scenarios end together.
     let mut order: Vec<usize> = (0..batch.len()).collect();

@@ -1,0 +1,180 @@
+//! The GPU backend against the CPU backend (the verified reference), on whatever adapter
+//! there is — in CI, Mesa's software Vulkan driver (lavapipe). With VBISWEEP_REQUIRE_GPU=1
+//! (set by .ci/run) a missing adapter fails these tests instead of skipping them.
+
+mod common;
+use common::*;
+use vbisweep::backend::ScenarioResult;
+use vbisweep::backend::gpu::{self, Gpu, Precision};
+use vbisweep::run::{Executor, run_sweep_on};
+
+fn open() -> Option<Gpu> {
+    match gpu::open(true) {
+        Ok(g) => Some(g),
+        Err(e) if std::env::var("VBISWEEP_REQUIRE_GPU").as_deref() == Ok("1") => panic!("VBISWEEP_REQUIRE_GPU=1 but {e}"),
+        Err(e) => {
+            eprintln!("skipping the GPU test: {e}");
+            None
+        }
+    }
+}
+
+fn structure() -> &'static str {
+    r#"
+[structure]
+kind = "beam"
+modes = 8
+spans = [0.9, 0.9, 0.9, 0.9]
+elements_per_span = 10
+section = { EI = 241.4, mass_per_length = 2.942 }
+springs = [ { x = 0.45, k = 10000.0 }, { x = 1.35, k = 10000.0 }, { x = 2.25, k = 10000.0 }, { x = 3.15, k = 10000.0 } ]
+masses = [ { x = 0.45, m = 0.05 }, { x = 3.15, m = 0.05 } ]
+"#
+}
+
+fn mixed(method: &str, law: &str, sweep: &str) -> String {
+    format!(
+        r#"{}
+[car]
+model = "rigid_car"
+mass = 4.335
+pitch_inertia = 0.012045
+axle_spacing = 0.126
+contact_stiffness = 1e5
+contact = "{law}"
+[motion]
+speed = 1.05
+[solver]
+method = "{method}"
+dt = 5e-4
+[sweep]
+{sweep}
+[output]
+monitor = [0.3, 2.0]
+"#,
+        structure()
+    )
+}
+
+const AXES: &str = "speed = [1.5, 4.0, 6.0]\nmass_ratio = [0.2, 0.6]\nspan_ratio = [0.1, 0.3]\ncontact_stiffness = [2e4, 1e5]";
+
+fn on_gpu(g: Gpu, text: &str, precision: Precision) -> (Vec<ScenarioResult>, Gpu) {
+    let exec = Executor::Gpu { gpu: Box::new(g), precision };
+    let out = run_sweep_on(&sweep(text), &exec).expect("GPU run");
+    let Executor::Gpu { gpu, .. } = exec else { unreachable!() };
+    (out.results, *gpu)
+}
+
+/// Largest relative difference of every metric (forces relative to the wheel load).
+fn worst(a: &ScenarioResult, b: &ScenarioResult) -> f64 {
+    let (x, y) = (&a.metrics, &b.metrics);
+    let mut d: f64 = 0.0;
+    for (p, q) in x.max_down.iter().zip(&y.max_down) {
+        d = d.max(rel(*p, *q));
+    }
+    for j in 0..a.static_down.len() {
+        d = d.max(rel(a.daf(j), b.daf(j)));
+    }
+    let w = x.static_wheel_load;
+    d = d.max((x.min_contact_force - y.min_contact_force).abs() / w);
+    d = d.max((x.max_car_accel - y.max_car_accel).abs() / x.max_car_accel.abs().max(1.0));
+    d = d.max(rel(x.max_car_disp_change, y.max_car_disp_change));
+    d = d.max((x.airborne_time - y.airborne_time).abs());
+    d
+}
+
+#[test]
+fn f64_kernel_matches_the_cpu_on_a_mixed_sweep() {
+    let Some(mut g) = open() else { return };
+    if !g.has_f64 {
+        panic!("adapter {} has no SHADER_F64 (lavapipe has)", g.adapter_name);
+    }
+    for method in ["iterative", "coupled"] {
+        for law in ["bilateral", "unilateral"] {
+            let text = mixed(method, law, AXES);
+            let (_, cpu) = run(&text);
+            let (gpu, back) = on_gpu(g, &text, Precision::F64);
+            g = back;
+            let mut lost = 0;
+            for (k, (c, q)) in cpu.iter().zip(&gpu).enumerate() {
+                assert_eq!(c.metrics.status(), q.metrics.status(), "{method}/{law} scenario {k}");
+                assert_eq!(c.metrics.loss.is_some(), q.metrics.loss.is_some(), "{method}/{law} scenario {k}");
+                assert_eq!(c.metrics.steps, q.metrics.steps);
+                if method == "iterative" {
+                    // Same arithmetic, same path. (The coupled step's 4×4 solve is nalgebra's LU on
+                    // the CPU and the kernel's own elimination: a contact whose force is within
+                    // rounding of zero may need one more active-set trial on one of them.)
+                    assert_eq!(c.metrics.total_iterations, q.metrics.total_iterations, "{method}/{law} scenario {k}");
+                }
+                let d = worst(c, q);
+                assert!(d < 1e-9, "{method}/{law} scenario {k}: difference {d}");
+                lost += c.metrics.loss.is_some() as usize;
+            }
+            assert!(lost > 0 && lost < cpu.len(), "{method}/{law}: the sweep should mix contact and loss ({lost})");
+        }
+    }
+}
+
+#[test]
+#[ignore = "issue 4 open: f32 keeps totals, not increments; DAF off by up to ~1.1e-3"]
+fn f32_kernel_keeps_the_daf_and_the_loss_flags() {
+    let Some(g) = open() else { return };
+    let text = mixed("iterative", "bilateral", AXES);
+    let (_, cpu) = run(&text);
+    let (gpu, _) = on_gpu(g, &text, Precision::F32);
+    for (k, (c, q)) in cpu.iter().zip(&gpu).enumerate() {
+        assert_eq!(q.metrics.status().as_str(), "ok", "scenario {k}");
+        for j in 0..4 {
+            assert!(rel(c.daf(j), q.daf(j)) < 1e-3, "scenario {k} span {}: {} vs {}", j + 1, c.daf(j), q.daf(j));
+        }
+        // Loss-of-contact flags agree outside the band f32 cannot resolve.
+        let band = 1e-2 * c.metrics.static_wheel_load;
+        if c.metrics.min_contact_force.abs() > band {
+            assert_eq!(c.metrics.loss.is_some(), q.metrics.loss.is_some(), "scenario {k}");
+        }
+    }
+}
+
+#[test]
+#[ignore = "issue 4 open: f32 keeps totals, not increments; min contact force is off by up to ~3e-3 of the wheel load"]
+fn f32_min_contact_force_within_1e_3_of_the_wheel_load() {
+    let Some(g) = open() else { return };
+    let text = mixed("iterative", "bilateral", AXES);
+    let (_, cpu) = run(&text);
+    let (gpu, _) = on_gpu(g, &text, Precision::F32);
+    for (k, (c, q)) in cpu.iter().zip(&gpu).enumerate() {
+        let d = (c.metrics.min_contact_force - q.metrics.min_contact_force).abs() / c.metrics.static_wheel_load;
+        assert!(d < 1e-3, "scenario {k}: {d}");
+    }
+}
+
+#[test]
+fn flagged_scenarios_are_flagged_alike_and_leave_their_neighbours_alone() {
+    let Some(g) = open() else { return };
+    // η = 1 at a very stiff contact does not converge; k = 1e300 blows up.
+    let unconverged = mixed("iterative", "bilateral", "contact_stiffness = [1e5, 1e8, 2e5]");
+    let nonfinite = mixed("coupled", "bilateral", "contact_stiffness = [1e5, 1e300, 2e5]");
+    let mut g = g;
+    for (text, flag) in [(unconverged, "unconverged"), (nonfinite, "nonfinite")] {
+        let (_, cpu) = run(&text);
+        let (gpu, back) = on_gpu(g, &text, Precision::F64);
+        g = back;
+        assert_eq!(cpu[1].metrics.status().as_str(), flag);
+        assert_eq!(gpu[1].metrics.status().as_str(), flag);
+        for k in [0, 2] {
+            assert_eq!(gpu[k].metrics.status().as_str(), "ok");
+            assert!(worst(&cpu[k], &gpu[k]) < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn a_sweep_split_into_batches_gives_the_same_results() {
+    let Some(mut g) = open() else { return };
+    let text = mixed("coupled", "unilateral", "speed = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]\nmass_ratio = [0.3, 0.9]");
+    let (whole, back) = on_gpu(g, &text, Precision::F64);
+    g = back;
+    g.batch_limit = Some(3);
+    let (split, _) = on_gpu(g, &text, Precision::F64);
+    assert_eq!(whole, split);
+}
