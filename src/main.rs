@@ -64,6 +64,14 @@ enum Command {
         #[command(subcommand)]
         what: Identify,
     },
+    /// Run a sample of scenarios on the CPU and the GPU; the largest difference per column.
+    Check {
+        sweep: PathBuf,
+        #[arg(long, default_value_t = 32)]
+        sample: usize,
+        #[arg(long, value_enum, default_value = "f64")]
+        precision: Precision,
+    },
     /// Throughput on the fixed bench sweep (sweeps/bench/bench.toml).
     Bench {
         #[arg(long, value_enum, default_value = "cpu")]
@@ -212,6 +220,45 @@ fn execute(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Identify { what } => identify(what),
+        Command::Check {
+            sweep,
+            sample,
+            precision,
+        } => {
+            let sweep = Sweep::from_file(&sweep)?;
+            let gpu = vbisweep::backend::gpu::open(true).map_err(|e| {
+                vbisweep::InputError::new(
+                    "(command line)",
+                    "check",
+                    "gpu",
+                    format!("a GPU adapter: {e}"),
+                )
+            })?;
+            let r = run::check(&sweep, sample, &gpu, precision)?;
+            println!(
+                "{}: {} scenarios on the CPU (f64) and {} ({:?}); tolerance {:e}",
+                sweep.name, r.sample, gpu.adapter_name, r.precision, r.tolerance
+            );
+            println!("{:<22} {:>12}  at id", "column", "largest diff");
+            for (col, d, id) in &r.columns {
+                let flag = if *d > r.tolerance {
+                    "  ← beyond tolerance"
+                } else {
+                    ""
+                };
+                println!("{col:<22} {d:>12.3e}  {id}{flag}");
+            }
+            for (col, id) in &r.mismatches {
+                println!("{col:<22} {:>12}  {id}  ← differs", "text");
+            }
+            if r.passed() {
+                Ok(())
+            } else {
+                Err(Error::Run(
+                    "the backends differ beyond the tolerance".into(),
+                ))
+            }
+        }
         Command::Bench {
             backend,
             precision,

@@ -231,3 +231,93 @@ pub fn bench(scenarios: Option<usize>, exec: &Executor) -> Result<serde_json::Va
         "nonfinite": health.nonfinite,
     }))
 }
+
+/// The largest difference per output column between the CPU and the GPU on a sample.
+pub struct CheckReport {
+    pub sample: usize,
+    pub precision: Precision,
+    pub tolerance: f64,
+    /// (column, largest difference, scenario id where it occurs)
+    pub columns: Vec<(String, f64, usize)>,
+    /// Columns whose text differs (status, flags), with the first id.
+    pub mismatches: Vec<(String, usize)>,
+}
+
+impl CheckReport {
+    pub fn passed(&self) -> bool {
+        self.mismatches.is_empty() && self.columns.iter().all(|c| c.1 <= self.tolerance)
+    }
+}
+
+/// `vbisweep check`: `sample` scenarios spread over the sweep, on both backends.
+pub fn check(sweep: &Sweep, sample: usize, gpu: &Gpu, precision: Precision) -> Result<CheckReport> {
+    let count = sweep.scenario_count();
+    if sample == 0 {
+        return Err(Error::Input(InputError::new(
+            "(command line)",
+            "--sample",
+            0,
+            "at least 1 scenario",
+        )));
+    }
+    let take = sample.min(count);
+    let ids: Vec<usize> = (0..take).map(|k| k * count / take).collect();
+    let mut batch = ScenarioBatch::default();
+    for &id in &ids {
+        batch.append(&sweep.batch(id..id + 1));
+    }
+    let cpu_results = cpu::run_batch(sweep, &batch, &|| {});
+    let (gpu_results, _) = gpu::run_batch(gpu, sweep, &batch, precision, &|_| {})?;
+    let spans = sweep.modal_model.supports.len() - 1;
+    let header = output::csv_header(spans, sweep.monitor.len());
+    // Differences relative to the value, or to a reference scale where the value can be ~0.
+    let scale = |col: &str, j: usize| match col {
+        "min_contact_force" => cpu_results[j].metrics.static_wheel_load,
+        "min_contact_ratio" | "max_car_accel" | "airborne_time" => 1.0,
+        _ => 1e-12,
+    };
+    let skip = [
+        "id",
+        "mean_iterations",
+        "max_iterations",
+        "unconverged_steps",
+    ];
+    let mut columns: Vec<(String, f64, usize)> = Vec::new();
+    let mut mismatches = Vec::new();
+    for j in 0..batch.len() {
+        let a = output::csv_row(sweep, &batch, j, &cpu_results[j]);
+        let b = output::csv_row(sweep, &batch, j, &gpu_results[j]);
+        for (k, col) in header.iter().enumerate() {
+            if skip.contains(&col.as_str()) {
+                continue;
+            }
+            match (a[k].parse::<f64>(), b[k].parse::<f64>()) {
+                (Ok(x), Ok(y)) => {
+                    let d = (x - y).abs() / x.abs().max(y.abs()).max(scale(col, j));
+                    match columns.iter_mut().find(|c| &c.0 == col) {
+                        Some(c) if d > c.1 => *c = (col.clone(), d, ids[j]),
+                        Some(_) => {}
+                        None => columns.push((col.clone(), d, ids[j])),
+                    }
+                }
+                _ if a[k] != b[k] => {
+                    if !mismatches.iter().any(|m: &(String, usize)| &m.0 == col) {
+                        mismatches.push((col.clone(), ids[j]));
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    let tolerance = match precision {
+        Precision::F64 => 1e-9,
+        Precision::F32 => 1e-3,
+    };
+    Ok(CheckReport {
+        sample: take,
+        precision,
+        tolerance,
+        columns,
+        mismatches,
+    })
+}

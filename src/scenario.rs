@@ -90,6 +90,20 @@ impl ScenarioBatch {
         b
     }
 
+    /// Appends another batch's scenarios (ids are then the caller's business).
+    pub fn append(&mut self, other: &ScenarioBatch) {
+        if self.is_empty() {
+            self.first_id = other.first_id;
+        }
+        self.speed.extend(&other.speed);
+        self.car_mass.extend(&other.car_mass);
+        self.pitch_inertia.extend(&other.pitch_inertia);
+        self.axle_spacing.extend(&other.axle_spacing);
+        self.contact_stiffness.extend(&other.contact_stiffness);
+        self.damping_ratio.extend(&other.damping_ratio);
+        self.steps.extend(&other.steps);
+    }
+
     /// The vehicle of scenario `j` (batch index).
     pub fn vehicle(&self, base: &VehicleParams, j: usize) -> VehicleParams {
         VehicleParams {

@@ -397,9 +397,21 @@ fn bad_command_line_values_exit_2() {
         .unwrap();
     let msg = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{msg}");
-    assert!(msg.contains("--backend") && msg.contains("no GPU adapter"), "{msg}");
+    assert!(
+        msg.contains("--backend") && msg.contains("no GPU adapter"),
+        "{msg}"
+    );
     // --precision f32 is a GPU choice: refused on the CPU.
-    let (code, msg) = vbisweep(&["run", f, "--out", o, "--backend", "cpu", "--precision", "f32"]);
+    let (code, msg) = vbisweep(&[
+        "run",
+        f,
+        "--out",
+        o,
+        "--backend",
+        "cpu",
+        "--precision",
+        "f32",
+    ]);
     assert_eq!(code, 2, "{msg}");
     assert!(msg.contains("--precision"), "{msg}");
     let (code, _) = vbisweep(&["run", f, "--out", o, "--backend", "tpu"]);

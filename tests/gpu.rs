@@ -11,7 +11,9 @@ use vbisweep::run::{Executor, run_sweep_on};
 fn open() -> Option<Gpu> {
     match gpu::open(true) {
         Ok(g) => Some(g),
-        Err(e) if std::env::var("VBISWEEP_REQUIRE_GPU").as_deref() == Ok("1") => panic!("VBISWEEP_REQUIRE_GPU=1 but {e}"),
+        Err(e) if std::env::var("VBISWEEP_REQUIRE_GPU").as_deref() == Ok("1") => {
+            panic!("VBISWEEP_REQUIRE_GPU=1 but {e}")
+        }
         Err(e) => {
             eprintln!("skipping the GPU test: {e}");
             None
@@ -59,9 +61,14 @@ monitor = [0.3, 2.0]
 const AXES: &str = "speed = [1.5, 4.0, 6.0]\nmass_ratio = [0.2, 0.6]\nspan_ratio = [0.1, 0.3]\ncontact_stiffness = [2e4, 1e5]";
 
 fn on_gpu(g: Gpu, text: &str, precision: Precision) -> (Vec<ScenarioResult>, Gpu) {
-    let exec = Executor::Gpu { gpu: Box::new(g), precision };
+    let exec = Executor::Gpu {
+        gpu: Box::new(g),
+        precision,
+    };
     let out = run_sweep_on(&sweep(text), &exec).expect("GPU run");
-    let Executor::Gpu { gpu, .. } = exec else { unreachable!() };
+    let Executor::Gpu { gpu, .. } = exec else {
+        unreachable!()
+    };
     (out.results, *gpu)
 }
 
@@ -87,7 +94,10 @@ fn worst(a: &ScenarioResult, b: &ScenarioResult) -> f64 {
 fn f64_kernel_matches_the_cpu_on_a_mixed_sweep() {
     let Some(mut g) = open() else { return };
     if !g.has_f64 {
-        panic!("adapter {} has no SHADER_F64 (lavapipe has)", g.adapter_name);
+        panic!(
+            "adapter {} has no SHADER_F64 (lavapipe has)",
+            g.adapter_name
+        );
     }
     for method in ["iterative", "coupled"] {
         for law in ["bilateral", "unilateral"] {
@@ -97,20 +107,34 @@ fn f64_kernel_matches_the_cpu_on_a_mixed_sweep() {
             g = back;
             let mut lost = 0;
             for (k, (c, q)) in cpu.iter().zip(&gpu).enumerate() {
-                assert_eq!(c.metrics.status(), q.metrics.status(), "{method}/{law} scenario {k}");
-                assert_eq!(c.metrics.loss.is_some(), q.metrics.loss.is_some(), "{method}/{law} scenario {k}");
+                assert_eq!(
+                    c.metrics.status(),
+                    q.metrics.status(),
+                    "{method}/{law} scenario {k}"
+                );
+                assert_eq!(
+                    c.metrics.loss.is_some(),
+                    q.metrics.loss.is_some(),
+                    "{method}/{law} scenario {k}"
+                );
                 assert_eq!(c.metrics.steps, q.metrics.steps);
                 if method == "iterative" {
                     // Same arithmetic, same path. (The coupled step's 4×4 solve is nalgebra's LU on
                     // the CPU and the kernel's own elimination: a contact whose force is within
                     // rounding of zero may need one more active-set trial on one of them.)
-                    assert_eq!(c.metrics.total_iterations, q.metrics.total_iterations, "{method}/{law} scenario {k}");
+                    assert_eq!(
+                        c.metrics.total_iterations, q.metrics.total_iterations,
+                        "{method}/{law} scenario {k}"
+                    );
                 }
                 let d = worst(c, q);
                 assert!(d < 1e-9, "{method}/{law} scenario {k}: difference {d}");
                 lost += c.metrics.loss.is_some() as usize;
             }
-            assert!(lost > 0 && lost < cpu.len(), "{method}/{law}: the sweep should mix contact and loss ({lost})");
+            assert!(
+                lost > 0 && lost < cpu.len(),
+                "{method}/{law}: the sweep should mix contact and loss ({lost})"
+            );
         }
     }
 }
@@ -125,12 +149,22 @@ fn f32_kernel_keeps_the_daf_and_the_loss_flags() {
     for (k, (c, q)) in cpu.iter().zip(&gpu).enumerate() {
         assert_eq!(q.metrics.status().as_str(), "ok", "scenario {k}");
         for j in 0..4 {
-            assert!(rel(c.daf(j), q.daf(j)) < 1e-3, "scenario {k} span {}: {} vs {}", j + 1, c.daf(j), q.daf(j));
+            assert!(
+                rel(c.daf(j), q.daf(j)) < 1e-3,
+                "scenario {k} span {}: {} vs {}",
+                j + 1,
+                c.daf(j),
+                q.daf(j)
+            );
         }
         // Loss-of-contact flags agree outside the band f32 cannot resolve.
         let band = 1e-2 * c.metrics.static_wheel_load;
         if c.metrics.min_contact_force.abs() > band {
-            assert_eq!(c.metrics.loss.is_some(), q.metrics.loss.is_some(), "scenario {k}");
+            assert_eq!(
+                c.metrics.loss.is_some(),
+                q.metrics.loss.is_some(),
+                "scenario {k}"
+            );
         }
     }
 }
@@ -143,7 +177,8 @@ fn f32_min_contact_force_within_1e_3_of_the_wheel_load() {
     let (_, cpu) = run(&text);
     let (gpu, _) = on_gpu(g, &text, Precision::F32);
     for (k, (c, q)) in cpu.iter().zip(&gpu).enumerate() {
-        let d = (c.metrics.min_contact_force - q.metrics.min_contact_force).abs() / c.metrics.static_wheel_load;
+        let d = (c.metrics.min_contact_force - q.metrics.min_contact_force).abs()
+            / c.metrics.static_wheel_load;
         assert!(d < 1e-3, "scenario {k}: {d}");
     }
 }
@@ -152,8 +187,16 @@ fn f32_min_contact_force_within_1e_3_of_the_wheel_load() {
 fn flagged_scenarios_are_flagged_alike_and_leave_their_neighbours_alone() {
     let Some(g) = open() else { return };
     // η = 1 at a very stiff contact does not converge; k = 1e300 blows up.
-    let unconverged = mixed("iterative", "bilateral", "contact_stiffness = [1e5, 1e8, 2e5]");
-    let nonfinite = mixed("coupled", "bilateral", "contact_stiffness = [1e5, 1e300, 2e5]");
+    let unconverged = mixed(
+        "iterative",
+        "bilateral",
+        "contact_stiffness = [1e5, 1e8, 2e5]",
+    );
+    let nonfinite = mixed(
+        "coupled",
+        "bilateral",
+        "contact_stiffness = [1e5, 1e300, 2e5]",
+    );
     let mut g = g;
     for (text, flag) in [(unconverged, "unconverged"), (nonfinite, "nonfinite")] {
         let (_, cpu) = run(&text);
@@ -171,10 +214,52 @@ fn flagged_scenarios_are_flagged_alike_and_leave_their_neighbours_alone() {
 #[test]
 fn a_sweep_split_into_batches_gives_the_same_results() {
     let Some(mut g) = open() else { return };
-    let text = mixed("coupled", "unilateral", "speed = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]\nmass_ratio = [0.3, 0.9]");
+    let text = mixed(
+        "coupled",
+        "unilateral",
+        "speed = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]\nmass_ratio = [0.3, 0.9]",
+    );
     let (whole, back) = on_gpu(g, &text, Precision::F64);
     g = back;
     g.batch_limit = Some(3);
     let (split, _) = on_gpu(g, &text, Precision::F64);
     assert_eq!(whole, split);
+}
+
+#[test]
+fn check_command_compares_the_backends() {
+    let Some(_) = open() else { return };
+    let d = std::env::temp_dir().join(format!("vbisweep-check-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let f = d.join("s.toml");
+    std::fs::write(
+        &f,
+        mixed(
+            "coupled",
+            "bilateral",
+            "speed = [2.0, 5.0]\nmass_ratio = [0.2, 0.6]",
+        ),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+        .args([
+            "check",
+            f.to_str().unwrap(),
+            "--sample",
+            "3",
+            "--precision",
+            "f64",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("daf_1") && text.contains("3 scenarios"),
+        "{text}"
+    );
 }

@@ -422,7 +422,10 @@ fn run_typed<R: Real>(
         cache: None,
     });
     if let Some(e) = pollster::block_on(scope.pop()) {
-        return Err(Error::Run(format!("GPU kernel ({}): {e}", gpu.adapter_name)));
+        return Err(Error::Run(format!(
+            "GPU kernel ({}): {e}",
+            gpu.adapter_name
+        )));
     }
     let to_r = |v: &[f64]| -> Vec<R> { v.iter().map(|&x| R::from(x)).collect() };
     let storage = |label: &str, contents: &[u8], extra: wgpu::BufferUsages| {
@@ -450,7 +453,10 @@ fn run_typed<R: Real>(
     let per_binding = (gpu.limits.max_storage_buffer_binding_size as usize)
         / (st.stride.max(PARAM_STRIDE).max(ms) * real_bytes);
     let per_dispatch = gpu.limits.max_compute_workgroups_per_dimension as usize * 64;
-    let batch_size = per_binding.min(per_dispatch).min(gpu.batch_limit.unwrap_or(usize::MAX)).clamp(1, 1 << 20);
+    let batch_size = per_binding
+        .min(per_dispatch)
+        .min(gpu.batch_limit.unwrap_or(usize::MAX))
+        .clamp(1, 1 << 20);
 
     // Sort by step count so that a batch's scenarios end together.
     let mut order: Vec<usize> = (0..batch.len()).collect();
