@@ -51,3 +51,24 @@ impl InputError {
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// Reads an input file; an unreadable one is an input error naming it.
+pub fn read_input(path: &std::path::Path, what: &str) -> Result<String> {
+    let file = path.display().to_string();
+    std::fs::read_to_string(path).map_err(|e| {
+        Error::Input(InputError::new(
+            &file,
+            "(file)",
+            &file,
+            format!("a readable {what} ({e})"),
+        ))
+    })
+}
+
+/// Parses TOML text; the parser's message (line, key, expected) becomes the error.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Result<T> {
+    toml::from_str(text).map_err(|e| Error::Parse {
+        file: file.to_string(),
+        message: e.to_string().trim_end().to_string(),
+    })
+}

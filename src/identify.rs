@@ -14,7 +14,7 @@ use std::path::Path;
 use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
 
-use crate::error::{Error, InputError, Result};
+use crate::error::{Error, InputError, Result, parse_toml, read_input};
 use crate::sweep::structure::{self, RawStructure};
 
 /// End conditions of a beam specimen.
@@ -238,18 +238,8 @@ impl CostFunction for Fit<'_> {
 /// Fits `params` of the model file at `path` to `measured` frequencies (Hz, modes 1, 2, …).
 pub fn update(path: &Path, params: &[Parameter], measured: &[f64]) -> Result<UpdateOutcome> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        Error::Input(InputError::new(
-            &file,
-            "(file)",
-            &file,
-            format!("a readable model file ({e})"),
-        ))
-    })?;
-    let table: toml::Table = toml::from_str(&text).map_err(|e| Error::Parse {
-        file: file.clone(),
-        message: e.to_string().trim_end().to_string(),
-    })?;
+    let text = read_input(path, "model file")?;
+    let table: toml::Table = parse_toml(&text, &file)?;
     let structure = table.get("structure").ok_or_else(|| {
         Error::Input(InputError::new(
             &file,

@@ -117,24 +117,14 @@ pub struct Sweep {
 impl Sweep {
     /// Reads and validates a sweep file.
     pub fn from_file(path: &Path) -> Result<Sweep> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            Error::Input(InputError::new(
-                path.display().to_string(),
-                "(file)",
-                path.display(),
-                format!("a readable sweep file ({e})"),
-            ))
-        })?;
+        let text = crate::error::read_input(path, "sweep file")?;
         Sweep::from_str(&text, path)
     }
 
     /// Parses and validates sweep text; `path` names the file in errors and gives the default name.
     pub fn from_str(text: &str, path: &Path) -> Result<Sweep> {
         let file = path.display().to_string();
-        let raw: RawSweep = toml::from_str(text).map_err(|e| Error::Parse {
-            file: file.clone(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        let raw: RawSweep = crate::error::parse_toml(text, &file)?;
         let structure = structure::build(raw.structure.clone(), path)?;
         build(raw, structure, &file, path).map_err(Error::Input)
     }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::error::{Error, InputError, Result};
+use crate::error::{Error, InputError, Result, parse_toml, read_input};
 use crate::modal_model::fe_beam::CompositeSection;
 use crate::modal_model::{FeBeam, ModalModel, Restraint, SimplySupportedBeam, Support, modes_file};
 
@@ -130,25 +130,11 @@ fn needed<T>(file: &str, key: &str, v: Option<T>, why: &str) -> std::result::Res
     v.ok_or_else(|| InputError::new(file, key, "(missing)", format!("a value ({why})")))
 }
 
-fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Result<T> {
-    toml::from_str(text).map_err(|e| Error::Parse {
-        file: file.to_string(),
-        message: e.to_string().trim_end().to_string(),
-    })
-}
-
 /// Reads the `[structure]` of a model file (or of a sweep file: other sections are then
 /// left to the sweep parser). Used by `vbisweep modes`.
 pub fn structure_from_file(path: &Path) -> Result<Structure> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        Error::Input(InputError::new(
-            &file,
-            "(file)",
-            &file,
-            format!("a readable model or sweep file ({e})"),
-        ))
-    })?;
+    let text = read_input(path, "model or sweep file")?;
     let table: toml::Table = parse_toml(&text, &file)?;
     if table.contains_key("car") || table.contains_key("solver") {
         let sweep = crate::sweep::Sweep::from_str(&text, path)?;
