@@ -19,6 +19,10 @@ const COUPLED: bool = {{COUPLED}};
 const UNILATERAL: bool = {{UNILATERAL}};
 const DAMPED: bool = {{DAMPED}};
 const MAX_IT: u32 = {{MAX_IT}}u;
+// Increments (f32): the step solves for Δq = q1 − q0 and Δy = y1 − y0, so that the
+// large a0·q terms of Newmark cancel analytically instead of in rounding; the contact
+// terms carry the start-of-step forces. f64 keeps totals, exactly as the CPU stepper.
+const INCREMENTS: bool = {{INCREMENTS}};
 
 {{CONSTS}}
 
@@ -281,13 +285,23 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let time = real(step) * dt;
         for (var i = 0u; i < N; i++) {
             vq[i] = a1 * q[i] + a4 * qd[i] + a5 * qdd[i];
-            rq[i] = a0 * q[i] + a2 * qd[i] + a3 * qdd[i] + cmodal[i] * vq[i];
+            if (INCREMENTS) {
+                // rq − D q0, with the a0 q0 and a1 c q0 terms cancelled by hand.
+                let w = model[OMEGA + i];
+                rq[i] = a2 * qd[i] + a3 * qdd[i] + cmodal[i] * (a4 * qd[i] + a5 * qdd[i]) - w * w * q[i];
+            } else {
+                rq[i] = a0 * q[i] + a2 * qd[i] + a3 * qdd[i] + cmodal[i] * vq[i];
+            }
         }
         var vy = array<real, 2>(real(0.0), real(0.0));
         var car_rhs = array<real, 2>(real(0.0), real(0.0));
         for (var k = 0u; k < DOFS; k++) {
             vy[k] = a1 * y[k] + a4 * yd[k] + a5 * ydd[k];
-            car_rhs[k] = par(s, P_MASS + k) * (a0 * y[k] + a2 * yd[k] + a3 * ydd[k]) + par(s, P_GRAVITY + k);
+            if (INCREMENTS) {
+                car_rhs[k] = par(s, P_MASS + k) * (a2 * yd[k] + a3 * ydd[k]) + par(s, P_GRAVITY + k);
+            } else {
+                car_rhs[k] = par(s, P_MASS + k) * (a0 * y[k] + a2 * yd[k] + a3 * ydd[k]) + par(s, P_GRAVITY + k);
+            }
         }
         var xc: array<real, 4>;
         for (var c = 0u; c < NC; c++) {
@@ -304,6 +318,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
                 r[c] = cd * (pv - (par(s, P_LEVER + 2u * c) * vy[0] + par(s, P_LEVER + 2u * c + 1u) * vy[1]));
             } else {
                 for (var i = 0u; i < N; i++) { psi[c * N + i] = g[c] * phi[c * N + i]; }
+            }
+            if (INCREMENTS) {
+                // F_c = g l·y1 − ψ·q1 + r = (g l·y0 − ψ·q0 + r) + g l·Δy − ψ·Δq.
+                var pq = real(0.0);
+                for (var i = 0u; i < N; i++) { pq += psi[c * N + i] * q[i]; }
+                r[c] += g[c] * (par(s, P_LEVER + 2u * c) * y[0] + par(s, P_LEVER + 2u * c + 1u) * y[1]) - pq;
             }
         }
         // u = D⁻¹ rq, D⁻¹ φ_c.
@@ -354,8 +374,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
                     for (var c = 0u; c < NC; c++) { qp += dph[c * N + i] * force[c]; }
                     q1[i] = qp;
                     let d = qp - qk[i];
-                    let e = qp - q[i];
-                    diff2 += d * d; step2 += e * e; norm2 += qp * qp;
+                    var e = qp - q[i];
+                    var total = qp;
+                    if (INCREMENTS) { e = qp; total = q[i] + qp; }
+                    diff2 += d * d; step2 += e * e; norm2 += total * total;
                     let qn = qk[i] + TOL_RELAX * d;
                     qk[i] = qn;
                     for (var c = 0u; c < NC; c++) { next[c] += psi[c * N + i] * qn; }
@@ -368,18 +390,24 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         // Newmark update.
         var finite_sum = real(0.0);
         for (var i = 0u; i < N; i++) {
-            let acc = a0 * (q1[i] - q[i]) - a2 * qd[i] - a3 * qdd[i];
+            var dq = q1[i] - q[i];
+            if (INCREMENTS) { dq = q1[i]; }
+            let acc = a0 * dq - a2 * qd[i] - a3 * qdd[i];
             qd[i] = qd[i] + dt * ((real(1.0) - gamma) * qdd[i] + gamma * acc);
             qdd[i] = acc;
-            q[i] = q1[i];
+            q[i] = q[i] + dq;
+            if (!INCREMENTS) { q[i] = q1[i]; }
             finite_sum += q[i];
         }
         let ynew = array<real, 2>(sol.y0, sol.y1);
         for (var k = 0u; k < DOFS; k++) {
-            let acc = a0 * (ynew[k] - y[k]) - a2 * yd[k] - a3 * ydd[k];
+            var dy = ynew[k] - y[k];
+            if (INCREMENTS) { dy = ynew[k]; }
+            let acc = a0 * dy - a2 * yd[k] - a3 * ydd[k];
             yd[k] = yd[k] + dt * ((real(1.0) - gamma) * ydd[k] + gamma * acc);
             ydd[k] = acc;
-            y[k] = ynew[k];
+            y[k] = y[k] + dy;
+            if (!INCREMENTS) { y[k] = ynew[k]; }
         }
         for (var c = 0u; c < 4u; c++) { f_old2[c] = f_old[c]; f_old[c] = prev[c]; }
 

@@ -140,47 +140,53 @@ fn f64_kernel_matches_the_cpu_on_a_mixed_sweep() {
 }
 
 #[test]
-#[ignore = "issue 4 open: f32 keeps totals, not increments; DAF off by up to ~1.1e-3"]
-fn f32_kernel_keeps_the_daf_and_the_loss_flags() {
-    let Some(g) = open() else { return };
-    let text = mixed("iterative", "bilateral", AXES);
-    let (_, cpu) = run(&text);
-    let (gpu, _) = on_gpu(g, &text, Precision::F32);
-    for (k, (c, q)) in cpu.iter().zip(&gpu).enumerate() {
-        assert_eq!(q.metrics.status().as_str(), "ok", "scenario {k}");
-        for j in 0..4 {
-            assert!(
-                rel(c.daf(j), q.daf(j)) < 1e-3,
-                "scenario {k} span {}: {} vs {}",
-                j + 1,
-                c.daf(j),
-                q.daf(j)
-            );
-        }
-        // Loss-of-contact flags agree outside the band f32 cannot resolve.
-        let band = 1e-2 * c.metrics.static_wheel_load;
-        if c.metrics.min_contact_force.abs() > band {
-            assert_eq!(
-                c.metrics.loss.is_some(),
-                q.metrics.loss.is_some(),
-                "scenario {k}"
-            );
+fn f32_kernel_keeps_daf_contact_force_and_loss_flags_within_the_targets() {
+    let Some(mut g) = open() else { return };
+    let (mut worst_daf, mut worst_force): (f64, f64) = (0.0, 0.0);
+    for method in ["iterative", "coupled"] {
+        for law in ["bilateral", "unilateral"] {
+            let text = mixed(method, law, AXES);
+            let (_, cpu) = run(&text);
+            let (gpu, back) = on_gpu(g, &text, Precision::F32);
+            g = back;
+            for (k, (c, q)) in cpu.iter().zip(&gpu).enumerate() {
+                assert_eq!(
+                    q.metrics.status().as_str(),
+                    "ok",
+                    "{method}/{law} scenario {k}"
+                );
+                for j in 0..4 {
+                    let d = rel(c.daf(j), q.daf(j));
+                    assert!(
+                        d < 1e-3,
+                        "{method}/{law} scenario {k} span {}: {} vs {}",
+                        j + 1,
+                        c.daf(j),
+                        q.daf(j)
+                    );
+                    worst_daf = worst_daf.max(d);
+                }
+                let w = c.metrics.static_wheel_load;
+                let d = (c.metrics.min_contact_force - q.metrics.min_contact_force).abs() / w;
+                assert!(
+                    d < 1e-3,
+                    "{method}/{law} scenario {k}: min contact force off by {d} of the wheel load"
+                );
+                worst_force = worst_force.max(d);
+                // Loss-of-contact flags agree outside that band.
+                if c.metrics.min_contact_force.abs() > 1e-3 * w {
+                    assert_eq!(
+                        c.metrics.loss.is_some(),
+                        q.metrics.loss.is_some(),
+                        "{method}/{law} scenario {k}"
+                    );
+                }
+            }
         }
     }
-}
-
-#[test]
-#[ignore = "issue 4 open: f32 keeps totals, not increments; min contact force is off by up to ~3e-3 of the wheel load"]
-fn f32_min_contact_force_within_1e_3_of_the_wheel_load() {
-    let Some(g) = open() else { return };
-    let text = mixed("iterative", "bilateral", AXES);
-    let (_, cpu) = run(&text);
-    let (gpu, _) = on_gpu(g, &text, Precision::F32);
-    for (k, (c, q)) in cpu.iter().zip(&gpu).enumerate() {
-        let d = (c.metrics.min_contact_force - q.metrics.min_contact_force).abs()
-            / c.metrics.static_wheel_load;
-        assert!(d < 1e-3, "scenario {k}: {d}");
-    }
+    eprintln!(
+        "f32 vs f64: DAF {worst_daf:.2e}, min contact force {worst_force:.2e} of the wheel load"
+    );
 }
 
 #[test]
@@ -200,13 +206,19 @@ fn flagged_scenarios_are_flagged_alike_and_leave_their_neighbours_alone() {
     let mut g = g;
     for (text, flag) in [(unconverged, "unconverged"), (nonfinite, "nonfinite")] {
         let (_, cpu) = run(&text);
-        let (gpu, back) = on_gpu(g, &text, Precision::F64);
-        g = back;
         assert_eq!(cpu[1].metrics.status().as_str(), flag);
-        assert_eq!(gpu[1].metrics.status().as_str(), flag);
-        for k in [0, 2] {
-            assert_eq!(gpu[k].metrics.status().as_str(), "ok");
-            assert!(worst(&cpu[k], &gpu[k]) < 1e-9);
+        for (precision, tol) in [(Precision::F64, 1e-9), (Precision::F32, 1e-3)] {
+            let (gpu, back) = on_gpu(g, &text, precision);
+            g = back;
+            assert_eq!(gpu[1].metrics.status().as_str(), flag, "{precision:?}");
+            for k in [0, 2] {
+                assert_eq!(gpu[k].metrics.status().as_str(), "ok");
+                assert!(
+                    worst(&cpu[k], &gpu[k]) < tol,
+                    "{precision:?} scenario {k}: {}",
+                    worst(&cpu[k], &gpu[k])
+                );
+            }
         }
     }
 }

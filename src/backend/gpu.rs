@@ -263,8 +263,9 @@ fn shader_source<R: Real>(
     let n = sweep.modal_model.modes();
     let s = &sweep.settings;
     let (eps, floor) = if R::WGSL == "f32" {
-        // f32 cannot resolve a step change below ~1e-7 of the state: a tolerance it can meet.
-        (s.tolerance.max(1e-4), s.tolerance_floor.max(1e-2))
+        // In increments f32 resolves the step's change to ~1e-7 of itself: a tolerance it
+        // can meet.
+        (s.tolerance.max(1e-6), s.tolerance_floor.max(1e-3))
     } else {
         (s.tolerance, s.tolerance_floor)
     };
@@ -351,6 +352,10 @@ fn shader_source<R: Real>(
         )
         .replace("{{DAMPED}}", if damped { "true" } else { "false" })
         .replace("{{MAX_IT}}", &s.max_iterations.to_string())
+        .replace(
+            "{{INCREMENTS}}",
+            if R::WGSL == "f32" { "true" } else { "false" },
+        )
         .replace("{{CONSTS}}", &c)
 }
 
