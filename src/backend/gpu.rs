@@ -269,13 +269,88 @@ fn shader_source<R: Real>(
     } else {
         (s.tolerance, s.tolerance_floor)
     };
-    let st = StateLayout::new(n);
     let mut c = String::new();
-    let mut u32c = |name: &str, v: usize| c.push_str(&format!("const {name}: u32 = {v}u;\n"));
-    for (name, v) in consts {
-        u32c(name, *v);
+    for (name, v) in layout_constants(n, points.x.len(), car, consts) {
+        c.push_str(&format!("const {name}: u32 = {v}u;\n"));
     }
-    for (name, v) in [
+    c.push_str(&format!(
+        "const TOL_EPS: real = real({eps:e});\nconst TOL_FLOOR: real = real({floor:e});\n"
+    ));
+    c.push_str(&format!(
+        "const TOL_RELAX: real = real({:e});\nconst MAX_REAL: real = real({:e});\n",
+        s.relaxation,
+        R::MAX
+    ));
+    include_str!("../../shaders/step.wgsl")
+        .replace("{{REAL}}", R::WGSL)
+        .replace("{{N}}", &n.to_string())
+        .replace("{{NC}}", &car.contacts.to_string())
+        .replace("{{DOFS}}", &car.dofs.to_string())
+        .replace("{{NP}}", &points.x.len().to_string())
+        .replace(
+            "{{COUPLED}}",
+            if s.method == Method::Coupled {
+                "true"
+            } else {
+                "false"
+            },
+        )
+        .replace(
+            "{{UNILATERAL}}",
+            if s.contact == ContactLaw::Unilateral {
+                "true"
+            } else {
+                "false"
+            },
+        )
+        .replace("{{DAMPED}}", if damped { "true" } else { "false" })
+        .replace("{{MAX_IT}}", &s.max_iterations.to_string())
+        .replace(
+            "{{INCREMENTS}}",
+            if R::WGSL == "f32" { "true" } else { "false" },
+        )
+        .replace("{{CONSTS}}", &c)
+}
+
+/// The per-dispatch uniform; its layout is checked against `struct Chunk` of the kernel
+/// (tests/gpu_layout.rs).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ChunkUniform {
+    /// 1-based index of the first step of the dispatch.
+    pub first_step: u32,
+    pub count: u32,
+    pub scenarios: u32,
+    pub _pad: u32,
+}
+
+/// The kernel source for a sweep, as the GPU backend compiles it, and every offset and
+/// stride it is given (for tests and tools).
+pub fn kernel_source(sweep: &Sweep, precision: Precision) -> (String, Vec<(String, usize)>) {
+    let points = TrackedPoints::new(&sweep.modal_model, &sweep.monitor);
+    let car = sweep.batch(0..1).input(sweep, 0).car;
+    let (_, _, consts) = model_buffer(sweep, &points);
+    let damped = car.damping.iter().any(|&d| d != 0.0);
+    let src = match precision {
+        Precision::F32 => shader_source::<f32>(sweep, &points, &car, damped, &consts),
+        Precision::F64 => shader_source::<f64>(sweep, &points, &car, damped, &consts),
+    };
+    (
+        src,
+        layout_constants(sweep.modal_model.modes(), points.x.len(), &car, &consts),
+    )
+}
+
+/// Every offset and stride the kernel is given, by name.
+fn layout_constants(
+    n: usize,
+    np: usize,
+    car: &Car,
+    model_consts: &[(String, usize)],
+) -> Vec<(String, usize)> {
+    let st = StateLayout::new(n);
+    let mut v: Vec<(String, usize)> = model_consts.to_vec();
+    for (name, value) in [
         ("P_SPEED", P_SPEED),
         ("P_ZETA", P_ZETA),
         ("P_STEPS", P_STEPS),
@@ -315,48 +390,12 @@ fn shader_source<R: Real>(
         ("M_UNCONVERGED", M_UNCONVERGED),
         ("M_NONFINITE", M_NONFINITE),
         ("M_MAX_DOWN", M_MAX_DOWN),
-        ("METRIC_STRIDE", M_MAX_DOWN + points.x.len()),
+        ("METRIC_STRIDE", M_MAX_DOWN + np),
         ("NC_N", car.contacts.max(1) * n),
     ] {
-        u32c(name, v);
+        v.push((name.to_string(), value));
     }
-    c.push_str(&format!(
-        "const TOL_EPS: real = real({eps:e});\nconst TOL_FLOOR: real = real({floor:e});\n"
-    ));
-    c.push_str(&format!(
-        "const TOL_RELAX: real = real({:e});\nconst MAX_REAL: real = real({:e});\n",
-        s.relaxation,
-        R::MAX
-    ));
-    include_str!("../../shaders/step.wgsl")
-        .replace("{{REAL}}", R::WGSL)
-        .replace("{{N}}", &n.to_string())
-        .replace("{{NC}}", &car.contacts.to_string())
-        .replace("{{DOFS}}", &car.dofs.to_string())
-        .replace("{{NP}}", &points.x.len().to_string())
-        .replace(
-            "{{COUPLED}}",
-            if s.method == Method::Coupled {
-                "true"
-            } else {
-                "false"
-            },
-        )
-        .replace(
-            "{{UNILATERAL}}",
-            if s.contact == ContactLaw::Unilateral {
-                "true"
-            } else {
-                "false"
-            },
-        )
-        .replace("{{DAMPED}}", if damped { "true" } else { "false" })
-        .replace("{{MAX_IT}}", &s.max_iterations.to_string())
-        .replace(
-            "{{INCREMENTS}}",
-            if R::WGSL == "f32" { "true" } else { "false" },
-        )
-        .replace("{{CONSTS}}", &c)
+    v
 }
 
 /// What a GPU run reports beside the results.
@@ -552,7 +591,7 @@ fn run_typed<R: Real>(
         );
         let chunk_buf = dev.create_buffer(&wgpu::BufferDescriptor {
             label: Some("chunk"),
-            size: 16,
+            size: std::mem::size_of::<ChunkUniform>() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -590,11 +629,14 @@ fn run_typed<R: Real>(
         let groups = count.div_ceil(64) as u32;
         let mut first = 1u32;
         while (first as usize) <= max_steps {
-            gpu.queue.write_buffer(
-                &chunk_buf,
-                0,
-                bytemuck::cast_slice(&[first, chunk_steps, count as u32, 0u32]),
-            );
+            let chunk = ChunkUniform {
+                first_step: first,
+                count: chunk_steps,
+                scenarios: count as u32,
+                _pad: 0,
+            };
+            gpu.queue
+                .write_buffer(&chunk_buf, 0, bytemuck::bytes_of(&chunk));
             let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("chunk"),
             });
