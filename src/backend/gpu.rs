@@ -514,7 +514,6 @@ fn run_typed<R: Real>(
         let count = group.len();
         let max_steps = group.iter().map(|&j| batch.steps[j]).max().unwrap_or(0);
         useful += group.iter().map(|&j| batch.steps[j] as u64).sum::<u64>();
-        executed += (count * max_steps) as u64;
         let mut params = vec![0.0; count * PARAM_STRIDE];
         let mut state = vec![0.0; count * st.stride];
         let mut metrics = vec![0.0; count * ms];
@@ -626,9 +625,17 @@ fn run_typed<R: Real>(
                 },
             ],
         });
-        let groups = count.div_ceil(64) as u32;
         let mut first = 1u32;
         while (first as usize) <= max_steps {
+            // The group is sorted by step count, longest first: the scenarios still running
+            // are a prefix, and only their workgroups are dispatched.
+            let active = group
+                .iter()
+                .take_while(|&&j| batch.steps[j] >= first as usize)
+                .count();
+            let groups = active.div_ceil(64) as u32;
+            let span = (chunk_steps as usize).min(max_steps + 1 - first as usize);
+            executed += (groups as usize * 64 * span) as u64;
             let chunk = ChunkUniform {
                 first_step: first,
                 count: chunk_steps,
