@@ -11,6 +11,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod backend;
+pub mod boundary;
 pub mod error;
 pub mod history;
 pub mod identify;

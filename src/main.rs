@@ -64,6 +64,22 @@ enum Command {
         #[command(subcommand)]
         what: Identify,
     },
+    /// Loss-of-contact boundary: for each combination of the other axes, the lowest speed
+    /// ratio (in the speed_ratio axis' range) at which contact is lost; DIR/boundary.csv, .svg.
+    Boundary {
+        sweep: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Bracket width at which the bisection stops (speed ratio).
+        #[arg(long, default_value_t = 0.001)]
+        resolution: f64,
+        #[arg(long, value_enum, default_value = "auto")]
+        backend: Backend,
+        #[arg(long, value_enum)]
+        precision: Option<Precision>,
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
     /// Run a sample of scenarios on the CPU and the GPU; the largest difference per column.
     Check {
         sweep: PathBuf,
@@ -220,6 +236,45 @@ fn execute(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Identify { what } => identify(what),
+        Command::Boundary {
+            sweep,
+            out,
+            resolution,
+            backend,
+            precision,
+            threads,
+        } => {
+            let sweep = Sweep::from_file(&sweep)?;
+            let exec = Executor::new(backend, precision, threads)?;
+            let rows = vbisweep::boundary::boundary(&sweep, resolution, &|b| {
+                run::run_batch_on(&sweep, b, &exec)
+            })?;
+            std::fs::create_dir_all(&out)
+                .map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
+            vbisweep::boundary::write_csv(&out.join("boundary.csv"), &rows)?;
+            vbisweep::boundary::write_plot(&out.join("boundary.svg"), &rows)?;
+            for r in &rows {
+                let others: Vec<String> = r
+                    .others
+                    .iter()
+                    .map(|(a, v)| format!("{} = {v}", a.as_str()))
+                    .collect();
+                println!(
+                    "{:<30} {:?}: {} … {}{}",
+                    others.join(", "),
+                    r.outcome,
+                    r.lower,
+                    r.upper,
+                    if r.non_monotone {
+                        "  (not monotone)"
+                    } else {
+                        ""
+                    }
+                );
+            }
+            eprintln!("boundary written to {}", out.display());
+            Ok(())
+        }
         Command::Check {
             sweep,
             sample,

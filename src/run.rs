@@ -152,6 +152,26 @@ pub fn run_sweep_on(sweep: &Sweep, exec: &Executor) -> Result<RunOutcome> {
     })
 }
 
+/// Runs an arbitrary batch on the chosen backend (no timing, no progress bar).
+pub fn run_batch_on(
+    sweep: &Sweep,
+    batch: &ScenarioBatch,
+    exec: &Executor,
+) -> Result<Vec<ScenarioResult>> {
+    match exec {
+        Executor::Cpu { threads } => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(*threads)
+                .build()
+                .map_err(|e| Error::Run(format!("thread pool: {e}")))?;
+            Ok(pool.install(|| cpu::run_batch(sweep, batch, &|| {})))
+        }
+        Executor::Gpu { gpu, precision } => {
+            Ok(gpu::run_batch(gpu, sweep, batch, *precision, &|_| {})?.0)
+        }
+    }
+}
+
 /// `vbisweep run`: runs the sweep and writes `scenarios.csv` and `summary.json` into `out`.
 pub fn run_to_dir(sweep: &Sweep, out: &Path, exec: &Executor) -> Result<serde_json::Value> {
     std::fs::create_dir_all(out).map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;

@@ -104,6 +104,23 @@ impl ScenarioBatch {
         self.steps.extend(&other.steps);
     }
 
+    /// Sets the speed of scenario `j` (and its window), e.g. for a bisection.
+    pub fn set_speed(&mut self, sweep: &Sweep, j: usize, speed: f64) {
+        self.speed[j] = speed;
+        let car = Car::new(
+            &self.vehicle(&sweep.vehicle, j),
+            sweep.modal_model.rails.len(),
+        );
+        self.steps[j] = window_steps(
+            sweep.modal_model.length,
+            &car,
+            speed,
+            sweep.end,
+            sweep.free_vibration,
+            sweep.settings.newmark.dt,
+        );
+    }
+
     /// The vehicle of scenario `j` (batch index).
     pub fn vehicle(&self, base: &VehicleParams, j: usize) -> VehicleParams {
         VehicleParams {
