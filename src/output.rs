@@ -60,8 +60,8 @@ pub fn csv_header(spans: usize, monitors: usize) -> Vec<String> {
 }
 
 fn num(v: f64) -> String {
-    // Shortest representation that round-trips: exact and deterministic.
-    format!("{v}")
+    // Shortest representation that round-trips: exact and deterministic (+ 0.0: no "-0").
+    format!("{}", v + 0.0)
 }
 
 /// One CSV row.

@@ -320,10 +320,8 @@ pub fn check(sweep: &Sweep, sample: usize, gpu: &Gpu, precision: Precision) -> R
                         None => columns.push((col.clone(), d, ids[j])),
                     }
                 }
-                _ if a[k] != b[k] => {
-                    if !mismatches.iter().any(|m: &(String, usize)| &m.0 == col) {
-                        mismatches.push((col.clone(), ids[j]));
-                    }
+                _ if a[k] != b[k] && !mismatches.iter().any(|m: &(String, usize)| &m.0 == col) => {
+                    mismatches.push((col.clone(), ids[j]));
                 }
                 _ => {}
             }

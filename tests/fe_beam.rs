@@ -2,6 +2,9 @@
 //! the simply supported span, the three-moment equation for static deflections, Rayleigh's
 //! quotient for small springs and masses, and a stiff spring acting as a support.
 
+// The tabulated βl values include 3.1416 and 6.2832 (π and 2π, as published).
+#![allow(clippy::approx_constant)]
+
 mod common;
 use common::*;
 use std::f64::consts::PI;

@@ -211,16 +211,16 @@ pub fn parse(text: &str, file: &str, modes: usize) -> Result<ModalModel, InputEr
             }
             "support" => {
                 let x = number(2)?;
-                if let Some(&last) = supports.last() {
-                    if x <= last {
-                        return Err(err(
-                            file,
-                            row,
-                            "x",
-                            x,
-                            "support positions in increasing order",
-                        ));
-                    }
+                if let Some(&last) = supports.last()
+                    && x <= last
+                {
+                    return Err(err(
+                        file,
+                        row,
+                        "x",
+                        x,
+                        "support positions in increasing order",
+                    ));
                 }
                 supports.push(x);
             }
@@ -233,16 +233,16 @@ pub fn parse(text: &str, file: &str, modes: usize) -> Result<ModalModel, InputEr
                 if lines.len() <= r {
                     lines.resize(r + 1, Vec::new());
                 }
-                if let Some((last, _)) = lines[r].last() {
-                    if x <= *last {
-                        return Err(err(
-                            file,
-                            row,
-                            "x",
-                            x,
-                            &format!("stations of rail line {r} in increasing order"),
-                        ));
-                    }
+                if let Some((last, _)) = lines[r].last()
+                    && x <= *last
+                {
+                    return Err(err(
+                        file,
+                        row,
+                        "x",
+                        x,
+                        &format!("stations of rail line {r} in increasing order"),
+                    ));
                 }
                 lines[r].push((x, v));
             }
