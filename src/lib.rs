@@ -18,6 +18,7 @@ pub mod identify;
 pub mod metrics;
 pub mod modal_model;
 pub mod output;
+pub mod plot;
 pub mod report;
 pub mod run;
 pub mod scenario;

@@ -80,6 +80,8 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
+    /// Re-draw the plots of a finished run (from DIR/scenarios.csv and DIR/summary.json).
+    Plot { dir: PathBuf },
     /// Run a sample of scenarios on the CPU and the GPU; the largest difference per column.
     Check {
         sweep: PathBuf,
@@ -236,6 +238,12 @@ fn execute(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Identify { what } => identify(what),
+        Command::Plot { dir } => {
+            for p in run::replot(&dir)? {
+                eprintln!("{}", p.display());
+            }
+            Ok(())
+        }
         Command::Boundary {
             sweep,
             out,

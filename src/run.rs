@@ -182,13 +182,17 @@ pub fn run_to_dir(sweep: &Sweep, out: &Path, exec: &Executor) -> Result<serde_js
         &outcome.batch,
         &outcome.results,
     )?;
-    let summary = output::summary(
+    let mut summary = output::summary(
         sweep,
         &outcome.batch,
         &outcome.results,
         outcome.timing,
         &outcome.backend,
     );
+    summary["plots"] = serde_json::to_value(&sweep.plots).map_err(|e| Error::Run(e.to_string()))?;
+    for p in &sweep.plots {
+        crate::plot::draw(out, p)?;
+    }
     let path = out.join("summary.json");
     let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Run(e.to_string()))?;
     std::fs::write(&path, text + "\n")
@@ -338,4 +342,25 @@ pub fn check(sweep: &Sweep, sample: usize, gpu: &Gpu, precision: Precision) -> R
         columns,
         mismatches,
     })
+}
+
+/// `vbisweep plot DIR`: re-draws the plots a run recorded in DIR/summary.json.
+pub fn replot(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
+    let path = dir.join("summary.json");
+    let text = crate::error::read_input(&path, "run summary (summary.json)")?;
+    let summary: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Parse {
+        file: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let specs: Vec<crate::plot::PlotSpec> = serde_json::from_value(
+        summary
+            .get("plots")
+            .cloned()
+            .unwrap_or(serde_json::json!([])),
+    )
+    .map_err(|e| Error::Parse {
+        file: path.display().to_string(),
+        message: format!("plots: {e}"),
+    })?;
+    specs.iter().map(|p| crate::plot::draw(dir, p)).collect()
 }

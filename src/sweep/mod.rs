@@ -88,6 +88,7 @@ struct RawNewmark {
 #[serde(deny_unknown_fields)]
 struct RawOutput {
     monitor: Option<Vec<f64>>,
+    plots: Option<Vec<crate::plot::PlotSpec>>,
 }
 
 /// A validated sweep: everything a backend needs, as plain data.
@@ -106,6 +107,8 @@ pub struct Sweep {
     pub damping_ratio: f64,
     pub axes: Vec<Axis>,
     pub monitor: Vec<f64>,
+    /// Plots `run` draws from its scenarios.csv (`[output] plots`).
+    pub plots: Vec<crate::plot::PlotSpec>,
     pub critical_speed: f64,
     /// Where v_cr came from: "2·l1·f1" or "motion.critical_speed".
     pub critical_speed_source: &'static str,
@@ -507,6 +510,12 @@ fn build(
         }
     }
 
+    let plots = raw.output.plots.clone().unwrap_or_default();
+    let columns = crate::output::csv_header(modal_model.supports.len() - 1, monitor.len());
+    for (i, p) in plots.iter().enumerate() {
+        crate::plot::validate(p, &columns, file, &format!("output.plots[{i}]"))?;
+    }
+
     let mut overridden = Vec::new();
     for a in &axis_list {
         let key = match a.name {
@@ -534,6 +543,7 @@ fn build(
         damping_ratio,
         axes: axis_list,
         monitor,
+        plots,
         critical_speed,
         critical_speed_source,
         pitch_inertia_scaling,

@@ -1,0 +1,146 @@
+//! Plots and spectra: a known sinusoid's spectrum, plots drawn by `run` and re-drawn by
+//! `plot`, and bad plot specifications refused.
+
+mod common;
+use common::*;
+use std::process::Command;
+use vbisweep::plot::amplitude_spectrum;
+
+#[test]
+fn spectrum_recovers_amplitude_and_frequency_of_known_sinusoids() {
+    // 1 s at 1 kHz: bins every 1 Hz. 3.2 sin(2π·40 t) + 0.7 cos(2π·125 t) + 0.5 offset.
+    let dt = 1e-3;
+    let n = 1000;
+    let signal: Vec<f64> = (0..n)
+        .map(|k| {
+            let t = k as f64 * dt;
+            0.5 + 3.2 * (2.0 * std::f64::consts::PI * 40.0 * t).sin()
+                + 0.7 * (2.0 * std::f64::consts::PI * 125.0 * t).cos()
+        })
+        .collect();
+    let (f, a) = amplitude_spectrum(&signal, dt);
+    assert_eq!(f.len(), n / 2 + 1);
+    assert!((f[40] - 40.0).abs() < 1e-12 && (f[125] - 125.0).abs() < 1e-12);
+    assert!((a[40] - 3.2).abs() < 1e-9, "{}", a[40]);
+    assert!((a[125] - 0.7).abs() < 1e-9, "{}", a[125]);
+    assert!((a[0] - 0.5).abs() < 1e-9, "{}", a[0]);
+    let peak = a
+        .iter()
+        .enumerate()
+        .skip(1)
+        .fold((0, 0.0), |b, (k, &v)| if v > b.1 { (k, v) } else { b });
+    assert_eq!(peak.0, 40);
+    let rest: f64 = a
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| ![0, 40, 125].contains(k))
+        .map(|(_, v)| *v)
+        .fold(0.0, f64::max);
+    assert!(rest < 1e-9, "leakage {rest}");
+}
+
+fn dir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("vbisweep-plots-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+}
+
+#[test]
+fn run_draws_the_plots_and_plot_redraws_them() {
+    let d = dir("draw");
+    let text = paper_car("coupled", "", "", "speed_ratio = [0.05, 0.1, 0.2]\nmass_ratio = [0.2, 0.6]").replace(
+        "[sweep]",
+        "[output]\nplots = [ { y = \"daf_1\", x = \"speed_ratio\", lines = \"mass_ratio\" }, { y = \"min_contact_ratio\", x = \"speed_ratio\", where = { mass_ratio = 0.2 } } ]\n[sweep]",
+    );
+    let f = d.join("s.toml");
+    std::fs::write(&f, text).unwrap();
+    let out = d.join("out");
+    let st = bin()
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let svg = out.join("plot-daf_1-speed_ratio.svg");
+    let body = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        body.starts_with("<svg")
+            && body.contains("mass_ratio = 0.2")
+            && body.contains("mass_ratio = 0.6")
+    );
+    assert!(out.join("plot-min_contact_ratio-speed_ratio.svg").exists());
+    std::fs::remove_file(&svg).unwrap();
+    let st = bin()
+        .args(["plot", out.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(
+        std::fs::read_to_string(&svg).unwrap(),
+        body,
+        "plot re-draws the same figure"
+    );
+}
+
+#[test]
+fn bad_or_ambiguous_plots_are_refused() {
+    let d = dir("bad");
+    for (name, spec, words) in [
+        (
+            "unknown_y",
+            "{ y = \"dafx\", x = \"speed_ratio\" }",
+            vec!["output.plots[0].y", "dafx"],
+        ),
+        (
+            "unknown_x",
+            "{ y = \"daf\", x = \"sped\" }",
+            vec!["output.plots[0].x", "sped"],
+        ),
+        (
+            "bad_lines",
+            "{ y = \"min_contact_force\", x = \"speed_ratio\", lines = \"span\" }",
+            vec!["output.plots[0].lines", "span"],
+        ),
+        (
+            "ambiguous",
+            "{ y = \"daf_1\", x = \"speed_ratio\" }",
+            vec!["where"],
+        ),
+    ] {
+        let text = paper_car(
+            "coupled",
+            "",
+            "",
+            "speed_ratio = [0.05, 0.1]\nmass_ratio = [0.2, 0.6]",
+        )
+        .replace("[sweep]", &format!("[output]\nplots = [ {spec} ]\n[sweep]"));
+        let f = d.join(format!("{name}.toml"));
+        std::fs::write(&f, text).unwrap();
+        let out = bin()
+            .args([
+                "run",
+                f.to_str().unwrap(),
+                "--out",
+                d.join(name).to_str().unwrap(),
+                "--backend",
+                "cpu",
+            ])
+            .output()
+            .unwrap();
+        let msg = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {msg}");
+        for w in words {
+            assert!(msg.contains(w), "{name}: `{w}` missing: {msg}");
+        }
+    }
+}
