@@ -435,7 +435,6 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
     let nc = car.contacts;
     let v = input.speed;
     let np = points.x.len();
-
     // --- set-up (allocations happen here, once per scenario) ---
     let zeta = input.damping_ratio;
     let mut cmodal = padded(n);
@@ -505,22 +504,29 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
         &active[..nc],
         &xc[..nc],
     );
+    // What the observer sees (compiled away for NoObserver).
+    macro_rules! snapshot {
+        ($time:expr, $step:expr, $iterations:expr) => {
+            observer.record(&Snapshot {
+                time: $time,
+                step: $step,
+                contact_x: &xc[..nc],
+                contact_phi: &phi[..nc * n],
+                q: &q,
+                qd: &qd,
+                omega: &model.omega,
+                y,
+                ydd,
+                force: &force[..nc],
+                wheels: &car.wheels[..nc],
+                point_deflection: &wpoint,
+                iterations: $iterations,
+            })
+        };
+    }
+
     if O::ACTIVE {
-        observer.record(&Snapshot {
-            time: 0.0,
-            step: 0,
-            contact_x: &xc[..nc],
-            contact_phi: &phi[..nc * n],
-            q: &q,
-            qd: &qd,
-            omega: &model.omega,
-            y,
-            ydd,
-            force: &force[..nc],
-            wheels: &car.wheels[..nc],
-            point_deflection: &wpoint,
-            iterations: 0,
-        });
+        snapshot!(0.0, 0, 0);
     }
 
     let mut g = [0.0; MAX_CONTACTS];
@@ -618,21 +624,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
             acc.record_car(ydd[0].abs(), (y[0] - y_start[0]).abs());
         }
         if O::ACTIVE {
-            observer.record(&Snapshot {
-                time,
-                step,
-                contact_x: &xc[..nc],
-                contact_phi: &phi[..nc * n],
-                q: &q,
-                qd: &qd,
-                omega: &model.omega,
-                y,
-                ydd,
-                force: &force[..nc],
-                wheels: &car.wheels[..nc],
-                point_deflection: &wpoint,
-                iterations: sol.iterations,
-            });
+            snapshot!(time, step, sol.iterations);
         }
         if !finite {
             // A blown-up scenario stops here; what it computed so far is kept and flagged.
