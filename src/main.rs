@@ -46,6 +46,9 @@ enum Command {
         scenario: usize,
         #[arg(long)]
         out: PathBuf,
+        /// Also plot these columns against time, with their amplitude spectra (SVG beside OUT).
+        #[arg(long, value_delimiter = ',')]
+        plot: Vec<String>,
     },
     /// List the structure's modes: number, frequency (Hz), shape kind; total mass.
     Modes {
@@ -197,10 +200,16 @@ fn execute(command: Command) -> Result<()> {
             sweep,
             scenario,
             out,
+            plot,
         } => {
             let sweep = Sweep::from_file(&sweep)?;
             let (history, metrics) = vbisweep::history::scenario_history(&sweep, scenario)?;
             history.write_csv(&out)?;
+            for column in &plot {
+                for p in vbisweep::plot::history_plots(&history, column, &out)? {
+                    eprintln!("{}", p.display());
+                }
+            }
             eprintln!(
                 "scenario {scenario}: {} steps, status {} → {}",
                 metrics.steps,

@@ -261,3 +261,111 @@ pub fn amplitude_spectrum(signal: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
         .collect();
     (freqs, amps)
 }
+
+/// Draws a time history (`column` against `time`) of a `history` CSV and its single-sided
+/// amplitude spectrum: `<stem>-<column>.svg` and `<stem>-<column>-spectrum.svg`.
+pub fn history_plots(
+    history: &crate::history::History,
+    column: &str,
+    stem: &Path,
+) -> Result<Vec<PathBuf>> {
+    let Some(k) = history.column(column) else {
+        return Err(Error::Input(InputError::new(
+            "(command line)",
+            "--plot",
+            column,
+            format!("a history column: {}", history.columns.join(", ")),
+        )));
+    };
+    let t: Vec<f64> = history.rows.iter().map(|r| r[0]).collect();
+    let y: Vec<f64> = history.rows.iter().map(|r| r[k]).collect();
+    let dt = if t.len() > 1 { t[1] - t[0] } else { 1.0 };
+    let (f, a) = amplitude_spectrum(&y, dt);
+    let name = stem
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let dir = stem.parent().unwrap_or(Path::new("."));
+    let unit = |c: &str| match c {
+        c if c.starts_with("w_")
+            || c.starts_with("rail_w")
+            || c == "car_heave"
+            || c.starts_with("x_") =>
+        {
+            " (m)"
+        }
+        c if c.starts_with("contact_force") => " (N, compression)",
+        "car_pitch" => " (rad)",
+        "car_heave_accel" => " (m/s²)",
+        "car_pitch_accel" => " (rad/s²)",
+        "structure_energy" => " (J)",
+        _ => "",
+    };
+    let line =
+        |path: &Path, pts: Vec<(f64, f64)>, title: String, xd: String, yd: String| -> Result<()> {
+            let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |b, p| {
+                (b.0.min(p.0), b.1.max(p.0))
+            });
+            let (y0, y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |b, p| {
+                (b.0.min(p.1), b.1.max(p.1))
+            });
+            let pad = if y1 > y0 {
+                0.05 * (y1 - y0)
+            } else {
+                y0.abs().max(1e-12)
+            };
+            let root = SVGBackend::new(path, (1000, 500)).into_drawing_area();
+            let draw = || -> std::result::Result<(), Box<dyn std::error::Error>> {
+                root.fill(&WHITE)?;
+                let mut chart = ChartBuilder::on(&root)
+                    .caption(title, ("sans-serif", 22))
+                    .margin(15)
+                    .x_label_area_size(45)
+                    .y_label_area_size(80)
+                    .build_cartesian_2d(x0..x1.max(x0 + 1e-12), (y0 - pad)..(y1 + pad))?;
+                chart
+                    .configure_mesh()
+                    .x_desc(xd)
+                    .y_desc(yd)
+                    .label_style(("sans-serif", 15))
+                    .draw()?;
+                chart.draw_series(LineSeries::new(pts, BLUE.stroke_width(2)))?;
+                root.present()?;
+                Ok(())
+            };
+            draw().map_err(|e| Error::Run(format!("{}: {e}", path.display())))
+        };
+    let p1 = dir.join(format!("{name}-{column}.svg"));
+    line(
+        &p1,
+        t.iter().copied().zip(y.iter().copied()).collect(),
+        format!("{column} against time"),
+        "time (s)".into(),
+        format!("{column}{}", unit(column)),
+    )?;
+    let p2 = dir.join(format!("{name}-{column}-spectrum.svg"));
+    // Up to 1.2 × the highest frequency whose amplitude exceeds 1e-3 of the peak (above DC).
+    let peak = a.iter().skip(1).fold(0.0f64, |m, v| m.max(*v));
+    let top = a
+        .iter()
+        .enumerate()
+        .skip(1)
+        .filter(|(_, v)| **v > 1e-3 * peak)
+        .map(|(k, _)| k)
+        .max()
+        .unwrap_or(1);
+    let last = ((top as f64 * 1.2) as usize).clamp(1, f.len().saturating_sub(1).max(1));
+    let pts: Vec<(f64, f64)> = f[1..=last.max(1)]
+        .iter()
+        .copied()
+        .zip(a[1..=last.max(1)].iter().copied())
+        .collect();
+    line(
+        &p2,
+        pts,
+        format!("single-sided amplitude spectrum of {column}"),
+        "frequency (Hz)".into(),
+        format!("amplitude{}", unit(column)),
+    )?;
+    Ok(vec![p1, p2])
+}

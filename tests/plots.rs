@@ -144,3 +144,53 @@ fn bad_or_ambiguous_plots_are_refused() {
         }
     }
 }
+
+#[test]
+fn history_plots_a_column_and_its_spectrum() {
+    let d = dir("history");
+    let f = d.join("s.toml");
+    std::fs::write(&f, paper_car("coupled", "", "", "speed = [2.0]")).unwrap();
+    let csv = d.join("h.csv");
+    let st = bin()
+        .args([
+            "history",
+            f.to_str().unwrap(),
+            "--scenario",
+            "0",
+            "--out",
+            csv.to_str().unwrap(),
+            "--plot",
+            "w_mid_1,contact_force_1",
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    for name in [
+        "h-w_mid_1.svg",
+        "h-w_mid_1-spectrum.svg",
+        "h-contact_force_1.svg",
+        "h-contact_force_1-spectrum.svg",
+    ] {
+        assert!(
+            std::fs::read_to_string(d.join(name))
+                .unwrap()
+                .starts_with("<svg"),
+            "{name}"
+        );
+    }
+    let out = bin()
+        .args([
+            "history",
+            f.to_str().unwrap(),
+            "--scenario",
+            "0",
+            "--out",
+            csv.to_str().unwrap(),
+            "--plot",
+            "w_mid_9",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("w_mid_9"));
+}
