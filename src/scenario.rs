@@ -77,15 +77,9 @@ impl ScenarioBatch {
             b.axle_spacing.push(spacing);
             b.contact_stiffness.push(stiffness);
             b.damping_ratio.push(zeta);
-            let car = Car::new(&b.vehicle(base, b.len() - 1), sweep.modal_model.rails.len());
-            b.steps.push(window_steps(
-                sweep.modal_model.length,
-                &car,
-                speed,
-                sweep.end,
-                sweep.free_vibration,
-                sweep.settings.newmark.dt,
-            ));
+            b.steps.push(0);
+            let j = b.len() - 1;
+            b.set_speed(sweep, j, speed);
         }
         b
     }

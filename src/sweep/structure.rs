@@ -260,9 +260,25 @@ fn build_model(
             ));
         }
     };
-    let unused = |present: &[(&str, bool)], why: &str| -> std::result::Result<(), InputError> {
-        match present.iter().find(|p| p.1) {
-            Some((k, _)) => Err(InputError::new(
+    // The model-specific keys that are present; each kind takes only its own.
+    let given: Vec<&str> = [
+        ("length", s.length.is_some()),
+        ("EI", s.ei.is_some()),
+        ("mass_per_length", s.mass_per_length.is_some()),
+        ("spans", s.spans.is_some()),
+        ("elements_per_span", s.elements_per_span.is_some()),
+        ("section", s.section.is_some()),
+        ("springs", s.springs.is_some()),
+        ("masses", s.masses.is_some()),
+        ("supports", s.supports.is_some()),
+        ("path", s.path.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(k, present)| present.then_some(k))
+    .collect();
+    let only = |allowed: &[&str], why: &str| -> std::result::Result<(), InputError> {
+        match given.iter().find(|k| !allowed.contains(k)) {
+            Some(k) => Err(InputError::new(
                 file,
                 format!("structure.{k}"),
                 "(given)",
@@ -273,18 +289,9 @@ fn build_model(
     };
     let model = match kind {
         StructureKind::SimplySupported => {
-            let why = "kind = \"simply_supported\" takes length, EI, mass_per_length";
-            unused(
-                &[
-                    ("spans", s.spans.is_some()),
-                    ("elements_per_span", s.elements_per_span.is_some()),
-                    ("section", s.section.is_some()),
-                    ("springs", s.springs.is_some()),
-                    ("masses", s.masses.is_some()),
-                    ("supports", s.supports.is_some()),
-                    ("path", s.path.is_some()),
-                ],
-                why,
+            only(
+                &["length", "EI", "mass_per_length"],
+                "kind = \"simply_supported\" takes length, EI, mass_per_length",
             )?;
             let why = "kind = \"simply_supported\"";
             SimplySupportedBeam {
@@ -307,15 +314,16 @@ fn build_model(
             .modal_model(modes)
         }
         StructureKind::Beam => {
-            let why = "kind = \"beam\" takes spans, section, elements_per_span, springs, masses, supports";
-            unused(
+            only(
                 &[
-                    ("length", s.length.is_some()),
-                    ("EI", s.ei.is_some()),
-                    ("mass_per_length", s.mass_per_length.is_some()),
-                    ("path", s.path.is_some()),
+                    "spans",
+                    "elements_per_span",
+                    "section",
+                    "springs",
+                    "masses",
+                    "supports",
                 ],
-                why,
+                "kind = \"beam\" takes spans, section, elements_per_span, springs, masses, supports",
             )?;
             let beam = fe_beam(s, file)?;
             beam.modal_model(modes).map_err(|e| {
@@ -328,20 +336,9 @@ fn build_model(
             })?
         }
         StructureKind::ModesFile => {
-            let why = "kind = \"modes_file\" takes path (and modes, damping_ratio)";
-            unused(
-                &[
-                    ("length", s.length.is_some()),
-                    ("EI", s.ei.is_some()),
-                    ("mass_per_length", s.mass_per_length.is_some()),
-                    ("spans", s.spans.is_some()),
-                    ("elements_per_span", s.elements_per_span.is_some()),
-                    ("section", s.section.is_some()),
-                    ("springs", s.springs.is_some()),
-                    ("masses", s.masses.is_some()),
-                    ("supports", s.supports.is_some()),
-                ],
-                why,
+            only(
+                &["path"],
+                "kind = \"modes_file\" takes path (and modes, damping_ratio)",
             )?;
             let rel = needed(
                 file,
