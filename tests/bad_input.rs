@@ -1,7 +1,8 @@
 //! Bad input: exit code 2 and a message that names the file, the key and the value —
 //! never a panic, never a silent default.
 
-use std::path::PathBuf;
+mod common;
+use common::temp_dir;
 use std::process::Command;
 
 const GOOD: &str = r#"
@@ -25,12 +26,6 @@ dt = 5e-4
 speed_ratio = [0.05, 0.1]
 "#;
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vbisweep-bad-{}-{tag}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 fn vbisweep(args: &[&str]) -> (i32, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
         .args(args)
@@ -43,7 +38,7 @@ fn vbisweep(args: &[&str]) -> (i32, String) {
 
 /// Writes `text` as a sweep file and runs it; returns (exit code, message).
 fn run_text(tag: &str, text: &str) -> (i32, String) {
-    let dir = temp_dir(tag);
+    let dir = temp_dir(&format!("bad-{tag}"));
     let file = dir.join(format!("{tag}.toml"));
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
@@ -374,7 +369,7 @@ fn every_bad_structure_exits_2_and_names_the_key() {
 
 #[test]
 fn bad_command_line_values_exit_2() {
-    let dir = temp_dir("cli");
+    let dir = temp_dir("bad-cli");
     let file = dir.join("good.toml");
     std::fs::write(&file, GOOD).unwrap();
     let f = file.to_str().unwrap();

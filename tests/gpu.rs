@@ -241,8 +241,7 @@ fn a_sweep_split_into_batches_gives_the_same_results() {
 #[test]
 fn check_command_compares_the_backends() {
     let Some(_) = open() else { return };
-    let d = std::env::temp_dir().join(format!("vbisweep-check-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
+    let d = temp_dir("gpu-check");
     let f = d.join("s.toml");
     std::fs::write(
         &f,

@@ -114,8 +114,7 @@ masses = [ { x = 0.45, m = 0.05 }, { x = 1.35, m = 0.05 }, { x = 2.25, m = 0.05 
 "#;
 
 fn model_file(tag: &str, offset: f64, k: f64) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("vbisweep-identify-{}-{tag}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
+    let d = temp_dir(&format!("identify-{tag}"));
     let p = d.join("model.toml");
     std::fs::write(
         &p,

@@ -4,15 +4,8 @@
 
 mod common;
 use common::*;
-use std::path::PathBuf;
 use std::process::Command;
 use vbisweep::modal_model::modes_file;
-
-fn dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vbisweep-modes-{}-{tag}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 const BEAM: &str = r#"
 [structure]
@@ -42,7 +35,7 @@ speed_ratio = [0.02, 0.1]
 
 #[test]
 fn exported_then_imported_modes_give_the_same_sweep() {
-    let d = dir("roundtrip");
+    let d = temp_dir("modes-roundtrip");
     let model = d.join("beam.toml");
     std::fs::write(&model, BEAM).unwrap();
     let csv = d.join("beam-modes.csv");
@@ -204,7 +197,7 @@ fn malformed_files_name_row_and_column() {
             &["row 3", "column x", "positive"],
         ),
     ];
-    let d = dir("malformed");
+    let d = temp_dir("modes-malformed");
     let model = d.join("model.toml");
     std::fs::write(
         &model,
@@ -240,7 +233,7 @@ fn malformed_files_name_row_and_column() {
 
 #[test]
 fn a_bad_modes_file_in_a_sweep_exits_2() {
-    let d = dir("bad");
+    let d = temp_dir("modes-bad");
     std::fs::write(
         d.join("m.csv"),
         "quantity,rail,x,mode_1\nfrequency_hz,,,x\n",

@@ -39,19 +39,13 @@ fn spectrum_recovers_amplitude_and_frequency_of_known_sinusoids() {
     assert!(rest < 1e-9, "leakage {rest}");
 }
 
-fn dir(tag: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("vbisweep-plots-{}-{tag}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_vbisweep"))
 }
 
 #[test]
 fn run_draws_the_plots_and_plot_redraws_them() {
-    let d = dir("draw");
+    let d = temp_dir("plots-draw");
     let text = paper_car("coupled", "", "", "speed_ratio = [0.05, 0.1, 0.2]\nmass_ratio = [0.2, 0.6]").replace(
         "[sweep]",
         "[output]\nplots = [ { y = \"daf_1\", x = \"speed_ratio\", lines = \"mass_ratio\" }, { y = \"min_contact_ratio\", x = \"speed_ratio\", where = { mass_ratio = 0.2 } } ]\n[sweep]",
@@ -94,7 +88,7 @@ fn run_draws_the_plots_and_plot_redraws_them() {
 
 #[test]
 fn bad_or_ambiguous_plots_are_refused() {
-    let d = dir("bad");
+    let d = temp_dir("plots-bad");
     for (name, spec, words) in [
         (
             "unknown_y",
@@ -147,7 +141,7 @@ fn bad_or_ambiguous_plots_are_refused() {
 
 #[test]
 fn history_plots_a_column_and_its_spectrum() {
-    let d = dir("history");
+    let d = temp_dir("plots-history");
     let f = d.join("s.toml");
     std::fs::write(&f, paper_car("coupled", "", "", "speed = [2.0]")).unwrap();
     let csv = d.join("h.csv");

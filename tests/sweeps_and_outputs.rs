@@ -80,8 +80,7 @@ fn a_blown_up_scenario_is_flagged_and_its_neighbours_are_unaffected() {
 
 #[test]
 fn run_writes_the_csv_and_summary_of_the_contract() {
-    let dir = std::env::temp_dir().join(format!("vbisweep-out-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("outputs");
     let file = dir.join("s.toml");
     let text = paper_car("iterative", "", "", "speed_ratio = [0.05, 0.1, 0.15]")
         .replace("[sweep]", "[output]\nmonitor = [0.45, 2.7]\n[sweep]");

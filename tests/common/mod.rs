@@ -23,6 +23,13 @@ pub fn history(text: &str, id: usize) -> (History, ScenarioMetrics) {
     scenario_history(&sweep(text), id).expect("history")
 }
 
+/// A fresh folder for one test's files (per process, so parallel test binaries don't collide).
+pub fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("vbisweep-test-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-300)
 }
