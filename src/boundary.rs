@@ -163,6 +163,20 @@ pub fn boundary(sweep: &Sweep, resolution: f64, run: &Runner) -> Result<Vec<Boun
     Ok(rows.into_iter().map(|r| r.1).collect())
 }
 
+/// `vbisweep boundary`: finds the boundary on `exec` and writes `boundary.csv`, `.svg`, `.png`.
+pub fn run_to_dir(
+    sweep: &Sweep,
+    resolution: f64,
+    exec: &crate::run::Executor,
+    out: &Path,
+) -> Result<Vec<BoundaryRow>> {
+    let rows = boundary(sweep, resolution, &|b| crate::run::run_batch_on(sweep, b, exec))?;
+    std::fs::create_dir_all(out).map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
+    write_csv(&out.join("boundary.csv"), &rows)?;
+    write_plot(&out.join("boundary"), &rows)?;
+    Ok(rows)
+}
+
 /// Writes `boundary.csv`.
 pub fn write_csv(path: &Path, rows: &[BoundaryRow]) -> Result<()> {
     let err = |e: csv::Error| Error::Run(format!("{}: {e}", path.display()));
@@ -212,11 +226,10 @@ pub fn write_csv(path: &Path, rows: &[BoundaryRow]) -> Result<()> {
         .map_err(|e| Error::Run(format!("{}: {e}", path.display())))
 }
 
-/// Writes `boundary.svg`: the boundary speed ratio against the first other axis (one line
-/// per value of a second one, if any).
-pub fn write_plot(path: &Path, rows: &[BoundaryRow]) -> Result<()> {
-    use plotters::prelude::*;
-    let io = |e: &dyn std::fmt::Display| Error::Run(format!("{}: {e}", path.display()));
+/// Writes `boundary.svg` and `.png` (`stem` without extension): the boundary speed ratio
+/// against the first other axis, non-monotone combinations marked.
+pub fn write_plot(stem: &Path, rows: &[BoundaryRow]) -> Result<Vec<std::path::PathBuf>> {
+    use crate::plot::figure::{Chart, Line, save};
     let found: Vec<&BoundaryRow> = rows
         .iter()
         .filter(|r| r.outcome == Outcome::Found)
@@ -227,52 +240,30 @@ pub fn write_plot(path: &Path, rows: &[BoundaryRow]) -> Result<()> {
         .map(|o| o.0.as_str())
         .unwrap_or("scenario");
     let x_of = |r: &BoundaryRow, k: usize| r.others.first().map(|o| o.1).unwrap_or(k as f64);
-    let (mut x0, mut x1, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
-    for (k, r) in found.iter().enumerate() {
-        x0 = x0.min(x_of(r, k));
-        x1 = x1.max(x_of(r, k));
-        y1 = y1.max(r.upper);
-    }
-    if !x0.is_finite() {
-        (x0, x1, y1) = (0.0, 1.0, 1.0);
-    }
-    if x1 <= x0 {
-        x1 = x0 + 1.0;
-    }
-    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
-    let draw = || -> std::result::Result<(), Box<dyn std::error::Error>> {
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption("Loss-of-contact boundary", ("sans-serif", 24))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, 0.0..y1 * 1.1)?;
-        chart
-            .configure_mesh()
-            .x_desc(x_name)
-            .y_desc("speed ratio v / v_cr at first loss of contact")
-            .draw()?;
-        let pts: Vec<(f64, f64)> = found
+    let points = |flagged_only: bool| -> Vec<(f64, f64)> {
+        found
             .iter()
             .enumerate()
+            .filter(|(_, r)| r.non_monotone || !flagged_only)
             .map(|(k, r)| (x_of(r, k), r.upper))
-            .collect();
-        chart.draw_series(LineSeries::new(pts.clone(), BLUE.stroke_width(2)))?;
-        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 4, BLUE.filled())))?;
-        let flagged: Vec<(f64, f64)> = found
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r.non_monotone)
-            .map(|(k, r)| (x_of(r, k), r.upper))
-            .collect();
-        chart.draw_series(
-            flagged
-                .iter()
-                .map(|&p| Cross::new(p, 8, RED.stroke_width(2))),
-        )?;
-        root.present()?;
-        Ok(())
+            .collect()
     };
-    draw().map_err(|e| io(&e))
+    let mut lines = vec![Line::sampled("first loss of contact", points(false))];
+    let flagged = points(true);
+    if !flagged.is_empty() {
+        lines.push(Line {
+            label: "not monotone (contact regained above)".into(),
+            points: flagged,
+            markers: true,
+            joined: false,
+        });
+    }
+    let chart = Chart {
+        title: "Loss-of-contact boundary".into(),
+        x_desc: x_name.into(),
+        y_desc: "speed ratio v / v_cr at first loss of contact".into(),
+        log_x: false,
+        lines,
+    };
+    save(&chart, stem)
 }

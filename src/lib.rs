@@ -20,6 +20,7 @@ pub mod modal_model;
 pub mod output;
 pub mod plot;
 pub mod report;
+pub mod reproduce;
 pub mod run;
 pub mod scenario;
 pub mod static_solve;

@@ -83,6 +83,24 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
+    /// Every figure and table of the paper from sweeps/paper/: DIR/README.md with the tables
+    /// beside the paper's numbers, and the figures.
+    Reproduce {
+        #[arg(long)]
+        out: PathBuf,
+        /// The paper's sweeps.
+        #[arg(long, default_value = "sweeps/paper")]
+        sweeps: PathBuf,
+        /// Reduced resolution (long axes cut to 3 values, boundaries to 0.01), for a quick check.
+        #[arg(long)]
+        quick: bool,
+        #[arg(long, value_enum, default_value = "auto")]
+        backend: Backend,
+        #[arg(long, value_enum)]
+        precision: Option<Precision>,
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
     /// Re-draw the plots of a finished run (from DIR/scenarios.csv and DIR/summary.json).
     Plot { dir: PathBuf },
     /// Run a sample of scenarios on the CPU and the GPU; the largest difference per column.
@@ -247,6 +265,25 @@ fn execute(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Identify { what } => identify(what),
+        Command::Reproduce {
+            out,
+            sweeps,
+            quick,
+            backend,
+            precision,
+            threads,
+        } => {
+            let exec = Executor::new(backend, precision, threads)?;
+            let start = std::time::Instant::now();
+            let opts = vbisweep::reproduce::Options { sweeps, out, quick };
+            let readme = vbisweep::reproduce::reproduce(&opts, &exec)?;
+            eprintln!(
+                "reproduced in {:.1} s → {}",
+                start.elapsed().as_secs_f64(),
+                readme.display()
+            );
+            Ok(())
+        }
         Command::Plot { dir } => {
             for p in run::replot(&dir)? {
                 eprintln!("{}", p.display());
@@ -263,13 +300,7 @@ fn execute(command: Command) -> Result<()> {
         } => {
             let sweep = Sweep::from_file(&sweep)?;
             let exec = Executor::new(backend, precision, threads)?;
-            let rows = vbisweep::boundary::boundary(&sweep, resolution, &|b| {
-                run::run_batch_on(&sweep, b, &exec)
-            })?;
-            std::fs::create_dir_all(&out)
-                .map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
-            vbisweep::boundary::write_csv(&out.join("boundary.csv"), &rows)?;
-            vbisweep::boundary::write_plot(&out.join("boundary.svg"), &rows)?;
+            let rows = vbisweep::boundary::run_to_dir(&sweep, resolution, &exec, &out)?;
             for r in &rows {
                 let others: Vec<String> = r
                     .others

@@ -362,5 +362,9 @@ pub fn replot(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
         file: path.display().to_string(),
         message: format!("plots: {e}"),
     })?;
-    specs.iter().map(|p| crate::plot::draw(dir, p)).collect()
+    let mut paths = Vec::new();
+    for p in &specs {
+        paths.extend(crate::plot::draw(dir, p)?);
+    }
+    Ok(paths)
 }

@@ -146,6 +146,13 @@ impl Car {
                 car.mass[0] = p.mass;
                 car.gravity_load[0] = -weight;
             }
+            // Both axles at one point: pitch is neither loaded nor restrained, so it stays
+            // zero; dropping it keeps the car's 2×2 systems from being singular.
+            VehicleKind::RigidCar if p.axle_spacing == 0.0 => {
+                car.dofs = 1;
+                car.mass[0] = p.mass;
+                car.gravity_load[0] = -weight;
+            }
             VehicleKind::RigidCar => {
                 car.dofs = 2;
                 car.mass = [p.mass, p.pitch_inertia];

@@ -3,6 +3,7 @@
 
 mod common;
 use common::*;
+use common::paper_car as paper_car_sweep;
 use std::f64::consts::PI;
 use vbisweep::vehicle::{Car, VehicleKind, VehicleParams};
 
@@ -154,4 +155,31 @@ fn modal_damping_removes_energy_at_the_expected_rate() {
         ratio > expected * 0.5,
         "ratio {ratio}, single-mode bound {expected}"
     );
+}
+
+/// A rigid car with zero axle spacing (Fig. 11's span ratio 0) has both axles at one
+/// point: it must cross exactly as a moving oscillator of the car's mass on one spring of
+/// the four wheels' total stiffness — a different vehicle model (one DOF, one contact).
+#[test]
+fn zero_wheelbase_rigid_car_is_the_moving_oscillator_of_four_times_the_stiffness() {
+    let rigid = paper_car_sweep("iterative", "", "", "axle_spacing = [0.0]\nspeed = [1.05, 5.74]");
+    let osc = rigid
+        .replace("model = \"rigid_car\"", "model = \"oscillator\"")
+        .replace("pitch_inertia = 0.012045\n", "")
+        .replace("axle_spacing = 0.126\n", "")
+        .replace("contact_stiffness = 1e5", "contact_stiffness = 4e5")
+        .replace("axle_spacing = [0.0]\n", "");
+    let (_, a) = run(&rigid);
+    let (_, b) = run(&osc);
+    assert_eq!(a.len(), 2);
+    for (ra, rb) in a.iter().zip(&b) {
+        assert_eq!(ra.metrics.status().as_str(), "ok");
+        for j in 0..ra.static_down.len() {
+            assert!(rel(ra.metrics.max_down[j], rb.metrics.max_down[j]) < 1e-9);
+            assert!(rel(ra.daf(j), rb.daf(j)) < 1e-9, "{} vs {}", ra.daf(j), rb.daf(j));
+        }
+        // Per-wheel ratios: each of the rigid car's wheels carries a quarter.
+        assert!(rel(ra.metrics.min_contact_ratio(), rb.metrics.min_contact_ratio()) < 1e-8);
+        assert!(rel(ra.metrics.max_car_accel, rb.metrics.max_car_accel) < 1e-8);
+    }
 }

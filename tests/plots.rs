@@ -110,6 +110,31 @@ fn bad_or_ambiguous_plots_are_refused() {
             "{ y = \"daf_1\", x = \"speed_ratio\" }",
             vec!["where"],
         ),
+        (
+            "map_with_lines",
+            "{ map = \"daf_max\", x = \"speed_ratio\", y = \"mass_ratio\", lines = \"span\" }",
+            vec!["output.plots[0].lines", "neither lines nor panels"],
+        ),
+        (
+            "map_unknown_metric",
+            "{ map = \"dif_max\", x = \"speed_ratio\", y = \"mass_ratio\" }",
+            vec!["output.plots[0].map", "dif_max"],
+        ),
+        (
+            "map_unknown_y",
+            "{ map = \"daf_max\", x = \"speed_ratio\", y = \"mas_ratio\" }",
+            vec!["output.plots[0].y", "mas_ratio"],
+        ),
+        (
+            "panels_not_family",
+            "{ y = \"min_contact_force\", x = \"speed_ratio\", panels = \"span\" }",
+            vec!["output.plots[0].panels", "span"],
+        ),
+        (
+            "panels_unknown",
+            "{ y = \"daf\", x = \"speed_ratio\", panels = \"mas\" }",
+            vec!["output.plots[0].panels", "mas"],
+        ),
     ] {
         let text = paper_car(
             "coupled",
@@ -187,4 +212,62 @@ fn history_plots_a_column_and_its_spectrum() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("w_mid_9"));
+}
+
+fn run_with_plots(tag: &str, plots: &str, axes: &str) -> std::path::PathBuf {
+    let d = temp_dir(tag);
+    let text = paper_car("coupled", "", "", axes)
+        .replace("[sweep]", &format!("[output]\nplots = [ {plots} ]\n[sweep]"));
+    let f = d.join("s.toml");
+    std::fs::write(&f, text).unwrap();
+    let out = d.join("out");
+    let st = bin()
+        .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    out
+}
+
+fn csv_rows(path: &std::path::Path) -> Vec<std::collections::HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| h.iter().cloned().zip(rec.unwrap().iter().map(String::from)).collect())
+        .collect()
+}
+
+#[test]
+fn map_hatches_exactly_the_loss_of_contact_cells_and_writes_png() {
+    let out = run_with_plots(
+        "plots-map",
+        "{ map = \"daf_max\", x = \"speed_ratio\", y = \"mass_ratio\" }",
+        "mass_ratio = [0.2, 0.6, 1.0]\nspeed_ratio = [0.05, 0.15, 0.3, 0.5]",
+    );
+    let rows = csv_rows(&out.join("scenarios.csv"));
+    let lost = rows.iter().filter(|r| r["loss_of_contact"] == "1").count();
+    assert!(lost > 0 && lost < rows.len(), "the case must mix both: {lost}");
+    let svg = std::fs::read_to_string(out.join("map-daf_max-speed_ratio-mass_ratio.svg")).unwrap();
+    // One hatch stroke per flagged cell, plus the legend's sample.
+    let hatches = svg.matches(r##"opacity="0.55" stroke="#000000""##).count();
+    assert_eq!(hatches, lost + 1);
+    // One filled cell per scenario, coloured by the worst span's DAF.
+    assert!(svg.contains("daf_max") && svg.contains("loss of contact"));
+    let png = std::fs::read(out.join("map-daf_max-speed_ratio-mass_ratio.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+}
+
+#[test]
+fn panels_split_a_family_by_span_or_by_an_axis() {
+    let out = run_with_plots(
+        "plots-panels",
+        "{ y = \"daf\", x = \"speed_ratio\", lines = \"span\", panels = \"mass_ratio\" }, \
+         { y = \"daf\", x = \"speed_ratio\", lines = \"mass_ratio\", panels = \"span\", name = \"by-span\" }",
+        "mass_ratio = [0.2, 0.6]\nspeed_ratio = [0.05, 0.1]",
+    );
+    let a = std::fs::read_to_string(out.join("plot-daf-speed_ratio.svg")).unwrap();
+    assert!(a.contains("(a) mass_ratio = 0.2") && a.contains("(b) mass_ratio = 0.6"));
+    let b = std::fs::read_to_string(out.join("by-span.svg")).unwrap();
+    assert!(b.contains("(a) span 1") && b.contains("mass_ratio = 0.6"));
+    assert!(out.join("by-span.png").exists());
 }

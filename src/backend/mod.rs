@@ -16,7 +16,13 @@ pub struct ScenarioResult {
 
 impl ScenarioResult {
     /// DAF of span j: max downward dynamic deflection / static deflection at that mid-span.
+    /// Undefined (NaN) where the static reference is not downward: a car longer than the
+    /// spans, centred on span j, can lift that mid-span (Fig. 11's long wheelbases).
     pub fn daf(&self, j: usize) -> f64 {
-        self.metrics.max_down[j] / self.static_down[j]
+        if self.static_down[j] > 0.0 {
+            self.metrics.max_down[j] / self.static_down[j]
+        } else {
+            f64::NAN
+        }
     }
 }

@@ -65,6 +65,9 @@ impl AxisName {
         match self {
             AxisName::DampingRatio if !(0.0..1.0).contains(&v) => Err("a damping ratio in [0, 1)"),
             AxisName::DampingRatio => Ok(()),
+            // Zero axle spacing: both axles at one point (the moving-mass limit, Fig. 11).
+            AxisName::AxleSpacing | AxisName::SpanRatio if v < 0.0 => Err("a number ≥ 0"),
+            AxisName::AxleSpacing | AxisName::SpanRatio => Ok(()),
             _ if v <= 0.0 => Err("a positive number"),
             _ => Ok(()),
         }

@@ -142,6 +142,27 @@ impl Sweep {
     }
 
     /// Length of the first span, l1 (reference of the span ratio and of v_cr).
+    /// The id of the one scenario whose axes take the given values (to 1e-9 relative); an
+    /// axis not named must have a single value. None if there is no such single scenario.
+    pub fn scenario_id(&self, select: &[(AxisName, f64)]) -> Option<usize> {
+        if select.iter().any(|(n, _)| !self.axes.iter().any(|a| a.name == *n)) {
+            return None;
+        }
+        let mut id = 0;
+        for a in &self.axes {
+            let k = match select.iter().find(|(n, _)| *n == a.name) {
+                Some(&(_, v)) => a
+                    .values
+                    .iter()
+                    .position(|&x| (x - v).abs() <= 1e-9 * x.abs().max(v.abs()).max(1e-300))?,
+                None if a.values.len() == 1 => 0,
+                None => return None,
+            };
+            id = id * a.values.len() + k;
+        }
+        Some(id)
+    }
+
     pub fn first_span(&self) -> f64 {
         self.modal_model.spans()[0]
     }
