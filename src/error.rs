@@ -13,6 +13,9 @@ pub enum Error {
     /// The run itself failed (I/O on outputs, …).
     #[error("{0}")]
     Run(String),
+    /// Stopped by Ctrl-C between chunks; the message says how to resume.
+    #[error("{0}")]
+    Interrupted(String),
 }
 
 impl Error {
@@ -20,6 +23,8 @@ impl Error {
         match self {
             Error::Input(_) | Error::Parse { .. } => 2,
             Error::Run(_) => 1,
+            // The shell's convention for SIGINT.
+            Error::Interrupted(_) => 130,
         }
     }
 }

@@ -18,6 +18,8 @@ pub mod identify;
 pub mod metrics;
 pub mod modal_model;
 pub mod output;
+#[cfg(feature = "parquet")]
+pub mod parquet_out;
 pub mod plot;
 pub mod report;
 pub mod reproduce;
@@ -25,6 +27,7 @@ pub mod run;
 pub mod scenario;
 pub mod static_solve;
 pub mod stepper;
+pub mod streaming;
 pub mod sweep;
 pub mod vehicle;
 

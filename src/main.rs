@@ -38,6 +38,27 @@ enum Command {
         /// Worker threads (0: one per core).
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        /// Scenarios per chunk, the unit written atomically and resumed (default 4096 on
+        /// the CPU, 262144 on the GPU). Outputs do not depend on it.
+        #[arg(long)]
+        chunk: Option<usize>,
+        /// Run shard I of N (0 ≤ I < N): a contiguous id range of about 1/N of the cost;
+        /// join the shards with `vbisweep merge`.
+        #[arg(long)]
+        shard: Option<vbisweep::streaming::Shard>,
+        /// Continue the run recorded in DIR/manifest.json (refused if the sweep, the
+        /// binary's version or the backend changed).
+        #[arg(long)]
+        resume: bool,
+        /// Scenario table format (parquet needs the `parquet` cargo feature).
+        #[arg(long, value_enum, default_value = "csv")]
+        format: vbisweep::streaming::Format,
+    },
+    /// Join shard outputs (`run --shard I/N`) into the outputs of a single run.
+    Merge {
+        dirs: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Write one scenario's time history as CSV.
     History {
@@ -187,6 +208,18 @@ fn main() -> ExitCode {
     }
 }
 
+/// The terminal's end-of-run line: counts of each outcome, the first ids of each failure.
+fn end_of_run(name: &str, s: &serde_json::Value, health: &vbisweep::output::Health, out: &std::path::Path) {
+    eprintln!(
+        "{name}: {} scenarios in {:.2} s ({:.3e} scenario-steps/s) — {} → {}",
+        s["scenarios"],
+        s["wall_seconds"].as_f64().unwrap_or(0.0),
+        s["scenario_steps_per_s"].as_f64().unwrap_or(0.0),
+        health.line(),
+        out.display()
+    );
+}
+
 fn execute(command: Command) -> Result<()> {
     match command {
         Command::Run {
@@ -195,23 +228,27 @@ fn execute(command: Command) -> Result<()> {
             backend,
             precision,
             threads,
+            chunk,
+            shard,
+            resume,
+            format,
         } => {
             let sweep = Sweep::from_file(&sweep)?;
             let exec = Executor::new(backend, precision, threads)?;
-            let s = run::run_to_dir(&sweep, &out, &exec)?;
-            let c = &s["counts"];
-            eprintln!(
-                "{}: {} scenarios in {:.2} s ({:.3e} scenario-steps/s) — ok {}, unconverged {}, nonfinite {}, loss of contact {} → {}",
-                sweep.name,
-                s["scenarios"],
-                s["wall_seconds"].as_f64().unwrap_or(0.0),
-                s["scenario_steps_per_s"].as_f64().unwrap_or(0.0),
-                c["ok"],
-                c["unconverged"],
-                c["nonfinite"],
-                c["loss_of_contact"],
-                out.display()
-            );
+            let opts = vbisweep::streaming::RunOptions {
+                chunk,
+                shard,
+                resume,
+                format,
+                progress: true,
+            };
+            let (s, health) = vbisweep::streaming::run_to_dir(&sweep, &out, &exec, &opts)?;
+            end_of_run(&sweep.name, &s, &health, &out);
+            Ok(())
+        }
+        Command::Merge { dirs, out } => {
+            let (s, health) = vbisweep::streaming::merge(&dirs, &out)?;
+            end_of_run(s["name"].as_str().unwrap_or("merge"), &s, &health, &out);
             Ok(())
         }
         Command::History {

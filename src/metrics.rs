@@ -21,6 +21,12 @@ impl Status {
             Status::Nonfinite => "nonfinite",
         }
     }
+
+    pub fn parse(s: &str) -> Option<Status> {
+        [Status::Ok, Status::Unconverged, Status::Nonfinite]
+            .into_iter()
+            .find(|v| v.as_str() == s)
+    }
 }
 
 /// First loss of contact: when, which contact (0-based, front axle first), where.

@@ -145,30 +145,63 @@ pub struct Health {
     /// First few ids of each failure kind.
     pub first_unconverged: Vec<usize>,
     pub first_nonfinite: Vec<usize>,
+    pub first_loss_of_contact: Vec<usize>,
 }
 
 impl Health {
     pub fn of(first_id: usize, results: &[ScenarioResult]) -> Health {
         let mut h = Health::default();
         for (j, r) in results.iter().enumerate() {
-            match r.metrics.status() {
-                Status::Ok => h.ok += 1,
-                Status::Unconverged => {
-                    h.unconverged += 1;
-                    if h.first_unconverged.len() < 10 {
-                        h.first_unconverged.push(first_id + j);
-                    }
-                }
-                Status::Nonfinite => {
-                    h.nonfinite += 1;
-                    if h.first_nonfinite.len() < 10 {
-                        h.first_nonfinite.push(first_id + j);
-                    }
-                }
-            }
-            h.loss_of_contact += r.metrics.loss.is_some() as usize;
+            h.add(first_id + j, r.metrics.status(), r.metrics.loss.is_some());
         }
         h
+    }
+
+    /// Counts one scenario (in id order, so the first ids are the lowest).
+    pub fn add(&mut self, id: usize, status: Status, lost: bool) {
+        match status {
+            Status::Ok => self.ok += 1,
+            Status::Unconverged => {
+                self.unconverged += 1;
+                if self.first_unconverged.len() < 10 {
+                    self.first_unconverged.push(id);
+                }
+            }
+            Status::Nonfinite => {
+                self.nonfinite += 1;
+                if self.first_nonfinite.len() < 10 {
+                    self.first_nonfinite.push(id);
+                }
+            }
+        }
+        if lost {
+            self.loss_of_contact += 1;
+            if self.first_loss_of_contact.len() < 10 {
+                self.first_loss_of_contact.push(id);
+            }
+        }
+    }
+
+    /// The end-of-run line's health part, with the first ids of each failure kind.
+    pub fn line(&self) -> String {
+        let ids = |v: &[usize], n: usize| {
+            if n == 0 {
+                String::new()
+            } else {
+                let list: Vec<String> = v.iter().map(|i| i.to_string()).collect();
+                format!(" (ids {}{})", list.join(", "), if n > v.len() { ", …" } else { "" })
+            }
+        };
+        format!(
+            "ok {}, unconverged {}{}, nonfinite {}{}, loss of contact {}{}",
+            self.ok,
+            self.unconverged,
+            ids(&self.first_unconverged, self.unconverged),
+            self.nonfinite,
+            ids(&self.first_nonfinite, self.nonfinite),
+            self.loss_of_contact,
+            ids(&self.first_loss_of_contact, self.loss_of_contact),
+        )
     }
 }
 
@@ -191,15 +224,14 @@ pub struct RunTiming {
     pub threads: usize,
 }
 
-/// The `summary.json` document.
+/// The `summary.json` document of `scenarios` scenarios.
 pub fn summary(
     sweep: &Sweep,
-    batch: &ScenarioBatch,
-    results: &[ScenarioResult],
+    scenarios: usize,
+    health: &Health,
     timing: RunTiming,
     backend: &BackendInfo,
 ) -> serde_json::Value {
-    let health = Health::of(batch.first_id, results);
     let model = &sweep.modal_model;
     let base_car = Car::new(&sweep.vehicle, model.rails.len());
     let axes: serde_json::Map<String, serde_json::Value> = sweep
@@ -211,7 +243,7 @@ pub fn summary(
         "name": sweep.name,
         "sweep_file": sweep.file.display().to_string(),
         "version": env!("CARGO_PKG_VERSION"),
-        "scenarios": results.len(),
+        "scenarios": scenarios,
         "backend": backend.backend,
         "adapter": backend.adapter,
         "precision": backend.precision,
@@ -229,6 +261,7 @@ pub fn summary(
         },
         "first_unconverged_ids": health.first_unconverged,
         "first_nonfinite_ids": health.first_nonfinite,
+        "first_loss_of_contact_ids": health.first_loss_of_contact,
         "derived": {
             "first_frequency_hz": model.first_frequency_hz(),
             "critical_speed": sweep.critical_speed,

@@ -65,6 +65,43 @@ impl Executor {
         Ok(exec)
     }
 
+    /// Worker threads (CPU), 1 for the GPU host.
+    pub fn threads(&self) -> usize {
+        match self {
+            Executor::Cpu { threads } => {
+                if *threads == 0 {
+                    rayon::current_num_threads()
+                } else {
+                    *threads
+                }
+            }
+            Executor::Gpu { .. } => 1,
+        }
+    }
+
+    /// What `summary.json` reports about the backend (efficiency and batches per run).
+    pub fn info(&self) -> output::BackendInfo {
+        match self {
+            Executor::Cpu { .. } => output::BackendInfo {
+                backend: "cpu",
+                adapter: None,
+                precision: "f64",
+                lockstep_efficiency: None,
+                batches: None,
+            },
+            Executor::Gpu { gpu, precision } => output::BackendInfo {
+                backend: "gpu",
+                adapter: Some(gpu.adapter_name.clone()),
+                precision: match precision {
+                    Precision::F32 => "f32",
+                    Precision::F64 => "f64",
+                },
+                lockstep_efficiency: None,
+                batches: None,
+            },
+        }
+    }
+
     pub fn backend_name(&self) -> &'static str {
         match self {
             Executor::Cpu { .. } => "cpu",
@@ -81,7 +118,7 @@ pub struct RunOutcome {
     pub backend: output::BackendInfo,
 }
 
-fn progress_bar(len: usize, unit: &str) -> ProgressBar {
+pub(crate) fn progress_bar(len: usize, unit: &str) -> ProgressBar {
     if !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
@@ -100,50 +137,23 @@ pub fn run_sweep(sweep: &Sweep, threads: usize) -> Result<RunOutcome> {
     run_sweep_on(sweep, &Executor::Cpu { threads })
 }
 
-/// Runs every scenario of the sweep on the chosen backend.
+/// Runs every scenario of the sweep on the chosen backend, in memory (tests, bench,
+/// check; `vbisweep run` streams through [`crate::streaming`]).
 pub fn run_sweep_on(sweep: &Sweep, exec: &Executor) -> Result<RunOutcome> {
     let batch = sweep.batch(0..sweep.scenario_count());
     let pb = progress_bar(batch.len(), "scenarios");
     let start = Instant::now();
-    let (results, threads, backend) = match exec {
-        Executor::Cpu { threads } => {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(*threads)
-                .build()
-                .map_err(|e| Error::Run(format!("thread pool: {e}")))?;
-            let results = pool.install(|| cpu::run_batch(sweep, &batch, &|| pb.inc(1)));
-            let info = output::BackendInfo {
-                backend: "cpu",
-                adapter: None,
-                precision: "f64",
-                lockstep_efficiency: None,
-                batches: None,
-            };
-            (results, pool.current_num_threads(), info)
-        }
-        Executor::Gpu { gpu, precision } => {
-            let (results, stats) =
-                gpu::run_batch(gpu, sweep, &batch, *precision, &|k| pb.inc(k as u64))?;
-            let info = output::BackendInfo {
-                backend: "gpu",
-                adapter: Some(gpu.adapter_name.clone()),
-                precision: match precision {
-                    Precision::F32 => "f32",
-                    Precision::F64 => "f64",
-                },
-                lockstep_efficiency: Some(stats.lockstep_efficiency),
-                batches: Some(stats.batches),
-            };
-            (results, 1, info)
-        }
-    };
+    let (results, lockstep, batches) = run_batch_stats(sweep, &batch, exec, &|n| pb.inc(n as u64))?;
     let wall_seconds = start.elapsed().as_secs_f64();
     pb.finish_and_clear();
     let timing = RunTiming {
         wall_seconds,
         scenario_steps: batch.scenario_steps(),
-        threads,
+        threads: exec.threads(),
     };
+    let mut backend = exec.info();
+    backend.lockstep_efficiency = lockstep.map(|l| timing.scenario_steps as f64 / l.max(1.0));
+    backend.batches = batches;
     Ok(RunOutcome {
         batch,
         results,
@@ -152,52 +162,49 @@ pub fn run_sweep_on(sweep: &Sweep, exec: &Executor) -> Result<RunOutcome> {
     })
 }
 
-/// Runs an arbitrary batch on the chosen backend (no timing, no progress bar).
-pub fn run_batch_on(
+/// Runs a batch on the chosen backend; also returns, for the GPU, the scenario-steps
+/// executed in lockstep and the number of GPU batches. `progress` gets scenarios done.
+pub fn run_batch_stats(
     sweep: &Sweep,
     batch: &ScenarioBatch,
     exec: &Executor,
-) -> Result<Vec<ScenarioResult>> {
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<(Vec<ScenarioResult>, Option<f64>, Option<usize>)> {
     match exec {
         Executor::Cpu { threads } => {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(*threads)
                 .build()
                 .map_err(|e| Error::Run(format!("thread pool: {e}")))?;
-            Ok(pool.install(|| cpu::run_batch(sweep, batch, &|| {})))
+            let results = pool.install(|| cpu::run_batch(sweep, batch, &|| progress(1)));
+            Ok((results, None, None))
         }
         Executor::Gpu { gpu, precision } => {
-            Ok(gpu::run_batch(gpu, sweep, batch, *precision, &|_| {})?.0)
+            let (results, stats) = gpu::run_batch(gpu, sweep, batch, *precision, &|k| progress(k))?;
+            let useful = batch.scenario_steps() as f64;
+            Ok((
+                results,
+                Some(useful / stats.lockstep_efficiency.max(1e-12)),
+                Some(stats.batches),
+            ))
         }
     }
 }
 
-/// `vbisweep run`: runs the sweep and writes `scenarios.csv` and `summary.json` into `out`.
+/// Runs an arbitrary batch on the chosen backend (no timing, no progress bar).
+pub fn run_batch_on(
+    sweep: &Sweep,
+    batch: &ScenarioBatch,
+    exec: &Executor,
+) -> Result<Vec<ScenarioResult>> {
+    Ok(run_batch_stats(sweep, batch, exec, &|_| {})?.0)
+}
+
+/// `vbisweep run` with the default options: streams the sweep into `out`
+/// (`scenarios.csv`, `summary.json`, the plots); returns the summary.
 pub fn run_to_dir(sweep: &Sweep, out: &Path, exec: &Executor) -> Result<serde_json::Value> {
-    std::fs::create_dir_all(out).map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
-    let outcome = run_sweep_on(sweep, exec)?;
-    output::write_csv(
-        &out.join("scenarios.csv"),
-        sweep,
-        &outcome.batch,
-        &outcome.results,
-    )?;
-    let mut summary = output::summary(
-        sweep,
-        &outcome.batch,
-        &outcome.results,
-        outcome.timing,
-        &outcome.backend,
-    );
-    summary["plots"] = serde_json::to_value(&sweep.plots).map_err(|e| Error::Run(e.to_string()))?;
-    for p in &sweep.plots {
-        crate::plot::draw(out, p)?;
-    }
-    let path = out.join("summary.json");
-    let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Run(e.to_string()))?;
-    std::fs::write(&path, text + "\n")
-        .map_err(|e| Error::Run(format!("{}: {e}", path.display())))?;
-    Ok(summary)
+    let opts = crate::streaming::RunOptions::default();
+    Ok(crate::streaming::run_to_dir(sweep, out, exec, &opts)?.0)
 }
 
 /// The fixed bench sweep (SPEC §4: `sweeps/bench/`), compiled into the binary.
