@@ -170,7 +170,9 @@ pub fn run_to_dir(
     exec: &crate::run::Executor,
     out: &Path,
 ) -> Result<Vec<BoundaryRow>> {
-    let rows = boundary(sweep, resolution, &|b| crate::run::run_batch_on(sweep, b, exec))?;
+    let rows = boundary(sweep, resolution, &|b| {
+        crate::run::run_batch_on(sweep, b, exec)
+    })?;
     std::fs::create_dir_all(out).map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
     write_csv(&out.join("boundary.csv"), &rows)?;
     write_plot(&out.join("boundary"), &rows)?;

@@ -209,7 +209,12 @@ fn main() -> ExitCode {
 }
 
 /// The terminal's end-of-run line: counts of each outcome, the first ids of each failure.
-fn end_of_run(name: &str, s: &serde_json::Value, health: &vbisweep::output::Health, out: &std::path::Path) {
+fn end_of_run(
+    name: &str,
+    s: &serde_json::Value,
+    health: &vbisweep::output::Health,
+    out: &std::path::Path,
+) {
     eprintln!(
         "{name}: {} scenarios in {:.2} s ({:.3e} scenario-steps/s) — {} → {}",
         s["scenarios"],

@@ -182,6 +182,30 @@ impl Health {
         }
     }
 
+    /// The health a `summary.json` records.
+    pub fn from_summary(s: &serde_json::Value) -> Health {
+        let n = |k: &str| s["counts"][k].as_u64().unwrap_or(0) as usize;
+        let ids = |k: &str| -> Vec<usize> {
+            s[k].as_array()
+                .map(|a| {
+                    a.iter()
+                        .filter_map(|v| v.as_u64())
+                        .map(|v| v as usize)
+                        .collect()
+                })
+                .unwrap_or_default()
+        };
+        Health {
+            ok: n("ok"),
+            unconverged: n("unconverged"),
+            nonfinite: n("nonfinite"),
+            loss_of_contact: n("loss_of_contact"),
+            first_unconverged: ids("first_unconverged_ids"),
+            first_nonfinite: ids("first_nonfinite_ids"),
+            first_loss_of_contact: ids("first_loss_of_contact_ids"),
+        }
+    }
+
     /// The end-of-run line's health part, with the first ids of each failure kind.
     pub fn line(&self) -> String {
         let ids = |v: &[usize], n: usize| {
@@ -189,7 +213,11 @@ impl Health {
                 String::new()
             } else {
                 let list: Vec<String> = v.iter().map(|i| i.to_string()).collect();
-                format!(" (ids {}{})", list.join(", "), if n > v.len() { ", …" } else { "" })
+                format!(
+                    " (ids {}{})",
+                    list.join(", "),
+                    if n > v.len() { ", …" } else { "" }
+                )
             }
         };
         format!(

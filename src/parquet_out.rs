@@ -66,20 +66,21 @@ pub fn write(
     };
     let mut columns = fresh();
     let mut rows = 0usize;
-    let flush = |columns: &mut Vec<Column>, writer: &mut ArrowWriter<std::fs::File>| -> Result<()> {
-        let arrays: Vec<ArrayRef> = columns
-            .iter_mut()
-            .map(|c| -> ArrayRef {
-                match c {
-                    Column::Int(b) => Arc::new(b.finish()),
-                    Column::Float(b) => Arc::new(b.finish()),
-                    Column::Text(b) => Arc::new(b.finish()),
-                }
-            })
-            .collect();
-        let batch = RecordBatch::try_new(schema.clone(), arrays).map_err(|e| err(&e))?;
-        writer.write(&batch).map_err(|e| err(&e))
-    };
+    let flush =
+        |columns: &mut Vec<Column>, writer: &mut ArrowWriter<std::fs::File>| -> Result<()> {
+            let arrays: Vec<ArrayRef> = columns
+                .iter_mut()
+                .map(|c| -> ArrayRef {
+                    match c {
+                        Column::Int(b) => Arc::new(b.finish()),
+                        Column::Float(b) => Arc::new(b.finish()),
+                        Column::Text(b) => Arc::new(b.finish()),
+                    }
+                })
+                .collect();
+            let batch = RecordBatch::try_new(schema.clone(), arrays).map_err(|e| err(&e))?;
+            writer.write(&batch).map_err(|e| err(&e))
+        };
     let health = feed(&mut |rec: &csv::StringRecord| {
         for (c, v) in columns.iter_mut().zip(rec.iter()) {
             match c {

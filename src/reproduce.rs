@@ -123,7 +123,11 @@ fn draw_history_figure(
                 panel_peaks = strongest_peaks(&pts, 3);
                 lines.push(Line::thinned(c.label.clone(), pts, 1500));
             } else {
-                lines.push(Line::thinned(c.label.clone(), t.into_iter().zip(y).collect(), 1500));
+                lines.push(Line::thinned(
+                    c.label.clone(),
+                    t.into_iter().zip(y).collect(),
+                    1500,
+                ));
             }
         }
         // Curves of several columns (w_mid_1 … w_mid_4) share an axis title: w_mid_j.
@@ -131,7 +135,12 @@ fn draw_history_figure(
         let col = if p.curves.iter().all(|c| &c.column == first) {
             first.clone()
         } else {
-            format!("{}_j", first.trim_end_matches(|c: char| c.is_ascii_digit()).trim_end_matches('_'))
+            format!(
+                "{}_j",
+                first
+                    .trim_end_matches(|c: char| c.is_ascii_digit())
+                    .trim_end_matches('_')
+            )
         };
         let col = &col;
         charts.push(Chart {
@@ -185,7 +194,7 @@ fn k_label(k: f64) -> String {
 fn history_figures() -> Vec<HistoryFigure> {
     use AxisName::*;
     let mut figs = Vec::new();
-    let (v50, v360) = (13.888888888888889, 100.0);
+    let (v50, v360) = (50.0 / 3.6, 100.0);
     figs.push(HistoryFigure {
         name: "fig02",
         title: "Fig. 2: Nguyen–Kim moving oscillator, mid-span deflection and sprung-mass acceleration",
@@ -361,7 +370,9 @@ fn history_note(name: &str) -> &'static str {
         "fig18" | "fig19" => {
             "The paper: the car body's response decreases much in magnitude as the contact stiffness grows, at both speeds. Note that our displacement includes the static settlement on the springs (−m g / 4k: 0.106 m at 1e2 N/m)."
         }
-        "fig20" => "The paper: the car oscillates slightly faster with a stiffer contact at 5.74 m/s.",
+        "fig20" => {
+            "The paper: the car oscillates slightly faster with a stiffer contact at 5.74 m/s."
+        }
         _ => "",
     }
 }
@@ -466,7 +477,11 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
             doc,
             "| {m} | {} | {ours}{} | {diff} |",
             paper.map(|p| p.to_string()).unwrap_or_default(),
-            if r.non_monotone { " (not monotone)" } else { "" }
+            if r.non_monotone {
+                " (not monotone)"
+            } else {
+                ""
+            }
         );
     }
     doc += "\nMass ratios 0.4 and 0.7 agree with the paper to its quoted precision; the paper's \
@@ -502,18 +517,25 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
 
     // Sweep runs with plots.
     doc += "## Figures\n\n";
-    let run_figure = |doc: &mut String, file: &str, dir: &str, title: &str, note: &str| -> Result<()> {
-        let sweep = maybe_reduced(load(file)?);
-        let d = out.join(dir);
-        run::run_to_dir(&sweep, &d, exec)?;
-        let _ = writeln!(doc, "### {title}\n\n`sweeps/paper/{file}` → [{dir}/]({dir}/)\n");
-        for p in &sweep.plots {
-            let stem = p.stem();
-            let _ = writeln!(doc, "![{stem}]({dir}/{stem}.png) ([SVG]({dir}/{stem}.svg))\n");
-        }
-        let _ = writeln!(doc, "{note}\n");
-        Ok(())
-    };
+    let run_figure =
+        |doc: &mut String, file: &str, dir: &str, title: &str, note: &str| -> Result<()> {
+            let sweep = maybe_reduced(load(file)?);
+            let d = out.join(dir);
+            run::run_to_dir(&sweep, &d, exec)?;
+            let _ = writeln!(
+                doc,
+                "### {title}\n\n`sweeps/paper/{file}` → [{dir}/]({dir}/)\n"
+            );
+            for p in &sweep.plots {
+                let stem = p.stem();
+                let _ = writeln!(
+                    doc,
+                    "![{stem}]({dir}/{stem}.png) ([SVG]({dir}/{stem}.svg))\n"
+                );
+            }
+            let _ = writeln!(doc, "{note}\n");
+            Ok(())
+        };
     let mut figures = history_figures();
     let sweeps: HashMap<&'static str, Sweep> = [
         "fig02-oscillator.toml",
@@ -549,7 +571,13 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
             doc.push_str("Strongest peaks (Hz):");
             for (i, (p, panel)) in peaks.iter().zip(&fig.panels).enumerate() {
                 let list: Vec<String> = p.iter().map(|f| format!("{f:.2}")).collect();
-                let _ = write!(doc, " ({}) {}: {};", panel_letter(i), panel.title, list.join(", "));
+                let _ = write!(
+                    doc,
+                    " ({}) {}: {};",
+                    panel_letter(i),
+                    panel.title,
+                    list.join(", ")
+                );
             }
             doc.push_str("\n\n");
         }
@@ -600,7 +628,11 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
     run::run_to_dir(&map, &d, exec)?;
     let map_rows = crate::boundary::run_to_dir(&map, resolution, exec, &d)?;
     run::replot(&d)?;
-    let dims: Vec<String> = map.axes.iter().map(|a| a.values.len().to_string()).collect();
+    let dims: Vec<String> = map
+        .axes
+        .iter()
+        .map(|a| a.values.len().to_string())
+        .collect();
     let found = map_rows
         .iter()
         .filter(|r| r.outcome == crate::boundary::Outcome::Found)

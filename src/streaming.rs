@@ -151,7 +151,12 @@ pub fn shard_range(sweep: &Sweep, shard: Shard) -> Range<usize> {
     let steps_of = |r: Range<usize>| sweep.batch(r).steps;
     let total: u128 = (0..n)
         .step_by(block)
-        .map(|a| steps_of(a..(a + block).min(n)).iter().map(|&s| s as u128).sum::<u128>())
+        .map(|a| {
+            steps_of(a..(a + block).min(n))
+                .iter()
+                .map(|&s| s as u128)
+                .sum::<u128>()
+        })
         .sum();
     if total == 0 {
         return 0..0;
@@ -245,7 +250,12 @@ fn install_ctrl_c() {
     });
 }
 
-fn refuse(dir: &Path, key: &str, found: impl std::fmt::Display, expected: impl Into<String>) -> Error {
+fn refuse(
+    dir: &Path,
+    key: &str,
+    found: impl std::fmt::Display,
+    expected: impl Into<String>,
+) -> Error {
     Error::Input(InputError::new(
         dir.join("manifest.json").display().to_string(),
         key,
@@ -300,7 +310,9 @@ pub fn run_to_dir(
                     out,
                     key,
                     found,
-                    format!("{wanted}, as this resume would run; refusing to mix two runs (start afresh without --resume, or into another directory)"),
+                    format!(
+                        "{wanted}, as this resume would run; refusing to mix two runs (start afresh without --resume, or into another directory)"
+                    ),
                 ))
             }
         };
@@ -315,11 +327,23 @@ pub fn run_to_dir(
                 ),
             )
         })?;
-        check("vbisweep_version", &m.vbisweep_version, env!("CARGO_PKG_VERSION"))?;
+        check(
+            "vbisweep_version",
+            &m.vbisweep_version,
+            env!("CARGO_PKG_VERSION"),
+        )?;
         check("backend", &m.backend, info.backend)?;
         check("precision", &m.precision, info.precision)?;
-        check("shard", &format!("{:?}", m.shard), &format!("{:?}", opts.shard))?;
-        check("format", &format!("{:?}", m.format), &format!("{:?}", opts.format))?;
+        check(
+            "shard",
+            &format!("{:?}", m.shard),
+            &format!("{:?}", opts.shard),
+        )?;
+        check(
+            "format",
+            &format!("{:?}", m.format),
+            &format!("{:?}", opts.format),
+        )?;
         if let Some(c) = opts.chunk {
             check("chunk_size", &m.chunk_size.to_string(), &c.to_string())?;
         }
@@ -397,15 +421,17 @@ fn run_chunks(
         let b = (a + manifest.chunk_size).min(manifest.ids.end);
         let batch = sweep.batch(a..b);
         let start = Instant::now();
-        let (results, lockstep, batches) = crate::run::run_batch_stats(sweep, &batch, exec, &|n| {
-            pb.inc(n as u64)
-        })?;
+        let (results, lockstep, batches) =
+            crate::run::run_batch_stats(sweep, &batch, exec, &|n| pb.inc(n as u64))?;
         let seconds = start.elapsed().as_secs_f64();
-        let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(vec![]);
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(vec![]);
         for (j, r) in results.iter().enumerate() {
             let row = output::csv_row(sweep, &batch, j, r);
             debug_assert_eq!(row.len(), header.len());
-            w.write_record(&row).map_err(|e| Error::Run(e.to_string()))?;
+            w.write_record(&row)
+                .map_err(|e| Error::Run(e.to_string()))?;
         }
         let bytes = w.into_inner().map_err(|e| Error::Run(e.to_string()))?;
         write_atomic(&chunk_path(out, k), &bytes)?;
@@ -431,7 +457,12 @@ fn for_each_row(
     header: &[String],
     mut sink: impl FnMut(&csv::StringRecord) -> Result<()>,
 ) -> Result<Health> {
-    let col = |name: &str| header.iter().position(|h| h == name).expect("contract column");
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .expect("contract column")
+    };
     let (id_k, status_k, loss_k) = (col("id"), col("status"), col("loss_of_contact"));
     let mut health = Health::default();
     let mut expect = manifest.ids.start;
@@ -445,7 +476,10 @@ fn for_each_row(
             let rec = rec.map_err(|e| io_err(&path, e))?;
             let id: usize = rec[id_k].parse().map_err(|e| io_err(&path, e))?;
             if id != expect {
-                return Err(io_err(&path, format!("id {id} where {expect} was expected")));
+                return Err(io_err(
+                    &path,
+                    format!("id {id} where {expect} was expected"),
+                ));
             }
             expect += 1;
             let status = Status::parse(&rec[status_k])
@@ -455,7 +489,10 @@ fn for_each_row(
         }
     }
     if expect != manifest.ids.end {
-        return Err(io_err(out, format!("chunks end at id {expect}, not {}", manifest.ids.end)));
+        return Err(io_err(
+            out,
+            format!("chunks end at id {expect}, not {}", manifest.ids.end),
+        ));
     }
     Ok(health)
 }
@@ -465,55 +502,44 @@ fn for_each_row(
 fn finish(sweep: &Sweep, out: &Path, manifest: &Manifest) -> Result<(serde_json::Value, Health)> {
     let spans = sweep.modal_model.supports.len() - 1;
     let header = output::csv_header(spans, sweep.monitor.len());
-    let health = if manifest.complete {
-        health_of_table(out, &header)?
-    } else {
-        let health = match manifest.format {
-            Format::Csv => {
-                let path = out.join("scenarios.csv");
-                let tmp = out.join("scenarios.csv.tmp");
-                let file = std::fs::File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
-                let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
-                w.write_record(&header).map_err(|e| io_err(&tmp, e))?;
-                let health = for_each_row(out, manifest, &header, |rec| {
-                    w.write_record(rec).map_err(|e| io_err(&tmp, e))
-                })?;
-                let file = w
-                    .into_inner()
-                    .map_err(|e| io_err(&tmp, e))?
-                    .into_inner()
-                    .map_err(|e| io_err(&tmp, e))?;
-                file.sync_all().map_err(|e| io_err(&tmp, e))?;
-                std::fs::rename(&tmp, &path).map_err(|e| io_err(&path, e))?;
-                health
-            }
-            Format::Parquet => write_parquet(out, manifest, &header)?,
-        };
-        health
+    if manifest.complete {
+        // Nothing to redo: the outputs stand as written.
+        let path = out.join("summary.json");
+        let text = crate::error::read_input(&path, "run summary (summary.json)")?;
+        let summary: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Parse {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        let health = Health::from_summary(&summary);
+        return Ok((summary, health));
+    }
+    let health = match manifest.format {
+        Format::Csv => {
+            let path = out.join("scenarios.csv");
+            let tmp = out.join("scenarios.csv.tmp");
+            let file = std::fs::File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
+            let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
+            w.write_record(&header).map_err(|e| io_err(&tmp, e))?;
+            let health = for_each_row(out, manifest, &header, |rec| {
+                w.write_record(rec).map_err(|e| io_err(&tmp, e))
+            })?;
+            let file = w
+                .into_inner()
+                .map_err(|e| io_err(&tmp, e))?
+                .into_inner()
+                .map_err(|e| io_err(&tmp, e))?;
+            file.sync_all().map_err(|e| io_err(&tmp, e))?;
+            std::fs::rename(&tmp, &path).map_err(|e| io_err(&path, e))?;
+            health
+        }
+        Format::Parquet => write_parquet(out, manifest, &header)?,
     };
     let summary = write_summary(sweep, out, manifest, &health)?;
-    if !manifest.complete {
-        let mut m = manifest.clone();
-        m.complete = true;
-        write_manifest(out, &m)?;
-        let _ = std::fs::remove_dir_all(out.join("chunks"));
-    }
+    let mut m = manifest.clone();
+    m.complete = true;
+    write_manifest(out, &m)?;
+    let _ = std::fs::remove_dir_all(out.join("chunks"));
     Ok((summary, health))
-}
-
-/// Health of a finished run's table (for a resume of a complete run).
-fn health_of_table(out: &Path, header: &[String]) -> Result<Health> {
-    let path = out.join("scenarios.csv");
-    let col = |name: &str| header.iter().position(|h| h == name).expect("contract column");
-    let mut r = csv::Reader::from_path(&path).map_err(|e| io_err(&path, e))?;
-    let mut health = Health::default();
-    for rec in r.records() {
-        let rec = rec.map_err(|e| io_err(&path, e))?;
-        let id = rec[col("id")].parse().map_err(|e| io_err(&path, e))?;
-        let status = Status::parse(&rec[col("status")]).unwrap_or(Status::Nonfinite);
-        health.add(id, status, &rec[col("loss_of_contact")] == "1");
-    }
-    Ok(health)
 }
 
 fn backend_info(manifest: &Manifest) -> BackendInfo {
@@ -524,9 +550,17 @@ fn backend_info(manifest: &Manifest) -> BackendInfo {
         .map(|c| c.lockstep_steps)
         .sum::<Option<f64>>();
     BackendInfo {
-        backend: if manifest.backend == "gpu" { "gpu" } else { "cpu" },
+        backend: if manifest.backend == "gpu" {
+            "gpu"
+        } else {
+            "cpu"
+        },
         adapter: manifest.adapter.clone(),
-        precision: if manifest.precision == "f32" { "f32" } else { "f64" },
+        precision: if manifest.precision == "f32" {
+            "f32"
+        } else {
+            "f64"
+        },
         lockstep_efficiency: lockstep.map(|l| steps as f64 / l.max(1.0)),
         batches: manifest.completed.iter().map(|c| c.gpu_batches).sum(),
     }
@@ -557,7 +591,8 @@ fn write_summary(
             "ids": [manifest.ids.start, manifest.ids.end],
         });
     }
-    summary["format"] = serde_json::to_value(manifest.format).map_err(|e| Error::Run(e.to_string()))?;
+    summary["format"] =
+        serde_json::to_value(manifest.format).map_err(|e| Error::Run(e.to_string()))?;
     summary["plots"] = serde_json::to_value(&sweep.plots).map_err(|e| Error::Run(e.to_string()))?;
     // Plots read scenarios.csv; a shard's plots would show a slice, so they wait for merge.
     if manifest.format == Format::Csv && manifest.shard.is_none() {
@@ -589,52 +624,110 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(serde_json::Value, Health)
     for d in dirs {
         let m = read_manifest(d)?;
         if !m.complete {
-            return refuse_merge(d, "complete", "false".into(), "a finished shard (run it again with --resume)".into());
+            return refuse_merge(
+                d,
+                "complete",
+                "false".into(),
+                "a finished shard (run it again with --resume)".into(),
+            );
         }
         if m.shard.is_none() {
-            return refuse_merge(d, "shard", "none".into(), "the output of a run with --shard I/N".into());
+            return refuse_merge(
+                d,
+                "shard",
+                "none".into(),
+                "the output of a run with --shard I/N".into(),
+            );
         }
         if m.format != Format::Csv {
-            return refuse_merge(d, "format", format!("{:?}", m.format), "csv shards (merge joins scenarios.csv)".into());
+            return refuse_merge(
+                d,
+                "format",
+                format!("{:?}", m.format),
+                "csv shards (merge joins scenarios.csv)".into(),
+            );
         }
         shards.push((d.clone(), m));
     }
     let Some((d0, m0)) = shards.first().cloned() else {
-        return Err(Error::Input(InputError::new("(command line)", "DIR", "(none)", "one or more shard directories")));
+        return Err(Error::Input(InputError::new(
+            "(command line)",
+            "DIR",
+            "(none)",
+            "one or more shard directories",
+        )));
     };
     let n = m0.shard.expect("checked").count;
     for (d, m) in &shards {
         for (key, a, b) in [
             ("sweep_hash", &m.sweep_hash, &m0.sweep_hash),
-            ("vbisweep_version", &m.vbisweep_version, &m0.vbisweep_version),
+            (
+                "vbisweep_version",
+                &m.vbisweep_version,
+                &m0.vbisweep_version,
+            ),
             ("backend", &m.backend, &m0.backend),
             ("precision", &m.precision, &m0.precision),
         ] {
             if a != b {
-                return refuse_merge(d, key, a.clone(), format!("{b}, as in {} (shards of one sweep, run alike)", d0.display()));
+                return refuse_merge(
+                    d,
+                    key,
+                    a.clone(),
+                    format!(
+                        "{b}, as in {} (shards of one sweep, run alike)",
+                        d0.display()
+                    ),
+                );
             }
         }
         let c = m.shard.expect("checked").count;
         if c != n {
-            return refuse_merge(d, "shard.count", c.to_string(), format!("{n}, as in {}", d0.display()));
+            return refuse_merge(
+                d,
+                "shard.count",
+                c.to_string(),
+                format!("{n}, as in {}", d0.display()),
+            );
         }
     }
     shards.sort_by_key(|(_, m)| m.shard.expect("checked").index);
     for w in shards.windows(2) {
         if w[0].1.shard == w[1].1.shard {
             let s = w[0].1.shard.expect("checked");
-            return refuse_merge(&w[1].0, "shard", format!("{}/{}", s.index, s.count), format!("each shard once: {} is the same shard", w[0].0.display()));
+            return refuse_merge(
+                &w[1].0,
+                "shard",
+                format!("{}/{}", s.index, s.count),
+                format!("each shard once: {} is the same shard", w[0].0.display()),
+            );
         }
     }
-    let present: Vec<usize> = shards.iter().map(|(_, m)| m.shard.expect("checked").index).collect();
-    let missing: Vec<String> = (0..n).filter(|i| !present.contains(i)).map(|i| format!("{i}/{n}")).collect();
+    let present: Vec<usize> = shards
+        .iter()
+        .map(|(_, m)| m.shard.expect("checked").index)
+        .collect();
+    let missing: Vec<String> = (0..n)
+        .filter(|i| !present.contains(i))
+        .map(|i| format!("{i}/{n}"))
+        .collect();
     if !missing.is_empty() {
-        return Err(Error::Input(InputError::new("(command line)", "DIR", format!("{} shard directories", shards.len()), format!("all {n} shards; missing {}", missing.join(", ")))));
+        return Err(Error::Input(InputError::new(
+            "(command line)",
+            "DIR",
+            format!("{} shard directories", shards.len()),
+            format!("all {n} shards; missing {}", missing.join(", ")),
+        )));
     }
     let mut expect = 0;
     for (d, m) in &shards {
         if m.ids.start != expect {
-            return refuse_merge(d, "ids", format!("{:?}", m.ids), format!("ids from {expect} (shards of one sweep)"));
+            return refuse_merge(
+                d,
+                "ids",
+                format!("{:?}", m.ids),
+                format!("ids from {expect} (shards of one sweep)"),
+            );
         }
         expect = m.ids.end;
     }
@@ -655,7 +748,12 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(serde_json::Value, Health)
                 header = Some(h.clone());
             }
             Some(h0) if *h0 != h => {
-                return refuse_merge(d, "scenarios.csv header", "different columns".into(), format!("the columns of {}", d0.display()));
+                return refuse_merge(
+                    d,
+                    "scenarios.csv header",
+                    "different columns".into(),
+                    format!("the columns of {}", d0.display()),
+                );
             }
             Some(_) => {}
         }
@@ -702,7 +800,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(serde_json::Value, Health)
     summary["wall_seconds"] = seconds.into();
     summary["scenario_steps"] = steps.into();
     summary["scenario_steps_per_s"] = (steps as f64 / seconds.max(1e-12)).into();
-    summary["lockstep_efficiency"] = serde_json::to_value(b.lockstep_efficiency).unwrap_or_default();
+    summary["lockstep_efficiency"] =
+        serde_json::to_value(b.lockstep_efficiency).unwrap_or_default();
     summary["gpu_batches"] = serde_json::to_value(b.batches).unwrap_or_default();
     summary["counts"] = serde_json::json!({
         "ok": health.ok,
@@ -738,5 +837,7 @@ fn write_parquet(out: &Path, manifest: &Manifest, header: &[String]) -> Result<H
 
 #[cfg(not(feature = "parquet"))]
 fn write_parquet(_: &Path, _: &Manifest, _: &[String]) -> Result<Health> {
-    Err(Error::Run("this vbisweep was built without the `parquet` feature".into()))
+    Err(Error::Run(
+        "this vbisweep was built without the `parquet` feature".into(),
+    ))
 }

@@ -2,8 +2,8 @@
 //! average-acceleration Newmark scheme.
 
 mod common;
-use common::*;
 use common::paper_car as paper_car_sweep;
+use common::*;
 use std::f64::consts::PI;
 use vbisweep::vehicle::{Car, VehicleKind, VehicleParams};
 
@@ -162,7 +162,12 @@ fn modal_damping_removes_energy_at_the_expected_rate() {
 /// the four wheels' total stiffness — a different vehicle model (one DOF, one contact).
 #[test]
 fn zero_wheelbase_rigid_car_is_the_moving_oscillator_of_four_times_the_stiffness() {
-    let rigid = paper_car_sweep("iterative", "", "", "axle_spacing = [0.0]\nspeed = [1.05, 5.74]");
+    let rigid = paper_car_sweep(
+        "iterative",
+        "",
+        "",
+        "axle_spacing = [0.0]\nspeed = [1.05, 5.74]",
+    );
     let osc = rigid
         .replace("model = \"rigid_car\"", "model = \"oscillator\"")
         .replace("pitch_inertia = 0.012045\n", "")
@@ -176,10 +181,20 @@ fn zero_wheelbase_rigid_car_is_the_moving_oscillator_of_four_times_the_stiffness
         assert_eq!(ra.metrics.status().as_str(), "ok");
         for j in 0..ra.static_down.len() {
             assert!(rel(ra.metrics.max_down[j], rb.metrics.max_down[j]) < 1e-9);
-            assert!(rel(ra.daf(j), rb.daf(j)) < 1e-9, "{} vs {}", ra.daf(j), rb.daf(j));
+            assert!(
+                rel(ra.daf(j), rb.daf(j)) < 1e-9,
+                "{} vs {}",
+                ra.daf(j),
+                rb.daf(j)
+            );
         }
         // Per-wheel ratios: each of the rigid car's wheels carries a quarter.
-        assert!(rel(ra.metrics.min_contact_ratio(), rb.metrics.min_contact_ratio()) < 1e-8);
+        assert!(
+            rel(
+                ra.metrics.min_contact_ratio(),
+                rb.metrics.min_contact_ratio()
+            ) < 1e-8
+        );
         assert!(rel(ra.metrics.max_car_accel, rb.metrics.max_car_accel) < 1e-8);
     }
 }

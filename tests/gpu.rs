@@ -274,3 +274,53 @@ fn check_command_compares_the_backends() {
         "{text}"
     );
 }
+
+/// `vbisweep run --backend gpu` streams in chunks too: the outputs do not depend on the
+/// chunk size, and a resumed run (its first chunks kept) ends byte-identical.
+#[test]
+fn gpu_runs_stream_in_chunks_and_resume_identically() {
+    let Some(_) = open() else { return };
+    let d = temp_dir("gpu-stream");
+    let f = d.join("s.toml");
+    std::fs::write(
+        &f,
+        mixed(
+            "iterative",
+            "bilateral",
+            "speed = [2.0, 3.0, 4.0, 5.0, 6.0]\nmass_ratio = [0.2, 0.6]",
+        ),
+    )
+    .unwrap();
+    let run = |out: &std::path::Path, extra: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+            .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .args(["--backend", "gpu", "--precision", "f64"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read(out.join("scenarios.csv")).unwrap()
+    };
+    let whole = run(&d.join("whole"), &[]);
+    assert_eq!(run(&d.join("chunked"), &["--chunk", "3"]), whole);
+    // A run stopped after its first chunk: keep that chunk, drop the rest of the record.
+    let part = d.join("part");
+    run(&part, &["--chunk", "4"]);
+    let m = part.join("manifest.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&m).unwrap()).unwrap();
+    v["complete"] = false.into();
+    v["completed"].as_array_mut().unwrap().truncate(1);
+    std::fs::write(&m, v.to_string()).unwrap();
+    std::fs::create_dir_all(part.join("chunks")).unwrap();
+    // The kept chunk's rows, re-created as the run had written them.
+    let text = String::from_utf8(whole.clone()).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).take(4).collect();
+    std::fs::write(
+        part.join("chunks/chunk-00000000.csv"),
+        rows.join("\n") + "\n",
+    )
+    .unwrap();
+    std::fs::remove_file(part.join("scenarios.csv")).unwrap();
+    assert_eq!(run(&part, &["--resume"]), whole);
+}

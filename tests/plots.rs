@@ -216,13 +216,22 @@ fn history_plots_a_column_and_its_spectrum() {
 
 fn run_with_plots(tag: &str, plots: &str, axes: &str) -> std::path::PathBuf {
     let d = temp_dir(tag);
-    let text = paper_car("coupled", "", "", axes)
-        .replace("[sweep]", &format!("[output]\nplots = [ {plots} ]\n[sweep]"));
+    let text = paper_car("coupled", "", "", axes).replace(
+        "[sweep]",
+        &format!("[output]\nplots = [ {plots} ]\n[sweep]"),
+    );
     let f = d.join("s.toml");
     std::fs::write(&f, text).unwrap();
     let out = d.join("out");
     let st = bin()
-        .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"])
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+        ])
         .status()
         .unwrap();
     assert!(st.success());
@@ -233,7 +242,12 @@ fn csv_rows(path: &std::path::Path) -> Vec<std::collections::HashMap<String, Str
     let mut r = csv::Reader::from_path(path).unwrap();
     let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
     r.records()
-        .map(|rec| h.iter().cloned().zip(rec.unwrap().iter().map(String::from)).collect())
+        .map(|rec| {
+            h.iter()
+                .cloned()
+                .zip(rec.unwrap().iter().map(String::from))
+                .collect()
+        })
         .collect()
 }
 
@@ -246,7 +260,10 @@ fn map_hatches_exactly_the_loss_of_contact_cells_and_writes_png() {
     );
     let rows = csv_rows(&out.join("scenarios.csv"));
     let lost = rows.iter().filter(|r| r["loss_of_contact"] == "1").count();
-    assert!(lost > 0 && lost < rows.len(), "the case must mix both: {lost}");
+    assert!(
+        lost > 0 && lost < rows.len(),
+        "the case must mix both: {lost}"
+    );
     let svg = std::fs::read_to_string(out.join("map-daf_max-speed_ratio-mass_ratio.svg")).unwrap();
     // One hatch stroke per flagged cell, plus the legend's sample.
     let hatches = svg.matches(r##"opacity="0.55" stroke="#000000""##).count();

@@ -12,17 +12,31 @@ fn reduced_reproduce_writes_every_figure_and_table() {
     let d = temp_dir("reproduce");
     let out = d.join("results");
     let run = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
-        .args(["reproduce", "--quick", "--backend", "cpu", "--out", out.to_str().unwrap()])
+        .args([
+            "reproduce",
+            "--quick",
+            "--backend",
+            "cpu",
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .unwrap();
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let readme = std::fs::read_to_string(out.join("README.md")).unwrap();
     for t in ["Table 1", "Table 2", "Table 3", "Beyond the paper"] {
         assert!(readme.contains(&format!("## {t}")), "{t} missing");
     }
     for f in [2, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20] {
-        assert!(readme.contains(&format!("### Fig. {f}:")), "Fig. {f} missing");
+        assert!(
+            readme.contains(&format!("### Fig. {f}:")),
+            "Fig. {f} missing"
+        );
     }
     // Every local link resolves (table1.md lives in the committed results/ only).
     let mut links = 0;
@@ -40,7 +54,12 @@ fn reduced_reproduce_writes_every_figure_and_table() {
     }
     assert!(links >= 30, "only {links} links");
     // Table 3's bounce column is the paper's (it follows from m and 4k).
-    for (k, bounce) in [("1e2", 1.529), ("1e3", 4.835), ("1e4", 15.288), ("1e5", 48.345)] {
+    for (k, bounce) in [
+        ("1e2", 1.529),
+        ("1e3", 4.835),
+        ("1e4", 15.288),
+        ("1e5", 48.345),
+    ] {
         let row = readme
             .lines()
             .find(|l| l.starts_with(&format!("| {k} |")))

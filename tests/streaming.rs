@@ -23,7 +23,10 @@ fn sweep_file(dir: &Path, tag: &str, speeds: &str) -> PathBuf {
         "",
         &format!("speed = {speeds}\nmass_ratio = [0.4, 1.6]"),
     )
-    .replace("[sweep]", "[output]\nplots = [ { y = \"daf_1\", x = \"speed\", lines = \"mass_ratio\" } ]\n[sweep]");
+    .replace(
+        "[sweep]",
+        "[output]\nplots = [ { y = \"daf_1\", x = \"speed\", lines = \"mass_ratio\" } ]\n[sweep]",
+    );
     let f = dir.join(format!("{tag}.toml"));
     std::fs::write(&f, text).unwrap();
     f
@@ -33,11 +36,22 @@ const SPEEDS: &str = "{ from = 0.5, to = 40.0, steps = 30 }";
 
 fn run(sweep: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     let o = bin()
-        .args(["run", sweep.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"])
+        .args([
+            "run",
+            sweep.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+        ])
         .args(extra)
         .output()
         .unwrap();
-    assert!(o.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "{extra:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     o
 }
 
@@ -53,10 +67,15 @@ fn summary_results(dir: &Path) -> String {
 
 fn same_outputs(a: &Path, b: &Path, what: &str) {
     assert!(
-        std::fs::read(a.join("scenarios.csv")).unwrap() == std::fs::read(b.join("scenarios.csv")).unwrap(),
+        std::fs::read(a.join("scenarios.csv")).unwrap()
+            == std::fs::read(b.join("scenarios.csv")).unwrap(),
         "{what}: scenarios.csv differs"
     );
-    assert_eq!(summary_results(a), summary_results(b), "{what}: summary.json differs");
+    assert_eq!(
+        summary_results(a),
+        summary_results(b),
+        "{what}: summary.json differs"
+    );
     assert_eq!(
         std::fs::read(a.join("plot-daf_1-speed.svg")).unwrap(),
         std::fs::read(b.join("plot-daf_1-speed.svg")).unwrap(),
@@ -71,17 +90,34 @@ fn outputs_do_not_depend_on_threads_or_chunk_size() {
     let reference = d.join("ref");
     let o = run(&f, &reference, &["--threads", "2"]);
     let line = String::from_utf8_lossy(&o.stderr);
-    assert!(line.contains("60 scenarios") && line.contains("loss of contact"), "{line}");
+    assert!(
+        line.contains("60 scenarios") && line.contains("loss of contact"),
+        "{line}"
+    );
     let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(reference.join("summary.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(reference.join("summary.json")).unwrap())
+            .unwrap();
     let lost = v["counts"]["loss_of_contact"].as_u64().unwrap();
-    assert!(lost > 0 && lost < 60, "the sweep should mix outcomes: {lost}");
-    assert_eq!(v["first_loss_of_contact_ids"].as_array().unwrap().len() as u64, lost.min(10));
+    assert!(
+        lost > 0 && lost < 60,
+        "the sweep should mix outcomes: {lost}"
+    );
+    assert_eq!(
+        v["first_loss_of_contact_ids"].as_array().unwrap().len() as u64,
+        lost.min(10)
+    );
     for (threads, chunk) in [("1", "1"), ("2", "7"), ("1", "1000")] {
         let out = d.join(format!("t{threads}-c{chunk}"));
         run(&f, &out, &["--threads", threads, "--chunk", chunk]);
-        same_outputs(&reference, &out, &format!("{threads} threads, chunk {chunk}"));
-        assert!(!out.join("chunks").exists(), "chunk files are removed at the end");
+        same_outputs(
+            &reference,
+            &out,
+            &format!("{threads} threads, chunk {chunk}"),
+        );
+        assert!(
+            !out.join("chunks").exists(),
+            "chunk files are removed at the end"
+        );
     }
 }
 
@@ -105,7 +141,8 @@ fn shards_merged_equal_a_single_run_and_bad_merges_are_refused() {
             let out = d.join(format!("n{n}-{i}"));
             run(&f, &out, &["--shard", &format!("{i}/{n}"), "--chunk", "4"]);
             let m: serde_json::Value =
-                serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+                serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap())
+                    .unwrap();
             costs.push(
                 m["completed"]
                     .as_array()
@@ -122,7 +159,10 @@ fn shards_merged_equal_a_single_run_and_bad_merges_are_refused() {
         let total: u64 = costs.iter().sum();
         assert_eq!(total, scenario_cost.iter().sum::<u64>());
         for &c in &costs {
-            assert!(c <= total / n as u64 + max_cost, "N = {n}: shard costs {costs:?}");
+            assert!(
+                c <= total / n as u64 + max_cost,
+                "N = {n}: shard costs {costs:?}"
+            );
         }
         if total / (n as u64) > max_cost {
             assert!(costs.iter().all(|&c| c > 0), "N = {n}: {costs:?}");
@@ -136,7 +176,11 @@ fn shards_merged_equal_a_single_run_and_bad_merges_are_refused() {
             .args(["--out", merged.to_str().unwrap()])
             .output()
             .unwrap();
-        assert!(o.status.success(), "N = {n}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            o.status.success(),
+            "N = {n}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         same_outputs(&single, &merged, &format!("merge of {n} shards"));
     }
     let refused = |dirs: &[PathBuf], words: &[&str]| {
@@ -154,7 +198,10 @@ fn shards_merged_equal_a_single_run_and_bad_merges_are_refused() {
     };
     let s = |n: usize, i: usize| d.join(format!("n{n}-{i}"));
     refused(&[s(3, 0), s(3, 2)], &["missing 1/3"]);
-    refused(&[s(3, 0), s(3, 1), s(3, 1), s(3, 2)], &["same shard", "1/3"]);
+    refused(
+        &[s(3, 0), s(3, 1), s(3, 1), s(3, 2)],
+        &["same shard", "1/3"],
+    );
     refused(&[s(3, 0), s(3, 1), s(2, 1)], &["shard.count", "3"]);
     refused(&[s(3, 0), s(3, 1), s(3, 2), single.clone()], &["--shard"]);
     // A shard of another sweep (one speed changed).
@@ -166,7 +213,9 @@ fn shards_merged_equal_a_single_run_and_bad_merges_are_refused() {
     let unfinished = d.join("unfinished");
     run(&f, &unfinished, &["--shard", "2/3"]);
     let m = unfinished.join("manifest.json");
-    let text = std::fs::read_to_string(&m).unwrap().replace("\"complete\": true", "\"complete\": false");
+    let text = std::fs::read_to_string(&m)
+        .unwrap()
+        .replace("\"complete\": true", "\"complete\": false");
     std::fs::write(&m, text).unwrap();
     refused(&[s(3, 0), s(3, 1), unfinished], &["complete", "--resume"]);
 }
@@ -178,9 +227,24 @@ fn completed_chunks(dir: &Path) -> Option<Vec<serde_json::Value>> {
 }
 
 /// Starts a run with one-scenario chunks and waits until `chunks` are recorded.
-fn start_and_wait(f: &Path, out: &Path, chunks: usize) -> (std::process::Child, Vec<serde_json::Value>) {
+fn start_and_wait(
+    f: &Path,
+    out: &Path,
+    chunks: usize,
+) -> (std::process::Child, Vec<serde_json::Value>) {
     let child = bin()
-        .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--chunk", "1", "--threads", "1"])
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--chunk",
+            "1",
+            "--threads",
+            "1",
+        ])
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
@@ -191,7 +255,10 @@ fn start_and_wait(f: &Path, out: &Path, chunks: usize) -> (std::process::Child, 
         {
             return (child, c);
         }
-        assert!(t0.elapsed() < Duration::from_secs(120), "the run never reached {chunks} chunks");
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "the run never reached {chunks} chunks"
+        );
         std::thread::sleep(Duration::from_millis(1));
     }
 }
@@ -209,7 +276,16 @@ fn killed_runs_resume_to_identical_outputs_without_redoing_chunks() {
         let (mut child, _) = if at == 0 {
             // Killed as soon as it starts: possibly before any chunk or even the manifest.
             let c = bin()
-                .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--chunk", "1"])
+                .args([
+                    "run",
+                    f.to_str().unwrap(),
+                    "--out",
+                    out.to_str().unwrap(),
+                    "--backend",
+                    "cpu",
+                    "--chunk",
+                    "1",
+                ])
                 .spawn()
                 .unwrap();
             std::thread::sleep(Duration::from_millis(20));
@@ -221,7 +297,11 @@ fn killed_runs_resume_to_identical_outputs_without_redoing_chunks() {
         child.wait().unwrap();
         let before = completed_chunks(&out).unwrap_or_default();
         if at > 0 {
-            assert!(before.len() >= at && before.len() < 60, "killed mid-run: {} chunks", before.len());
+            assert!(
+                before.len() >= at && before.len() < 60,
+                "killed mid-run: {} chunks",
+                before.len()
+            );
         }
         let resumed = if out.join("manifest.json").exists() {
             run(&f, &out, &["--resume"])
@@ -253,12 +333,18 @@ fn ctrl_c_stops_after_the_chunk_and_says_how_to_resume() {
     run(&f, &reference, &[]);
     let out = d.join("out");
     let (child, _) = start_and_wait(&f, &out, 3);
-    let st = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(st.success());
     let o = child.wait_with_output().unwrap();
     let msg = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{msg}");
-    assert!(msg.contains("--resume") && msg.contains("interrupted"), "{msg}");
+    assert!(
+        msg.contains("--resume") && msg.contains("interrupted"),
+        "{msg}"
+    );
     let done = completed_chunks(&out).unwrap().len();
     assert!((3..60).contains(&done), "stopped after {done} chunks");
     run(&f, &out, &["--resume"]);
@@ -273,20 +359,45 @@ fn resume_refuses_a_changed_sweep_file() {
     let (mut child, _) = start_and_wait(&f, &out, 2);
     child.kill().unwrap();
     child.wait().unwrap();
-    let text = std::fs::read_to_string(&f).unwrap().replace("steps = 30", "steps = 31");
+    let text = std::fs::read_to_string(&f)
+        .unwrap()
+        .replace("steps = 30", "steps = 31");
     std::fs::write(&f, text).unwrap();
     let o = bin()
-        .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--resume"])
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--resume",
+        ])
         .output()
         .unwrap();
     let msg = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{msg}");
-    assert!(msg.contains("manifest.json") && msg.contains("sweep_hash") && msg.contains("changed"), "{msg}");
+    assert!(
+        msg.contains("manifest.json") && msg.contains("sweep_hash") && msg.contains("changed"),
+        "{msg}"
+    );
     // A different chunk size on resume is refused as well.
-    let text = std::fs::read_to_string(&f).unwrap().replace("steps = 31", "steps = 30");
+    let text = std::fs::read_to_string(&f)
+        .unwrap()
+        .replace("steps = 31", "steps = 30");
     std::fs::write(&f, text).unwrap();
     let o = bin()
-        .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu", "--resume", "--chunk", "5"])
+        .args([
+            "run",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--resume",
+            "--chunk",
+            "5",
+        ])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
@@ -306,7 +417,9 @@ fn parquet_output_holds_the_csv_table() {
     run(&f, &csv_dir, &[]);
     run(&f, &pq_dir, &["--format", "parquet", "--chunk", "8"]);
     assert!(!pq_dir.join("scenarios.csv").exists());
-    let reader = SerializedFileReader::new(std::fs::File::open(pq_dir.join("scenarios.parquet")).unwrap()).unwrap();
+    let reader =
+        SerializedFileReader::new(std::fs::File::open(pq_dir.join("scenarios.parquet")).unwrap())
+            .unwrap();
     let mut csv = csv::Reader::from_path(csv_dir.join("scenarios.csv")).unwrap();
     let header: Vec<String> = csv.headers().unwrap().iter().map(String::from).collect();
     let fields: Vec<String> = reader

@@ -29,11 +29,21 @@ pub struct Line {
 impl Line {
     /// Points joined, with markers (sweep results).
     pub fn sampled(label: impl Into<String>, points: Vec<(f64, f64)>) -> Line {
-        Line { label: label.into(), points, markers: true, joined: true }
+        Line {
+            label: label.into(),
+            points,
+            markers: true,
+            joined: true,
+        }
     }
     /// Points joined, no markers (time histories, spectra, traced curves).
     pub fn curve(label: impl Into<String>, points: Vec<(f64, f64)>) -> Line {
-        Line { label: label.into(), points, markers: false, joined: true }
+        Line {
+            label: label.into(),
+            points,
+            markers: false,
+            joined: true,
+        }
     }
 
     /// A curve of at most about `max` points: every k-th sample of a long time history (a
@@ -172,7 +182,10 @@ impl Chart {
     {
         let pts = || self.lines.iter().flat_map(|l| l.points.iter());
         let (x0, x1) = range_of(pts().map(|p| p.0));
-        let (y0, y1) = padded(range_of(pts().map(|p| p.1)).0, range_of(pts().map(|p| p.1)).1);
+        let (y0, y1) = padded(
+            range_of(pts().map(|p| p.1)).0,
+            range_of(pts().map(|p| p.1)).1,
+        );
         let px = |v: f64| (v * scale).round() as u32;
         let mut b = ChartBuilder::on(area);
         b.caption(&self.title, ("sans-serif", px(22.0)))
@@ -319,24 +332,25 @@ impl Figure for Map {
             .draw()?;
         let nx = self.xs.len();
         let cells = (0..self.ys.len()).flat_map(|i| (0..nx).map(move |j| (i, j)));
-        chart.draw_series(cells.clone().filter_map(|(i, j)| {
+        chart.draw_series(cells.clone().map(|(i, j)| {
             let z = self.z[i * nx + j];
             let color = if z.is_finite() {
                 ViridisRGB.get_color_normalized(z, z0, z1)
             } else {
                 RGBColor(200, 200, 200)
             };
-            Some(Rectangle::new(
-                [(ex[j], ey[i]), (ex[j + 1], ey[i + 1])],
-                color.filled(),
-            ))
+            Rectangle::new([(ex[j], ey[i]), (ex[j + 1], ey[i + 1])], color.filled())
         }))?;
         // Hatching: one diagonal per flagged cell, which reads as a hatched region.
         let hatch = BLACK.mix(0.55).stroke_width(1);
         chart
-            .draw_series(cells.filter(|&(i, j)| self.flagged[i * nx + j]).map(|(i, j)| {
-                PathElement::new(vec![(ex[j], ey[i]), (ex[j + 1], ey[i + 1])], hatch)
-            }))?
+            .draw_series(
+                cells
+                    .filter(|&(i, j)| self.flagged[i * nx + j])
+                    .map(|(i, j)| {
+                        PathElement::new(vec![(ex[j], ey[i]), (ex[j + 1], ey[i + 1])], hatch)
+                    }),
+            )?
             .label(self.flagged_label.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y + 6), (x + 12, y - 6)], hatch));
         if let Some(c) = &self.curve {
@@ -373,7 +387,9 @@ impl Figure for Map {
             let b = z0 + (z1 - z0) * (k + 1) as f64 / bands as f64;
             Rectangle::new(
                 [(0.0, a), (1.0, b)],
-                ViridisRGB.get_color_normalized(0.5 * (a + b), z0, z1).filled(),
+                ViridisRGB
+                    .get_color_normalized(0.5 * (a + b), z0, z1)
+                    .filled(),
             )
         }))?;
         Ok(())

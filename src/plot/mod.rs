@@ -89,9 +89,7 @@ impl Metric {
             return col(&format!("{name}_1")).map(Metric::Column);
         }
         let family = name.strip_suffix("_max").filter(|f| FAMILIES.contains(f))?;
-        let ks: Vec<usize> = (1..)
-            .map_while(|j| col(&format!("{family}_{j}")))
-            .collect();
+        let ks: Vec<usize> = (1..).map_while(|j| col(&format!("{family}_{j}"))).collect();
         (!ks.is_empty()).then_some(Metric::WorstSpan(ks))
     }
     fn value(&self, row: &[f64]) -> f64 {
@@ -214,7 +212,11 @@ impl Table {
         Error::Input(InputError::new(
             &self.path,
             "plot",
-            format!("{} against {}", spec.map.as_deref().unwrap_or(&spec.y), spec.x),
+            format!(
+                "{} against {}",
+                spec.map.as_deref().unwrap_or(&spec.y),
+                spec.x
+            ),
             "one value of every other varying axis: fix it with where = { axis = value }",
         ))
     }
@@ -251,7 +253,11 @@ fn line_chart(t: &Table, rows: &[&Vec<f64>], spec: &PlotSpec, y: &str) -> Result
                 series.push((format!("{l} = {v}"), m, Some((lk, v))));
             }
         }
-        None => series.push((y.to_string(), Metric::find(y, &t.header).expect("validated"), None)),
+        None => series.push((
+            y.to_string(),
+            Metric::find(y, &t.header).expect("validated"),
+            None,
+        )),
     }
     let mut lines = Vec::new();
     for (label, metric, filter) in series {
@@ -475,7 +481,10 @@ pub fn spectrum_points(signal: &[f64], dt: f64) -> Vec<(f64, f64)> {
         return vec![];
     }
     let peak = a.iter().skip(1).fold(0.0f64, |m, v| m.max(*v));
-    let top = (1..a.len()).filter(|&k| a[k] > 1e-3 * peak).max().unwrap_or(1);
+    let top = (1..a.len())
+        .filter(|&k| a[k] > 1e-3 * peak)
+        .max()
+        .unwrap_or(1);
     let last = ((top as f64 * 1.2) as usize).clamp(1, f.len() - 1);
     (1..=last).map(|k| (f[k], a[k])).collect()
 }
@@ -522,6 +531,9 @@ pub fn history_plots(
         lines: vec![Line::thinned(column, spectrum_points(&y, dt), 1500)],
     };
     let mut out = figure::save(&time, &dir.join(format!("{name}-{column}")))?;
-    out.extend(figure::save(&spectrum, &dir.join(format!("{name}-{column}-spectrum")))?);
+    out.extend(figure::save(
+        &spectrum,
+        &dir.join(format!("{name}-{column}-spectrum")),
+    )?);
     Ok(out)
 }

@@ -145,7 +145,10 @@ impl Sweep {
     /// The id of the one scenario whose axes take the given values (to 1e-9 relative); an
     /// axis not named must have a single value. None if there is no such single scenario.
     pub fn scenario_id(&self, select: &[(AxisName, f64)]) -> Option<usize> {
-        if select.iter().any(|(n, _)| !self.axes.iter().any(|a| a.name == *n)) {
+        if select
+            .iter()
+            .any(|(n, _)| !self.axes.iter().any(|a| a.name == *n))
+        {
             return None;
         }
         let mut id = 0;
