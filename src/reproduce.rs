@@ -102,22 +102,34 @@ impl Histories<'_> {
     }
 }
 
-/// Draws a history figure; returns the PNG path and, per panel, the strongest spectral
-/// peaks (Hz) when it is a spectrum figure.
+/// What a history figure shows, in numbers: per panel, the strongest spectral peaks (Hz)
+/// of a spectrum figure, or each curve's (label, smallest, largest value).
+struct FigureNumbers {
+    peaks: Vec<Vec<f64>>,
+    ranges: Vec<Vec<(String, f64, f64)>>,
+}
+
+/// Draws a history figure; returns the PNG path and its numbers.
 fn draw_history_figure(
     fig: &HistoryFigure,
     hist: &mut Histories,
     dir: &Path,
-) -> Result<(PathBuf, Vec<Vec<f64>>)> {
+) -> Result<(PathBuf, FigureNumbers)> {
     let mut charts = Vec::new();
     let mut peaks = Vec::new();
+    let mut ranges = Vec::new();
     for (i, p) in fig.panels.iter().enumerate() {
         let mut lines = Vec::new();
         let mut panel_peaks = Vec::new();
+        let mut panel_ranges = Vec::new();
         for c in &p.curves {
             let h = hist.get(c.sweep, &c.select)?;
             let t = h.series("time");
             let y = h.series(&c.column);
+            let (lo, hi) = y
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |b, &v| (b.0.min(v), b.1.max(v)));
+            panel_ranges.push((c.label.clone(), lo, hi));
             if fig.spectrum {
                 let pts = spectrum_points(&y, t[1] - t[0]);
                 panel_peaks = strongest_peaks(&pts, 3);
@@ -159,6 +171,7 @@ fn draw_history_figure(
             lines,
         });
         peaks.push(panel_peaks);
+        ranges.push(panel_ranges);
     }
     let panels = Panels {
         title: fig.title.to_string(),
@@ -167,7 +180,7 @@ fn draw_history_figure(
     };
     std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
     let paths = figure::save(&panels, &dir.join(fig.name))?;
-    Ok((paths[1].clone(), peaks))
+    Ok((paths[1].clone(), FigureNumbers { peaks, ranges }))
 }
 
 /// Frequencies of the `n` largest local maxima of a spectrum, ascending.
@@ -557,7 +570,7 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
             .position(|f| f.name == name)
             .expect("a listed history figure");
         let fig = figures.remove(k);
-        let (png, peaks) = draw_history_figure(&fig, &mut hist, &out.join(fig.name))?;
+        let (png, numbers) = draw_history_figure(&fig, &mut hist, &out.join(fig.name))?;
         let rel = png.strip_prefix(out).unwrap_or(&png).display().to_string();
         let _ = writeln!(
             doc,
@@ -567,9 +580,40 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
             rel.replace(".png", ".svg"),
             history_note(fig.name)
         );
+        if !fig.spectrum {
+            let col = &fig.panels[0].curves[0].column;
+            let _ = writeln!(
+                doc,
+                "| panel | curve | smallest | largest |\n|---|---|---|---|"
+            );
+            for (i, (rows, panel)) in numbers.ranges.iter().zip(&fig.panels).enumerate() {
+                for (label, lo, hi) in rows {
+                    let _ = writeln!(
+                        doc,
+                        "| ({}) {} | {label} | {lo:.4e} | {hi:.4e} |",
+                        panel_letter(i),
+                        panel.title
+                    );
+                }
+            }
+            let _ = writeln!(doc, "\n(values of `{col}`…{})\n", history_unit(col));
+            if fig.name == "fig08" {
+                // The paper's claim, in numbers: the moving mass deflects the plate more.
+                let more: Vec<String> = numbers
+                    .ranges
+                    .iter()
+                    .map(|r| format!("{:+.1} %", 100.0 * (r[1].1 / r[0].1 - 1.0)))
+                    .collect();
+                let _ = writeln!(
+                    doc,
+                    "Largest downward deflection, moving mass against rigid car, mid-spans 1–4: {}.\n",
+                    more.join(", ")
+                );
+            }
+        }
         if fig.spectrum {
             doc.push_str("Strongest peaks (Hz):");
-            for (i, (p, panel)) in peaks.iter().zip(&fig.panels).enumerate() {
+            for (i, (p, panel)) in numbers.peaks.iter().zip(&fig.panels).enumerate() {
                 let list: Vec<String> = p.iter().map(|f| format!("{f:.2}")).collect();
                 let _ = write!(
                     doc,
