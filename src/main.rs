@@ -30,14 +30,8 @@ enum Command {
         sweep: PathBuf,
         #[arg(long)]
         out: PathBuf,
-        #[arg(long, value_enum, default_value = "auto")]
-        backend: Backend,
-        /// Kernel arithmetic on the GPU (default f32; f64 needs SHADER_F64); the CPU is f64.
-        #[arg(long, value_enum)]
-        precision: Option<Precision>,
-        /// Worker threads (0: one per core).
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
+        #[command(flatten)]
+        on: On,
         /// Scenarios per chunk, the unit written atomically and resumed (default 4096 on
         /// the CPU, 262144 on the GPU). Outputs do not depend on it.
         #[arg(long)]
@@ -97,12 +91,8 @@ enum Command {
         /// Bracket width at which the bisection stops (speed ratio).
         #[arg(long, default_value_t = 0.001)]
         resolution: f64,
-        #[arg(long, value_enum, default_value = "auto")]
-        backend: Backend,
-        #[arg(long, value_enum)]
-        precision: Option<Precision>,
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
+        #[command(flatten)]
+        on: On,
     },
     /// Every figure and table of the paper from sweeps/paper/: DIR/README.md with the tables
     /// beside the paper's numbers, and the figures.
@@ -115,12 +105,8 @@ enum Command {
         /// Reduced resolution (long axes cut to 3 values, boundaries to 0.01), for a quick check.
         #[arg(long)]
         quick: bool,
-        #[arg(long, value_enum, default_value = "auto")]
-        backend: Backend,
-        #[arg(long, value_enum)]
-        precision: Option<Precision>,
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
+        #[command(flatten)]
+        on: On,
     },
     /// Re-draw the plots of a finished run (from DIR/scenarios.csv and DIR/summary.json).
     Plot { dir: PathBuf },
@@ -146,6 +132,25 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
+}
+
+/// Where `run`, `boundary` and `reproduce` compute.
+#[derive(clap::Args)]
+struct On {
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: Backend,
+    /// Kernel arithmetic on the GPU (default f32; f64 needs SHADER_F64); the CPU is f64.
+    #[arg(long, value_enum)]
+    precision: Option<Precision>,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+}
+
+impl On {
+    fn executor(&self) -> Result<Executor> {
+        Executor::new(self.backend, self.precision, self.threads)
+    }
 }
 
 #[derive(Subcommand)]
@@ -230,16 +235,14 @@ fn execute(command: Command) -> Result<()> {
         Command::Run {
             sweep,
             out,
-            backend,
-            precision,
-            threads,
+            on,
             chunk,
             shard,
             resume,
             format,
         } => {
             let sweep = Sweep::from_file(&sweep)?;
-            let exec = Executor::new(backend, precision, threads)?;
+            let exec = on.executor()?;
             let opts = vbisweep::streaming::RunOptions {
                 chunk,
                 shard,
@@ -311,11 +314,9 @@ fn execute(command: Command) -> Result<()> {
             out,
             sweeps,
             quick,
-            backend,
-            precision,
-            threads,
+            on,
         } => {
-            let exec = Executor::new(backend, precision, threads)?;
+            let exec = on.executor()?;
             let start = std::time::Instant::now();
             let opts = vbisweep::reproduce::Options { sweeps, out, quick };
             let readme = vbisweep::reproduce::reproduce(&opts, &exec)?;
@@ -336,12 +337,10 @@ fn execute(command: Command) -> Result<()> {
             sweep,
             out,
             resolution,
-            backend,
-            precision,
-            threads,
+            on,
         } => {
             let sweep = Sweep::from_file(&sweep)?;
-            let exec = Executor::new(backend, precision, threads)?;
+            let exec = on.executor()?;
             let rows = vbisweep::boundary::run_to_dir(&sweep, resolution, &exec, &out)?;
             for r in &rows {
                 let others: Vec<String> = r

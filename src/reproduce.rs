@@ -126,9 +126,9 @@ fn draw_history_figure(
             let h = hist.get(c.sweep, &c.select)?;
             let t = h.series("time");
             let y = h.series(&c.column);
-            let (lo, hi) = y
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |b, &v| (b.0.min(v), b.1.max(v)));
+            let (lo, hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |b, &v| {
+                (b.0.min(v), b.1.max(v))
+            });
             panel_ranges.push((c.label.clone(), lo, hi));
             if fig.spectrum {
                 let pts = spectrum_points(&y, t[1] - t[0]);

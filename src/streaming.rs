@@ -497,6 +497,28 @@ fn for_each_row(
     Ok(health)
 }
 
+/// Writes `out/scenarios.csv` atomically: the header, then the rows `rows` writes (it
+/// returns their health), fsync, rename.
+fn write_table<'h>(
+    out: &Path,
+    header: impl IntoIterator<Item = &'h str>,
+    rows: impl FnOnce(&mut csv::Writer<std::io::BufWriter<std::fs::File>>) -> Result<Health>,
+) -> Result<Health> {
+    let (path, tmp) = (out.join("scenarios.csv"), out.join("scenarios.csv.tmp"));
+    let file = std::fs::File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
+    let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
+    w.write_record(header).map_err(|e| io_err(&tmp, e))?;
+    let health = rows(&mut w)?;
+    let file = w
+        .into_inner()
+        .map_err(|e| io_err(&tmp, e))?
+        .into_inner()
+        .map_err(|e| io_err(&tmp, e))?;
+    file.sync_all().map_err(|e| io_err(&tmp, e))?;
+    std::fs::rename(&tmp, &path).map_err(|e| io_err(&path, e))?;
+    Ok(health)
+}
+
 /// Joins the chunks into the scenario table, writes summary.json and the plots, marks the
 /// manifest complete and removes the chunks.
 fn finish(sweep: &Sweep, out: &Path, manifest: &Manifest) -> Result<(serde_json::Value, Health)> {
@@ -514,24 +536,12 @@ fn finish(sweep: &Sweep, out: &Path, manifest: &Manifest) -> Result<(serde_json:
         return Ok((summary, health));
     }
     let health = match manifest.format {
-        Format::Csv => {
-            let path = out.join("scenarios.csv");
+        Format::Csv => write_table(out, header.iter().map(String::as_str), |w| {
             let tmp = out.join("scenarios.csv.tmp");
-            let file = std::fs::File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
-            let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
-            w.write_record(&header).map_err(|e| io_err(&tmp, e))?;
-            let health = for_each_row(out, manifest, &header, |rec| {
+            for_each_row(out, manifest, &header, |rec| {
                 w.write_record(rec).map_err(|e| io_err(&tmp, e))
-            })?;
-            let file = w
-                .into_inner()
-                .map_err(|e| io_err(&tmp, e))?
-                .into_inner()
-                .map_err(|e| io_err(&tmp, e))?;
-            file.sync_all().map_err(|e| io_err(&tmp, e))?;
-            std::fs::rename(&tmp, &path).map_err(|e| io_err(&path, e))?;
-            health
-        }
+            })
+        })?,
         Format::Parquet => write_parquet(out, manifest, &header)?,
     };
     let summary = write_summary(sweep, out, manifest, &health)?;
@@ -733,47 +743,46 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(serde_json::Value, Health)
     }
     // The joined table, header once.
     std::fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
-    let tmp = out.join("scenarios.csv.tmp");
-    let file = std::fs::File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
-    let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
-    let mut header: Option<csv::StringRecord> = None;
-    let mut health = Health::default();
+    let mut readers = Vec::new();
     for (d, _) in &shards {
         let path = d.join("scenarios.csv");
         let mut r = csv::Reader::from_path(&path).map_err(|e| io_err(&path, e))?;
         let h = r.headers().map_err(|e| io_err(&path, e))?.clone();
-        match &header {
-            None => {
-                w.write_record(&h).map_err(|e| io_err(&tmp, e))?;
-                header = Some(h.clone());
-            }
-            Some(h0) if *h0 != h => {
-                return refuse_merge(
-                    d,
-                    "scenarios.csv header",
-                    "different columns".into(),
-                    format!("the columns of {}", d0.display()),
-                );
-            }
-            Some(_) => {}
+        if readers
+            .first()
+            .is_some_and(|(_, _, h0): &(PathBuf, _, csv::StringRecord)| *h0 != h)
+        {
+            return refuse_merge(
+                d,
+                "scenarios.csv header",
+                "different columns".into(),
+                format!("the columns of {}", d0.display()),
+            );
         }
-        let col = |name: &str| h.iter().position(|c| c == name).expect("contract column");
-        let (id_k, status_k, loss_k) = (col("id"), col("status"), col("loss_of_contact"));
-        for rec in r.records() {
-            let rec = rec.map_err(|e| io_err(&path, e))?;
-            let id = rec[id_k].parse().map_err(|e| io_err(&path, e))?;
-            let status = Status::parse(&rec[status_k]).unwrap_or(Status::Nonfinite);
-            health.add(id, status, &rec[loss_k] == "1");
-            w.write_record(&rec).map_err(|e| io_err(&tmp, e))?;
-        }
+        readers.push((path, r, h));
     }
-    let file = w
-        .into_inner()
-        .map_err(|e| io_err(&tmp, e))?
-        .into_inner()
-        .map_err(|e| io_err(&tmp, e))?;
-    file.sync_all().map_err(|e| io_err(&tmp, e))?;
-    std::fs::rename(&tmp, out.join("scenarios.csv")).map_err(|e| io_err(out, e))?;
+    let header = readers[0].2.clone();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|c| c == name)
+            .expect("contract column")
+    };
+    let (id_k, status_k, loss_k) = (col("id"), col("status"), col("loss_of_contact"));
+    let health = write_table(out, header.iter(), |w| {
+        let mut health = Health::default();
+        for (path, r, _) in &mut readers {
+            for rec in r.records() {
+                let rec = rec.map_err(|e| io_err(path, e))?;
+                let id = rec[id_k].parse().map_err(|e| io_err(path, e))?;
+                let status = Status::parse(&rec[status_k])
+                    .ok_or_else(|| io_err(path, format!("status `{}`", &rec[status_k])))?;
+                health.add(id, status, &rec[loss_k] == "1");
+                w.write_record(&rec).map_err(|e| io_err(out, e))?;
+            }
+        }
+        Ok(health)
+    })?;
     // The summary a single run writes: the first shard's, with the whole sweep's counts.
     let path = d0.join("summary.json");
     let text = crate::error::read_input(&path, "shard summary (summary.json)")?;

@@ -3,7 +3,6 @@
 
 mod common;
 use common::*;
-use std::process::Command;
 use vbisweep::plot::amplitude_spectrum;
 
 #[test]
@@ -39,10 +38,6 @@ fn spectrum_recovers_amplitude_and_frequency_of_known_sinusoids() {
     assert!(rest < 1e-9, "leakage {rest}");
 }
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_vbisweep"))
-}
-
 #[test]
 fn run_draws_the_plots_and_plot_redraws_them() {
     let d = temp_dir("plots-draw");
@@ -53,18 +48,7 @@ fn run_draws_the_plots_and_plot_redraws_them() {
     let f = d.join("s.toml");
     std::fs::write(&f, text).unwrap();
     let out = d.join("out");
-    let st = bin()
-        .args([
-            "run",
-            f.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--backend",
-            "cpu",
-        ])
-        .status()
-        .unwrap();
-    assert!(st.success());
+    run_cli(&f, &out, &[]);
     let svg = out.join("plot-daf_1-speed_ratio.svg");
     let body = std::fs::read_to_string(&svg).unwrap();
     assert!(
@@ -74,7 +58,7 @@ fn run_draws_the_plots_and_plot_redraws_them() {
     );
     assert!(out.join("plot-min_contact_ratio-speed_ratio.svg").exists());
     std::fs::remove_file(&svg).unwrap();
-    let st = bin()
+    let st = vbisweep()
         .args(["plot", out.to_str().unwrap()])
         .status()
         .unwrap();
@@ -145,17 +129,7 @@ fn bad_or_ambiguous_plots_are_refused() {
         .replace("[sweep]", &format!("[output]\nplots = [ {spec} ]\n[sweep]"));
         let f = d.join(format!("{name}.toml"));
         std::fs::write(&f, text).unwrap();
-        let out = bin()
-            .args([
-                "run",
-                f.to_str().unwrap(),
-                "--out",
-                d.join(name).to_str().unwrap(),
-                "--backend",
-                "cpu",
-            ])
-            .output()
-            .unwrap();
+        let out = try_run_cli(&f, &d.join(name), &[]);
         let msg = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{name}: {msg}");
         for w in words {
@@ -170,7 +144,7 @@ fn history_plots_a_column_and_its_spectrum() {
     let f = d.join("s.toml");
     std::fs::write(&f, paper_car("coupled", "", "", "speed = [2.0]")).unwrap();
     let csv = d.join("h.csv");
-    let st = bin()
+    let st = vbisweep()
         .args([
             "history",
             f.to_str().unwrap(),
@@ -197,7 +171,7 @@ fn history_plots_a_column_and_its_spectrum() {
             "{name}"
         );
     }
-    let out = bin()
+    let out = vbisweep()
         .args([
             "history",
             f.to_str().unwrap(),
@@ -223,18 +197,7 @@ fn run_with_plots(tag: &str, plots: &str, axes: &str) -> std::path::PathBuf {
     let f = d.join("s.toml");
     std::fs::write(&f, text).unwrap();
     let out = d.join("out");
-    let st = bin()
-        .args([
-            "run",
-            f.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--backend",
-            "cpu",
-        ])
-        .status()
-        .unwrap();
-    assert!(st.success());
+    run_cli(&f, &out, &[]);
     out
 }
 

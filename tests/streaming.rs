@@ -4,16 +4,11 @@
 //! uninterrupted one without recomputing its completed chunks; a changed sweep is refused.
 
 mod common;
+use common::run_cli as run;
 use common::*;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_vbisweep"));
-    c.stdin(Stdio::null());
-    c
-}
 
 /// 60 scenarios of unequal cost (slow crossings take more steps); some lose contact.
 fn sweep_file(dir: &Path, tag: &str, speeds: &str) -> PathBuf {
@@ -33,27 +28,6 @@ fn sweep_file(dir: &Path, tag: &str, speeds: &str) -> PathBuf {
 }
 
 const SPEEDS: &str = "{ from = 0.5, to = 40.0, steps = 30 }";
-
-fn run(sweep: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    let o = bin()
-        .args([
-            "run",
-            sweep.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--backend",
-            "cpu",
-        ])
-        .args(extra)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{extra:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    o
-}
 
 /// summary.json without the fields that describe the run rather than its results.
 fn summary_results(dir: &Path) -> String {
@@ -170,7 +144,7 @@ fn shards_merged_equal_a_single_run_and_bad_merges_are_refused() {
         let merged = d.join(format!("merged-{n}"));
         // Given in any order.
         dirs.reverse();
-        let o = bin()
+        let o = vbisweep()
             .arg("merge")
             .args(&dirs)
             .args(["--out", merged.to_str().unwrap()])
@@ -184,7 +158,7 @@ fn shards_merged_equal_a_single_run_and_bad_merges_are_refused() {
         same_outputs(&single, &merged, &format!("merge of {n} shards"));
     }
     let refused = |dirs: &[PathBuf], words: &[&str]| {
-        let o = bin()
+        let o = vbisweep()
             .arg("merge")
             .args(dirs)
             .args(["--out", d.join("bad").to_str().unwrap()])
@@ -232,7 +206,7 @@ fn start_and_wait(
     out: &Path,
     chunks: usize,
 ) -> (std::process::Child, Vec<serde_json::Value>) {
-    let child = bin()
+    let child = vbisweep()
         .args([
             "run",
             f.to_str().unwrap(),
@@ -275,7 +249,7 @@ fn killed_runs_resume_to_identical_outputs_without_redoing_chunks() {
         let _ = std::fs::remove_dir_all(&out);
         let (mut child, _) = if at == 0 {
             // Killed as soon as it starts: possibly before any chunk or even the manifest.
-            let c = bin()
+            let c = vbisweep()
                 .args([
                     "run",
                     f.to_str().unwrap(),
@@ -363,18 +337,7 @@ fn resume_refuses_a_changed_sweep_file() {
         .unwrap()
         .replace("steps = 30", "steps = 31");
     std::fs::write(&f, text).unwrap();
-    let o = bin()
-        .args([
-            "run",
-            f.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--backend",
-            "cpu",
-            "--resume",
-        ])
-        .output()
-        .unwrap();
+    let o = try_run_cli(&f, &out, &["--resume"]);
     let msg = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{msg}");
     assert!(
@@ -386,20 +349,7 @@ fn resume_refuses_a_changed_sweep_file() {
         .unwrap()
         .replace("steps = 31", "steps = 30");
     std::fs::write(&f, text).unwrap();
-    let o = bin()
-        .args([
-            "run",
-            f.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--backend",
-            "cpu",
-            "--resume",
-            "--chunk",
-            "5",
-        ])
-        .output()
-        .unwrap();
+    let o = try_run_cli(&f, &out, &["--resume", "--chunk", "5"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("chunk_size"));
 }

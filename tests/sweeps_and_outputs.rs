@@ -3,7 +3,6 @@
 
 mod common;
 use common::*;
-use std::process::Command;
 use vbisweep::output::csv_header;
 
 #[test]
@@ -86,18 +85,7 @@ fn run_writes_the_csv_and_summary_of_the_contract() {
         .replace("[sweep]", "[output]\nmonitor = [0.45, 2.7]\n[sweep]");
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
-    let st = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
-        .args([
-            "run",
-            file.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--backend",
-            "cpu",
-        ])
-        .status()
-        .unwrap();
-    assert!(st.success());
+    run_cli(&file, &out, &[]);
     let mut rdr = csv::Reader::from_path(out.join("scenarios.csv")).unwrap();
     let header: Vec<String> = rdr.headers().unwrap().iter().map(String::from).collect();
     assert_eq!(header, csv_header(1, 2));

@@ -62,3 +62,36 @@ dt = 5e-4
 "#
     )
 }
+
+/// The `vbisweep` binary of this build, stdin closed.
+pub fn vbisweep() -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_vbisweep"));
+    c.stdin(std::process::Stdio::null());
+    c
+}
+
+/// `vbisweep run SWEEP --out OUT --backend cpu EXTRA…`, its outcome unchecked.
+pub fn try_run_cli(sweep: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    vbisweep()
+        .args([
+            "run",
+            sweep.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--backend", "cpu"])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// `vbisweep run SWEEP --out OUT --backend cpu EXTRA…`, which must succeed.
+pub fn run_cli(sweep: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let o = try_run_cli(sweep, out, extra);
+    assert!(
+        o.status.success(),
+        "run {extra:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
