@@ -200,28 +200,23 @@ fn completed_chunks(dir: &Path) -> Option<Vec<serde_json::Value>> {
     Some(m["completed"].as_array()?.clone())
 }
 
+/// Starts a run with one-scenario chunks on one thread (stderr kept for the caller).
+fn spawn_run(f: &Path, out: &Path) -> std::process::Child {
+    vbisweep()
+        .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args(["--backend", "cpu", "--chunk", "1", "--threads", "1"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 /// Starts a run with one-scenario chunks and waits until `chunks` are recorded.
 fn start_and_wait(
     f: &Path,
     out: &Path,
     chunks: usize,
 ) -> (std::process::Child, Vec<serde_json::Value>) {
-    let child = vbisweep()
-        .args([
-            "run",
-            f.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--backend",
-            "cpu",
-            "--chunk",
-            "1",
-            "--threads",
-            "1",
-        ])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn_run(f, out);
     let t0 = Instant::now();
     loop {
         if let Some(c) = completed_chunks(out)
@@ -249,19 +244,7 @@ fn killed_runs_resume_to_identical_outputs_without_redoing_chunks() {
         let _ = std::fs::remove_dir_all(&out);
         let (mut child, _) = if at == 0 {
             // Killed as soon as it starts: possibly before any chunk or even the manifest.
-            let c = vbisweep()
-                .args([
-                    "run",
-                    f.to_str().unwrap(),
-                    "--out",
-                    out.to_str().unwrap(),
-                    "--backend",
-                    "cpu",
-                    "--chunk",
-                    "1",
-                ])
-                .spawn()
-                .unwrap();
+            let c = spawn_run(&f, &out);
             std::thread::sleep(Duration::from_millis(20));
             (c, vec![])
         } else {
