@@ -350,6 +350,16 @@ pub fn run_to_dir(
         m
     } else {
         // A fresh run replaces whatever the directory held.
+        if let Ok(old) = read_manifest(out)
+            && !old.complete
+        {
+            eprintln!(
+                "note: {} held an unfinished run ({} of {} chunks); starting afresh (--resume continues a run)",
+                out.display(),
+                old.completed.len(),
+                old.chunks
+            );
+        }
         let _ = std::fs::remove_dir_all(out.join("chunks"));
         std::fs::create_dir_all(out.join("chunks")).map_err(|e| io_err(out, e))?;
         let chunk_size = opts.chunk.unwrap_or(default_chunk);
@@ -405,12 +415,18 @@ fn run_chunks(
         if STOP.load(Ordering::SeqCst) {
             pb.finish_and_clear();
             return Err(Error::Interrupted(format!(
-                "interrupted: {} of {} chunks done in {}; resume with: vbisweep run {} --out {} --resume{}",
+                "interrupted: {} of {} chunks done in {}; resume with: vbisweep run {} --out {} --resume --backend {}{}{}",
                 manifest.completed.len(),
                 manifest.chunks,
                 out.display(),
                 sweep.file.display(),
                 out.display(),
+                manifest.backend,
+                if manifest.backend == "gpu" {
+                    format!(" --precision {}", manifest.precision)
+                } else {
+                    String::new()
+                },
                 manifest
                     .shard
                     .map(|s| format!(" --shard {}/{}", s.index, s.count))
