@@ -438,18 +438,32 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
          springs 8548 → 10019 N/m, by `vbisweep identify update`; see \
          [table1.md](table1.md) for the command and the beam's limitations).\n"
     );
+    let (f_nominal, f_updated) = (hz(&nominal.modal_model), hz(&updated.modal_model));
     doc += &crate::identify::comparison_table(
         &TABLE1_MEASURED,
         &[
             ("paper FE", &TABLE1_PAPER_FE[..]),
-            ("ours, nominal", &hz(&nominal.modal_model)),
+            ("ours, nominal", &f_nominal),
         ],
         "ours, updated",
-        &hz(&updated.modal_model),
+        &f_updated,
     );
-    doc += "\nThe updated beam is within 5 % of every measured mode, as the paper's FE model \
-            was; the nominal beam is stiffer in the higher modes (the beam has no torsion, no \
-            plate width and no shear lag; the offset and spring stiffness absorb part of it).\n\n";
+    let worst = |f: &[f64]| {
+        f.iter()
+            .zip(&TABLE1_MEASURED)
+            .map(|(a, m)| 100.0 * ((a - m) / m).abs())
+            .fold(0.0, f64::max)
+    };
+    let _ = writeln!(
+        doc,
+        "\nLargest difference from the measured frequencies: paper FE {:.1} %, ours nominal \
+         {:.1} %, ours updated {:.1} %. The nominal beam is stiffer in the higher modes (a beam \
+         has no torsion, no plate width and no shear lag; the fitted offset and spring \
+         stiffness absorb part of it).\n",
+        worst(&TABLE1_PAPER_FE),
+        worst(&f_nominal),
+        worst(&f_updated)
+    );
 
     // Table 2: the loss-of-contact boundary.
     let table2 = maybe_reduced(load("table2-boundary.toml")?);
