@@ -382,3 +382,23 @@ fn parquet_output_holds_the_csv_table() {
     assert_eq!(n, 60);
     assert_eq!(reader.metadata().file_metadata().num_rows(), 60);
 }
+
+/// Flagged scenarios are results: the run exits 0, and the end-of-run line and
+/// summary.json name the first ids of each failure kind.
+#[test]
+fn health_report_names_the_flagged_scenarios_and_the_run_succeeds() {
+    let d = temp_dir("stream-health");
+    // At k = 1e8 N/m the plain iteration does not converge (tests/coupling.rs).
+    let text = paper_car("iterative", "", "", "contact_stiffness = [1e5, 1e8, 1e5, 1e8]");
+    let f = d.join("s.toml");
+    std::fs::write(&f, text).unwrap();
+    let o = run(&f, &d.join("out"), &["--chunk", "3"]);
+    let line = String::from_utf8_lossy(&o.stderr);
+    assert!(line.contains("ok 2, unconverged 2 (ids 1, 3)"), "{line}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("out/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(v["counts"]["unconverged"], 2);
+    assert_eq!(v["first_unconverged_ids"], serde_json::json!([1, 3]));
+    assert_eq!(v["first_nonfinite_ids"], serde_json::json!([]));
+}
