@@ -244,6 +244,17 @@ pub struct BackendInfo {
     pub batches: Option<usize>,
 }
 
+impl BackendInfo {
+    /// With the lockstep efficiency and batch count of `stats` (GPU), for `useful`
+    /// scenario-steps in all.
+    pub fn with(mut self, stats: &[crate::run::BatchStats], useful: u64) -> BackendInfo {
+        let executed: Option<u64> = stats.iter().map(|s| s.lockstep_steps).sum();
+        self.lockstep_efficiency = executed.map(|e| useful as f64 / e.max(1) as f64);
+        self.batches = stats.iter().map(|s| s.gpu_batches).sum();
+        self
+    }
+}
+
 /// Timing of a run.
 #[derive(Debug, Clone, Copy)]
 pub struct RunTiming {

@@ -143,7 +143,7 @@ pub fn run_sweep_on(sweep: &Sweep, exec: &Executor) -> Result<RunOutcome> {
     let batch = sweep.batch(0..sweep.scenario_count());
     let pb = progress_bar(batch.len(), "scenarios");
     let start = Instant::now();
-    let (results, lockstep, batches) = run_batch_stats(sweep, &batch, exec, &|n| pb.inc(n as u64))?;
+    let (results, stats) = run_batch_stats(sweep, &batch, exec, &|n| pb.inc(n as u64))?;
     let wall_seconds = start.elapsed().as_secs_f64();
     pb.finish_and_clear();
     let timing = RunTiming {
@@ -151,9 +151,7 @@ pub fn run_sweep_on(sweep: &Sweep, exec: &Executor) -> Result<RunOutcome> {
         scenario_steps: batch.scenario_steps(),
         threads: exec.threads(),
     };
-    let mut backend = exec.info();
-    backend.lockstep_efficiency = lockstep.map(|l| timing.scenario_steps as f64 / l.max(1.0));
-    backend.batches = batches;
+    let backend = exec.info().with(&[stats], timing.scenario_steps);
     Ok(RunOutcome {
         batch,
         results,
@@ -162,14 +160,21 @@ pub fn run_sweep_on(sweep: &Sweep, exec: &Executor) -> Result<RunOutcome> {
     })
 }
 
-/// Runs a batch on the chosen backend; also returns, for the GPU, the scenario-steps
-/// executed in lockstep and the number of GPU batches. `progress` gets scenarios done.
+/// What a GPU batch cost beyond its useful work (None on the CPU).
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
+pub struct BatchStats {
+    /// Scenario-steps executed in lockstep.
+    pub lockstep_steps: Option<u64>,
+    pub gpu_batches: Option<usize>,
+}
+
+/// Runs a batch on the chosen backend; `progress` gets the number of scenarios done.
 pub fn run_batch_stats(
     sweep: &Sweep,
     batch: &ScenarioBatch,
     exec: &Executor,
     progress: &(dyn Fn(usize) + Sync),
-) -> Result<(Vec<ScenarioResult>, Option<f64>, Option<usize>)> {
+) -> Result<(Vec<ScenarioResult>, BatchStats)> {
     match exec {
         Executor::Cpu { threads } => {
             let pool = rayon::ThreadPoolBuilder::new()
@@ -177,15 +182,16 @@ pub fn run_batch_stats(
                 .build()
                 .map_err(|e| Error::Run(format!("thread pool: {e}")))?;
             let results = pool.install(|| cpu::run_batch(sweep, batch, &|| progress(1)));
-            Ok((results, None, None))
+            Ok((results, BatchStats::default()))
         }
         Executor::Gpu { gpu, precision } => {
             let (results, stats) = gpu::run_batch(gpu, sweep, batch, *precision, &|k| progress(k))?;
-            let useful = batch.scenario_steps() as f64;
             Ok((
                 results,
-                Some(useful / stats.lockstep_efficiency.max(1e-12)),
-                Some(stats.batches),
+                BatchStats {
+                    lockstep_steps: Some(stats.executed_steps),
+                    gpu_batches: Some(stats.batches),
+                },
             ))
         }
     }

@@ -87,9 +87,8 @@ pub struct ChunkRecord {
     pub rows: usize,
     pub scenario_steps: u64,
     pub seconds: f64,
-    /// GPU: scenario-steps executed in lockstep (useful ones are `scenario_steps`).
-    pub lockstep_steps: Option<f64>,
-    pub gpu_batches: Option<usize>,
+    /// GPU: scenario-steps executed in lockstep, and batches (useful steps: `scenario_steps`).
+    pub gpu: crate::run::BatchStats,
 }
 
 /// `manifest.json`: what the run is, and which chunks are done.
@@ -437,7 +436,7 @@ fn run_chunks(
         let b = (a + manifest.chunk_size).min(manifest.ids.end);
         let batch = sweep.batch(a..b);
         let start = Instant::now();
-        let (results, lockstep, batches) =
+        let (results, gpu) =
             crate::run::run_batch_stats(sweep, &batch, exec, &|n| pb.inc(n as u64))?;
         let seconds = start.elapsed().as_secs_f64();
         let mut w = csv::WriterBuilder::new()
@@ -456,8 +455,7 @@ fn run_chunks(
             rows: results.len(),
             scenario_steps: batch.scenario_steps(),
             seconds,
-            lockstep_steps: lockstep,
-            gpu_batches: batches,
+            gpu,
         });
         manifest.completed.sort_by_key(|c| c.chunk);
         write_manifest(out, manifest)?;
@@ -570,11 +568,7 @@ fn finish(sweep: &Sweep, out: &Path, manifest: &Manifest) -> Result<(serde_json:
 
 fn backend_info(manifest: &Manifest) -> BackendInfo {
     let steps: u64 = manifest.completed.iter().map(|c| c.scenario_steps).sum();
-    let lockstep: Option<f64> = manifest
-        .completed
-        .iter()
-        .map(|c| c.lockstep_steps)
-        .sum::<Option<f64>>();
+    let stats: Vec<crate::run::BatchStats> = manifest.completed.iter().map(|c| c.gpu).collect();
     BackendInfo {
         backend: if manifest.backend == "gpu" {
             "gpu"
@@ -587,9 +581,10 @@ fn backend_info(manifest: &Manifest) -> BackendInfo {
         } else {
             "f64"
         },
-        lockstep_efficiency: lockstep.map(|l| steps as f64 / l.max(1.0)),
-        batches: manifest.completed.iter().map(|c| c.gpu_batches).sum(),
+        lockstep_efficiency: None,
+        batches: None,
     }
+    .with(&stats, steps)
 }
 
 fn write_summary(

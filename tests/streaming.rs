@@ -389,7 +389,12 @@ fn parquet_output_holds_the_csv_table() {
 fn health_report_names_the_flagged_scenarios_and_the_run_succeeds() {
     let d = temp_dir("stream-health");
     // At k = 1e8 N/m the plain iteration does not converge (tests/coupling.rs).
-    let text = paper_car("iterative", "", "", "contact_stiffness = [1e5, 1e8, 1e5, 1e8]");
+    let text = paper_car(
+        "iterative",
+        "",
+        "",
+        "contact_stiffness = [1e5, 1e8, 1e5, 1e8]",
+    );
     let f = d.join("s.toml");
     std::fs::write(&f, text).unwrap();
     let o = run(&f, &d.join("out"), &["--chunk", "3"]);

@@ -401,8 +401,9 @@ fn layout_constants(
 /// What a GPU run reports beside the results.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct GpuStats {
-    /// Useful scenario-steps / scenario-steps executed in lockstep.
-    pub lockstep_efficiency: f64,
+    /// Scenario-steps executed in lockstep: whole workgroups, each for its longest
+    /// scenario (useful ones: `batch.scenario_steps()`).
+    pub executed_steps: u64,
     pub batches: usize,
 }
 
@@ -727,8 +728,9 @@ fn run_typed<R: Real>(
         }
         progress(count);
     }
+    debug_assert_eq!(useful, batch.scenario_steps());
     let stats = GpuStats {
-        lockstep_efficiency: useful as f64 / executed.max(1) as f64,
+        executed_steps: executed,
         batches,
     };
     Ok((
