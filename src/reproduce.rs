@@ -203,6 +203,148 @@ fn k_label(k: f64) -> String {
     format!("k = 1e{} N/m", k.log10().round())
 }
 
+/// Values of `col` in the rows where every `(column, value)` of `at` holds, by increasing `x`.
+fn series(t: &crate::plot::Table, x: &str, col: &str, at: &[(&str, f64)]) -> Vec<(f64, f64)> {
+    let (xk, yk) = (t.col(x), t.col(col));
+    let keys: Vec<(usize, f64)> = at.iter().map(|&(c, v)| (t.col(c), v)).collect();
+    let mut pts: Vec<(f64, f64)> = t
+        .rows
+        .iter()
+        .filter(|r| {
+            keys.iter()
+                .all(|&(k, v)| (r[k] - v).abs() <= 1e-9 * v.abs().max(1e-300))
+        })
+        .map(|r| (r[xk], r[yk]))
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    pts
+}
+
+fn values_of(t: &crate::plot::Table, col: &str) -> Vec<f64> {
+    let k = t.col(col);
+    let mut v: Vec<f64> = t
+        .rows
+        .iter()
+        .map(|r| r[k])
+        .filter(|v| v.is_finite())
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+fn fmt_list(v: &[f64], digits: usize) -> String {
+    let s: Vec<String> = v.iter().map(|x| format!("{x:.digits$}")).collect();
+    if s.is_empty() {
+        "none".into()
+    } else {
+        s.join(", ")
+    }
+}
+
+/// What a sweep-run figure shows, in numbers, beside the paper's statements.
+fn run_numbers(dir: &str, t: &crate::plot::Table) -> String {
+    let spans: Vec<usize> = (1..)
+        .take_while(|j| t.header.contains(&format!("daf_{j}")))
+        .collect();
+    match dir {
+        "fig10" => {
+            let at = [("mass_ratio", 0.4)];
+            let daf1 = series(t, "speed_ratio", "daf_1", &at);
+            let peaks: Vec<f64> = daf1
+                .windows(3)
+                .filter(|w| w[1].1 > w[0].1 && w[1].1 > w[2].1)
+                .map(|w| w[1].0)
+                .collect();
+            let largest: Vec<f64> = spans
+                .iter()
+                .map(|j| {
+                    series(t, "speed_ratio", &format!("daf_{j}"), &at)
+                        .iter()
+                        .map(|p| p.1)
+                        .fold(f64::NAN, f64::max)
+                })
+                .collect();
+            let loss: Vec<String> = values_of(t, "mass_ratio")
+                .iter()
+                .map(|&m| {
+                    let first = series(t, "speed_ratio", "loss_of_contact", &[("mass_ratio", m)])
+                        .into_iter()
+                        .find(|p| p.1 == 1.0)
+                        .map(|p| format!("{:.3}", p.0))
+                        .unwrap_or_else(|| "none in range".into());
+                    format!("{m} → {first}")
+                })
+                .collect();
+            format!(
+                "Here, at mass ratio 0.4: local maxima of the span-1 DAF at speed ratios {}; \
+                 largest DAF of spans 1–4 {}. First speed ratio of the scan with a loss of \
+                 contact, per mass ratio: {}.",
+                fmt_list(&peaks, 3),
+                fmt_list(&largest, 3),
+                loss.join(", ")
+            )
+        }
+        "fig11" => {
+            // The paper's "decreases from 0 to about 0.8, then steady", in numbers.
+            let at = [("mass_ratio", 0.4)];
+            let parts: Vec<String> = spans
+                .iter()
+                .map(|j| {
+                    let pts = series(t, "span_ratio", &format!("max_down_{j}"), &at);
+                    let near = |r: f64| {
+                        pts.iter()
+                            .find(|p| (p.0 - r).abs() < 1e-6)
+                            .map(|p| 1e3 * p.1)
+                            .unwrap_or(f64::NAN)
+                    };
+                    format!(
+                        "span {j}: {}",
+                        fmt_list(&[near(0.0), near(0.8), near(3.0)], 3)
+                    )
+                })
+                .collect();
+            format!(
+                "Here, at mass ratio 0.4, the largest downward mid-span deflection (mm) at span \
+                 ratios 0, 0.8 and 3.0: {}.",
+                parts.join("; ")
+            )
+        }
+        "fig13" => {
+            let parts: Vec<String> = values_of(t, "speed")
+                .iter()
+                .map(|&v| {
+                    let ranges: Vec<String> = spans
+                        .iter()
+                        .map(|j| {
+                            let d: Vec<f64> = series(
+                                t,
+                                "contact_stiffness",
+                                &format!("daf_{j}"),
+                                &[("speed", v)],
+                            )
+                            .iter()
+                            .map(|p| p.1)
+                            .collect();
+                            let (lo, hi) =
+                                d.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |b, &x| {
+                                    (b.0.min(x), b.1.max(x))
+                                });
+                            format!("{lo:.3}–{hi:.3}")
+                        })
+                        .collect();
+                    format!("{v} m/s: {}", ranges.join(", "))
+                })
+                .collect();
+            format!(
+                "Here, the DAF of spans 1–4 over the contact stiffnesses: {}.",
+                parts.join("; ")
+            )
+        }
+        _ => String::new(),
+    }
+}
+
 /// The history figures of the paper.
 fn history_figures() -> Vec<HistoryFigure> {
     use AxisName::*;
@@ -561,6 +703,10 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
                 );
             }
             let _ = writeln!(doc, "{note}\n");
+            let numbers = run_numbers(dir, &crate::plot::Table::read(&d.join("scenarios.csv"))?);
+            if !numbers.is_empty() {
+                let _ = writeln!(doc, "{numbers}\n");
+            }
             Ok(())
         };
     let mut figures = history_figures();

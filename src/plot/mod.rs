@@ -175,14 +175,14 @@ pub fn validate(
 }
 
 /// A run's `scenarios.csv`, all values as numbers (NaN where empty or text).
-struct Table {
-    path: String,
-    header: Vec<String>,
-    rows: Vec<Vec<f64>>,
+pub struct Table {
+    pub path: String,
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
 }
 
 impl Table {
-    fn read(path: &Path) -> Result<Table> {
+    pub fn read(path: &Path) -> Result<Table> {
         let err = |e: &dyn std::fmt::Display| Error::Run(format!("{}: {e}", path.display()));
         let mut rdr = csv::Reader::from_path(path).map_err(|e| err(&e))?;
         let header: Vec<String> = rdr
@@ -202,7 +202,8 @@ impl Table {
             rows,
         })
     }
-    fn col(&self, name: &str) -> usize {
+    /// Index of a column that is known to exist (validated, or of the contract).
+    pub fn col(&self, name: &str) -> usize {
         self.header
             .iter()
             .position(|h| h == name)
