@@ -106,7 +106,7 @@ impl Histories<'_> {
 /// of a spectrum figure, or each curve's (label, smallest, largest value).
 struct FigureNumbers {
     peaks: Vec<Vec<f64>>,
-    ranges: Vec<Vec<(String, f64, f64)>>,
+    ranges: Vec<Vec<(String, String, f64, f64)>>,
 }
 
 /// Draws a history figure; returns the PNG path and its numbers.
@@ -129,7 +129,7 @@ fn draw_history_figure(
             let (lo, hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |b, &v| {
                 (b.0.min(v), b.1.max(v))
             });
-            panel_ranges.push((c.label.clone(), lo, hi));
+            panel_ranges.push((c.label.clone(), c.column.clone(), lo, hi));
             if fig.spectrum {
                 let pts = spectrum_points(&y, t[1] - t[0]);
                 panel_peaks = strongest_peaks(&pts, 3);
@@ -741,28 +741,28 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
             history_note(fig.name)
         );
         if !fig.spectrum {
-            let col = &fig.panels[0].curves[0].column;
             let _ = writeln!(
                 doc,
-                "| panel | curve | smallest | largest |\n|---|---|---|---|"
+                "| panel | curve | quantity | smallest | largest |\n|---|---|---|---|---|"
             );
             for (i, (rows, panel)) in numbers.ranges.iter().zip(&fig.panels).enumerate() {
-                for (label, lo, hi) in rows {
+                for (label, column, lo, hi) in rows {
                     let _ = writeln!(
                         doc,
-                        "| ({}) {} | {label} | {lo:.4e} | {hi:.4e} |",
+                        "| ({}) {} | {label} | `{column}`{} | {lo:.4e} | {hi:.4e} |",
                         panel_letter(i),
-                        panel.title
+                        panel.title,
+                        history_unit(column)
                     );
                 }
             }
-            let _ = writeln!(doc, "\n(values of `{col}`…{})\n", history_unit(col));
+            doc.push('\n');
             if fig.name == "fig08" {
                 // The paper's claim, in numbers: the moving mass deflects the plate more.
                 let more: Vec<String> = numbers
                     .ranges
                     .iter()
-                    .map(|r| format!("{:+.1} %", 100.0 * (r[1].1 / r[0].1 - 1.0)))
+                    .map(|r| format!("{:+.1} %", 100.0 * (r[1].2 / r[0].2 - 1.0)))
                     .collect();
                 let _ = writeln!(
                     doc,
@@ -850,7 +850,7 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
          curve is the Table 2 boundary traced for every mass ratio of the map by `vbisweep \
          boundary` on the same file (bisection to {resolution}; found for {found} of {} mass \
          ratios, {non_monotone} flagged not monotone: contact regained above the first loss). \
-         `scenarios.csv` of this run is not committed (3 MB); `vbisweep reproduce` rewrites it.\n\n\
+         `scenarios.csv` of this run is not committed (5 MB); `vbisweep reproduce` rewrites it.\n\n\
          ![map](beyond-map/map-daf_max-speed_ratio-mass_ratio.png) \
          ([SVG](beyond-map/map-daf_max-speed_ratio-mass_ratio.svg), \
          [boundary.csv](beyond-map/boundary.csv))\n",
