@@ -92,12 +92,12 @@ pub fn write(
             }
         }
         rows += 1;
-        if rows % ROWS_PER_GROUP == 0 {
+        if rows.is_multiple_of(ROWS_PER_GROUP) {
             flush(&mut columns, &mut writer)?;
         }
         Ok(())
     })?;
-    if rows % ROWS_PER_GROUP != 0 || rows == 0 {
+    if !rows.is_multiple_of(ROWS_PER_GROUP) || rows == 0 {
         flush(&mut columns, &mut writer)?;
     }
     let file = writer.into_inner().map_err(|e| err(&e))?;

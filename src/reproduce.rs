@@ -94,11 +94,12 @@ impl Histories<'_> {
                 s.file.display()
             ))
         })?;
-        if !self.cache.contains_key(&(sweep, id)) {
-            let (h, _) = scenario_history(s, id)?;
-            self.cache.insert((sweep, id), h);
+        match self.cache.entry((sweep, id)) {
+            std::collections::hash_map::Entry::Occupied(e) => Ok(e.into_mut()),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                Ok(e.insert(scenario_history(s, id)?.0))
+            }
         }
-        Ok(&self.cache[&(sweep, id)])
     }
 }
 
@@ -666,7 +667,7 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
     doc += "## Table 3: natural frequencies of the car on rigid ground (Hz)\n\n\
             | k per wheel (N/m) | bounce, paper | bounce, ours | pitch, paper | pitch, ours | pitch ratio paper / ours |\n|---|---|---|---|---|---|\n";
     for (i, &k) in TABLE3_STIFFNESS.iter().enumerate() {
-        let mut p = fig13_full.vehicle.clone();
+        let mut p = fig13_full.vehicle;
         p.contact_stiffness = k;
         let f = Car::new(&p, fig13_full.modal_model.rails.len()).rigid_ground_frequencies();
         let _ = writeln!(

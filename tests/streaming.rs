@@ -216,7 +216,7 @@ fn start_and_wait(
     out: &Path,
     chunks: usize,
 ) -> (std::process::Child, Vec<serde_json::Value>) {
-    let child = spawn_run(f, out);
+    let mut child = spawn_run(f, out);
     let t0 = Instant::now();
     loop {
         if let Some(c) = completed_chunks(out)
@@ -224,10 +224,11 @@ fn start_and_wait(
         {
             return (child, c);
         }
-        assert!(
-            t0.elapsed() < Duration::from_secs(120),
-            "the run never reached {chunks} chunks"
-        );
+        if t0.elapsed() > Duration::from_secs(120) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("the run never reached {chunks} chunks");
+        }
         std::thread::sleep(Duration::from_millis(1));
     }
 }

@@ -237,7 +237,9 @@ fn sorted_unique(mut v: Vec<f64>) -> Vec<f64> {
 /// One chart of `y` against `x` from `rows`, a line per value of `lines` (or per span).
 fn line_chart(t: &Table, rows: &[&Vec<f64>], spec: &PlotSpec, y: &str) -> Result<Chart> {
     let xk = t.col(&spec.x);
-    let mut series: Vec<(String, Metric, Option<(usize, f64)>)> = Vec::new();
+    // (label, metric, the (column, value) a line keeps, if any)
+    type Series = (String, Metric, Option<(usize, f64)>);
+    let mut series: Vec<Series> = Vec::new();
     match spec.lines.as_deref() {
         Some("span") => {
             for j in 1.. {
@@ -444,7 +446,7 @@ pub fn amplitude_spectrum(signal: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
         .map(|k| {
             let a = buf[k].norm() / n as f64;
             // DC and (even n) Nyquist appear once; every other bin is folded from ±f.
-            if k == 0 || (n % 2 == 0 && k == n / 2) {
+            if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
                 a
             } else {
                 2.0 * a
