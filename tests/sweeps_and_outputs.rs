@@ -179,3 +179,14 @@ fn static_reference_is_the_point_load_formula_for_a_force() {
     // Σ over odd i of 1/i⁴ converges fast: 41 modes are within 1e-5 of the closed form.
     assert!(previous < 1e-5, "{previous}");
 }
+
+/// A car longer than the span, centred on it, has no wheel on it: the static reference is
+/// zero, so the DAF is undefined (NaN, never ±inf), while the crossing still deflects it.
+#[test]
+fn daf_is_undefined_where_the_static_reference_does_not_bend_the_span_down() {
+    let (_, r) = run(&paper_car("iterative", "", "", "axle_spacing = [1.0, 8.0]"));
+    assert!(r[0].static_down[0] > 0.0 && r[0].daf(0).is_finite());
+    assert_eq!(r[1].static_down[0], 0.0);
+    assert!(r[1].daf(0).is_nan());
+    assert!(r[1].metrics.max_down[0] > 0.0);
+}
