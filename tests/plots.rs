@@ -95,6 +95,11 @@ fn bad_or_ambiguous_plots_are_refused() {
             vec!["where"],
         ),
         (
+            "where_value_absent",
+            "{ y = \"daf_1\", x = \"speed_ratio\", where = { mass_ratio = 0.3 } }",
+            vec!["plot.where.mass_ratio", "0.3", "0.2, 0.6"],
+        ),
+        (
             "map_with_lines",
             "{ map = \"daf_max\", x = \"speed_ratio\", y = \"mass_ratio\", lines = \"span\" }",
             vec!["output.plots[0].lines", "neither lines nor panels"],

@@ -373,6 +373,23 @@ pub fn draw(dir: &Path, spec: &PlotSpec) -> Result<Vec<PathBuf>> {
         .iter()
         .filter(|r| fixed.iter().all(|&(k, v)| close(r[k], v)))
         .collect();
+    if rows.is_empty()
+        && let Some((k, v)) = spec.filter.iter().flatten().next()
+    {
+        return Err(Error::Input(InputError::new(
+            &t.path,
+            format!("plot.where.{k}"),
+            v,
+            format!(
+                "a value the column takes (one of {})",
+                sorted_unique(t.rows.iter().map(|r| r[t.col(k)]).collect())
+                    .iter()
+                    .map(|x| x.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )));
+    }
     let stem = dir.join(spec.stem());
     if let Some(z) = &spec.map {
         return figure::save(&map_figure(dir, &t, &rows, spec, z)?, &stem);
