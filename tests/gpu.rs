@@ -292,7 +292,7 @@ fn gpu_runs_stream_in_chunks_and_resume_identically() {
     )
     .unwrap();
     let run = |out: &std::path::Path, extra: &[&str]| {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+        let o = vbisweep()
             .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
             .args(["--backend", "gpu", "--precision", "f64"])
             .args(extra)

@@ -5,13 +5,12 @@
 
 mod common;
 use common::*;
-use std::process::Command;
 
 #[test]
 fn reduced_reproduce_writes_every_figure_and_table() {
     let d = temp_dir("reproduce");
     let out = d.join("results");
-    let run = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+    let run = vbisweep()
         .args([
             "reproduce",
             "--quick",
