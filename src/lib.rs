@@ -12,6 +12,7 @@
 
 pub mod backend;
 pub mod boundary;
+pub mod converge;
 pub mod error;
 pub mod history;
 pub mod identify;
@@ -29,6 +30,7 @@ pub mod static_solve;
 pub mod stepper;
 pub mod streaming;
 pub mod sweep;
+pub mod timestep;
 pub mod vehicle;
 
 pub use error::{Error, InputError, Result};

@@ -83,16 +83,40 @@ enum Command {
         what: Identify,
     },
     /// Loss-of-contact boundary: for each combination of the other axes, the lowest speed
-    /// ratio (in the speed_ratio axis' range) at which contact is lost; DIR/boundary.csv, .svg.
+    /// ratio (in the speed_ratio axis' range) at which contact is lost, by a certified
+    /// search of the minimum contact ratio, checked at dt/2, dt/4, … until it converges;
+    /// DIR/boundary.csv, margin.csv, boundary.svg/.png, margin.svg/.png.
     Boundary {
         sweep: PathBuf,
         #[arg(long)]
         out: PathBuf,
-        /// Bracket width at which the bisection stops (speed ratio).
+        /// Intervals of speed ratio no wider than this are not refined further.
         #[arg(long, default_value_t = 0.001)]
         resolution: f64,
+        /// Factor on the steepest observed slope of the margin that gives the slope bound.
+        #[arg(long, default_value_t = 2.0)]
+        safety: f64,
+        /// How often dt may be halved to converge each boundary (0: no dt check).
+        #[arg(long, default_value_t = 4)]
+        max_dt_halvings: usize,
         #[command(flatten)]
         on: On,
+    },
+    /// Is dt fine enough? Re-runs a sample of the sweep at dt/2 and dt/4 and estimates each
+    /// column's error at dt by Richardson extrapolation; DIR/convergence.csv and a table.
+    Converge {
+        sweep: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Scenarios to re-run: all of a smaller sweep, else a stratified sample.
+        #[arg(long, default_value_t = 64)]
+        sample: usize,
+        /// Relative tolerance of an adequate column (of the value; of the wheel load for forces).
+        #[arg(long, default_value_t = 0.01)]
+        tolerance: f64,
+        /// Worker threads (0: one per core). Converge runs on the CPU, in f64.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
     },
     /// Every figure and table of the paper from sweeps/paper/: DIR/README.md with the tables
     /// beside the paper's numbers, and the figures.
@@ -337,31 +361,59 @@ fn execute(command: Command) -> Result<()> {
             sweep,
             out,
             resolution,
+            safety,
+            max_dt_halvings,
             on,
         } => {
             let sweep = Sweep::from_file(&sweep)?;
             let exec = on.executor()?;
-            let rows = vbisweep::boundary::run_to_dir(&sweep, resolution, &exec, &out)?;
-            for r in &rows {
-                let others: Vec<String> = r
-                    .others
-                    .iter()
-                    .map(|(a, v)| format!("{} = {v}", a.as_str()))
-                    .collect();
-                println!(
-                    "{:<30} {:?}: {} … {}{}",
-                    others.join(", "),
-                    r.outcome,
-                    r.lower,
-                    r.upper,
-                    if r.non_monotone {
-                        "  (not monotone)"
-                    } else {
-                        ""
-                    }
-                );
+            let opts = vbisweep::boundary::BoundaryOptions {
+                search: vbisweep::boundary::SearchParams {
+                    resolution,
+                    safety,
+                    ..Default::default()
+                },
+                max_dt_halvings,
+            };
+            let start = std::time::Instant::now();
+            let rows = vbisweep::boundary::run_to_dir(&sweep, &opts, &exec, &out)?;
+            print!("{}", vbisweep::boundary::summary_table(&sweep, &rows));
+            eprintln!(
+                "boundary: {} scenarios in {:.1} s → {}",
+                rows.iter().map(|r| r.scenarios_run).sum::<usize>(),
+                start.elapsed().as_secs_f64(),
+                out.display()
+            );
+            Ok(())
+        }
+        Command::Converge {
+            sweep,
+            out,
+            sample,
+            tolerance,
+            threads,
+        } => {
+            let sweep = Sweep::from_file(&sweep)?;
+            if !(tolerance.is_finite() && tolerance > 0.0) {
+                return Err(vbisweep::InputError::new(
+                    "(command line)",
+                    "--tolerance",
+                    tolerance,
+                    "a positive relative tolerance",
+                )
+                .into());
             }
-            eprintln!("boundary written to {}", out.display());
+            let exec = Executor::Cpu { threads };
+            let opts = vbisweep::converge::ConvergeOptions { sample, tolerance };
+            let report = vbisweep::converge::converge(&sweep, &opts, &exec)?;
+            std::fs::create_dir_all(&out)
+                .map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
+            vbisweep::converge::write_csv(&out.join("convergence.csv"), &report)?;
+            print!("{}", vbisweep::converge::table(&sweep, &report));
+            eprintln!(
+                "convergence written to {}",
+                out.join("convergence.csv").display()
+            );
             Ok(())
         }
         Command::Check {

@@ -322,6 +322,8 @@ pub fn summary(
             "free_vibration": sweep.free_vibration,
         },
         "solver": sweep.settings,
+        "dt": sweep.settings.newmark.dt,
+        "auto_dt": sweep.auto_dt,
         "vehicle_model": sweep.vehicle.kind,
     })
 }

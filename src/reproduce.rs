@@ -170,6 +170,7 @@ fn draw_history_figure(
             },
             log_x: false,
             lines,
+            ..Default::default()
         });
         peaks.push(panel_peaks);
         ranges.push(panel_ranges);
@@ -539,7 +540,6 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
     let load = |f: &str| Sweep::from_file(&opts.sweeps.join(f));
     let maybe_reduced = |s: Sweep| if opts.quick { reduced(s) } else { s };
-    let resolution = if opts.quick { 0.01 } else { 0.001 };
     let mut doc = String::new();
     let _ = writeln!(
         doc,
@@ -608,59 +608,23 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
         worst(&f_updated)
     );
 
-    // Table 2: the loss-of-contact boundary.
+    // Table 2: the loss-of-contact boundary, converged in scan and dt.
     let table2 = maybe_reduced(load("table2-boundary.toml")?);
-    let rows = crate::boundary::run_to_dir(&table2, resolution, exec, &out.join("table2"))?;
-    let _ = writeln!(
-        doc,
-        "## Table 2: speed ratio at which contact is lost\n\n`sweeps/paper/table2-boundary.toml`: \
-         for each mass ratio a scan of v / v_cr over {:?} then bisection to {resolution} \
-         ([boundary.csv](table2/boundary.csv)). v_cr = 2 l₁ f₁ = {:.3} m/s of our model (the \
-         paper: 38.236 m/s). The pitch inertia scales with the car mass.\n\n\
-         | mass ratio | paper | ours (bracket) | difference |\n|---|---|---|---|",
-        table2
-            .axes
-            .iter()
-            .find(|a| a.name == AxisName::SpeedRatio)
-            .map(|a| (a.values[0], *a.values.last().unwrap_or(&a.values[0])))
-            .unwrap_or((0.0, 0.0)),
-        table2.critical_speed,
-    );
-    for r in &rows {
-        let m = r.others.first().map(|o| o.1).unwrap_or(f64::NAN);
-        let paper = TABLE2_PAPER
-            .iter()
-            .find(|p| (p.0 - m).abs() < 1e-9)
-            .map(|p| p.1);
-        let ours = match r.outcome {
-            crate::boundary::Outcome::Found => format!("{:.4} … {:.4}", r.lower, r.upper),
-            crate::boundary::Outcome::BelowRange => format!("below {}", r.upper),
-            crate::boundary::Outcome::NoneInRange => "none in range".into(),
-        };
-        let diff = match (paper, r.outcome) {
-            (Some(p), crate::boundary::Outcome::Found) => {
-                format!("{:+.0} %", 100.0 * (r.upper - p) / p)
-            }
-            _ => String::new(),
-        };
-        let _ = writeln!(
-            doc,
-            "| {m} | {} | {ours}{} | {diff} |",
-            paper.map(|p| p.to_string()).unwrap_or_default(),
-            if r.non_monotone {
-                " (not monotone)"
-            } else {
-                ""
-            }
-        );
-    }
-    doc += "\nMass ratios 0.4 and 0.7 agree with the paper to its quoted precision; the paper's \
-            values look like points of a coarse scan (0.5, 0.2, 0.15, 0.1), whose step it does \
-            not give. At 0.1 and 1.1 we lose contact earlier. Likely causes: the paper's 3-D \
-            shell/beam model (torsion, different modal masses under the rails) where ours is a \
-            beam; its contact details (wheel loads per rail); the scan points. The trend — a \
-            heavier car loses contact at a lower speed — is the paper's.\n\n\
-            ![Table 2 boundary](table2/boundary.png)\n\n";
+    let boundary_options = |resolution: f64| crate::boundary::BoundaryOptions {
+        search: crate::boundary::SearchParams {
+            resolution,
+            ..Default::default()
+        },
+        max_dt_halvings: if opts.quick { 1 } else { 4 },
+    };
+    let t2_resolution = if opts.quick { 0.01 } else { 1e-4 };
+    let rows = crate::boundary::run_to_dir(
+        &table2,
+        &boundary_options(t2_resolution),
+        exec,
+        &out.join("table2"),
+    )?;
+    doc += &table2_section(&table2, &rows, t2_resolution);
 
     // Table 3: the car's natural frequencies.
     let fig13_full = load("fig13-contact-stiffness.toml")?;
@@ -831,7 +795,8 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
     let map = maybe_reduced(load("beyond-map.toml")?);
     let d = out.join("beyond-map");
     run::run_to_dir(&map, &d, exec)?;
-    let map_rows = crate::boundary::run_to_dir(&map, resolution, exec, &d)?;
+    let map_resolution = if opts.quick { 0.01 } else { 1e-3 };
+    let map_rows = crate::boundary::run_to_dir(&map, &boundary_options(map_resolution), exec, &d)?;
     run::replot(&d)?;
     let dims: Vec<String> = map
         .axes
@@ -843,23 +808,264 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
         .filter(|r| r.outcome == crate::boundary::Outcome::Found)
         .count();
     let non_monotone = map_rows.iter().filter(|r| r.non_monotone).count();
+    let dt0 = map.settings.newmark.dt;
+    let finer = map_rows
+        .iter()
+        .filter(|r| r.dt_needed.is_some_and(|d| d < dt0))
+        .count();
+    let unconverged = map_rows.iter().filter(|r| !r.dt_converged()).count();
+    let map_scenarios: usize = map_rows.iter().map(|r| r.scenarios_run).sum();
     let _ = writeln!(
         doc,
         "## Beyond the paper: worst-span DAF over speed ratio × mass ratio\n\n\
          `sweeps/paper/beyond-map.toml`: {} scenarios ({} mass ratios × speed ratios), the \
-         largest DAF of the four spans in each cell, loss-of-contact cells hatched; the red \
-         curve is the Table 2 boundary traced for every mass ratio of the map by `vbisweep \
-         boundary` on the same file (bisection to {resolution}; found for {found} of {} mass \
-         ratios, {non_monotone} flagged not monotone: contact regained above the first loss). \
-         `scenarios.csv` of this run is not committed (5 MB); `vbisweep reproduce` rewrites it.\n\n\
+         largest DAF of the four spans in each cell (at the sweep's dt = {dt0:e} s), \
+         loss-of-contact cells hatched; the red curve is the Table 2 boundary traced for every \
+         mass ratio of the map by `vbisweep boundary` on the same file, as Table 2's: the \
+         certified search to {map_resolution} and the dt check ({map_scenarios} scenarios). It \
+         was found for {found} of {} mass ratios; {non_monotone} are not monotone (contact \
+         regained above the first loss); {finer} needed a dt finer than the sweep's and \
+         {unconverged} did not converge within the halvings. `scenarios.csv` of this run is \
+         not committed (5 MB); `vbisweep reproduce` rewrites it.\n\n\
          ![map](beyond-map/map-daf_max-speed_ratio-mass_ratio.png) \
          ([SVG](beyond-map/map-daf_max-speed_ratio-mass_ratio.svg), \
-         [boundary.csv](beyond-map/boundary.csv))\n",
+         [boundary.csv](beyond-map/boundary.csv); m(v) of 12 of the mass ratios: \
+         [margin.png](beyond-map/margin.png))\n",
         map.scenario_count(),
         dims.join(" × "),
         map_rows.len(),
     );
+
+    // Is dt = 5e-4 fine enough for the paper's sweeps? Richardson estimates per column.
+    let sample = if opts.quick { 4 } else { 64 };
+    let mut reports = Vec::new();
+    for file in [
+        "fig10-speed.toml",
+        "fig11-span-ratio.toml",
+        "fig13-contact-stiffness.toml",
+        "beyond-map.toml",
+    ] {
+        let sweep = maybe_reduced(load(file)?);
+        let copts = crate::converge::ConvergeOptions {
+            sample,
+            ..Default::default()
+        };
+        let cpu = Executor::Cpu { threads: 0 };
+        let report = crate::converge::converge(&sweep, &copts, &cpu)?;
+        let dir = out.join("convergence");
+        std::fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;
+        let stem = file.trim_end_matches(".toml");
+        crate::converge::write_csv(&dir.join(format!("{stem}.csv")), &report)?;
+        reports.push((file, report));
+    }
+    doc += &convergence_section(&reports);
     let path = out.join("README.md");
     std::fs::write(&path, doc).map_err(|e| io(&path, e))?;
     Ok(path)
+}
+
+/// Table 2's section: the certified, dt-converged boundary beside the paper's values.
+fn table2_section(sweep: &Sweep, rows: &[crate::boundary::BoundaryRow], resolution: f64) -> String {
+    use crate::boundary::Outcome;
+    let dt0 = sweep.settings.newmark.dt;
+    let range = sweep
+        .axes
+        .iter()
+        .find(|a| a.name == AxisName::SpeedRatio)
+        .map(|a| {
+            (
+                a.values[0],
+                *a.values.last().unwrap_or(&a.values[0]),
+                a.values.len(),
+            )
+        })
+        .unwrap_or((0.0, 0.0, 0));
+    let mut doc = String::new();
+    let _ = writeln!(
+        doc,
+        "## Table 2: speed ratio at which contact is lost\n\n\
+         `sweeps/paper/table2-boundary.toml`, by `vbisweep boundary`: for each mass ratio the \
+         minimum contact ratio m(v) (minimum wheel force ÷ static wheel load) is scanned at \
+         the sweep's {} speed ratios {}–{}, and every interval that the samples do not prove \
+         free of loss (a slope bound estimated from the samples, see the README's \
+         \"Trustworthy boundaries\") is refined to {resolution}; the boundary found is then \
+         recomputed at dt/2, dt/4, … until it moves less than the resolution \
+         ([boundary.csv](table2/boundary.csv), every sample in [margin.csv](table2/margin.csv)). \
+         v_cr = 2 l₁ f₁ = {:.3} m/s of our model (the paper: 38.236 m/s). The pitch inertia \
+         scales with the car mass.\n\n\
+         | mass ratio | paper | ours, dt = {dt0:e} s | ours, converged | dt needed (s) | loss windows | share of the range above lost | smallest margin below | difference from the paper |\n\
+         |---|---|---|---|---|---|---|---|---|",
+        range.2, range.0, range.1, sweep.critical_speed,
+    );
+    let mut disagree = Vec::new();
+    for r in rows {
+        let m = r.others.first().map(|o| o.1).unwrap_or(f64::NAN);
+        let paper = TABLE2_PAPER
+            .iter()
+            .find(|p| (p.0 - m).abs() < 1e-9)
+            .map(|p| p.1);
+        let ours = match r.outcome {
+            Outcome::Found => format!("{:.4} ({:.4} … {:.4})", r.boundary(), r.lower, r.upper),
+            Outcome::BelowRange => format!("below {}", r.upper),
+            Outcome::NoneInRange => "none in range".into(),
+        };
+        let diff = match (paper, r.outcome) {
+            (Some(p), Outcome::Found) => {
+                let d = (r.boundary() - p) / p;
+                if d.abs() > 0.05 {
+                    disagree.push(format!("{m} ({:+.0} %)", 100.0 * d));
+                }
+                format!("{:+.0} %", 100.0 * d)
+            }
+            _ => String::new(),
+        };
+        let margin = r.curve.safe_side_margin();
+        let _ = writeln!(
+            doc,
+            "| {m} | {} | {:.4} | {ours} | {} | {} | {:.2} | {} | {diff} |",
+            paper.map(|p| p.to_string()).unwrap_or_default(),
+            r.boundary_at_sweep_dt,
+            match r.dt_needed {
+                Some(d) => format!("{d:e}"),
+                None => format!("not converged at {:e}", r.dt),
+            },
+            r.curve.windows().len(),
+            r.curve.loss_fraction(),
+            margin
+                .map(|(m, v)| format!("{m:.3} at {v:.4}"))
+                .unwrap_or_default(),
+        );
+    }
+    let not_enough: Vec<String> = rows
+        .iter()
+        .filter(|r| r.dt_needed.is_none_or(|d| d < dt0))
+        .map(|r| {
+            r.others
+                .first()
+                .map(|o| o.1.to_string())
+                .unwrap_or_default()
+        })
+        .collect();
+    let unproven: usize = rows.iter().map(|r| r.unproven_below()).sum();
+    let scenarios: usize = rows.iter().map(|r| r.scenarios_run).sum();
+    let _ = writeln!(
+        doc,
+        "\nThe minimum contact ratio is a rough function of the speed (figure below): contact \
+         is lost in windows, some narrower than 0.002, and regained between them. A scan in \
+         steps of 0.05 with bisection of its first bracket steps over the narrow windows: that \
+         is how an earlier version of this page reported 0.145 at mass ratio 0.7 and called it \
+         agreement with the paper's 0.15 — contact is in fact first lost near {:.4}. \
+         {} The search ran {scenarios} scenarios. {}\n\n\
+         Against the paper: {}. The paper's values look like points of a coarse scan (0.5, 0.2, \
+         0.15, 0.1) whose step it does not give, and on a function this rough a coarse scan \
+         decides the answer. Other likely causes: the paper's 3-D shell/beam model (torsion, \
+         different modal masses under the rails) where ours is a beam; its contact details \
+         (wheel loads per rail). The trend — a heavier car loses contact at a lower speed — is \
+         the paper's.\n\n\
+         ![Table 2 boundary](table2/boundary.png)\n\n\
+         ![m(v)](table2/margin.png) ([SVG](table2/margin.svg))\n",
+        rows.iter()
+            .find(|r| r.others.first().is_some_and(|o| (o.1 - 0.7).abs() < 1e-9))
+            .map(|r| r.boundary())
+            .unwrap_or(f64::NAN),
+        if not_enough.is_empty() {
+            format!("The sweep's dt = {dt0:e} s was enough for every mass ratio.")
+        } else {
+            format!(
+                "The sweep's dt = {dt0:e} s was not enough for mass ratio {}: the converged \
+                 column is at the dt the check needed.",
+                not_enough.join(", ")
+            )
+        },
+        if unproven > 0 {
+            format!(
+                "{unproven} intervals below the boundaries, each no wider than {resolution}, \
+                 keep a margin too small to prove them free of loss with the slope bound: a \
+                 window narrower than the resolution cannot be excluded there."
+            )
+        } else {
+            String::new()
+        },
+        if disagree.is_empty() {
+            "every mass ratio agrees within 5 %".to_string()
+        } else {
+            format!(
+                "mass ratios {} differ by more than 5 %",
+                disagree.join(", ")
+            )
+        },
+    );
+    doc
+}
+
+/// The convergence section: per sweep and column, the estimated error at the sweep's dt.
+fn convergence_section(reports: &[(&str, crate::converge::ConvergeReport)]) -> String {
+    let mut doc = String::from(
+        "## Is the paper's time step converged?\n\n\
+         `vbisweep converge` on each of the paper's main sweeps at its own dt: a stratified \
+         sample re-run at dt/2 and dt/4, each column's error at dt estimated by Richardson \
+         extrapolation with the observed order (in [convergence/](convergence/)). ✓: the \
+         largest estimated error is within 1 % of the value (of the static wheel load for the \
+         contact force, 0.01 for the contact ratio); ✗: it is not, and the number is the \
+         error.\n\n",
+    );
+    let columns: Vec<&str> = reports
+        .first()
+        .map(|r| r.1.columns.iter().map(|c| c.column.as_str()).collect())
+        .unwrap_or_default();
+    doc += "| column |";
+    for (file, r) in reports {
+        let _ = write!(
+            doc,
+            " `{file}` (dt = {:e} s, {} scenarios) |",
+            r.dt,
+            r.ids.len()
+        );
+    }
+    doc += "\n|---|";
+    doc += &"---|".repeat(reports.len());
+    doc.push('\n');
+    let mut all: Vec<&str> = columns.clone();
+    for (_, r) in reports {
+        for c in &r.columns {
+            if !all.contains(&c.column.as_str()) {
+                all.push(c.column.as_str());
+            }
+        }
+    }
+    for col in all {
+        let _ = write!(doc, "| `{col}` |");
+        for (_, r) in reports {
+            match r.columns.iter().find(|c| c.column == col) {
+                Some(c) if c.column == "loss_of_contact" => {
+                    let _ = write!(
+                        doc,
+                        " {} |",
+                        if c.adequate {
+                            "✓ no flag changes".to_string()
+                        } else {
+                            format!("✗ {:.0} % of the flags change", 100.0 * c.max_rel_error)
+                        }
+                    );
+                }
+                Some(c) => {
+                    let _ = write!(
+                        doc,
+                        " {} {:.2} % |",
+                        if c.adequate { "✓" } else { "✗" },
+                        100.0 * c.max_rel_error
+                    );
+                }
+                None => doc += " – |",
+            }
+        }
+        doc.push('\n');
+    }
+    doc += "\nThe mid-span deflections and DAFs of the paper's sweeps are converged at the \
+            paper's dt = 5e-4 s only where the table says so; the minimum contact force and the \
+            car's acceleration generally are not: they carry the contact spring's fast \
+            response. `dt = \"auto\"` (the README's \"Time step\") chooses a step from the \
+            highest frequency of the coupled system; the boundaries of Table 2 and of the map \
+            above are converged by their own dt check.\n";
+    doc
 }

@@ -102,6 +102,24 @@ const CASES: &[(&str, &str, &str, &[&str])] = &[
         &["solver.dt", "positive"],
     ),
     (
+        "dt_word",
+        "dt = 5e-4",
+        "dt = \"fast\"",
+        &["solver.dt", "fast", "auto"],
+    ),
+    (
+        "points_per_period_without_auto",
+        "dt = 5e-4",
+        "dt = 5e-4\npoints_per_period = 50",
+        &["solver.points_per_period", "auto"],
+    ),
+    (
+        "points_per_period_too_few",
+        "dt = 5e-4",
+        "dt = \"auto\"\npoints_per_period = 1",
+        &["solver.points_per_period", "≥ 2"],
+    ),
+    (
         "negative_speed",
         "speed = 1.05",
         "speed = -1.05",

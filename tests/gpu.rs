@@ -324,3 +324,75 @@ fn gpu_runs_stream_in_chunks_and_resume_identically() {
     std::fs::remove_file(part.join("scenarios.csv")).unwrap();
     assert_eq!(run(&part, &["--resume"]), whole);
 }
+
+#[test]
+fn the_f32_boundary_search_reruns_small_margins_in_f64() {
+    use vbisweep::boundary::{BoundaryOptions, Runners, boundary};
+    // Wider than the f32 bound (5e-3) so that this sweep certainly has margins inside it.
+    let bound = 0.05;
+    use vbisweep::scenario::ScenarioBatch;
+    use vbisweep::sweep::Sweep;
+    let Some(g) = open() else { return };
+    let s = Sweep::from_file(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/paper-car-boundary.toml"),
+    )
+    .unwrap();
+    let opts = BoundaryOptions {
+        max_dt_halvings: 0,
+        ..Default::default()
+    };
+    let cpu = Executor::Cpu { threads: 0 };
+    let on_cpu = |s: &Sweep, b: &ScenarioBatch| vbisweep::run::run_batch_on(s, b, &cpu);
+    let reference = boundary(
+        &s,
+        &opts,
+        &Runners {
+            run: &on_cpu,
+            exact: None,
+        },
+    )
+    .unwrap();
+    let gpu = Executor::Gpu {
+        gpu: Box::new(g),
+        precision: Precision::F32,
+    };
+    let on_gpu = |s: &Sweep, b: &ScenarioBatch| vbisweep::run::run_batch_on(s, b, &gpu);
+    let reruns = std::cell::Cell::new(0usize);
+    let exact = |s: &Sweep, b: &ScenarioBatch| {
+        reruns.set(reruns.get() + b.len());
+        vbisweep::run::run_batch_on(s, b, &cpu)
+    };
+    let rows = boundary(
+        &s,
+        &opts,
+        &Runners {
+            run: &on_gpu,
+            exact: Some((&exact, bound)),
+        },
+    )
+    .unwrap();
+    assert!(reruns.get() > 0, "no margin was close enough to need f64");
+    let (a, b) = (&reference[0], &rows[0]);
+    assert_eq!(a.outcome, b.outcome);
+    assert!(
+        (a.boundary() - b.boundary()).abs() <= opts.search.resolution,
+        "{} vs {}",
+        a.boundary(),
+        b.boundary()
+    );
+    // Every decision close to zero was taken in f64: no sample within the bound is f32's.
+    for x in &b.curve.samples {
+        if x.margin.abs() <= bound {
+            let m = reference[0]
+                .curve
+                .samples
+                .iter()
+                .find(|y| y.v == x.v)
+                .map(|y| y.margin);
+            if let Some(m) = m {
+                assert_eq!(m, x.margin, "v = {}: an f32 margin decided a loss", x.v);
+            }
+        }
+    }
+}

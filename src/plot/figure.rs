@@ -69,6 +69,10 @@ pub struct Chart {
     pub y_desc: String,
     pub log_x: bool,
     pub lines: Vec<Line>,
+    /// A fixed y range (None: fitted to the data, padded).
+    pub y_range: Option<(f64, f64)>,
+    /// No legend even with several lines (the title or caption explains them).
+    pub no_legend: bool,
 }
 
 /// Charts side by side, `columns` per row (the paper's panels (a)–(d)).
@@ -182,10 +186,12 @@ impl Chart {
     {
         let pts = || self.lines.iter().flat_map(|l| l.points.iter());
         let (x0, x1) = range_of(pts().map(|p| p.0));
-        let (y0, y1) = padded(
-            range_of(pts().map(|p| p.1)).0,
-            range_of(pts().map(|p| p.1)).1,
-        );
+        let (y0, y1) = self.y_range.unwrap_or_else(|| {
+            padded(
+                range_of(pts().map(|p| p.1)).0,
+                range_of(pts().map(|p| p.1)).1,
+            )
+        });
         let px = |v: f64| (v * scale).round() as u32;
         let mut b = ChartBuilder::on(area);
         b.caption(&self.title, ("sans-serif", px(22.0)))
@@ -240,7 +246,7 @@ impl Chart {
                 chart.draw_series(l.points.iter().map(|&p| Circle::new(p, r, color.filled())))?;
             }
         }
-        if self.lines.len() > 1 {
+        if self.lines.len() > 1 && !self.no_legend {
             chart
                 .configure_series_labels()
                 .position(SeriesLabelPosition::UpperLeft)

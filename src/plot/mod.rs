@@ -289,6 +289,7 @@ fn line_chart(t: &Table, rows: &[&Vec<f64>], spec: &PlotSpec, y: &str) -> Result
         y_desc: format!("{y}{}", unit(y)),
         log_x: spec.log_x,
         lines,
+        ..Default::default()
     })
 }
 
@@ -542,6 +543,7 @@ pub fn history_plots(
             t.iter().copied().zip(y.iter().copied()).collect(),
             1500,
         )],
+        ..Default::default()
     };
     let spectrum = Chart {
         title: format!("single-sided amplitude spectrum of {column}"),
@@ -549,6 +551,7 @@ pub fn history_plots(
         y_desc: format!("amplitude{}", history_unit(column)),
         log_x: false,
         lines: vec![Line::thinned(column, spectrum_points(&y, dt), 1500)],
+        ..Default::default()
     };
     let mut out = figure::save(&time, &dir.join(format!("{name}-{column}")))?;
     out.extend(figure::save(

@@ -65,11 +65,20 @@ struct RawMotion {
     free_vibration: Option<f64>,
 }
 
+/// `[solver] dt`: seconds, or "auto".
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum RawDt {
+    Seconds(f64),
+    Word(String),
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawSolver {
     method: Option<Method>,
-    dt: f64,
+    dt: RawDt,
+    points_per_period: Option<f64>,
     tolerance: Option<f64>,
     tolerance_floor: Option<f64>,
     relaxation: Option<f64>,
@@ -115,6 +124,8 @@ pub struct Sweep {
     pub pitch_inertia_scaling: PitchInertiaScaling,
     /// Section keys that an axis overrides ("car.mass", "motion.speed", …).
     pub overridden: Vec<String>,
+    /// What `dt = "auto"` chose (None: dt was given in seconds).
+    pub auto_dt: Option<crate::timestep::AutoDt>,
 }
 
 impl Sweep {
@@ -164,6 +175,14 @@ impl Sweep {
             id = id * a.values.len() + k;
         }
         Some(id)
+    }
+
+    /// The same sweep at another time step (same Newmark γ, β; windows follow the step).
+    pub fn with_dt(&self, dt: f64) -> Sweep {
+        let mut s = self.clone();
+        let nb = self.settings.newmark;
+        s.settings.newmark = Newmark::new(nb.gamma, nb.beta, dt);
+        s
     }
 
     pub fn first_span(&self) -> f64 {
@@ -469,7 +488,47 @@ fn build(
 
     // --- solver ---
     let r = &raw.solver;
-    let dt = check_positive(file, "solver.dt", r.dt)?;
+    let auto_dt = match &r.dt {
+        RawDt::Seconds(dt) => {
+            check_positive(file, "solver.dt", *dt)?;
+            not_used(
+                file,
+                "solver.points_per_period",
+                &r.points_per_period,
+                "it sets the rule of dt = \"auto\"",
+            )?;
+            None
+        }
+        RawDt::Word(w) if w == "auto" => {
+            let ppp = match r.points_per_period {
+                None => crate::timestep::DEFAULT_POINTS_PER_PERIOD,
+                Some(p) if p.is_finite() && p >= 2.0 => p,
+                Some(p) => {
+                    return Err(InputError::new(
+                        file,
+                        "solver.points_per_period",
+                        p,
+                        "a number of time steps per period ≥ 2",
+                    ));
+                }
+            };
+            let cars = worst_cars(&vehicle, &axis_list, &modal_model, pitch_inertia_scaling);
+            Some(crate::timestep::auto_dt(&modal_model, &cars, ppp))
+        }
+        RawDt::Word(w) => {
+            return Err(InputError::new(
+                file,
+                "solver.dt",
+                format!("{w:?}"),
+                "a time step in seconds, or \"auto\"",
+            ));
+        }
+    };
+    let dt = match (&r.dt, auto_dt) {
+        (_, Some(a)) => a.dt,
+        (RawDt::Seconds(dt), None) => *dt,
+        (RawDt::Word(_), None) => unreachable!("checked above"),
+    };
     let newmark = match &r.newmark {
         None => Newmark::average_acceleration(dt),
         Some(nm) => Newmark::new(
@@ -572,5 +631,61 @@ fn build(
         critical_speed_source,
         pitch_inertia_scaling,
         overridden,
+        auto_dt,
     })
+}
+
+/// The cars that set the highest frequency of a sweep: the lightest car (with its pitch
+/// inertia) on the stiffest contact springs, at each axle spacing the sweep uses.
+fn worst_cars(
+    base: &VehicleParams,
+    axes: &[Axis],
+    model: &ModalModel,
+    scaling: PitchInertiaScaling,
+) -> Vec<crate::vehicle::Car> {
+    let values = |names: &[AxisName], scale: &dyn Fn(AxisName, f64) -> f64| -> Option<Vec<f64>> {
+        axes.iter()
+            .find(|a| names.contains(&a.name))
+            .map(|a| a.values.iter().map(|&v| scale(a.name, v)).collect())
+    };
+    let first_span = model.spans()[0];
+    let mass = values(&[AxisName::CarMass, AxisName::MassRatio], &|n, v| {
+        if n == AxisName::MassRatio {
+            v * model.total_mass
+        } else {
+            v
+        }
+    })
+    .map(|v| v.into_iter().fold(f64::INFINITY, f64::min))
+    .unwrap_or(base.mass);
+    let stiffness = values(&[AxisName::ContactStiffness], &|_, v| v)
+        .map(|v| v.into_iter().fold(0.0, f64::max))
+        .unwrap_or(base.contact_stiffness);
+    let spacings = values(&[AxisName::AxleSpacing, AxisName::SpanRatio], &|n, v| {
+        if n == AxisName::SpanRatio {
+            v * first_span
+        } else {
+            v
+        }
+    })
+    .unwrap_or_else(|| vec![base.axle_spacing]);
+    let inertia = match scaling {
+        PitchInertiaScaling::RadiusOfGyration => base.pitch_inertia * mass / base.mass,
+        PitchInertiaScaling::Fixed => base.pitch_inertia,
+    };
+    spacings
+        .into_iter()
+        .map(|s| {
+            crate::vehicle::Car::new(
+                &VehicleParams {
+                    mass,
+                    pitch_inertia: inertia,
+                    axle_spacing: s,
+                    contact_stiffness: stiffness,
+                    ..*base
+                },
+                model.rails.len(),
+            )
+        })
+        .collect()
 }
