@@ -1,13 +1,17 @@
 // vbisweep: one invocation advances one scenario by up to `chunk.count` Newmark steps,
 // with the structure–car coupling solved inside every step. It is the CPU stepper
-// (src/stepper/) line by line; the host (src/backend/gpu.rs) fills the placeholders
-// {{…}} once per sweep, so sizes, method and contact law are compile-time constants.
+// (src/stepper/mod.rs, `simulate`) function by function: history_terms, contact_terms,
+// prepare_modal, the coupling solve (prescribed_solve, iterative_solve, coupled_solve),
+// newmark_update, record_metrics. The host (src/backend/gpu/kernel.rs) fills the
+// placeholders {{…}} once per sweep and kernel variant, so sizes, method and contact law
+// are compile-time constants, and every buffer offset comes from src/backend/gpu/layout.rs.
 //
-// Layouts (all `real`, scenario-major with a fixed stride; offsets from the host):
-//   model:   [omega n][node x per rail][values nodes·n per rail][slopes …][point φ np·n]
-//   params:  per scenario, PARAM_STRIDE reals (see P_* below)
-//   state:   per scenario, STATE_STRIDE reals (see S_* below)
-//   metrics: per scenario, METRIC_STRIDE reals (see M_* below)
+// Buffers (all `real`, scenario-major with a fixed stride):
+//   Model (read-only, shared): model = [Newmark constants][omega n][shape tables per rail]
+//                              [point φ np·n], bins = element lookup per rail line
+//   Data in:   params,  P_STRIDE reals per scenario (P_* offsets)
+//   Data:      state,   S_STRIDE reals per scenario (S_*), kept between dispatches
+//   Data out:  metrics, M_STRIDE reals per scenario (M_*)
 
 alias real = {{REAL}};
 
@@ -33,27 +37,119 @@ struct Chunk {
     _pad: u32,
 };
 
+// Model
 @group(0) @binding(0) var<storage, read> model: array<real>;
 @group(0) @binding(1) var<storage, read> bins: array<u32>;
+// Data in
 @group(0) @binding(2) var<storage, read> params: array<real>;
+// Data (state between dispatches) and Data out
 @group(0) @binding(3) var<storage, read_write> state: array<real>;
 @group(0) @binding(4) var<storage, read_write> metrics: array<real>;
 @group(0) @binding(5) var<uniform> chunk: Chunk;
 
+// The scenario's state (loaded from and stored to `state`).
 var<private> q: array<real, N>;
 var<private> qd: array<real, N>;
 var<private> qdd: array<real, N>;
-var<private> q1: array<real, N>;
-var<private> rq: array<real, N>;
+var<private> y: array<real, MAX_DOFS>;
+var<private> yd: array<real, MAX_DOFS>;
+var<private> ydd: array<real, MAX_DOFS>;
+var<private> force: array<real, MAX_CONTACTS>;     // contact forces on the structure
+var<private> f_old: array<real, MAX_CONTACTS>;     // … one and two steps back
+var<private> f_old2: array<real, MAX_CONTACTS>;
+var<private> in_contact: array<bool, MAX_CONTACTS>;
+// The scenario's constants.
+var<private> dinv: array<real, N>;                 // 1 / (ω² + a0 + a1 2ζω)
+var<private> cmodal: array<real, N>;               // 2ζω
+var<private> g: array<real, MAX_CONTACTS>;         // k + a1 c per contact
+var<private> car_diag: array<real, MAX_DOFS>;      // a0 M (padded DOFs 1)
+// The step's terms.
 var<private> vq: array<real, N>;
-var<private> u: array<real, N>;
-var<private> qk: array<real, N>;
-var<private> dinv: array<real, N>;
-var<private> cmodal: array<real, N>;
+var<private> rq: array<real, N>;
+var<private> vy: array<real, MAX_DOFS>;
+var<private> car_rhs: array<real, MAX_DOFS>;
+var<private> xc: array<real, MAX_CONTACTS>;
+var<private> r: array<real, MAX_CONTACTS>;
 var<private> phi: array<real, NC_N>;
 var<private> dphi_x: array<real, NC_N>;   // slopes dφ/dx
 var<private> psi: array<real, NC_N>;
+var<private> u: array<real, N>;           // D⁻¹ rq
 var<private> dph: array<real, NC_N>;      // D⁻¹ φ_c
+var<private> q1: array<real, N>;
+var<private> qk: array<real, N>;
+
+// The coupling's answer for one step (q1 is written in place).
+struct Solution { y0: real, y1: real, iterations: u32, converged: bool, };
+
+fn par(s: u32, k: u32) -> real { return params[s * P_STRIDE + k]; }
+fn lever(s: u32, c: u32, k: u32) -> real { return par(s, P_LEVER + MAX_DOFS * c + k); }
+fn lever_dot(s: u32, c: u32, a: real, b: real) -> real { return lever(s, c, 0u) * a + lever(s, c, 1u) * b; }
+// Newmark constants: dt, γ, a0 … a5.
+fn nm(k: u32) -> real { return model[NEWMARK + k]; }
+
+fn load_state(so: u32) {
+    for (var i = 0u; i < N; i++) {
+        q[i] = state[so + S_Q + i]; qd[i] = state[so + S_QD + i]; qdd[i] = state[so + S_QDD + i];
+    }
+    for (var k = 0u; k < MAX_DOFS; k++) {
+        y[k] = state[so + S_Y + k]; yd[k] = state[so + S_YD + k]; ydd[k] = state[so + S_YDD + k];
+    }
+    for (var c = 0u; c < MAX_CONTACTS; c++) {
+        force[c] = state[so + S_F + c]; f_old[c] = state[so + S_F1 + c]; f_old2[c] = state[so + S_F2 + c];
+        in_contact[c] = state[so + S_ACTIVE + c] > real(0.5);
+    }
+}
+
+fn store_state(so: u32) {
+    for (var i = 0u; i < N; i++) {
+        state[so + S_Q + i] = q[i]; state[so + S_QD + i] = qd[i]; state[so + S_QDD + i] = qdd[i];
+    }
+    for (var k = 0u; k < MAX_DOFS; k++) {
+        state[so + S_Y + k] = y[k]; state[so + S_YD + k] = yd[k]; state[so + S_YDD + k] = ydd[k];
+    }
+    for (var c = 0u; c < MAX_CONTACTS; c++) {
+        state[so + S_F + c] = force[c]; state[so + S_F1 + c] = f_old[c]; state[so + S_F2 + c] = f_old2[c];
+        state[so + S_ACTIVE + c] = select(real(0.0), real(1.0), in_contact[c]);
+    }
+}
+
+// The scenario's constants: modal damping, the diagonal of the modal Newmark system, the
+// contact terms g_c and the car's effective mass.
+fn prepare_scenario(s: u32) {
+    let zeta = par(s, P_ZETA);
+    for (var i = 0u; i < N; i++) {
+        let w = model[OMEGA + i];
+        cmodal[i] = real(2.0) * zeta * w;
+        dinv[i] = real(1.0) / (w * w + nm(2u) + nm(3u) * cmodal[i]);
+    }
+    for (var c = 0u; c < NC; c++) { g[c] = par(s, P_STIFF + c) + nm(3u) * par(s, P_DAMP + c); }
+    for (var k = 0u; k < MAX_DOFS; k++) { car_diag[k] = real(1.0); }
+    for (var k = 0u; k < DOFS; k++) { car_diag[k] = nm(2u) * par(s, P_MASS + k); }
+}
+
+// History terms of the structure (vq, rq) and of the car (vy, car_rhs).
+fn history_terms(s: u32) {
+    let a0 = nm(2u); let a1 = nm(3u); let a2 = nm(4u); let a3 = nm(5u); let a4 = nm(6u); let a5 = nm(7u);
+    for (var i = 0u; i < N; i++) {
+        vq[i] = a1 * q[i] + a4 * qd[i] + a5 * qdd[i];
+        if (INCREMENTS) {
+            // rq − D q0, with the a0 q0 and a1 c q0 terms cancelled by hand.
+            let w = model[OMEGA + i];
+            rq[i] = a2 * qd[i] + a3 * qdd[i] + cmodal[i] * (a4 * qd[i] + a5 * qdd[i]) - w * w * q[i];
+        } else {
+            rq[i] = a0 * q[i] + a2 * qd[i] + a3 * qdd[i] + cmodal[i] * vq[i];
+        }
+    }
+    for (var k = 0u; k < MAX_DOFS; k++) { vy[k] = real(0.0); car_rhs[k] = real(0.0); }
+    for (var k = 0u; k < DOFS; k++) {
+        vy[k] = a1 * y[k] + a4 * yd[k] + a5 * ydd[k];
+        if (INCREMENTS) {
+            car_rhs[k] = par(s, P_MASS + k) * (a2 * yd[k] + a3 * ydd[k]) + par(s, P_GRAVITY + k);
+        } else {
+            car_rhs[k] = par(s, P_MASS + k) * (a0 * y[k] + a2 * yd[k] + a3 * ydd[k]) + par(s, P_GRAVITY + k);
+        }
+    }
+}
 
 // Hermite shapes of all modes at x on rail line `rail` into phi/dphi_x at contact c.
 fn eval_shapes(c: u32, x: real, rail: u32) {
@@ -75,17 +171,17 @@ fn eval_shapes(c: u32, x: real, rail: u32) {
     while (e < last && x > model[xo + e + 1u]) { e++; }
     let xa = model[xo + e];
     let h = model[xo + e + 1u] - xa;
-    let s = (x - xa) / h;
-    let s2 = s * s;
-    let s3 = s2 * s;
-    let n1 = real(1.0) - real(3.0) * s2 + real(2.0) * s3;
-    let n2 = h * (s - real(2.0) * s2 + s3);
-    let n3 = real(3.0) * s2 - real(2.0) * s3;
-    let n4 = h * (s3 - s2);
-    let d1 = (real(6.0) * s2 - real(6.0) * s) / h;
-    let d2 = real(1.0) - real(4.0) * s + real(3.0) * s2;
-    let d3 = (real(6.0) * s - real(6.0) * s2) / h;
-    let d4 = real(3.0) * s2 - real(2.0) * s;
+    let t = (x - xa) / h;
+    let t2 = t * t;
+    let t3 = t2 * t;
+    let n1 = real(1.0) - real(3.0) * t2 + real(2.0) * t3;
+    let n2 = h * (t - real(2.0) * t2 + t3);
+    let n3 = real(3.0) * t2 - real(2.0) * t3;
+    let n4 = h * (t3 - t2);
+    let d1 = (real(6.0) * t2 - real(6.0) * t) / h;
+    let d2 = real(1.0) - real(4.0) * t + real(3.0) * t2;
+    let d3 = (real(6.0) * t - real(6.0) * t2) / h;
+    let d4 = real(3.0) * t2 - real(2.0) * t;
     let vo = u32(model[RAIL_VAL_OFF + rail]);
     let so = u32(model[RAIL_SLOPE_OFF + rail]);
     let a = e * N;
@@ -100,20 +196,60 @@ fn eval_shapes(c: u32, x: real, rail: u32) {
     }
 }
 
-fn par(s: u32, k: u32) -> real { return params[s * PARAM_STRIDE + k]; }
+// Contact positions, shapes and the terms F_c = g l·y − ψ·q + r at t1.
+fn contact_terms(s: u32, time: real) {
+    let v = par(s, P_SPEED);
+    for (var c = 0u; c < NC; c++) {
+        xc[c] = v * time - par(s, P_OFFSET + c);
+        eval_shapes(c, xc[c], u32(par(s, P_RAIL + c)));
+        let cd = par(s, P_DAMP + c);
+        r[c] = real(0.0);
+        if (DAMPED) {
+            var pv = real(0.0);
+            for (var i = 0u; i < N; i++) {
+                psi[c * N + i] = g[c] * phi[c * N + i] + cd * v * dphi_x[c * N + i];
+                pv += phi[c * N + i] * vq[i];
+            }
+            r[c] = cd * (pv - lever_dot(s, c, vy[0], vy[1]));
+        } else {
+            for (var i = 0u; i < N; i++) { psi[c * N + i] = g[c] * phi[c * N + i]; }
+        }
+        if (INCREMENTS) {
+            // F_c = g l·y1 − ψ·q1 + r = (g l·y0 − ψ·q0 + r) + g l·Δy − ψ·Δq.
+            var pq = real(0.0);
+            for (var i = 0u; i < N; i++) { pq += psi[c * N + i] * q[i]; }
+            r[c] += g[c] * lever_dot(s, c, y[0], y[1]) - pq;
+        }
+    }
+}
 
-// Newmark constants.
-fn nm(k: u32) -> real { return model[NEWMARK + k]; }
+// u = D⁻¹ rq (the step with no contact force) and D⁻¹ φ_c per contact.
+fn prepare_modal() {
+    for (var i = 0u; i < N; i++) { u[i] = dinv[i] * rq[i]; }
+    for (var c = 0u; c < NC; c++) {
+        for (var i = 0u; i < N; i++) { dph[c * N + i] = dinv[i] * phi[c * N + i]; }
+    }
+}
 
-struct CarSol { y0: real, y1: real, ok: bool, };
+// q1 = u + Σ_c D⁻¹φ_c F_c.
+fn modal_response() {
+    for (var i = 0u; i < N; i++) {
+        var acc = u[i];
+        for (var c = 0u; c < NC; c++) { acc += dph[c * N + i] * force[c]; }
+        q1[i] = acc;
+    }
+}
 
-var<private> force: array<real, 4>;
-var<private> in_contact: array<bool, 4>;
-var<private> g: array<real, 4>;
-var<private> r: array<real, 4>;
+// The force model: the contact forces are given, the step is one modal solve.
+fn prescribed_solve(s: u32) -> Solution {
+    for (var c = 0u; c < NC; c++) { force[c] = par(s, P_PRESCRIBED + c); }
+    modal_response();
+    return Solution(real(0.0), real(0.0), 1u, true);
+}
 
-// The car's Newmark equation with the rail terms fixed (iterative coupling).
-fn car_solve(s: u32, rail: array<real, 4>, car_diag: array<real, 2>, car_rhs: array<real, 2>) -> CarSol {
+// The car's Newmark equation with the rail terms fixed (iterative coupling): the forces
+// go to `force`; the active set is searched by trial with the unilateral law.
+fn car_solve(s: u32, rail: array<real, MAX_CONTACTS>) -> Solution {
     var trials = 1u;
     if (UNILATERAL) { trials = 2u * NC + 2u; }
     var y0 = real(0.0);
@@ -123,8 +259,8 @@ fn car_solve(s: u32, rail: array<real, 4>, car_diag: array<real, 2>, car_rhs: ar
         var b0 = car_rhs[0]; var b1 = car_rhs[1];
         for (var c = 0u; c < NC; c++) {
             if (UNILATERAL && !in_contact[c]) { continue; }
-            let l0 = par(s, P_LEVER + 2u * c);
-            let l1 = par(s, P_LEVER + 2u * c + 1u);
+            let l0 = lever(s, c, 0u);
+            let l1 = lever(s, c, 1u);
             a00 += g[c] * l0 * l0; a01 += g[c] * l0 * l1; a10 += g[c] * l1 * l0; a11 += g[c] * l1 * l1;
             b0 -= l0 * (r[c] - rail[c]); b1 -= l1 * (r[c] - rail[c]);
         }
@@ -133,7 +269,7 @@ fn car_solve(s: u32, rail: array<real, 4>, car_diag: array<real, 2>, car_rhs: ar
         y1 = (a00 * b1 - a10 * b0) / det;
         var settled = true;
         for (var c = 0u; c < NC; c++) {
-            let f = g[c] * (par(s, P_LEVER + 2u * c) * y0 + par(s, P_LEVER + 2u * c + 1u) * y1) - rail[c] + r[c];
+            let f = g[c] * lever_dot(s, c, y0, y1) - rail[c] + r[c];
             if (UNILATERAL) {
                 let now = f <= real(0.0);
                 settled = settled && (now == in_contact[c]);
@@ -143,20 +279,68 @@ fn car_solve(s: u32, rail: array<real, 4>, car_diag: array<real, 2>, car_rhs: ar
                 force[c] = f;
             }
         }
-        if (settled) { return CarSol(y0, y1, true); }
+        if (settled) { return Solution(y0, y1, 1u, true); }
     }
-    return CarSol(y0, y1, false);
+    return Solution(y0, y1, 1u, false);
+}
+
+// The paper's iterative coupling, from the forces extrapolated from the last three steps.
+fn iterative_solve(s: u32, prev: array<real, MAX_CONTACTS>) -> Solution {
+    var guess: array<real, MAX_CONTACTS>;
+    for (var c = 0u; c < NC; c++) { guess[c] = real(3.0) * prev[c] - real(3.0) * f_old[c] + f_old2[c]; }
+    for (var i = 0u; i < N; i++) {
+        var acc = u[i];
+        for (var c = 0u; c < NC; c++) { acc += dph[c * N + i] * guess[c]; }
+        qk[i] = acc;
+    }
+    var rail: array<real, MAX_CONTACTS>;
+    for (var c = 0u; c < NC; c++) {
+        var acc = real(0.0);
+        for (var i = 0u; i < N; i++) { acc += psi[c * N + i] * qk[i]; }
+        rail[c] = acc;
+    }
+    var iterations = 0u;
+    loop {
+        iterations++;
+        let car = car_solve(s, rail);
+        // One pass over the modes: q′, the norms of the convergence test, the relaxed next
+        // iterate and its rail terms.
+        var diff2 = real(0.0); var step2 = real(0.0); var norm2 = real(0.0);
+        var next: array<real, MAX_CONTACTS>;
+        for (var i = 0u; i < N; i++) {
+            var qp = u[i];
+            for (var c = 0u; c < NC; c++) { qp += dph[c * N + i] * force[c]; }
+            q1[i] = qp;
+            let d = qp - qk[i];
+            var e = qp - q[i];
+            var total = qp;
+            if (INCREMENTS) { e = qp; total = q[i] + qp; }
+            diff2 += d * d; step2 += e * e; norm2 += total * total;
+            let qn = qk[i] + TOL_RELAX * d;
+            qk[i] = qn;
+            for (var c = 0u; c < NC; c++) { next[c] += psi[c * N + i] * qn; }
+        }
+        // NaN compares false: a blown-up iteration never counts as converged.
+        let converged = car.converged && sqrt(diff2) <= TOL_EPS * (sqrt(step2) + TOL_FLOOR * sqrt(norm2));
+        if (converged || iterations >= MAX_IT) {
+            return Solution(car.y0, car.y1, iterations, converged);
+        }
+        rail = next;
+    }
+    // Not reached: the loop returns.
+    return Solution(real(0.0), real(0.0), iterations, false);
 }
 
 // The exact coupled step: F = S⁻¹(G Lᵀ y + h), (a0 M + L S⁻¹ G Lᵀ) y = rhs − L S⁻¹ h.
-fn coupled_solve(s: u32, car_diag: array<real, 2>, car_rhs: array<real, 2>) -> CarSol {
-    var cpl: array<real, 16>;
-    var h: array<real, 4>;
+// Its iteration count is the active-set trials it took, as on the CPU.
+fn coupled_solve(s: u32) -> Solution {
+    var cpl: array<real, MAX_CONTACTS * MAX_CONTACTS>;
+    var h: array<real, MAX_CONTACTS>;
     for (var c = 0u; c < NC; c++) {
         for (var d = 0u; d < NC; d++) {
             var acc = real(0.0);
             for (var i = 0u; i < N; i++) { acc += psi[c * N + i] * dph[d * N + i]; }
-            cpl[c * 4u + d] = acc;
+            cpl[c * MAX_CONTACTS + d] = acc;
         }
         var pu = real(0.0);
         for (var i = 0u; i < N; i++) { pu += psi[c * N + i] * u[i]; }
@@ -167,33 +351,33 @@ fn coupled_solve(s: u32, car_diag: array<real, 2>, car_rhs: array<real, 2>) -> C
     var y0 = real(0.0);
     var y1 = real(0.0);
     for (var t = 0u; t < trials; t++) {
-        // S (4×4, identity rows for inactive contacts) and the 3 right-hand sides.
-        var m: array<real, 16>;
-        var x: array<real, 12>;
-        for (var c = 0u; c < 4u; c++) {
-            for (var d = 0u; d < 4u; d++) { m[c * 4u + d] = select(real(0.0), real(1.0), c == d); }
+        // S (identity rows for inactive contacts) and the 3 right-hand sides.
+        var m: array<real, MAX_CONTACTS * MAX_CONTACTS>;
+        var x: array<real, MAX_CONTACTS * 3>;
+        for (var c = 0u; c < MAX_CONTACTS; c++) {
+            for (var d = 0u; d < MAX_CONTACTS; d++) { m[c * MAX_CONTACTS + d] = select(real(0.0), real(1.0), c == d); }
             x[c * 3u] = real(0.0); x[c * 3u + 1u] = real(0.0); x[c * 3u + 2u] = real(0.0);
         }
         for (var c = 0u; c < NC; c++) {
             if (UNILATERAL && !in_contact[c]) { continue; }
             for (var d = 0u; d < NC; d++) {
-                if (!UNILATERAL || in_contact[d]) { m[c * 4u + d] += cpl[c * 4u + d]; }
+                if (!UNILATERAL || in_contact[d]) { m[c * MAX_CONTACTS + d] += cpl[c * MAX_CONTACTS + d]; }
             }
-            x[c * 3u] = g[c] * par(s, P_LEVER + 2u * c);
-            x[c * 3u + 1u] = g[c] * par(s, P_LEVER + 2u * c + 1u);
+            x[c * 3u] = g[c] * lever(s, c, 0u);
+            x[c * 3u + 1u] = g[c] * lever(s, c, 1u);
             x[c * 3u + 2u] = h[c];
         }
-        // Gaussian elimination with partial pivoting (NC ≤ 4).
+        // Gaussian elimination with partial pivoting (NC ≤ MAX_CONTACTS).
         for (var k = 0u; k < NC; k++) {
             var p = k;
-            for (var i = k + 1u; i < NC; i++) { if (abs(m[i * 4u + k]) > abs(m[p * 4u + k])) { p = i; } }
+            for (var i = k + 1u; i < NC; i++) { if (abs(m[i * MAX_CONTACTS + k]) > abs(m[p * MAX_CONTACTS + k])) { p = i; } }
             if (p != k) {
-                for (var j = 0u; j < 4u; j++) { let tmp = m[k * 4u + j]; m[k * 4u + j] = m[p * 4u + j]; m[p * 4u + j] = tmp; }
+                for (var j = 0u; j < MAX_CONTACTS; j++) { let tmp = m[k * MAX_CONTACTS + j]; m[k * MAX_CONTACTS + j] = m[p * MAX_CONTACTS + j]; m[p * MAX_CONTACTS + j] = tmp; }
                 for (var j = 0u; j < 3u; j++) { let tmp = x[k * 3u + j]; x[k * 3u + j] = x[p * 3u + j]; x[p * 3u + j] = tmp; }
             }
             for (var i = k + 1u; i < NC; i++) {
-                let f = m[i * 4u + k] / m[k * 4u + k];
-                for (var j = k; j < 4u; j++) { m[i * 4u + j] -= f * m[k * 4u + j]; }
+                let f = m[i * MAX_CONTACTS + k] / m[k * MAX_CONTACTS + k];
+                for (var j = k; j < MAX_CONTACTS; j++) { m[i * MAX_CONTACTS + j] -= f * m[k * MAX_CONTACTS + j]; }
                 for (var j = 0u; j < 3u; j++) { x[i * 3u + j] -= f * x[k * 3u + j]; }
             }
         }
@@ -201,15 +385,15 @@ fn coupled_solve(s: u32, car_diag: array<real, 2>, car_rhs: array<real, 2>) -> C
             let k = NC - 1u - kk;
             for (var j = 0u; j < 3u; j++) {
                 var acc = x[k * 3u + j];
-                for (var i = k + 1u; i < NC; i++) { acc -= m[k * 4u + i] * x[i * 3u + j]; }
-                x[k * 3u + j] = acc / m[k * 4u + k];
+                for (var i = k + 1u; i < NC; i++) { acc -= m[k * MAX_CONTACTS + i] * x[i * 3u + j]; }
+                x[k * 3u + j] = acc / m[k * MAX_CONTACTS + k];
             }
         }
         var a00 = car_diag[0]; var a01 = real(0.0); var a10 = real(0.0); var a11 = car_diag[1];
         var b0 = car_rhs[0]; var b1 = car_rhs[1];
         for (var c = 0u; c < NC; c++) {
-            let l0 = par(s, P_LEVER + 2u * c);
-            let l1 = par(s, P_LEVER + 2u * c + 1u);
+            let l0 = lever(s, c, 0u);
+            let l1 = lever(s, c, 1u);
             a00 += l0 * x[c * 3u]; a01 += l0 * x[c * 3u + 1u]; b0 -= l0 * x[c * 3u + 2u];
             a10 += l1 * x[c * 3u]; a11 += l1 * x[c * 3u + 1u]; b1 -= l1 * x[c * 3u + 2u];
         }
@@ -217,24 +401,48 @@ fn coupled_solve(s: u32, car_diag: array<real, 2>, car_rhs: array<real, 2>) -> C
         y0 = (b0 * a11 - a01 * b1) / det;
         y1 = (a00 * b1 - a10 * b0) / det;
         for (var c = 0u; c < NC; c++) { force[c] = x[c * 3u] * y0 + x[c * 3u + 1u] * y1 + x[c * 3u + 2u]; }
-        for (var i = 0u; i < N; i++) {
-            var acc = u[i];
-            for (var c = 0u; c < NC; c++) { acc += dph[c * N + i] * force[c]; }
-            q1[i] = acc;
-        }
-        if (!UNILATERAL) { return CarSol(y0, y1, true); }
+        modal_response();
+        if (!UNILATERAL) { return Solution(y0, y1, t + 1u, true); }
+        // The force each spring would carry at this solution; compressive ⇒ in contact.
         var settled = true;
         for (var c = 0u; c < NC; c++) {
             var pq = real(0.0);
             for (var i = 0u; i < N; i++) { pq += psi[c * N + i] * q1[i]; }
-            let f = g[c] * (par(s, P_LEVER + 2u * c) * y0 + par(s, P_LEVER + 2u * c + 1u) * y1) - pq + r[c];
+            let f = g[c] * lever_dot(s, c, y0, y1) - pq + r[c];
             let now = f <= real(0.0);
             settled = settled && (now == in_contact[c]);
             in_contact[c] = now;
         }
-        if (settled) { return CarSol(y0, y1, true); }
+        if (settled) { return Solution(y0, y1, t + 1u, true); }
     }
-    return CarSol(y0, y1, false);
+    return Solution(y0, y1, trials, false);
+}
+
+// Newmark update of structure and car; returns a sum that is finite iff the state is.
+fn newmark_update(sol: Solution) -> real {
+    let dt = nm(0u); let gamma = nm(1u); let a0 = nm(2u); let a2 = nm(4u); let a3 = nm(5u);
+    var finite_sum = real(0.0);
+    for (var i = 0u; i < N; i++) {
+        var dq = q1[i] - q[i];
+        if (INCREMENTS) { dq = q1[i]; }
+        let acc = a0 * dq - a2 * qd[i] - a3 * qdd[i];
+        qd[i] = qd[i] + dt * ((real(1.0) - gamma) * qdd[i] + gamma * acc);
+        qdd[i] = acc;
+        q[i] = q[i] + dq;
+        if (!INCREMENTS) { q[i] = q1[i]; }
+        finite_sum += q[i];
+    }
+    let ynew = array<real, MAX_DOFS>(sol.y0, sol.y1);
+    for (var k = 0u; k < DOFS; k++) {
+        var dy = ynew[k] - y[k];
+        if (INCREMENTS) { dy = ynew[k]; }
+        let acc = a0 * dy - a2 * yd[k] - a3 * ydd[k];
+        yd[k] = yd[k] + dt * ((real(1.0) - gamma) * ydd[k] + gamma * acc);
+        ydd[k] = acc;
+        y[k] = y[k] + dy;
+        if (!INCREMENTS) { y[k] = ynew[k]; }
+    }
+    return finite_sum + y[0] + y[1] + yd[0] + yd[1];
 }
 
 fn point_deflection(p: u32) -> real {
@@ -243,219 +451,74 @@ fn point_deflection(p: u32) -> real {
     return w;
 }
 
+// The step's metrics; false when the state became non-finite (the scenario stops there).
+fn record_metrics(s: u32, mo: u32, time: real, sol: Solution, finite_sum: real) -> bool {
+    metrics[mo + M_STEPS] += real(1.0);
+    metrics[mo + M_ITER_SUM] += real(sol.iterations);
+    metrics[mo + M_ITER_MAX] = max(metrics[mo + M_ITER_MAX], real(sol.iterations));
+    if (!sol.converged) { metrics[mo + M_UNCONVERGED] += real(1.0); }
+    // NaN and ±inf fail both comparisons.
+    let finite = finite_sum == finite_sum && abs(finite_sum) <= MAX_REAL;
+    if (!finite) {
+        metrics[mo + M_NONFINITE] = time;
+        return false;
+    }
+    for (var p = 0u; p < NP; p++) {
+        metrics[mo + M_MAX_DOWN + p] = max(metrics[mo + M_MAX_DOWN + p], -point_deflection(p));
+    }
+    var airborne = false;
+    for (var c = 0u; c < NC; c++) {
+        let compression = -force[c] / par(s, P_WHEELS + c) + real(0.0);
+        metrics[mo + M_MIN_FORCE] = min(metrics[mo + M_MIN_FORCE], compression);
+        var lost = compression < real(0.0);
+        if (UNILATERAL) { lost = !in_contact[c]; }
+        if (lost) {
+            airborne = true;
+            if (metrics[mo + M_LOSS_TIME] < real(0.0)) {
+                metrics[mo + M_LOSS_TIME] = time;
+                metrics[mo + M_LOSS_CONTACT] = real(c);
+                metrics[mo + M_LOSS_POSITION] = xc[c];
+            }
+        }
+    }
+    if (UNILATERAL && airborne) { metrics[mo + M_AIRBORNE] += nm(0u); }
+    if (DOFS > 0u) {
+        metrics[mo + M_MAX_ACCEL] = max(metrics[mo + M_MAX_ACCEL], abs(ydd[0]));
+        metrics[mo + M_MAX_DISP] = max(metrics[mo + M_MAX_DISP], abs(y[0] - par(s, P_Y0)));
+    }
+    return true;
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let s = gid.x;
     if (s >= chunk.scenarios) { return; }
-    let so = s * STATE_STRIDE;
-    let mo = s * METRIC_STRIDE;
+    let so = s * S_STRIDE;
+    let mo = s * M_STRIDE;
     let steps = u32(par(s, P_STEPS));
     if (chunk.first_step > steps || metrics[mo + M_NONFINITE] >= real(0.0)) { return; }
 
-    // Load the state.
-    for (var i = 0u; i < N; i++) {
-        q[i] = state[so + S_Q + i]; qd[i] = state[so + S_QD + i]; qdd[i] = state[so + S_QDD + i];
-    }
-    var y = array<real, 2>(state[so + S_Y], state[so + S_Y + 1u]);
-    var yd = array<real, 2>(state[so + S_YD], state[so + S_YD + 1u]);
-    var ydd = array<real, 2>(state[so + S_YDD], state[so + S_YDD + 1u]);
-    var f_old: array<real, 4>;
-    var f_old2: array<real, 4>;
-    for (var c = 0u; c < 4u; c++) {
-        force[c] = state[so + S_F + c]; f_old[c] = state[so + S_F1 + c]; f_old2[c] = state[so + S_F2 + c];
-        in_contact[c] = state[so + S_ACTIVE + c] > real(0.5);
-    }
-    let v = par(s, P_SPEED);
-    let zeta = par(s, P_ZETA);
-    let dt = nm(0u);
-    let gamma = nm(1u);
-    let a0 = nm(2u); let a1 = nm(3u); let a2 = nm(4u); let a3 = nm(5u); let a4 = nm(6u); let a5 = nm(7u);
-    for (var i = 0u; i < N; i++) {
-        let w = model[OMEGA + i];
-        cmodal[i] = real(2.0) * zeta * w;
-        dinv[i] = real(1.0) / (w * w + a0 + a1 * cmodal[i]);
-    }
-    for (var c = 0u; c < NC; c++) { g[c] = par(s, P_STIFF + c) + a1 * par(s, P_DAMP + c); }
-    var car_diag = array<real, 2>(real(1.0), real(1.0));
-    for (var k = 0u; k < DOFS; k++) { car_diag[k] = a0 * par(s, P_MASS + k); }
-    let wheel_load = par(s, P_WHEEL_LOAD);
-
+    load_state(so);
+    prepare_scenario(s);
     let end = min(steps, chunk.first_step + chunk.count - 1u);
     for (var step = chunk.first_step; step <= end; step++) {
-        let time = real(step) * dt;
-        for (var i = 0u; i < N; i++) {
-            vq[i] = a1 * q[i] + a4 * qd[i] + a5 * qdd[i];
-            if (INCREMENTS) {
-                // rq − D q0, with the a0 q0 and a1 c q0 terms cancelled by hand.
-                let w = model[OMEGA + i];
-                rq[i] = a2 * qd[i] + a3 * qdd[i] + cmodal[i] * (a4 * qd[i] + a5 * qdd[i]) - w * w * q[i];
-            } else {
-                rq[i] = a0 * q[i] + a2 * qd[i] + a3 * qdd[i] + cmodal[i] * vq[i];
-            }
-        }
-        var vy = array<real, 2>(real(0.0), real(0.0));
-        var car_rhs = array<real, 2>(real(0.0), real(0.0));
-        for (var k = 0u; k < DOFS; k++) {
-            vy[k] = a1 * y[k] + a4 * yd[k] + a5 * ydd[k];
-            if (INCREMENTS) {
-                car_rhs[k] = par(s, P_MASS + k) * (a2 * yd[k] + a3 * ydd[k]) + par(s, P_GRAVITY + k);
-            } else {
-                car_rhs[k] = par(s, P_MASS + k) * (a0 * y[k] + a2 * yd[k] + a3 * ydd[k]) + par(s, P_GRAVITY + k);
-            }
-        }
-        var xc: array<real, 4>;
-        for (var c = 0u; c < NC; c++) {
-            xc[c] = v * time - par(s, P_OFFSET + c);
-            eval_shapes(c, xc[c], u32(par(s, P_RAIL + c)));
-            let cd = par(s, P_DAMP + c);
-            r[c] = real(0.0);
-            if (DAMPED) {
-                var pv = real(0.0);
-                for (var i = 0u; i < N; i++) {
-                    psi[c * N + i] = g[c] * phi[c * N + i] + cd * v * dphi_x[c * N + i];
-                    pv += phi[c * N + i] * vq[i];
-                }
-                r[c] = cd * (pv - (par(s, P_LEVER + 2u * c) * vy[0] + par(s, P_LEVER + 2u * c + 1u) * vy[1]));
-            } else {
-                for (var i = 0u; i < N; i++) { psi[c * N + i] = g[c] * phi[c * N + i]; }
-            }
-            if (INCREMENTS) {
-                // F_c = g l·y1 − ψ·q1 + r = (g l·y0 − ψ·q0 + r) + g l·Δy − ψ·Δq.
-                var pq = real(0.0);
-                for (var i = 0u; i < N; i++) { pq += psi[c * N + i] * q[i]; }
-                r[c] += g[c] * (par(s, P_LEVER + 2u * c) * y[0] + par(s, P_LEVER + 2u * c + 1u) * y[1]) - pq;
-            }
-        }
-        // u = D⁻¹ rq, D⁻¹ φ_c.
-        for (var i = 0u; i < N; i++) { u[i] = dinv[i] * rq[i]; }
-        for (var c = 0u; c < NC; c++) {
-            for (var i = 0u; i < N; i++) { dph[c * N + i] = dinv[i] * phi[c * N + i]; }
-        }
-        var prev: array<real, 4>;
-        for (var c = 0u; c < 4u; c++) { prev[c] = force[c]; }
-        var sol: CarSol;
-        var iterations = 1u;
-        var converged = true;
+        let time = real(step) * nm(0u);
+        history_terms(s);
+        contact_terms(s, time);
+        prepare_modal();
+        let prev = force;
+        var sol: Solution;
         if (DOFS == 0u) {
-            for (var c = 0u; c < NC; c++) { force[c] = par(s, P_PRESCRIBED + c); }
-            for (var i = 0u; i < N; i++) {
-                var acc = u[i];
-                for (var c = 0u; c < NC; c++) { acc += dph[c * N + i] * force[c]; }
-                q1[i] = acc;
-            }
-            sol = CarSol(real(0.0), real(0.0), true);
+            sol = prescribed_solve(s);
         } else if (COUPLED) {
-            sol = coupled_solve(s, car_diag, car_rhs);
-            converged = sol.ok;
-            iterations = 1u;
+            sol = coupled_solve(s);
         } else {
-            // Predictor: forces extrapolated quadratically from the last three steps.
-            var guess: array<real, 4>;
-            for (var c = 0u; c < NC; c++) { guess[c] = real(3.0) * prev[c] - real(3.0) * f_old[c] + f_old2[c]; }
-            for (var i = 0u; i < N; i++) {
-                var acc = u[i];
-                for (var c = 0u; c < NC; c++) { acc += dph[c * N + i] * guess[c]; }
-                qk[i] = acc;
-            }
-            var rail: array<real, 4>;
-            for (var c = 0u; c < NC; c++) {
-                var acc = real(0.0);
-                for (var i = 0u; i < N; i++) { acc += psi[c * N + i] * qk[i]; }
-                rail[c] = acc;
-            }
-            iterations = 0u;
-            loop {
-                iterations++;
-                sol = car_solve(s, rail, car_diag, car_rhs);
-                var diff2 = real(0.0); var step2 = real(0.0); var norm2 = real(0.0);
-                var next: array<real, 4>;
-                for (var i = 0u; i < N; i++) {
-                    var qp = u[i];
-                    for (var c = 0u; c < NC; c++) { qp += dph[c * N + i] * force[c]; }
-                    q1[i] = qp;
-                    let d = qp - qk[i];
-                    var e = qp - q[i];
-                    var total = qp;
-                    if (INCREMENTS) { e = qp; total = q[i] + qp; }
-                    diff2 += d * d; step2 += e * e; norm2 += total * total;
-                    let qn = qk[i] + TOL_RELAX * d;
-                    qk[i] = qn;
-                    for (var c = 0u; c < NC; c++) { next[c] += psi[c * N + i] * qn; }
-                }
-                converged = sol.ok && sqrt(diff2) <= TOL_EPS * (sqrt(step2) + TOL_FLOOR * sqrt(norm2));
-                if (converged || iterations >= MAX_IT) { break; }
-                rail = next;
-            }
+            sol = iterative_solve(s, prev);
         }
-        // Newmark update.
-        var finite_sum = real(0.0);
-        for (var i = 0u; i < N; i++) {
-            var dq = q1[i] - q[i];
-            if (INCREMENTS) { dq = q1[i]; }
-            let acc = a0 * dq - a2 * qd[i] - a3 * qdd[i];
-            qd[i] = qd[i] + dt * ((real(1.0) - gamma) * qdd[i] + gamma * acc);
-            qdd[i] = acc;
-            q[i] = q[i] + dq;
-            if (!INCREMENTS) { q[i] = q1[i]; }
-            finite_sum += q[i];
-        }
-        let ynew = array<real, 2>(sol.y0, sol.y1);
-        for (var k = 0u; k < DOFS; k++) {
-            var dy = ynew[k] - y[k];
-            if (INCREMENTS) { dy = ynew[k]; }
-            let acc = a0 * dy - a2 * yd[k] - a3 * ydd[k];
-            yd[k] = yd[k] + dt * ((real(1.0) - gamma) * ydd[k] + gamma * acc);
-            ydd[k] = acc;
-            y[k] = y[k] + dy;
-            if (!INCREMENTS) { y[k] = ynew[k]; }
-        }
-        for (var c = 0u; c < 4u; c++) { f_old2[c] = f_old[c]; f_old[c] = prev[c]; }
-
-        // Metrics.
-        metrics[mo + M_STEPS] += real(1.0);
-        metrics[mo + M_ITER_SUM] += real(iterations);
-        metrics[mo + M_ITER_MAX] = max(metrics[mo + M_ITER_MAX], real(iterations));
-        if (!converged) { metrics[mo + M_UNCONVERGED] += real(1.0); }
-        finite_sum += y[0] + y[1] + yd[0] + yd[1];
-        // NaN and ±inf fail both comparisons.
-        let finite = finite_sum == finite_sum && abs(finite_sum) <= MAX_REAL;
-        if (finite) {
-            for (var p = 0u; p < NP; p++) {
-                metrics[mo + M_MAX_DOWN + p] = max(metrics[mo + M_MAX_DOWN + p], -point_deflection(p));
-            }
-            var airborne = false;
-            for (var c = 0u; c < NC; c++) {
-                let compression = -force[c] / par(s, P_WHEELS + c) + real(0.0);
-                metrics[mo + M_MIN_FORCE] = min(metrics[mo + M_MIN_FORCE], compression);
-                var lost = compression < real(0.0);
-                if (UNILATERAL) { lost = !in_contact[c]; }
-                if (lost) {
-                    airborne = true;
-                    if (metrics[mo + M_LOSS_TIME] < real(0.0)) {
-                        metrics[mo + M_LOSS_TIME] = time;
-                        metrics[mo + M_LOSS_CONTACT] = real(c);
-                        metrics[mo + M_LOSS_POSITION] = xc[c];
-                    }
-                }
-            }
-            if (UNILATERAL && airborne) { metrics[mo + M_AIRBORNE] += dt; }
-            if (DOFS > 0u) {
-                metrics[mo + M_MAX_ACCEL] = max(metrics[mo + M_MAX_ACCEL], abs(ydd[0]));
-                metrics[mo + M_MAX_DISP] = max(metrics[mo + M_MAX_DISP], abs(y[0] - par(s, P_Y0)));
-            }
-        } else {
-            metrics[mo + M_NONFINITE] = time;
-            break;
-        }
+        let finite_sum = newmark_update(sol);
+        f_old2 = f_old;
+        f_old = prev;
+        if (!record_metrics(s, mo, time, sol, finite_sum)) { break; }
     }
-
-    // Store the state.
-    for (var i = 0u; i < N; i++) {
-        state[so + S_Q + i] = q[i]; state[so + S_QD + i] = qd[i]; state[so + S_QDD + i] = qdd[i];
-    }
-    for (var k = 0u; k < 2u; k++) { state[so + S_Y + k] = y[k]; state[so + S_YD + k] = yd[k]; state[so + S_YDD + k] = ydd[k]; }
-    for (var c = 0u; c < 4u; c++) {
-        state[so + S_F + c] = force[c]; state[so + S_F1 + c] = f_old[c]; state[so + S_F2 + c] = f_old2[c];
-        state[so + S_ACTIVE + c] = select(real(0.0), real(1.0), in_contact[c]);
-    }
+    store_state(so);
 }

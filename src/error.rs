@@ -10,7 +10,14 @@ pub enum Error {
     /// shows the line, the key and what was expected.
     #[error("{file}: {message}")]
     Parse { file: String, message: String },
-    /// The run itself failed (I/O on outputs, …).
+    /// Reading or writing a file of the run failed (outputs, chunks, manifest).
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The run itself failed (the GPU, a thread pool, …).
     #[error("{0}")]
     Run(String),
     /// Stopped by Ctrl-C between chunks; the message says how to resume.
@@ -22,7 +29,7 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input(_) | Error::Parse { .. } => 2,
-            Error::Run(_) => 1,
+            Error::Run(_) | Error::Io { .. } => 1,
             // The shell's convention for SIGINT.
             Error::Interrupted(_) => 130,
         }
@@ -51,6 +58,16 @@ impl InputError {
             key: key.into(),
             value: value.to_string(),
             expected: expected.into(),
+        }
+    }
+}
+
+impl Error {
+    /// An I/O failure on `path` (csv errors carry their I/O error or their message).
+    pub fn io(path: &std::path::Path, source: impl Into<std::io::Error>) -> Error {
+        Error::Io {
+            path: path.to_path_buf(),
+            source: source.into(),
         }
     }
 }

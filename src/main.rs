@@ -6,10 +6,11 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use vbisweep::app::run;
 use vbisweep::backend::gpu::Precision;
-use vbisweep::run::{self, Backend, Executor};
-use vbisweep::sweep::Sweep;
-use vbisweep::sweep::structure::structure_from_file;
+use vbisweep::backend::{Backend, Executor};
+use vbisweep::config::Sweep;
+use vbisweep::config::structure::structure_from_file;
 use vbisweep::{Error, Result};
 
 #[derive(Parser)]
@@ -39,14 +40,14 @@ enum Command {
         /// Run shard I of N (0 ≤ I < N): a contiguous id range of about 1/N of the cost;
         /// join the shards with `vbisweep merge`.
         #[arg(long)]
-        shard: Option<vbisweep::streaming::Shard>,
+        shard: Option<vbisweep::outputs::stream::Shard>,
         /// Continue the run recorded in DIR/manifest.json (refused if the sweep, the
         /// binary's version or the backend changed).
         #[arg(long)]
         resume: bool,
         /// Scenario table format (parquet needs the `parquet` cargo feature).
         #[arg(long, value_enum, default_value = "csv")]
-        format: vbisweep::streaming::Format,
+        format: vbisweep::outputs::stream::Format,
     },
     /// Join shard outputs (`run --shard I/N`) into the outputs of a single run.
     Merge {
@@ -182,7 +183,7 @@ enum Identify {
     /// Young's modulus of a beam specimen from its k-th frequency, or (with --modulus) the inverse.
     Modulus {
         #[arg(long, value_enum)]
-        boundary: vbisweep::identify::Boundary,
+        boundary: vbisweep::analysis::identify::Boundary,
         /// Mode number k (1, 2, …).
         #[arg(long, default_value_t = 1)]
         mode: usize,
@@ -240,15 +241,15 @@ fn main() -> ExitCode {
 /// The terminal's end-of-run line: counts of each outcome, the first ids of each failure.
 fn end_of_run(
     name: &str,
-    s: &serde_json::Value,
-    health: &vbisweep::output::Health,
+    s: &vbisweep::outputs::summary::Summary,
+    health: &vbisweep::outputs::summary::Health,
     out: &std::path::Path,
 ) {
     eprintln!(
         "{name}: {} scenarios in {:.2} s ({:.3e} scenario-steps/s) — {} → {}",
-        s["scenarios"],
-        s["wall_seconds"].as_f64().unwrap_or(0.0),
-        s["scenario_steps_per_s"].as_f64().unwrap_or(0.0),
+        s.scenarios,
+        s.wall_seconds,
+        s.scenario_steps_per_s,
         health.line(),
         out.display()
     );
@@ -267,20 +268,20 @@ fn execute(command: Command) -> Result<()> {
         } => {
             let sweep = Sweep::from_file(&sweep)?;
             let exec = on.executor()?;
-            let opts = vbisweep::streaming::RunOptions {
+            let opts = vbisweep::outputs::stream::RunOptions {
                 chunk,
                 shard,
                 resume,
                 format,
                 progress: true,
             };
-            let (s, health) = vbisweep::streaming::run_to_dir(&sweep, &out, &exec, &opts)?;
+            let (s, health) = vbisweep::outputs::stream::run_to_dir(&sweep, &out, &exec, &opts)?;
             end_of_run(&sweep.name, &s, &health, &out);
             Ok(())
         }
         Command::Merge { dirs, out } => {
-            let (s, health) = vbisweep::streaming::merge(&dirs, &out)?;
-            end_of_run(s["name"].as_str().unwrap_or("merge"), &s, &health, &out);
+            let (s, health) = vbisweep::outputs::merge::merge(&dirs, &out)?;
+            end_of_run(&s.name, &s, &health, &out);
             Ok(())
         }
         Command::History {
@@ -290,10 +291,11 @@ fn execute(command: Command) -> Result<()> {
             plot,
         } => {
             let sweep = Sweep::from_file(&sweep)?;
-            let (history, metrics) = vbisweep::history::scenario_history(&sweep, scenario)?;
-            history.write_csv(&out)?;
+            let (history, metrics) =
+                vbisweep::analysis::history::scenario_history(&sweep, scenario)?;
+            vbisweep::outputs::history::write_csv(&history, &out)?;
             for column in &plot {
-                for p in vbisweep::plot::history_plots(&history, column, &out)? {
+                for p in vbisweep::outputs::plot::history_plots(&history, column, &out)? {
                     eprintln!("{}", p.display());
                 }
             }
@@ -314,22 +316,22 @@ fn execute(command: Command) -> Result<()> {
             let structure = structure_from_file(&file)?;
             let m = &structure.modal_model;
             if let Some(path) = export {
-                vbisweep::modal_model::modes_file::write(m, &path, 401)
+                vbisweep::model::modal_model::modes_file::write(m, &path, 401)
                     .map_err(|e| Error::Run(format!("{}: {e}", path.display())))?;
                 eprintln!("modes written to {}", path.display());
             }
             if let Some(dir) = out {
-                vbisweep::report::write_mode_shapes(m, &dir)?;
+                vbisweep::outputs::report::write_mode_shapes(m, &dir)?;
                 eprintln!("mode shapes written to {}", dir.display());
             }
             if json {
-                let doc = vbisweep::report::modes_json(m);
+                let doc = vbisweep::outputs::report::modes_json(m);
                 println!(
                     "{}",
                     serde_json::to_string_pretty(&doc).map_err(|e| Error::Run(e.to_string()))?
                 );
             } else {
-                print!("{}", vbisweep::report::modes_table(m));
+                print!("{}", vbisweep::outputs::report::modes_table(m));
             }
             Ok(())
         }
@@ -342,8 +344,8 @@ fn execute(command: Command) -> Result<()> {
         } => {
             let exec = on.executor()?;
             let start = std::time::Instant::now();
-            let opts = vbisweep::reproduce::Options { sweeps, out, quick };
-            let readme = vbisweep::reproduce::reproduce(&opts, &exec)?;
+            let opts = vbisweep::app::reproduce::Options { sweeps, out, quick };
+            let readme = vbisweep::app::reproduce::reproduce(&opts, &exec)?;
             eprintln!(
                 "reproduced in {:.1} s → {}",
                 start.elapsed().as_secs_f64(),
@@ -367,8 +369,8 @@ fn execute(command: Command) -> Result<()> {
         } => {
             let sweep = Sweep::from_file(&sweep)?;
             let exec = on.executor()?;
-            let opts = vbisweep::boundary::BoundaryOptions {
-                search: vbisweep::boundary::SearchParams {
+            let opts = vbisweep::analysis::boundary::BoundaryOptions {
+                search: vbisweep::analysis::boundary::SearchParams {
                     resolution,
                     safety,
                     ..Default::default()
@@ -376,8 +378,11 @@ fn execute(command: Command) -> Result<()> {
                 max_dt_halvings,
             };
             let start = std::time::Instant::now();
-            let rows = vbisweep::boundary::run_to_dir(&sweep, &opts, &exec, &out)?;
-            print!("{}", vbisweep::boundary::summary_table(&sweep, &rows));
+            let rows = vbisweep::app::boundary::run_to_dir(&sweep, &opts, &exec, &out)?;
+            print!(
+                "{}",
+                vbisweep::outputs::boundary::summary_table(&sweep, &rows)
+            );
             eprintln!(
                 "boundary: {} scenarios in {:.1} s → {}",
                 rows.iter().map(|r| r.scenarios_run).sum::<usize>(),
@@ -404,12 +409,12 @@ fn execute(command: Command) -> Result<()> {
                 .into());
             }
             let exec = Executor::Cpu { threads };
-            let opts = vbisweep::converge::ConvergeOptions { sample, tolerance };
-            let report = vbisweep::converge::converge(&sweep, &opts, &exec)?;
+            let opts = vbisweep::analysis::converge::ConvergeOptions { sample, tolerance };
+            let report = vbisweep::analysis::converge::converge(&sweep, &opts, &exec)?;
             std::fs::create_dir_all(&out)
                 .map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
-            vbisweep::converge::write_csv(&out.join("convergence.csv"), &report)?;
-            print!("{}", vbisweep::converge::table(&sweep, &report));
+            vbisweep::outputs::convergence::write_csv(&out.join("convergence.csv"), &report)?;
+            print!("{}", vbisweep::outputs::convergence::table(&sweep, &report));
             eprintln!(
                 "convergence written to {}",
                 out.join("convergence.csv").display()
@@ -430,22 +435,29 @@ fn execute(command: Command) -> Result<()> {
                     format!("a GPU adapter: {e}"),
                 )
             })?;
-            let r = run::check(&sweep, sample, &gpu, precision)?;
+            let adapter = gpu.adapter_name.clone();
+            let exec = Executor::Gpu {
+                gpu: Box::new(gpu),
+                precision,
+            };
+            let r = vbisweep::analysis::check::check(&sweep, sample, &exec)?;
             println!(
-                "{}: {} scenarios on the CPU (f64) and {} ({:?}); tolerance {:e}",
-                sweep.name, r.sample, gpu.adapter_name, r.precision, r.tolerance
+                "{}: {} scenarios on the CPU (f64) and {adapter} ({:?}); tolerance {:e}",
+                sweep.name, r.sample, r.precision, r.tolerance
             );
-            println!("{:<22} {:>12}  at id", "column", "largest diff");
-            for (col, d, id) in &r.columns {
-                let flag = if *d > r.tolerance {
+            println!("{:<22} {:>12}  at id", "quantity", "largest diff");
+            for d in &r.differences {
+                let flag = if !d.judged {
+                    "  (shown, not judged)"
+                } else if d.largest > r.tolerance {
                     "  ← beyond tolerance"
                 } else {
                     ""
                 };
-                println!("{col:<22} {d:>12.3e}  {id}{flag}");
+                println!("{:<22} {:>12.3e}  {}{flag}", d.quantity, d.largest, d.at_id);
             }
             for (col, id) in &r.mismatches {
-                println!("{col:<22} {:>12}  {id}  ← differs", "text");
+                println!("{col:<22} {:>12}  {id}  ← differs", "flag");
             }
             if r.passed() {
                 Ok(())
@@ -463,23 +475,20 @@ fn execute(command: Command) -> Result<()> {
             threads,
         } => {
             let exec = Executor::new(backend, precision, threads)?;
-            let b = run::bench(scenarios, &exec)?;
+            let b = vbisweep::app::bench::bench(scenarios, &exec)?;
             if json {
-                println!(
-                    "{}",
-                    serde_json::to_string(&b).map_err(|e| Error::Run(e.to_string()))?
-                );
+                println!("{}", b.to_json()?);
             } else {
                 println!(
                     "bench ({} {}, {} threads): {} scenarios, {} scenario-steps in {:.3} s = {:.3e} scenario-steps/s, {:.3} iterations/step",
-                    b["backend"].as_str().unwrap_or(""),
-                    b["precision"].as_str().unwrap_or(""),
-                    b["threads"],
-                    b["scenarios"],
-                    b["scenario_steps"],
-                    b["seconds"].as_f64().unwrap_or(0.0),
-                    b["scenario_steps_per_s"].as_f64().unwrap_or(0.0),
-                    b["mean_iterations_per_step"].as_f64().unwrap_or(0.0)
+                    b.backend,
+                    b.precision,
+                    b.threads,
+                    b.scenarios,
+                    b.scenario_steps,
+                    b.seconds,
+                    b.scenario_steps_per_s,
+                    b.mean_iterations_per_step
                 );
             }
             Ok(())
@@ -489,7 +498,7 @@ fn execute(command: Command) -> Result<()> {
 
 fn identify(what: Identify) -> Result<()> {
     use vbisweep::InputError;
-    use vbisweep::identify::{self as id, Parameter, Specimen};
+    use vbisweep::analysis::identify::{self as id, Parameter, Specimen};
     match what {
         Identify::Modulus {
             boundary,

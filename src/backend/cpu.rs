@@ -1,37 +1,52 @@
-//! The CPU backend: every scenario in f64, in parallel over scenarios with rayon.
+//! The CPU backend: every scenario in f64, in parallel over scenarios with rayon, on a
+//! thread pool built once per run.
 
 use rayon::prelude::*;
 
-use super::ScenarioResult;
-use crate::scenario::ScenarioBatch;
-use crate::static_solve::static_deflection;
+use super::BatchMetrics;
+use crate::batch::ScenarioBatch;
+use crate::config::Sweep;
+use crate::error::{Error, Result};
 use crate::stepper::{NoObserver, TrackedPoints, run_scenario};
-use crate::sweep::Sweep;
 
-/// Runs every scenario of `batch`; `progress` is called once per finished scenario.
-pub fn run_batch(
-    sweep: &Sweep,
-    batch: &ScenarioBatch,
-    progress: &(dyn Fn() + Sync),
-) -> Vec<ScenarioResult> {
-    let model = &sweep.modal_model;
-    let points = TrackedPoints::new(model, &sweep.monitor);
-    let mid = model.mid_spans();
-    (0..batch.len())
-        .into_par_iter()
-        .map(|j| {
-            let input = batch.input(sweep, j);
-            let metrics = run_scenario(model, &points, &input, &sweep.settings, &mut NoObserver);
-            let static_down = mid
-                .iter()
-                .enumerate()
-                .map(|(span, &x)| static_deflection(model, &points, &input.car, x)[span])
-                .collect();
-            progress();
-            ScenarioResult {
-                metrics,
-                static_down,
-            }
+/// The thread pool of a run.
+pub struct PreparedCpu {
+    pool: rayon::ThreadPool,
+}
+
+impl PreparedCpu {
+    /// A pool of `threads` workers (0: one per core).
+    pub fn new(threads: usize) -> Result<PreparedCpu> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| Error::Run(format!("thread pool: {e}")))?;
+        Ok(PreparedCpu { pool })
+    }
+
+    pub(crate) fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        self.pool.install(f)
+    }
+
+    /// Runs every scenario of `batch`; `progress` is called once per finished scenario.
+    pub fn run(
+        &self,
+        sweep: &Sweep,
+        points: &TrackedPoints,
+        batch: &ScenarioBatch,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> BatchMetrics {
+        let model = &sweep.modal_model;
+        self.pool.install(|| {
+            (0..batch.len())
+                .into_par_iter()
+                .map(|j| {
+                    let input = batch.input(sweep, j);
+                    let m = run_scenario(model, points, &input, &sweep.settings, &mut NoObserver);
+                    progress(1);
+                    m
+                })
+                .collect()
         })
-        .collect()
+    }
 }

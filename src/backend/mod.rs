@@ -1,28 +1,310 @@
-//! Stepping backends: they take the shared modal model and a scenario batch and return
-//! one [`ScenarioResult`] per scenario, in batch order.
+//! Stepping backends. An [`Executor`] says where a run computes (decided once from the
+//! command line); [`Executor::prepare`] builds, once per run, what every batch shares — on
+//! the CPU the thread pool and the tracked points of the modal model, on the GPU the device
+//! buffers of the model and the compiled kernels — and [`Prepared::run`] runs one batch (a
+//! chunk, a boundary round), returning one [`ScenarioResult`] per scenario in batch order.
+//! The DAF's static references are computed here, in one place, for both backends.
 
 pub mod cpu;
 pub mod gpu;
 
-use crate::metrics::ScenarioMetrics;
+use std::time::Instant;
 
-/// What a backend returns for one scenario.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ScenarioResult {
-    pub metrics: ScenarioMetrics,
-    /// Static downward deflection at the mid-span of span j with the car's centre there (m).
-    pub static_down: Vec<f64>,
+use rayon::prelude::*;
+
+use crate::batch::ScenarioBatch;
+use crate::config::Sweep;
+use crate::error::{Error, InputError, Result};
+use crate::metrics::{ScenarioMetrics, ScenarioResult};
+use crate::stepper::TrackedPoints;
+use crate::stepper::static_solve::static_deflection;
+use gpu::{Gpu, Precision};
+
+/// Which backend runs the scenarios (`--backend`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Backend {
+    /// A hardware GPU when there is one, else the CPU (never a software GPU).
+    Auto,
+    Cpu,
+    /// Any GPU adapter, software ones (Mesa's lavapipe) included; an error if there is none.
+    Gpu,
 }
 
-impl ScenarioResult {
-    /// DAF of span j: max downward dynamic deflection / static deflection at that mid-span.
-    /// Undefined (NaN) where the static reference is not downward: a car longer than the
-    /// spans, centred on span j, can lift that mid-span (Fig. 11's long wheelbases).
-    pub fn daf(&self, j: usize) -> f64 {
-        if self.static_down[j] > 0.0 {
-            self.metrics.max_down[j] / self.static_down[j]
-        } else {
-            f64::NAN
+/// Where a run executes.
+pub enum Executor {
+    /// `threads` worker threads (0: one per core).
+    Cpu {
+        threads: usize,
+    },
+    Gpu {
+        gpu: Box<Gpu>,
+        precision: Precision,
+    },
+}
+
+/// Which backend ran, as `summary.json` reports it.
+#[derive(Debug, Clone)]
+pub struct BackendInfo {
+    pub backend: &'static str,
+    pub adapter: Option<String>,
+    pub precision: &'static str,
+    /// GPU: useful scenario-steps / scenario-steps executed in lockstep.
+    pub lockstep_efficiency: Option<f64>,
+    pub batches: Option<usize>,
+}
+
+impl BackendInfo {
+    /// With the lockstep efficiency and batch count of `stats` (GPU), for `useful`
+    /// scenario-steps in all.
+    pub fn with(mut self, stats: &[BatchStats], useful: u64) -> BackendInfo {
+        let executed: Option<u64> = stats.iter().map(|s| s.lockstep_steps).sum();
+        self.lockstep_efficiency = executed.map(|e| useful as f64 / e.max(1) as f64);
+        self.batches = stats.iter().map(|s| s.gpu_batches).sum();
+        self
+    }
+}
+
+/// What a GPU batch cost beyond its useful work (None on the CPU).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BatchStats {
+    /// Scenario-steps executed in lockstep.
+    pub lockstep_steps: Option<u64>,
+    pub gpu_batches: Option<usize>,
+}
+
+impl Executor {
+    /// Resolves `--backend` and `--precision` (None: f32 on the GPU, f64 on the CPU).
+    pub fn new(backend: Backend, precision: Option<Precision>, threads: usize) -> Result<Executor> {
+        let gpu_error = |why: String| {
+            Error::Input(InputError::new(
+                "(command line)",
+                "--backend",
+                "gpu",
+                format!("a GPU adapter: {why}"),
+            ))
+        };
+        let exec = match backend {
+            Backend::Cpu => Executor::Cpu { threads },
+            Backend::Gpu => Executor::Gpu {
+                gpu: Box::new(gpu::open(true).map_err(gpu_error)?),
+                precision: precision.unwrap_or(Precision::F32),
+            },
+            Backend::Auto => match gpu::open(false) {
+                Ok(g) => Executor::Gpu {
+                    gpu: Box::new(g),
+                    precision: precision.unwrap_or(Precision::F32),
+                },
+                Err(_) => Executor::Cpu { threads },
+            },
+        };
+        if let (Executor::Cpu { .. }, Some(Precision::F32)) = (&exec, precision) {
+            return Err(Error::Input(InputError::new(
+                "(command line)",
+                "--precision",
+                "f32",
+                "f64 on the CPU backend",
+            )));
+        }
+        Ok(exec)
+    }
+
+    /// Worker threads (CPU), 1 for the GPU host.
+    pub fn threads(&self) -> usize {
+        match self {
+            Executor::Cpu { threads: 0 } => rayon::current_num_threads(),
+            Executor::Cpu { threads } => *threads,
+            Executor::Gpu { .. } => 1,
+        }
+    }
+
+    /// What `summary.json` reports about the backend (efficiency and batches per run).
+    pub fn info(&self) -> BackendInfo {
+        let (backend, adapter, precision) = match self {
+            Executor::Cpu { .. } => ("cpu", None, "f64"),
+            Executor::Gpu { gpu, precision } => (
+                "gpu",
+                Some(gpu.adapter_name.clone()),
+                match precision {
+                    Precision::F32 => "f32",
+                    Precision::F64 => "f64",
+                },
+            ),
+        };
+        BackendInfo {
+            backend,
+            adapter,
+            precision,
+            lockstep_efficiency: None,
+            batches: None,
+        }
+    }
+
+    pub fn backend_name(&self) -> &'static str {
+        self.info().backend
+    }
+
+    /// The GPU in f32: margins near zero need an f64 second opinion.
+    pub fn is_low_precision(&self) -> bool {
+        matches!(
+            self,
+            Executor::Gpu {
+                precision: Precision::F32,
+                ..
+            }
+        )
+    }
+
+    /// Builds what every batch of `sweep` shares; done once per run.
+    pub fn prepare<'a>(&'a self, sweep: &'a Sweep) -> Result<Prepared<'a>> {
+        let points = TrackedPoints::new(&sweep.modal_model, &sweep.monitor);
+        let kind = match self {
+            Executor::Cpu { threads } => PreparedKind::Cpu(cpu::PreparedCpu::new(*threads)?),
+            Executor::Gpu { gpu, precision } => PreparedKind::Gpu(Box::new(gpu::PreparedGpu::new(
+                gpu, sweep, &points, *precision,
+            )?)),
+        };
+        Ok(Prepared {
+            sweep,
+            points,
+            kind,
+        })
+    }
+}
+
+enum PreparedKind<'a> {
+    Cpu(cpu::PreparedCpu),
+    Gpu(Box<gpu::PreparedGpu<'a>>),
+}
+
+/// A backend prepared for one sweep: run it on any number of batches.
+pub struct Prepared<'a> {
+    sweep: &'a Sweep,
+    points: TrackedPoints,
+    kind: PreparedKind<'a>,
+}
+
+impl Prepared<'_> {
+    /// Runs `batch`; `progress` gets the number of scenarios done as they finish.
+    pub fn run_with_progress(
+        &self,
+        batch: &ScenarioBatch,
+        progress: &(dyn Fn(usize) + Sync),
+    ) -> Result<(Vec<ScenarioResult>, BatchStats)> {
+        let (metrics, stats) = match &self.kind {
+            PreparedKind::Cpu(c) => (
+                c.run(self.sweep, &self.points, batch, progress),
+                BatchStats::default(),
+            ),
+            PreparedKind::Gpu(g) => {
+                let (m, s) = g.run(self.sweep, &self.points, batch, progress)?;
+                (
+                    m,
+                    BatchStats {
+                        lockstep_steps: Some(s.executed_steps),
+                        gpu_batches: Some(s.batches),
+                    },
+                )
+            }
+        };
+        let statics = self.static_references(batch);
+        let results = metrics
+            .into_iter()
+            .zip(statics)
+            .map(|(metrics, static_down)| ScenarioResult {
+                metrics,
+                static_down,
+            })
+            .collect();
+        Ok((results, stats))
+    }
+
+    /// Runs `batch` (no progress report).
+    pub fn run(&self, batch: &ScenarioBatch) -> Result<Vec<ScenarioResult>> {
+        Ok(self.run_with_progress(batch, &|_| {})?.0)
+    }
+
+    /// The static reference of every scenario of `batch`: the downward deflection at the
+    /// mid-span of each span j with the car's centre standing there.
+    fn static_references(&self, batch: &ScenarioBatch) -> Vec<Vec<f64>> {
+        let sweep = self.sweep;
+        let model = &sweep.modal_model;
+        let mid = model.mid_spans();
+        let one = |j: usize| -> Vec<f64> {
+            let car = batch.input(sweep, j).car;
+            mid.iter()
+                .enumerate()
+                .map(|(span, &x)| static_deflection(model, &self.points, &car, x)[span])
+                .collect()
+        };
+        match &self.kind {
+            PreparedKind::Cpu(c) => {
+                c.install(|| (0..batch.len()).into_par_iter().map(one).collect())
+            }
+            PreparedKind::Gpu(_) => (0..batch.len()).into_par_iter().map(one).collect(),
         }
     }
 }
+
+/// A finished in-memory run (tests, bench, check; `vbisweep run` streams in chunks).
+pub struct RunOutcome {
+    pub batch: ScenarioBatch,
+    pub results: Vec<ScenarioResult>,
+    pub timing: RunTiming,
+    pub backend: BackendInfo,
+}
+
+/// Timing of a run.
+#[derive(Debug, Clone, Copy)]
+pub struct RunTiming {
+    pub wall_seconds: f64,
+    pub scenario_steps: u64,
+    pub threads: usize,
+}
+
+/// Runs every scenario of the sweep on `exec`, in memory; `progress` as in
+/// [`Prepared::run_with_progress`].
+pub fn run_sweep_with_progress(
+    sweep: &Sweep,
+    exec: &Executor,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<RunOutcome> {
+    let batch = ScenarioBatch::from_sweep(sweep, 0..sweep.scenario_count());
+    let start = Instant::now();
+    let prepared = exec.prepare(sweep)?;
+    let (results, stats) = prepared.run_with_progress(&batch, progress)?;
+    let wall_seconds = start.elapsed().as_secs_f64();
+    let timing = RunTiming {
+        wall_seconds,
+        scenario_steps: batch.scenario_steps(),
+        threads: exec.threads(),
+    };
+    let backend = exec.info().with(&[stats], timing.scenario_steps);
+    Ok(RunOutcome {
+        batch,
+        results,
+        timing,
+        backend,
+    })
+}
+
+/// [`run_sweep_with_progress`] without progress.
+pub fn run_sweep_on(sweep: &Sweep, exec: &Executor) -> Result<RunOutcome> {
+    run_sweep_with_progress(sweep, exec, &|_| {})
+}
+
+/// Runs every scenario of the sweep on the CPU with `threads` threads (0: all cores).
+pub fn run_sweep(sweep: &Sweep, threads: usize) -> Result<RunOutcome> {
+    run_sweep_on(sweep, &Executor::Cpu { threads })
+}
+
+/// Runs an arbitrary batch of `sweep` on `exec` (prepares the backend for it).
+pub fn run_batch_on(
+    sweep: &Sweep,
+    batch: &ScenarioBatch,
+    exec: &Executor,
+) -> Result<Vec<ScenarioResult>> {
+    exec.prepare(sweep)?.run(batch)
+}
+
+/// Metrics of one batch from a backend, before the static references are attached.
+pub(crate) type BatchMetrics = Vec<ScenarioMetrics>;

@@ -10,9 +10,10 @@
 use nalgebra::{Matrix4, Matrix4x3};
 
 use super::{
-    Coupling, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response, prepare_modal,
+    Coupling, ForceHistory, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response,
+    prepare_modal,
 };
-use crate::vehicle::{MAX_CONTACTS, MAX_DOFS, solve2};
+use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve2};
 
 /// Coupled solve; `UNILATERAL` selects the contact law at compile time.
 pub(crate) struct Coupled<const UNILATERAL: bool>;
@@ -23,7 +24,7 @@ impl<const UNILATERAL: bool> Coupling for Coupled<UNILATERAL> {
         &self,
         t: &StepTerms,
         _q0: &[f64],
-        _force_guess: &[f64; MAX_CONTACTS],
+        _history: &ForceHistory,
         active: &mut [bool; MAX_CONTACTS],
         scratch: &mut Scratch,
         q1: &mut [f64],

@@ -3,9 +3,10 @@
 //! equation (given the contact forces) until the modal coordinates stop changing.
 
 use super::{
-    Coupling, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response, prepare_modal,
+    Coupling, ForceHistory, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response,
+    prepare_modal,
 };
-use crate::vehicle::{MAX_CONTACTS, MAX_DOFS, solve2};
+use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve2};
 
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Settings {
@@ -24,7 +25,7 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
         &self,
         t: &StepTerms,
         q0: &[f64],
-        force_guess: &[f64; MAX_CONTACTS],
+        history: &ForceHistory,
         active: &mut [bool; MAX_CONTACTS],
         scratch: &mut Scratch,
         q1: &mut [f64],
@@ -35,6 +36,11 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
         // extrapolated from the last three steps. The fixed point is the same; the start is
         // much closer than q0.
         prepare_modal(t, scratch);
+        // Contact forces extrapolated quadratically in time.
+        let mut force_guess = [0.0; MAX_CONTACTS];
+        for c in 0..t.nc {
+            force_guess[c] = 3.0 * history.now[c] - 3.0 * history.old[c] + history.old2[c];
+        }
         let Scratch {
             q_k,
             q_prime,
@@ -42,7 +48,7 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
             dphi,
         } = scratch;
         let nc = t.nc;
-        modal_response(n, nc, u, dphi, force_guess, q_k);
+        modal_response(n, nc, u, dphi, &force_guess, q_k);
         // Rail terms ψ_c · q⁽ᵏ⁾ (the rail displacement, plus its rate with a damper).
         let mut rail = [0.0; MAX_CONTACTS];
         for (c, rc) in rail.iter_mut().enumerate().take(nc) {

@@ -9,55 +9,17 @@
 
 mod coupled;
 mod iterative;
-pub mod newmark;
+pub mod static_solve;
 
 pub(crate) use coupled::coupled_solve;
-pub use newmark::Newmark;
 
+use crate::alloc::padded;
+use crate::batch::ScenarioInput;
+use crate::config::Newmark;
+use crate::config::{Method, SolverSettings};
 use crate::metrics::{MetricsAccumulator, ScenarioMetrics};
-use crate::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
-use crate::vehicle::{Car, ContactLaw, MAX_CONTACTS, MAX_DOFS};
-
-/// How structure and car are coupled inside a step (SPEC 1.5).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Method {
-    /// The paper's fixed-point iteration (Yang & Fonder) with relaxation.
-    Iterative,
-    /// The exact solve of the coupled step (Schur complement over the contacts).
-    Coupled,
-}
-
-/// Solver settings shared by every scenario of a run.
-#[derive(Debug, Clone, Copy, serde::Serialize)]
-pub struct SolverSettings {
-    pub method: Method,
-    pub contact: ContactLaw,
-    pub newmark: Newmark,
-    /// ε of the convergence test ‖q′ − q⁽ᵏ⁾‖ ≤ ε (‖q′ − q₀‖ + floor).
-    pub tolerance: f64,
-    /// floor = tolerance_floor · ‖q′‖: keeps the test meaningful when the structure barely
-    /// moves within a step (relative, so it needs no units).
-    pub tolerance_floor: f64,
-    /// Relaxation η ∈ (0, 1].
-    pub relaxation: f64,
-    pub max_iterations: u32,
-}
-
-impl SolverSettings {
-    /// The paper's settings: iterative, average acceleration, ε = 1e-8, η = 1.
-    pub fn paper(dt: f64) -> SolverSettings {
-        SolverSettings {
-            method: Method::Iterative,
-            contact: ContactLaw::Bilateral,
-            newmark: Newmark::average_acceleration(dt),
-            tolerance: 1e-8,
-            tolerance_floor: 1e-6,
-            relaxation: 1.0,
-            max_iterations: 100,
-        }
-    }
-}
+use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
+use crate::model::vehicle::{Car, ContactLaw, MAX_CONTACTS, MAX_DOFS};
 
 /// Points whose deflection is tracked: the mid-spans first, then the monitor points.
 #[derive(Debug, Clone)]
@@ -77,18 +39,6 @@ impl TrackedPoints {
         let phi = x.iter().flat_map(|&xp| model.shapes_at(xp, 0)).collect();
         TrackedPoints { x, phi }
     }
-}
-
-/// One scenario's dynamic inputs.
-#[derive(Debug, Clone, Copy)]
-pub struct ScenarioInput {
-    pub car: Car,
-    /// Constant speed v (m/s).
-    pub speed: f64,
-    /// Modal damping ratio of every mode.
-    pub damping_ratio: f64,
-    /// Number of time steps of the window.
-    pub steps: usize,
 }
 
 /// What an observer sees after each step (and once at t = 0).
@@ -166,20 +116,6 @@ impl Scratch {
     }
 }
 
-/// A zeroed vector of `len` with at least one cache line of spare capacity after its data:
-/// scenarios on different threads allocate from the same heap, and without the gap their
-/// small, hot state vectors can share cache lines (false sharing cost ~15 % on two cores).
-pub(crate) fn padded(len: usize) -> Vec<f64> {
-    padded_with(len, 0.0)
-}
-
-/// [`padded`], filled with `value`.
-pub(crate) fn padded_with(len: usize, value: f64) -> Vec<f64> {
-    let mut v = Vec::with_capacity(len.div_ceil(8) * 8 + 8);
-    v.resize(len, value);
-    v
-}
-
 /// Result of one step's coupling solve (q1 is written in place).
 pub(crate) struct StepSolution {
     pub y: [f64; MAX_DOFS],
@@ -188,13 +124,20 @@ pub(crate) struct StepSolution {
     pub converged: bool,
 }
 
+/// The contact forces of the last three steps (the iterative coupling's predictor).
+pub(crate) struct ForceHistory {
+    pub now: [f64; MAX_CONTACTS],
+    pub old: [f64; MAX_CONTACTS],
+    pub old2: [f64; MAX_CONTACTS],
+}
+
 /// A coupling method: solves the step's structure + car equations for q1, y1, F.
 pub(crate) trait Coupling {
     fn solve(
         &self,
         t: &StepTerms,
         q0: &[f64],
-        force_guess: &[f64; MAX_CONTACTS],
+        history: &ForceHistory,
         active: &mut [bool; MAX_CONTACTS],
         scratch: &mut Scratch,
         q1: &mut [f64],
@@ -212,7 +155,7 @@ impl Coupling for Prescribed {
         &self,
         t: &StepTerms,
         _q0: &[f64],
-        _force_guess: &[f64; MAX_CONTACTS],
+        _history: &ForceHistory,
         _active: &mut [bool; MAX_CONTACTS],
         _scratch: &mut Scratch,
         q1: &mut [f64],
@@ -285,38 +228,6 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 #[inline(always)]
 pub(crate) fn lever_dot(l: &[f64; MAX_DOFS], y: &[f64; MAX_DOFS]) -> f64 {
     l[0] * y[0] + l[1] * y[1]
-}
-
-/// Time window of a crossing: (steps, window seconds).
-pub fn window_steps(
-    model_length: f64,
-    car: &Car,
-    speed: f64,
-    end: WindowEnd,
-    tail: f64,
-    dt: f64,
-) -> usize {
-    let last = car.offset[..car.contacts]
-        .iter()
-        .cloned()
-        .fold(0.0, f64::max);
-    let travel = match end {
-        WindowEnd::RearLeaves => model_length + last,
-        WindowEnd::FrontAtEnd => model_length,
-    };
-    let t_end = travel / speed + tail;
-    // The window covers the end event: round up, forgiving the last ulp of the division.
-    (t_end / dt * (1.0 - 1e-12)).ceil().max(1.0) as usize
-}
-
-/// Where the time window ends (SPEC 1.3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum WindowEnd {
-    /// The last axle leaves x = L (default).
-    RearLeaves,
-    /// The front axle reaches x = L (the paper's stage 1 to stage 3).
-    FrontAtEnd,
 }
 
 /// Runs one scenario, choosing the monomorphised stepper for its configuration.
@@ -536,41 +447,12 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
 
     for step in 1..=input.steps {
         let time = step as f64 * nb.dt;
-        // History terms of the structure and the car.
-        for i in 0..n {
-            vq[i] = nb.velocity_history(q[i], qd[i], qdd[i]);
-            rq[i] = nb.inertia_history(q[i], qd[i], qdd[i]) + cmodal[i] * vq[i];
-        }
-        let mut vy = [0.0; MAX_DOFS];
-        let mut car_rhs = [0.0; MAX_DOFS];
-        for k in 0..car.dofs {
-            vy[k] = nb.velocity_history(y[k], yd[k], ydd[k]);
-            car_rhs[k] =
-                car.mass[k] * nb.inertia_history(y[k], yd[k], ydd[k]) + car.gravity_load[k];
-        }
-        // Contact positions and shapes at t1: once per contact per step.
-        let mut r = [0.0; MAX_CONTACTS];
-        for c in 0..nc {
-            xc[c] = v * time - car.offset[c];
-            let (pc, dc) = (&mut phi[c * n..(c + 1) * n], &mut dphi[c * n..(c + 1) * n]);
-            shapes.eval::<DAMPED>(xc[c], car.rail[c], pc, dc);
-            if DAMPED {
-                let cd = car.damping[c];
-                let cv = cd * v;
-                for ((s, p), d) in psi[c * n..(c + 1) * n]
-                    .iter_mut()
-                    .zip(pc.iter())
-                    .zip(dc.iter())
-                {
-                    *s = g[c] * p + cv * d;
-                }
-                r[c] = cd * (dot(pc, &vq) - lever_dot(&car.lever[c], &vy));
-            } else {
-                for (s, p) in psi[c * n..(c + 1) * n].iter_mut().zip(pc.iter()) {
-                    *s = g[c] * p;
-                }
-            }
-        }
+        let (vy, car_rhs) = history_terms(
+            nb, car, &cmodal, &q, &qd, &qdd, &y, &yd, &ydd, &mut vq, &mut rq,
+        );
+        let r = contact_terms::<S, DAMPED>(
+            shapes, car, v, time, &g, &vq, &vy, &mut xc, &mut phi, &mut dphi, &mut psi,
+        );
         let terms = StepTerms {
             n,
             nc,
@@ -584,45 +466,34 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
             car_diag,
             car_rhs,
         };
-        // Contact forces extrapolated quadratically in time: the iterative coupling's predictor.
-        let mut force_guess = [0.0; MAX_CONTACTS];
-        for c in 0..nc {
-            force_guess[c] = 3.0 * force[c] - 3.0 * force_old[c] + force_old2[c];
-        }
-        let sol = coupling.solve(&terms, &q, &force_guess, &mut active, &mut scratch, &mut q1);
-
-        // Newmark update of structure and car.
-        for i in 0..n {
-            let (vel, a) = nb.update(q[i], qd[i], qdd[i], q1[i]);
-            q[i] = q1[i];
-            qd[i] = vel;
-            qdd[i] = a;
-        }
-        for k in 0..car.dofs {
-            let (vel, a) = nb.update(y[k], yd[k], ydd[k], sol.y[k]);
-            y[k] = sol.y[k];
-            yd[k] = vel;
-            ydd[k] = a;
-        }
+        let history = ForceHistory {
+            now: force,
+            old: force_old,
+            old2: force_old2,
+        };
+        let sol = coupling.solve(&terms, &q, &history, &mut active, &mut scratch, &mut q1);
+        let finite = newmark_update(
+            nb, car.dofs, &mut q, &mut qd, &mut qdd, &q1, &mut y, &mut yd, &mut ydd, &sol.y,
+        );
         force_old2 = force_old;
         force_old = force;
         force = sol.force;
 
         point_deflections(points, &q, &mut wpoint);
-        acc.record_solver(sol.iterations, sol.converged);
-        let finite = (q.iter().sum::<f64>() + y[0] + y[1] + yd[0] + yd[1]).is_finite();
-        if finite {
-            acc.record_points(&wpoint);
-            acc.record_contacts(
-                time,
-                nb.dt,
-                &force[..nc],
-                &car.wheels[..nc],
-                &active[..nc],
-                &xc[..nc],
-            );
-            acc.record_car(ydd[0].abs(), (y[0] - y_start[0]).abs());
-        }
+        record_metrics(
+            &mut acc,
+            &sol,
+            finite,
+            time,
+            nb.dt,
+            &wpoint,
+            &force[..nc],
+            car,
+            &active[..nc],
+            &xc[..nc],
+            ydd[0],
+            (y[0] - y_start[0]).abs(),
+        );
         if O::ACTIVE {
             snapshot!(time, step, sol.iterations);
         }
@@ -633,6 +504,134 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
         }
     }
     acc.finish()
+}
+
+/// History terms of the structure (vq, rq) and of the car (returned: vy, car_rhs).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn history_terms(
+    nb: &Newmark,
+    car: &Car,
+    cmodal: &[f64],
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    y: &[f64; MAX_DOFS],
+    yd: &[f64; MAX_DOFS],
+    ydd: &[f64; MAX_DOFS],
+    vq: &mut [f64],
+    rq: &mut [f64],
+) -> ([f64; MAX_DOFS], [f64; MAX_DOFS]) {
+    for i in 0..q.len() {
+        vq[i] = nb.velocity_history(q[i], qd[i], qdd[i]);
+        rq[i] = nb.inertia_history(q[i], qd[i], qdd[i]) + cmodal[i] * vq[i];
+    }
+    let mut vy = [0.0; MAX_DOFS];
+    let mut car_rhs = [0.0; MAX_DOFS];
+    for k in 0..car.dofs {
+        vy[k] = nb.velocity_history(y[k], yd[k], ydd[k]);
+        car_rhs[k] = car.mass[k] * nb.inertia_history(y[k], yd[k], ydd[k]) + car.gravity_load[k];
+    }
+    (vy, car_rhs)
+}
+
+/// Contact positions and shapes at t1 (once per contact per step), and the terms of
+/// F_c = g_c l_c·y − ψ_c·q + r_c (returned: r).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn contact_terms<S: ShapeEval, const DAMPED: bool>(
+    shapes: &S,
+    car: &Car,
+    v: f64,
+    time: f64,
+    g: &[f64; MAX_CONTACTS],
+    vq: &[f64],
+    vy: &[f64; MAX_DOFS],
+    xc: &mut [f64; MAX_CONTACTS],
+    phi: &mut [f64],
+    dphi: &mut [f64],
+    psi: &mut [f64],
+) -> [f64; MAX_CONTACTS] {
+    let n = vq.len();
+    let mut r = [0.0; MAX_CONTACTS];
+    for c in 0..car.contacts {
+        xc[c] = v * time - car.offset[c];
+        let (pc, dc) = (&mut phi[c * n..(c + 1) * n], &mut dphi[c * n..(c + 1) * n]);
+        shapes.eval::<DAMPED>(xc[c], car.rail[c], pc, dc);
+        if DAMPED {
+            let cd = car.damping[c];
+            let cv = cd * v;
+            for ((s, p), d) in psi[c * n..(c + 1) * n]
+                .iter_mut()
+                .zip(pc.iter())
+                .zip(dc.iter())
+            {
+                *s = g[c] * p + cv * d;
+            }
+            r[c] = cd * (dot(pc, vq) - lever_dot(&car.lever[c], vy));
+        } else {
+            for (s, p) in psi[c * n..(c + 1) * n].iter_mut().zip(pc.iter()) {
+                *s = g[c] * p;
+            }
+        }
+    }
+    r
+}
+
+/// Newmark update of structure and car to the step's solution; returns whether the state
+/// is finite.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn newmark_update(
+    nb: &Newmark,
+    dofs: usize,
+    q: &mut [f64],
+    qd: &mut [f64],
+    qdd: &mut [f64],
+    q1: &[f64],
+    y: &mut [f64; MAX_DOFS],
+    yd: &mut [f64; MAX_DOFS],
+    ydd: &mut [f64; MAX_DOFS],
+    y1: &[f64; MAX_DOFS],
+) -> bool {
+    for i in 0..q.len() {
+        let (vel, a) = nb.update(q[i], qd[i], qdd[i], q1[i]);
+        q[i] = q1[i];
+        qd[i] = vel;
+        qdd[i] = a;
+    }
+    for k in 0..dofs {
+        let (vel, a) = nb.update(y[k], yd[k], ydd[k], y1[k]);
+        y[k] = y1[k];
+        yd[k] = vel;
+        ydd[k] = a;
+    }
+    (q.iter().sum::<f64>() + y[0] + y[1] + yd[0] + yd[1]).is_finite()
+}
+
+/// The step's metrics (the solver's counts always; the response only while finite).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn record_metrics(
+    acc: &mut MetricsAccumulator,
+    sol: &StepSolution,
+    finite: bool,
+    time: f64,
+    dt: f64,
+    wpoint: &[f64],
+    force: &[f64],
+    car: &Car,
+    active: &[bool],
+    xc: &[f64],
+    car_accel: f64,
+    car_disp_change: f64,
+) {
+    acc.record_solver(sol.iterations, sol.converged);
+    if finite {
+        acc.record_points(wpoint);
+        acc.record_contacts(time, dt, force, &car.wheels[..force.len()], active, xc);
+        acc.record_car(car_accel.abs(), car_disp_change);
+    }
 }
 
 #[inline(always)]

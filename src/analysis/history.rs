@@ -1,0 +1,107 @@
+//! Single-scenario time histories (`vbisweep history`): an [`Observer`] that keeps one
+//! row per step. Displacements are upward positive (SPEC), contact forces per wheel,
+//! compression positive.
+
+use crate::batch::ScenarioBatch;
+use crate::config::Sweep;
+use crate::error::{Error, Result};
+use crate::metrics::ScenarioMetrics;
+use crate::stepper::{Observer, Snapshot, TrackedPoints, dot, run_scenario};
+
+/// A recorded time history: column names and rows.
+#[derive(Debug, Clone, Default)]
+pub struct History {
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl History {
+    /// Index of a column by name.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c == name)
+    }
+
+    /// All values of one column.
+    pub fn series(&self, name: &str) -> Vec<f64> {
+        let k = self
+            .column(name)
+            .unwrap_or_else(|| panic!("no column {name}"));
+        self.rows.iter().map(|r| r[k]).collect()
+    }
+}
+
+struct Recorder {
+    dofs: usize,
+    history: History,
+}
+
+impl Observer for Recorder {
+    const ACTIVE: bool = true;
+    fn record(&mut self, s: &Snapshot) {
+        let nc = s.contact_x.len();
+        let n = s.q.len();
+        let mut row = Vec::with_capacity(self.history.columns.len());
+        row.push(s.time);
+        row.extend_from_slice(s.contact_x);
+        for c in 0..nc {
+            row.push(dot(&s.contact_phi[c * n..(c + 1) * n], s.q));
+        }
+        for c in 0..nc {
+            row.push(-s.force[c] / s.wheels[c] + 0.0);
+        }
+        for k in 0..self.dofs {
+            row.push(s.y[k]);
+        }
+        for k in 0..self.dofs {
+            row.push(s.ydd[k]);
+        }
+        row.extend_from_slice(s.point_deflection);
+        row.push(s.iterations as f64);
+        // Kinetic + strain energy of the structure: ½ Σ (q̇² + ω² q²).
+        let energy: f64 = (0..n)
+            .map(|i| 0.5 * (s.qd[i] * s.qd[i] + (s.omega[i] * s.q[i]).powi(2)))
+            .sum();
+        row.push(energy);
+        self.history.rows.push(row);
+    }
+}
+
+/// Runs scenario `id` of `sweep` and records its time history.
+pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMetrics)> {
+    let count = sweep.scenario_count();
+    if id >= count {
+        return Err(Error::Input(crate::error::InputError::new(
+            sweep.file.display().to_string(),
+            "--scenario",
+            id,
+            format!("a scenario id from 0 to {}", count - 1),
+        )));
+    }
+    let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
+    let input = batch.input(sweep, 0);
+    let model = &sweep.modal_model;
+    let points = TrackedPoints::new(model, &sweep.monitor);
+    let nc = input.car.contacts;
+    let dofs = input.car.dofs;
+    let mut columns = vec!["time".to_string()];
+    columns.extend((1..=nc).map(|c| format!("x_{c}")));
+    columns.extend((1..=nc).map(|c| format!("rail_w_{c}")));
+    columns.extend((1..=nc).map(|c| format!("contact_force_{c}")));
+    let dof_names = ["car_heave", "car_pitch"];
+    columns.extend(dof_names[..dofs].iter().map(|d| d.to_string()));
+    columns.extend(dof_names[..dofs].iter().map(|d| format!("{d}_accel")));
+    let spans = model.supports.len() - 1;
+    columns.extend((1..=spans).map(|j| format!("w_mid_{j}")));
+    columns.extend((1..=sweep.monitor.len()).map(|m| format!("w_m{m}")));
+    columns.push("iterations".into());
+    columns.push("structure_energy".into());
+    let mut rec = Recorder {
+        dofs,
+        history: History {
+            columns,
+            rows: Vec::with_capacity(input.steps + 1),
+        },
+    };
+    let metrics = run_scenario(model, &points, &input, &sweep.settings, &mut rec);
+    Ok((rec.history, metrics))
+}

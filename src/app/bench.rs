@@ -1,0 +1,90 @@
+//! `vbisweep bench`: throughput on the fixed bench sweep.
+
+use std::path::Path;
+
+use crate::backend::{Executor, run_sweep_on};
+use crate::config::{Axis, AxisName, Method, Sweep, axes};
+use crate::error::{Error, InputError, Result};
+use crate::outputs::summary::Health;
+
+/// The fixed bench sweep (`sweeps/bench/bench.toml`), compiled into the binary.
+pub const BENCH_SWEEP: &str = include_str!("../../sweeps/bench/bench.toml");
+
+/// What `bench` measured (`--json` prints it).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BenchReport {
+    pub backend: String,
+    pub adapter: Option<String>,
+    pub precision: String,
+    pub method: Method,
+    pub threads: usize,
+    pub scenarios: usize,
+    pub scenario_steps: u64,
+    pub seconds: f64,
+    pub scenario_steps_per_s: f64,
+    pub mean_iterations_per_step: f64,
+    pub lockstep_efficiency: Option<f64>,
+    pub unconverged: usize,
+    pub nonfinite: usize,
+}
+
+impl BenchReport {
+    /// One JSON object, keys sorted.
+    pub fn to_json(&self) -> Result<String> {
+        let v = serde_json::to_value(self).map_err(|e| Error::Run(e.to_string()))?;
+        serde_json::to_string(&v).map_err(|e| Error::Run(e.to_string()))
+    }
+}
+
+/// The bench sweep with its speed axis resampled to `scenarios` speeds, run on `exec`.
+pub fn bench(scenarios: Option<usize>, exec: &Executor) -> Result<BenchReport> {
+    let mut sweep = Sweep::from_str(BENCH_SWEEP, Path::new("sweeps/bench/bench.toml"))?;
+    if let Some(n) = scenarios {
+        if n == 0 {
+            return Err(Error::Input(InputError::new(
+                "(command line)",
+                "--scenarios",
+                0,
+                "at least 1 scenario",
+            )));
+        }
+        let speed = sweep
+            .axes
+            .iter_mut()
+            .find(|a| a.name == AxisName::Speed)
+            .ok_or_else(|| Error::Run("the bench sweep has no speed axis".into()))?;
+        let (from, to) = (
+            speed.values[0],
+            *speed.values.last().unwrap_or(&speed.values[0]),
+        );
+        *speed = Axis {
+            name: AxisName::Speed,
+            values: axes::range(from, to, n, false),
+        };
+    }
+    let outcome = run_sweep_on(&sweep, exec)?;
+    let t = outcome.timing;
+    let iterations: u64 = outcome
+        .results
+        .iter()
+        .map(|r| r.metrics.total_iterations)
+        .sum();
+    let steps: u64 = outcome.results.iter().map(|r| r.metrics.steps as u64).sum();
+    let health = Health::of(0, &outcome.results);
+    let b = &outcome.backend;
+    Ok(BenchReport {
+        backend: b.backend.into(),
+        adapter: b.adapter.clone(),
+        precision: b.precision.into(),
+        method: sweep.settings.method,
+        threads: t.threads,
+        scenarios: outcome.results.len(),
+        scenario_steps: t.scenario_steps,
+        seconds: t.wall_seconds,
+        scenario_steps_per_s: t.scenario_steps as f64 / t.wall_seconds.max(1e-12),
+        mean_iterations_per_step: iterations as f64 / steps.max(1) as f64,
+        lockstep_efficiency: b.lockstep_efficiency,
+        unconverged: health.unconverged,
+        nonfinite: health.nonfinite,
+    })
+}

@@ -1,0 +1,27 @@
+//! `vbisweep boundary`: the certified search on the chosen backend, then its files.
+
+use std::path::Path;
+
+use crate::analysis::boundary::{Backends, BoundaryOptions, BoundaryRow, boundary};
+use crate::backend::Executor;
+use crate::config::Sweep;
+use crate::error::{Error, Result};
+use crate::outputs::boundary::{write_csv, write_margin_csv, write_margin_plot, write_plot};
+
+/// Finds the boundary on `exec` (its f32 margins near zero re-run on the CPU in f64) and
+/// writes `boundary.csv`, `margin.csv` and the plots `boundary` and `margin` into `out`.
+pub fn run_to_dir(
+    sweep: &Sweep,
+    opts: &BoundaryOptions,
+    exec: &Executor,
+    out: &Path,
+) -> Result<Vec<BoundaryRow>> {
+    let cpu = Executor::Cpu { threads: 0 };
+    let rows = boundary(sweep, opts, &Backends::for_executor(exec, &cpu))?;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    write_csv(&out.join("boundary.csv"), &rows)?;
+    write_margin_csv(&out.join("margin.csv"), &rows)?;
+    write_plot(&out.join("boundary"), &rows)?;
+    write_margin_plot(&out.join("margin"), &rows, opts.search.resolution)?;
+    Ok(rows)
+}

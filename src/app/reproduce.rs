@@ -1,0 +1,1085 @@
+//! `vbisweep reproduce`: every figure and table of the paper, from the sweeps of
+//! `sweeps/paper/`, into one directory with a `README.md` that sets each table beside the
+//! paper's numbers and links each figure.
+//!
+//! Sweep runs (Figs. 10, 11, 13, the beyond-the-paper map) and boundaries (Table 2, the
+//! map's boundary) go through the chosen backend; single-scenario time histories (Figs. 2,
+//! 8, 9, 12, 14–20) run on the CPU, each picked from its sweep by axis values.
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use crate::analysis::history::{History, scenario_history};
+use crate::app::run;
+use crate::backend::Executor;
+use crate::config::{AxisName, Sweep};
+use crate::error::{Error, Result};
+use crate::model::vehicle::Car;
+use crate::outputs::plot::figure::{self, Chart, Line, Panels};
+use crate::outputs::plot::{history_unit, panel_letter, spectrum_points};
+
+/// What `reproduce` is asked to do.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// The directory holding the paper's sweeps (`sweeps/paper`); the structure files are
+    /// its parent's `paper-structure*.toml`.
+    pub sweeps: PathBuf,
+    pub out: PathBuf,
+    /// Reduced resolution: sweep axes of more than 5 values cut to 3 (first, middle, last),
+    /// boundaries to 0.01. Time histories are unchanged (each is one scenario).
+    pub quick: bool,
+}
+
+// The paper's published numbers (SPEC §3).
+const TABLE1_MEASURED: [f64; 8] = [
+    21.242, 23.381, 28.632, 36.374, 68.541, 73.564, 83.080, 93.560,
+];
+const TABLE1_PAPER_FE: [f64; 8] = [
+    20.376, 22.582, 28.180, 34.990, 65.417, 71.036, 82.704, 95.278,
+];
+const TABLE2_PAPER: [(f64, f64); 4] = [(0.1, 0.5), (0.4, 0.2), (0.7, 0.15), (1.1, 0.1)];
+const TABLE3_STIFFNESS: [f64; 4] = [1e2, 1e3, 1e4, 1e5];
+const TABLE3_BOUNCE: [f64; 4] = [1.529, 4.835, 15.288, 48.345];
+const TABLE3_PITCH: [f64; 4] = [2.648, 8.374, 26.479, 83.734];
+
+fn io(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Run(format!("{}: {e}", path.display()))
+}
+
+/// Cuts every axis of more than 5 values to its first, middle and last value.
+fn reduced(mut sweep: Sweep) -> Sweep {
+    for a in &mut sweep.axes {
+        let n = a.values.len();
+        if n > 5 {
+            a.values = vec![a.values[0], a.values[n / 2], a.values[n - 1]];
+        }
+    }
+    sweep
+}
+
+/// One curve of a history figure: a column of one scenario's history.
+struct Curve {
+    sweep: &'static str,
+    select: Vec<(AxisName, f64)>,
+    column: String,
+    label: String,
+}
+
+struct Panel {
+    title: String,
+    curves: Vec<Curve>,
+}
+
+/// A figure of time histories (or their spectra), one panel per scenario or quantity.
+struct HistoryFigure {
+    name: &'static str,
+    title: &'static str,
+    spectrum: bool,
+    columns: usize,
+    panels: Vec<Panel>,
+}
+
+/// Histories computed so far, by (sweep file, scenario id).
+struct Histories<'a> {
+    sweeps: &'a HashMap<&'static str, Sweep>,
+    cache: HashMap<(&'static str, usize), History>,
+}
+
+impl Histories<'_> {
+    fn get(&mut self, sweep: &'static str, select: &[(AxisName, f64)]) -> Result<&History> {
+        let s = &self.sweeps[sweep];
+        let id = s.scenario_id(select).ok_or_else(|| {
+            Error::Run(format!(
+                "{}: no single scenario with {select:?}",
+                s.file.display()
+            ))
+        })?;
+        match self.cache.entry((sweep, id)) {
+            std::collections::hash_map::Entry::Occupied(e) => Ok(e.into_mut()),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                Ok(e.insert(scenario_history(s, id)?.0))
+            }
+        }
+    }
+}
+
+/// What a history figure shows, in numbers: per panel, the strongest spectral peaks (Hz)
+/// of a spectrum figure, or each curve's (label, smallest, largest value).
+struct FigureNumbers {
+    peaks: Vec<Vec<f64>>,
+    ranges: Vec<Vec<(String, String, f64, f64)>>,
+}
+
+/// Draws a history figure; returns the PNG path and its numbers.
+fn draw_history_figure(
+    fig: &HistoryFigure,
+    hist: &mut Histories,
+    dir: &Path,
+) -> Result<(PathBuf, FigureNumbers)> {
+    let mut charts = Vec::new();
+    let mut peaks = Vec::new();
+    let mut ranges = Vec::new();
+    for (i, p) in fig.panels.iter().enumerate() {
+        let mut lines = Vec::new();
+        let mut panel_peaks = Vec::new();
+        let mut panel_ranges = Vec::new();
+        for c in &p.curves {
+            let h = hist.get(c.sweep, &c.select)?;
+            let t = h.series("time");
+            let y = h.series(&c.column);
+            let (lo, hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |b, &v| {
+                (b.0.min(v), b.1.max(v))
+            });
+            panel_ranges.push((c.label.clone(), c.column.clone(), lo, hi));
+            if fig.spectrum {
+                let pts = spectrum_points(&y, t[1] - t[0]);
+                panel_peaks = strongest_peaks(&pts, 3);
+                lines.push(Line::thinned(c.label.clone(), pts, 1500));
+            } else {
+                lines.push(Line::thinned(
+                    c.label.clone(),
+                    t.into_iter().zip(y).collect(),
+                    1500,
+                ));
+            }
+        }
+        // Curves of several columns (w_mid_1 … w_mid_4) share an axis title: w_mid_j.
+        let first = &p.curves[0].column;
+        let col = if p.curves.iter().all(|c| &c.column == first) {
+            first.clone()
+        } else {
+            format!(
+                "{}_j",
+                first
+                    .trim_end_matches(|c: char| c.is_ascii_digit())
+                    .trim_end_matches('_')
+            )
+        };
+        let col = &col;
+        charts.push(Chart {
+            title: format!("({}) {}", panel_letter(i), p.title),
+            x_desc: if fig.spectrum {
+                "frequency (Hz)".into()
+            } else {
+                "time (s)".into()
+            },
+            y_desc: if fig.spectrum {
+                format!("amplitude of {col}{}", history_unit(col))
+            } else {
+                format!("{col}{}", history_unit(col))
+            },
+            log_x: false,
+            lines,
+            ..Default::default()
+        });
+        peaks.push(panel_peaks);
+        ranges.push(panel_ranges);
+    }
+    let panels = Panels {
+        title: fig.title.to_string(),
+        columns: fig.columns,
+        charts,
+    };
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    let paths = figure::save(&panels, &dir.join(fig.name))?;
+    Ok((paths[1].clone(), FigureNumbers { peaks, ranges }))
+}
+
+/// Frequencies of the `n` largest local maxima of a spectrum, ascending.
+fn strongest_peaks(pts: &[(f64, f64)], n: usize) -> Vec<f64> {
+    let mut maxima: Vec<(f64, f64)> = (1..pts.len().saturating_sub(1))
+        .filter(|&k| pts[k].1 > pts[k - 1].1 && pts[k].1 >= pts[k + 1].1)
+        .map(|k| pts[k])
+        .collect();
+    maxima.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mut f: Vec<f64> = maxima.iter().take(n).map(|p| p.0).collect();
+    f.sort_by(f64::total_cmp);
+    f
+}
+
+fn sel(pairs: &[(AxisName, f64)]) -> Vec<(AxisName, f64)> {
+    pairs.to_vec()
+}
+
+fn k_label(k: f64) -> String {
+    format!("k = 1e{} N/m", k.log10().round())
+}
+
+/// Values of `col` in the rows where every `(column, value)` of `at` holds, by increasing `x`.
+fn series(
+    t: &crate::outputs::plot::Table,
+    x: &str,
+    col: &str,
+    at: &[(&str, f64)],
+) -> Vec<(f64, f64)> {
+    let (xk, yk) = (t.col(x), t.col(col));
+    let keys: Vec<(usize, f64)> = at.iter().map(|&(c, v)| (t.col(c), v)).collect();
+    let mut pts: Vec<(f64, f64)> = t
+        .rows
+        .iter()
+        .filter(|r| {
+            keys.iter()
+                .all(|&(k, v)| (r[k] - v).abs() <= 1e-9 * v.abs().max(1e-300))
+        })
+        .map(|r| (r[xk], r[yk]))
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    pts
+}
+
+fn values_of(t: &crate::outputs::plot::Table, col: &str) -> Vec<f64> {
+    let k = t.col(col);
+    let mut v: Vec<f64> = t
+        .rows
+        .iter()
+        .map(|r| r[k])
+        .filter(|v| v.is_finite())
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+fn fmt_list(v: &[f64], digits: usize) -> String {
+    let s: Vec<String> = v.iter().map(|x| format!("{x:.digits$}")).collect();
+    if s.is_empty() {
+        "none".into()
+    } else {
+        s.join(", ")
+    }
+}
+
+/// What a sweep-run figure shows, in numbers, beside the paper's statements.
+fn run_numbers(dir: &str, t: &crate::outputs::plot::Table) -> String {
+    let spans: Vec<usize> = (1..)
+        .take_while(|j| t.header.contains(&format!("daf_{j}")))
+        .collect();
+    match dir {
+        "fig10" => {
+            let at = [("mass_ratio", 0.4)];
+            let daf1 = series(t, "speed_ratio", "daf_1", &at);
+            let peaks: Vec<f64> = daf1
+                .windows(3)
+                .filter(|w| w[1].1 > w[0].1 && w[1].1 > w[2].1)
+                .map(|w| w[1].0)
+                .collect();
+            let largest: Vec<f64> = spans
+                .iter()
+                .map(|j| {
+                    series(t, "speed_ratio", &format!("daf_{j}"), &at)
+                        .iter()
+                        .map(|p| p.1)
+                        .fold(f64::NAN, f64::max)
+                })
+                .collect();
+            let loss: Vec<String> = values_of(t, "mass_ratio")
+                .iter()
+                .map(|&m| {
+                    let first = series(t, "speed_ratio", "loss_of_contact", &[("mass_ratio", m)])
+                        .into_iter()
+                        .find(|p| p.1 == 1.0)
+                        .map(|p| format!("{:.3}", p.0))
+                        .unwrap_or_else(|| "none in range".into());
+                    format!("{m} → {first}")
+                })
+                .collect();
+            format!(
+                "Here, at mass ratio 0.4: local maxima of the span-1 DAF at speed ratios {}; \
+                 largest DAF of spans 1–4 {}. First speed ratio of the scan with a loss of \
+                 contact, per mass ratio: {}.",
+                fmt_list(&peaks, 3),
+                fmt_list(&largest, 3),
+                loss.join(", ")
+            )
+        }
+        "fig11" => {
+            // The paper's "decreases from 0 to about 0.8, then steady", in numbers.
+            let at = [("mass_ratio", 0.4)];
+            let parts: Vec<String> = spans
+                .iter()
+                .map(|j| {
+                    let pts = series(t, "span_ratio", &format!("max_down_{j}"), &at);
+                    let near = |r: f64| {
+                        pts.iter()
+                            .find(|p| (p.0 - r).abs() < 1e-6)
+                            .map(|p| 1e3 * p.1)
+                            .unwrap_or(f64::NAN)
+                    };
+                    format!(
+                        "span {j}: {}",
+                        fmt_list(&[near(0.0), near(0.8), near(3.0)], 3)
+                    )
+                })
+                .collect();
+            format!(
+                "Here, at mass ratio 0.4, the largest downward mid-span deflection (mm) at span \
+                 ratios 0, 0.8 and 3.0: {}.",
+                parts.join("; ")
+            )
+        }
+        "fig13" => {
+            let parts: Vec<String> = values_of(t, "speed")
+                .iter()
+                .map(|&v| {
+                    let ranges: Vec<String> = spans
+                        .iter()
+                        .map(|j| {
+                            let d: Vec<f64> = series(
+                                t,
+                                "contact_stiffness",
+                                &format!("daf_{j}"),
+                                &[("speed", v)],
+                            )
+                            .iter()
+                            .map(|p| p.1)
+                            .collect();
+                            let (lo, hi) =
+                                d.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |b, &x| {
+                                    (b.0.min(x), b.1.max(x))
+                                });
+                            format!("{lo:.3}–{hi:.3}")
+                        })
+                        .collect();
+                    format!("{v} m/s: {}", ranges.join(", "))
+                })
+                .collect();
+            format!(
+                "Here, the DAF of spans 1–4 over the contact stiffnesses: {}.",
+                parts.join("; ")
+            )
+        }
+        _ => String::new(),
+    }
+}
+
+/// The history figures of the paper.
+fn history_figures() -> Vec<HistoryFigure> {
+    use AxisName::*;
+    let mut figs = Vec::new();
+    let (v50, v360) = (50.0 / 3.6, 100.0);
+    figs.push(HistoryFigure {
+        name: "fig02",
+        title: "Fig. 2: Nguyen–Kim moving oscillator, mid-span deflection and sprung-mass acceleration",
+        spectrum: false,
+        columns: 2,
+        panels: [
+            (v50, "w_mid_1", "50 km/h, mid-span"),
+            (v50, "car_heave_accel", "50 km/h, sprung mass"),
+            (v360, "w_mid_1", "360 km/h, mid-span"),
+            (v360, "car_heave_accel", "360 km/h, sprung mass"),
+        ]
+        .into_iter()
+        .map(|(v, col, title)| Panel {
+            title: title.into(),
+            curves: vec![Curve {
+                sweep: "fig02-oscillator.toml",
+                select: sel(&[(Speed, v)]),
+                column: col.into(),
+                label: "vbisweep (first mode, dt = 1 ms)".into(),
+            }],
+        })
+        .collect(),
+    });
+    let both_models = |col: &str| {
+        vec![
+            Curve {
+                sweep: "fig08-rigid-car.toml",
+                select: vec![],
+                column: col.into(),
+                label: "rigid car (heave + pitch, 4 wheels)".into(),
+            },
+            Curve {
+                sweep: "fig08-moving-mass.toml",
+                select: vec![],
+                column: col.into(),
+                label: "moving mass (k_v = 4e5 N/m)".into(),
+            },
+        ]
+    };
+    figs.push(HistoryFigure {
+        name: "fig08",
+        title: "Fig. 8: mid-span deflections, rigid car vs moving mass, 1.05 m/s",
+        spectrum: false,
+        columns: 2,
+        panels: (1..=4)
+            .map(|j| Panel {
+                title: format!("mid-span {j}"),
+                curves: both_models(&format!("w_mid_{j}")),
+            })
+            .collect(),
+    });
+    figs.push(HistoryFigure {
+        name: "fig09",
+        title: "Fig. 9: displacement of the car body centre and of the moving mass, 1.05 m/s",
+        spectrum: false,
+        columns: 1,
+        panels: vec![Panel {
+            title: "car body centre / mass".into(),
+            curves: both_models("car_heave"),
+        }],
+    });
+    figs.push(HistoryFigure {
+        name: "fig12",
+        title: "Fig. 12: mid-span deflections for span ratios 0.3, 0.8, 1.7, 3.0 (mass ratio 0.4, 1.05 m/s)",
+        spectrum: false,
+        columns: 2,
+        panels: [0.3, 0.8, 1.7, 3.0]
+            .into_iter()
+            .map(|r| Panel {
+                title: format!("span ratio {r}"),
+                curves: (1..=4)
+                    .map(|j| Curve {
+                        sweep: "fig11-span-ratio.toml",
+                        select: sel(&[(MassRatio, 0.4), (SpanRatio, r)]),
+                        column: format!("w_mid_{j}"),
+                        label: format!("mid-span {j}"),
+                    })
+                    .collect(),
+            })
+            .collect(),
+    });
+    let by_stiffness = |name, title, speed: f64, col: &str, spectrum| HistoryFigure {
+        name,
+        title,
+        spectrum,
+        columns: 2,
+        panels: TABLE3_STIFFNESS
+            .iter()
+            .map(|&k| Panel {
+                title: k_label(k),
+                curves: vec![Curve {
+                    sweep: "fig13-contact-stiffness.toml",
+                    select: sel(&[(Speed, speed), (ContactStiffness, k)]),
+                    column: col.into(),
+                    label: col.into(),
+                }],
+            })
+            .collect(),
+    };
+    figs.push(by_stiffness(
+        "fig14",
+        "Fig. 14: contact force at the first wheel, 1.05 m/s",
+        1.05,
+        "contact_force_1",
+        false,
+    ));
+    figs.push(by_stiffness(
+        "fig15",
+        "Fig. 15: single-sided amplitude spectrum of the first wheel's contact force, 1.05 m/s",
+        1.05,
+        "contact_force_1",
+        true,
+    ));
+    figs.push(by_stiffness(
+        "fig16",
+        "Fig. 16: contact force at the first wheel, 5.74 m/s",
+        5.74,
+        "contact_force_1",
+        false,
+    ));
+    figs.push(by_stiffness(
+        "fig17",
+        "Fig. 17: single-sided amplitude spectrum of the first wheel's contact force, 5.74 m/s",
+        5.74,
+        "contact_force_1",
+        true,
+    ));
+    figs.push(by_stiffness(
+        "fig18",
+        "Fig. 18: displacement of the car body centre, 1.05 m/s",
+        1.05,
+        "car_heave",
+        false,
+    ));
+    figs.push(by_stiffness(
+        "fig19",
+        "Fig. 19: displacement of the car body centre, 5.74 m/s",
+        5.74,
+        "car_heave",
+        false,
+    ));
+    figs.push(by_stiffness(
+        "fig20",
+        "Fig. 20: single-sided amplitude spectrum of the car body centre's displacement, 5.74 m/s",
+        5.74,
+        "car_heave",
+        true,
+    ));
+    figs
+}
+
+/// What the paper reports for each history figure, and what to compare.
+fn history_note(name: &str) -> &'static str {
+    match name {
+        "fig02" => {
+            "The paper compares with Nguyen & Kim's analytic curves; we have no digitised copy of those, so the independent check is `tests/nguyen_kim.rs`: this same computation against an RK4 integration of the 2-DOF ODE at a 100× smaller step (mid-span deflection and sprung-mass acceleration within 1e-3 of the RK4 curves' range at both speeds, the error falling as dt²)."
+        }
+        "fig08" => {
+            "The paper: the two models give almost the same time histories, the moving mass slightly larger. The paper's measured points are not given in the text; we plot the four mid-spans."
+        }
+        "fig09" => {
+            "The paper: the car body centre moves basically as the mass does, slightly less."
+        }
+        "fig12" => {
+            "The paper: one downward peak per mid-span at span ratio 0.3; two peaks from 0.8 on (one per axle), further apart as the wheelbase grows."
+        }
+        "fig14" | "fig16" => {
+            "The paper: at 1.05 m/s the contact force's magnitude hardly depends on the contact stiffness (the dead weight dominates); at 5.74 m/s it grows with the stiffness."
+        }
+        "fig15" | "fig17" => {
+            "The paper: the spectra carry the span-passing frequency f_v = v / l (1.167 Hz at 1.05 m/s, 6.373 Hz at 5.74 m/s), its multiples, and the car's bounce frequency of Table 3, which rises with the contact stiffness."
+        }
+        "fig18" | "fig19" => {
+            "The paper: the car body's response decreases much in magnitude as the contact stiffness grows, at both speeds. Note that our displacement includes the static settlement on the springs (−m g / 4k: 0.106 m at 1e2 N/m)."
+        }
+        "fig20" => {
+            "The paper: the car oscillates slightly faster with a stiffer contact at 5.74 m/s."
+        }
+        _ => "",
+    }
+}
+
+/// Runs everything and writes `out/README.md`; returns its path.
+pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
+    let out = &opts.out;
+    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    let load = |f: &str| Sweep::from_file(&opts.sweeps.join(f));
+    let maybe_reduced = |s: Sweep| if opts.quick { reduced(s) } else { s };
+    let mut doc = String::new();
+    let _ = writeln!(
+        doc,
+        "# The paper reproduced\n\nWritten by `vbisweep reproduce --out {}`{} from the sweeps in \
+         `sweeps/paper/` (backend: {}). Every sweep file names what it reproduces; re-run one \
+         with `vbisweep run FILE --out DIR` (or `vbisweep boundary`). The structure is the \
+         four-span beam model updated to Table 1 (`sweeps/paper-structure.toml`); the car is the \
+         paper's (m = 4.335 kg, I = 0.012045 kg m², s = 0.126 m, k = 1e5 N/m per wheel) unless \
+         a sweep varies it. Figures are PNG (click through to the SVG beside each for print).\n",
+        out.display(),
+        if opts.quick {
+            " --quick (reduced resolution: NOT the committed results)"
+        } else {
+            ""
+        },
+        exec.backend_name(),
+    );
+
+    // Table 1: the structure's natural frequencies.
+    let structures = opts.sweeps.parent().unwrap_or(Path::new("."));
+    let nominal = crate::config::structure::structure_from_file(
+        &structures.join("paper-structure-nominal.toml"),
+    )?;
+    let updated =
+        crate::config::structure::structure_from_file(&structures.join("paper-structure.toml"))?;
+    let hz = |m: &crate::model::modal_model::ModalModel| -> Vec<f64> {
+        m.omega
+            .iter()
+            .take(8)
+            .map(|w| w / (2.0 * std::f64::consts::PI))
+            .collect()
+    };
+    let _ = writeln!(
+        doc,
+        "## Table 1: natural frequencies (Hz)\n\nMeasured and the paper's ABAQUS shell/beam \
+         model, beside our beam model with the paper's parameters \
+         (`sweeps/paper-structure-nominal.toml`) and updated to the measured frequencies \
+         (`sweeps/paper-structure.toml`: composite offset ratio 1.87 → 1.713, actuator-rod \
+         springs 8548 → 10019 N/m, by `vbisweep identify update`; see \
+         [table1.md](table1.md) for the command and the beam's limitations).\n"
+    );
+    let (f_nominal, f_updated) = (hz(&nominal.modal_model), hz(&updated.modal_model));
+    doc += &crate::analysis::identify::comparison_table(
+        &TABLE1_MEASURED,
+        &[
+            ("paper FE", &TABLE1_PAPER_FE[..]),
+            ("ours, nominal", &f_nominal),
+        ],
+        "ours, updated",
+        &f_updated,
+    );
+    let worst = |f: &[f64]| {
+        f.iter()
+            .zip(&TABLE1_MEASURED)
+            .map(|(a, m)| 100.0 * ((a - m) / m).abs())
+            .fold(0.0, f64::max)
+    };
+    let _ = writeln!(
+        doc,
+        "\nLargest difference from the measured frequencies: paper FE {:.1} %, ours nominal \
+         {:.1} %, ours updated {:.1} %. The nominal beam is stiffer in the higher modes (a beam \
+         has no torsion, no plate width and no shear lag; the fitted offset and spring \
+         stiffness absorb part of it).\n",
+        worst(&TABLE1_PAPER_FE),
+        worst(&f_nominal),
+        worst(&f_updated)
+    );
+
+    // Table 2: the loss-of-contact boundary, converged in scan and dt.
+    let table2 = maybe_reduced(load("table2-boundary.toml")?);
+    let boundary_options = |resolution: f64| crate::analysis::boundary::BoundaryOptions {
+        search: crate::analysis::boundary::SearchParams {
+            resolution,
+            ..Default::default()
+        },
+        max_dt_halvings: if opts.quick { 1 } else { 4 },
+    };
+    let t2_resolution = if opts.quick { 0.01 } else { 1e-4 };
+    let rows = crate::app::boundary::run_to_dir(
+        &table2,
+        &boundary_options(t2_resolution),
+        exec,
+        &out.join("table2"),
+    )?;
+    doc += &table2_section(&table2, &rows, t2_resolution);
+
+    // Table 3: the car's natural frequencies.
+    let fig13_full = load("fig13-contact-stiffness.toml")?;
+    doc += "## Table 3: natural frequencies of the car on rigid ground (Hz)\n\n\
+            | k per wheel (N/m) | bounce, paper | bounce, ours | pitch, paper | pitch, ours | pitch ratio paper / ours |\n|---|---|---|---|---|---|\n";
+    for (i, &k) in TABLE3_STIFFNESS.iter().enumerate() {
+        let mut p = fig13_full.vehicle;
+        p.contact_stiffness = k;
+        let f = Car::new(&p, fig13_full.modal_model.rails.len()).rigid_ground_frequencies();
+        let _ = writeln!(
+            doc,
+            "| {k:.0e} | {} | {:.3} | {} | {:.3} | {:.3} |",
+            TABLE3_BOUNCE[i],
+            f[0],
+            TABLE3_PITCH[i],
+            f[1],
+            TABLE3_PITCH[i] / f[1]
+        );
+    }
+    doc += "\nThe bounce frequencies follow from m and 4k (√(4k/m)/2π) and match. The pitch \
+            frequencies do not follow from the stated I = 0.012045 kg m² and s = 0.126 m: \
+            √(k s²/I)/2π is a constant 1.449 times below the paper's values, as if \
+            I = 0.00574 kg m² (or s = 0.183 m) had been used. We keep the stated I and s.\n\n";
+
+    // Sweep runs with plots.
+    doc += "## Figures\n\n";
+    let run_figure =
+        |doc: &mut String, file: &str, dir: &str, title: &str, note: &str| -> Result<()> {
+            let sweep = maybe_reduced(load(file)?);
+            let d = out.join(dir);
+            run::run_to_dir(&sweep, &d, exec)?;
+            let _ = writeln!(
+                doc,
+                "### {title}\n\n`sweeps/paper/{file}` → [{dir}/]({dir}/)\n"
+            );
+            for p in &sweep.plots {
+                let stem = p.stem();
+                let _ = writeln!(
+                    doc,
+                    "![{stem}]({dir}/{stem}.png) ([SVG]({dir}/{stem}.svg))\n"
+                );
+            }
+            let _ = writeln!(doc, "{note}\n");
+            let numbers = run_numbers(
+                dir,
+                &crate::outputs::plot::Table::read(&d.join("scenarios.csv"))?,
+            );
+            if !numbers.is_empty() {
+                let _ = writeln!(doc, "{numbers}\n");
+            }
+            Ok(())
+        };
+    let mut figures = history_figures();
+    let sweeps: HashMap<&'static str, Sweep> = [
+        "fig02-oscillator.toml",
+        "fig08-rigid-car.toml",
+        "fig08-moving-mass.toml",
+        "fig11-span-ratio.toml",
+        "fig13-contact-stiffness.toml",
+    ]
+    .into_iter()
+    .map(|f| load(f).map(|s| (f, s)))
+    .collect::<Result<_>>()?;
+    let mut hist = Histories {
+        sweeps: &sweeps,
+        cache: HashMap::new(),
+    };
+    let mut history_section = |doc: &mut String, name: &str| -> Result<()> {
+        let k = figures
+            .iter()
+            .position(|f| f.name == name)
+            .expect("a listed history figure");
+        let fig = figures.remove(k);
+        let (png, numbers) = draw_history_figure(&fig, &mut hist, &out.join(fig.name))?;
+        let rel = png.strip_prefix(out).unwrap_or(&png).display().to_string();
+        let _ = writeln!(
+            doc,
+            "### {}\n\n![{}]({rel}) ([SVG]({}))\n\n{}\n",
+            fig.title,
+            fig.name,
+            rel.replace(".png", ".svg"),
+            history_note(fig.name)
+        );
+        if !fig.spectrum {
+            let _ = writeln!(
+                doc,
+                "| panel | curve | quantity | smallest | largest |\n|---|---|---|---|---|"
+            );
+            for (i, (rows, panel)) in numbers.ranges.iter().zip(&fig.panels).enumerate() {
+                for (label, column, lo, hi) in rows {
+                    let _ = writeln!(
+                        doc,
+                        "| ({}) {} | {label} | `{column}`{} | {lo:.4e} | {hi:.4e} |",
+                        panel_letter(i),
+                        panel.title,
+                        history_unit(column)
+                    );
+                }
+            }
+            doc.push('\n');
+            if fig.name == "fig08" {
+                // The paper's claim, in numbers: the moving mass deflects the plate more.
+                let more: Vec<String> = numbers
+                    .ranges
+                    .iter()
+                    .map(|r| format!("{:+.1} %", 100.0 * (r[1].2 / r[0].2 - 1.0)))
+                    .collect();
+                let _ = writeln!(
+                    doc,
+                    "Largest downward deflection, moving mass against rigid car, mid-spans 1–4: {}.\n",
+                    more.join(", ")
+                );
+            }
+        }
+        if fig.spectrum {
+            doc.push_str("Strongest peaks (Hz):");
+            for (i, (p, panel)) in numbers.peaks.iter().zip(&fig.panels).enumerate() {
+                let list: Vec<String> = p.iter().map(|f| format!("{f:.2}")).collect();
+                let _ = write!(
+                    doc,
+                    " ({}) {}: {};",
+                    panel_letter(i),
+                    panel.title,
+                    list.join(", ")
+                );
+            }
+            doc.push_str("\n\n");
+        }
+        Ok(())
+    };
+    history_section(&mut doc, "fig02")?;
+    history_section(&mut doc, "fig08")?;
+    history_section(&mut doc, "fig09")?;
+    run_figure(
+        &mut doc,
+        "fig10-speed.toml",
+        "fig10",
+        "Fig. 10: DAF of the mid-spans against the speed ratio",
+        "The paper: the DAF grows with the speed ratio over 0.015–0.15, with a small local \
+         peak near 0.075, and spans 2–4 fluctuate strongly above 0.135; negative contact \
+         forces from about 0.2 on. The second plot has one line per mass ratio (span 1).",
+    )?;
+    run_figure(
+        &mut doc,
+        "fig11-span-ratio.toml",
+        "fig11",
+        "Fig. 11: dynamic response of the mid-spans against the wheelbase (1.05 m/s)",
+        "The paper: the response hardly varies with the mass ratio once divided by the static \
+         deflection; it decreases as the span ratio grows from 0 to about 0.8 and then settles \
+         to a steady level, span 1 earliest. The first plot is the paper's layout (one panel per \
+         mass ratio); the DAF of span 1 is defined up to the span ratio where the static \
+         reference (car centred on the span) stops bending the mid-span downward, and left \
+         empty beyond.",
+    )?;
+    history_section(&mut doc, "fig12")?;
+    run_figure(
+        &mut doc,
+        "fig13-contact-stiffness.toml",
+        "fig13",
+        "Fig. 13: DAF of the mid-spans against the contact stiffness",
+        "The paper: at 1.05 m/s the contact stiffness hardly changes the DAF; at 5.74 m/s it \
+         changes it much.",
+    )?;
+    for name in [
+        "fig14", "fig15", "fig16", "fig17", "fig18", "fig19", "fig20",
+    ] {
+        history_section(&mut doc, name)?;
+    }
+
+    // Beyond the paper: the 100 × 100 map with the traced boundary.
+    let map = maybe_reduced(load("beyond-map.toml")?);
+    let d = out.join("beyond-map");
+    run::run_to_dir(&map, &d, exec)?;
+    let map_resolution = if opts.quick { 0.01 } else { 1e-3 };
+    let map_rows =
+        crate::app::boundary::run_to_dir(&map, &boundary_options(map_resolution), exec, &d)?;
+    run::replot(&d)?;
+    let dims: Vec<String> = map
+        .axes
+        .iter()
+        .map(|a| a.values.len().to_string())
+        .collect();
+    let found = map_rows
+        .iter()
+        .filter(|r| r.outcome == crate::analysis::boundary::Outcome::Found)
+        .count();
+    let non_monotone = map_rows.iter().filter(|r| r.non_monotone).count();
+    let dt0 = map.settings.newmark.dt;
+    let finer = map_rows
+        .iter()
+        .filter(|r| r.dt_needed.is_some_and(|d| d < dt0))
+        .count();
+    let unconverged = map_rows.iter().filter(|r| !r.dt_converged()).count();
+    let map_scenarios: usize = map_rows.iter().map(|r| r.scenarios_run).sum();
+    let _ = writeln!(
+        doc,
+        "## Beyond the paper: worst-span DAF over speed ratio × mass ratio\n\n\
+         `sweeps/paper/beyond-map.toml`: {} scenarios ({} mass ratios × speed ratios), the \
+         largest DAF of the four spans in each cell (at the sweep's dt = {dt0:e} s), \
+         loss-of-contact cells hatched; the red curve is the Table 2 boundary traced for every \
+         mass ratio of the map by `vbisweep boundary` on the same file, as Table 2's: the \
+         certified search to {map_resolution} and the dt check ({map_scenarios} scenarios). It \
+         was found for {found} of {} mass ratios; {non_monotone} are not monotone (contact \
+         regained above the first loss); {finer} needed a dt finer than the sweep's and \
+         {unconverged} did not converge within the halvings. `scenarios.csv` of this run is \
+         not committed (5 MB); `vbisweep reproduce` rewrites it.\n\n\
+         ![map](beyond-map/map-daf_max-speed_ratio-mass_ratio.png) \
+         ([SVG](beyond-map/map-daf_max-speed_ratio-mass_ratio.svg), \
+         [boundary.csv](beyond-map/boundary.csv); m(v) of 12 of the mass ratios: \
+         [margin.png](beyond-map/margin.png))\n",
+        map.scenario_count(),
+        dims.join(" × "),
+        map_rows.len(),
+    );
+
+    // Is dt = 5e-4 fine enough for the paper's sweeps? Richardson estimates per column.
+    let sample = if opts.quick { 4 } else { 64 };
+    let mut reports = Vec::new();
+    for file in [
+        "fig10-speed.toml",
+        "fig11-span-ratio.toml",
+        "fig13-contact-stiffness.toml",
+        "beyond-map.toml",
+    ] {
+        let sweep = maybe_reduced(load(file)?);
+        let copts = crate::analysis::converge::ConvergeOptions {
+            sample,
+            ..Default::default()
+        };
+        let cpu = Executor::Cpu { threads: 0 };
+        let report = crate::analysis::converge::converge(&sweep, &copts, &cpu)?;
+        let dir = out.join("convergence");
+        std::fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;
+        let stem = file.trim_end_matches(".toml");
+        crate::outputs::convergence::write_csv(&dir.join(format!("{stem}.csv")), &report)?;
+        reports.push((file, report));
+    }
+    doc += &convergence_section(&reports);
+    let path = out.join("README.md");
+    std::fs::write(&path, doc).map_err(|e| io(&path, e))?;
+    Ok(path)
+}
+
+/// Table 2's section: the certified, dt-converged boundary beside the paper's values.
+fn table2_section(
+    sweep: &Sweep,
+    rows: &[crate::analysis::boundary::BoundaryRow],
+    resolution: f64,
+) -> String {
+    use crate::analysis::boundary::Outcome;
+    let dt0 = sweep.settings.newmark.dt;
+    let range = sweep
+        .axes
+        .iter()
+        .find(|a| a.name == AxisName::SpeedRatio)
+        .map(|a| {
+            (
+                a.values[0],
+                *a.values.last().unwrap_or(&a.values[0]),
+                a.values.len(),
+            )
+        })
+        .unwrap_or((0.0, 0.0, 0));
+    let mut doc = String::new();
+    let _ = writeln!(
+        doc,
+        "## Table 2: speed ratio at which contact is lost\n\n\
+         `sweeps/paper/table2-boundary.toml`, by `vbisweep boundary`: for each mass ratio the \
+         minimum contact ratio m(v) (minimum wheel force ÷ static wheel load) is scanned at \
+         the sweep's {} speed ratios {}–{}, and every interval that the samples do not prove \
+         free of loss (a slope bound estimated from the samples, see the README's \
+         \"Trustworthy boundaries\") is refined to {resolution}; the boundary found is then \
+         recomputed at dt/2, dt/4, … until it moves less than the resolution \
+         ([boundary.csv](table2/boundary.csv), every sample in [margin.csv](table2/margin.csv)). \
+         v_cr = 2 l₁ f₁ = {:.3} m/s of our model (the paper: 38.236 m/s). The pitch inertia \
+         scales with the car mass.\n\n\
+         | mass ratio | paper | ours, dt = {dt0:e} s | ours, converged | dt needed (s) | loss windows | share of the range above lost | smallest margin below | difference from the paper |\n\
+         |---|---|---|---|---|---|---|---|---|",
+        range.2, range.0, range.1, sweep.critical_speed,
+    );
+    let mut disagree = Vec::new();
+    for r in rows {
+        let m = r.others.first().map(|o| o.1).unwrap_or(f64::NAN);
+        let paper = TABLE2_PAPER
+            .iter()
+            .find(|p| (p.0 - m).abs() < 1e-9)
+            .map(|p| p.1);
+        let ours = match r.outcome {
+            Outcome::Found => format!("{:.4} ({:.4} … {:.4})", r.boundary(), r.lower, r.upper),
+            Outcome::BelowRange => format!("below {}", r.upper),
+            Outcome::NoneInRange => "none in range".into(),
+        };
+        let diff = match (paper, r.outcome) {
+            (Some(p), Outcome::Found) => {
+                let d = (r.boundary() - p) / p;
+                if d.abs() > 0.05 {
+                    disagree.push(format!("{m} ({:+.0} %)", 100.0 * d));
+                }
+                format!("{:+.0} %", 100.0 * d)
+            }
+            _ => String::new(),
+        };
+        let margin = r.curve.safe_side_margin();
+        let _ = writeln!(
+            doc,
+            "| {m} | {} | {:.4} | {ours} | {} | {} | {:.2} | {} | {diff} |",
+            paper.map(|p| p.to_string()).unwrap_or_default(),
+            r.boundary_at_sweep_dt,
+            match r.dt_needed {
+                Some(d) => format!("{d:e}"),
+                None => format!("not converged at {:e}", r.dt),
+            },
+            r.curve.windows().len(),
+            r.curve.loss_fraction(),
+            margin
+                .map(|(m, v)| format!("{m:.3} at {v:.4}"))
+                .unwrap_or_default(),
+        );
+    }
+    let not_enough: Vec<String> = rows
+        .iter()
+        .filter(|r| r.dt_needed.is_none_or(|d| d < dt0))
+        .map(|r| {
+            r.others
+                .first()
+                .map(|o| o.1.to_string())
+                .unwrap_or_default()
+        })
+        .collect();
+    let unproven: usize = rows.iter().map(|r| r.unproven_below()).sum();
+    let scenarios: usize = rows.iter().map(|r| r.scenarios_run).sum();
+    let _ = writeln!(
+        doc,
+        "\nThe minimum contact ratio is a rough function of the speed (figure below): contact \
+         is lost in windows, some narrower than 0.002, and regained between them. A scan in \
+         steps of 0.05 with bisection of its first bracket steps over the narrow windows: that \
+         is how an earlier version of this page reported 0.145 at mass ratio 0.7 and called it \
+         agreement with the paper's 0.15 — contact is in fact first lost near {:.4}. \
+         {} The search ran {scenarios} scenarios. {}\n\n\
+         Against the paper: {}. The paper's values look like points of a coarse scan (0.5, 0.2, \
+         0.15, 0.1) whose step it does not give, and on a function this rough a coarse scan \
+         decides the answer. Other likely causes: the paper's 3-D shell/beam model (torsion, \
+         different modal masses under the rails) where ours is a beam; its contact details \
+         (wheel loads per rail). The trend — a heavier car loses contact at a lower speed — is \
+         the paper's.\n\n\
+         ![Table 2 boundary](table2/boundary.png)\n\n\
+         ![m(v)](table2/margin.png) ([SVG](table2/margin.svg))\n",
+        rows.iter()
+            .find(|r| r.others.first().is_some_and(|o| (o.1 - 0.7).abs() < 1e-9))
+            .map(|r| r.boundary())
+            .unwrap_or(f64::NAN),
+        if not_enough.is_empty() {
+            format!("The sweep's dt = {dt0:e} s was enough for every mass ratio.")
+        } else {
+            format!(
+                "The sweep's dt = {dt0:e} s was not enough for mass ratio {}: the converged \
+                 column is at the dt the check needed.",
+                not_enough.join(", ")
+            )
+        },
+        if unproven > 0 {
+            format!(
+                "{unproven} intervals below the boundaries, each no wider than {resolution}, \
+                 keep a margin too small to prove them free of loss with the slope bound: a \
+                 window narrower than the resolution cannot be excluded there."
+            )
+        } else {
+            String::new()
+        },
+        if disagree.is_empty() {
+            "every mass ratio agrees within 5 %".to_string()
+        } else {
+            format!(
+                "mass ratios {} differ by more than 5 %",
+                disagree.join(", ")
+            )
+        },
+    );
+    doc
+}
+
+/// The convergence section: per sweep and column, the estimated error at the sweep's dt.
+fn convergence_section(reports: &[(&str, crate::analysis::converge::ConvergeReport)]) -> String {
+    let mut doc = String::from(
+        "## Is the paper's time step converged?\n\n\
+         `vbisweep converge` on each of the paper's main sweeps at its own dt: a stratified \
+         sample re-run at dt/2 and dt/4, each column's error at dt estimated by Richardson \
+         extrapolation with the observed order (in [convergence/](convergence/)). ✓: the \
+         largest estimated error is within 1 % of the value (of the static wheel load for the \
+         contact force, 0.01 for the contact ratio); ✗: it is not, and the number is the \
+         error.\n\n",
+    );
+    let columns: Vec<&str> = reports
+        .first()
+        .map(|r| r.1.columns.iter().map(|c| c.column.as_str()).collect())
+        .unwrap_or_default();
+    doc += "| column |";
+    for (file, r) in reports {
+        let _ = write!(
+            doc,
+            " `{file}` (dt = {:e} s, {} scenarios) |",
+            r.dt,
+            r.ids.len()
+        );
+    }
+    doc += "\n|---|";
+    doc += &"---|".repeat(reports.len());
+    doc.push('\n');
+    let mut all: Vec<&str> = columns.clone();
+    for (_, r) in reports {
+        for c in &r.columns {
+            if !all.contains(&c.column.as_str()) {
+                all.push(c.column.as_str());
+            }
+        }
+    }
+    for col in all {
+        let _ = write!(doc, "| `{col}` |");
+        for (_, r) in reports {
+            match r.columns.iter().find(|c| c.column == col) {
+                Some(c) if c.column == "loss_of_contact" => {
+                    let _ = write!(
+                        doc,
+                        " {} |",
+                        if c.adequate {
+                            "✓ no flag changes".to_string()
+                        } else {
+                            format!("✗ {:.0} % of the flags change", 100.0 * c.max_rel_error)
+                        }
+                    );
+                }
+                Some(c) => {
+                    let _ = write!(
+                        doc,
+                        " {} {:.2} % |",
+                        if c.adequate { "✓" } else { "✗" },
+                        100.0 * c.max_rel_error
+                    );
+                }
+                None => doc += " – |",
+            }
+        }
+        doc.push('\n');
+    }
+    doc += "\nThe mid-span deflections and DAFs of the paper's sweeps are converged at the \
+            paper's dt = 5e-4 s only where the table says so; the minimum contact force and the \
+            car's acceleration generally are not: they carry the contact spring's fast \
+            response. `dt = \"auto\"` (the README's \"Time step\") chooses a step from the \
+            highest frequency of the coupled system; the boundaries of Table 2 and of the map \
+            above are converged by their own dt check.\n";
+    doc
+}

@@ -1,0 +1,219 @@
+//! The kernel: `shaders/step.wgsl` with its placeholders filled once per sweep and kernel
+//! variant, and the shared model buffer it reads.
+
+use super::layout::Layouts;
+use crate::config::{Method, Sweep};
+use crate::model::modal_model::{HermiteShapes, ModalModel, ModeShapes};
+use crate::model::vehicle::{Car, ContactLaw};
+use crate::stepper::TrackedPoints;
+
+/// What varies between the kernels of one sweep: the car's DOFs and contacts (a zero axle
+/// spacing drops the pitch DOF, so one sweep can need two kernels).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Variant {
+    pub dofs: usize,
+    pub contacts: usize,
+}
+
+impl Variant {
+    pub fn of(car: &Car) -> Variant {
+        Variant {
+            dofs: car.dofs,
+            contacts: car.contacts,
+        }
+    }
+}
+
+/// The host's view of one precision.
+pub(super) trait Real: bytemuck::Pod {
+    const WGSL: &'static str;
+    const MAX: f64;
+    fn from(v: f64) -> Self;
+    fn to(self) -> f64;
+}
+
+impl Real for f32 {
+    const WGSL: &'static str = "f32";
+    const MAX: f64 = f32::MAX as f64;
+    fn from(v: f64) -> f32 {
+        v as f32
+    }
+    fn to(self) -> f64 {
+        self as f64
+    }
+}
+
+impl Real for f64 {
+    const WGSL: &'static str = "f64";
+    const MAX: f64 = f64::MAX;
+    fn from(v: f64) -> f64 {
+        v
+    }
+    fn to(self) -> f64 {
+        self
+    }
+}
+
+/// Hermite tables of the model (sine shapes are tabulated, with exact values and slopes,
+/// at 64 elements per half-wave of the highest mode).
+fn hermite_of(model: &ModalModel) -> HermiteShapes {
+    match &model.shapes {
+        ModeShapes::Hermite(h) => h.clone(),
+        ModeShapes::Sine(s) => {
+            let elements = 64 * s.modes.max(1);
+            let xs: Vec<f64> = (0..=elements)
+                .map(|k| s.length * k as f64 / elements as f64)
+                .collect();
+            let n = s.modes;
+            let mut value = vec![0.0; xs.len() * n];
+            let mut slope = vec![0.0; xs.len() * n];
+            for (k, &x) in xs.iter().enumerate() {
+                let (p, d) = model.shapes_and_slopes_at(x, 0);
+                value[k * n..(k + 1) * n].copy_from_slice(&p);
+                slope[k * n..(k + 1) * n].copy_from_slice(&d);
+            }
+            HermiteShapes::new(n, vec![xs], vec![value], vec![slope])
+        }
+    }
+}
+
+/// The model buffer (as f64; converted to the kernel's precision) and the shader constants.
+pub(super) fn model_buffer(
+    sweep: &Sweep,
+    points: &TrackedPoints,
+) -> (Vec<f64>, Vec<u32>, Vec<(String, usize)>) {
+    let m = &sweep.modal_model;
+    let h = hermite_of(m);
+    let nb = &sweep.settings.newmark;
+    let mut data = vec![nb.dt, nb.gamma, nb.a0, nb.a1, nb.a2, nb.a3, nb.a4, nb.a5];
+    let mut consts = vec![("NEWMARK".to_string(), 0)];
+    consts.push(("OMEGA".into(), data.len()));
+    data.extend(&m.omega);
+    let lines = h.x.len();
+    let head = data.len();
+    // Per rail line: nodes, x offset, values offset, slopes offset, bins offset, bins, 1/bin width.
+    let names = [
+        "RAIL_NODES",
+        "RAIL_X_OFF",
+        "RAIL_VAL_OFF",
+        "RAIL_SLOPE_OFF",
+        "RAIL_BIN_OFF",
+        "RAIL_BINS",
+        "RAIL_BIN_INV",
+    ];
+    for (k, name) in names.iter().enumerate() {
+        consts.push((name.to_string(), head + k * lines));
+    }
+    data.resize(head + names.len() * lines, 0.0);
+    let mut bins = Vec::new();
+    for r in 0..lines {
+        let put = |data: &mut Vec<f64>, k: usize, v: f64| data[head + k * lines + r] = v;
+        put(&mut data, 0, h.x[r].len() as f64);
+        let at = data.len() as f64;
+        put(&mut data, 1, at);
+        data.extend(&h.x[r]);
+        let at = data.len() as f64;
+        put(&mut data, 2, at);
+        data.extend(&h.value[r]);
+        let at = data.len() as f64;
+        put(&mut data, 3, at);
+        data.extend(&h.slope[r]);
+        put(&mut data, 4, bins.len() as f64);
+        put(&mut data, 5, h.index[r].first.len() as f64);
+        put(&mut data, 6, h.index[r].inv_width);
+        bins.extend(&h.index[r].first);
+    }
+    consts.push(("POINT_PHI".into(), data.len()));
+    data.extend(&points.phi);
+    (data, bins, consts)
+}
+
+/// The kernel source of one variant, in the precision `R`.
+pub(super) fn shader_source<R: Real>(
+    sweep: &Sweep,
+    points: &TrackedPoints,
+    variant: Variant,
+    damped: bool,
+    model_consts: &[(String, usize)],
+) -> String {
+    let n = sweep.modal_model.modes();
+    let s = &sweep.settings;
+    let (eps, floor) = if R::WGSL == "f32" {
+        // In increments f32 resolves the step's change to ~1e-7 of itself: a tolerance it
+        // can meet.
+        (s.tolerance.max(1e-6), s.tolerance_floor.max(1e-3))
+    } else {
+        (s.tolerance, s.tolerance_floor)
+    };
+    let mut c = String::new();
+    for (name, v) in constants(n, points.x.len(), variant, model_consts) {
+        c.push_str(&format!("const {name}: u32 = {v}u;\n"));
+    }
+    c.push_str(&format!(
+        "const TOL_EPS: real = real({eps:e});\nconst TOL_FLOOR: real = real({floor:e});\n"
+    ));
+    c.push_str(&format!(
+        "const TOL_RELAX: real = real({:e});\nconst MAX_REAL: real = real({:e});\n",
+        s.relaxation,
+        R::MAX
+    ));
+    let flag = |b: bool| if b { "true" } else { "false" };
+    include_str!("../../../shaders/step.wgsl")
+        .replace("{{REAL}}", R::WGSL)
+        .replace("{{N}}", &n.to_string())
+        .replace("{{NC}}", &variant.contacts.to_string())
+        .replace("{{DOFS}}", &variant.dofs.to_string())
+        .replace("{{NP}}", &points.x.len().to_string())
+        .replace("{{COUPLED}}", flag(s.method == Method::Coupled))
+        .replace("{{UNILATERAL}}", flag(s.contact == ContactLaw::Unilateral))
+        .replace("{{DAMPED}}", flag(damped))
+        .replace("{{MAX_IT}}", &s.max_iterations.to_string())
+        .replace("{{INCREMENTS}}", flag(R::WGSL == "f32"))
+        .replace("{{CONSTS}}", &c)
+}
+
+/// Every offset and stride the kernel is given, by name: the model buffer's, the three
+/// layouts', and the sizes of the per-contact arrays.
+fn constants(
+    n: usize,
+    np: usize,
+    variant: Variant,
+    model_consts: &[(String, usize)],
+) -> Vec<(String, usize)> {
+    let mut v: Vec<(String, usize)> = model_consts.to_vec();
+    v.extend(Layouts::new(n, np).constants());
+    v.push(("NC_N".into(), variant.contacts.max(1) * n));
+    v
+}
+
+/// The per-dispatch uniform; its layout is checked against `struct Chunk` of the kernel
+/// (tests/it/gpu_layout.rs).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ChunkUniform {
+    /// 1-based index of the first step of the dispatch.
+    pub first_step: u32,
+    pub count: u32,
+    pub scenarios: u32,
+    pub _pad: u32,
+}
+
+/// The kernel source for the first scenario of a sweep, as the GPU backend compiles it,
+/// and every offset and stride it is given (for tests and tools).
+pub fn kernel_source(sweep: &Sweep, precision: super::Precision) -> (String, Vec<(String, usize)>) {
+    let points = TrackedPoints::new(&sweep.modal_model, &sweep.monitor);
+    let car = crate::batch::ScenarioBatch::from_sweep(sweep, 0..1)
+        .input(sweep, 0)
+        .car;
+    let (_, _, consts) = model_buffer(sweep, &points);
+    let variant = Variant::of(&car);
+    let damped = car.damping.iter().any(|&d| d != 0.0);
+    let src = match precision {
+        super::Precision::F32 => shader_source::<f32>(sweep, &points, variant, damped, &consts),
+        super::Precision::F64 => shader_source::<f64>(sweep, &points, variant, damped, &consts),
+    };
+    (
+        src,
+        constants(sweep.modal_model.modes(), points.x.len(), variant, &consts),
+    )
+}

@@ -1,0 +1,165 @@
+//! The scenario batch: every scenario's parameters with a leading scenario axis
+//! (structure of arrays), the *Data* beside the shared modal model. Any parameter may be
+//! shared or vary per scenario; the CPU backend reads it one scenario at a time.
+
+mod window;
+
+pub use window::window_steps;
+
+use crate::config::{AxisName, Sweep, axes};
+use crate::model::vehicle::{Car, PitchInertiaScaling, VehicleParams};
+
+/// One scenario's dynamic inputs.
+#[derive(Debug, Clone, Copy)]
+pub struct ScenarioInput {
+    pub car: Car,
+    /// Constant speed v (m/s).
+    pub speed: f64,
+    /// Modal damping ratio of every mode.
+    pub damping_ratio: f64,
+    /// Number of time steps of the window.
+    pub steps: usize,
+}
+
+/// Parameters of scenarios `first_id .. first_id + len`, one entry per scenario.
+#[derive(Debug, Clone, Default)]
+pub struct ScenarioBatch {
+    pub first_id: usize,
+    pub speed: Vec<f64>,
+    pub car_mass: Vec<f64>,
+    pub pitch_inertia: Vec<f64>,
+    pub axle_spacing: Vec<f64>,
+    pub contact_stiffness: Vec<f64>,
+    pub damping_ratio: Vec<f64>,
+    /// Time steps of each scenario's window.
+    pub steps: Vec<usize>,
+}
+
+impl ScenarioBatch {
+    pub fn len(&self) -> usize {
+        self.speed.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.speed.is_empty()
+    }
+
+    /// Expands the sweep's axes for the given ids (SPEC 2.1: last axis fastest).
+    pub fn from_sweep(sweep: &Sweep, ids: std::ops::Range<usize>) -> ScenarioBatch {
+        let mut b = ScenarioBatch {
+            first_id: ids.start,
+            ..Default::default()
+        };
+        let base = &sweep.vehicle;
+        let mut idx = Vec::new();
+        for id in ids {
+            axes::decompose(&sweep.axes, id, &mut idx);
+            let mut speed = sweep.speed.unwrap_or(f64::NAN);
+            let mut mass = base.mass;
+            let mut spacing = base.axle_spacing;
+            let mut stiffness = base.contact_stiffness;
+            let mut zeta = sweep.damping_ratio;
+            for (axis, &k) in sweep.axes.iter().zip(&idx) {
+                let v = axis.values[k];
+                match axis.name {
+                    AxisName::Speed => speed = v,
+                    AxisName::SpeedRatio => speed = v * sweep.critical_speed,
+                    AxisName::CarMass => mass = v,
+                    AxisName::MassRatio => mass = v * sweep.modal_model.total_mass,
+                    AxisName::AxleSpacing => spacing = v,
+                    AxisName::SpanRatio => spacing = v * sweep.first_span(),
+                    AxisName::ContactStiffness => stiffness = v,
+                    AxisName::DampingRatio => zeta = v,
+                }
+            }
+            let inertia = match sweep.pitch_inertia_scaling {
+                PitchInertiaScaling::RadiusOfGyration => base.pitch_inertia * mass / base.mass,
+                PitchInertiaScaling::Fixed => base.pitch_inertia,
+            };
+            b.speed.push(speed);
+            b.car_mass.push(mass);
+            b.pitch_inertia.push(inertia);
+            b.axle_spacing.push(spacing);
+            b.contact_stiffness.push(stiffness);
+            b.damping_ratio.push(zeta);
+            b.steps.push(0);
+            let j = b.len() - 1;
+            b.set_speed(sweep, j, speed);
+        }
+        b
+    }
+
+    /// Appends another batch's scenarios (ids are then the caller's business).
+    pub fn append(&mut self, other: &ScenarioBatch) {
+        if self.is_empty() {
+            self.first_id = other.first_id;
+        }
+        self.speed.extend(&other.speed);
+        self.car_mass.extend(&other.car_mass);
+        self.pitch_inertia.extend(&other.pitch_inertia);
+        self.axle_spacing.extend(&other.axle_spacing);
+        self.contact_stiffness.extend(&other.contact_stiffness);
+        self.damping_ratio.extend(&other.damping_ratio);
+        self.steps.extend(&other.steps);
+    }
+
+    /// Sets the speed of scenario `j` (and its window), e.g. for a bisection.
+    pub fn set_speed(&mut self, sweep: &Sweep, j: usize, speed: f64) {
+        self.speed[j] = speed;
+        let car = Car::new(
+            &self.vehicle(&sweep.vehicle, j),
+            sweep.modal_model.rails.len(),
+        );
+        self.steps[j] = window_steps(
+            sweep.modal_model.length,
+            &car,
+            speed,
+            sweep.end,
+            sweep.free_vibration,
+            sweep.settings.newmark.dt,
+        );
+    }
+
+    /// The vehicle of scenario `j` (batch index).
+    pub fn vehicle(&self, base: &VehicleParams, j: usize) -> VehicleParams {
+        VehicleParams {
+            mass: self.car_mass[j],
+            pitch_inertia: self.pitch_inertia[j],
+            axle_spacing: self.axle_spacing[j],
+            contact_stiffness: self.contact_stiffness[j],
+            ..*base
+        }
+    }
+
+    /// The stepper input of scenario `j` (batch index).
+    pub fn input(&self, sweep: &Sweep, j: usize) -> ScenarioInput {
+        ScenarioInput {
+            car: Car::new(
+                &self.vehicle(&sweep.vehicle, j),
+                sweep.modal_model.rails.len(),
+            ),
+            speed: self.speed[j],
+            damping_ratio: self.damping_ratio[j],
+            steps: self.steps[j],
+        }
+    }
+
+    /// Scenario `j` alone (its id kept).
+    pub fn subset(&self, j: usize) -> ScenarioBatch {
+        ScenarioBatch {
+            first_id: self.first_id + j,
+            speed: vec![self.speed[j]],
+            car_mass: vec![self.car_mass[j]],
+            pitch_inertia: vec![self.pitch_inertia[j]],
+            axle_spacing: vec![self.axle_spacing[j]],
+            contact_stiffness: vec![self.contact_stiffness[j]],
+            damping_ratio: vec![self.damping_ratio[j]],
+            steps: vec![self.steps[j]],
+        }
+    }
+
+    /// Sum of the window steps: the scenario-steps of the batch.
+    pub fn scenario_steps(&self) -> u64 {
+        self.steps.iter().map(|&s| s as u64).sum()
+    }
+}

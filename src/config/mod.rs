@@ -1,0 +1,697 @@
+//! Sweep files (SPEC §4): parsed, validated in one place, and turned into plain data —
+//! the modal model, the base vehicle, the solver settings and the axes.
+//!
+//! Syntax errors, unknown keys and wrong types are reported by the TOML parser (its
+//! message shows the line, the key and what was expected); every value is then checked
+//! here and a bad one is an [`InputError`] naming the file, the key, the value and what
+//! was expected.
+
+pub mod axes;
+pub mod plot_spec;
+pub mod schema;
+pub mod solver;
+pub mod structure;
+pub mod timestep;
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+pub use axes::{Axis, AxisName};
+
+use crate::error::{Error, InputError, Result};
+use crate::model::modal_model::ModalModel;
+pub use solver::{Method, Newmark, SolverSettings, WindowEnd};
+
+use crate::model::vehicle::{ContactLaw, PitchInertiaScaling, VehicleKind, VehicleParams};
+use structure::RawStructure;
+
+/// Standard gravity used unless `[car] gravity` says otherwise (m/s²).
+pub const STANDARD_GRAVITY: f64 = 9.81;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSweep {
+    name: Option<String>,
+    structure: RawStructure,
+    car: RawCar,
+    #[serde(default)]
+    motion: RawMotion,
+    solver: RawSolver,
+    #[serde(default)]
+    sweep: toml::Table,
+    #[serde(default)]
+    output: RawOutput,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCar {
+    model: VehicleKind,
+    mass: f64,
+    pitch_inertia: Option<f64>,
+    axle_spacing: Option<f64>,
+    contact_stiffness: Option<f64>,
+    contact: Option<ContactLaw>,
+    damping: Option<f64>,
+    gravity: Option<f64>,
+    pitch_inertia_scaling: Option<PitchInertiaScaling>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMotion {
+    speed: Option<f64>,
+    speed_kmh: Option<f64>,
+    speed_ratio: Option<f64>,
+    critical_speed: Option<f64>,
+    end: Option<WindowEnd>,
+    free_vibration: Option<f64>,
+}
+
+/// `[solver] dt`: seconds, or "auto".
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum RawDt {
+    Seconds(f64),
+    Word(String),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSolver {
+    method: Option<Method>,
+    dt: RawDt,
+    points_per_period: Option<f64>,
+    tolerance: Option<f64>,
+    tolerance_floor: Option<f64>,
+    relaxation: Option<f64>,
+    max_iterations: Option<u32>,
+    newmark: Option<RawNewmark>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawNewmark {
+    gamma: f64,
+    beta: f64,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOutput {
+    monitor: Option<Vec<f64>>,
+    plots: Option<Vec<crate::config::plot_spec::PlotSpec>>,
+}
+
+/// A validated sweep: everything a backend needs, as plain data.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    pub name: String,
+    pub file: PathBuf,
+    pub modal_model: ModalModel,
+    /// The vehicle as given in `[car]` (before any axis overrides it).
+    pub vehicle: VehicleParams,
+    pub settings: SolverSettings,
+    /// Base speed from `[motion]` (None when only an axis gives it).
+    pub speed: Option<f64>,
+    pub end: WindowEnd,
+    pub free_vibration: f64,
+    pub damping_ratio: f64,
+    pub axes: Vec<Axis>,
+    pub monitor: Vec<f64>,
+    /// Plots `run` draws from its scenarios.csv (`[output] plots`).
+    pub plots: Vec<crate::config::plot_spec::PlotSpec>,
+    pub critical_speed: f64,
+    /// Where v_cr came from: "2·l1·f1" or "motion.critical_speed".
+    pub critical_speed_source: &'static str,
+    pub pitch_inertia_scaling: PitchInertiaScaling,
+    /// Section keys that an axis overrides ("car.mass", "motion.speed", …).
+    pub overridden: Vec<String>,
+    /// What `dt = "auto"` chose (None: dt was given in seconds).
+    pub auto_dt: Option<crate::config::timestep::AutoDt>,
+    /// Every file read to build the sweep (the sweep file first), hashed as read.
+    pub inputs: Vec<structure::InputFile>,
+}
+
+impl Sweep {
+    /// Reads and validates a sweep file.
+    pub fn from_file(path: &Path) -> Result<Sweep> {
+        let text = crate::error::read_input(path, "sweep file")?;
+        Sweep::from_str(&text, path)
+    }
+
+    /// Parses and validates sweep text; `path` names the file in errors and gives the default name.
+    pub fn from_str(text: &str, path: &Path) -> Result<Sweep> {
+        let file = path.display().to_string();
+        let raw: RawSweep = crate::error::parse_toml(text, &file)?;
+        let structure = structure::build(raw.structure.clone(), path)?;
+        let mut inputs = vec![structure::InputFile::new(path, text.as_bytes())];
+        inputs.extend(structure.inputs.iter().cloned());
+        let mut sweep = build(raw, structure, &file, path).map_err(Error::Input)?;
+        sweep.inputs = inputs;
+        Ok(sweep)
+    }
+
+    pub fn scenario_count(&self) -> usize {
+        axes::scenario_count(&self.axes)
+    }
+
+    /// Length of the first span, l1 (reference of the span ratio and of v_cr).
+    /// The id of the one scenario whose axes take the given values (to 1e-9 relative); an
+    /// axis not named must have a single value. None if there is no such single scenario.
+    pub fn scenario_id(&self, select: &[(AxisName, f64)]) -> Option<usize> {
+        if select
+            .iter()
+            .any(|(n, _)| !self.axes.iter().any(|a| a.name == *n))
+        {
+            return None;
+        }
+        let mut id = 0;
+        for a in &self.axes {
+            let k = match select.iter().find(|(n, _)| *n == a.name) {
+                Some(&(_, v)) => a
+                    .values
+                    .iter()
+                    .position(|&x| (x - v).abs() <= 1e-9 * x.abs().max(v.abs()).max(1e-300))?,
+                None if a.values.len() == 1 => 0,
+                None => return None,
+            };
+            id = id * a.values.len() + k;
+        }
+        Some(id)
+    }
+
+    /// The same sweep at another time step (same Newmark γ, β; windows follow the step).
+    pub fn with_dt(&self, dt: f64) -> Sweep {
+        let mut s = self.clone();
+        let nb = self.settings.newmark;
+        s.settings.newmark = Newmark::new(nb.gamma, nb.beta, dt);
+        s
+    }
+
+    pub fn first_span(&self) -> f64 {
+        self.modal_model.spans()[0]
+    }
+}
+
+fn check_positive(file: &str, key: &str, v: f64) -> std::result::Result<f64, InputError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(InputError::new(file, key, v, "a positive finite number"))
+    }
+}
+
+fn check_non_negative(file: &str, key: &str, v: f64) -> std::result::Result<f64, InputError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(InputError::new(file, key, v, "a finite number ≥ 0"))
+    }
+}
+
+fn required(
+    file: &str,
+    key: &str,
+    v: Option<f64>,
+    why: &str,
+) -> std::result::Result<f64, InputError> {
+    let v = v.ok_or_else(|| InputError::new(file, key, "(missing)", format!("a value ({why})")))?;
+    check_positive(file, key, v)
+}
+
+fn not_used<T: std::fmt::Debug>(
+    file: &str,
+    key: &str,
+    v: &Option<T>,
+    why: &str,
+) -> std::result::Result<(), InputError> {
+    match v {
+        Some(v) => Err(InputError::new(
+            file,
+            key,
+            format!("{v:?}"),
+            format!("no value: {why}"),
+        )),
+        None => Ok(()),
+    }
+}
+
+fn build(
+    raw: RawSweep,
+    structure: structure::Structure,
+    file: &str,
+    path: &Path,
+) -> std::result::Result<Sweep, InputError> {
+    let name = raw.name.clone().unwrap_or_else(|| {
+        path.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    });
+
+    // --- structure → modal model ---
+    let modal_model = structure.modal_model;
+    let damping_ratio = structure.damping_ratio;
+
+    // --- axes ---
+    let mut axis_list = Vec::new();
+    for (key, value) in &raw.sweep {
+        let axis = axes::parse_axis(file, key, value)?;
+        if let Some(other) = axis_list
+            .iter()
+            .find(|a: &&Axis| a.name.quantity() == axis.name.quantity())
+        {
+            return Err(InputError::new(
+                file,
+                format!("sweep.{key}"),
+                value,
+                format!(
+                    "no second axis for the {} (sweep.{} sets it already)",
+                    axis.name.quantity(),
+                    other.name.as_str()
+                ),
+            ));
+        }
+        axis_list.push(axis);
+    }
+    let has_axis = |n: &[AxisName]| axis_list.iter().any(|a| n.contains(&a.name));
+
+    // --- car ---
+    let c = &raw.car;
+    let mass = check_positive(file, "car.mass", c.mass)?;
+    let gravity = match c.gravity {
+        None => STANDARD_GRAVITY,
+        Some(g) => check_positive(file, "car.gravity", g)?,
+    };
+    let contact_damping = match c.damping {
+        None => 0.0,
+        Some(d) => check_non_negative(file, "car.damping", d)?,
+    };
+    let spacing_axis = has_axis(&[AxisName::AxleSpacing, AxisName::SpanRatio]);
+    let vehicle = match c.model {
+        VehicleKind::Force => {
+            not_used(
+                file,
+                "car.pitch_inertia",
+                &c.pitch_inertia,
+                "model = \"force\" has no dynamics",
+            )?;
+            not_used(
+                file,
+                "car.contact_stiffness",
+                &c.contact_stiffness,
+                "model = \"force\" has no contact spring",
+            )?;
+            not_used(
+                file,
+                "car.contact",
+                &c.contact,
+                "model = \"force\" has no contact spring",
+            )?;
+            not_used(
+                file,
+                "car.damping",
+                &c.damping,
+                "model = \"force\" has no contact spring",
+            )?;
+            not_used(
+                file,
+                "car.pitch_inertia_scaling",
+                &c.pitch_inertia_scaling,
+                "model = \"force\" has no pitch",
+            )?;
+            if has_axis(&[AxisName::ContactStiffness]) {
+                return Err(InputError::new(
+                    file,
+                    "sweep.contact_stiffness",
+                    "(axis)",
+                    "no contact-stiffness axis with model = \"force\"",
+                ));
+            }
+            VehicleParams {
+                kind: VehicleKind::Force,
+                mass,
+                pitch_inertia: 0.0,
+                axle_spacing: match c.axle_spacing {
+                    None => 0.0,
+                    Some(v) => check_positive(file, "car.axle_spacing", v)?,
+                },
+                contact_stiffness: 0.0,
+                contact_damping: 0.0,
+                gravity,
+            }
+        }
+        VehicleKind::Oscillator => {
+            not_used(
+                file,
+                "car.pitch_inertia",
+                &c.pitch_inertia,
+                "model = \"oscillator\" has no pitch",
+            )?;
+            not_used(
+                file,
+                "car.axle_spacing",
+                &c.axle_spacing,
+                "model = \"oscillator\" has one contact",
+            )?;
+            not_used(
+                file,
+                "car.pitch_inertia_scaling",
+                &c.pitch_inertia_scaling,
+                "model = \"oscillator\" has no pitch",
+            )?;
+            if spacing_axis {
+                return Err(InputError::new(
+                    file,
+                    "sweep",
+                    "(axle-spacing axis)",
+                    "no axle-spacing or span-ratio axis with model = \"oscillator\"",
+                ));
+            }
+            VehicleParams {
+                kind: VehicleKind::Oscillator,
+                mass,
+                pitch_inertia: 0.0,
+                axle_spacing: 0.0,
+                contact_stiffness: required(
+                    file,
+                    "car.contact_stiffness",
+                    c.contact_stiffness,
+                    "model = \"oscillator\"",
+                )?,
+                contact_damping,
+                gravity,
+            }
+        }
+        VehicleKind::RigidCar => VehicleParams {
+            kind: VehicleKind::RigidCar,
+            mass,
+            pitch_inertia: required(
+                file,
+                "car.pitch_inertia",
+                c.pitch_inertia,
+                "model = \"rigid_car\"",
+            )?,
+            axle_spacing: if spacing_axis && c.axle_spacing.is_none() {
+                0.0
+            } else {
+                required(
+                    file,
+                    "car.axle_spacing",
+                    c.axle_spacing,
+                    "model = \"rigid_car\", or an axle_spacing / span_ratio axis",
+                )?
+            },
+            contact_stiffness: required(
+                file,
+                "car.contact_stiffness",
+                c.contact_stiffness,
+                "model = \"rigid_car\"",
+            )?,
+            contact_damping,
+            gravity,
+        },
+    };
+    let contact = c.contact.unwrap_or(ContactLaw::Bilateral);
+    let pitch_inertia_scaling = c
+        .pitch_inertia_scaling
+        .unwrap_or(PitchInertiaScaling::RadiusOfGyration);
+
+    // --- motion ---
+    let m = &raw.motion;
+    let critical_speed = match m.critical_speed {
+        Some(v) => check_positive(file, "motion.critical_speed", v)?,
+        None => modal_model.critical_speed(),
+    };
+    let critical_speed_source = if m.critical_speed.is_some() {
+        "motion.critical_speed"
+    } else {
+        "2·l1·f1"
+    };
+    if !(critical_speed.is_finite() && critical_speed > 0.0) {
+        return Err(InputError::new(
+            file,
+            "motion.critical_speed",
+            critical_speed,
+            "a critical speed: give motion.critical_speed",
+        ));
+    }
+    let given: Vec<(&str, f64)> = [
+        ("motion.speed", m.speed),
+        ("motion.speed_kmh", m.speed_kmh),
+        ("motion.speed_ratio", m.speed_ratio),
+    ]
+    .into_iter()
+    .filter_map(|(k, v)| v.map(|v| (k, v)))
+    .collect();
+    if given.len() > 1 {
+        return Err(InputError::new(
+            file,
+            given[1].0,
+            given[1].1,
+            format!(
+                "only one of motion.speed, motion.speed_kmh, motion.speed_ratio ({} is given)",
+                given[0].0
+            ),
+        ));
+    }
+    let speed = match given.first() {
+        None => None,
+        Some(&(key, v)) => {
+            let v = check_positive(file, key, v)?;
+            Some(match key {
+                "motion.speed" => v,
+                "motion.speed_kmh" => v / 3.6,
+                _ => v * critical_speed,
+            })
+        }
+    };
+    let speed_axis = has_axis(&[AxisName::Speed, AxisName::SpeedRatio]);
+    if speed.is_none() && !speed_axis {
+        return Err(InputError::new(
+            file,
+            "motion.speed",
+            "(missing)",
+            "a speed: motion.speed, speed_kmh or speed_ratio, or a speed / speed_ratio axis",
+        ));
+    }
+    let free_vibration = match m.free_vibration {
+        None => 0.0,
+        Some(t) => check_non_negative(file, "motion.free_vibration", t)?,
+    };
+    if has_axis(&[AxisName::MassRatio])
+        && modal_model.total_mass.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+    {
+        return Err(InputError::new(
+            file,
+            "sweep.mass_ratio",
+            "(axis)",
+            "a structure with a known total mass",
+        ));
+    }
+
+    // --- solver ---
+    let r = &raw.solver;
+    let auto_dt = match &r.dt {
+        RawDt::Seconds(dt) => {
+            check_positive(file, "solver.dt", *dt)?;
+            not_used(
+                file,
+                "solver.points_per_period",
+                &r.points_per_period,
+                "it sets the rule of dt = \"auto\"",
+            )?;
+            None
+        }
+        RawDt::Word(w) if w == "auto" => {
+            let ppp = match r.points_per_period {
+                None => crate::config::timestep::DEFAULT_POINTS_PER_PERIOD,
+                Some(p) if p.is_finite() && p >= 2.0 => p,
+                Some(p) => {
+                    return Err(InputError::new(
+                        file,
+                        "solver.points_per_period",
+                        p,
+                        "a number of time steps per period ≥ 2",
+                    ));
+                }
+            };
+            let cars = worst_cars(&vehicle, &axis_list, &modal_model, pitch_inertia_scaling);
+            Some(crate::config::timestep::auto_dt(&modal_model, &cars, ppp))
+        }
+        RawDt::Word(w) => {
+            return Err(InputError::new(
+                file,
+                "solver.dt",
+                format!("{w:?}"),
+                "a time step in seconds, or \"auto\"",
+            ));
+        }
+    };
+    let dt = match (&r.dt, auto_dt) {
+        (_, Some(a)) => a.dt,
+        (RawDt::Seconds(dt), None) => *dt,
+        (RawDt::Word(_), None) => unreachable!("checked above"),
+    };
+    let newmark = match &r.newmark {
+        None => Newmark::average_acceleration(dt),
+        Some(nm) => Newmark::new(
+            check_positive(file, "solver.newmark.gamma", nm.gamma)?,
+            check_positive(file, "solver.newmark.beta", nm.beta)?,
+            dt,
+        ),
+    };
+    let relaxation = match r.relaxation {
+        None => 1.0,
+        Some(e) if e.is_finite() && e > 0.0 && e <= 1.0 => e,
+        Some(e) => {
+            return Err(InputError::new(
+                file,
+                "solver.relaxation",
+                e,
+                "a relaxation η in (0, 1]",
+            ));
+        }
+    };
+    let max_iterations = match r.max_iterations {
+        None => 100,
+        Some(0) => {
+            return Err(InputError::new(
+                file,
+                "solver.max_iterations",
+                0,
+                "at least 1",
+            ));
+        }
+        Some(k) => k,
+    };
+    let settings = SolverSettings {
+        method: r.method.unwrap_or(Method::Iterative),
+        contact,
+        newmark,
+        tolerance: match r.tolerance {
+            None => 1e-8,
+            Some(t) => check_positive(file, "solver.tolerance", t)?,
+        },
+        tolerance_floor: match r.tolerance_floor {
+            None => 1e-6,
+            Some(t) => check_non_negative(file, "solver.tolerance_floor", t)?,
+        },
+        relaxation,
+        max_iterations,
+    };
+
+    // --- output ---
+    let monitor = raw.output.monitor.clone().unwrap_or_default();
+    for (i, &x) in monitor.iter().enumerate() {
+        if !(x.is_finite() && (0.0..=modal_model.length).contains(&x)) {
+            return Err(InputError::new(
+                file,
+                format!("output.monitor[{i}]"),
+                x,
+                format!(
+                    "a position on the structure, 0 ≤ x ≤ {}",
+                    modal_model.length
+                ),
+            ));
+        }
+    }
+
+    let plots = raw.output.plots.clone().unwrap_or_default();
+    let columns = crate::config::schema::csv_header(modal_model.supports.len() - 1, monitor.len());
+    for (i, p) in plots.iter().enumerate() {
+        crate::config::plot_spec::validate(p, &columns, file, &format!("output.plots[{i}]"))?;
+    }
+
+    let mut overridden = Vec::new();
+    for a in &axis_list {
+        let key = match a.name {
+            AxisName::Speed | AxisName::SpeedRatio if speed.is_some() => given[0].0,
+            AxisName::CarMass | AxisName::MassRatio => "car.mass",
+            AxisName::AxleSpacing | AxisName::SpanRatio if c.axle_spacing.is_some() => {
+                "car.axle_spacing"
+            }
+            AxisName::ContactStiffness => "car.contact_stiffness",
+            AxisName::DampingRatio => "structure.damping_ratio",
+            _ => continue,
+        };
+        overridden.push(format!("{key} (by sweep.{})", a.name.as_str()));
+    }
+
+    Ok(Sweep {
+        name,
+        file: path.to_path_buf(),
+        modal_model,
+        vehicle,
+        settings,
+        speed,
+        end: m.end.unwrap_or(WindowEnd::RearLeaves),
+        free_vibration,
+        damping_ratio,
+        axes: axis_list,
+        monitor,
+        plots,
+        critical_speed,
+        critical_speed_source,
+        pitch_inertia_scaling,
+        overridden,
+        auto_dt,
+        inputs: Vec::new(),
+    })
+}
+
+/// The cars that set the highest frequency of a sweep: the lightest car (with its pitch
+/// inertia) on the stiffest contact springs, at each axle spacing the sweep uses.
+fn worst_cars(
+    base: &VehicleParams,
+    axes: &[Axis],
+    model: &ModalModel,
+    scaling: PitchInertiaScaling,
+) -> Vec<crate::model::vehicle::Car> {
+    let values = |names: &[AxisName], scale: &dyn Fn(AxisName, f64) -> f64| -> Option<Vec<f64>> {
+        axes.iter()
+            .find(|a| names.contains(&a.name))
+            .map(|a| a.values.iter().map(|&v| scale(a.name, v)).collect())
+    };
+    let first_span = model.spans()[0];
+    let mass = values(&[AxisName::CarMass, AxisName::MassRatio], &|n, v| {
+        if n == AxisName::MassRatio {
+            v * model.total_mass
+        } else {
+            v
+        }
+    })
+    .map(|v| v.into_iter().fold(f64::INFINITY, f64::min))
+    .unwrap_or(base.mass);
+    let stiffness = values(&[AxisName::ContactStiffness], &|_, v| v)
+        .map(|v| v.into_iter().fold(0.0, f64::max))
+        .unwrap_or(base.contact_stiffness);
+    let spacings = values(&[AxisName::AxleSpacing, AxisName::SpanRatio], &|n, v| {
+        if n == AxisName::SpanRatio {
+            v * first_span
+        } else {
+            v
+        }
+    })
+    .unwrap_or_else(|| vec![base.axle_spacing]);
+    let inertia = match scaling {
+        PitchInertiaScaling::RadiusOfGyration => base.pitch_inertia * mass / base.mass,
+        PitchInertiaScaling::Fixed => base.pitch_inertia,
+    };
+    spacings
+        .into_iter()
+        .map(|s| {
+            crate::model::vehicle::Car::new(
+                &VehicleParams {
+                    mass,
+                    pitch_inertia: inertia,
+                    axle_spacing: s,
+                    contact_stiffness: stiffness,
+                    ..*base
+                },
+                model.rails.len(),
+            )
+        })
+        .collect()
+}

@@ -1,0 +1,151 @@
+//! Plot specs of `[output] plots`, and their validation against the columns a run will
+//! write (so that a bad plot is refused before the sweep runs).
+
+use crate::error::InputError;
+
+/// One plot of `[output] plots`: `{ y = "daf", x = "speed_ratio", lines = "span" }`, or a
+/// map `{ map = "daf_max", x = "speed_ratio", y = "mass_ratio" }`.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlotSpec {
+    /// A column of scenarios.csv, a per-span family (`daf`, `max_down`, `static_down`) or its
+    /// worst span (`daf_max`, …); for a map, the axis on the vertical.
+    pub y: String,
+    /// The column on the horizontal axis (usually a sweep axis).
+    pub x: String,
+    /// `span` (one line per span of a family), another column (one line per value), or none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lines: Option<String>,
+    /// `span`: one panel per span of the family `y` (the paper's Fig. 13 layout).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub panels: Option<String>,
+    /// A 2-D map of this metric over `x` and `y`, loss-of-contact cells hatched, and the
+    /// boundary of `boundary.csv` in the same directory drawn over it when there is one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<String>,
+    /// Logarithmic horizontal axis (e.g. contact stiffness).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub log_x: bool,
+    /// File stem of the plot (default `plot-<y>-<x>` or `map-<map>-<x>-<y>`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Fixes other varying columns, e.g. `where = { mass_ratio = 0.4 }`.
+    #[serde(rename = "where", default, skip_serializing_if = "Option::is_none")]
+    pub filter: Option<std::collections::BTreeMap<String, f64>>,
+}
+
+impl PlotSpec {
+    /// The file stem the plot is written to (without extension).
+    pub fn stem(&self) -> String {
+        match (&self.name, &self.map) {
+            (Some(n), _) => n.clone(),
+            (None, Some(m)) => format!("map-{m}-{}-{}", self.x, self.y),
+            (None, None) => format!("plot-{}-{}", self.y, self.x),
+        }
+    }
+}
+
+/// The per-span column families (`daf_1` … `daf_S`).
+pub const FAMILIES: [&str; 3] = ["daf", "max_down", "static_down"];
+
+/// What a metric name selects among the columns.
+pub enum Metric {
+    Column(usize),
+    /// The largest over the spans of a family (`daf_max`: the worst span's DAF).
+    WorstSpan(Vec<usize>),
+}
+
+impl Metric {
+    pub fn find(name: &str, columns: &[String]) -> Option<Metric> {
+        let col = |c: &str| columns.iter().position(|h| h == c);
+        if let Some(k) = col(name) {
+            return Some(Metric::Column(k));
+        }
+        if FAMILIES.contains(&name) {
+            return col(&format!("{name}_1")).map(Metric::Column);
+        }
+        let family = name.strip_suffix("_max").filter(|f| FAMILIES.contains(f))?;
+        let ks: Vec<usize> = (1..).map_while(|j| col(&format!("{family}_{j}"))).collect();
+        (!ks.is_empty()).then_some(Metric::WorstSpan(ks))
+    }
+    pub fn value(&self, row: &[f64]) -> f64 {
+        match self {
+            Metric::Column(k) => row[*k],
+            Metric::WorstSpan(ks) => ks.iter().map(|&k| row[k]).fold(f64::NAN, f64::max),
+        }
+    }
+}
+
+/// Checks a plot against the columns it will find.
+pub fn validate(
+    spec: &PlotSpec,
+    columns: &[String],
+    file: &str,
+    key: &str,
+) -> std::result::Result<(), InputError> {
+    let has = |c: &str| columns.iter().any(|h| h == c);
+    let metric = |field: &str, name: &str| match Metric::find(name, columns) {
+        Some(_) => Ok(()),
+        None => Err(InputError::new(
+            file,
+            format!("{key}.{field}"),
+            name,
+            "a column of scenarios.csv, a per-span family (daf, max_down, static_down) or its worst span (daf_max, …)",
+        )),
+    };
+    let column = |field: &str, name: &str| {
+        if has(name) {
+            Ok(())
+        } else {
+            Err(InputError::new(
+                file,
+                format!("{key}.{field}"),
+                name,
+                "a column of scenarios.csv (e.g. speed_ratio)",
+            ))
+        }
+    };
+    column("x", &spec.x)?;
+    for (k, _) in spec.filter.iter().flatten() {
+        column(&format!("where.{k}"), k)?;
+    }
+    if let Some(m) = &spec.map {
+        metric("map", m)?;
+        column("y", &spec.y)?;
+        for (field, v) in [("lines", &spec.lines), ("panels", &spec.panels)] {
+            if let Some(v) = v {
+                return Err(InputError::new(
+                    file,
+                    format!("{key}.{field}"),
+                    v,
+                    "nothing: a map has neither lines nor panels",
+                ));
+            }
+        }
+        return Ok(());
+    }
+    metric("y", &spec.y)?;
+    let family = FAMILIES.contains(&spec.y.as_str());
+    let by_span = spec.panels.as_deref() == Some("span");
+    if let Some(p) = &spec.panels
+        && !((by_span && family) || (!by_span && has(p)))
+    {
+        return Err(InputError::new(
+            file,
+            format!("{key}.panels"),
+            p,
+            "\"span\" with a per-span y (daf, max_down, static_down), or a column of scenarios.csv",
+        ));
+    }
+    match spec.lines.as_deref() {
+        None => Ok(()),
+        Some("span") if family && !by_span => Ok(()),
+        Some(l) if has(l) && l != "span" => Ok(()),
+        Some(l) => Err(InputError::new(
+            file,
+            format!("{key}.lines"),
+            l,
+            "\"span\" (with a per-span y, panels not by span) or a column of scenarios.csv",
+        )),
+    }
+}

@@ -1,0 +1,51 @@
+//! The columns of `scenarios.csv`: one schema, used to validate plots before a run and
+//! to write, merge and read tables after it.
+
+/// Column names of `scenarios.csv` for a sweep with `spans` spans and `monitors` monitor points.
+pub fn csv_header(spans: usize, monitors: usize) -> Vec<String> {
+    let mut h: Vec<String> = [
+        "id",
+        "speed",
+        "speed_ratio",
+        "car_mass",
+        "mass_ratio",
+        "axle_spacing",
+        "span_ratio",
+        "contact_stiffness",
+        "damping_ratio",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for j in 1..=spans {
+        h.push(format!("max_down_{j}"));
+        h.push(format!("static_down_{j}"));
+        h.push(format!("daf_{j}"));
+    }
+    for s in [
+        "min_contact_force",
+        "min_contact_ratio",
+        "loss_of_contact",
+        "loss_time",
+        "max_car_accel",
+        "mean_iterations",
+        "max_iterations",
+        "unconverged_steps",
+        "status",
+    ] {
+        h.push(s.to_string());
+    }
+    for m in 1..=monitors {
+        h.push(format!("max_down_m{m}"));
+    }
+    // Beyond SPEC §4, appended so that the contract's columns keep their order.
+    for s in [
+        "loss_contact",
+        "loss_position",
+        "airborne_time",
+        "max_car_disp_change",
+    ] {
+        h.push(s.to_string());
+    }
+    h
+}

@@ -1,0 +1,561 @@
+//! The `[structure]` section: parsed, validated, and turned into a modal model.
+//!
+//! A structure may live in its own model file (a TOML file with a `[structure]` section),
+//! named by `model_file` (relative to the file that names it); keys given beside
+//! `model_file` override the model file's (typically `modes` and `damping_ratio`).
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::error::{Error, InputError, Result, parse_toml, read_input};
+use crate::model::modal_model::fe_beam::CompositeSection;
+use crate::model::modal_model::{
+    FeBeam, ModalModel, Restraint, SimplySupportedBeam, Support, modes_file,
+};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StructureKind {
+    SimplySupported,
+    Beam,
+    Plate,
+    ModesFile,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawStructure {
+    pub model_file: Option<String>,
+    pub kind: Option<StructureKind>,
+    pub modes: Option<usize>,
+    pub damping_ratio: Option<f64>,
+    // simply_supported
+    pub length: Option<f64>,
+    #[serde(rename = "EI")]
+    pub ei: Option<f64>,
+    pub mass_per_length: Option<f64>,
+    // beam
+    pub spans: Option<Vec<f64>>,
+    pub elements_per_span: Option<usize>,
+    pub section: Option<RawSection>,
+    pub springs: Option<Vec<RawSpring>>,
+    pub masses: Option<Vec<RawMass>>,
+    pub supports: Option<Vec<RawSupport>>,
+    // modes_file
+    pub path: Option<String>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSection {
+    #[serde(rename = "EI")]
+    pub ei: Option<f64>,
+    pub mass_per_length: Option<f64>,
+    pub plate: Option<RawPlate>,
+    pub rail: Option<RawRail>,
+    /// Rail neutral axis above the plate mid-plane (m).
+    pub offset: Option<f64>,
+    /// The same in plate thicknesses (the paper's shell "offset ratio", 1.87).
+    pub offset_ratio: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlate {
+    #[serde(rename = "E")]
+    pub e: f64,
+    pub width: f64,
+    pub thickness: f64,
+    pub density: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRail {
+    #[serde(rename = "E")]
+    pub e: f64,
+    pub area: f64,
+    pub inertia: f64,
+    pub density: f64,
+    pub count: Option<u32>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSpring {
+    pub x: f64,
+    pub k: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMass {
+    pub x: f64,
+    pub m: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSupport {
+    pub x: f64,
+    pub vertical: toml::Value,
+    pub rotational: toml::Value,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawModelFile {
+    #[allow(dead_code)]
+    name: Option<String>,
+    structure: RawStructure,
+}
+
+/// A validated structure: its modal model, its default damping ratio, the file the
+/// structure came from, and every file read to build it (model and modes files).
+#[derive(Debug, Clone)]
+pub struct Structure {
+    pub modal_model: ModalModel,
+    pub damping_ratio: f64,
+    pub source: PathBuf,
+    pub inputs: Vec<InputFile>,
+}
+
+/// A file a run read, with the SHA-256 of its bytes as they were read.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct InputFile {
+    pub path: PathBuf,
+    pub sha256: [u8; 32],
+}
+
+impl InputFile {
+    pub fn new(path: &Path, bytes: &[u8]) -> InputFile {
+        use sha2::{Digest, Sha256};
+        InputFile {
+            path: path.to_path_buf(),
+            sha256: Sha256::digest(bytes).into(),
+        }
+    }
+}
+
+fn positive(file: &str, key: &str, v: f64) -> std::result::Result<f64, InputError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(InputError::new(file, key, v, "a positive finite number"))
+    }
+}
+
+fn needed<T>(file: &str, key: &str, v: Option<T>, why: &str) -> std::result::Result<T, InputError> {
+    v.ok_or_else(|| InputError::new(file, key, "(missing)", format!("a value ({why})")))
+}
+
+/// Reads the `[structure]` of a model file (or of a sweep file: other sections are then
+/// left to the sweep parser). Used by `vbisweep modes`.
+pub fn structure_from_file(path: &Path) -> Result<Structure> {
+    let file = path.display().to_string();
+    let text = read_input(path, "model or sweep file")?;
+    let table: toml::Table = parse_toml(&text, &file)?;
+    if table.contains_key("car") || table.contains_key("solver") {
+        let sweep = crate::config::Sweep::from_str(&text, path)?;
+        return Ok(Structure {
+            modal_model: sweep.modal_model,
+            damping_ratio: sweep.damping_ratio,
+            source: path.to_path_buf(),
+            inputs: sweep.inputs,
+        });
+    }
+    let raw: RawModelFile = parse_toml(&text, &file)?;
+    let mut s = build(raw.structure, path)?;
+    s.inputs.insert(0, InputFile::new(path, text.as_bytes()));
+    Ok(s)
+}
+
+/// Resolves `model_file`, then validates and builds the structure. `path` is the file the
+/// section was read from (relative paths are taken from its folder).
+pub fn build(raw: RawStructure, path: &Path) -> Result<Structure> {
+    let mut raw = raw;
+    let mut source = path.to_path_buf();
+    let mut file = path.display().to_string();
+    let mut inputs = Vec::new();
+    if let Some(model) = raw.model_file.take() {
+        let model_path = path.parent().unwrap_or(Path::new(".")).join(&model);
+        let text = std::fs::read_to_string(&model_path).map_err(|e| {
+            Error::Input(InputError::new(
+                &file,
+                "structure.model_file",
+                format!("\"{model}\""),
+                format!("a readable model file ({e})"),
+            ))
+        })?;
+        inputs.push(InputFile::new(&model_path, text.as_bytes()));
+        let base: RawModelFile = parse_toml(&text, &model_path.display().to_string())?;
+        if base.structure.model_file.is_some() {
+            return Err(Error::Input(InputError::new(
+                model_path.display().to_string(),
+                "structure.model_file",
+                "(set)",
+                "no nested model_file",
+            )));
+        }
+        raw = merge(base.structure, raw);
+        file = format!(
+            "{} (structure from {})",
+            path.display(),
+            model_path.display()
+        );
+        source = model_path;
+    }
+    let base_dir = source.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let (modal_model, damping_ratio) =
+        build_model(&raw, &file, &base_dir, &mut inputs).map_err(Error::Input)?;
+    Ok(Structure {
+        modal_model,
+        damping_ratio,
+        source,
+        inputs,
+    })
+}
+
+/// Keys of `over` replace those of `base`.
+fn merge(base: RawStructure, over: RawStructure) -> RawStructure {
+    macro_rules! pick {
+        ($($f:ident),*) => { RawStructure { $($f: over.$f.or(base.$f)),* } };
+    }
+    pick!(
+        model_file,
+        kind,
+        modes,
+        damping_ratio,
+        length,
+        ei,
+        mass_per_length,
+        spans,
+        elements_per_span,
+        section,
+        springs,
+        masses,
+        supports,
+        path
+    )
+}
+
+fn restraint(file: &str, key: &str, v: &toml::Value) -> std::result::Result<Restraint, InputError> {
+    match v {
+        toml::Value::String(s) if s == "fixed" => Ok(Restraint::Fixed),
+        toml::Value::String(s) if s == "free" => Ok(Restraint::Free),
+        toml::Value::Float(k) if k.is_finite() && *k >= 0.0 => Ok(Restraint::Stiffness(*k)),
+        toml::Value::Integer(k) if *k >= 0 => Ok(Restraint::Stiffness(*k as f64)),
+        _ => Err(InputError::new(
+            file,
+            key,
+            v,
+            "\"fixed\", \"free\" or a stiffness ≥ 0",
+        )),
+    }
+}
+
+fn build_model(
+    s: &RawStructure,
+    file: &str,
+    dir: &Path,
+    inputs: &mut Vec<InputFile>,
+) -> std::result::Result<(ModalModel, f64), InputError> {
+    let kind = needed(
+        file,
+        "structure.kind",
+        s.kind,
+        "simply_supported, beam, plate or modes_file",
+    )?;
+    let modes = needed(file, "structure.modes", s.modes, "how many modes to keep")?;
+    if modes == 0 {
+        return Err(InputError::new(
+            file,
+            "structure.modes",
+            0,
+            "at least 1 mode",
+        ));
+    }
+    let damping_ratio = match s.damping_ratio {
+        None => 0.0,
+        Some(z) if z.is_finite() && (0.0..1.0).contains(&z) => z,
+        Some(z) => {
+            return Err(InputError::new(
+                file,
+                "structure.damping_ratio",
+                z,
+                "a damping ratio in [0, 1)",
+            ));
+        }
+    };
+    // The model-specific keys that are present; each kind takes only its own.
+    let given: Vec<&str> = [
+        ("length", s.length.is_some()),
+        ("EI", s.ei.is_some()),
+        ("mass_per_length", s.mass_per_length.is_some()),
+        ("spans", s.spans.is_some()),
+        ("elements_per_span", s.elements_per_span.is_some()),
+        ("section", s.section.is_some()),
+        ("springs", s.springs.is_some()),
+        ("masses", s.masses.is_some()),
+        ("supports", s.supports.is_some()),
+        ("path", s.path.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(k, present)| present.then_some(k))
+    .collect();
+    let only = |allowed: &[&str], why: &str| -> std::result::Result<(), InputError> {
+        match given.iter().find(|k| !allowed.contains(k)) {
+            Some(k) => Err(InputError::new(
+                file,
+                format!("structure.{k}"),
+                "(given)",
+                format!("no value: {why}"),
+            )),
+            None => Ok(()),
+        }
+    };
+    let model = match kind {
+        StructureKind::SimplySupported => {
+            only(
+                &["length", "EI", "mass_per_length"],
+                "kind = \"simply_supported\" takes length, EI, mass_per_length",
+            )?;
+            let why = "kind = \"simply_supported\"";
+            SimplySupportedBeam {
+                length: positive(
+                    file,
+                    "structure.length",
+                    needed(file, "structure.length", s.length, why)?,
+                )?,
+                ei: positive(
+                    file,
+                    "structure.EI",
+                    needed(file, "structure.EI", s.ei, why)?,
+                )?,
+                mass_per_length: positive(
+                    file,
+                    "structure.mass_per_length",
+                    needed(file, "structure.mass_per_length", s.mass_per_length, why)?,
+                )?,
+            }
+            .modal_model(modes)
+        }
+        StructureKind::Beam => {
+            only(
+                &[
+                    "spans",
+                    "elements_per_span",
+                    "section",
+                    "springs",
+                    "masses",
+                    "supports",
+                ],
+                "kind = \"beam\" takes spans, section, elements_per_span, springs, masses, supports",
+            )?;
+            let beam = fe_beam(s, file)?;
+            beam.modal_model(modes).map_err(|e| {
+                InputError::new(
+                    file,
+                    "structure",
+                    "(the model)",
+                    format!("a model with {modes} vibration modes: {e}"),
+                )
+            })?
+        }
+        StructureKind::ModesFile => {
+            only(
+                &["path"],
+                "kind = \"modes_file\" takes path (and modes, damping_ratio)",
+            )?;
+            let rel = needed(
+                file,
+                "structure.path",
+                s.path.as_ref(),
+                "the modes CSV file",
+            )?;
+            let path = dir.join(rel);
+            let text = std::fs::read_to_string(&path).map_err(|e| {
+                InputError::new(
+                    file,
+                    "structure.path",
+                    format!("\"{}\"", path.display()),
+                    format!("a readable modes file ({e})"),
+                )
+            })?;
+            inputs.push(InputFile::new(&path, text.as_bytes()));
+            modes_file::parse(&text, &path.display().to_string(), modes)?
+        }
+        StructureKind::Plate => {
+            return Err(InputError::new(
+                file,
+                "structure.kind",
+                "\"plate\"",
+                "simply_supported, beam or modes_file (the 3-D plate model is not in this version; import its modes with kind = \"modes_file\")",
+            ));
+        }
+    };
+    Ok((model, damping_ratio))
+}
+
+/// The section's EI and mass per length.
+pub fn section_properties(
+    sec: &RawSection,
+    file: &str,
+) -> std::result::Result<(f64, f64), InputError> {
+    let direct = sec.ei.is_some() || sec.mass_per_length.is_some();
+    let composite = sec.plate.is_some()
+        || sec.rail.is_some()
+        || sec.offset.is_some()
+        || sec.offset_ratio.is_some();
+    if direct && composite {
+        return Err(InputError::new(
+            file,
+            "structure.section",
+            "(EI and plate/rail)",
+            "either EI and mass_per_length, or plate, rail and offset",
+        ));
+    }
+    if direct {
+        let ei = positive(
+            file,
+            "structure.section.EI",
+            needed(file, "structure.section.EI", sec.ei, "a direct section")?,
+        )?;
+        let m = positive(
+            file,
+            "structure.section.mass_per_length",
+            needed(
+                file,
+                "structure.section.mass_per_length",
+                sec.mass_per_length,
+                "a direct section",
+            )?,
+        )?;
+        return Ok((ei, m));
+    }
+    let why = "a composite section: plate, rail, offset or offset_ratio";
+    let p = needed(file, "structure.section.plate", sec.plate.as_ref(), why)?;
+    let r = needed(file, "structure.section.rail", sec.rail.as_ref(), why)?;
+    let k = |name: &str| format!("structure.section.{name}");
+    let thickness = positive(file, &k("plate.thickness"), p.thickness)?;
+    let offset = match (sec.offset, sec.offset_ratio) {
+        (Some(_), Some(_)) => {
+            return Err(InputError::new(
+                file,
+                k("offset_ratio"),
+                "(both)",
+                "either offset or offset_ratio",
+            ));
+        }
+        (Some(e), None) => positive(file, &k("offset"), e)?,
+        (None, Some(ratio)) => positive(file, &k("offset_ratio"), ratio)? * thickness,
+        (None, None) => return Err(InputError::new(file, k("offset"), "(missing)", why)),
+    };
+    let c = CompositeSection {
+        plate_e: positive(file, &k("plate.E"), p.e)?,
+        plate_width: positive(file, &k("plate.width"), p.width)?,
+        plate_thickness: thickness,
+        plate_density: positive(file, &k("plate.density"), p.density)?,
+        rail_e: positive(file, &k("rail.E"), r.e)?,
+        rail_area: positive(file, &k("rail.area"), r.area)?,
+        rail_inertia: positive(file, &k("rail.inertia"), r.inertia)?,
+        rail_density: positive(file, &k("rail.density"), r.density)?,
+        rail_count: match r.count {
+            None => 2.0,
+            Some(0) => return Err(InputError::new(file, k("rail.count"), 0, "at least 1 rail")),
+            Some(n) => n as f64,
+        },
+        offset,
+    };
+    Ok((c.ei(), c.mass_per_length()))
+}
+
+fn fe_beam(s: &RawStructure, file: &str) -> std::result::Result<FeBeam, InputError> {
+    let spans = needed(file, "structure.spans", s.spans.clone(), "kind = \"beam\"")?;
+    if spans.is_empty() {
+        return Err(InputError::new(
+            file,
+            "structure.spans",
+            "[]",
+            "at least one span length",
+        ));
+    }
+    for (i, l) in spans.iter().enumerate() {
+        positive(file, &format!("structure.spans[{i}]"), *l)?;
+    }
+    let length: f64 = spans.iter().sum();
+    let elements_per_span = s.elements_per_span.unwrap_or(40);
+    if elements_per_span == 0 {
+        return Err(InputError::new(
+            file,
+            "structure.elements_per_span",
+            0,
+            "at least 1 element per span",
+        ));
+    }
+    let sec = needed(
+        file,
+        "structure.section",
+        s.section.as_ref(),
+        "kind = \"beam\"",
+    )?;
+    let (ei, mass_per_length) = section_properties(sec, file)?;
+    let on_beam = |key: String, x: f64| -> std::result::Result<f64, InputError> {
+        if x.is_finite() && (0.0..=length).contains(&x) {
+            Ok(x)
+        } else {
+            Err(InputError::new(
+                file,
+                key,
+                x,
+                format!("a position on the beam, 0 ≤ x ≤ {length}"),
+            ))
+        }
+    };
+    let mut springs = Vec::new();
+    for (i, sp) in s.springs.iter().flatten().enumerate() {
+        springs.push((
+            on_beam(format!("structure.springs[{i}].x"), sp.x)?,
+            positive(file, &format!("structure.springs[{i}].k"), sp.k)?,
+        ));
+    }
+    let mut masses = Vec::new();
+    for (i, m) in s.masses.iter().flatten().enumerate() {
+        masses.push((
+            on_beam(format!("structure.masses[{i}].x"), m.x)?,
+            positive(file, &format!("structure.masses[{i}].m"), m.m)?,
+        ));
+    }
+    let supports = match &s.supports {
+        None => FeBeam::pinned_supports(&spans),
+        Some(list) => {
+            let mut out = Vec::new();
+            for (i, sp) in list.iter().enumerate() {
+                out.push(Support {
+                    x: on_beam(format!("structure.supports[{i}].x"), sp.x)?,
+                    vertical: restraint(
+                        file,
+                        &format!("structure.supports[{i}].vertical"),
+                        &sp.vertical,
+                    )?,
+                    rotational: restraint(
+                        file,
+                        &format!("structure.supports[{i}].rotational"),
+                        &sp.rotational,
+                    )?,
+                });
+            }
+            out
+        }
+    };
+    Ok(FeBeam {
+        spans,
+        elements_per_span,
+        ei,
+        mass_per_length,
+        supports,
+        springs,
+        masses,
+    })
+}

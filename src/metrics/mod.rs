@@ -1,0 +1,208 @@
+//! What one scenario reports: its metrics, accumulated step by step inside the time loop,
+//! its static reference, and the typed row of `scenarios.csv` they make.
+
+pub mod row;
+
+pub use row::ScenarioRow;
+
+use crate::model::vehicle::ContactLaw;
+
+/// What a backend returns for one scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioResult {
+    pub metrics: ScenarioMetrics,
+    /// Static downward deflection at the mid-span of span j with the car's centre there (m).
+    pub static_down: Vec<f64>,
+}
+
+impl ScenarioResult {
+    /// DAF of span j: max downward dynamic deflection / static deflection at that mid-span.
+    /// Undefined (NaN) where the static reference is not downward: a car longer than the
+    /// spans, centred on span j, can lift that mid-span (Fig. 11's long wheelbases).
+    pub fn daf(&self, j: usize) -> f64 {
+        if self.static_down[j] > 0.0 {
+            self.metrics.max_down[j] / self.static_down[j]
+        } else {
+            f64::NAN
+        }
+    }
+}
+
+/// Outcome of a scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    Ok,
+    /// At least one step's coupling did not converge: its numbers are not to be trusted.
+    Unconverged,
+    /// The state became non-finite (blow-up); stepping stopped there.
+    Nonfinite,
+}
+
+impl Status {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::Unconverged => "unconverged",
+            Status::Nonfinite => "nonfinite",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Status> {
+        [Status::Ok, Status::Unconverged, Status::Nonfinite]
+            .into_iter()
+            .find(|v| v.as_str() == s)
+    }
+}
+
+/// First loss of contact: when, which contact (0-based, front axle first), where.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LossOfContact {
+    pub time: f64,
+    pub contact: usize,
+    pub position: f64,
+}
+
+/// Everything one scenario reports.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioMetrics {
+    /// Max downward deflection (m, positive downward) at each tracked point: mid-spans, then monitors.
+    pub max_down: Vec<f64>,
+    /// Min contact force of one wheel over all contacts and the window (N, compression positive).
+    pub min_contact_force: f64,
+    pub static_wheel_load: f64,
+    pub loss: Option<LossOfContact>,
+    /// Unilateral law: total time with at least one wheel off its rail (s).
+    pub airborne_time: f64,
+    /// Max |acceleration| of the car body at its CG (m/s²).
+    pub max_car_accel: f64,
+    /// Max |change of the CG displacement| from the start (m).
+    pub max_car_disp_change: f64,
+    pub steps: usize,
+    pub total_iterations: u64,
+    pub max_iterations: u32,
+    pub unconverged_steps: u64,
+    /// Time of the first non-finite state, if any.
+    pub nonfinite_time: Option<f64>,
+}
+
+impl ScenarioMetrics {
+    pub fn status(&self) -> Status {
+        // Non-convergence is the root cause when both happen (a diverging iteration is
+        // what usually blows up), so it is reported first.
+        if self.unconverged_steps > 0 {
+            Status::Unconverged
+        } else if self.nonfinite_time.is_some() {
+            Status::Nonfinite
+        } else {
+            Status::Ok
+        }
+    }
+
+    pub fn mean_iterations(&self) -> f64 {
+        if self.steps == 0 {
+            0.0
+        } else {
+            self.total_iterations as f64 / self.steps as f64
+        }
+    }
+
+    pub fn min_contact_ratio(&self) -> f64 {
+        self.min_contact_force / self.static_wheel_load
+    }
+}
+
+/// Accumulates [`ScenarioMetrics`] without allocating per step.
+pub struct MetricsAccumulator {
+    m: ScenarioMetrics,
+    law: ContactLaw,
+}
+
+impl MetricsAccumulator {
+    pub fn new(points: usize, static_wheel_load: f64, law: ContactLaw) -> Self {
+        MetricsAccumulator {
+            m: ScenarioMetrics {
+                // Written every step: keep it off other threads' cache lines (see stepper::padded).
+                max_down: crate::alloc::padded_with(points, f64::NEG_INFINITY),
+                min_contact_force: f64::INFINITY,
+                static_wheel_load,
+                loss: None,
+                airborne_time: 0.0,
+                max_car_accel: 0.0,
+                max_car_disp_change: 0.0,
+                steps: 0,
+                total_iterations: 0,
+                max_iterations: 0,
+                unconverged_steps: 0,
+                nonfinite_time: None,
+            },
+            law,
+        }
+    }
+
+    /// Deflections w (upward positive) at the tracked points.
+    #[inline(always)]
+    pub fn record_points(&mut self, w: &[f64]) {
+        for (m, wp) in self.m.max_down.iter_mut().zip(w) {
+            *m = m.max(-wp);
+        }
+    }
+
+    /// Contact forces on the structure (upward positive) at `time`; `dt` is the step just taken.
+    #[inline(always)]
+    pub fn record_contacts(
+        &mut self,
+        time: f64,
+        dt: f64,
+        force: &[f64],
+        wheels: &[f64],
+        active: &[bool],
+        x: &[f64],
+    ) {
+        let mut airborne = false;
+        for c in 0..force.len() {
+            // + 0.0 turns the −0.0 of a lifted wheel into 0.
+            let compression = -force[c] / wheels[c] + 0.0;
+            self.m.min_contact_force = self.m.min_contact_force.min(compression);
+            let lost = match self.law {
+                ContactLaw::Bilateral => compression < 0.0,
+                ContactLaw::Unilateral => !active[c],
+            };
+            if lost {
+                airborne = true;
+                if self.m.loss.is_none() {
+                    self.m.loss = Some(LossOfContact {
+                        time,
+                        contact: c,
+                        position: x[c],
+                    });
+                }
+            }
+        }
+        if airborne && self.law == ContactLaw::Unilateral {
+            self.m.airborne_time += dt;
+        }
+    }
+
+    #[inline(always)]
+    pub fn record_car(&mut self, accel: f64, disp_change: f64) {
+        self.m.max_car_accel = self.m.max_car_accel.max(accel);
+        self.m.max_car_disp_change = self.m.max_car_disp_change.max(disp_change);
+    }
+
+    #[inline(always)]
+    pub fn record_solver(&mut self, iterations: u32, converged: bool) {
+        self.m.steps += 1;
+        self.m.total_iterations += iterations as u64;
+        self.m.max_iterations = self.m.max_iterations.max(iterations);
+        self.m.unconverged_steps += (!converged) as u64;
+    }
+
+    pub fn mark_nonfinite(&mut self, time: f64) {
+        self.m.nonfinite_time = Some(time);
+    }
+
+    pub fn finish(self) -> ScenarioMetrics {
+        self.m
+    }
+}

@@ -1,0 +1,211 @@
+//! One scenario as a typed row of `scenarios.csv`: its inputs, its metrics and its static
+//! reference, in the column order of [`crate::config::schema::csv_header`].
+
+use serde::ser::{Serialize, SerializeSeq, Serializer};
+
+use super::{ScenarioResult, Status};
+use crate::batch::ScenarioBatch;
+use crate::config::Sweep;
+use crate::model::vehicle::VehicleKind;
+
+/// One cell of a row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Cell {
+    /// A number, written in its shortest round-trip form (never `-0`).
+    Num(f64),
+    Int(u64),
+    Text(&'static str),
+    /// Not applicable here (e.g. the axle spacing of a one-axle model): an empty field.
+    Empty,
+}
+
+impl Cell {
+    fn opt(v: Option<f64>) -> Cell {
+        v.map_or(Cell::Empty, Cell::Num)
+    }
+
+    /// The cell as a number (None: empty or text).
+    pub fn as_f64(self) -> Option<f64> {
+        match self {
+            Cell::Num(v) => Some(v),
+            Cell::Int(i) => Some(i as f64),
+            Cell::Text(_) | Cell::Empty => None,
+        }
+    }
+}
+
+impl Serialize for Cell {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match *self {
+            // Display's shortest round-trip form: exact and deterministic (+ 0.0: no "-0").
+            Cell::Num(v) => s.collect_str(&(v + 0.0)),
+            Cell::Int(i) => s.serialize_u64(i),
+            Cell::Text(t) => s.serialize_str(t),
+            Cell::Empty => s.serialize_str(""),
+        }
+    }
+}
+
+/// The per-span columns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpanColumns {
+    pub max_down: f64,
+    pub static_down: f64,
+    /// NaN where the static reference is not downward.
+    pub daf: f64,
+}
+
+/// A row of `scenarios.csv`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioRow {
+    pub id: u64,
+    pub speed: f64,
+    pub speed_ratio: f64,
+    pub car_mass: f64,
+    pub mass_ratio: f64,
+    /// None for a model without an axle spacing.
+    pub axle_spacing: Option<f64>,
+    pub span_ratio: Option<f64>,
+    /// None for the force model.
+    pub contact_stiffness: Option<f64>,
+    pub damping_ratio: f64,
+    pub spans: Vec<SpanColumns>,
+    pub min_contact_force: f64,
+    pub min_contact_ratio: f64,
+    pub loss_of_contact: bool,
+    pub loss_time: Option<f64>,
+    pub max_car_accel: Option<f64>,
+    pub mean_iterations: f64,
+    pub max_iterations: u32,
+    pub unconverged_steps: u64,
+    pub status: Status,
+    pub monitors: Vec<f64>,
+    /// 1-based contact of the first loss, front axle first.
+    pub loss_contact: Option<usize>,
+    pub loss_position: Option<f64>,
+    pub airborne_time: f64,
+    pub max_car_disp_change: Option<f64>,
+}
+
+impl ScenarioRow {
+    /// The row of scenario `j` of `batch`.
+    pub fn new(sweep: &Sweep, batch: &ScenarioBatch, j: usize, r: &ScenarioResult) -> ScenarioRow {
+        let kind = sweep.vehicle.kind;
+        let model = &sweep.modal_model;
+        let spans = model.supports.len() - 1;
+        let m = &r.metrics;
+        let spacing = batch.axle_spacing[j];
+        let has_spacing =
+            kind == VehicleKind::RigidCar || (kind == VehicleKind::Force && spacing > 0.0);
+        let dynamic = kind != VehicleKind::Force;
+        ScenarioRow {
+            id: (batch.first_id + j) as u64,
+            speed: batch.speed[j],
+            speed_ratio: batch.speed[j] / sweep.critical_speed,
+            car_mass: batch.car_mass[j],
+            mass_ratio: batch.car_mass[j] / model.total_mass,
+            axle_spacing: has_spacing.then_some(spacing),
+            span_ratio: has_spacing.then(|| spacing / sweep.first_span()),
+            contact_stiffness: dynamic.then_some(batch.contact_stiffness[j]),
+            damping_ratio: batch.damping_ratio[j],
+            spans: (0..spans)
+                .map(|s| SpanColumns {
+                    max_down: m.max_down[s],
+                    static_down: r.static_down[s],
+                    daf: r.daf(s),
+                })
+                .collect(),
+            min_contact_force: m.min_contact_force,
+            min_contact_ratio: m.min_contact_ratio(),
+            loss_of_contact: m.loss.is_some(),
+            loss_time: m.loss.map(|l| l.time),
+            max_car_accel: dynamic.then_some(m.max_car_accel),
+            mean_iterations: m.mean_iterations(),
+            max_iterations: m.max_iterations,
+            unconverged_steps: m.unconverged_steps,
+            status: m.status(),
+            monitors: m.max_down[spans..].to_vec(),
+            loss_contact: m.loss.map(|l| l.contact + 1),
+            loss_position: m.loss.map(|l| l.position),
+            airborne_time: m.airborne_time,
+            max_car_disp_change: dynamic.then_some(m.max_car_disp_change),
+        }
+    }
+
+    /// The cells in column order.
+    pub fn cells(&self) -> Vec<Cell> {
+        let mut c = vec![
+            Cell::Int(self.id),
+            Cell::Num(self.speed),
+            Cell::Num(self.speed_ratio),
+            Cell::Num(self.car_mass),
+            Cell::Num(self.mass_ratio),
+            Cell::opt(self.axle_spacing),
+            Cell::opt(self.span_ratio),
+            Cell::opt(self.contact_stiffness),
+            Cell::Num(self.damping_ratio),
+        ];
+        for s in &self.spans {
+            c.extend([
+                Cell::Num(s.max_down),
+                Cell::Num(s.static_down),
+                Cell::Num(s.daf),
+            ]);
+        }
+        c.extend([
+            Cell::Num(self.min_contact_force),
+            Cell::Num(self.min_contact_ratio),
+            Cell::Int(self.loss_of_contact as u64),
+            Cell::opt(self.loss_time),
+            Cell::opt(self.max_car_accel),
+            Cell::Num(self.mean_iterations),
+            Cell::Int(self.max_iterations as u64),
+            Cell::Int(self.unconverged_steps),
+            Cell::Text(self.status.as_str()),
+        ]);
+        c.extend(self.monitors.iter().map(|&v| Cell::Num(v)));
+        c.extend([
+            self.loss_contact
+                .map_or(Cell::Empty, |k| Cell::Int(k as u64)),
+            Cell::opt(self.loss_position),
+            Cell::Num(self.airborne_time),
+            Cell::opt(self.max_car_disp_change),
+        ]);
+        c
+    }
+}
+
+impl Serialize for ScenarioRow {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let cells = self.cells();
+        let mut seq = s.serialize_seq(Some(cells.len()))?;
+        for c in &cells {
+            seq.serialize_element(c)?;
+        }
+        seq.end()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cells_are_written_as_the_contract_says() {
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(vec![]);
+        w.serialize(vec![
+            Cell::Num(-0.0),
+            Cell::Num(0.1),
+            Cell::Num(1e-7),
+            Cell::Num(f64::NAN),
+            Cell::Int(3),
+            Cell::Text("ok"),
+            Cell::Empty,
+        ])
+        .unwrap();
+        let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
+        assert_eq!(text, "0,0.1,0.0000001,NaN,3,ok,\n");
+    }
+}

@@ -1,0 +1,250 @@
+//! Vehicle models (SPEC 1.2) reduced to the one form the steppers use.
+//!
+//! Every vehicle is a small linear system with at most [`MAX_DOFS`] degrees of freedom
+//! y (heave z at the centre of gravity, pitch θ nose-up) and at most [`MAX_CONTACTS`]
+//! contact springs. Contact c sits a distance `offset[c]` behind the front axle on rail
+//! line `rail[c]`; the car's vertical displacement there is `lever[c] · y`. The spring's
+//! elongation is e_c = lever[c]·y − w_c and the force it puts on the structure is
+//! F_c = k_c e_c + c_c ė_c (upward positive); the contact (compression) force is −F_c.
+//!
+//! Wheels that stand at the same x on the same rail line (the left and right wheel of an
+//! axle on a one-line beam model) are lumped into one contact of `wheels[c]` springs: the
+//! two springs see the same elongation, so the lumped spring is exact and halves the work.
+
+/// Largest number of vehicle degrees of freedom (heave, pitch).
+pub const MAX_DOFS: usize = 2;
+/// Largest number of contacts (two axles on two rail lines).
+pub const MAX_CONTACTS: usize = 4;
+
+/// Which vehicle model (SPEC 1.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VehicleKind {
+    /// Constant downward force(s), no dynamics.
+    Force,
+    /// One bouncing mass on one spring (and optional damper).
+    Oscillator,
+    /// Rigid body in heave and pitch on two axles.
+    RigidCar,
+}
+
+/// How the pitch inertia follows a varied car mass (SPEC 1.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PitchInertiaScaling {
+    /// I scales with the mass (constant radius of gyration): the default.
+    RadiusOfGyration,
+    /// I stays as given.
+    Fixed,
+}
+
+/// Contact law between a wheel and its rail.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactLaw {
+    /// Linear spring in tension and compression; tension is flagged as loss of contact.
+    Bilateral,
+    /// Compression only: the wheel can lift off and land again.
+    Unilateral,
+}
+
+/// The physical parameters of one scenario's vehicle.
+#[derive(Debug, Clone, Copy)]
+pub struct VehicleParams {
+    pub kind: VehicleKind,
+    /// Total mass m (kg).
+    pub mass: f64,
+    /// Pitch inertia about the CG (kg·m²); rigid car only.
+    pub pitch_inertia: f64,
+    /// Axle spacing s (m): rigid car; a force model with s > 0 has two axles.
+    pub axle_spacing: f64,
+    /// Stiffness of one wheel's contact spring (N/m); not used by the force model.
+    pub contact_stiffness: f64,
+    /// Viscous damper beside each contact spring (N·s/m).
+    pub contact_damping: f64,
+    /// Gravitational acceleration (m/s²).
+    pub gravity: f64,
+}
+
+/// The vehicle as the steppers see it: plain arrays, padded to the maximum sizes.
+#[derive(Debug, Clone, Copy)]
+pub struct Car {
+    /// Number of degrees of freedom (0 for the force model).
+    pub dofs: usize,
+    /// Diagonal of the mass matrix (padded entries are 1 so the padded system stays regular).
+    pub mass: [f64; MAX_DOFS],
+    /// Gravity load on the DOFs: −M g e.
+    pub gravity_load: [f64; MAX_DOFS],
+    pub contacts: usize,
+    /// Distance of each contact behind the front axle (m).
+    pub offset: [f64; MAX_CONTACTS],
+    /// Rail line of each contact.
+    pub rail: [usize; MAX_CONTACTS],
+    /// Car displacement at contact c = lever[c] · y.
+    pub lever: [[f64; MAX_DOFS]; MAX_CONTACTS],
+    /// Lumped spring stiffness (wheels · k).
+    pub stiffness: [f64; MAX_CONTACTS],
+    /// Lumped damper (wheels · c).
+    pub damping: [f64; MAX_CONTACTS],
+    /// Wheels lumped into each contact (the wheel force is F_c / wheels).
+    pub wheels: [f64; MAX_CONTACTS],
+    /// Force model only: the constant force on the structure (upward positive).
+    pub prescribed_force: [f64; MAX_CONTACTS],
+    /// Static load of one wheel, m g / (number of wheels) (N).
+    pub static_wheel_load: f64,
+}
+
+impl Car {
+    /// Builds the stepper's car for a structure with `rail_lines` rail lines (1 for a beam).
+    /// A rigid car puts one wheel of each axle on each of two rails; on a one-line model
+    /// both wheels of an axle stand on that line and are lumped.
+    pub fn new(p: &VehicleParams, rail_lines: usize) -> Car {
+        let mut car = Car {
+            dofs: 0,
+            mass: [1.0; MAX_DOFS],
+            gravity_load: [0.0; MAX_DOFS],
+            contacts: 0,
+            offset: [0.0; MAX_CONTACTS],
+            rail: [0; MAX_CONTACTS],
+            lever: [[0.0; MAX_DOFS]; MAX_CONTACTS],
+            stiffness: [0.0; MAX_CONTACTS],
+            damping: [0.0; MAX_CONTACTS],
+            wheels: [1.0; MAX_CONTACTS],
+            prescribed_force: [0.0; MAX_CONTACTS],
+            static_wheel_load: 0.0,
+        };
+        let weight = p.mass * p.gravity;
+        // Axles: (offset behind the front axle, lever row).
+        let (axles, wheels_per_axle): (Vec<(f64, [f64; MAX_DOFS])>, usize) = match p.kind {
+            VehicleKind::Force if p.axle_spacing > 0.0 => {
+                (vec![(0.0, [0.0; 2]), (p.axle_spacing, [0.0; 2])], 1)
+            }
+            VehicleKind::Force => (vec![(0.0, [0.0; 2])], 1),
+            VehicleKind::Oscillator => (vec![(0.0, [1.0, 0.0])], 1),
+            VehicleKind::RigidCar => {
+                let h = 0.5 * p.axle_spacing;
+                // Front axle at +s/2 (z + θ s/2), rear at −s/2 (z − θ s/2).
+                (vec![(0.0, [1.0, h]), (p.axle_spacing, [1.0, -h])], 2)
+            }
+        };
+        // Wheels of one axle: one per rail line when there are enough lines, else lumped.
+        let lines = if wheels_per_axle > 1 {
+            rail_lines.min(wheels_per_axle)
+        } else {
+            1
+        };
+        let lumped = (wheels_per_axle / lines) as f64;
+        let total_wheels = (axles.len() * wheels_per_axle) as f64;
+        for (offset, lever) in &axles {
+            for line in 0..lines {
+                let c = car.contacts;
+                car.offset[c] = *offset;
+                car.rail[c] = line;
+                car.lever[c] = *lever;
+                car.wheels[c] = lumped;
+                car.stiffness[c] = lumped * p.contact_stiffness;
+                car.damping[c] = lumped * p.contact_damping;
+                car.prescribed_force[c] = -weight * lumped / total_wheels;
+                car.contacts += 1;
+            }
+        }
+        car.static_wheel_load = weight / total_wheels;
+        match p.kind {
+            VehicleKind::Force => {}
+            VehicleKind::Oscillator => {
+                car.dofs = 1;
+                car.mass[0] = p.mass;
+                car.gravity_load[0] = -weight;
+            }
+            // Both axles at one point: pitch is neither loaded nor restrained, so it stays
+            // zero; dropping it keeps the car's 2×2 systems from being singular.
+            VehicleKind::RigidCar if p.axle_spacing == 0.0 => {
+                car.dofs = 1;
+                car.mass[0] = p.mass;
+                car.gravity_load[0] = -weight;
+            }
+            VehicleKind::RigidCar => {
+                car.dofs = 2;
+                car.mass = [p.mass, p.pitch_inertia];
+                car.gravity_load[0] = -weight;
+            }
+        }
+        car
+    }
+
+    /// Position of the car's centre (CG, or the middle between the axles) behind the front axle.
+    pub fn centre_offset(&self) -> f64 {
+        let last = self.offset[..self.contacts]
+            .iter()
+            .cloned()
+            .fold(0.0, f64::max);
+        0.5 * last
+    }
+
+    /// Stiffness matrix of the car on rigid ground: Σ_c k_c lever_c lever_cᵀ.
+    pub fn ground_stiffness(&self) -> [[f64; MAX_DOFS]; MAX_DOFS] {
+        let mut k = [[0.0; MAX_DOFS]; MAX_DOFS];
+        for c in 0..self.contacts {
+            for (a, row) in k.iter_mut().enumerate() {
+                for (b, kab) in row.iter_mut().enumerate() {
+                    *kab += self.stiffness[c] * self.lever[c][a] * self.lever[c][b];
+                }
+            }
+        }
+        k
+    }
+
+    /// Natural frequencies (Hz) of the car on rigid ground, ascending by DOF: bounce, then
+    /// pitch. (The rigid car's bounce and pitch decouple because its CG is mid-wheelbase.)
+    pub fn rigid_ground_frequencies(&self) -> Vec<f64> {
+        let k = self.ground_stiffness();
+        let m = self.mass;
+        match self.dofs {
+            0 => vec![],
+            1 => vec![(k[0][0] / m[0]).sqrt() / (2.0 * std::f64::consts::PI)],
+            _ => {
+                // Eigenvalues of M⁻¹K for a 2×2 system with diagonal M.
+                let (a, b, c, d) = (
+                    k[0][0] / m[0],
+                    k[0][1] / m[0],
+                    k[1][0] / m[1],
+                    k[1][1] / m[1],
+                );
+                let tr = a + d;
+                let det = a * d - b * c;
+                let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
+                let l1 = 0.5 * tr - disc;
+                let l2 = 0.5 * tr + disc;
+                // Report in DOF order (bounce, pitch) when decoupled.
+                let (bounce, pitch) = if b == 0.0 && c == 0.0 {
+                    (a, d)
+                } else {
+                    (l1, l2)
+                };
+                [bounce, pitch]
+                    .iter()
+                    .map(|l| l.sqrt() / (2.0 * std::f64::consts::PI))
+                    .collect()
+            }
+        }
+    }
+
+    /// Static equilibrium on rigid ground: (Σ k_c lever_c lever_cᵀ) y = −M g e.
+    pub fn rigid_ground_equilibrium(&self) -> [f64; MAX_DOFS] {
+        let mut k = self.ground_stiffness();
+        for (d, row) in k.iter_mut().enumerate().skip(self.dofs) {
+            row[d] = 1.0;
+        }
+        solve2(k, self.gravity_load)
+    }
+}
+
+/// Solves a 2×2 system by Cramer's rule.
+#[inline]
+pub fn solve2(a: [[f64; 2]; 2], b: [f64; 2]) -> [f64; 2] {
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    [
+        (b[0] * a[1][1] - a[0][1] * b[1]) / det,
+        (a[0][0] * b[1] - a[1][0] * b[0]) / det,
+    ]
+}

@@ -1,0 +1,18 @@
+//! The file of `vbisweep history`: one scenario's time history as CSV.
+
+use std::path::Path;
+
+use crate::analysis::history::History;
+use crate::error::{Error, Result};
+
+/// Writes `history` to `path`: a header of column names, one row per step.
+pub fn write_csv(history: &History, path: &Path) -> Result<()> {
+    let err = |e: csv::Error| Error::io(path, e);
+    let mut w = csv::Writer::from_path(path).map_err(err)?;
+    w.write_record(&history.columns).map_err(err)?;
+    for r in &history.rows {
+        w.write_record(r.iter().map(|v| format!("{v}")))
+            .map_err(err)?;
+    }
+    w.flush().map_err(|e| Error::io(path, e))
+}

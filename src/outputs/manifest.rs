@@ -1,0 +1,132 @@
+//! `manifest.json`: what a streaming run is (sweep fingerprint, version, backend, shard,
+//! format, chunking) and which chunks are done; the resume and merge checks read it.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use super::atomic::write_atomic;
+use super::stream::{Format, Shard};
+use crate::backend::BackendInfo;
+use crate::config::Sweep;
+use crate::error::{Error, InputError, Result};
+
+/// One completed chunk, as the manifest records it.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ChunkRecord {
+    pub chunk: usize,
+    pub rows: usize,
+    pub scenario_steps: u64,
+    pub seconds: f64,
+    /// GPU: scenario-steps executed in lockstep, and batches (useful steps: `scenario_steps`).
+    pub gpu: crate::backend::BatchStats,
+}
+
+/// `manifest.json`: what the run is, and which chunks are done.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Manifest {
+    pub vbisweep_version: String,
+    pub sweep_file: String,
+    /// SHA-256 of every file the sweep read (the sweep file, model and modes files, as they
+    /// were read) and of the modal model and axes it builds.
+    pub sweep_hash: String,
+    pub backend: String,
+    pub adapter: Option<String>,
+    pub precision: String,
+    pub threads: usize,
+    pub format: Format,
+    pub shard: Option<Shard>,
+    /// The ids this output covers (all of the sweep, or the shard's range).
+    pub ids: Range<usize>,
+    pub chunk_size: usize,
+    pub chunks: usize,
+    pub completed: Vec<ChunkRecord>,
+    pub complete: bool,
+}
+
+/// The fingerprint of what a sweep computes: the hashes of the files it read, and the
+/// modal model and axes it built from them.
+pub fn sweep_hash(sweep: &Sweep) -> String {
+    let mut h = Sha256::new();
+    for f in &sweep.inputs {
+        h.update(f.path.display().to_string().as_bytes());
+        h.update(f.sha256);
+    }
+    let m = &sweep.modal_model;
+    let scalars = [m.total_mass, m.length, sweep.critical_speed];
+    let numbers = m
+        .omega
+        .iter()
+        .chain(&m.supports)
+        .chain(&m.rails)
+        .chain(scalars.iter())
+        .chain(sweep.axes.iter().flat_map(|a| a.values.iter()));
+    for v in numbers {
+        h.update(v.to_bits().to_le_bytes());
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The file of chunk `k` in the run directory `dir`.
+pub fn chunk_path(dir: &Path, k: usize) -> PathBuf {
+    dir.join("chunks").join(format!("chunk-{k:08}.csv"))
+}
+
+/// Writes `dir/manifest.json` atomically.
+pub fn write_manifest(dir: &Path, m: &Manifest) -> Result<()> {
+    let text = serde_json::to_string_pretty(m).map_err(|e| Error::Run(e.to_string()))?;
+    write_atomic(&dir.join("manifest.json"), (text + "\n").as_bytes())
+}
+
+/// Reads a run's manifest.
+pub fn read_manifest(dir: &Path) -> Result<Manifest> {
+    let path = dir.join("manifest.json");
+    let text = crate::error::read_input(&path, "run manifest (manifest.json)")?;
+    serde_json::from_str(&text).map_err(|e| Error::Parse {
+        file: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// A refusal to resume or merge, naming the manifest key.
+pub fn refuse(
+    dir: &Path,
+    key: &str,
+    found: impl std::fmt::Display,
+    expected: impl Into<String>,
+) -> Error {
+    Error::Input(InputError::new(
+        dir.join("manifest.json").display().to_string(),
+        key,
+        found,
+        expected,
+    ))
+}
+
+impl Manifest {
+    /// The backend the run used, with its lockstep efficiency over the completed chunks.
+    pub fn backend_info(&self) -> BackendInfo {
+        let manifest = self;
+        let steps: u64 = manifest.completed.iter().map(|c| c.scenario_steps).sum();
+        let stats: Vec<crate::backend::BatchStats> =
+            manifest.completed.iter().map(|c| c.gpu).collect();
+        BackendInfo {
+            backend: if manifest.backend == "gpu" {
+                "gpu"
+            } else {
+                "cpu"
+            },
+            adapter: manifest.adapter.clone(),
+            precision: if manifest.precision == "f32" {
+                "f32"
+            } else {
+                "f64"
+            },
+            lockstep_efficiency: None,
+            batches: None,
+        }
+        .with(&stats, steps)
+    }
+}

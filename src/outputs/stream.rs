@@ -1,0 +1,421 @@
+//! Sweeps at scale: a run is generated, computed and written chunk by chunk, so memory is
+//! bounded whatever the sweep size; every chunk is written atomically and recorded in
+//! `manifest.json`, so a killed run resumes without recomputing what was done; `--shard
+//! I/N` runs a contiguous id range of about 1/N of the sweep's cost ([`super::merge`] joins
+//! the shards).
+//!
+//! Layout of an output directory while running: `manifest.json`, `chunks/chunk-NNNNNNNN.csv`
+//! (rows without header). At the end the chunks are joined into `scenarios.csv` (or
+//! `scenarios.parquet`), `summary.json` and the plots are written, the manifest is marked
+//! complete and the chunk files are removed.
+
+use std::ops::Range;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::atomic::write_atomic;
+use super::manifest::{
+    ChunkRecord, Manifest, chunk_path, read_manifest, refuse, sweep_hash, write_manifest,
+};
+use super::summary::{Health, Summary};
+use super::table::{for_each_row, rows_csv, write_table};
+use crate::backend::{Executor, Prepared, RunTiming};
+use crate::batch::ScenarioBatch;
+use crate::config::Sweep;
+use crate::error::{Error, InputError, Result};
+use crate::metrics::ScenarioRow;
+
+/// Output format of the scenario table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Format {
+    Csv,
+    /// Apache Parquet (needs the `parquet` cargo feature).
+    Parquet,
+}
+
+/// Shard `index` of `count` (`--shard I/N`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Shard, String> {
+        let bad = || format!("`{s}`: expected I/N with 0 ≤ I < N, e.g. 0/4");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count): (usize, usize) = (
+            i.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// How a streaming run is carried out.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Scenarios per chunk (None: 4096 on the CPU, 262 144 on the GPU).
+    pub chunk: Option<usize>,
+    pub shard: Option<Shard>,
+    /// Continue the run recorded in the output directory's manifest.
+    pub resume: bool,
+    pub format: Format,
+    /// Show a progress bar (on a terminal).
+    pub progress: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            chunk: None,
+            shard: None,
+            resume: false,
+            format: Format::Csv,
+            progress: true,
+        }
+    }
+}
+
+/// The contiguous id range of a shard: scenario `id` belongs to shard
+/// ⌊cost(ids < id) · N / total cost⌋, the cost of a scenario being its time steps — so
+/// shards are balanced by work (slow crossings take more steps), to within one scenario.
+pub fn shard_range(sweep: &Sweep, shard: Shard) -> Range<usize> {
+    let n = sweep.scenario_count();
+    let block = 65_536;
+    let steps_of = |r: Range<usize>| ScenarioBatch::from_sweep(sweep, r).steps;
+    let total: u128 = (0..n)
+        .step_by(block)
+        .map(|a| {
+            steps_of(a..(a + block).min(n))
+                .iter()
+                .map(|&s| s as u128)
+                .sum::<u128>()
+        })
+        .sum();
+    if total == 0 {
+        return 0..0;
+    }
+    let owner = |before: u128| ((before * shard.count as u128) / total) as usize;
+    let (mut start, mut end) = (None, n);
+    let mut before = 0u128;
+    'scan: for a in (0..n).step_by(block) {
+        for (k, s) in steps_of(a..(a + block).min(n)).into_iter().enumerate() {
+            let o = owner(before);
+            if start.is_none() && o >= shard.index {
+                start = Some(a + k);
+            }
+            if o > shard.index {
+                end = a + k;
+                break 'scan;
+            }
+            before += s as u128;
+        }
+    }
+    let start = start.unwrap_or(n);
+    start..end.max(start)
+}
+
+/// Set by Ctrl-C; the run stops after the chunk in progress.
+static STOP: AtomicBool = AtomicBool::new(false);
+static PRESSES: AtomicUsize = AtomicUsize::new(0);
+
+fn install_ctrl_c() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = ctrlc::set_handler(|| {
+            STOP.store(true, Ordering::SeqCst);
+            if PRESSES.fetch_add(1, Ordering::SeqCst) == 0 {
+                eprintln!(
+                    "\nstopping after the current chunk (Ctrl-C again to stop now; completed chunks are kept)"
+                );
+            } else {
+                // Every completed chunk is already durable; the one in flight is redone.
+                std::process::exit(130);
+            }
+        });
+    });
+}
+
+/// `vbisweep run`: runs the sweep (or its shard) chunk by chunk into `out`; returns the
+/// summary and the health of the run.
+pub fn run_to_dir(
+    sweep: &Sweep,
+    out: &Path,
+    exec: &Executor,
+    opts: &RunOptions,
+) -> Result<(Summary, Health)> {
+    if opts.format == Format::Parquet && !cfg!(feature = "parquet") {
+        return Err(Error::Input(InputError::new(
+            "(command line)",
+            "--format",
+            "parquet",
+            "csv: this vbisweep was built without the `parquet` feature (cargo build --features parquet)",
+        )));
+    }
+    if opts.chunk == Some(0) {
+        return Err(Error::Input(InputError::new(
+            "(command line)",
+            "--chunk",
+            0,
+            "at least 1 scenario per chunk",
+        )));
+    }
+    std::fs::create_dir_all(out.join("chunks")).map_err(|e| Error::io(out, e))?;
+    let info = exec.info();
+    let threads = exec.threads();
+    let ids = match opts.shard {
+        Some(s) => shard_range(sweep, s),
+        None => 0..sweep.scenario_count(),
+    };
+    let hash = sweep_hash(sweep);
+    let default_chunk = match exec {
+        Executor::Cpu { .. } => 4096,
+        Executor::Gpu { .. } => 262_144,
+    };
+    let mut manifest = if opts.resume {
+        let m = read_manifest(out)?;
+        let check = |key: &str, found: &str, wanted: &str| -> Result<()> {
+            if found == wanted {
+                Ok(())
+            } else {
+                Err(refuse(
+                    out,
+                    key,
+                    found,
+                    format!(
+                        "{wanted}, as this resume would run; refusing to mix two runs (start afresh without --resume, or into another directory)"
+                    ),
+                ))
+            }
+        };
+        check("sweep_hash", &m.sweep_hash, &hash).map_err(|_| {
+            refuse(
+                out,
+                "sweep_hash",
+                &m.sweep_hash,
+                format!(
+                    "{hash}: the sweep {} (or a model file it reads) changed since this run started; refusing to mix results of two sweeps (start afresh without --resume, or into another directory)",
+                    sweep.file.display()
+                ),
+            )
+        })?;
+        check(
+            "vbisweep_version",
+            &m.vbisweep_version,
+            env!("CARGO_PKG_VERSION"),
+        )?;
+        check("backend", &m.backend, info.backend)?;
+        check("precision", &m.precision, info.precision)?;
+        check(
+            "shard",
+            &format!("{:?}", m.shard),
+            &format!("{:?}", opts.shard),
+        )?;
+        check(
+            "format",
+            &format!("{:?}", m.format),
+            &format!("{:?}", opts.format),
+        )?;
+        if let Some(c) = opts.chunk {
+            check("chunk_size", &m.chunk_size.to_string(), &c.to_string())?;
+        }
+        m
+    } else {
+        // A fresh run replaces whatever the directory held.
+        if let Ok(old) = read_manifest(out)
+            && !old.complete
+        {
+            eprintln!(
+                "note: {} held an unfinished run ({} of {} chunks); starting afresh (--resume continues a run)",
+                out.display(),
+                old.completed.len(),
+                old.chunks
+            );
+        }
+        let _ = std::fs::remove_dir_all(out.join("chunks"));
+        std::fs::create_dir_all(out.join("chunks")).map_err(|e| Error::io(out, e))?;
+        let chunk_size = opts.chunk.unwrap_or(default_chunk);
+        let m = Manifest {
+            vbisweep_version: env!("CARGO_PKG_VERSION").into(),
+            sweep_file: sweep.file.display().to_string(),
+            sweep_hash: hash,
+            backend: info.backend.into(),
+            adapter: info.adapter.clone(),
+            precision: info.precision.into(),
+            threads,
+            format: opts.format,
+            shard: opts.shard,
+            ids: ids.clone(),
+            chunk_size,
+            chunks: ids.len().div_ceil(chunk_size),
+            completed: vec![],
+            complete: false,
+        };
+        write_manifest(out, &m)?;
+        m
+    };
+    if manifest.complete {
+        eprintln!("{}: already complete", out.display());
+    } else {
+        let prepared = exec.prepare(sweep)?;
+        run_chunks(sweep, out, &prepared, opts, &mut manifest)?;
+    }
+    finish(sweep, out, &manifest)
+}
+
+fn run_chunks(
+    sweep: &Sweep,
+    out: &Path,
+    prepared: &Prepared,
+    opts: &RunOptions,
+    manifest: &mut Manifest,
+) -> Result<()> {
+    install_ctrl_c();
+    let done: std::collections::BTreeSet<usize> =
+        manifest.completed.iter().map(|c| c.chunk).collect();
+    let pb = if opts.progress {
+        super::progress::bar(manifest.ids.len(), "scenarios")
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    pb.inc(manifest.completed.iter().map(|c| c.rows as u64).sum());
+    for k in 0..manifest.chunks {
+        if done.contains(&k) {
+            continue;
+        }
+        if STOP.load(Ordering::SeqCst) {
+            pb.finish_and_clear();
+            return Err(Error::Interrupted(format!(
+                "interrupted: {} of {} chunks done in {}; resume with: vbisweep run {} --out {} --resume --backend {}{}{}",
+                manifest.completed.len(),
+                manifest.chunks,
+                out.display(),
+                sweep.file.display(),
+                out.display(),
+                manifest.backend,
+                if manifest.backend == "gpu" {
+                    format!(" --precision {}", manifest.precision)
+                } else {
+                    String::new()
+                },
+                manifest
+                    .shard
+                    .map(|s| format!(" --shard {}/{}", s.index, s.count))
+                    .unwrap_or_default()
+            )));
+        }
+        let a = manifest.ids.start + k * manifest.chunk_size;
+        let b = (a + manifest.chunk_size).min(manifest.ids.end);
+        let batch = ScenarioBatch::from_sweep(sweep, a..b);
+        let start = Instant::now();
+        let (results, gpu) = prepared.run_with_progress(&batch, &|n| pb.inc(n as u64))?;
+        let seconds = start.elapsed().as_secs_f64();
+        let rows: Vec<ScenarioRow> = results
+            .iter()
+            .enumerate()
+            .map(|(j, r)| ScenarioRow::new(sweep, &batch, j, r))
+            .collect();
+        write_atomic(&chunk_path(out, k), &rows_csv(&rows)?)?;
+        manifest.completed.push(ChunkRecord {
+            chunk: k,
+            rows: results.len(),
+            scenario_steps: batch.scenario_steps(),
+            seconds,
+            gpu,
+        });
+        manifest.completed.sort_by_key(|c| c.chunk);
+        write_manifest(out, manifest)?;
+    }
+    pb.finish_and_clear();
+    Ok(())
+}
+
+/// Joins the chunks into the scenario table, writes summary.json and the plots, marks the
+/// manifest complete and removes the chunks.
+fn finish(sweep: &Sweep, out: &Path, manifest: &Manifest) -> Result<(Summary, Health)> {
+    let spans = sweep.modal_model.supports.len() - 1;
+    let header = crate::config::schema::csv_header(spans, sweep.monitor.len());
+    if manifest.complete {
+        // Nothing to redo: the outputs stand as written.
+        let summary = Summary::read(out)?;
+        let health = summary.health();
+        return Ok((summary, health));
+    }
+    let health = match manifest.format {
+        Format::Csv => write_table(out, header.iter().map(String::as_str), |w| {
+            let path = out.join("scenarios.csv");
+            for_each_row(out, manifest, &header, |rec| {
+                w.write_record(rec).map_err(|e| Error::io(&path, e))
+            })
+        })?,
+        Format::Parquet => write_parquet(out, manifest, &header)?,
+    };
+    let summary = write_summary(sweep, out, manifest, &health)?;
+    let mut m = manifest.clone();
+    m.complete = true;
+    write_manifest(out, &m)?;
+    let _ = std::fs::remove_dir_all(out.join("chunks"));
+    Ok((summary, health))
+}
+
+fn write_summary(
+    sweep: &Sweep,
+    out: &Path,
+    manifest: &Manifest,
+    health: &Health,
+) -> Result<Summary> {
+    let timing = RunTiming {
+        wall_seconds: manifest.completed.iter().map(|c| c.seconds).sum(),
+        scenario_steps: manifest.completed.iter().map(|c| c.scenario_steps).sum(),
+        threads: manifest.threads,
+    };
+    let mut summary = Summary::new(
+        sweep,
+        manifest.ids.len(),
+        health,
+        timing,
+        &manifest.backend_info(),
+    );
+    summary.set_shard(manifest.shard, manifest.ids.clone());
+    summary.format = manifest.format;
+    // Plots read scenarios.csv; a shard's plots would show a slice, so they wait for merge.
+    if manifest.format == Format::Csv && manifest.shard.is_none() {
+        for p in &sweep.plots {
+            crate::outputs::plot::draw(out, p)?;
+        }
+    } else if !sweep.plots.is_empty() {
+        eprintln!(
+            "note: the sweep's plots are not drawn here: {}",
+            if manifest.shard.is_some() {
+                "`vbisweep merge` draws them from the whole sweep"
+            } else {
+                "they read scenarios.csv (run with --format csv, or convert and use `vbisweep plot`)"
+            }
+        );
+    }
+    write_atomic(&out.join("summary.json"), summary.to_json()?.as_bytes())?;
+    Ok(summary)
+}
+
+#[cfg(feature = "parquet")]
+fn write_parquet(out: &Path, manifest: &Manifest, header: &[String]) -> Result<Health> {
+    super::parquet::write(&out.join("scenarios.parquet"), header, |sink| {
+        for_each_row(out, manifest, header, sink)
+    })
+}
+
+#[cfg(not(feature = "parquet"))]
+fn write_parquet(_: &Path, _: &Manifest, _: &[String]) -> Result<Health> {
+    Err(Error::Run(
+        "this vbisweep was built without the `parquet` feature".into(),
+    ))
+}

@@ -1,0 +1,67 @@
+//! The static reference of the DAF (SPEC 2.2): the car standing still with its centre at a
+//! given x, in coupled static equilibrium with the structure, using the same modal model and
+//! the same car as the dynamic run (so DAF → 1 as v → 0).
+//!
+//! It is the coupled step's linear system with the inertia terms removed:
+//! diag(ω²) q = Φ F,  F_c = k_c (l_c·y − φ_c·q),  Σ_c l_c F_c = −M g e.
+
+use crate::model::modal_model::ModalModel;
+use crate::model::vehicle::{Car, MAX_CONTACTS, MAX_DOFS};
+use crate::stepper::{Scratch, StepTerms, TrackedPoints, coupled_solve};
+
+/// Static downward deflection (m, positive downward) at every tracked point with the car's
+/// centre at `x_centre`.
+pub fn static_deflection(
+    model: &ModalModel,
+    points: &TrackedPoints,
+    car: &Car,
+    x_centre: f64,
+) -> Vec<f64> {
+    let n = model.modes();
+    let nc = car.contacts;
+    let x_front = x_centre + car.centre_offset();
+    let mut phi = vec![0.0; n * MAX_CONTACTS];
+    for c in 0..nc {
+        let p = model.shapes_at(x_front - car.offset[c], car.rail[c]);
+        phi[c * n..(c + 1) * n].copy_from_slice(&p);
+    }
+    let dinv: Vec<f64> = model.omega.iter().map(|w| 1.0 / (w * w)).collect();
+    let mut q = vec![0.0; n];
+    if car.dofs == 0 {
+        for c in 0..nc {
+            for i in 0..n {
+                q[i] += dinv[i] * phi[c * n + i] * car.prescribed_force[c];
+            }
+        }
+    } else {
+        let psi: Vec<f64> = (0..n * MAX_CONTACTS)
+            .map(|j| car.stiffness[j / n.max(1)] * phi[j])
+            .collect();
+        let mut g = [0.0; MAX_CONTACTS];
+        g[..nc].copy_from_slice(&car.stiffness[..nc]);
+        // The car has no stiffness of its own: only padded DOFs get a 1 on the diagonal.
+        let mut car_diag = [1.0; MAX_DOFS];
+        car_diag[..car.dofs].fill(0.0);
+        let rq = vec![0.0; n];
+        let terms = StepTerms {
+            n,
+            nc,
+            phi: &phi,
+            psi: &psi,
+            g,
+            r: [0.0; MAX_CONTACTS],
+            lever: &car.lever,
+            dinv: &dinv,
+            rq: &rq,
+            car_diag,
+            car_rhs: car.gravity_load,
+        };
+        let mut active = [true; MAX_CONTACTS];
+        let mut scratch = Scratch::new(n);
+        coupled_solve::<false>(&terms, &mut active, &mut scratch, &mut q);
+    }
+    let np = points.x.len();
+    (0..np)
+        .map(|p| -crate::stepper::dot(&points.phi[p * n..(p + 1) * n], &q))
+        .collect()
+}

@@ -1,0 +1,389 @@
+//! The GPU backend against the CPU backend (the verified reference), on whatever adapter
+//! there is — in CI, Mesa's software Vulkan driver (lavapipe). With VBISWEEP_REQUIRE_GPU=1
+//! (set by .ci/run) a missing adapter fails these tests instead of skipping them.
+
+use crate::common::*;
+use vbisweep::backend::gpu::{self, Gpu, Precision};
+use vbisweep::backend::{Executor, run_sweep_on};
+use vbisweep::metrics::ScenarioResult;
+
+fn open() -> Option<Gpu> {
+    match gpu::open(true) {
+        Ok(g) => Some(g),
+        Err(e) if std::env::var("VBISWEEP_REQUIRE_GPU").as_deref() == Ok("1") => {
+            panic!("VBISWEEP_REQUIRE_GPU=1 but {e}")
+        }
+        Err(e) => {
+            eprintln!("skipping the GPU test: {e}");
+            None
+        }
+    }
+}
+
+fn structure() -> &'static str {
+    r#"
+[structure]
+kind = "beam"
+modes = 8
+spans = [0.9, 0.9, 0.9, 0.9]
+elements_per_span = 10
+section = { EI = 241.4, mass_per_length = 2.942 }
+springs = [ { x = 0.45, k = 10000.0 }, { x = 1.35, k = 10000.0 }, { x = 2.25, k = 10000.0 }, { x = 3.15, k = 10000.0 } ]
+masses = [ { x = 0.45, m = 0.05 }, { x = 3.15, m = 0.05 } ]
+"#
+}
+
+fn mixed(method: &str, law: &str, sweep: &str) -> String {
+    format!(
+        r#"{}
+[car]
+model = "rigid_car"
+mass = 4.335
+pitch_inertia = 0.012045
+axle_spacing = 0.126
+contact_stiffness = 1e5
+contact = "{law}"
+[motion]
+speed = 1.05
+[solver]
+method = "{method}"
+dt = 5e-4
+[sweep]
+{sweep}
+[output]
+monitor = [0.3, 2.0]
+"#,
+        structure()
+    )
+}
+
+const AXES: &str = "speed = [1.5, 4.0, 6.0]\nmass_ratio = [0.2, 0.6]\nspan_ratio = [0.1, 0.3]\ncontact_stiffness = [2e4, 1e5]";
+
+fn on_gpu(g: Gpu, text: &str, precision: Precision) -> (Vec<ScenarioResult>, Gpu) {
+    let exec = Executor::Gpu {
+        gpu: Box::new(g),
+        precision,
+    };
+    let out = run_sweep_on(&sweep(text), &exec).expect("GPU run");
+    let Executor::Gpu { gpu, .. } = exec else {
+        unreachable!()
+    };
+    (out.results, *gpu)
+}
+
+/// Largest relative difference of every metric (forces relative to the wheel load).
+fn worst(a: &ScenarioResult, b: &ScenarioResult) -> f64 {
+    let (x, y) = (&a.metrics, &b.metrics);
+    let mut d: f64 = 0.0;
+    for (p, q) in x.max_down.iter().zip(&y.max_down) {
+        d = d.max(rel(*p, *q));
+    }
+    for j in 0..a.static_down.len() {
+        d = d.max(rel(a.daf(j), b.daf(j)));
+    }
+    let w = x.static_wheel_load;
+    d = d.max((x.min_contact_force - y.min_contact_force).abs() / w);
+    d = d.max((x.max_car_accel - y.max_car_accel).abs() / x.max_car_accel.abs().max(1.0));
+    d = d.max(rel(x.max_car_disp_change, y.max_car_disp_change));
+    d = d.max((x.airborne_time - y.airborne_time).abs());
+    d
+}
+
+#[test]
+fn f64_kernel_matches_the_cpu_on_a_mixed_sweep() {
+    let Some(mut g) = open() else { return };
+    if !g.has_f64 {
+        panic!(
+            "adapter {} has no SHADER_F64 (lavapipe has)",
+            g.adapter_name
+        );
+    }
+    for method in ["iterative", "coupled"] {
+        for law in ["bilateral", "unilateral"] {
+            let text = mixed(method, law, AXES);
+            let (_, cpu) = run(&text);
+            let (gpu, back) = on_gpu(g, &text, Precision::F64);
+            g = back;
+            let mut lost = 0;
+            for (k, (c, q)) in cpu.iter().zip(&gpu).enumerate() {
+                assert_eq!(
+                    c.metrics.status(),
+                    q.metrics.status(),
+                    "{method}/{law} scenario {k}"
+                );
+                assert_eq!(
+                    c.metrics.loss.is_some(),
+                    q.metrics.loss.is_some(),
+                    "{method}/{law} scenario {k}"
+                );
+                assert_eq!(c.metrics.steps, q.metrics.steps);
+                if method == "iterative" {
+                    // Same arithmetic, same path. (The coupled step's 4×4 solve is nalgebra's LU on
+                    // the CPU and the kernel's own elimination: a contact whose force is within
+                    // rounding of zero may need one more active-set trial on one of them.)
+                    assert_eq!(
+                        c.metrics.total_iterations, q.metrics.total_iterations,
+                        "{method}/{law} scenario {k}"
+                    );
+                }
+                let d = worst(c, q);
+                assert!(d < 1e-9, "{method}/{law} scenario {k}: difference {d}");
+                lost += c.metrics.loss.is_some() as usize;
+            }
+            assert!(
+                lost > 0 && lost < cpu.len(),
+                "{method}/{law}: the sweep should mix contact and loss ({lost})"
+            );
+        }
+    }
+}
+
+#[test]
+fn f32_kernel_keeps_daf_contact_force_and_loss_flags_within_the_targets() {
+    let Some(mut g) = open() else { return };
+    let (mut worst_daf, mut worst_force): (f64, f64) = (0.0, 0.0);
+    for method in ["iterative", "coupled"] {
+        for law in ["bilateral", "unilateral"] {
+            let text = mixed(method, law, AXES);
+            let (_, cpu) = run(&text);
+            let (gpu, back) = on_gpu(g, &text, Precision::F32);
+            g = back;
+            for (k, (c, q)) in cpu.iter().zip(&gpu).enumerate() {
+                assert_eq!(
+                    q.metrics.status().as_str(),
+                    "ok",
+                    "{method}/{law} scenario {k}"
+                );
+                for j in 0..4 {
+                    let d = rel(c.daf(j), q.daf(j));
+                    assert!(
+                        d < 1e-3,
+                        "{method}/{law} scenario {k} span {}: {} vs {}",
+                        j + 1,
+                        c.daf(j),
+                        q.daf(j)
+                    );
+                    worst_daf = worst_daf.max(d);
+                }
+                let w = c.metrics.static_wheel_load;
+                let d = (c.metrics.min_contact_force - q.metrics.min_contact_force).abs() / w;
+                assert!(
+                    d < 1e-3,
+                    "{method}/{law} scenario {k}: min contact force off by {d} of the wheel load"
+                );
+                worst_force = worst_force.max(d);
+                // Loss-of-contact flags agree outside that band.
+                if c.metrics.min_contact_force.abs() > 1e-3 * w {
+                    assert_eq!(
+                        c.metrics.loss.is_some(),
+                        q.metrics.loss.is_some(),
+                        "{method}/{law} scenario {k}"
+                    );
+                }
+            }
+        }
+    }
+    eprintln!(
+        "f32 vs f64: DAF {worst_daf:.2e}, min contact force {worst_force:.2e} of the wheel load"
+    );
+}
+
+#[test]
+fn flagged_scenarios_are_flagged_alike_and_leave_their_neighbours_alone() {
+    let Some(g) = open() else { return };
+    // η = 1 at a very stiff contact does not converge; k = 1e300 blows up.
+    let unconverged = mixed(
+        "iterative",
+        "bilateral",
+        "contact_stiffness = [1e5, 1e8, 2e5]",
+    );
+    let nonfinite = mixed(
+        "coupled",
+        "bilateral",
+        "contact_stiffness = [1e5, 1e300, 2e5]",
+    );
+    let mut g = g;
+    for (text, flag) in [(unconverged, "unconverged"), (nonfinite, "nonfinite")] {
+        let (_, cpu) = run(&text);
+        assert_eq!(cpu[1].metrics.status().as_str(), flag);
+        for (precision, tol) in [(Precision::F64, 1e-9), (Precision::F32, 1e-3)] {
+            let (gpu, back) = on_gpu(g, &text, precision);
+            g = back;
+            assert_eq!(gpu[1].metrics.status().as_str(), flag, "{precision:?}");
+            for k in [0, 2] {
+                assert_eq!(gpu[k].metrics.status().as_str(), "ok");
+                assert!(
+                    worst(&cpu[k], &gpu[k]) < tol,
+                    "{precision:?} scenario {k}: {}",
+                    worst(&cpu[k], &gpu[k])
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_sweep_split_into_batches_gives_the_same_results() {
+    let Some(mut g) = open() else { return };
+    let text = mixed(
+        "coupled",
+        "unilateral",
+        "speed = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]\nmass_ratio = [0.3, 0.9]",
+    );
+    let (whole, back) = on_gpu(g, &text, Precision::F64);
+    g = back;
+    g.batch_limit = Some(3);
+    let (split, _) = on_gpu(g, &text, Precision::F64);
+    assert_eq!(whole, split);
+}
+
+#[test]
+fn check_command_compares_the_backends() {
+    let Some(_) = open() else { return };
+    let d = temp_dir("gpu-check");
+    let f = d.join("s.toml");
+    std::fs::write(
+        &f,
+        mixed(
+            "coupled",
+            "bilateral",
+            "speed = [2.0, 5.0]\nmass_ratio = [0.2, 0.6]",
+        ),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+        .args([
+            "check",
+            f.to_str().unwrap(),
+            "--sample",
+            "3",
+            "--precision",
+            "f64",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("daf_1") && text.contains("3 scenarios"),
+        "{text}"
+    );
+}
+
+/// `vbisweep run --backend gpu` streams in chunks too: the outputs do not depend on the
+/// chunk size, and a resumed run (its first chunks kept) ends byte-identical.
+#[test]
+fn gpu_runs_stream_in_chunks_and_resume_identically() {
+    let Some(_) = open() else { return };
+    let d = temp_dir("gpu-stream");
+    let f = d.join("s.toml");
+    std::fs::write(
+        &f,
+        mixed(
+            "iterative",
+            "bilateral",
+            "speed = [2.0, 3.0, 4.0, 5.0, 6.0]\nmass_ratio = [0.2, 0.6]",
+        ),
+    )
+    .unwrap();
+    let run = |out: &std::path::Path, extra: &[&str]| {
+        let o = vbisweep()
+            .args(["run", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .args(["--backend", "gpu", "--precision", "f64"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read(out.join("scenarios.csv")).unwrap()
+    };
+    let whole = run(&d.join("whole"), &[]);
+    assert_eq!(run(&d.join("chunked"), &["--chunk", "3"]), whole);
+    // A run stopped after its first chunk: keep that chunk, drop the rest of the record.
+    let part = d.join("part");
+    run(&part, &["--chunk", "4"]);
+    let m = part.join("manifest.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&m).unwrap()).unwrap();
+    v["complete"] = false.into();
+    v["completed"].as_array_mut().unwrap().truncate(1);
+    std::fs::write(&m, v.to_string()).unwrap();
+    std::fs::create_dir_all(part.join("chunks")).unwrap();
+    // The kept chunk's rows, re-created as the run had written them.
+    let text = String::from_utf8(whole.clone()).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).take(4).collect();
+    std::fs::write(
+        part.join("chunks/chunk-00000000.csv"),
+        rows.join("\n") + "\n",
+    )
+    .unwrap();
+    std::fs::remove_file(part.join("scenarios.csv")).unwrap();
+    assert_eq!(run(&part, &["--resume"]), whole);
+}
+
+#[test]
+fn the_f32_boundary_search_reruns_small_margins_in_f64() {
+    use vbisweep::analysis::boundary::{Backends, BoundaryOptions, boundary};
+    use vbisweep::config::Sweep;
+    // Wider than the f32 bound (5e-3) so that this sweep certainly has margins inside it.
+    let bound = 0.05;
+    let Some(g) = open() else { return };
+    let s = Sweep::from_file(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/paper-car-boundary.toml"),
+    )
+    .unwrap();
+    let opts = BoundaryOptions {
+        max_dt_halvings: 0,
+        ..Default::default()
+    };
+    let cpu = Executor::Cpu { threads: 0 };
+    let reference = boundary(
+        &s,
+        &opts,
+        &Backends {
+            run: &cpu,
+            exact: None,
+        },
+    )
+    .unwrap();
+    let gpu = Executor::Gpu {
+        gpu: Box::new(g),
+        precision: Precision::F32,
+    };
+    let rows = boundary(
+        &s,
+        &opts,
+        &Backends {
+            run: &gpu,
+            exact: Some((&cpu, bound)),
+        },
+    )
+    .unwrap();
+    let (a, b) = (&reference[0], &rows[0]);
+    assert!(b.f64_reruns > 0, "no margin was close enough to need f64");
+    assert_eq!(a.f64_reruns, 0);
+    assert_eq!(a.outcome, b.outcome);
+    assert!(
+        (a.boundary() - b.boundary()).abs() <= opts.search.resolution,
+        "{} vs {}",
+        a.boundary(),
+        b.boundary()
+    );
+    // Every decision close to zero was taken in f64: no sample within the bound is f32's.
+    for x in &b.curve.samples {
+        if x.margin.abs() <= bound
+            && let Some(m) = a
+                .curve
+                .samples
+                .iter()
+                .find(|y| y.v == x.v)
+                .map(|y| y.margin)
+        {
+            assert_eq!(m, x.margin, "v = {}: an f32 margin decided a loss", x.v);
+        }
+    }
+}

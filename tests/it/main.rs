@@ -1,0 +1,26 @@
+//! The integration tests, one crate (one link) with a module per subject. Each module
+//! checks the engine against something independent of the code under test; see the
+//! README's "What the tests check".
+
+// Checks index several arrays with one index, as the kernels they test do.
+#![allow(clippy::needless_range_loop)]
+
+mod common;
+
+mod bad_input;
+mod boundary;
+mod car_and_energy;
+mod converge;
+mod coupling;
+mod fe_beam;
+mod fryba;
+mod gpu;
+mod gpu_layout;
+mod identify;
+mod modes_file;
+mod nguyen_kim;
+mod plots;
+mod reproduce;
+mod streaming;
+mod sweeps_and_outputs;
+mod unilateral;

@@ -1,0 +1,257 @@
+//! Plots and spectra: a known sinusoid's spectrum, plots drawn by `run` and re-drawn by
+//! `plot`, and bad plot specifications refused.
+
+use crate::common::*;
+use vbisweep::outputs::plot::amplitude_spectrum;
+
+#[test]
+fn spectrum_recovers_amplitude_and_frequency_of_known_sinusoids() {
+    // 1 s at 1 kHz: bins every 1 Hz. 3.2 sin(2π·40 t) + 0.7 cos(2π·125 t) + 0.5 offset.
+    let dt = 1e-3;
+    let n = 1000;
+    let signal: Vec<f64> = (0..n)
+        .map(|k| {
+            let t = k as f64 * dt;
+            0.5 + 3.2 * (2.0 * std::f64::consts::PI * 40.0 * t).sin()
+                + 0.7 * (2.0 * std::f64::consts::PI * 125.0 * t).cos()
+        })
+        .collect();
+    let (f, a) = amplitude_spectrum(&signal, dt);
+    assert_eq!(f.len(), n / 2 + 1);
+    assert!((f[40] - 40.0).abs() < 1e-12 && (f[125] - 125.0).abs() < 1e-12);
+    assert!((a[40] - 3.2).abs() < 1e-9, "{}", a[40]);
+    assert!((a[125] - 0.7).abs() < 1e-9, "{}", a[125]);
+    assert!((a[0] - 0.5).abs() < 1e-9, "{}", a[0]);
+    let peak = a
+        .iter()
+        .enumerate()
+        .skip(1)
+        .fold((0, 0.0), |b, (k, &v)| if v > b.1 { (k, v) } else { b });
+    assert_eq!(peak.0, 40);
+    let rest: f64 = a
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| ![0, 40, 125].contains(k))
+        .map(|(_, v)| *v)
+        .fold(0.0, f64::max);
+    assert!(rest < 1e-9, "leakage {rest}");
+}
+
+#[test]
+fn run_draws_the_plots_and_plot_redraws_them() {
+    let d = temp_dir("plots-draw");
+    let text = paper_car("coupled", "", "", "speed_ratio = [0.05, 0.1, 0.2]\nmass_ratio = [0.2, 0.6]").replace(
+        "[sweep]",
+        "[output]\nplots = [ { y = \"daf_1\", x = \"speed_ratio\", lines = \"mass_ratio\" }, { y = \"min_contact_ratio\", x = \"speed_ratio\", where = { mass_ratio = 0.2 } } ]\n[sweep]",
+    );
+    let f = d.join("s.toml");
+    std::fs::write(&f, text).unwrap();
+    let out = d.join("out");
+    run_cli(&f, &out, &[]);
+    let svg = out.join("plot-daf_1-speed_ratio.svg");
+    let body = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        body.starts_with("<svg")
+            && body.contains("mass_ratio = 0.2")
+            && body.contains("mass_ratio = 0.6")
+    );
+    assert!(out.join("plot-min_contact_ratio-speed_ratio.svg").exists());
+    std::fs::remove_file(&svg).unwrap();
+    let st = vbisweep()
+        .args(["plot", out.to_str().unwrap()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(
+        std::fs::read_to_string(&svg).unwrap(),
+        body,
+        "plot re-draws the same figure"
+    );
+}
+
+#[test]
+fn bad_or_ambiguous_plots_are_refused() {
+    let d = temp_dir("plots-bad");
+    for (name, spec, words) in [
+        (
+            "unknown_y",
+            "{ y = \"dafx\", x = \"speed_ratio\" }",
+            vec!["output.plots[0].y", "dafx"],
+        ),
+        (
+            "unknown_x",
+            "{ y = \"daf\", x = \"sped\" }",
+            vec!["output.plots[0].x", "sped"],
+        ),
+        (
+            "bad_lines",
+            "{ y = \"min_contact_force\", x = \"speed_ratio\", lines = \"span\" }",
+            vec!["output.plots[0].lines", "span"],
+        ),
+        (
+            "ambiguous",
+            "{ y = \"daf_1\", x = \"speed_ratio\" }",
+            vec!["where"],
+        ),
+        (
+            "where_value_absent",
+            "{ y = \"daf_1\", x = \"speed_ratio\", where = { mass_ratio = 0.3 } }",
+            vec!["plot.where.mass_ratio", "0.3", "0.2, 0.6"],
+        ),
+        (
+            "map_with_lines",
+            "{ map = \"daf_max\", x = \"speed_ratio\", y = \"mass_ratio\", lines = \"span\" }",
+            vec!["output.plots[0].lines", "neither lines nor panels"],
+        ),
+        (
+            "map_unknown_metric",
+            "{ map = \"dif_max\", x = \"speed_ratio\", y = \"mass_ratio\" }",
+            vec!["output.plots[0].map", "dif_max"],
+        ),
+        (
+            "map_unknown_y",
+            "{ map = \"daf_max\", x = \"speed_ratio\", y = \"mas_ratio\" }",
+            vec!["output.plots[0].y", "mas_ratio"],
+        ),
+        (
+            "panels_not_family",
+            "{ y = \"min_contact_force\", x = \"speed_ratio\", panels = \"span\" }",
+            vec!["output.plots[0].panels", "span"],
+        ),
+        (
+            "panels_unknown",
+            "{ y = \"daf\", x = \"speed_ratio\", panels = \"mas\" }",
+            vec!["output.plots[0].panels", "mas"],
+        ),
+    ] {
+        let text = paper_car(
+            "coupled",
+            "",
+            "",
+            "speed_ratio = [0.05, 0.1]\nmass_ratio = [0.2, 0.6]",
+        )
+        .replace("[sweep]", &format!("[output]\nplots = [ {spec} ]\n[sweep]"));
+        let f = d.join(format!("{name}.toml"));
+        std::fs::write(&f, text).unwrap();
+        let out = try_run_cli(&f, &d.join(name), &[]);
+        let msg = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {msg}");
+        for w in words {
+            assert!(msg.contains(w), "{name}: `{w}` missing: {msg}");
+        }
+    }
+}
+
+#[test]
+fn history_plots_a_column_and_its_spectrum() {
+    let d = temp_dir("plots-history");
+    let f = d.join("s.toml");
+    std::fs::write(&f, paper_car("coupled", "", "", "speed = [2.0]")).unwrap();
+    let csv = d.join("h.csv");
+    let st = vbisweep()
+        .args([
+            "history",
+            f.to_str().unwrap(),
+            "--scenario",
+            "0",
+            "--out",
+            csv.to_str().unwrap(),
+            "--plot",
+            "w_mid_1,contact_force_1",
+        ])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    for name in [
+        "h-w_mid_1.svg",
+        "h-w_mid_1-spectrum.svg",
+        "h-contact_force_1.svg",
+        "h-contact_force_1-spectrum.svg",
+    ] {
+        assert!(
+            std::fs::read_to_string(d.join(name))
+                .unwrap()
+                .starts_with("<svg"),
+            "{name}"
+        );
+    }
+    let out = vbisweep()
+        .args([
+            "history",
+            f.to_str().unwrap(),
+            "--scenario",
+            "0",
+            "--out",
+            csv.to_str().unwrap(),
+            "--plot",
+            "w_mid_9",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("w_mid_9"));
+}
+
+fn run_with_plots(tag: &str, plots: &str, axes: &str) -> std::path::PathBuf {
+    let d = temp_dir(tag);
+    let text = paper_car("coupled", "", "", axes).replace(
+        "[sweep]",
+        &format!("[output]\nplots = [ {plots} ]\n[sweep]"),
+    );
+    let f = d.join("s.toml");
+    std::fs::write(&f, text).unwrap();
+    let out = d.join("out");
+    run_cli(&f, &out, &[]);
+    out
+}
+
+fn csv_rows(path: &std::path::Path) -> Vec<std::collections::HashMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| {
+            h.iter()
+                .cloned()
+                .zip(rec.unwrap().iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn map_hatches_exactly_the_loss_of_contact_cells_and_writes_png() {
+    let out = run_with_plots(
+        "plots-map",
+        "{ map = \"daf_max\", x = \"speed_ratio\", y = \"mass_ratio\" }",
+        "mass_ratio = [0.2, 0.6, 1.0]\nspeed_ratio = [0.05, 0.15, 0.3, 0.5]",
+    );
+    let rows = csv_rows(&out.join("scenarios.csv"));
+    let lost = rows.iter().filter(|r| r["loss_of_contact"] == "1").count();
+    assert!(
+        lost > 0 && lost < rows.len(),
+        "the case must mix both: {lost}"
+    );
+    let svg = std::fs::read_to_string(out.join("map-daf_max-speed_ratio-mass_ratio.svg")).unwrap();
+    // One hatch stroke per flagged cell, plus the legend's sample.
+    let hatches = svg.matches(r##"opacity="0.55" stroke="#000000""##).count();
+    assert_eq!(hatches, lost + 1);
+    // One filled cell per scenario, coloured by the worst span's DAF.
+    assert!(svg.contains("daf_max") && svg.contains("loss of contact"));
+    let png = std::fs::read(out.join("map-daf_max-speed_ratio-mass_ratio.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+}
+
+#[test]
+fn panels_split_a_family_by_span_or_by_an_axis() {
+    let out = run_with_plots(
+        "plots-panels",
+        "{ y = \"daf\", x = \"speed_ratio\", lines = \"span\", panels = \"mass_ratio\" }, \
+         { y = \"daf\", x = \"speed_ratio\", lines = \"mass_ratio\", panels = \"span\", name = \"by-span\" }",
+        "mass_ratio = [0.2, 0.6]\nspeed_ratio = [0.05, 0.1]",
+    );
+    let a = std::fs::read_to_string(out.join("plot-daf-speed_ratio.svg")).unwrap();
+    assert!(a.contains("(a) mass_ratio = 0.2") && a.contains("(b) mass_ratio = 0.6"));
+    let b = std::fs::read_to_string(out.join("by-span.svg")).unwrap();
+    assert!(b.contains("(a) span 1") && b.contains("mass_ratio = 0.6"));
+    assert!(out.join("by-span.png").exists());
+}
