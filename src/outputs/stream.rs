@@ -14,9 +14,9 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
-use serde::{Deserialize, Serialize};
 
 use super::atomic::write_atomic;
+pub use super::manifest::{Format, Shard};
 use super::manifest::{
     ChunkRecord, Manifest, chunk_path, read_manifest, refuse, sweep_hash, write_manifest,
 };
@@ -27,38 +27,6 @@ use crate::batch::ScenarioBatch;
 use crate::config::Sweep;
 use crate::error::{Error, InputError, Result};
 use crate::metrics::ScenarioRow;
-
-/// Output format of the scenario table.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "snake_case")]
-pub enum Format {
-    Csv,
-    /// Apache Parquet (needs the `parquet` cargo feature).
-    Parquet,
-}
-
-/// Shard `index` of `count` (`--shard I/N`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    pub index: usize,
-    pub count: usize,
-}
-
-impl std::str::FromStr for Shard {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Shard, String> {
-        let bad = || format!("`{s}`: expected I/N with 0 ≤ I < N, e.g. 0/4");
-        let (i, n) = s.split_once('/').ok_or_else(bad)?;
-        let (index, count): (usize, usize) = (
-            i.trim().parse().map_err(|_| bad())?,
-            n.trim().parse().map_err(|_| bad())?,
-        );
-        if count == 0 || index >= count {
-            return Err(bad());
-        }
-        Ok(Shard { index, count })
-    }
-}
 
 /// How a streaming run is carried out.
 #[derive(Debug, Clone)]

@@ -16,7 +16,7 @@ use crate::config::{SolverSettings, Sweep, WindowEnd};
 use crate::error::{Error, Result};
 use crate::metrics::{ScenarioResult, Status};
 use crate::model::vehicle::{Car, PitchInertiaScaling, VehicleKind};
-use crate::outputs::stream::{Format, Shard};
+use super::manifest::{Format, Shard};
 
 /// Counts of flagged scenarios.
 #[derive(Debug, Clone, Default, serde::Serialize)]

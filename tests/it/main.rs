@@ -16,6 +16,7 @@ mod fe_beam;
 mod fryba;
 mod gpu;
 mod gpu_layout;
+mod layering;
 mod identify;
 mod modes_file;
 mod nguyen_kim;
