@@ -124,9 +124,10 @@ enum Command {
     Reproduce {
         #[arg(long)]
         out: PathBuf,
-        /// The paper's sweeps.
-        #[arg(long, default_value = "sweeps/paper")]
-        sweeps: PathBuf,
+        /// Read the paper's sweeps from this folder instead of the copies built into the
+        /// binary (its parent holds paper-structure*.toml).
+        #[arg(long)]
+        sweeps: Option<PathBuf>,
         /// Reduced resolution (long axes cut to 3 values, boundaries to 0.01), for a quick check.
         #[arg(long)]
         quick: bool,

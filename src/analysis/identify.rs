@@ -210,7 +210,7 @@ impl Fit<'_> {
             .clone()
             .try_into()
             .map_err(|e: toml::de::Error| Error::Run(format!("{}: {e}", self.path.display())))?;
-        let s = structure::build(raw, self.path)?;
+        let s = structure::build(raw, self.path, &crate::config::Disk)?;
         Ok(s.modal_model.omega.iter().map(|w| w / (2.0 * PI)).collect())
     }
 

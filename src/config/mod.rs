@@ -134,18 +134,51 @@ pub struct Sweep {
     pub inputs: Vec<structure::InputFile>,
 }
 
+/// Where the sweep and the files it names are read from: the disk, or copies built into the
+/// binary (`vbisweep reproduce`).
+pub trait Files {
+    fn read(&self, path: &Path) -> std::io::Result<String>;
+}
+
+/// The file system.
+pub struct Disk;
+
+impl Files for Disk {
+    fn read(&self, path: &Path) -> std::io::Result<String> {
+        std::fs::read_to_string(path)
+    }
+}
+
 impl Sweep {
     /// Reads and validates a sweep file.
     pub fn from_file(path: &Path) -> Result<Sweep> {
-        let text = crate::error::read_input(path, "sweep file")?;
-        Sweep::from_str(&text, path)
+        Sweep::from_file_in(&Disk, path)
+    }
+
+    /// Reads and validates a sweep file of `files`.
+    pub fn from_file_in(files: &dyn Files, path: &Path) -> Result<Sweep> {
+        let text = files.read(path).map_err(|e| {
+            let file = path.display().to_string();
+            Error::Input(InputError::new(
+                &file,
+                "(file)",
+                &file,
+                format!("a readable sweep file ({e})"),
+            ))
+        })?;
+        Sweep::from_str_in(files, &text, path)
     }
 
     /// Parses and validates sweep text; `path` names the file in errors and gives the default name.
     pub fn from_str(text: &str, path: &Path) -> Result<Sweep> {
+        Sweep::from_str_in(&Disk, text, path)
+    }
+
+    /// [`Sweep::from_str`], the files it names read from `files`.
+    pub fn from_str_in(files: &dyn Files, text: &str, path: &Path) -> Result<Sweep> {
         let file = path.display().to_string();
         let raw: RawSweep = crate::error::parse_toml(text, &file)?;
-        let structure = structure::build(raw.structure.clone(), path)?;
+        let structure = structure::build(raw.structure.clone(), path, files)?;
         let mut inputs = vec![structure::InputFile::new(path, text.as_bytes())];
         inputs.extend(structure.inputs.iter().cloned());
         let mut sweep = build(raw, structure, &file, path).map_err(Error::Input)?;

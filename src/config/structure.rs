@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::error::{Error, InputError, Result, parse_toml, read_input};
+use crate::error::{Error, InputError, Result, parse_toml};
 use crate::model::modal_model::fe_beam::CompositeSection;
 use crate::model::modal_model::{
     FeBeam, ModalModel, Restraint, SimplySupportedBeam, Support, modes_file,
@@ -153,11 +153,23 @@ fn needed<T>(file: &str, key: &str, v: Option<T>, why: &str) -> std::result::Res
 /// Reads the `[structure]` of a model file (or of a sweep file: other sections are then
 /// left to the sweep parser). Used by `vbisweep modes`.
 pub fn structure_from_file(path: &Path) -> Result<Structure> {
+    structure_from_file_in(&super::Disk, path)
+}
+
+/// [`structure_from_file`], reading from `files`.
+pub fn structure_from_file_in(files: &dyn super::Files, path: &Path) -> Result<Structure> {
     let file = path.display().to_string();
-    let text = read_input(path, "model or sweep file")?;
+    let text = files.read(path).map_err(|e| {
+        Error::Input(InputError::new(
+            &file,
+            "(file)",
+            &file,
+            format!("a readable model or sweep file ({e})"),
+        ))
+    })?;
     let table: toml::Table = parse_toml(&text, &file)?;
     if table.contains_key("car") || table.contains_key("solver") {
-        let sweep = crate::config::Sweep::from_str(&text, path)?;
+        let sweep = crate::config::Sweep::from_str_in(files, &text, path)?;
         return Ok(Structure {
             modal_model: sweep.modal_model,
             damping_ratio: sweep.damping_ratio,
@@ -166,21 +178,21 @@ pub fn structure_from_file(path: &Path) -> Result<Structure> {
         });
     }
     let raw: RawModelFile = parse_toml(&text, &file)?;
-    let mut s = build(raw.structure, path)?;
+    let mut s = build(raw.structure, path, files)?;
     s.inputs.insert(0, InputFile::new(path, text.as_bytes()));
     Ok(s)
 }
 
 /// Resolves `model_file`, then validates and builds the structure. `path` is the file the
 /// section was read from (relative paths are taken from its folder).
-pub fn build(raw: RawStructure, path: &Path) -> Result<Structure> {
+pub fn build(raw: RawStructure, path: &Path, files: &dyn super::Files) -> Result<Structure> {
     let mut raw = raw;
     let mut source = path.to_path_buf();
     let mut file = path.display().to_string();
     let mut inputs = Vec::new();
     if let Some(model) = raw.model_file.take() {
         let model_path = path.parent().unwrap_or(Path::new(".")).join(&model);
-        let text = std::fs::read_to_string(&model_path).map_err(|e| {
+        let text = files.read(&model_path).map_err(|e| {
             Error::Input(InputError::new(
                 &file,
                 "structure.model_file",
@@ -208,7 +220,7 @@ pub fn build(raw: RawStructure, path: &Path) -> Result<Structure> {
     }
     let base_dir = source.parent().unwrap_or(Path::new(".")).to_path_buf();
     let (modal_model, damping_ratio) =
-        build_model(&raw, &file, &base_dir, &mut inputs).map_err(Error::Input)?;
+        build_model(&raw, &file, &base_dir, files, &mut inputs).map_err(Error::Input)?;
     Ok(Structure {
         modal_model,
         damping_ratio,
@@ -259,6 +271,7 @@ fn build_model(
     s: &RawStructure,
     file: &str,
     dir: &Path,
+    files: &dyn super::Files,
     inputs: &mut Vec<InputFile>,
 ) -> std::result::Result<(ModalModel, f64), InputError> {
     let kind = needed(
@@ -375,7 +388,7 @@ fn build_model(
                 "the modes CSV file",
             )?;
             let path = dir.join(rel);
-            let text = std::fs::read_to_string(&path).map_err(|e| {
+            let text = files.read(&path).map_err(|e| {
                 InputError::new(
                     file,
                     "structure.path",

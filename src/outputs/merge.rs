@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use super::atomic::write_atomic;
-use super::manifest::{ChunkRecord, Manifest, read_manifest, refuse, write_manifest};
 use super::manifest::Format;
+use super::manifest::{ChunkRecord, Manifest, read_manifest, refuse, write_manifest};
 use super::summary::{Health, Summary};
 use super::table::{corrupt, write_table};
 use crate::backend::RunTiming;

@@ -14,12 +14,11 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
-
 use super::atomic::write_atomic;
-pub use super::manifest::{Format, Shard};
 use super::manifest::{
     ChunkRecord, Manifest, chunk_path, read_manifest, refuse, sweep_hash, write_manifest,
 };
+pub use super::manifest::{Format, Shard};
 use super::summary::{Health, Summary};
 use super::table::{for_each_row, rows_csv, write_table};
 use crate::backend::{Executor, Prepared, RunTiming};

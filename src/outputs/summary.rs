@@ -9,6 +9,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::manifest::{Format, Shard};
 use crate::backend::{BackendInfo, RunTiming};
 use crate::config::plot_spec::PlotSpec;
 use crate::config::timestep::AutoDt;
@@ -16,7 +17,6 @@ use crate::config::{SolverSettings, Sweep, WindowEnd};
 use crate::error::{Error, Result};
 use crate::metrics::{ScenarioResult, Status};
 use crate::model::vehicle::{Car, PitchInertiaScaling, VehicleKind};
-use super::manifest::{Format, Shard};
 
 /// Counts of flagged scenarios.
 #[derive(Debug, Clone, Default, serde::Serialize)]

@@ -3,6 +3,7 @@
 //! (set by .ci/run) a missing adapter fails these tests instead of skipping them.
 
 use crate::common::*;
+use vbisweep::analysis::check::compare;
 use vbisweep::backend::gpu::{self, Gpu, Precision};
 use vbisweep::backend::{Executor, run_sweep_on};
 use vbisweep::metrics::ScenarioResult;
@@ -104,32 +105,22 @@ fn f64_kernel_matches_the_cpu_on_a_mixed_sweep() {
             let (_, cpu) = run(&text);
             let (gpu, back) = on_gpu(g, &text, Precision::F64);
             g = back;
-            let mut lost = 0;
-            for (k, (c, q)) in cpu.iter().zip(&gpu).enumerate() {
-                assert_eq!(
-                    c.metrics.status(),
-                    q.metrics.status(),
-                    "{method}/{law} scenario {k}"
+            // Every metric field, the iteration counts included (f64: the kernel iterates
+            // as the CPU does, active-set trials of the coupled step too).
+            let ids: Vec<usize> = (0..cpu.len()).collect();
+            let (diffs, flags) = compare(&ids, &cpu, &gpu, true);
+            assert!(flags.is_empty(), "{method}/{law}: flags differ: {flags:?}");
+            for d in &diffs {
+                assert!(
+                    d.largest < 1e-9,
+                    "{method}/{law}: {} differs by {} at scenario {}",
+                    d.quantity,
+                    d.largest,
+                    d.at_id
                 );
-                assert_eq!(
-                    c.metrics.loss.is_some(),
-                    q.metrics.loss.is_some(),
-                    "{method}/{law} scenario {k}"
-                );
-                assert_eq!(c.metrics.steps, q.metrics.steps);
-                if method == "iterative" {
-                    // Same arithmetic, same path. (The coupled step's 4×4 solve is nalgebra's LU on
-                    // the CPU and the kernel's own elimination: a contact whose force is within
-                    // rounding of zero may need one more active-set trial on one of them.)
-                    assert_eq!(
-                        c.metrics.total_iterations, q.metrics.total_iterations,
-                        "{method}/{law} scenario {k}"
-                    );
-                }
-                let d = worst(c, q);
-                assert!(d < 1e-9, "{method}/{law} scenario {k}: difference {d}");
-                lost += c.metrics.loss.is_some() as usize;
             }
+            assert!(diffs.iter().any(|d| d.quantity == "total_iterations"));
+            let lost = cpu.iter().filter(|c| c.metrics.loss.is_some()).count();
             assert!(
                 lost > 0 && lost < cpu.len(),
                 "{method}/{law}: the sweep should mix contact and loss ({lost})"
@@ -219,6 +210,31 @@ fn flagged_scenarios_are_flagged_alike_and_leave_their_neighbours_alone() {
                 );
             }
         }
+    }
+}
+
+#[test]
+fn scenarios_with_and_without_pitch_each_run_their_own_kernel() {
+    // A zero axle spacing drops the pitch DOF: one sweep then needs two kernel variants
+    // (before, the first scenario's variant ran them all).
+    let Some(g) = open() else { return };
+    let text = mixed(
+        "iterative",
+        "bilateral",
+        "span_ratio = [0.0, 0.3]\nspeed = [2.0, 4.0]",
+    );
+    let (_, cpu) = run(&text);
+    let (gpu, _) = on_gpu(g, &text, Precision::F64);
+    let (diffs, flags) = compare(&[0, 1, 2, 3], &cpu, &gpu, true);
+    assert!(flags.is_empty(), "{flags:?}");
+    for d in &diffs {
+        assert!(
+            d.largest < 1e-9,
+            "{} differs by {} at {}",
+            d.quantity,
+            d.largest,
+            d.at_id
+        );
     }
 }
 

@@ -100,7 +100,8 @@ fn modules_depend_only_on_lower_layers_and_never_in_a_loop() {
         if me.is_empty() || me == ["main"] || me == ["lib"] {
             continue;
         }
-        let my_layer = layer(&me[0]).unwrap_or_else(|| panic!("{}: no layer for {}", f.display(), me[0]));
+        let my_layer =
+            layer(&me[0]).unwrap_or_else(|| panic!("{}: no layer for {}", f.display(), me[0]));
         for (is_crate, path) in references(&std::fs::read_to_string(f).unwrap()) {
             // `super` of a/b.rs is a; of a/mod.rs (module a), the crate root: both are the
             // module path minus its last segment.
@@ -134,7 +135,10 @@ fn modules_depend_only_on_lower_layers_and_never_in_a_loop() {
             }
         }
     }
-    assert!(wrong_layer.is_empty(), "upward references: {wrong_layer:#?}");
+    assert!(
+        wrong_layer.is_empty(),
+        "upward references: {wrong_layer:#?}"
+    );
     // A depth-first search for a back edge.
     fn visit(
         u: &Vec<String>,
@@ -173,5 +177,10 @@ fn modules_depend_only_on_lower_layers_and_never_in_a_loop() {
         }
     }
     // The check sees the tree: the outputs use the backend, the backend the stepper.
-    assert!(graph.values().flatten().any(|t| t.first().is_some_and(|t| t == "stepper")));
+    assert!(
+        graph
+            .values()
+            .flatten()
+            .any(|t| t.first().is_some_and(|t| t == "stepper"))
+    );
 }

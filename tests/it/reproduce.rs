@@ -1,7 +1,7 @@
-//! `vbisweep reproduce --quick`: every figure and table of the paper from sweeps/paper/,
-//! at reduced resolution, from the checkout as it is. Checks that every figure and table is
-//! there, that every link of the README resolves, and the Table 3 bounce column against the
-//! paper's published numbers.
+//! `vbisweep reproduce --quick`: every figure and table of the paper from the sweeps built
+//! into the binary, at reduced resolution, run from a folder that is not the checkout.
+//! Checks that every figure and table is there, that every link of the README resolves
+//! inside the output folder, and the Table 3 bounce column against the paper's numbers.
 
 use crate::common::*;
 
@@ -18,7 +18,7 @@ fn reduced_reproduce_writes_every_figure_and_table() {
             "--out",
             out.to_str().unwrap(),
         ])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(&d)
         .output()
         .unwrap();
     assert!(
@@ -36,13 +36,14 @@ fn reduced_reproduce_writes_every_figure_and_table() {
             "Fig. {f} missing"
         );
     }
-    // Every local link resolves (table1.md lives in the committed results/ only).
+    // Every link resolves inside the output folder.
     let mut links = 0;
     for part in readme.split("](").skip(1) {
         let target = &part[..part.find(')').unwrap()];
-        if target == "table1.md" {
-            continue;
-        }
+        assert!(
+            !target.starts_with('/') && !target.starts_with(".."),
+            "link {target} leaves the output folder"
+        );
         assert!(out.join(target).exists(), "broken link {target}");
         if target.ends_with(".png") {
             let png = std::fs::read(out.join(target)).unwrap();

@@ -6,6 +6,9 @@
 //! map's boundary) go through the chosen backend; single-scenario time histories (Figs. 2,
 //! 8, 9, 12, 14–20) run on the CPU, each picked from its sweep by axis values.
 
+mod catalogue;
+mod files;
+
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -13,7 +16,12 @@ use std::path::{Path, PathBuf};
 use crate::analysis::history::{History, scenario_history};
 use crate::app::run;
 use crate::backend::Executor;
-use crate::config::{AxisName, Sweep};
+use crate::config::{AxisName, Disk, Files, Sweep};
+use catalogue::{Catalogue, Figure, FigureKind};
+pub use files::{Embedded, PAPER_FILES};
+
+/// The catalogue's name in messages.
+const CATALOGUE: &str = "sweeps/paper/catalogue.toml";
 use crate::error::{Error, Result};
 use crate::model::vehicle::Car;
 use crate::outputs::plot::figure::{self, Chart, Line, Panels};
@@ -22,16 +30,16 @@ use crate::outputs::plot::{history_unit, panel_letter, spectrum_points};
 /// What `reproduce` is asked to do.
 #[derive(Debug, Clone)]
 pub struct Options {
-    /// The directory holding the paper's sweeps (`sweeps/paper`); the structure files are
-    /// its parent's `paper-structure*.toml`.
-    pub sweeps: PathBuf,
+    /// A directory holding the paper's sweeps to read instead of the built-in copies (its
+    /// parent holds the structure files `paper-structure*.toml`).
+    pub sweeps: Option<PathBuf>,
     pub out: PathBuf,
     /// Reduced resolution: sweep axes of more than 5 values cut to 3 (first, middle, last),
     /// boundaries to 0.01. Time histories are unchanged (each is one scenario).
     pub quick: bool,
 }
 
-// The paper's published numbers (SPEC §3).
+// The paper's published numbers.
 const TABLE1_MEASURED: [f64; 8] = [
     21.242, 23.381, 28.632, 36.374, 68.541, 73.564, 83.080, 93.560,
 ];
@@ -58,36 +66,19 @@ fn reduced(mut sweep: Sweep) -> Sweep {
     sweep
 }
 
-/// One curve of a history figure: a column of one scenario's history.
-struct Curve {
-    sweep: &'static str,
-    select: Vec<(AxisName, f64)>,
-    column: String,
-    label: String,
-}
-
-struct Panel {
-    title: String,
-    curves: Vec<Curve>,
-}
-
-/// A figure of time histories (or their spectra), one panel per scenario or quantity.
-struct HistoryFigure {
-    name: &'static str,
-    title: &'static str,
-    spectrum: bool,
-    columns: usize,
-    panels: Vec<Panel>,
-}
-
-/// Histories computed so far, by (sweep file, scenario id).
+/// Histories computed so far, by (sweep file, scenario id); sweeps loaded once.
 struct Histories<'a> {
-    sweeps: &'a HashMap<&'static str, Sweep>,
-    cache: HashMap<(&'static str, usize), History>,
+    load: &'a dyn Fn(&str) -> Result<Sweep>,
+    sweeps: HashMap<String, Sweep>,
+    cache: HashMap<(String, usize), History>,
 }
 
 impl Histories<'_> {
-    fn get(&mut self, sweep: &'static str, select: &[(AxisName, f64)]) -> Result<&History> {
+    fn get(&mut self, sweep: &str, select: &[(AxisName, f64)]) -> Result<&History> {
+        if !self.sweeps.contains_key(sweep) {
+            let s = (self.load)(sweep)?;
+            self.sweeps.insert(sweep.to_string(), s);
+        }
         let s = &self.sweeps[sweep];
         let id = s.scenario_id(select).ok_or_else(|| {
             Error::Run(format!(
@@ -95,7 +86,7 @@ impl Histories<'_> {
                 s.file.display()
             ))
         })?;
-        match self.cache.entry((sweep, id)) {
+        match self.cache.entry((sweep.to_string(), id)) {
             std::collections::hash_map::Entry::Occupied(e) => Ok(e.into_mut()),
             std::collections::hash_map::Entry::Vacant(e) => {
                 Ok(e.insert(scenario_history(s, id)?.0))
@@ -113,19 +104,19 @@ struct FigureNumbers {
 
 /// Draws a history figure; returns the PNG path and its numbers.
 fn draw_history_figure(
-    fig: &HistoryFigure,
+    fig: &Figure,
     hist: &mut Histories,
     dir: &Path,
 ) -> Result<(PathBuf, FigureNumbers)> {
     let mut charts = Vec::new();
     let mut peaks = Vec::new();
     let mut ranges = Vec::new();
-    for (i, p) in fig.panels.iter().enumerate() {
+    for (i, p) in fig.panel.iter().enumerate() {
         let mut lines = Vec::new();
         let mut panel_peaks = Vec::new();
         let mut panel_ranges = Vec::new();
-        for c in &p.curves {
-            let h = hist.get(c.sweep, &c.select)?;
+        for c in &p.curve {
+            let h = hist.get(&c.sweep, &c.selection(CATALOGUE)?)?;
             let t = h.series("time");
             let y = h.series(&c.column);
             let (lo, hi) = y.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |b, &v| {
@@ -145,8 +136,8 @@ fn draw_history_figure(
             }
         }
         // Curves of several columns (w_mid_1 … w_mid_4) share an axis title: w_mid_j.
-        let first = &p.curves[0].column;
-        let col = if p.curves.iter().all(|c| &c.column == first) {
+        let first = &p.curve[0].column;
+        let col = if p.curve.iter().all(|c| &c.column == first) {
             first.clone()
         } else {
             format!(
@@ -182,7 +173,7 @@ fn draw_history_figure(
         charts,
     };
     std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
-    let paths = figure::save(&panels, &dir.join(fig.name))?;
+    let paths = figure::save(&panels, &dir.join(&fig.name))?;
     Ok((paths[1].clone(), FigureNumbers { peaks, ranges }))
 }
 
@@ -196,14 +187,6 @@ fn strongest_peaks(pts: &[(f64, f64)], n: usize) -> Vec<f64> {
     let mut f: Vec<f64> = maxima.iter().take(n).map(|p| p.0).collect();
     f.sort_by(f64::total_cmp);
     f
-}
-
-fn sel(pairs: &[(AxisName, f64)]) -> Vec<(AxisName, f64)> {
-    pairs.to_vec()
-}
-
-fn k_label(k: f64) -> String {
-    format!("k = 1e{} N/m", k.log10().round())
 }
 
 /// Values of `col` in the rows where every `(column, value)` of `at` holds, by increasing `x`.
@@ -353,198 +336,24 @@ fn run_numbers(dir: &str, t: &crate::outputs::plot::Table) -> String {
     }
 }
 
-/// The history figures of the paper.
-fn history_figures() -> Vec<HistoryFigure> {
-    use AxisName::*;
-    let mut figs = Vec::new();
-    let (v50, v360) = (50.0 / 3.6, 100.0);
-    figs.push(HistoryFigure {
-        name: "fig02",
-        title: "Fig. 2: Nguyen–Kim moving oscillator, mid-span deflection and sprung-mass acceleration",
-        spectrum: false,
-        columns: 2,
-        panels: [
-            (v50, "w_mid_1", "50 km/h, mid-span"),
-            (v50, "car_heave_accel", "50 km/h, sprung mass"),
-            (v360, "w_mid_1", "360 km/h, mid-span"),
-            (v360, "car_heave_accel", "360 km/h, sprung mass"),
-        ]
-        .into_iter()
-        .map(|(v, col, title)| Panel {
-            title: title.into(),
-            curves: vec![Curve {
-                sweep: "fig02-oscillator.toml",
-                select: sel(&[(Speed, v)]),
-                column: col.into(),
-                label: "vbisweep (first mode, dt = 1 ms)".into(),
-            }],
-        })
-        .collect(),
-    });
-    let both_models = |col: &str| {
-        vec![
-            Curve {
-                sweep: "fig08-rigid-car.toml",
-                select: vec![],
-                column: col.into(),
-                label: "rigid car (heave + pitch, 4 wheels)".into(),
-            },
-            Curve {
-                sweep: "fig08-moving-mass.toml",
-                select: vec![],
-                column: col.into(),
-                label: "moving mass (k_v = 4e5 N/m)".into(),
-            },
-        ]
-    };
-    figs.push(HistoryFigure {
-        name: "fig08",
-        title: "Fig. 8: mid-span deflections, rigid car vs moving mass, 1.05 m/s",
-        spectrum: false,
-        columns: 2,
-        panels: (1..=4)
-            .map(|j| Panel {
-                title: format!("mid-span {j}"),
-                curves: both_models(&format!("w_mid_{j}")),
-            })
-            .collect(),
-    });
-    figs.push(HistoryFigure {
-        name: "fig09",
-        title: "Fig. 9: displacement of the car body centre and of the moving mass, 1.05 m/s",
-        spectrum: false,
-        columns: 1,
-        panels: vec![Panel {
-            title: "car body centre / mass".into(),
-            curves: both_models("car_heave"),
-        }],
-    });
-    figs.push(HistoryFigure {
-        name: "fig12",
-        title: "Fig. 12: mid-span deflections for span ratios 0.3, 0.8, 1.7, 3.0 (mass ratio 0.4, 1.05 m/s)",
-        spectrum: false,
-        columns: 2,
-        panels: [0.3, 0.8, 1.7, 3.0]
-            .into_iter()
-            .map(|r| Panel {
-                title: format!("span ratio {r}"),
-                curves: (1..=4)
-                    .map(|j| Curve {
-                        sweep: "fig11-span-ratio.toml",
-                        select: sel(&[(MassRatio, 0.4), (SpanRatio, r)]),
-                        column: format!("w_mid_{j}"),
-                        label: format!("mid-span {j}"),
-                    })
-                    .collect(),
-            })
-            .collect(),
-    });
-    let by_stiffness = |name, title, speed: f64, col: &str, spectrum| HistoryFigure {
-        name,
-        title,
-        spectrum,
-        columns: 2,
-        panels: TABLE3_STIFFNESS
-            .iter()
-            .map(|&k| Panel {
-                title: k_label(k),
-                curves: vec![Curve {
-                    sweep: "fig13-contact-stiffness.toml",
-                    select: sel(&[(Speed, speed), (ContactStiffness, k)]),
-                    column: col.into(),
-                    label: col.into(),
-                }],
-            })
-            .collect(),
-    };
-    figs.push(by_stiffness(
-        "fig14",
-        "Fig. 14: contact force at the first wheel, 1.05 m/s",
-        1.05,
-        "contact_force_1",
-        false,
-    ));
-    figs.push(by_stiffness(
-        "fig15",
-        "Fig. 15: single-sided amplitude spectrum of the first wheel's contact force, 1.05 m/s",
-        1.05,
-        "contact_force_1",
-        true,
-    ));
-    figs.push(by_stiffness(
-        "fig16",
-        "Fig. 16: contact force at the first wheel, 5.74 m/s",
-        5.74,
-        "contact_force_1",
-        false,
-    ));
-    figs.push(by_stiffness(
-        "fig17",
-        "Fig. 17: single-sided amplitude spectrum of the first wheel's contact force, 5.74 m/s",
-        5.74,
-        "contact_force_1",
-        true,
-    ));
-    figs.push(by_stiffness(
-        "fig18",
-        "Fig. 18: displacement of the car body centre, 1.05 m/s",
-        1.05,
-        "car_heave",
-        false,
-    ));
-    figs.push(by_stiffness(
-        "fig19",
-        "Fig. 19: displacement of the car body centre, 5.74 m/s",
-        5.74,
-        "car_heave",
-        false,
-    ));
-    figs.push(by_stiffness(
-        "fig20",
-        "Fig. 20: single-sided amplitude spectrum of the car body centre's displacement, 5.74 m/s",
-        5.74,
-        "car_heave",
-        true,
-    ));
-    figs
-}
-
-/// What the paper reports for each history figure, and what to compare.
-fn history_note(name: &str) -> &'static str {
-    match name {
-        "fig02" => {
-            "The paper compares with Nguyen & Kim's analytic curves; we have no digitised copy of those, so the independent check is `tests/nguyen_kim.rs`: this same computation against an RK4 integration of the 2-DOF ODE at a 100× smaller step (mid-span deflection and sprung-mass acceleration within 1e-3 of the RK4 curves' range at both speeds, the error falling as dt²)."
-        }
-        "fig08" => {
-            "The paper: the two models give almost the same time histories, the moving mass slightly larger. The paper's measured points are not given in the text; we plot the four mid-spans."
-        }
-        "fig09" => {
-            "The paper: the car body centre moves basically as the mass does, slightly less."
-        }
-        "fig12" => {
-            "The paper: one downward peak per mid-span at span ratio 0.3; two peaks from 0.8 on (one per axle), further apart as the wheelbase grows."
-        }
-        "fig14" | "fig16" => {
-            "The paper: at 1.05 m/s the contact force's magnitude hardly depends on the contact stiffness (the dead weight dominates); at 5.74 m/s it grows with the stiffness."
-        }
-        "fig15" | "fig17" => {
-            "The paper: the spectra carry the span-passing frequency f_v = v / l (1.167 Hz at 1.05 m/s, 6.373 Hz at 5.74 m/s), its multiples, and the car's bounce frequency of Table 3, which rises with the contact stiffness."
-        }
-        "fig18" | "fig19" => {
-            "The paper: the car body's response decreases much in magnitude as the contact stiffness grows, at both speeds. Note that our displacement includes the static settlement on the springs (−m g / 4k: 0.106 m at 1e2 N/m)."
-        }
-        "fig20" => {
-            "The paper: the car oscillates slightly faster with a stiffer contact at 5.74 m/s."
-        }
-        _ => "",
-    }
-}
-
 /// Runs everything and writes `out/README.md`; returns its path.
 pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
     let out = &opts.out;
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
-    let load = |f: &str| Sweep::from_file(&opts.sweeps.join(f));
+    // The built-in copies, read as if they stood in the checkout; or a folder on disk.
+    let (files, dir): (&dyn Files, PathBuf) = match &opts.sweeps {
+        None => (&Embedded, PathBuf::from("sweeps/paper")),
+        Some(d) => (&Disk, d.clone()),
+    };
+    let structures = dir.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let load = |f: &str| Sweep::from_file_in(files, &dir.join(f));
+    let catalogue_path = dir.join("catalogue.toml");
+    let catalogue = Catalogue::parse(
+        &files
+            .read(&catalogue_path)
+            .map_err(|e| io(&catalogue_path, e))?,
+        &catalogue_path.display().to_string(),
+    )?;
     let maybe_reduced = |s: Sweep| if opts.quick { reduced(s) } else { s };
     let mut doc = String::new();
     let _ = writeln!(
@@ -565,12 +374,14 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
     );
 
     // Table 1: the structure's natural frequencies.
-    let structures = opts.sweeps.parent().unwrap_or(Path::new("."));
-    let nominal = crate::config::structure::structure_from_file(
+    let nominal = crate::config::structure::structure_from_file_in(
+        files,
         &structures.join("paper-structure-nominal.toml"),
     )?;
-    let updated =
-        crate::config::structure::structure_from_file(&structures.join("paper-structure.toml"))?;
+    let updated = crate::config::structure::structure_from_file_in(
+        files,
+        &structures.join("paper-structure.toml"),
+    )?;
     let hz = |m: &crate::model::modal_model::ModalModel| -> Vec<f64> {
         m.omega
             .iter()
@@ -584,8 +395,11 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
          model, beside our beam model with the paper's parameters \
          (`sweeps/paper-structure-nominal.toml`) and updated to the measured frequencies \
          (`sweeps/paper-structure.toml`: composite offset ratio 1.87 → 1.713, actuator-rod \
-         springs 8548 → 10019 N/m, by `vbisweep identify update`; see \
-         [table1.md](table1.md) for the command and the beam's limitations).\n"
+         springs 8548 → 10019 N/m, fitted by least squares on the relative errors of the \
+         eight modes):\n\n```\nvbisweep identify update sweeps/paper-structure-nominal.toml \\\n  \
+         --measured 21.242,23.381,28.632,36.374,68.541,73.564,83.080,93.560 \\\n  \
+         --param section.offset_ratio=1.0:3.0 --param 'springs[*].k=4000:20000' \\\n  \
+         --out sweeps/paper-structure.toml\n```\n"
     );
     let (f_nominal, f_updated) = (hz(&nominal.modal_model), hz(&updated.modal_model));
     doc += &crate::analysis::identify::comparison_table(
@@ -683,28 +497,13 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
             }
             Ok(())
         };
-    let mut figures = history_figures();
-    let sweeps: HashMap<&'static str, Sweep> = [
-        "fig02-oscillator.toml",
-        "fig08-rigid-car.toml",
-        "fig08-moving-mass.toml",
-        "fig11-span-ratio.toml",
-        "fig13-contact-stiffness.toml",
-    ]
-    .into_iter()
-    .map(|f| load(f).map(|s| (f, s)))
-    .collect::<Result<_>>()?;
     let mut hist = Histories {
-        sweeps: &sweeps,
+        load: &load,
+        sweeps: HashMap::new(),
         cache: HashMap::new(),
     };
-    let mut history_section = |doc: &mut String, name: &str| -> Result<()> {
-        let k = figures
-            .iter()
-            .position(|f| f.name == name)
-            .expect("a listed history figure");
-        let fig = figures.remove(k);
-        let (png, numbers) = draw_history_figure(&fig, &mut hist, &out.join(fig.name))?;
+    let mut history_section = |doc: &mut String, fig: &Figure| -> Result<()> {
+        let (png, numbers) = draw_history_figure(fig, &mut hist, &out.join(&fig.name))?;
         let rel = png.strip_prefix(out).unwrap_or(&png).display().to_string();
         let _ = writeln!(
             doc,
@@ -712,14 +511,14 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
             fig.title,
             fig.name,
             rel.replace(".png", ".svg"),
-            history_note(fig.name)
+            fig.note
         );
         if !fig.spectrum {
             let _ = writeln!(
                 doc,
                 "| panel | curve | quantity | smallest | largest |\n|---|---|---|---|---|"
             );
-            for (i, (rows, panel)) in numbers.ranges.iter().zip(&fig.panels).enumerate() {
+            for (i, (rows, panel)) in numbers.ranges.iter().zip(&fig.panel).enumerate() {
                 for (label, column, lo, hi) in rows {
                     let _ = writeln!(
                         doc,
@@ -747,7 +546,7 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
         }
         if fig.spectrum {
             doc.push_str("Strongest peaks (Hz):");
-            for (i, (p, panel)) in numbers.peaks.iter().zip(&fig.panels).enumerate() {
+            for (i, (p, panel)) in numbers.peaks.iter().zip(&fig.panel).enumerate() {
                 let list: Vec<String> = p.iter().map(|f| format!("{f:.2}")).collect();
                 let _ = write!(
                     doc,
@@ -761,43 +560,14 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
         }
         Ok(())
     };
-    history_section(&mut doc, "fig02")?;
-    history_section(&mut doc, "fig08")?;
-    history_section(&mut doc, "fig09")?;
-    run_figure(
-        &mut doc,
-        "fig10-speed.toml",
-        "fig10",
-        "Fig. 10: DAF of the mid-spans against the speed ratio",
-        "The paper: the DAF grows with the speed ratio over 0.015–0.15, with a small local \
-         peak near 0.075, and spans 2–4 fluctuate strongly above 0.135; negative contact \
-         forces from about 0.2 on. The second plot has one line per mass ratio (span 1).",
-    )?;
-    run_figure(
-        &mut doc,
-        "fig11-span-ratio.toml",
-        "fig11",
-        "Fig. 11: dynamic response of the mid-spans against the wheelbase (1.05 m/s)",
-        "The paper: the response hardly varies with the mass ratio once divided by the static \
-         deflection; it decreases as the span ratio grows from 0 to about 0.8 and then settles \
-         to a steady level, span 1 earliest. The first plot is the paper's layout (one panel per \
-         mass ratio); the DAF of span 1 is defined up to the span ratio where the static \
-         reference (car centred on the span) stops bending the mid-span downward, and left \
-         empty beyond.",
-    )?;
-    history_section(&mut doc, "fig12")?;
-    run_figure(
-        &mut doc,
-        "fig13-contact-stiffness.toml",
-        "fig13",
-        "Fig. 13: DAF of the mid-spans against the contact stiffness",
-        "The paper: at 1.05 m/s the contact stiffness hardly changes the DAF; at 5.74 m/s it \
-         changes it much.",
-    )?;
-    for name in [
-        "fig14", "fig15", "fig16", "fig17", "fig18", "fig19", "fig20",
-    ] {
-        history_section(&mut doc, name)?;
+    for fig in &catalogue.figure {
+        match fig.kind {
+            FigureKind::History => history_section(&mut doc, fig)?,
+            FigureKind::Sweep => {
+                let file = fig.sweep.as_deref().unwrap_or_default();
+                run_figure(&mut doc, file, &fig.name, &fig.title, &fig.note)?;
+            }
+        }
     }
 
     // Beyond the paper: the 100 × 100 map with the traced boundary.
