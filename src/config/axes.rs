@@ -219,3 +219,62 @@ pub fn decompose(axes: &[Axis], mut id: usize, out: &mut Vec<usize>) {
         id /= len;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_include_both_ends() {
+        assert_eq!(range(1.0, 2.0, 1, false), vec![1.0]);
+        let r = range(0.015, 0.15, 28, false);
+        assert_eq!((r.len(), r[0], r[27]), (28, 0.015, 0.15));
+        let l = range(1e2, 1e5, 4, true);
+        for (a, b) in l.iter().zip([1e2, 1e3, 1e4, 1e5]) {
+            assert!((a - b).abs() <= 1e-12 * b, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn ids_decompose_with_the_last_axis_fastest() {
+        let axes = vec![
+            Axis {
+                name: AxisName::Speed,
+                values: vec![1.0, 2.0, 3.0],
+            },
+            Axis {
+                name: AxisName::MassRatio,
+                values: vec![0.1, 0.2],
+            },
+        ];
+        assert_eq!(scenario_count(&axes), 6);
+        let mut idx = Vec::new();
+        let seen: Vec<Vec<usize>> = (0..6)
+            .map(|id| {
+                decompose(&axes, id, &mut idx);
+                idx.clone()
+            })
+            .collect();
+        assert_eq!(
+            seen,
+            vec![
+                vec![0, 0],
+                vec![0, 1],
+                vec![1, 0],
+                vec![1, 1],
+                vec![2, 0],
+                vec![2, 1]
+            ]
+        );
+    }
+
+    #[test]
+    fn axis_values_are_checked() {
+        let v: toml::Value = toml::from_str::<toml::Table>("a = [1.0, -2.0]").unwrap()["a"].clone();
+        let e = parse_axis("f.toml", "speed", &v).unwrap_err();
+        assert_eq!((e.key.as_str(), e.value.as_str()), ("sweep.speed[1]", "-2"));
+        let v: toml::Value = toml::from_str::<toml::Table>("a = [0.0]").unwrap()["a"].clone();
+        assert!(parse_axis("f.toml", "span_ratio", &v).is_ok());
+        assert!(parse_axis("f.toml", "speeed", &v).is_err());
+    }
+}

@@ -11,14 +11,7 @@ use vbisweep::config::{Axis, AxisName, Sweep};
 
 fn text(axis: &str) -> String {
     format!(
-        r#"
-[structure]
-kind = "beam"
-modes = 8
-spans = [0.9, 0.9, 0.9, 0.9]
-elements_per_span = 10
-section = {{ EI = 241.4, mass_per_length = 2.942 }}
-springs = [ {{ x = 0.45, k = 10000.0 }}, {{ x = 1.35, k = 10000.0 }}, {{ x = 2.25, k = 10000.0 }}, {{ x = 3.15, k = 10000.0 }} ]
+        r#"{}
 [car]
 model = "rigid_car"
 mass = 4.335
@@ -31,7 +24,8 @@ dt = 5e-4
 [sweep]
 mass_ratio = [0.4, 0.7]
 {axis}
-"#
+"#,
+        structure_from("four-span-beam.toml")
     )
 }
 
@@ -79,13 +73,8 @@ fn first_loss_of_scan(sweep: &Sweep, values: Vec<f64>) -> (Option<f64>, Vec<f64>
     (first, values)
 }
 
-fn fixture(name: &str) -> Sweep {
-    Sweep::from_file(
-        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/fixtures")
-            .join(name),
-    )
-    .unwrap()
+fn fixture_sweep(name: &str) -> Sweep {
+    Sweep::from_file(std::path::Path::new(&fixture(name))).unwrap()
 }
 
 #[test]
@@ -124,7 +113,7 @@ fn the_bracket_holds_the_first_loss_of_a_dense_scan() {
 fn a_narrow_window_the_coarse_scan_steps_over_is_found() {
     // Mass ratio 0.7 on the paper's structure: contact is lost in a window narrower than
     // 0.002 near speed ratio 0.093, well below where a scan in steps of 0.05 first sees it.
-    let s = fixture("paper-car-boundary.toml");
+    let s = fixture_sweep("paper-car-boundary.toml");
     let resolution = 1e-3;
     let rows = on_cpu(&s, &options(resolution, 0));
     let r = &rows[0];
@@ -155,7 +144,7 @@ fn a_narrow_window_the_coarse_scan_steps_over_is_found() {
 fn the_dt_check_converges_a_boundary_the_sweeps_dt_gets_wrong() {
     // Mass ratio 0.1 on the nominal structure: at dt = 5e-4 the boundary is near 0.317;
     // converged, near 0.308.
-    let mut s = fixture("paper-car-boundary-nominal.toml");
+    let mut s = fixture_sweep("paper-car-boundary-nominal.toml");
     s.axes[0].values = vec![0.1];
     s.axes[1].values = (0..=6).map(|k| 0.28 + 0.01 * k as f64).collect();
     let resolution = 1e-3;

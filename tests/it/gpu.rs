@@ -21,17 +21,8 @@ fn open() -> Option<Gpu> {
     }
 }
 
-fn structure() -> &'static str {
-    r#"
-[structure]
-kind = "beam"
-modes = 8
-spans = [0.9, 0.9, 0.9, 0.9]
-elements_per_span = 10
-section = { EI = 241.4, mass_per_length = 2.942 }
-springs = [ { x = 0.45, k = 10000.0 }, { x = 1.35, k = 10000.0 }, { x = 2.25, k = 10000.0 }, { x = 3.15, k = 10000.0 } ]
-masses = [ { x = 0.45, m = 0.05 }, { x = 3.15, m = 0.05 } ]
-"#
+fn structure() -> String {
+    structure_from("four-span-beam.toml")
 }
 
 fn mixed(method: &str, law: &str, sweep: &str) -> String {
@@ -347,11 +338,7 @@ fn the_f32_boundary_search_reruns_small_margins_in_f64() {
     // Wider than the f32 bound (5e-3) so that this sweep certainly has margins inside it.
     let bound = 0.05;
     let Some(g) = open() else { return };
-    let s = Sweep::from_file(
-        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/fixtures/paper-car-boundary.toml"),
-    )
-    .unwrap();
+    let s = Sweep::from_file(std::path::Path::new(&fixture("paper-car-boundary.toml"))).unwrap();
     let opts = BoundaryOptions {
         max_dt_halvings: 0,
         ..Default::default()

@@ -170,3 +170,54 @@ pub fn spline_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
     }
     d
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_element_index_finds_the_element_holding_x_on_uneven_nodes() {
+        let nodes = [0.0, 0.1, 0.15, 0.7, 0.71, 1.0, 2.5];
+        let index = ElementIndex::new(&nodes);
+        for k in 0..=2500 {
+            let x = 2.5 * k as f64 / 2500.0;
+            let e = index.element(&nodes, x);
+            // The element [nodes[e], nodes[e + 1]] holds x (at a node, either side does).
+            assert!(nodes[e] <= x && x <= nodes[e + 1], "x = {x}: element {e}");
+        }
+    }
+
+    #[test]
+    fn a_cubic_is_reproduced_exactly_between_nodes() {
+        // φ(x) = x³ − 2x with its exact slopes at uneven nodes: Hermite cubics are exact.
+        let f = |x: f64| x * x * x - 2.0 * x;
+        let df = |x: f64| 3.0 * x * x - 2.0;
+        let nodes = vec![0.0, 0.3, 0.35, 1.2, 2.0];
+        let value: Vec<f64> = nodes.iter().map(|&x| f(x)).collect();
+        let slope: Vec<f64> = nodes.iter().map(|&x| df(x)).collect();
+        let h = HermiteShapes::new(1, vec![nodes], vec![value], vec![slope]);
+        let (mut p, mut d) = ([0.0], [0.0]);
+        for k in 0..=200 {
+            let x = 2.0 * k as f64 / 200.0;
+            h.eval::<true>(x, 0, &mut p, &mut d);
+            assert!(
+                (p[0] - f(x)).abs() < 1e-12 && (d[0] - df(x)).abs() < 1e-12,
+                "x = {x}"
+            );
+        }
+        // Off the line, the rigid ramp: zero.
+        h.eval::<true>(2.0001, 0, &mut p, &mut d);
+        assert_eq!((p[0], d[0]), (0.0, 0.0));
+    }
+
+    #[test]
+    fn spline_slopes_of_a_parabola_are_close_inside() {
+        // A natural spline of x² is exact in the interior only up to its end conditions.
+        let x: Vec<f64> = (0..=20).map(|k| k as f64 * 0.1).collect();
+        let y: Vec<f64> = x.iter().map(|v| v * v).collect();
+        let s = spline_slopes(&x, &y);
+        for k in 8..=12 {
+            assert!((s[k] - 2.0 * x[k]).abs() < 1e-3, "{k}: {}", s[k]);
+        }
+    }
+}

@@ -8,6 +8,16 @@ use vbisweep::config::Sweep;
 use vbisweep::metrics::ScenarioMetrics;
 use vbisweep::metrics::ScenarioResult;
 
+/// The path of a shared test fixture (`tests/fixtures/NAME`).
+pub fn fixture(name: &str) -> String {
+    format!("{}/tests/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A `[structure]` section that reads a fixture model file.
+pub fn structure_from(name: &str) -> String {
+    format!("[structure]\nmodel_file = \"{}\"\n", fixture(name))
+}
+
 pub fn sweep(text: &str) -> Sweep {
     Sweep::from_str(text, Path::new("test.toml")).unwrap_or_else(|e| panic!("bad test sweep: {e}"))
 }
