@@ -21,6 +21,7 @@ pub use axes::{Axis, AxisName};
 
 use crate::error::{Error, InputError, Result};
 use crate::model::modal_model::ModalModel;
+use plot_spec::PlotSpec;
 pub use solver::{Method, Newmark, SolverSettings, WindowEnd};
 
 use crate::model::vehicle::{ContactLaw, PitchInertiaScaling, VehicleKind, VehicleParams};
@@ -282,14 +283,63 @@ fn build(
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default()
     });
-
-    // --- structure → modal model ---
     let modal_model = structure.modal_model;
-    let damping_ratio = structure.damping_ratio;
+    let axis_list = build_axes(file, &raw.sweep)?;
+    let has_axis = |n: &[AxisName]| axis_list.iter().any(|a| n.contains(&a.name));
+    let (vehicle, contact, pitch_inertia_scaling) = build_car(file, &raw.car, &axis_list)?;
+    let motion = build_motion(file, &raw.motion, &modal_model, &axis_list)?;
+    if has_axis(&[AxisName::MassRatio])
+        && modal_model.total_mass.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+    {
+        return Err(InputError::new(
+            file,
+            "sweep.mass_ratio",
+            "(axis)",
+            "a structure with a known total mass",
+        ));
+    }
 
-    // --- axes ---
+    let (settings, auto_dt) = build_solver(
+        file,
+        &raw.solver,
+        contact,
+        &vehicle,
+        &axis_list,
+        &modal_model,
+        pitch_inertia_scaling,
+    )?;
+    let (monitor, plots) = build_output(file, &raw.output, &modal_model)?;
+    let overridden = overridden_keys(
+        &axis_list,
+        motion.speed.map(|s| s.1),
+        raw.car.axle_spacing.is_some(),
+    );
+    Ok(Sweep {
+        name,
+        file: path.to_path_buf(),
+        modal_model,
+        vehicle,
+        settings,
+        speed: motion.speed.map(|s| s.0),
+        end: motion.end,
+        free_vibration: motion.free_vibration,
+        damping_ratio: structure.damping_ratio,
+        axes: axis_list,
+        monitor,
+        plots,
+        critical_speed: motion.critical_speed,
+        critical_speed_source: motion.critical_speed_source,
+        pitch_inertia_scaling,
+        overridden,
+        auto_dt,
+        inputs: Vec::new(),
+    })
+}
+
+/// The `[sweep]` axes, at most one per quantity.
+fn build_axes(file: &str, sweep: &toml::Table) -> std::result::Result<Vec<Axis>, InputError> {
     let mut axis_list = Vec::new();
-    for (key, value) in &raw.sweep {
+    for (key, value) in sweep {
         let axis = axes::parse_axis(file, key, value)?;
         if let Some(other) = axis_list
             .iter()
@@ -308,10 +358,18 @@ fn build(
         }
         axis_list.push(axis);
     }
-    let has_axis = |n: &[AxisName]| axis_list.iter().any(|a| n.contains(&a.name));
 
-    // --- car ---
-    let c = &raw.car;
+    Ok(axis_list)
+}
+
+/// The `[car]`: the base vehicle, its contact law and how its pitch inertia follows a varied
+/// mass.
+fn build_car(
+    file: &str,
+    c: &RawCar,
+    axis_list: &[Axis],
+) -> std::result::Result<(VehicleParams, ContactLaw, PitchInertiaScaling), InputError> {
+    let has_axis = |n: &[AxisName]| axis_list.iter().any(|a| n.contains(&a.name));
     let mass = check_positive(file, "car.mass", c.mass)?;
     let gravity = match c.gravity {
         None => STANDARD_GRAVITY,
@@ -451,8 +509,27 @@ fn build(
         .pitch_inertia_scaling
         .unwrap_or(PitchInertiaScaling::RadiusOfGyration);
 
-    // --- motion ---
-    let m = &raw.motion;
+    Ok((vehicle, contact, pitch_inertia_scaling))
+}
+
+/// What `[motion]` decides.
+struct Motion {
+    critical_speed: f64,
+    critical_speed_source: &'static str,
+    /// The base speed and the key that gave it (None when only an axis gives it).
+    speed: Option<(f64, &'static str)>,
+    free_vibration: f64,
+    end: WindowEnd,
+}
+
+/// The `[motion]`: the critical speed, the base speed, the window.
+fn build_motion(
+    file: &str,
+    m: &RawMotion,
+    modal_model: &ModalModel,
+    axis_list: &[Axis],
+) -> std::result::Result<Motion, InputError> {
+    let has_axis = |n: &[AxisName]| axis_list.iter().any(|a| n.contains(&a.name));
     let critical_speed = match m.critical_speed {
         Some(v) => check_positive(file, "motion.critical_speed", v)?,
         None => modal_model.critical_speed(),
@@ -513,19 +590,25 @@ fn build(
         None => 0.0,
         Some(t) => check_non_negative(file, "motion.free_vibration", t)?,
     };
-    if has_axis(&[AxisName::MassRatio])
-        && modal_model.total_mass.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
-    {
-        return Err(InputError::new(
-            file,
-            "sweep.mass_ratio",
-            "(axis)",
-            "a structure with a known total mass",
-        ));
-    }
+    Ok(Motion {
+        critical_speed,
+        critical_speed_source,
+        speed: speed.map(|v| (v, given[0].0)),
+        free_vibration,
+        end: m.end.unwrap_or(WindowEnd::RearLeaves),
+    })
+}
 
-    // --- solver ---
-    let r = &raw.solver;
+/// The `[solver]`: the coupling settings and the time step (chosen here when "auto").
+fn build_solver(
+    file: &str,
+    r: &RawSolver,
+    contact: ContactLaw,
+    vehicle: &VehicleParams,
+    axis_list: &[Axis],
+    modal_model: &ModalModel,
+    pitch_inertia_scaling: PitchInertiaScaling,
+) -> std::result::Result<(SolverSettings, Option<crate::config::timestep::AutoDt>), InputError> {
     let auto_dt = match &r.dt {
         RawDt::Seconds(dt) => {
             check_positive(file, "solver.dt", *dt)?;
@@ -550,8 +633,8 @@ fn build(
                     ));
                 }
             };
-            let cars = worst_cars(&vehicle, &axis_list, &modal_model, pitch_inertia_scaling);
-            Some(crate::config::timestep::auto_dt(&modal_model, &cars, ppp))
+            let cars = worst_cars(vehicle, axis_list, modal_model, pitch_inertia_scaling);
+            Some(crate::config::timestep::auto_dt(modal_model, &cars, ppp))
         }
         RawDt::Word(w) => {
             return Err(InputError::new(
@@ -615,8 +698,16 @@ fn build(
         max_iterations,
     };
 
-    // --- output ---
-    let monitor = raw.output.monitor.clone().unwrap_or_default();
+    Ok((settings, auto_dt))
+}
+
+/// The `[output]`: monitor points on the structure and plots that the run's columns allow.
+fn build_output(
+    file: &str,
+    o: &RawOutput,
+    modal_model: &ModalModel,
+) -> std::result::Result<(Vec<f64>, Vec<PlotSpec>), InputError> {
+    let monitor = o.monitor.clone().unwrap_or_default();
     for (i, &x) in monitor.iter().enumerate() {
         if !(x.is_finite() && (0.0..=modal_model.length).contains(&x)) {
             return Err(InputError::new(
@@ -631,20 +722,29 @@ fn build(
         }
     }
 
-    let plots = raw.output.plots.clone().unwrap_or_default();
+    let plots = o.plots.clone().unwrap_or_default();
     let columns = crate::config::schema::csv_header(modal_model.supports.len() - 1, monitor.len());
     for (i, p) in plots.iter().enumerate() {
         crate::config::plot_spec::validate(p, &columns, file, &format!("output.plots[{i}]"))?;
     }
 
+    Ok((monitor, plots))
+}
+
+/// The section keys the axes override ("car.mass (by sweep.mass_ratio)", …).
+fn overridden_keys(
+    axis_list: &[Axis],
+    speed_key: Option<&str>,
+    axle_spacing_given: bool,
+) -> Vec<String> {
     let mut overridden = Vec::new();
-    for a in &axis_list {
+    for a in axis_list {
         let key = match a.name {
-            AxisName::Speed | AxisName::SpeedRatio if speed.is_some() => given[0].0,
-            AxisName::CarMass | AxisName::MassRatio => "car.mass",
-            AxisName::AxleSpacing | AxisName::SpanRatio if c.axle_spacing.is_some() => {
-                "car.axle_spacing"
+            AxisName::Speed | AxisName::SpeedRatio if speed_key.is_some() => {
+                speed_key.unwrap_or_default()
             }
+            AxisName::CarMass | AxisName::MassRatio => "car.mass",
+            AxisName::AxleSpacing | AxisName::SpanRatio if axle_spacing_given => "car.axle_spacing",
             AxisName::ContactStiffness => "car.contact_stiffness",
             AxisName::DampingRatio => "structure.damping_ratio",
             _ => continue,
@@ -652,26 +752,7 @@ fn build(
         overridden.push(format!("{key} (by sweep.{})", a.name.as_str()));
     }
 
-    Ok(Sweep {
-        name,
-        file: path.to_path_buf(),
-        modal_model,
-        vehicle,
-        settings,
-        speed,
-        end: m.end.unwrap_or(WindowEnd::RearLeaves),
-        free_vibration,
-        damping_ratio,
-        axes: axis_list,
-        monitor,
-        plots,
-        critical_speed,
-        critical_speed_source,
-        pitch_inertia_scaling,
-        overridden,
-        auto_dt,
-        inputs: Vec::new(),
-    })
+    overridden
 }
 
 /// The cars that set the highest frequency of a sweep: the lightest car (with its pitch
