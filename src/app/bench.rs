@@ -3,7 +3,8 @@
 use std::path::Path;
 
 use crate::backend::{Executor, run_sweep_on};
-use crate::config::{Axis, AxisName, Method, Sweep, axes};
+use crate::config::axes::Values;
+use crate::config::{Axis, AxisName, Method, Sweep};
 use crate::error::{Error, InputError, Result};
 use crate::outputs::summary::Health;
 
@@ -53,13 +54,15 @@ pub fn bench(scenarios: Option<usize>, exec: &Executor) -> Result<BenchReport> {
             .iter_mut()
             .find(|a| a.name == AxisName::Speed)
             .ok_or_else(|| Error::Run("the bench sweep has no speed axis".into()))?;
-        let (from, to) = (
-            speed.values[0],
-            *speed.values.last().unwrap_or(&speed.values[0]),
-        );
+        let (from, to) = (speed.values.first(), speed.values.last());
         *speed = Axis {
             name: AxisName::Speed,
-            values: axes::range(from, to, n, false),
+            values: Values::Range {
+                from,
+                to,
+                steps: n,
+                log: false,
+            },
         };
     }
     let outcome = run_sweep_on(&sweep, exec)?;

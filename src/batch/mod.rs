@@ -60,7 +60,7 @@ impl ScenarioBatch {
             let mut stiffness = base.contact_stiffness;
             let mut zeta = sweep.damping_ratio;
             for (axis, &k) in sweep.axes.iter().zip(&idx) {
-                let v = axis.values[k];
+                let v = axis.values.get(k);
                 match axis.name {
                     AxisName::Speed => speed = v,
                     AxisName::SpeedRatio => speed = v * sweep.critical_speed,

@@ -78,7 +78,92 @@ impl AxisName {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
     pub name: AxisName,
-    pub values: Vec<f64>,
+    pub values: Values,
+}
+
+/// The values of an axis: a list, or a range computed when asked for, so that an axis of
+/// any length costs no memory.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Values {
+    List(Vec<f64>),
+    /// `steps` values from `from` to `to` inclusive, evenly spaced (or in ratio with `log`).
+    Range {
+        from: f64,
+        to: f64,
+        steps: usize,
+        log: bool,
+    },
+}
+
+impl From<Vec<f64>> for Values {
+    fn from(v: Vec<f64>) -> Values {
+        Values::List(v)
+    }
+}
+
+/// `v` rounded to 12 significant digits: a range of decimal inputs stays decimal
+/// (0.015 + 15·0.005 is 0.09, not 0.09000000000000001), far below any physical resolution.
+pub fn decimal(v: f64) -> f64 {
+    if v == 0.0 || !v.is_finite() {
+        return v + 0.0;
+    }
+    format!("{v:.11e}").parse().unwrap_or(v)
+}
+
+impl Values {
+    pub fn len(&self) -> usize {
+        match self {
+            Values::List(v) => v.len(),
+            Values::Range { steps, .. } => *steps,
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Value `i` (0-based, i < len).
+    pub fn get(&self, i: usize) -> f64 {
+        match *self {
+            Values::List(ref v) => v[i],
+            Values::Range {
+                from,
+                to,
+                steps,
+                log,
+            } => {
+                if steps == 1 || i == 0 {
+                    return from;
+                }
+                if i + 1 == steps {
+                    return to;
+                }
+                let s = i as f64 / (steps - 1) as f64;
+                decimal(if log {
+                    (from.ln() + s * (to.ln() - from.ln())).exp()
+                } else {
+                    from + s * (to - from)
+                })
+            }
+        }
+    }
+
+    pub fn first(&self) -> f64 {
+        self.get(0)
+    }
+
+    pub fn last(&self) -> f64 {
+        self.get(self.len() - 1)
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..self.len()).map(|i| self.get(i))
+    }
+
+    /// Every value (for axes known to be short: a boundary's scan, a plot's lines).
+    pub fn to_vec(&self) -> Vec<f64> {
+        self.iter().collect()
+    }
 }
 
 /// Parses one `[sweep]` entry: a list of numbers, or `{ from, to, steps, scale = "linear" | "log" }`.
@@ -110,11 +195,13 @@ pub fn parse_axis(file: &str, key: &str, value: &toml::Value) -> Result<Axis, In
                     "a non-empty list of values",
                 ));
             }
-            items
-                .iter()
-                .enumerate()
-                .map(|(i, v)| number(&format!("{full}[{i}]"), v))
-                .collect::<Result<Vec<_>, _>>()?
+            Values::List(
+                items
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| number(&format!("{full}[{i}]"), v))
+                    .collect::<Result<Vec<_>, _>>()?,
+            )
         }
         toml::Value::Table(t) => {
             for k in t.keys() {
@@ -167,7 +254,22 @@ pub fn parse_axis(file: &str, key: &str, value: &toml::Value) -> Result<Axis, In
                     "positive from and to with scale = \"log\"",
                 ));
             }
-            range(from, to, steps, log)
+            if steps == 1 && to != from {
+                return Err(InputError::new(
+                    file,
+                    format!("{full}.steps"),
+                    1,
+                    format!(
+                        "steps ≥ 2 for a range from {from} to {to}, or from = to (a single value)"
+                    ),
+                ));
+            }
+            Values::Range {
+                from,
+                to,
+                steps,
+                log,
+            }
         }
         _ => {
             return Err(InputError::new(
@@ -178,7 +280,12 @@ pub fn parse_axis(file: &str, key: &str, value: &toml::Value) -> Result<Axis, In
             ));
         }
     };
-    for (i, &v) in values.iter().enumerate() {
+    // A range is checked at its ends (its values lie between them).
+    let checked: Vec<(usize, f64)> = match &values {
+        Values::List(v) => v.iter().copied().enumerate().collect(),
+        Values::Range { steps, .. } => vec![(0, values.first()), (steps - 1, values.last())],
+    };
+    for (i, v) in checked {
         name.check(v)
             .map_err(|e| InputError::new(file, format!("{full}[{i}]"), v, e))?;
     }
@@ -187,26 +294,24 @@ pub fn parse_axis(file: &str, key: &str, value: &toml::Value) -> Result<Axis, In
 
 /// `steps` values from `from` to `to` inclusive (one value: `from`).
 pub fn range(from: f64, to: f64, steps: usize, log: bool) -> Vec<f64> {
-    if steps == 1 {
-        return vec![from];
+    Values::Range {
+        from,
+        to,
+        steps,
+        log,
     }
-    (0..steps)
-        .map(|i| {
-            let s = i as f64 / (steps - 1) as f64;
-            if i == steps - 1 {
-                to
-            } else if log {
-                (from.ln() + s * (to.ln() - from.ln())).exp()
-            } else {
-                from + s * (to - from)
-            }
-        })
-        .collect()
+    .to_vec()
 }
 
-/// Number of scenarios of a product of axes.
+/// Number of scenarios of a product of axes (None when it does not fit a `usize`).
+pub fn checked_scenario_count(axes: &[Axis]) -> Option<usize> {
+    axes.iter()
+        .try_fold(1usize, |n, a| n.checked_mul(a.values.len()))
+}
+
+/// Number of scenarios of a product of axes (validated to fit when the sweep was read).
 pub fn scenario_count(axes: &[Axis]) -> usize {
-    axes.iter().map(|a| a.values.len()).product()
+    checked_scenario_count(axes).unwrap_or(usize::MAX)
 }
 
 /// The value index on each axis of scenario `id` (last axis fastest).
@@ -229,6 +334,10 @@ mod tests {
         assert_eq!(range(1.0, 2.0, 1, false), vec![1.0]);
         let r = range(0.015, 0.15, 28, false);
         assert_eq!((r.len(), r[0], r[27]), (28, 0.015, 0.15));
+        // Decimal inputs stay decimal.
+        assert_eq!(r[15], 0.09);
+        assert_eq!(r[26], 0.145);
+        assert_eq!(decimal(-0.0).to_bits(), 0.0f64.to_bits());
         let l = range(1e2, 1e5, 4, true);
         for (a, b) in l.iter().zip([1e2, 1e3, 1e4, 1e5]) {
             assert!((a - b).abs() <= 1e-12 * b, "{a} vs {b}");
@@ -240,11 +349,11 @@ mod tests {
         let axes = vec![
             Axis {
                 name: AxisName::Speed,
-                values: vec![1.0, 2.0, 3.0],
+                values: vec![1.0, 2.0, 3.0].into(),
             },
             Axis {
                 name: AxisName::MassRatio,
-                values: vec![0.1, 0.2],
+                values: vec![0.1, 0.2].into(),
             },
         ];
         assert_eq!(scenario_count(&axes), 6);
@@ -276,5 +385,13 @@ mod tests {
         let v: toml::Value = toml::from_str::<toml::Table>("a = [0.0]").unwrap()["a"].clone();
         assert!(parse_axis("f.toml", "span_ratio", &v).is_ok());
         assert!(parse_axis("f.toml", "speeed", &v).is_err());
+        // One step from ≠ to is ambiguous, a range of any length costs nothing.
+        let t: toml::Table = toml::from_str("a = { from = 1.0, to = 2.0, steps = 1 }").unwrap();
+        let e = parse_axis("f.toml", "speed", &t["a"]).unwrap_err();
+        assert_eq!(e.key, "sweep.speed.steps");
+        let t: toml::Table =
+            toml::from_str("a = { from = 1.0, to = 2.0, steps = 100000000000 }").unwrap();
+        let a = parse_axis("f.toml", "speed", &t["a"]).unwrap();
+        assert_eq!((a.values.len(), a.values.last()), (100_000_000_000, 2.0));
     }
 }

@@ -207,7 +207,7 @@ impl Sweep {
                 Some(&(_, v)) => a
                     .values
                     .iter()
-                    .position(|&x| (x - v).abs() <= 1e-9 * x.abs().max(v.abs()).max(1e-300))?,
+                    .position(|x| (x - v).abs() <= 1e-9 * x.abs().max(v.abs()).max(1e-300))?,
                 None if a.values.len() == 1 => 0,
                 None => return None,
             };
@@ -358,7 +358,21 @@ fn build_axes(file: &str, sweep: &toml::Table) -> std::result::Result<Vec<Axis>,
         }
         axis_list.push(axis);
     }
-
+    if axes::checked_scenario_count(&axis_list).is_none() {
+        let lens: Vec<String> = axis_list
+            .iter()
+            .map(|a| a.values.len().to_string())
+            .collect();
+        return Err(InputError::new(
+            file,
+            "sweep",
+            format!("{} scenarios", lens.join(" × ")),
+            format!(
+                "at most {} scenarios (the product of the axes' lengths)",
+                usize::MAX
+            ),
+        ));
+    }
     Ok(axis_list)
 }
 
@@ -766,7 +780,7 @@ fn worst_cars(
     let values = |names: &[AxisName], scale: &dyn Fn(AxisName, f64) -> f64| -> Option<Vec<f64>> {
         axes.iter()
             .find(|a| names.contains(&a.name))
-            .map(|a| a.values.iter().map(|&v| scale(a.name, v)).collect())
+            .map(|a| a.values.iter().map(|v| scale(a.name, v)).collect())
     };
     let first_span = model.spans()[0];
     let mass = values(&[AxisName::CarMass, AxisName::MassRatio], &|n, v| {

@@ -92,10 +92,14 @@ pub fn sweep_hash(sweep: &Sweep) -> String {
         .iter()
         .chain(&m.supports)
         .chain(&m.rails)
-        .chain(scalars.iter())
-        .chain(sweep.axes.iter().flat_map(|a| a.values.iter()));
+        .chain(scalars.iter());
     for v in numbers {
         h.update(v.to_bits().to_le_bytes());
+    }
+    // The axes by their definition (a range of any length hashes in constant time).
+    for a in &sweep.axes {
+        h.update(a.name.as_str().as_bytes());
+        h.update(format!("{:?}", a.values).as_bytes());
     }
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }

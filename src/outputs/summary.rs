@@ -125,6 +125,41 @@ pub struct Choices {
     pub free_vibration: f64,
 }
 
+/// An axis as the summary lists it: its values, or for a long range its definition.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum AxisValues {
+    Values(Vec<f64>),
+    Range {
+        from: f64,
+        to: f64,
+        steps: usize,
+        log: bool,
+    },
+}
+
+impl AxisValues {
+    /// Axes of up to this many values are listed value by value.
+    pub const LISTED: usize = 10_000;
+
+    fn of(v: &crate::config::axes::Values) -> AxisValues {
+        match *v {
+            crate::config::axes::Values::Range {
+                from,
+                to,
+                steps,
+                log,
+            } if steps > Self::LISTED => AxisValues::Range {
+                from,
+                to,
+                steps,
+                log,
+            },
+            _ => AxisValues::Values(v.to_vec()),
+        }
+    }
+}
+
 /// The shard a summary covers.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ShardInfo {
@@ -154,7 +189,7 @@ pub struct Summary {
     pub first_nonfinite_ids: Vec<usize>,
     pub first_loss_of_contact_ids: Vec<usize>,
     pub derived: Derived,
-    pub axes: BTreeMap<String, Vec<f64>>,
+    pub axes: BTreeMap<String, AxisValues>,
     pub overridden: Vec<String>,
     pub choices: Choices,
     pub solver: SolverSettings,
@@ -210,7 +245,7 @@ impl Summary {
             axes: sweep
                 .axes
                 .iter()
-                .map(|a| (a.name.as_str().to_string(), a.values.clone()))
+                .map(|a| (a.name.as_str().to_string(), AxisValues::of(&a.values)))
                 .collect(),
             overridden: sweep.overridden.clone(),
             choices: Choices {

@@ -62,7 +62,7 @@ fn first_loss_of_scan(sweep: &Sweep, values: Vec<f64>) -> (Option<f64>, Vec<f64>
         .unwrap();
     s.axes[k] = Axis {
         name: AxisName::SpeedRatio,
-        values: values.clone(),
+        values: values.clone().into(),
     };
     let out = run_sweep(&s, 0).unwrap();
     let first = out
@@ -89,7 +89,7 @@ fn the_bracket_holds_the_first_loss_of_a_dense_scan() {
         // Another route: a dense scan around the bracket at a quarter of the resolution.
         let mu = r.others[0].1;
         let mut one = s.clone();
-        one.axes[0].values = vec![mu];
+        one.axes[0].values = vec![mu].into();
         let from = r.lower - 4.0 * resolution;
         let dense: Vec<f64> = (0..=40)
             .map(|k| from + k as f64 * resolution / 4.0)
@@ -118,7 +118,7 @@ fn a_narrow_window_the_coarse_scan_steps_over_is_found() {
     let rows = on_cpu(&s, &options(resolution, 0));
     let r = &rows[0];
     // The scan alone (the sweep's own points) first loses contact much higher.
-    let (coarse, _) = first_loss_of_scan(&s, s.axes[1].values.clone());
+    let (coarse, _) = first_loss_of_scan(&s, s.axes[1].values.to_vec());
     // Independent evidence: a scan 100× finer than the sweep's, computed here.
     let fine: Vec<f64> = (0..=1100).map(|k| 0.05 + 0.0005 * k as f64).collect();
     let (fine_first, _) = first_loss_of_scan(&s, fine);
@@ -145,8 +145,11 @@ fn the_dt_check_converges_a_boundary_the_sweeps_dt_gets_wrong() {
     // Mass ratio 0.1 on the nominal structure: at dt = 5e-4 the boundary is near 0.317;
     // converged, near 0.308.
     let mut s = fixture_sweep("paper-car-boundary-nominal.toml");
-    s.axes[0].values = vec![0.1];
-    s.axes[1].values = (0..=6).map(|k| 0.28 + 0.01 * k as f64).collect();
+    s.axes[0].values = vec![0.1].into();
+    s.axes[1].values = (0..=6)
+        .map(|k| 0.28 + 0.01 * k as f64)
+        .collect::<Vec<f64>>()
+        .into();
     let resolution = 1e-3;
     let rows = on_cpu(&s, &options(resolution, 4));
     let r = &rows[0];

@@ -167,7 +167,7 @@ fn layout(sweep: &Sweep, opts: &BoundaryOptions) -> Result<Layout> {
                 "a speed_ratio axis: the range to search",
             ))
         })?;
-    let ratios = sweep.axes[k_axis].values.clone();
+    let ratios = sweep.axes[k_axis].values.to_vec();
     if ratios.windows(2).any(|w| w[1] <= w[0]) {
         return Err(Error::Input(InputError::new(
             &file,
@@ -192,7 +192,7 @@ fn layout(sweep: &Sweep, opts: &BoundaryOptions) -> Result<Layout> {
                 .zip(&idx)
                 .enumerate()
                 .filter(|(a, _)| *a != k_axis)
-                .map(|(_, (ax, &i))| (ax.name, ax.values[i]))
+                .map(|(_, (ax, &i))| (ax.name, ax.values.get(i)))
                 .collect();
             (id, others)
         })

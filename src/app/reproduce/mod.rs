@@ -60,7 +60,7 @@ fn reduced(mut sweep: Sweep) -> Sweep {
     for a in &mut sweep.axes {
         let n = a.values.len();
         if n > 5 {
-            a.values = vec![a.values[0], a.values[n / 2], a.values[n - 1]];
+            a.values = vec![a.values.first(), a.values.get(n / 2), a.values.last()].into();
         }
     }
     sweep
@@ -656,13 +656,7 @@ fn table2_section(
         .axes
         .iter()
         .find(|a| a.name == AxisName::SpeedRatio)
-        .map(|a| {
-            (
-                a.values[0],
-                *a.values.last().unwrap_or(&a.values[0]),
-                a.values.len(),
-            )
-        })
+        .map(|a| (a.values.first(), a.values.last(), a.values.len()))
         .unwrap_or((0.0, 0.0, 0));
     let mut doc = String::new();
     let _ = writeln!(
