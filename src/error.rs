@@ -23,6 +23,9 @@ pub enum Error {
     /// Stopped by Ctrl-C between chunks; the message says how to resume.
     #[error("{0}")]
     Interrupted(String),
+    /// The reader of stdout went away (`vbisweep modes … | head`): not a failure.
+    #[error("broken pipe")]
+    BrokenPipe,
 }
 
 impl Error {
@@ -32,6 +35,7 @@ impl Error {
             Error::Run(_) | Error::Io { .. } => 1,
             // The shell's convention for SIGINT.
             Error::Interrupted(_) => 130,
+            Error::BrokenPipe => 0,
         }
     }
 }

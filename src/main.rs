@@ -1,23 +1,24 @@
-//! The `vbisweep` binary: a thin layer over the library. Arguments are parsed by clap and
-//! validated by the library; input errors exit with code 2, run failures with 1.
+//! The `vbisweep` binary: the command line, parsed by clap and handed to `app::commands`.
+//! Input errors exit with code 2, run failures with 1, an interrupted run with 130.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use vbisweep::app::run;
+use vbisweep::analysis::boundary::{BoundaryOptions, SearchParams};
+use vbisweep::app::commands;
 use vbisweep::backend::gpu::Precision;
 use vbisweep::backend::{Backend, Executor};
-use vbisweep::config::Sweep;
-use vbisweep::config::structure::structure_from_file;
+use vbisweep::outputs::stream::{Format, Shard};
 use vbisweep::{Error, Result};
 
 #[derive(Parser)]
 #[command(
     name = "vbisweep",
     version,
-    about = "Parametric sweeps of vehicle–bridge interaction"
+    about = "Parametric sweeps of vehicle–bridge interaction: modal superposition, Newmark, the coupling solved in every step",
+    after_help = "Reference: README.md and docs/ (sweep-file.md, physics.md, outputs.md, commands.md)."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -26,9 +27,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run every scenario of a sweep; writes DIR/scenarios.csv and DIR/summary.json.
+    /// Run every scenario of a sweep: DIR/scenarios.csv, DIR/summary.json and the sweep's plots.
     Run {
+        /// The sweep file (TOML; see docs/sweep-file.md).
         sweep: PathBuf,
+        /// Output folder (created). Refused if it holds another sweep's outputs, unless --force.
         #[arg(long)]
         out: PathBuf,
         #[command(flatten)]
@@ -40,45 +43,56 @@ enum Command {
         /// Run shard I of N (0 ≤ I < N): a contiguous id range of about 1/N of the cost;
         /// join the shards with `vbisweep merge`.
         #[arg(long)]
-        shard: Option<vbisweep::outputs::stream::Shard>,
+        shard: Option<Shard>,
         /// Continue the run recorded in DIR/manifest.json (refused if the sweep, the
         /// binary's version or the backend changed).
         #[arg(long)]
         resume: bool,
         /// Scenario table format (parquet needs the `parquet` cargo feature).
         #[arg(long, value_enum, default_value = "csv")]
-        format: vbisweep::outputs::stream::Format,
+        format: Format,
+        /// Replace the outputs of another sweep found in DIR (its table, summary, chunks, plots).
+        #[arg(long)]
+        force: bool,
     },
     /// Join shard outputs (`run --shard I/N`) into the outputs of a single run.
     Merge {
+        /// The shard output folders, in any order.
         dirs: Vec<PathBuf>,
+        /// Output folder of the joined run.
         #[arg(long)]
         out: PathBuf,
     },
-    /// Write one scenario's time history as CSV.
+    /// Write one scenario's time history as CSV (one row per time step).
     History {
+        /// The sweep file.
         sweep: PathBuf,
+        /// The scenario's id: its row in the sweep's scenarios.csv (ids start at 0).
         #[arg(long)]
         scenario: usize,
+        /// The CSV file to write.
         #[arg(long)]
         out: PathBuf,
-        /// Also plot these columns against time, with their amplitude spectra (SVG beside OUT).
+        /// Also plot these columns (comma separated) against time, with their amplitude
+        /// spectra: SVG and PNG files beside OUT.
         #[arg(long, value_delimiter = ',')]
         plot: Vec<String>,
     },
     /// List the structure's modes: number, frequency (Hz), shape kind; total mass.
     Modes {
+        /// A model file (a `[structure]` section) or a sweep file.
         file: PathBuf,
+        /// Print JSON instead of a table.
         #[arg(long)]
         json: bool,
-        /// Also write the mode shapes (modes.csv) and a plot of them (modes.svg) into DIR.
+        /// Also write the mode shapes (modes.csv) and their plot (modes.svg, modes.png) into DIR.
         #[arg(long)]
         out: Option<PathBuf>,
         /// Also write the modes in the imported-modes CSV format (kind = "modes_file").
         #[arg(long)]
         export: Option<PathBuf>,
     },
-    /// Parameter identification: Young's modulus from a frequency (Eq. 8), model updating.
+    /// Parameter identification: Young's modulus from a frequency, model updating.
     Identify {
         #[command(subcommand)]
         what: Identify,
@@ -88,7 +102,9 @@ enum Command {
     /// search of the minimum contact ratio, checked at dt/2, dt/4, … until it converges;
     /// DIR/boundary.csv, margin.csv, boundary.svg/.png, margin.svg/.png.
     Boundary {
+        /// The sweep file; its speed_ratio axis is the range searched.
         sweep: PathBuf,
+        /// Output folder (created).
         #[arg(long)]
         out: PathBuf,
         /// Intervals of speed ratio no wider than this are not refined further.
@@ -106,7 +122,9 @@ enum Command {
     /// Is dt fine enough? Re-runs a sample of the sweep at dt/2 and dt/4 and estimates each
     /// column's error at dt by Richardson extrapolation; DIR/convergence.csv and a table.
     Converge {
+        /// The sweep file.
         sweep: PathBuf,
+        /// Output folder (created).
         #[arg(long)]
         out: PathBuf,
         /// Scenarios to re-run: all of a smaller sweep, else a stratified sample.
@@ -119,9 +137,10 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
-    /// Every figure and table of the paper from sweeps/paper/: DIR/README.md with the tables
-    /// beside the paper's numbers, and the figures.
+    /// Every figure and table of the paper, from the sweeps built into the binary:
+    /// DIR/README.md with the tables beside the paper's numbers, and the figures.
     Reproduce {
+        /// Output folder (created); every link of its README.md stays inside it.
         #[arg(long)]
         out: PathBuf,
         /// Read the paper's sweeps from this folder instead of the copies built into the
@@ -135,40 +154,57 @@ enum Command {
         on: On,
     },
     /// Re-draw the plots of a finished run (from DIR/scenarios.csv and DIR/summary.json).
-    Plot { dir: PathBuf },
-    /// Run a sample of scenarios on the CPU and the GPU; the largest difference per column.
+    Plot {
+        /// The run's output folder.
+        dir: PathBuf,
+    },
+    /// Run a sample of scenarios on the CPU and the GPU and compare every metric; ends with
+    /// a verdict line (exit 1 when the backends differ beyond the tolerance).
     Check {
+        /// The sweep file.
         sweep: PathBuf,
+        /// Scenarios to compare, spread over the sweep.
         #[arg(long, default_value_t = 32)]
         sample: usize,
+        /// The GPU's arithmetic (tolerance 1e-9 in f64, 1e-3 in f32).
         #[arg(long, value_enum, default_value = "f64")]
         precision: Precision,
     },
-    /// Throughput on the fixed bench sweep (sweeps/bench/bench.toml).
+    /// Throughput on the fixed bench sweep (the paper's car on the paper's structure).
     Bench {
+        /// Where to run it.
         #[arg(long, value_enum, default_value = "cpu")]
         backend: Backend,
+        /// The GPU's arithmetic (default f32); the CPU is f64.
         #[arg(long, value_enum)]
         precision: Option<Precision>,
-        /// Number of scenarios (speeds spread over the bench range).
+        /// Number of scenarios (speeds spread over the bench range); default: as many as
+        /// make the run last at least --min-seconds.
         #[arg(long)]
         scenarios: Option<usize>,
+        /// Print one JSON object instead of a line.
         #[arg(long)]
         json: bool,
+        /// Worker threads on the CPU (0: one per core).
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        /// Without --scenarios, the shortest run that counts (s).
+        #[arg(long, default_value_t = 2.0)]
+        min_seconds: f64,
     },
 }
 
 /// Where `run`, `boundary` and `reproduce` compute.
 #[derive(clap::Args)]
 struct On {
+    /// auto: a hardware GPU when there is one (in f32), else the CPU; gpu: any adapter,
+    /// software ones too; cpu: the CPU (f64).
     #[arg(long, value_enum, default_value = "auto")]
     backend: Backend,
     /// Kernel arithmetic on the GPU (default f32; f64 needs SHADER_F64); the CPU is f64.
     #[arg(long, value_enum)]
     precision: Option<Precision>,
-    /// Worker threads (0: one per core).
+    /// Worker threads on the CPU (0: one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
 }
@@ -183,6 +219,7 @@ impl On {
 enum Identify {
     /// Young's modulus of a beam specimen from its k-th frequency, or (with --modulus) the inverse.
     Modulus {
+        /// The specimen's end conditions.
         #[arg(long, value_enum)]
         boundary: vbisweep::analysis::identify::Boundary,
         /// Mode number k (1, 2, …).
@@ -209,6 +246,7 @@ enum Identify {
     },
     /// Fit parameters of a model file to measured frequencies and write the updated model.
     Update {
+        /// The model file to start from.
         model: PathBuf,
         /// Measured frequencies (Hz) of modes 1, 2, …, comma separated.
         #[arg(long, value_delimiter = ',', required = true)]
@@ -229,9 +267,10 @@ enum Identify {
 }
 
 fn main() -> ExitCode {
+    quiet_display_probe();
     let cli = Cli::parse();
     match execute(cli.command) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) | Err(Error::BrokenPipe) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code() as u8)
@@ -239,21 +278,25 @@ fn main() -> ExitCode {
     }
 }
 
-/// The terminal's end-of-run line: counts of each outcome, the first ids of each failure.
-fn end_of_run(
-    name: &str,
-    s: &vbisweep::outputs::summary::Summary,
-    health: &vbisweep::outputs::summary::Health,
-    out: &std::path::Path,
-) {
-    eprintln!(
-        "{name}: {} scenarios in {:.2} s ({:.3e} scenario-steps/s) — {} → {}",
-        s.scenarios,
-        s.wall_seconds,
-        s.scenario_steps_per_s,
-        health.line(),
-        out.display()
-    );
+/// Looking for a GPU loads the Vulkan drivers, and Mesa's then try to reach a Wayland
+/// display, which prints "error: XDG_RUNTIME_DIR is invalid or not set" when there is none
+/// (a batch job, a container). A private, empty runtime folder keeps them quiet.
+fn quiet_display_probe() {
+    let valid =
+        std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
+    if valid {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("vbisweep-runtime-{}", std::process::id()));
+    if std::fs::create_dir_all(&dir).is_ok() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        // SAFETY: at the start of main, before any other thread exists.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+    }
 }
 
 fn execute(command: Command) -> Result<()> {
@@ -266,100 +309,66 @@ fn execute(command: Command) -> Result<()> {
             shard,
             resume,
             format,
-        } => {
-            let sweep = Sweep::from_file(&sweep)?;
-            let exec = on.executor()?;
-            let opts = vbisweep::outputs::stream::RunOptions {
-                chunk,
-                shard,
-                resume,
-                format,
-                progress: true,
-            };
-            let (s, health) = vbisweep::outputs::stream::run_to_dir(&sweep, &out, &exec, &opts)?;
-            end_of_run(&sweep.name, &s, &health, &out);
-            Ok(())
-        }
-        Command::Merge { dirs, out } => {
-            let (s, health) = vbisweep::outputs::merge::merge(&dirs, &out)?;
-            end_of_run(&s.name, &s, &health, &out);
-            Ok(())
-        }
+            force,
+        } => commands::run(
+            &sweep,
+            &out,
+            &on.executor()?,
+            chunk,
+            shard,
+            resume,
+            format,
+            force,
+        ),
+        Command::Merge { dirs, out } => commands::merge(&dirs, &out),
         Command::History {
             sweep,
             scenario,
             out,
             plot,
-        } => {
-            let sweep = Sweep::from_file(&sweep)?;
-            let (history, metrics) =
-                vbisweep::analysis::history::scenario_history(&sweep, scenario)?;
-            vbisweep::outputs::history::write_csv(&history, &out)?;
-            for column in &plot {
-                for p in vbisweep::outputs::plot::history_plots(&history, column, &out)? {
-                    eprintln!("{}", p.display());
-                }
-            }
-            eprintln!(
-                "scenario {scenario}: {} steps, status {} → {}",
-                metrics.steps,
-                metrics.status().as_str(),
-                out.display()
-            );
-            Ok(())
-        }
+        } => commands::history(&sweep, scenario, &out, &plot),
         Command::Modes {
             file,
             json,
             out,
             export,
-        } => {
-            let structure = structure_from_file(&file)?;
-            let m = &structure.modal_model;
-            if let Some(path) = export {
-                vbisweep::model::modal_model::modes_file::write(m, &path, 401)
-                    .map_err(|e| Error::Run(format!("{}: {e}", path.display())))?;
-                eprintln!("modes written to {}", path.display());
-            }
-            if let Some(dir) = out {
-                vbisweep::outputs::report::write_mode_shapes(m, &dir)?;
-                eprintln!("mode shapes written to {}", dir.display());
-            }
-            if json {
-                let doc = vbisweep::outputs::report::modes_json(m);
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&doc).map_err(|e| Error::Run(e.to_string()))?
-                );
-            } else {
-                print!("{}", vbisweep::outputs::report::modes_table(m));
-            }
-            Ok(())
-        }
-        Command::Identify { what } => identify(what),
+        } => commands::modes(&file, json, out.as_deref(), export.as_deref()),
+        Command::Identify { what } => match what {
+            Identify::Modulus {
+                boundary,
+                mode,
+                length,
+                density,
+                area,
+                inertia,
+                frequency,
+                modulus,
+            } => commands::identify_modulus(
+                boundary, mode, length, density, area, inertia, frequency, modulus,
+            ),
+            Identify::Update {
+                model,
+                measured,
+                params,
+                out,
+                compare,
+                table,
+            } => commands::identify_update(
+                &model,
+                &measured,
+                &params,
+                &out,
+                compare.as_deref(),
+                table.as_deref(),
+            ),
+        },
         Command::Reproduce {
             out,
             sweeps,
             quick,
             on,
-        } => {
-            let exec = on.executor()?;
-            let start = std::time::Instant::now();
-            let opts = vbisweep::app::reproduce::Options { sweeps, out, quick };
-            let readme = vbisweep::app::reproduce::reproduce(&opts, &exec)?;
-            eprintln!(
-                "reproduced in {:.1} s → {}",
-                start.elapsed().as_secs_f64(),
-                readme.display()
-            );
-            Ok(())
-        }
-        Command::Plot { dir } => {
-            for p in run::replot(&dir)? {
-                eprintln!("{}", p.display());
-            }
-            Ok(())
-        }
+        } => commands::reproduce(&out, sweeps, quick, &on.executor()?),
+        Command::Plot { dir } => commands::plot(&dir),
         Command::Boundary {
             sweep,
             out,
@@ -368,29 +377,15 @@ fn execute(command: Command) -> Result<()> {
             max_dt_halvings,
             on,
         } => {
-            let sweep = Sweep::from_file(&sweep)?;
-            let exec = on.executor()?;
-            let opts = vbisweep::analysis::boundary::BoundaryOptions {
-                search: vbisweep::analysis::boundary::SearchParams {
+            let opts = BoundaryOptions {
+                search: SearchParams {
                     resolution,
                     safety,
                     ..Default::default()
                 },
                 max_dt_halvings,
             };
-            let start = std::time::Instant::now();
-            let rows = vbisweep::app::boundary::run_to_dir(&sweep, &opts, &exec, &out)?;
-            print!(
-                "{}",
-                vbisweep::outputs::boundary::summary_table(&sweep, &rows)
-            );
-            eprintln!(
-                "boundary: {} scenarios in {:.1} s → {}",
-                rows.iter().map(|r| r.scenarios_run).sum::<usize>(),
-                start.elapsed().as_secs_f64(),
-                out.display()
-            );
-            Ok(())
+            commands::boundary(&sweep, &out, &opts, &on.executor()?)
         }
         Command::Converge {
             sweep,
@@ -398,240 +393,19 @@ fn execute(command: Command) -> Result<()> {
             sample,
             tolerance,
             threads,
-        } => {
-            let sweep = Sweep::from_file(&sweep)?;
-            if !(tolerance.is_finite() && tolerance > 0.0) {
-                return Err(vbisweep::InputError::new(
-                    "(command line)",
-                    "--tolerance",
-                    tolerance,
-                    "a positive relative tolerance",
-                )
-                .into());
-            }
-            let exec = Executor::Cpu { threads };
-            let opts = vbisweep::analysis::converge::ConvergeOptions { sample, tolerance };
-            let report = vbisweep::analysis::converge::converge(&sweep, &opts, &exec)?;
-            std::fs::create_dir_all(&out)
-                .map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
-            vbisweep::outputs::convergence::write_csv(&out.join("convergence.csv"), &report)?;
-            print!("{}", vbisweep::outputs::convergence::table(&sweep, &report));
-            eprintln!(
-                "convergence written to {}",
-                out.join("convergence.csv").display()
-            );
-            Ok(())
-        }
+        } => commands::converge(&sweep, &out, sample, tolerance, threads),
         Command::Check {
             sweep,
             sample,
             precision,
-        } => {
-            let sweep = Sweep::from_file(&sweep)?;
-            let gpu = vbisweep::backend::gpu::open(true).map_err(|e| {
-                vbisweep::InputError::new(
-                    "(command line)",
-                    "check",
-                    "gpu",
-                    format!("a GPU adapter: {e}"),
-                )
-            })?;
-            let adapter = gpu.adapter_name.clone();
-            let exec = Executor::Gpu {
-                gpu: Box::new(gpu),
-                precision,
-            };
-            let r = vbisweep::analysis::check::check(&sweep, sample, &exec)?;
-            println!(
-                "{}: {} scenarios on the CPU (f64) and {adapter} ({:?}); tolerance {:e}",
-                sweep.name, r.sample, r.precision, r.tolerance
-            );
-            println!("{:<22} {:>12}  at id", "quantity", "largest diff");
-            for d in &r.differences {
-                let flag = if !d.judged {
-                    "  (shown, not judged)"
-                } else if d.largest > r.tolerance {
-                    "  ← beyond tolerance"
-                } else {
-                    ""
-                };
-                println!("{:<22} {:>12.3e}  {}{flag}", d.quantity, d.largest, d.at_id);
-            }
-            for (col, id) in &r.mismatches {
-                println!("{col:<22} {:>12}  {id}  ← differs", "flag");
-            }
-            if r.passed() {
-                Ok(())
-            } else {
-                Err(Error::Run(
-                    "the backends differ beyond the tolerance".into(),
-                ))
-            }
-        }
+        } => commands::check(&sweep, sample, precision),
         Command::Bench {
             backend,
             precision,
             scenarios,
             json,
             threads,
-        } => {
-            let exec = Executor::new(backend, precision, threads)?;
-            let b = vbisweep::app::bench::bench(scenarios, &exec)?;
-            if json {
-                println!("{}", b.to_json()?);
-            } else {
-                println!(
-                    "bench ({} {}, {} threads): {} scenarios, {} scenario-steps in {:.3} s = {:.3e} scenario-steps/s, {:.3} iterations/step",
-                    b.backend,
-                    b.precision,
-                    b.threads,
-                    b.scenarios,
-                    b.scenario_steps,
-                    b.seconds,
-                    b.scenario_steps_per_s,
-                    b.mean_iterations_per_step
-                );
-            }
-            Ok(())
-        }
-    }
-}
-
-fn identify(what: Identify) -> Result<()> {
-    use vbisweep::InputError;
-    use vbisweep::analysis::identify::{self as id, Parameter, Specimen};
-    match what {
-        Identify::Modulus {
-            boundary,
-            mode,
-            length,
-            density,
-            area,
-            inertia,
-            frequency,
-            modulus,
-        } => {
-            for (key, v) in [
-                ("--length", length),
-                ("--density", density),
-                ("--area", area),
-                ("--inertia", inertia),
-            ]
-            .into_iter()
-            .chain(frequency.map(|f| ("--frequency", f)))
-            .chain(modulus.map(|e| ("--modulus", e)))
-            {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(
-                        InputError::new("(command line)", key, v, "a positive number").into(),
-                    );
-                }
-            }
-            if mode == 0 {
-                return Err(
-                    InputError::new("(command line)", "--mode", 0, "a mode number ≥ 1").into(),
-                );
-            }
-            let s = Specimen {
-                boundary,
-                length,
-                density,
-                area,
-                inertia,
-            };
-            let beta = id::wave_number(boundary, mode);
-            match (frequency, modulus) {
-                (Some(f), _) => println!(
-                    "E = {:.6e} Pa  (β_{mode} l = {beta:.6}, f_{mode} = {f} Hz)",
-                    id::modulus_from_frequency(&s, mode, f)
-                ),
-                (None, Some(e)) => println!(
-                    "f_{mode} = {:.6} Hz  (β_{mode} l = {beta:.6}, E = {e:e} Pa)",
-                    id::frequency_from_modulus(&s, mode, e)
-                ),
-                (None, None) => unreachable!("clap requires one"),
-            }
-            Ok(())
-        }
-        Identify::Update {
-            model,
-            measured,
-            params,
-            out,
-            compare,
-            table,
-        } => {
-            let params = params
-                .iter()
-                .map(|p| Parameter::parse(p))
-                .collect::<std::result::Result<Vec<_>, _>>()?;
-            let outcome = id::update(&model, &params, &measured)?;
-            for ((p, a), b) in params
-                .iter()
-                .zip(&outcome.initial_values)
-                .zip(&outcome.values)
-            {
-                println!("{}: {a} → {b}  (bounds {} … {})", p.path, p.lower, p.upper);
-            }
-            println!(
-                "cost Σ(relative error)² = {:.4e} after {} iterations\n",
-                outcome.cost, outcome.iterations
-            );
-            let extra: Vec<(String, Vec<f64>)> = match &compare {
-                None => vec![],
-                Some(c) => {
-                    let bad = || {
-                        InputError::new(
-                            "(command line)",
-                            "--compare",
-                            c,
-                            "LABEL=f1,f2,… with one frequency per measured mode",
-                        )
-                    };
-                    let (label, list) = c.split_once('=').ok_or_else(bad)?;
-                    let f: Vec<f64> = list
-                        .split(',')
-                        .map(|x| x.trim().parse())
-                        .collect::<std::result::Result<_, _>>()
-                        .map_err(|_| bad())?;
-                    if f.len() != measured.len() {
-                        return Err(bad().into());
-                    }
-                    vec![(label.to_string(), f)]
-                }
-            };
-            let initial = outcome.initial_frequencies[..measured.len()].to_vec();
-            let mut cols: Vec<(&str, &[f64])> = extra
-                .iter()
-                .map(|(l, f)| (l.as_str(), f.as_slice()))
-                .collect();
-            cols.push(("initial model", &initial));
-            let text = id::comparison_table(
-                &measured,
-                &cols,
-                "updated model",
-                &outcome.frequencies[..measured.len()],
-            );
-            print!("{text}");
-            let mut doc = format!(
-                "# Updated by `vbisweep identify update` from {}: ",
-                model.display()
-            );
-            doc += &params
-                .iter()
-                .zip(&outcome.values)
-                .map(|(p, v)| format!("{} = {v}", p.path))
-                .collect::<Vec<_>>()
-                .join(", ");
-            doc += "\n";
-            doc += &toml::to_string(&outcome.updated).map_err(|e| Error::Run(e.to_string()))?;
-            std::fs::write(&out, doc).map_err(|e| Error::Run(format!("{}: {e}", out.display())))?;
-            if let Some(t) = table {
-                std::fs::write(&t, text)
-                    .map_err(|e| Error::Run(format!("{}: {e}", t.display())))?;
-            }
-            eprintln!("updated model written to {}", out.display());
-            Ok(())
-        }
+            min_seconds,
+        } => commands::bench(backend, precision, scenarios, json, threads, min_seconds),
     }
 }

@@ -66,23 +66,20 @@ impl Observer for Recorder {
     }
 }
 
-/// Runs scenario `id` of `sweep` and records its time history.
-pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMetrics)> {
+/// The columns of scenario `id`'s history (they depend on its car's contacts and DOFs).
+pub fn history_columns(sweep: &Sweep, id: usize) -> Result<Vec<String>> {
     let count = sweep.scenario_count();
     if id >= count {
         return Err(Error::Input(crate::error::InputError::new(
             sweep.file.display().to_string(),
             "--scenario",
             id,
-            format!("a scenario id from 0 to {}", count - 1),
+            format!("a scenario id from 0 to {} (ids start at 0)", count - 1),
         )));
     }
     let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
-    let input = batch.input(sweep, 0);
-    let model = &sweep.modal_model;
-    let points = TrackedPoints::new(model, &sweep.monitor);
-    let nc = input.car.contacts;
-    let dofs = input.car.dofs;
+    let car = batch.input(sweep, 0).car;
+    let (nc, dofs) = (car.contacts, car.dofs);
     let mut columns = vec!["time".to_string()];
     columns.extend((1..=nc).map(|c| format!("x_{c}")));
     columns.extend((1..=nc).map(|c| format!("rail_w_{c}")));
@@ -90,11 +87,22 @@ pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMe
     let dof_names = ["car_heave", "car_pitch"];
     columns.extend(dof_names[..dofs].iter().map(|d| d.to_string()));
     columns.extend(dof_names[..dofs].iter().map(|d| format!("{d}_accel")));
-    let spans = model.supports.len() - 1;
+    let spans = sweep.modal_model.supports.len() - 1;
     columns.extend((1..=spans).map(|j| format!("w_mid_{j}")));
     columns.extend((1..=sweep.monitor.len()).map(|m| format!("w_m{m}")));
     columns.push("iterations".into());
     columns.push("structure_energy".into());
+    Ok(columns)
+}
+
+/// Runs scenario `id` of `sweep` and records its time history.
+pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMetrics)> {
+    let columns = history_columns(sweep, id)?;
+    let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
+    let input = batch.input(sweep, 0);
+    let model = &sweep.modal_model;
+    let points = TrackedPoints::new(model, &sweep.monitor);
+    let dofs = input.car.dofs;
     let mut rec = Recorder {
         dofs,
         history: History {

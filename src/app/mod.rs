@@ -3,5 +3,6 @@
 
 pub mod bench;
 pub mod boundary;
+pub mod commands;
 pub mod reproduce;
 pub mod run;

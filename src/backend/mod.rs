@@ -184,6 +184,14 @@ pub struct Prepared<'a> {
 }
 
 impl Prepared<'_> {
+    /// Worker threads of this backend (the GPU host counts as one).
+    pub fn threads(&self) -> usize {
+        match &self.kind {
+            PreparedKind::Cpu(c) => c.threads(),
+            PreparedKind::Gpu(_) => 1,
+        }
+    }
+
     /// Runs `batch`; `progress` gets the number of scenarios done as they finish.
     pub fn run_with_progress(
         &self,

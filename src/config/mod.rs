@@ -308,7 +308,7 @@ fn build(
         &modal_model,
         pitch_inertia_scaling,
     )?;
-    let (monitor, plots) = build_output(file, &raw.output, &modal_model)?;
+    let (monitor, plots) = build_output(file, &raw.output, &modal_model, &axis_list)?;
     let overridden = overridden_keys(
         &axis_list,
         motion.speed.map(|s| s.1),
@@ -720,6 +720,7 @@ fn build_output(
     file: &str,
     o: &RawOutput,
     modal_model: &ModalModel,
+    axis_list: &[Axis],
 ) -> std::result::Result<(Vec<f64>, Vec<PlotSpec>), InputError> {
     let monitor = o.monitor.clone().unwrap_or_default();
     for (i, &x) in monitor.iter().enumerate() {
@@ -739,7 +740,9 @@ fn build_output(
     let plots = o.plots.clone().unwrap_or_default();
     let columns = crate::config::schema::csv_header(modal_model.supports.len() - 1, monitor.len());
     for (i, p) in plots.iter().enumerate() {
-        crate::config::plot_spec::validate(p, &columns, file, &format!("output.plots[{i}]"))?;
+        let key = format!("output.plots[{i}]");
+        crate::config::plot_spec::validate(p, &columns, file, &key)?;
+        crate::config::plot_spec::validate_axes(p, axis_list, file, &key)?;
     }
 
     Ok((monitor, plots))

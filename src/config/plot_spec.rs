@@ -1,6 +1,7 @@
 //! Plot specs of `[output] plots`, and their validation against the columns a run will
 //! write (so that a bad plot is refused before the sweep runs).
 
+use super::axes::{Axis, AxisName};
 use crate::error::InputError;
 
 /// One plot of `[output] plots`: `{ y = "daf", x = "speed_ratio", lines = "span" }`, or a
@@ -148,4 +149,67 @@ pub fn validate(
             "\"span\" (with a per-span y, panels not by span) or a column of scenarios.csv",
         )),
     }
+}
+
+/// Checks a plot against the sweep's axes before anything runs: every axis with more than
+/// one value must be the plot's x, its lines or panels (or a map's y), or be fixed by
+/// `where` to a value it takes. A column and the ratio derived from it (speed and
+/// speed_ratio, car_mass and mass_ratio, axle_spacing and span_ratio) are one quantity.
+pub fn validate_axes(
+    spec: &PlotSpec,
+    axes: &[Axis],
+    file: &str,
+    key: &str,
+) -> Result<(), InputError> {
+    let quantity = |name: &str| AxisName::parse(name).map(|a| a.quantity());
+    let mut used: Vec<&'static str> = Vec::new();
+    for c in [Some(&spec.x), spec.lines.as_ref(), spec.panels.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        used.extend(quantity(c));
+    }
+    if spec.map.is_some() {
+        used.extend(quantity(&spec.y));
+    }
+    for (name, &v) in spec.filter.iter().flatten() {
+        used.extend(quantity(name));
+        if let Some(axis) = axes.iter().find(|a| a.name.as_str() == name) {
+            let takes = axis
+                .values
+                .iter()
+                .any(|x| (x - v).abs() <= 1e-9 * x.abs().max(v.abs()).max(1e-300));
+            if !takes {
+                let shown: Vec<String> =
+                    axis.values.iter().take(12).map(|x| x.to_string()).collect();
+                return Err(InputError::new(
+                    file,
+                    format!("{key}.where.{name}"),
+                    v,
+                    format!(
+                        "a value the axis takes ({}{})",
+                        shown.join(", "),
+                        if axis.values.len() > 12 { ", …" } else { "" }
+                    ),
+                ));
+            }
+        }
+    }
+    for a in axes.iter().filter(|a| a.values.len() > 1) {
+        if !used.contains(&a.name.quantity()) {
+            return Err(InputError::new(
+                file,
+                format!("{key}.where"),
+                "(no value)",
+                format!(
+                    "a value of the varying axis {} ({} values), e.g. where = {{ {} = {} }}",
+                    a.name.as_str(),
+                    a.values.len(),
+                    a.name.as_str(),
+                    a.values.first()
+                ),
+            ));
+        }
+    }
+    Ok(())
 }

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use plotters::prelude::*;
+use super::plot::figure::{self, Chart, Line, Panels};
 
 use crate::error::{Error, Result};
 use crate::model::modal_model::ModalModel;
@@ -36,9 +36,10 @@ pub fn modes_table(m: &ModalModel) -> String {
 }
 
 /// Writes `modes.csv` (x and every mode's shape along rail line 0, 400 intervals) and
-/// `modes.svg` (the same, plotted) into `dir`.
+/// `modes.svg` and `modes.png` (the same, plotted) into `dir`.
 pub fn write_mode_shapes(m: &ModalModel, dir: &Path) -> Result<()> {
-    let io = |p: &Path, e: &dyn std::fmt::Display| Error::Run(format!("{}: {e}", p.display()));
+    let io =
+        |p: &Path, e: &dyn std::fmt::Display| Error::io(p, std::io::Error::other(e.to_string()));
     std::fs::create_dir_all(dir).map_err(|e| io(dir, &e))?;
     let samples = 401;
     let xs: Vec<f64> = (0..samples)
@@ -58,58 +59,37 @@ pub fn write_mode_shapes(m: &ModalModel, dir: &Path) -> Result<()> {
     w.flush().map_err(|e| io(&csv_path, &e))?;
 
     // One panel per mode (small multiples read better in a report than one crowded chart).
-    let svg_path = dir.join("modes.svg");
-    let cols = 2usize;
-    let rows = m.modes().div_ceil(cols);
-    let root = SVGBackend::new(&svg_path, (1100, 60 + 230 * rows as u32)).into_drawing_area();
-    let draw = || -> std::result::Result<(), Box<dyn std::error::Error>> {
-        root.fill(&WHITE)?;
-        let root = root.titled("Mass-normalised mode shapes φ_i(x)", ("sans-serif", 26))?;
-        let panels = root.split_evenly((rows, cols));
-        for (i, panel) in panels.iter().enumerate().take(m.modes()) {
-            let peak = shapes
-                .iter()
-                .map(|p| p[i].abs())
-                .fold(0.0, f64::max)
-                .max(1e-300)
-                * 1.15;
-            let mut chart = ChartBuilder::on(panel)
-                .caption(
-                    format!(
-                        "mode {} — {:.3} Hz ({})",
-                        i + 1,
-                        m.omega[i] / TWO_PI,
-                        m.kinds[i]
-                    ),
-                    ("sans-serif", 18),
-                )
-                .margin(8)
-                .x_label_area_size(32)
-                .y_label_area_size(60)
-                .build_cartesian_2d(0.0..m.length, -peak..peak)?;
-            chart
-                .configure_mesh()
-                .x_desc("x (m)")
-                .y_desc("φ (kg^-1/2)")
-                .x_labels(8)
-                .y_labels(5)
-                .y_label_formatter(&|v| {
-                    format!("{:.2}", if v.abs() < 1e-9 * peak { 0.0 } else { *v })
-                })
-                .draw()?;
-            let color = Palette99::pick(i).to_rgba();
-            chart.draw_series(LineSeries::new(
-                xs.iter().zip(&shapes).map(|(x, p)| (*x, p[i])),
-                color.stroke_width(2),
-            ))?;
-            chart.draw_series(
-                m.supports
-                    .iter()
-                    .map(|&s| TriangleMarker::new((s, -0.0), 7, BLACK.filled())),
-            )?;
-        }
-        root.present()?;
-        Ok(())
+    let charts = (0..m.modes())
+        .map(|i| Chart {
+            title: format!(
+                "mode {} — {:.3} Hz ({})",
+                i + 1,
+                m.omega[i] / TWO_PI,
+                m.kinds[i]
+            ),
+            x_desc: "x (m)".into(),
+            y_desc: format!("φ{} (kg^-1/2)", i + 1),
+            lines: vec![
+                Line::curve(
+                    format!("mode {}", i + 1),
+                    xs.iter().zip(&shapes).map(|(x, p)| (*x, p[i])).collect(),
+                ),
+                Line {
+                    label: "supports".into(),
+                    points: m.supports.iter().map(|&x| (x, 0.0)).collect(),
+                    markers: true,
+                    joined: false,
+                },
+            ],
+            no_legend: true,
+            ..Default::default()
+        })
+        .collect();
+    let panels = Panels {
+        title: "Mass-normalised mode shapes φ_i(x) (supports marked)".into(),
+        columns: 2,
+        charts,
     };
-    draw().map_err(|e| io(&svg_path, &e))
+    figure::save(&panels, &dir.join("modes"))?;
+    Ok(())
 }

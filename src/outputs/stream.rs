@@ -36,8 +36,10 @@ pub struct RunOptions {
     /// Continue the run recorded in the output directory's manifest.
     pub resume: bool,
     pub format: Format,
-    /// Show a progress bar (on a terminal).
+    /// Show progress: a bar on a terminal, else a line every 30 s.
     pub progress: bool,
+    /// Replace the outputs of another sweep's run found in the directory.
+    pub force: bool,
 }
 
 impl Default for RunOptions {
@@ -48,6 +50,7 @@ impl Default for RunOptions {
             resume: false,
             format: Format::Csv,
             progress: true,
+            force: false,
         }
     }
 }
@@ -136,7 +139,6 @@ pub fn run_to_dir(
             "at least 1 scenario per chunk",
         )));
     }
-    std::fs::create_dir_all(out.join("chunks")).map_err(|e| Error::io(out, e))?;
     let info = exec.info();
     let threads = exec.threads();
     let ids = match opts.shard {
@@ -144,6 +146,10 @@ pub fn run_to_dir(
         None => 0..sweep.scenario_count(),
     };
     let hash = sweep_hash(sweep);
+    if !opts.resume {
+        claim_dir(out, &hash, opts.force)?;
+    }
+    std::fs::create_dir_all(out.join("chunks")).map_err(|e| Error::io(out, e))?;
     let default_chunk = match exec {
         Executor::Cpu { .. } => 4096,
         Executor::Gpu { .. } => 262_144,
@@ -239,6 +245,83 @@ pub fn run_to_dir(
     finish(sweep, out, &manifest)
 }
 
+/// The line a run starts with: how many scenarios, and about how long.
+fn announce(sweep: &Sweep, manifest: &Manifest, threads: usize) -> String {
+    let ids = manifest.ids.clone();
+    // The time steps of 256 scenarios spread over the ids, scaled to all of them.
+    let take = ids.len().min(256);
+    let sample: u64 = (0..take)
+        .map(|k| {
+            let id = ids.start + k * ids.len() / take.max(1);
+            ScenarioBatch::from_sweep(sweep, id..id + 1).steps[0] as u64
+        })
+        .sum();
+    let steps = sample as f64 * ids.len() as f64 / take.max(1) as f64;
+    let estimate = if manifest.backend == "cpu" {
+        format!(
+            ", roughly {} at {:.1e} scenario-steps/s per thread",
+            super::progress::human_seconds(steps / (NOMINAL_CPU_RATE * threads as f64)),
+            NOMINAL_CPU_RATE
+        )
+    } else {
+        String::new()
+    };
+    format!(
+        "{}: {} scenarios, about {steps:.2e} scenario-steps in {} chunks{estimate}",
+        sweep.name,
+        ids.len(),
+        manifest.chunks
+    )
+}
+
+/// The CPU's rate per thread for the paper's car (measured on a 2-core Xeon, f64): only an
+/// order of magnitude for the up-front estimate; the progress lines give the real one.
+const NOMINAL_CPU_RATE: f64 = 1.5e6;
+
+/// A fresh run's directory: refused when it holds the outputs of another sweep (unless
+/// `force`); the earlier run's table, summary, chunks and plots are removed either way.
+fn claim_dir(out: &Path, hash: &str, force: bool) -> Result<()> {
+    let ours = [
+        "scenarios.csv",
+        "scenarios.parquet",
+        "summary.json",
+        "manifest.json",
+    ];
+    if !ours.iter().any(|f| out.join(f).exists()) {
+        return Ok(());
+    }
+    let earlier = read_manifest(out).ok();
+    let same = earlier.as_ref().is_some_and(|m| m.sweep_hash == hash);
+    if !same && !force {
+        return Err(Error::Input(InputError::new(
+            "(command line)",
+            "--out",
+            out.display(),
+            format!(
+                "a folder without another run's outputs: it holds those of {} (--force replaces them, or choose another --out)",
+                earlier
+                    .map(|m| m.sweep_file)
+                    .unwrap_or_else(|| "an earlier run".into())
+            ),
+        )));
+    }
+    let mut files: Vec<std::path::PathBuf> = ours.iter().map(|f| out.join(f)).collect();
+    if let Ok(s) = Summary::read(out) {
+        for p in &s.plots {
+            files.push(out.join(format!("{}.svg", p.stem())));
+            files.push(out.join(format!("{}.png", p.stem())));
+        }
+    }
+    for f in files.iter().filter(|f| f.exists()) {
+        std::fs::remove_file(f).map_err(|e| Error::io(f, e))?;
+    }
+    let chunks = out.join("chunks");
+    if chunks.exists() {
+        std::fs::remove_dir_all(&chunks).map_err(|e| Error::io(&chunks, e))?;
+    }
+    Ok(())
+}
+
 fn run_chunks(
     sweep: &Sweep,
     out: &Path,
@@ -249,18 +332,18 @@ fn run_chunks(
     install_ctrl_c();
     let done: std::collections::BTreeSet<usize> =
         manifest.completed.iter().map(|c| c.chunk).collect();
-    let pb = if opts.progress {
-        super::progress::bar(manifest.ids.len(), "scenarios")
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    pb.inc(manifest.completed.iter().map(|c| c.rows as u64).sum());
+    let rows_done: usize = manifest.completed.iter().map(|c| c.rows).sum();
+    if opts.progress && rows_done == 0 {
+        eprintln!("{}", announce(sweep, manifest, prepared.threads()));
+    }
+    let pb =
+        super::progress::Progress::new(&sweep.name, manifest.ids.len(), rows_done, opts.progress);
     for k in 0..manifest.chunks {
         if done.contains(&k) {
             continue;
         }
         if STOP.load(Ordering::SeqCst) {
-            pb.finish_and_clear();
+            pb.finish();
             return Err(Error::Interrupted(format!(
                 "interrupted: {} of {} chunks done in {}; resume with: vbisweep run {} --out {} --resume --backend {}{}{}",
                 manifest.completed.len(),
@@ -284,7 +367,7 @@ fn run_chunks(
         let b = (a + manifest.chunk_size).min(manifest.ids.end);
         let batch = ScenarioBatch::from_sweep(sweep, a..b);
         let start = Instant::now();
-        let (results, gpu) = prepared.run_with_progress(&batch, &|n| pb.inc(n as u64))?;
+        let (results, gpu) = prepared.run_with_progress(&batch, &|n| pb.inc(n))?;
         let seconds = start.elapsed().as_secs_f64();
         let rows: Vec<ScenarioRow> = results
             .iter()
@@ -302,7 +385,7 @@ fn run_chunks(
         manifest.completed.sort_by_key(|c| c.chunk);
         write_manifest(out, manifest)?;
     }
-    pb.finish_and_clear();
+    pb.finish();
     Ok(())
 }
 

@@ -101,6 +101,18 @@ const CASES: &[(&str, &str, &str, &[&str])] = &[
         &["solver.dt", "positive"],
     ),
     (
+        "one_step_range",
+        "speed_ratio = [0.05, 0.1]",
+        "speed_ratio = { from = 0.05, to = 0.1, steps = 1 }",
+        &["sweep.speed_ratio.steps", "steps ≥ 2"],
+    ),
+    (
+        "too_many_scenarios",
+        "speed_ratio = [0.05, 0.1]",
+        "speed_ratio = { from = 0.05, to = 0.1, steps = 4294967296 }\nmass_ratio = { from = 0.1, to = 1.0, steps = 4294967296 }",
+        &["sweep", "at most"],
+    ),
+    (
         "dt_word",
         "dt = 5e-4",
         "dt = \"fast\"",

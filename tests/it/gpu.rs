@@ -279,6 +279,10 @@ fn check_command_compares_the_backends() {
         text.contains("daf_1") && text.contains("3 scenarios"),
         "{text}"
     );
+    assert!(
+        text.lines().last().unwrap().starts_with("verdict: PASS"),
+        "{text}"
+    );
 }
 
 /// `vbisweep run --backend gpu` streams in chunks too: the outputs do not depend on the

@@ -96,7 +96,7 @@ fn bad_or_ambiguous_plots_are_refused() {
         (
             "where_value_absent",
             "{ y = \"daf_1\", x = \"speed_ratio\", where = { mass_ratio = 0.3 } }",
-            vec!["plot.where.mass_ratio", "0.3", "0.2, 0.6"],
+            vec!["output.plots[0].where.mass_ratio", "0.3", "0.2, 0.6"],
         ),
         (
             "map_with_lines",

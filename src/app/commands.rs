@@ -1,0 +1,458 @@
+//! The commands of the binary, one function each: they take validated arguments, run the
+//! stages below and report — results on stdout, progress and notes on stderr. `main.rs`
+//! only parses the command line.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::analysis::boundary::BoundaryOptions;
+use crate::analysis::identify::{self as id, Parameter, Specimen};
+use crate::backend::gpu::Precision;
+use crate::backend::{Backend, Executor};
+use crate::config::Sweep;
+use crate::config::structure::structure_from_file;
+use crate::error::{Error, InputError, Result};
+use crate::outputs::stream::{Format, RunOptions, Shard};
+use crate::outputs::summary::{Health, Summary};
+
+/// Writes `text` to stdout; a reader that went away (`… | head`) ends the command quietly.
+pub fn say(text: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|_| out.flush())
+        .map_err(|e| {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                Error::BrokenPipe
+            } else {
+                Error::io(Path::new("(stdout)"), e)
+            }
+        })
+}
+
+/// A note on stderr (a closed stderr is not worth failing a run for).
+fn note(text: &str) {
+    let _ = writeln!(std::io::stderr(), "{text}");
+}
+
+/// The end-of-run line: counts of each outcome, the first ids of each failure.
+fn end_of_run(s: &Summary, health: &Health, out: &Path) {
+    note(&format!(
+        "{}: {} scenarios in {:.2} s ({:.3e} scenario-steps/s) — {} → {}",
+        s.name,
+        s.scenarios,
+        s.wall_seconds,
+        s.scenario_steps_per_s,
+        health.line(),
+        out.display()
+    ));
+}
+
+/// `vbisweep run`.
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    sweep: &Path,
+    out: &Path,
+    exec: &Executor,
+    chunk: Option<usize>,
+    shard: Option<Shard>,
+    resume: bool,
+    format: Format,
+    force: bool,
+) -> Result<()> {
+    let sweep = Sweep::from_file(sweep)?;
+    let opts = RunOptions {
+        chunk,
+        shard,
+        resume,
+        format,
+        progress: true,
+        force,
+    };
+    let (s, health) = crate::outputs::stream::run_to_dir(&sweep, out, exec, &opts)?;
+    end_of_run(&s, &health, out);
+    Ok(())
+}
+
+/// `vbisweep merge`.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
+    let (s, health) = crate::outputs::merge::merge(dirs, out)?;
+    end_of_run(&s, &health, out);
+    Ok(())
+}
+
+/// `vbisweep history`: the columns to plot are checked before anything runs.
+pub fn history(sweep: &Path, scenario: usize, out: &Path, plot: &[String]) -> Result<()> {
+    let sweep = Sweep::from_file(sweep)?;
+    let columns = crate::analysis::history::history_columns(&sweep, scenario)?;
+    for c in plot {
+        if !columns.contains(c) || c == "time" {
+            return Err(InputError::new(
+                "(command line)",
+                "--plot",
+                c,
+                format!(
+                    "columns of this scenario's history: {}",
+                    columns[1..].join(", ")
+                ),
+            )
+            .into());
+        }
+    }
+    let (history, metrics) = crate::analysis::history::scenario_history(&sweep, scenario)?;
+    crate::outputs::history::write_csv(&history, out)?;
+    for column in plot {
+        for p in crate::outputs::plot::history_plots(&history, column, out)? {
+            note(&p.display().to_string());
+        }
+    }
+    note(&format!(
+        "scenario {scenario}: {} steps, status {} → {}",
+        metrics.steps,
+        metrics.status().as_str(),
+        out.display()
+    ));
+    Ok(())
+}
+
+/// `vbisweep modes`.
+pub fn modes(file: &Path, json: bool, out: Option<&Path>, export: Option<&Path>) -> Result<()> {
+    let structure = structure_from_file(file)?;
+    let m = &structure.modal_model;
+    if let Some(path) = export {
+        crate::model::modal_model::modes_file::write(m, path, 401)
+            .map_err(|e| Error::io(path, e))?;
+        note(&format!("modes written to {}", path.display()));
+    }
+    if let Some(dir) = out {
+        crate::outputs::report::write_mode_shapes(m, dir)?;
+        note(&format!("mode shapes written to {}", dir.display()));
+    }
+    if json {
+        let doc = crate::outputs::report::modes_json(m);
+        say(&(serde_json::to_string_pretty(&doc).map_err(|e| Error::Run(e.to_string()))? + "\n"))
+    } else {
+        say(&crate::outputs::report::modes_table(m))
+    }
+}
+
+/// `vbisweep reproduce`.
+pub fn reproduce(out: &Path, sweeps: Option<PathBuf>, quick: bool, exec: &Executor) -> Result<()> {
+    let start = Instant::now();
+    let opts = crate::app::reproduce::Options {
+        sweeps,
+        out: out.to_path_buf(),
+        quick,
+    };
+    let readme = crate::app::reproduce::reproduce(&opts, exec)?;
+    note(&format!(
+        "reproduced in {:.1} s → {}",
+        start.elapsed().as_secs_f64(),
+        readme.display()
+    ));
+    Ok(())
+}
+
+/// `vbisweep plot`.
+pub fn plot(dir: &Path) -> Result<()> {
+    for p in crate::app::run::replot(dir)? {
+        note(&p.display().to_string());
+    }
+    Ok(())
+}
+
+/// `vbisweep boundary`.
+pub fn boundary(sweep: &Path, out: &Path, opts: &BoundaryOptions, exec: &Executor) -> Result<()> {
+    let sweep = Sweep::from_file(sweep)?;
+    let start = Instant::now();
+    let rows = crate::app::boundary::run_to_dir(&sweep, opts, exec, out)?;
+    say(&crate::outputs::boundary::summary_table(&sweep, &rows))?;
+    note(&format!(
+        "boundary: {} scenarios in {:.1} s → {}",
+        rows.iter().map(|r| r.scenarios_run).sum::<usize>(),
+        start.elapsed().as_secs_f64(),
+        out.display()
+    ));
+    Ok(())
+}
+
+/// `vbisweep converge`.
+pub fn converge(
+    sweep: &Path,
+    out: &Path,
+    sample: usize,
+    tolerance: f64,
+    threads: usize,
+) -> Result<()> {
+    let sweep = Sweep::from_file(sweep)?;
+    if !(tolerance.is_finite() && tolerance > 0.0) {
+        return Err(InputError::new(
+            "(command line)",
+            "--tolerance",
+            tolerance,
+            "a positive relative tolerance",
+        )
+        .into());
+    }
+    let exec = Executor::Cpu { threads };
+    let opts = crate::analysis::converge::ConvergeOptions { sample, tolerance };
+    let report = crate::analysis::converge::converge(&sweep, &opts, &exec)?;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    crate::outputs::convergence::write_csv(&out.join("convergence.csv"), &report)?;
+    say(&crate::outputs::convergence::table(&sweep, &report))?;
+    note(&format!(
+        "convergence written to {}",
+        out.join("convergence.csv").display()
+    ));
+    Ok(())
+}
+
+/// `vbisweep check`: the table, then one verdict line; a failure exits 1.
+pub fn check(sweep: &Path, sample: usize, precision: Precision) -> Result<()> {
+    let sweep = Sweep::from_file(sweep)?;
+    let gpu = crate::backend::gpu::open(true).map_err(|e| {
+        InputError::new(
+            "(command line)",
+            "check",
+            "gpu",
+            format!("a GPU adapter: {e}"),
+        )
+    })?;
+    let adapter = gpu.adapter_name.clone();
+    let exec = Executor::Gpu {
+        gpu: Box::new(gpu),
+        precision,
+    };
+    let r = crate::analysis::check::check(&sweep, sample, &exec)?;
+    let mut t = format!(
+        "{}: {} scenarios on the CPU (f64) and {adapter} ({:?}); tolerance {:e}\n{:<22} {:>12}  at id\n",
+        sweep.name, r.sample, r.precision, r.tolerance, "quantity", "largest diff"
+    );
+    for d in &r.differences {
+        let flag = if !d.judged {
+            "  (shown, not judged)"
+        } else if d.largest > r.tolerance {
+            "  ← beyond tolerance"
+        } else {
+            ""
+        };
+        t += &format!(
+            "{:<22} {:>12.3e}  {}{flag}\n",
+            d.quantity, d.largest, d.at_id
+        );
+    }
+    for (col, id) in &r.mismatches {
+        t += &format!("{col:<22} {:>12}  {id}  ← differs\n", "flag");
+    }
+    let beyond: Vec<&str> = r
+        .differences
+        .iter()
+        .filter(|d| d.judged && d.largest > r.tolerance)
+        .map(|d| d.quantity.as_str())
+        .chain(r.mismatches.iter().map(|m| m.0.as_str()))
+        .collect();
+    t += &if beyond.is_empty() {
+        format!(
+            "verdict: PASS — every quantity within {:e} and every flag equal\n",
+            r.tolerance
+        )
+    } else {
+        format!(
+            "verdict: FAIL — beyond the tolerance or different: {}\n",
+            beyond.join(", ")
+        )
+    };
+    say(&t)?;
+    if beyond.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::Run(
+            "the backends differ (see the verdict above)".into(),
+        ))
+    }
+}
+
+/// `vbisweep bench`: without `--scenarios`, the sweep is resized until one run takes at
+/// least `min_seconds`, so that the figure is stable.
+pub fn bench(
+    backend: Backend,
+    precision: Option<Precision>,
+    scenarios: Option<usize>,
+    json: bool,
+    threads: usize,
+    min_seconds: f64,
+) -> Result<()> {
+    let exec = Executor::new(backend, precision, threads)?;
+    let mut b = crate::app::bench::bench(scenarios, &exec)?;
+    if scenarios.is_none() {
+        while b.seconds < min_seconds && b.scenarios < 1 << 24 {
+            // Aim 20 % past the minimum, growing at most 16× per try.
+            let grow = (1.2 * min_seconds / b.seconds.max(1e-3)).clamp(1.5, 16.0);
+            let n = (b.scenarios as f64 * grow).ceil() as usize;
+            b = crate::app::bench::bench(Some(n), &exec)?;
+        }
+    }
+    if json {
+        return say(&(b.to_json()? + "\n"));
+    }
+    let on = match (&b.adapter, b.threads) {
+        (Some(a), _) => a.clone(),
+        (None, 1) => "1 thread".to_string(),
+        (None, t) => format!("{t} threads"),
+    };
+    say(&format!(
+        "bench ({} {}, {on}): {} scenarios, {} scenario-steps in {:.3} s = {:.3e} scenario-steps/s, {:.3} iterations/step{}\n",
+        b.backend,
+        b.precision,
+        b.scenarios,
+        b.scenario_steps,
+        b.seconds,
+        b.scenario_steps_per_s,
+        b.mean_iterations_per_step,
+        b.lockstep_efficiency
+            .map(|e| format!(", lockstep efficiency {e:.2}"))
+            .unwrap_or_default()
+    ))
+}
+
+/// `vbisweep identify modulus`.
+#[allow(clippy::too_many_arguments)]
+pub fn identify_modulus(
+    boundary: id::Boundary,
+    mode: usize,
+    length: f64,
+    density: f64,
+    area: f64,
+    inertia: f64,
+    frequency: Option<f64>,
+    modulus: Option<f64>,
+) -> Result<()> {
+    for (key, v) in [
+        ("--length", length),
+        ("--density", density),
+        ("--area", area),
+        ("--inertia", inertia),
+    ]
+    .into_iter()
+    .chain(frequency.map(|f| ("--frequency", f)))
+    .chain(modulus.map(|e| ("--modulus", e)))
+    {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(InputError::new("(command line)", key, v, "a positive number").into());
+        }
+    }
+    if mode == 0 {
+        return Err(InputError::new("(command line)", "--mode", 0, "a mode number ≥ 1").into());
+    }
+    let s = Specimen {
+        boundary,
+        length,
+        density,
+        area,
+        inertia,
+    };
+    let beta = id::wave_number(boundary, mode);
+    match (frequency, modulus) {
+        (Some(f), _) => say(&format!(
+            "E = {:.6e} Pa  (β_{mode} l = {beta:.6}, f_{mode} = {f} Hz)\n",
+            id::modulus_from_frequency(&s, mode, f)
+        )),
+        (None, Some(e)) => say(&format!(
+            "f_{mode} = {:.6} Hz  (β_{mode} l = {beta:.6}, E = {e:e} Pa)\n",
+            id::frequency_from_modulus(&s, mode, e)
+        )),
+        (None, None) => Err(InputError::new(
+            "(command line)",
+            "--frequency",
+            "(missing)",
+            "--frequency F (gives E) or --modulus E (gives f)",
+        )
+        .into()),
+    }
+}
+
+/// `vbisweep identify update`.
+pub fn identify_update(
+    model: &Path,
+    measured: &[f64],
+    params: &[String],
+    out: &Path,
+    compare: Option<&str>,
+    table: Option<&Path>,
+) -> Result<()> {
+    let params = params
+        .iter()
+        .map(|p| Parameter::parse(p))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let extra: Vec<(String, Vec<f64>)> = match compare {
+        None => vec![],
+        Some(c) => {
+            let bad = || {
+                InputError::new(
+                    "(command line)",
+                    "--compare",
+                    c,
+                    "LABEL=f1,f2,… with one frequency per measured mode",
+                )
+            };
+            let (label, list) = c.split_once('=').ok_or_else(bad)?;
+            let f: Vec<f64> = list
+                .split(',')
+                .map(|x| x.trim().parse())
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|_| bad())?;
+            if f.len() != measured.len() {
+                return Err(bad().into());
+            }
+            vec![(label.to_string(), f)]
+        }
+    };
+    let outcome = id::update(model, &params, measured)?;
+    let mut text = String::new();
+    for ((p, a), b) in params
+        .iter()
+        .zip(&outcome.initial_values)
+        .zip(&outcome.values)
+    {
+        text += &format!(
+            "{}: {a} → {b}  (bounds {} … {})\n",
+            p.path, p.lower, p.upper
+        );
+    }
+    text += &format!(
+        "cost Σ(relative error)² = {:.4e} after {} iterations\n\n",
+        outcome.cost, outcome.iterations
+    );
+    let initial = outcome.initial_frequencies[..measured.len()].to_vec();
+    let mut cols: Vec<(&str, &[f64])> = extra
+        .iter()
+        .map(|(l, f)| (l.as_str(), f.as_slice()))
+        .collect();
+    cols.push(("initial model", &initial));
+    let comparison = id::comparison_table(
+        measured,
+        &cols,
+        "updated model",
+        &outcome.frequencies[..measured.len()],
+    );
+    text += &comparison;
+    let mut doc = format!(
+        "# Updated by `vbisweep identify update` from {}: ",
+        model.display()
+    );
+    doc += &params
+        .iter()
+        .zip(&outcome.values)
+        .map(|(p, v)| format!("{} = {v}", p.path))
+        .collect::<Vec<_>>()
+        .join(", ");
+    doc += "\n";
+    doc += &toml::to_string(&outcome.updated).map_err(|e| Error::Run(e.to_string()))?;
+    std::fs::write(out, doc).map_err(|e| Error::io(out, e))?;
+    if let Some(t) = table {
+        std::fs::write(t, &comparison).map_err(|e| Error::io(t, e))?;
+    }
+    say(&text)?;
+    note(&format!("updated model written to {}", out.display()));
+    Ok(())
+}
