@@ -280,7 +280,12 @@ fn build_model(
         s.kind,
         "simply_supported, beam, plate or modes_file",
     )?;
-    let modes = needed(file, "structure.modes", s.modes, "how many modes to keep")?;
+    // An imported-modes file says how many modes it holds: all of them by default.
+    let modes = if kind == StructureKind::ModesFile {
+        s.modes.unwrap_or(usize::MAX)
+    } else {
+        needed(file, "structure.modes", s.modes, "how many modes to keep")?
+    };
     if modes == 0 {
         return Err(InputError::new(
             file,
@@ -397,7 +402,7 @@ fn build_model(
                 )
             })?;
             inputs.push(InputFile::new(&path, text.as_bytes()));
-            modes_file::parse(&text, &path.display().to_string(), modes)?
+            modes_file::parse(&text, &path.display().to_string(), s.modes)?
         }
         StructureKind::Plate => {
             return Err(InputError::new(

@@ -6,6 +6,7 @@ use serde::ser::{Serialize, SerializeSeq, Serializer};
 use super::{ScenarioResult, Status};
 use crate::batch::ScenarioBatch;
 use crate::config::Sweep;
+use crate::config::axes::decimal;
 use crate::model::vehicle::VehicleKind;
 
 /// One cell of a row.
@@ -134,16 +135,20 @@ impl ScenarioRow {
 
     /// The cells in column order.
     pub fn cells(&self) -> Vec<Cell> {
+        // The inputs at 12 significant digits: a ratio derived from a decimal input reads
+        // as one (0.126 / 0.9 is 0.14, not 0.13999999999999999).
+        let input = |v: f64| Cell::Num(decimal(v));
+        let opt_input = |v: Option<f64>| v.map_or(Cell::Empty, input);
         let mut c = vec![
             Cell::Int(self.id),
-            Cell::Num(self.speed),
-            Cell::Num(self.speed_ratio),
-            Cell::Num(self.car_mass),
-            Cell::Num(self.mass_ratio),
-            Cell::opt(self.axle_spacing),
-            Cell::opt(self.span_ratio),
-            Cell::opt(self.contact_stiffness),
-            Cell::Num(self.damping_ratio),
+            input(self.speed),
+            input(self.speed_ratio),
+            input(self.car_mass),
+            input(self.mass_ratio),
+            opt_input(self.axle_spacing),
+            opt_input(self.span_ratio),
+            opt_input(self.contact_stiffness),
+            input(self.damping_ratio),
         ];
         for s in &self.spans {
             c.extend([

@@ -100,7 +100,7 @@ fn values_only_files_are_splined_and_generalized_masses_normalise() {
             .collect();
         text += &format!("shape,0,{x},{}\n", vals.join(","));
     }
-    let model = modes_file::parse(&text, "t.csv", 3).unwrap();
+    let model = modes_file::parse(&text, "t.csv", Some(3)).unwrap();
     for k in 0..=37 {
         let x = l * k as f64 / 37.0;
         let phi = model.shapes_at(x, 0);
@@ -121,7 +121,7 @@ fn values_only_files_are_splined_and_generalized_masses_normalise() {
 #[test]
 fn malformed_files_name_row_and_column() {
     let good = "quantity,rail,x,mode_1,mode_2\nfrequency_hz,,,1,2\ntotal_mass,,10\nsupport,,0\nsupport,,1\nshape,0,0,0,0\nshape,0,0.5,1,0\nshape,0,1,0,0\n";
-    assert!(modes_file::parse(good, "m.csv", 2).is_ok());
+    assert!(modes_file::parse(good, "m.csv", Some(2)).is_ok());
     let cases: &[(&str, &str, &str, &[&str])] = &[
         (
             "not a number",
@@ -166,9 +166,9 @@ fn malformed_files_name_row_and_column() {
             &["row 3", "quantity", "totalmass"],
         ),
         (
-            "bad rail",
+            "no rail label",
             "shape,0,0.5,1,0",
-            "shape,a,0.5,1,0",
+            "shape,,0.5,1,0",
             &["row 7", "rail"],
         ),
         (
@@ -206,7 +206,7 @@ fn malformed_files_name_row_and_column() {
     for (name, from, to, words) in cases {
         assert!(good.contains(from), "{name}");
         let text = good.replacen(from, to, 1);
-        let e = modes_file::parse(&text, "m.csv", 2)
+        let e = modes_file::parse(&text, "m.csv", Some(2))
             .expect_err(name)
             .to_string();
         assert!(e.contains("m.csv"), "{name}: {e}");
@@ -226,7 +226,9 @@ fn malformed_files_name_row_and_column() {
         }
     }
     // More modes asked for than the file has.
-    let e = modes_file::parse(good, "m.csv", 3).unwrap_err().to_string();
+    let e = modes_file::parse(good, "m.csv", Some(3))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("structure.modes") && e.contains('3'), "{e}");
 }
 
@@ -259,4 +261,23 @@ fn a_bad_modes_file_in_a_sweep_exits_2() {
         msg.contains("m.csv") && msg.contains("row 2") && msg.contains("mode_1"),
         "{msg}"
     );
+}
+
+#[test]
+fn rail_labels_are_free_and_the_file_says_how_many_modes() {
+    // The only rail line labelled 1 (a 1-based file), the mode count left to the file.
+    let one = "quantity,rail,x,mode_1,mode_2\nfrequency_hz,,,1,2\ntotal_mass,,10\nsupport,,0\nsupport,,1\nshape,1,0,0,0\nshape,1,0.5,1,0.5\nshape,1,1,0,0\n";
+    let m = modes_file::parse(one, "m.csv", None).unwrap();
+    assert_eq!((m.modes(), m.rails.len()), (2, 1));
+    assert!(rel(m.shapes_at(0.5, 0)[0], 1.0) < 1e-12);
+    // Numeric labels are numbered in ascending order, whatever the order of the rows.
+    let two = "quantity,rail,x,mode_1\nfrequency_hz,,,1\ntotal_mass,,10\nsupport,,0\nsupport,,1\nrail_line,2,0.025\nrail_line,1,-0.025\nshape,2,0,0\nshape,2,0.5,2\nshape,2,1,0\nshape,1,0,0\nshape,1,0.5,1\nshape,1,1,0\n";
+    let m = modes_file::parse(two, "m.csv", None).unwrap();
+    assert_eq!(m.rails, vec![-0.025, 0.025]);
+    assert!(rel(m.shapes_at(0.5, 0)[0], 1.0) < 1e-12 && rel(m.shapes_at(0.5, 1)[0], 2.0) < 1e-12);
+    // Text labels keep the order they first appear in.
+    let named = "quantity,rail,x,mode_1\nfrequency_hz,,,1\ntotal_mass,,10\nsupport,,0\nsupport,,1\nrail_line,right,0.025\nrail_line,left,-0.025\nshape,right,0,0\nshape,right,0.5,2\nshape,right,1,0\nshape,left,0,0\nshape,left,0.5,1\nshape,left,1,0\n";
+    let m = modes_file::parse(&named, "m.csv", None).unwrap();
+    assert_eq!(m.rails, vec![0.025, -0.025]);
+    assert!(rel(m.shapes_at(0.5, 0)[0], 2.0) < 1e-12);
 }

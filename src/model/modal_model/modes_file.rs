@@ -40,7 +40,8 @@ fn err(
 }
 
 /// Parses modes-file text.
-pub fn parse(text: &str, file: &str, modes: usize) -> Result<ModalModel, InputError> {
+/// `modes` keeps the first that many (None: all the file holds).
+pub fn parse(text: &str, file: &str, modes: Option<usize>) -> Result<ModalModel, InputError> {
     let mut rdr = csv::ReaderBuilder::new()
         .flexible(true)
         .trim(csv::Trim::All)
@@ -80,6 +81,7 @@ pub fn parse(text: &str, file: &str, modes: usize) -> Result<ModalModel, InputEr
             ));
         }
     }
+    let modes = modes.unwrap_or(n_file);
     if modes == 0 || modes > n_file {
         return Err(InputError::new(
             file,
@@ -93,6 +95,7 @@ pub fn parse(text: &str, file: &str, modes: usize) -> Result<ModalModel, InputEr
     let mut total_mass: Option<f64> = None;
     let mut supports: Vec<f64> = Vec::new();
     let mut rail_y: Vec<(usize, f64)> = Vec::new();
+    let mut labels: Vec<String> = Vec::new();
     // Per rail: (x, values) and (x, slopes).
     let mut shape: Vec<Vec<(f64, Vec<f64>)>> = Vec::new();
     let mut slope: Vec<Vec<(f64, Vec<f64>)>> = Vec::new();
@@ -136,15 +139,24 @@ pub fn parse(text: &str, file: &str, modes: usize) -> Result<ModalModel, InputEr
             }
             (3..header.len()).map(number).collect()
         };
-        let rail = || -> Result<usize, InputError> {
-            field(1).parse().map_err(|_| {
-                err(
+        // Rail lines by label (any text: 0, 1 or left, right); numbered at the end.
+        let mut rail = || -> Result<usize, InputError> {
+            let label = field(1).trim();
+            if label.is_empty() {
+                return Err(err(
                     file,
                     row,
                     "rail",
-                    format!("\"{}\"", field(1)),
-                    "a rail-line index 0, 1, …",
-                )
+                    "\"\"",
+                    "a rail-line label (e.g. 0, 1)",
+                ));
+            }
+            Ok(match labels.iter().position(|l| l == label) {
+                Some(k) => k,
+                None => {
+                    labels.push(label.to_string());
+                    labels.len() - 1
+                }
             })
         };
         match field(0) {
@@ -227,7 +239,7 @@ pub fn parse(text: &str, file: &str, modes: usize) -> Result<ModalModel, InputEr
                         row,
                         "x",
                         x,
-                        &format!("stations of rail line {r} in increasing order"),
+                        &format!("stations of rail line {} in increasing order", labels[r]),
                     ));
                 }
                 lines[r].push((x, v));
@@ -255,7 +267,24 @@ pub fn parse(text: &str, file: &str, modes: usize) -> Result<ModalModel, InputEr
             "at least two support rows",
         ));
     }
-    if shape.is_empty() {
+    // Rail lines in ascending order of their labels when all are numbers (0, 1 or 1, 2),
+    // else in order of first appearance: line 0 is the first.
+    let numeric: Option<Vec<f64>> = labels.iter().map(|l| l.parse().ok()).collect();
+    let mut order: Vec<usize> = (0..labels.len()).collect();
+    if let Some(n) = &numeric {
+        order.sort_by(|&a, &b| n[a].total_cmp(&n[b]));
+    }
+    let line_of = |label: usize| order.iter().position(|&o| o == label).unwrap_or(label);
+    let reorder = |v: Vec<Vec<(f64, Vec<f64>)>>| -> Vec<Vec<(f64, Vec<f64>)>> {
+        let mut out = vec![Vec::new(); labels.len()];
+        for (label, rows) in v.into_iter().enumerate() {
+            out[line_of(label)] = rows;
+        }
+        out
+    };
+    let (shape, slope) = (reorder(shape), reorder(slope));
+    let rail_y: Vec<(usize, f64)> = rail_y.into_iter().map(|(l, y)| (line_of(l), y)).collect();
+    if shape.iter().all(|s| s.is_empty()) {
         return Err(InputError::new(
             file,
             "shape",
@@ -273,7 +302,7 @@ pub fn parse(text: &str, file: &str, modes: usize) -> Result<ModalModel, InputEr
         if st.len() < 2 {
             return Err(InputError::new(
                 file,
-                format!("shape (rail {r})"),
+                format!("shape (rail {})", labels[order[r]]),
                 format!("{} stations", st.len()),
                 "at least two stations per rail line",
             ));
