@@ -156,11 +156,12 @@ pub fn write_plot(stem: &Path, rows: &[BoundaryRow]) -> Result<Vec<std::path::Pa
             points: flagged,
             markers: true,
             joined: false,
+            ..Default::default()
         });
     }
     let chart = Chart {
         title: "Loss-of-contact boundary".into(),
-        x_desc: x_name.into(),
+        x_desc: crate::outputs::plot::display::quantity(x_name).axis(x_name),
         y_desc: "speed ratio v / v_cr at first loss of contact".into(),
         log_x: false,
         lines,
@@ -204,6 +205,7 @@ pub fn write_margin_plot(
                 points: lost,
                 markers: true,
                 joined: false,
+                ..Default::default()
             });
             let hi = s.iter().map(|x| x.margin).fold(0.0f64, f64::max) * 1.05 + 0.02;
             let (v0, v1) = (s[0].v, s[s.len() - 1].v);

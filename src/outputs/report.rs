@@ -79,6 +79,7 @@ pub fn write_mode_shapes(m: &ModalModel, dir: &Path) -> Result<()> {
                     points: m.supports.iter().map(|&x| (x, 0.0)).collect(),
                     markers: true,
                     joined: false,
+                    ..Default::default()
                 },
             ],
             no_legend: true,

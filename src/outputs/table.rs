@@ -87,9 +87,7 @@ pub fn write_table<'h>(
     rows: impl FnOnce(&mut TableWriter) -> Result<Health>,
 ) -> Result<Health> {
     let path = out.join("scenarios.csv");
-    let tmp = tempfile::Builder::new()
-        .prefix(".scenarios-")
-        .suffix(".csv.tmp")
+    let tmp = super::atomic::temp_builder(".scenarios-", ".csv.tmp")
         .tempfile_in(out)
         .map_err(|e| Error::io(out, e))?;
     let tmp_path = tmp.path().to_path_buf();

@@ -277,7 +277,7 @@ fn rail_labels_are_free_and_the_file_says_how_many_modes() {
     assert!(rel(m.shapes_at(0.5, 0)[0], 1.0) < 1e-12 && rel(m.shapes_at(0.5, 1)[0], 2.0) < 1e-12);
     // Text labels keep the order they first appear in.
     let named = "quantity,rail,x,mode_1\nfrequency_hz,,,1\ntotal_mass,,10\nsupport,,0\nsupport,,1\nrail_line,right,0.025\nrail_line,left,-0.025\nshape,right,0,0\nshape,right,0.5,2\nshape,right,1,0\nshape,left,0,0\nshape,left,0.5,1\nshape,left,1,0\n";
-    let m = modes_file::parse(&named, "m.csv", None).unwrap();
+    let m = modes_file::parse(named, "m.csv", None).unwrap();
     assert_eq!(m.rails, vec![0.025, -0.025]);
     assert!(rel(m.shapes_at(0.5, 0)[0], 2.0) < 1e-12);
 }

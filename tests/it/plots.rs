@@ -52,9 +52,23 @@ fn run_draws_the_plots_and_plot_redraws_them() {
     let body = std::fs::read_to_string(&svg).unwrap();
     assert!(
         body.starts_with("<svg")
-            && body.contains("mass_ratio = 0.2")
-            && body.contains("mass_ratio = 0.6")
+            && body.contains("mass ratio 0.2")
+            && body.contains("mass ratio 0.6")
     );
+    // Labels say what the quantities are, with their units; the text is drawn as glyph
+    // outlines (no <text> a viewer could set in another font), its words kept as labels.
+    for label in [
+        "DAF against speed ratio",
+        "dynamic amplification factor DAF",
+        "speed ratio v / v_cr",
+    ] {
+        assert!(body.contains(&format!("aria-label=\"{label}\"")), "{label}");
+    }
+    assert!(!body.contains("<text"));
+    // PNGs at print resolution: twice the 1000 × 620 of the SVG.
+    let png = std::fs::read(out.join("plot-daf_1-speed_ratio.png")).unwrap();
+    let dim = |k: usize| u32::from_be_bytes([png[k], png[k + 1], png[k + 2], png[k + 3]]);
+    assert_eq!((dim(16), dim(20)), (2000, 1240));
     assert!(out.join("plot-min_contact_ratio-speed_ratio.svg").exists());
     std::fs::remove_file(&svg).unwrap();
     let st = vbisweep()
@@ -232,11 +246,14 @@ fn map_hatches_exactly_the_loss_of_contact_cells_and_writes_png() {
         "the case must mix both: {lost}"
     );
     let svg = std::fs::read_to_string(out.join("map-daf_max-speed_ratio-mass_ratio.svg")).unwrap();
-    // One hatch stroke per flagged cell, plus the legend's sample.
-    let hatches = svg.matches(r##"opacity="0.55" stroke="#000000""##).count();
+    // One light hatch stroke per flagged cell, plus the legend's sample (beside the map).
+    let hatches = svg.matches(r##"opacity="0.7" stroke="#FFFFFF""##).count();
     assert_eq!(hatches, lost + 1);
     // One filled cell per scenario, coloured by the worst span's DAF.
-    assert!(svg.contains("daf_max") && svg.contains("loss of contact"));
+    assert!(
+        svg.contains("aria-label=\"largest DAF of the spans DAF_max\"")
+            && svg.contains("aria-label=\"loss of contact\"")
+    );
     let png = std::fs::read(out.join("map-daf_max-speed_ratio-mass_ratio.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
 }
@@ -250,8 +267,41 @@ fn panels_split_a_family_by_span_or_by_an_axis() {
         "mass_ratio = [0.2, 0.6]\nspeed_ratio = [0.05, 0.1]",
     );
     let a = std::fs::read_to_string(out.join("plot-daf-speed_ratio.svg")).unwrap();
-    assert!(a.contains("(a) mass_ratio = 0.2") && a.contains("(b) mass_ratio = 0.6"));
+    assert!(a.contains("(a) mass ratio 0.2") && a.contains("(b) mass ratio 0.6"));
     let b = std::fs::read_to_string(out.join("by-span.svg")).unwrap();
-    assert!(b.contains("(a) span 1") && b.contains("mass_ratio = 0.6"));
+    assert!(b.contains("(a) span 1") && b.contains("mass ratio 0.6"));
     assert!(out.join("by-span.png").exists());
+}
+
+#[test]
+fn a_spectrum_removes_the_trend_and_reads_the_amplitude_between_bins() {
+    use vbisweep::outputs::plot::spectrum_points;
+    // A crossing-like record: a large quasi-static ramp and a small vibration at 21.3 Hz,
+    // not on a bin of the 2 s record.
+    let dt = 1e-3;
+    let y: Vec<f64> = (0..2000)
+        .map(|k| {
+            let t = k as f64 * dt;
+            3.0 + 40.0 * t + 0.5 * (2.0 * std::f64::consts::PI * 21.3 * t).sin()
+        })
+        .collect();
+    let pts = spectrum_points(&y, dt);
+    let peak = pts
+        .iter()
+        .copied()
+        .fold((0.0, 0.0), |b, p| if p.1 > b.1 { p } else { b });
+    assert!((peak.0 - 21.3).abs() < 0.5, "peak at {} Hz", peak.0);
+    // Hann's scalloping loss between bins is at most 15 %.
+    assert!(
+        peak.1 > 0.5 * 0.85 && peak.1 < 0.5 * 1.01,
+        "amplitude {}",
+        peak.1
+    );
+    // The ramp is gone: nothing at low frequency rivals the vibration.
+    let low = pts
+        .iter()
+        .filter(|p| p.0 < 10.0)
+        .map(|p| p.1)
+        .fold(0.0, f64::max);
+    assert!(low < 0.1 * peak.1, "low-frequency residue {low}");
 }

@@ -24,8 +24,9 @@ pub use files::{Embedded, PAPER_FILES};
 const CATALOGUE: &str = "sweeps/paper/catalogue.toml";
 use crate::error::{Error, Result};
 use crate::model::vehicle::Car;
+use crate::outputs::plot::display::quantity;
 use crate::outputs::plot::figure::{self, Chart, Line, Panels};
-use crate::outputs::plot::{history_unit, panel_letter, spectrum_points};
+use crate::outputs::plot::{history_unit, panel_letter, spectrum_axis, spectrum_points};
 
 /// What `reproduce` is asked to do.
 #[derive(Debug, Clone)]
@@ -123,42 +124,34 @@ fn draw_history_figure(
                 (b.0.min(v), b.1.max(v))
             });
             panel_ranges.push((c.label.clone(), c.column.clone(), lo, hi));
+            // Shown in the figure's units (deflections in mm).
+            let scale = quantity(&c.column).scale;
+            let shown: Vec<f64> = y.iter().map(|v| v * scale).collect();
             if fig.spectrum {
-                let pts = spectrum_points(&y, t[1] - t[0]);
+                let pts = spectrum_points(&shown, t[1] - t[0]);
                 panel_peaks = strongest_peaks(&pts, 3);
-                lines.push(Line::thinned(c.label.clone(), pts, 1500));
+                lines.push(Line::thinned(c.label.clone(), pts, 3000));
             } else {
                 lines.push(Line::thinned(
                     c.label.clone(),
-                    t.into_iter().zip(y).collect(),
-                    1500,
+                    t.into_iter().zip(shown).collect(),
+                    3000,
                 ));
             }
         }
-        // Curves of several columns (w_mid_1 … w_mid_4) share an axis title: w_mid_j.
-        let first = &p.curve[0].column;
-        let col = if p.curve.iter().all(|c| &c.column == first) {
-            first.clone()
-        } else {
-            format!(
-                "{}_j",
-                first
-                    .trim_end_matches(|c: char| c.is_ascii_digit())
-                    .trim_end_matches('_')
-            )
-        };
-        let col = &col;
+        // Curves of several columns (w_mid_1 … w_mid_4) are one quantity: one axis title.
+        let col = &p.curve[0].column;
         charts.push(Chart {
             title: format!("({}) {}", panel_letter(i), p.title),
             x_desc: if fig.spectrum {
-                "frequency (Hz)".into()
+                "frequency f (Hz)".into()
             } else {
-                "time (s)".into()
+                "time t (s)".into()
             },
             y_desc: if fig.spectrum {
-                format!("amplitude of {col}{}", history_unit(col))
+                spectrum_axis(col)
             } else {
-                format!("{col}{}", history_unit(col))
+                quantity(col).axis(col)
             },
             log_x: false,
             lines,

@@ -16,7 +16,7 @@ use crate::error::{Error, Result};
 type DrawResult = std::result::Result<(), Box<dyn std::error::Error>>;
 
 /// One curve of a chart.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Line {
     pub label: String,
     pub points: Vec<(f64, f64)>,
@@ -24,6 +24,10 @@ pub struct Line {
     pub markers: bool,
     /// Joins the points (false: markers only, e.g. flagged points).
     pub joined: bool,
+    /// A colour of its own (None: the next of the palette).
+    pub color: Option<RGBColor>,
+    /// Crosses instead of dots (flagged points: loss of contact).
+    pub cross: bool,
 }
 
 impl Line {
@@ -34,6 +38,7 @@ impl Line {
             points,
             markers: true,
             joined: true,
+            ..Default::default()
         }
     }
     /// Points joined, no markers (time histories, spectra, traced curves).
@@ -43,11 +48,24 @@ impl Line {
             points,
             markers: false,
             joined: true,
+            ..Default::default()
+        }
+    }
+
+    /// Red crosses at `points`: the scenarios that lost contact.
+    pub fn loss_markers(points: Vec<(f64, f64)>) -> Line {
+        Line {
+            label: "loss of contact".into(),
+            points,
+            markers: true,
+            joined: false,
+            color: Some(RGBColor(214, 39, 40)),
+            cross: true,
         }
     }
 
     /// A curve of at most about `max` points: every k-th sample of a long time history (a
-    /// 1000-pixel-wide plot cannot show more; the last sample is kept).
+    /// 2000-pixel-wide plot cannot show more; the last sample is kept).
     pub fn thinned(label: impl Into<String>, points: Vec<(f64, f64)>, max: usize) -> Line {
         let k = points.len().div_ceil(max.max(1)).max(1);
         let last = points.last().copied();
@@ -97,16 +115,21 @@ pub struct Map {
     pub z: Vec<f64>,
     pub flagged: Vec<bool>,
     pub flagged_label: String,
-    pub curve: Option<Line>,
+    /// The traced boundary, one point per combination: (y, first loss, bracket low, high).
+    pub boundary: Vec<(f64, f64, f64, f64)>,
 }
 
-/// Something that draws itself on any plotters backend.
+/// Something that draws itself on any plotters backend, at `scale` × its nominal size.
 pub trait Figure {
     fn size(&self) -> (u32, u32);
-    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, scale: f64) -> DrawResult
     where
         DB::ErrorType: 'static;
 }
+
+/// PNGs are drawn at this multiple of the nominal size (print resolution: a 1000 × 620
+/// chart becomes 2000 × 1240 pixels).
+pub const PNG_SCALE: f64 = 2.0;
 
 /// Matplotlib's "tab10": distinguishable, and none too pale on white.
 const PALETTE: [RGBColor; 10] = [
@@ -137,25 +160,92 @@ fn register_font() {
     });
 }
 
-/// Writes `stem.svg` and `stem.png`; returns both paths.
+/// Writes `stem.svg` (text as glyph outlines) and `stem.png` (at [`PNG_SCALE`]); returns
+/// both paths.
 pub fn save(fig: &impl Figure, stem: &Path) -> Result<Vec<PathBuf>> {
     register_font();
     let svg = stem.with_extension("svg");
     let png = stem.with_extension("png");
-    let io = |p: &Path, e: &dyn std::fmt::Display| Error::Run(format!("{}: {e}", p.display()));
+    let io =
+        |p: &Path, e: &dyn std::fmt::Display| Error::io(p, std::io::Error::other(e.to_string()));
     {
-        let root = SVGBackend::new(&svg, fig.size()).into_drawing_area();
-        fig.draw_on(&root)
-            .and_then(|_| root.present().map_err(Into::into))
-            .map_err(|e| io(&svg, &e))?;
+        let mut text = String::new();
+        {
+            let root = SVGBackend::with_string(&mut text, fig.size()).into_drawing_area();
+            fig.draw_on(&root, 1.0)
+                .and_then(|_| root.present().map_err(Into::into))
+                .map_err(|e| io(&svg, &e))?;
+        }
+        std::fs::write(&svg, super::svg_text::text_to_paths(&text))
+            .map_err(|e| Error::io(&svg, e))?;
     }
     {
-        let root = BitMapBackend::new(&png, fig.size()).into_drawing_area();
-        fig.draw_on(&root)
+        let (w, h) = fig.size();
+        let size = (
+            (w as f64 * PNG_SCALE).round() as u32,
+            (h as f64 * PNG_SCALE).round() as u32,
+        );
+        let root = BitMapBackend::new(&png, size).into_drawing_area();
+        fig.draw_on(&root, PNG_SCALE)
             .and_then(|_| root.present().map_err(Into::into))
             .map_err(|e| io(&png, &e))?;
     }
     Ok(vec![svg, png])
+}
+
+/// The tick labels of a linear axis over `lo..hi`: every label with the decimals its step
+/// needs (0.05 → two), never "-0".
+pub fn tick_label(v: f64, lo: f64, hi: f64) -> String {
+    let span = (hi - lo).abs();
+    if !(span.is_finite() && span > 0.0) {
+        return format!("{}", v + 0.0);
+    }
+    // A step finer than any plotters chooses (it takes 1, 2 or 5 × 10^k for at most about
+    // ten labels): every label of an axis gets the same, sufficient decimals.
+    let raw = span / 20.0;
+    let k = raw.log10().floor();
+    let m = raw / 10f64.powf(k);
+    let step = 10f64.powf(k)
+        * if m <= 1.0 {
+            1.0
+        } else if m <= 2.0 {
+            2.0
+        } else if m <= 5.0 {
+            5.0
+        } else {
+            10.0
+        };
+    let big = lo.abs().max(hi.abs());
+    if !(1e-3..1e5).contains(&big) {
+        // Far from 1: powers of ten.
+        if v == 0.0 {
+            return "0".into();
+        }
+        let e = v.abs().log10().floor() as i32;
+        let mant = v / 10f64.powi(e);
+        let digits = (-(step / 10f64.powi(e)).log10().floor()).clamp(0.0, 4.0) as usize;
+        return format!("{mant:.digits$}·{}", super::display::power_of_ten(e));
+    }
+    let decimals = (-step.log10().floor()).clamp(0.0, 8.0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        s.trim_start_matches('-').to_string()
+    } else {
+        s
+    }
+}
+
+/// The tick labels of a logarithmic axis: powers of ten only.
+pub fn log_tick_label(v: f64) -> String {
+    let e = v.log10();
+    if (e - e.round()).abs() < 1e-6 {
+        super::display::power_of_ten(e.round() as i32)
+    } else {
+        String::new()
+    }
 }
 
 fn range_of(values: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -205,11 +295,11 @@ impl Chart {
                 (1.0, 10.0)
             };
             let chart = b.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?;
-            self.finish(chart, scale)
+            self.finish(chart, scale, &|v| log_tick_label(*v), (y0, y1))
         } else {
             let (x0, x1) = if x1 > x0 { (x0, x1) } else { padded(x0, x1) };
             let chart = b.build_cartesian_2d(x0..x1, y0..y1)?;
-            self.finish(chart, scale)
+            self.finish(chart, scale, &|v| tick_label(*v, x0, x1), (y0, y1))
         }
     }
 
@@ -217,32 +307,52 @@ impl Chart {
         &self,
         mut chart: ChartContext<'a, DB, Cartesian2d<X, RangedCoordf64>>,
         scale: f64,
+        x_label: &dyn Fn(&f64) -> String,
+        (y0, y1): (f64, f64),
     ) -> DrawResult
     where
         DB::ErrorType: 'static,
         X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     {
         let px = |v: f64| (v * scale).round() as u32;
+        let width = |w: f64| ((w * scale).round() as u32).max(1);
         chart
             .configure_mesh()
             .x_desc(&self.x_desc)
             .y_desc(&self.y_desc)
+            .x_label_formatter(x_label)
+            .y_label_formatter(&|v| tick_label(*v, y0, y1))
             .label_style(("sans-serif", px(15.0)))
             .axis_desc_style(("sans-serif", px(16.0)))
             // Major grid lines only: the fine mesh adds nothing at report size but bytes.
             .max_light_lines(0)
             .draw()?;
-        for (i, l) in self.lines.iter().enumerate() {
-            let color = PALETTE[i % PALETTE.len()];
+        let mut palette = PALETTE.iter().cycle();
+        for l in &self.lines {
+            let color = match l.color {
+                Some(c) => c,
+                None => *palette.next().unwrap_or(&PALETTE[0]),
+            };
+            let stroke = color.stroke_width(width(2.0));
             let pts = if l.joined { &l.points[..] } else { &[] };
-            chart
-                .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?
-                .label(l.label.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
-            if l.markers || !l.joined {
-                let r = if l.joined { 3 } else { 6 };
+            let series = chart
+                .draw_series(LineSeries::new(pts.iter().copied(), stroke))?
+                .label(l.label.as_str());
+            let (arm, gap, len) = (px(6.0) as i32, px(10.0) as i32, px(20.0) as i32);
+            let legend = color.stroke_width(width(2.0));
+            if l.cross {
+                series.legend(move |(x, y)| Cross::new((x + gap, y), arm, legend));
+            } else {
+                series.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + len, y)], legend));
+            }
+            if l.cross {
+                chart.draw_series(
+                    l.points
+                        .iter()
+                        .map(|&p| Cross::new(p, px(6.0) as i32, color.stroke_width(width(2.0)))),
+                )?;
+            } else if l.markers || !l.joined {
+                let r = if l.joined { px(3.0) } else { px(6.0) };
                 chart.draw_series(l.points.iter().map(|&p| Circle::new(p, r, color.filled())))?;
             }
         }
@@ -252,6 +362,8 @@ impl Chart {
                 .position(SeriesLabelPosition::UpperLeft)
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
+                .legend_area_size(px(30.0))
+                .margin(px(8.0))
                 .label_font(("sans-serif", px(14.0)))
                 .draw()?;
         }
@@ -263,12 +375,12 @@ impl Figure for Chart {
     fn size(&self) -> (u32, u32) {
         (1000, 620)
     }
-    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, scale: f64) -> DrawResult
     where
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE)?;
-        self.draw_in(root, 1.0)
+        self.draw_in(root, scale)
     }
 }
 
@@ -278,16 +390,16 @@ impl Figure for Panels {
         let rows = self.charts.len().div_ceil(self.columns.max(1)) as u32;
         (700 * cols, 60 + 430 * rows.max(1))
     }
-    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, scale: f64) -> DrawResult
     where
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE)?;
-        let body = root.titled(&self.title, ("sans-serif", 26))?;
+        let body = root.titled(&self.title, ("sans-serif", (26.0 * scale).round() as u32))?;
         let cols = self.columns.max(1);
         let rows = self.charts.len().div_ceil(cols).max(1);
         for (area, chart) in body.split_evenly((rows, cols)).iter().zip(&self.charts) {
-            chart.draw_in(area, 0.9)?;
+            chart.draw_in(area, 0.9 * scale)?;
         }
         Ok(())
     }
@@ -310,31 +422,37 @@ fn edges(v: &[f64]) -> Vec<f64> {
 
 impl Figure for Map {
     fn size(&self) -> (u32, u32) {
-        (1100, 800)
+        (1200, 800)
     }
-    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, scale: f64) -> DrawResult
     where
         DB::ErrorType: 'static,
     {
+        let px = |v: f64| (v * scale).round() as u32;
+        let width = |w: f64| ((w * scale).round() as u32).max(1);
         root.fill(&WHITE)?;
         let (w, _) = root.dim_in_pixel();
-        let (main, bar) = root.split_horizontally(w - 150);
+        // The legend and the colour bar stand right of the map, off the data.
+        let (main, side) = root.split_horizontally(w - px(250.0));
         let (ex, ey) = (edges(&self.xs), edges(&self.ys));
         let (z0, z1) = range_of(self.z.iter().copied());
         let (z0, z1) = if z1 > z0 { (z0, z1) } else { padded(z0, z1) };
+        let (x0, x1, y0, y1) = (ex[0], ex[ex.len() - 1], ey[0], ey[ey.len() - 1]);
         let mut chart = ChartBuilder::on(&main)
-            .caption(&self.title, ("sans-serif", 22))
-            .margin(15)
-            .x_label_area_size(55)
-            .y_label_area_size(80)
-            .build_cartesian_2d(ex[0]..ex[ex.len() - 1], ey[0]..ey[ey.len() - 1])?;
+            .caption(&self.title, ("sans-serif", px(22.0)))
+            .margin(px(15.0))
+            .x_label_area_size(px(55.0))
+            .y_label_area_size(px(80.0))
+            .build_cartesian_2d(x0..x1, y0..y1)?;
         chart
             .configure_mesh()
             .disable_mesh()
             .x_desc(&self.x_desc)
             .y_desc(&self.y_desc)
-            .label_style(("sans-serif", 15))
-            .axis_desc_style(("sans-serif", 16))
+            .x_label_formatter(&|v| tick_label(*v, x0, x1))
+            .y_label_formatter(&|v| tick_label(*v, y0, y1))
+            .label_style(("sans-serif", px(15.0)))
+            .axis_desc_style(("sans-serif", px(16.0)))
             .draw()?;
         let nx = self.xs.len();
         let cells = (0..self.ys.len()).flat_map(|i| (0..nx).map(move |j| (i, j)));
@@ -347,45 +465,83 @@ impl Figure for Map {
             };
             Rectangle::new([(ex[j], ey[i]), (ex[j + 1], ey[i + 1])], color.filled())
         }))?;
-        // Hatching: one diagonal per flagged cell, which reads as a hatched region.
-        let hatch = BLACK.mix(0.55).stroke_width(1);
-        chart
-            .draw_series(
-                cells
-                    .filter(|&(i, j)| self.flagged[i * nx + j])
-                    .map(|(i, j)| {
-                        PathElement::new(vec![(ex[j], ey[i]), (ex[j + 1], ey[i + 1])], hatch)
-                    }),
-            )?
-            .label(self.flagged_label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y + 6), (x + 12, y - 6)], hatch));
-        if let Some(c) = &self.curve {
-            let red = RED.stroke_width(3);
-            chart
-                .draw_series(LineSeries::new(c.points.iter().copied(), red))?
-                .label(c.label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], red));
+        // Light hatching: one thin diagonal per flagged cell, the colour still readable.
+        let hatch = WHITE.mix(0.7).stroke_width(width(1.0));
+        chart.draw_series(
+            cells
+                .filter(|&(i, j)| self.flagged[i * nx + j])
+                .map(|(i, j)| {
+                    PathElement::new(vec![(ex[j], ey[i]), (ex[j + 1], ey[i + 1])], hatch)
+                }),
+        )?;
+        // The boundary as what it is: one point per combination, with its bracket.
+        let red = RGBColor(214, 39, 40);
+        chart.draw_series(self.boundary.iter().map(|&(y, _, lo, hi)| {
+            PathElement::new(vec![(lo, y), (hi, y)], red.stroke_width(width(2.0)))
+        }))?;
+        chart.draw_series(
+            self.boundary
+                .iter()
+                .map(|&(y, b, _, _)| Circle::new((b, y), px(2.5), red.filled())),
+        )?;
+        let (side_legend, bar) = side.split_vertically(px(150.0));
+        let font = ("sans-serif", px(15.0)).into_font();
+        let mut row = px(60.0) as i32;
+        let entry = |y: i32| (px(12.0) as i32, y);
+        side_legend.draw(
+            &(EmptyElement::at(entry(row))
+                + Rectangle::new(
+                    [(0, -(px(7.0) as i32)), (px(16.0) as i32, px(7.0) as i32)],
+                    RGBColor(68, 1, 84).filled(),
+                )
+                + PathElement::new(
+                    vec![(0, px(7.0) as i32), (px(16.0) as i32, -(px(7.0) as i32))],
+                    WHITE.mix(0.7).stroke_width(width(1.0)),
+                )
+                + Text::new(
+                    self.flagged_label.clone(),
+                    (px(24.0) as i32, -(px(8.0) as i32)),
+                    font.clone(),
+                )),
+        )?;
+        if !self.boundary.is_empty() {
+            row += px(30.0) as i32;
+            side_legend.draw(
+                &(EmptyElement::at(entry(row))
+                    + PathElement::new(
+                        vec![(0, 0), (px(16.0) as i32, 0)],
+                        red.stroke_width(width(2.0)),
+                    )
+                    + Circle::new((px(8.0) as i32, 0), px(2.5), red.filled())
+                    + Text::new(
+                        "first loss of contact",
+                        (px(24.0) as i32, -(px(8.0) as i32)),
+                        font.clone(),
+                    )),
+            )?;
+            side_legend.draw(
+                &(EmptyElement::at(entry(row + px(20.0) as i32))
+                    + Text::new(
+                        "(with its bracket)",
+                        (px(24.0) as i32, -(px(8.0) as i32)),
+                        font.clone(),
+                    )),
+            )?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .draw()?;
         // Colour bar.
         let mut cb = ChartBuilder::on(&bar)
-            .margin_top(60)
-            .margin_bottom(70)
-            .margin_right(10)
-            .y_label_area_size(70)
+            .margin_top(px(10.0))
+            .margin_bottom(px(70.0))
+            .margin_right(px(110.0))
+            .y_label_area_size(px(70.0))
             .build_cartesian_2d(0.0..1.0, z0..z1)?;
         cb.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
             .y_desc(&self.z_desc)
-            .label_style(("sans-serif", 14))
-            .axis_desc_style(("sans-serif", 15))
+            .y_label_formatter(&|v| tick_label(*v, z0, z1))
+            .label_style(("sans-serif", px(14.0)))
+            .axis_desc_style(("sans-serif", px(15.0)))
             .draw()?;
         let bands = 100;
         cb.draw_series((0..bands).map(|k| {

@@ -8,26 +8,12 @@ use std::path::{Path, PathBuf};
 use crate::config::plot_spec::{Metric, PlotSpec, validate};
 use crate::error::{Error, InputError, Result};
 
+pub mod display;
 pub mod figure;
+mod svg_text;
 
+use display::quantity;
 use figure::{Chart, Line, Map, Panels};
-
-fn unit(col: &str) -> &'static str {
-    match col {
-        c if c.starts_with("max_down") || c.starts_with("static_down") => " (m, downward)",
-        "speed" => " (m/s)",
-        "car_mass" => " (kg)",
-        "axle_spacing" => " (m)",
-        "contact_stiffness" => " (N/m)",
-        "min_contact_force" => " (N)",
-        "loss_time" | "airborne_time" => " (s)",
-        "max_car_accel" => " (m/s²)",
-        "speed_ratio" => " (v / v_cr)",
-        "mass_ratio" => " (car / structure mass)",
-        "span_ratio" => " (axle spacing / first span)",
-        _ => "",
-    }
-}
 
 /// A run's `scenarios.csv`, all values as numbers (NaN where empty or text).
 pub struct Table {
@@ -108,21 +94,30 @@ fn line_chart(t: &Table, rows: &[&Vec<f64>], spec: &PlotSpec, y: &str) -> Result
             let lk = t.col(l);
             for v in sorted_unique(rows.iter().map(|r| r[lk]).collect()) {
                 let m = Metric::find(y, &t.header).expect("validated metric");
-                series.push((format!("{l} = {v}"), m, Some((lk, v))));
+                series.push((quantity(l).value(l, v), m, Some((lk, v))));
             }
         }
         None => series.push((
-            y.to_string(),
+            quantity(y).short(y),
             Metric::find(y, &t.header).expect("validated"),
             None,
         )),
     }
+    let (qx, qy) = (quantity(&spec.x), quantity(y));
+    let loss = t.header.iter().position(|h| h == "loss_of_contact");
+    let mut lost = Vec::new();
     let mut lines = Vec::new();
     for (label, metric, filter) in series {
-        let mut pts: Vec<(f64, f64)> = rows
+        let mut pts: Vec<(f64, f64, bool)> = rows
             .iter()
             .filter(|r| filter.is_none_or(|(k, v)| close(r[k], v)))
-            .map(|r| (r[xk], metric.value(r)))
+            .map(|r| {
+                (
+                    r[xk] * qx.scale,
+                    metric.value(r) * qy.scale,
+                    loss.is_some_and(|k| r[k] == 1.0),
+                )
+            })
             .filter(|p| p.0.is_finite() && p.1.is_finite())
             .collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -130,7 +125,14 @@ fn line_chart(t: &Table, rows: &[&Vec<f64>], spec: &PlotSpec, y: &str) -> Result
         if pts.windows(2).any(|w| w[0].0 == w[1].0) {
             return Err(t.ambiguous(spec));
         }
-        lines.push(Line::sampled(label, pts));
+        lost.extend(pts.iter().filter(|p| p.2).map(|p| (p.0, p.1)));
+        lines.push(Line::sampled(
+            label,
+            pts.iter().map(|p| (p.0, p.1)).collect(),
+        ));
+    }
+    if !lost.is_empty() {
+        lines.push(Line::loss_markers(lost));
     }
     if lines.iter().all(|l| l.points.is_empty()) {
         return Err(Error::Run(format!(
@@ -139,9 +141,9 @@ fn line_chart(t: &Table, rows: &[&Vec<f64>], spec: &PlotSpec, y: &str) -> Result
         )));
     }
     Ok(Chart {
-        title: format!("{y} against {}", spec.x),
-        x_desc: format!("{}{}", spec.x, unit(&spec.x)),
-        y_desc: format!("{y}{}", unit(y)),
+        title: format!("{} against {}", qy.short(y), qx.short(&spec.x)),
+        x_desc: qx.axis(&spec.x),
+        y_desc: qy.axis(y),
         log_x: spec.log_x,
         lines,
         ..Default::default()
@@ -170,48 +172,53 @@ fn map_figure(dir: &Path, t: &Table, rows: &[&Vec<f64>], spec: &PlotSpec, z: &st
         if std::mem::replace(&mut seen[c], true) {
             return Err(t.ambiguous(spec));
         }
-        zv[c] = metric.value(r);
+        zv[c] = metric.value(r) * quantity(z).scale;
         flagged[c] = loss.is_some_and(|k| r[k] == 1.0);
     }
+    let (qx, qy, qz) = (quantity(&spec.x), quantity(&spec.y), quantity(z));
     Ok(Map {
-        title: format!("{z} over {} and {}", spec.x, spec.y),
-        x_desc: format!("{}{}", spec.x, unit(&spec.x)),
-        y_desc: format!("{}{}", spec.y, unit(&spec.y)),
-        z_desc: format!("{z}{}", unit(z)),
+        title: format!(
+            "{} over {} and {}",
+            qz.short(z),
+            qx.short(&spec.x),
+            qy.short(&spec.y)
+        ),
+        x_desc: qx.axis(&spec.x),
+        y_desc: qy.axis(&spec.y),
+        z_desc: qz.axis(z),
         xs,
         ys,
         z: zv,
         flagged,
         flagged_label: "loss of contact".into(),
-        curve: boundary_curve(dir, spec)?,
+        boundary: boundary_points(dir, spec)?,
     })
 }
 
-/// The boundary of `dir/boundary.csv` as (speed ratio, other axis) points, when the map is
-/// over speed_ratio and that file's other axis is the map's vertical axis.
-fn boundary_curve(dir: &Path, spec: &PlotSpec) -> Result<Option<Line>> {
+/// The boundary of `dir/boundary.csv`, one point per combination: (the map's y, the first
+/// loss, the bracket's low and high end), when the map is over speed_ratio and that file's
+/// other axis is the map's vertical axis.
+fn boundary_points(dir: &Path, spec: &PlotSpec) -> Result<Vec<(f64, f64, f64, f64)>> {
     let path = dir.join("boundary.csv");
     if spec.x != "speed_ratio" || !path.exists() {
-        return Ok(None);
+        return Ok(vec![]);
     }
     let t = Table::read(&path)?;
-    let (Some(yk), Some(bk)) = (
-        t.header.iter().position(|h| h == &spec.y),
-        t.header.iter().position(|h| h == "boundary"),
+    let col = |c: &str| t.header.iter().position(|h| h == c);
+    let (Some(yk), Some(bk), Some(lk), Some(hk)) = (
+        col(&spec.y),
+        col("boundary"),
+        col("speed_ratio_lower"),
+        col("speed_ratio_upper"),
     ) else {
-        return Ok(None);
+        return Ok(vec![]);
     };
-    let mut points: Vec<(f64, f64)> = t
-        .rows
+    Ok(t.rows
         .iter()
-        .map(|r| (r[bk], r[yk]))
+        .map(|r| (r[yk], r[bk], r[lk], r[hk]))
         .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .collect();
-    points.sort_by(|a, b| a.1.total_cmp(&b.1));
-    Ok(Some(Line::curve(
-        "loss-of-contact boundary (vbisweep boundary)",
-        points,
-    )))
+        .map(|(y, b, lo, hi)| (y, b, if lo.is_finite() { lo } else { b }, hi))
+        .collect())
 }
 
 /// Draws `spec` from `dir/scenarios.csv` into `dir/<stem>.svg` and `.png`; returns the paths.
@@ -271,12 +278,17 @@ pub fn draw(dir: &Path, spec: &PlotSpec) -> Result<Vec<PathBuf>> {
                 let sub: Vec<&Vec<f64>> =
                     rows.iter().copied().filter(|r| close(r[pk], v)).collect();
                 let mut c = line_chart(&t, &sub, spec, &spec.y)?;
-                c.title = format!("({}) {by} = {v}", panel_letter(i));
+                c.title = format!("({}) {}", panel_letter(i), quantity(by).value(by, v));
                 charts.push(c);
             }
         }
         let panels = Panels {
-            title: format!("{} against {}{}", spec.y, spec.x, filter_note(spec)),
+            title: format!(
+                "{} against {}{}",
+                quantity(&spec.y).short(&spec.y),
+                quantity(&spec.x).short(&spec.x),
+                filter_note(spec)
+            ),
             columns: 2,
             charts,
         };
@@ -296,7 +308,7 @@ pub fn panel_letter(i: usize) -> char {
 fn filter_note(spec: &PlotSpec) -> String {
     match &spec.filter {
         Some(f) if !f.is_empty() => {
-            let parts: Vec<String> = f.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            let parts: Vec<String> = f.iter().map(|(k, v)| quantity(k).value(k, *v)).collect();
             format!(" ({})", parts.join(", "))
         }
         _ => String::new(),
@@ -329,7 +341,22 @@ pub fn amplitude_spectrum(signal: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
     (freqs, amps)
 }
 
-/// Unit of a `history` column, for axis titles.
+/// The amplitude axis of a spectrum of `column`: "amplitude of F (N)".
+pub fn spectrum_axis(column: &str) -> String {
+    let q = quantity(column);
+    let what = if q.symbol.is_empty() {
+        column
+    } else {
+        q.symbol
+    };
+    if q.unit.is_empty() {
+        format!("amplitude of {what}")
+    } else {
+        format!("amplitude of {what} ({})", q.unit)
+    }
+}
+
+/// Unit of a `history` column, for tables (SI).
 pub fn history_unit(c: &str) -> &'static str {
     match c {
         c if c.starts_with("w_")
@@ -349,10 +376,35 @@ pub fn history_unit(c: &str) -> &'static str {
     }
 }
 
-/// The spectrum up to 1.2 × the highest frequency whose amplitude exceeds 1e-3 of the
-/// peak (DC left out): the points a spectrum plot shows.
+/// The spectrum a figure shows: the signal less its least-squares line (a crossing's
+/// quasi-static part would swamp the vibration), times a Hann window (the record does not
+/// hold whole periods), amplitudes divided by the window's mean so that a sinusoid reads its
+/// amplitude; up to 1.2 × the highest frequency above 1e-3 of the peak (DC left out).
 pub fn spectrum_points(signal: &[f64], dt: f64) -> Vec<(f64, f64)> {
-    let (f, a) = amplitude_spectrum(signal, dt);
+    let n = signal.len();
+    if n < 4 {
+        return vec![];
+    }
+    let tm = (n - 1) as f64 / 2.0;
+    let mean = signal.iter().sum::<f64>() / n as f64;
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (i, &v) in signal.iter().enumerate() {
+        let d = i as f64 - tm;
+        sxy += d * (v - mean);
+        sxx += d * d;
+    }
+    let slope = sxy / sxx;
+    let window: Vec<f64> = (0..n)
+        .map(|i| 0.5 * (1.0 - (2.0 * std::f64::consts::PI * i as f64 / (n - 1) as f64).cos()))
+        .collect();
+    let gain = window.iter().sum::<f64>() / n as f64;
+    let prepared: Vec<f64> = signal
+        .iter()
+        .zip(&window)
+        .enumerate()
+        .map(|(i, (&v, w))| (v - mean - slope * (i as f64 - tm)) * w / gain)
+        .collect();
+    let (f, a) = amplitude_spectrum(&prepared, dt);
     if f.len() < 2 {
         return vec![];
     }
@@ -388,24 +440,29 @@ pub fn history_plots(
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     let dir = stem.parent().unwrap_or(Path::new("."));
+    let q = quantity(column);
+    let shown: Vec<f64> = y.iter().map(|v| v * q.scale).collect();
     let time = Chart {
-        title: format!("{column} against time"),
-        x_desc: "time (s)".into(),
-        y_desc: format!("{column}{}", history_unit(column)),
+        title: format!("{} against time", q.short(column)),
+        x_desc: "time t (s)".into(),
+        y_desc: q.axis(column),
         log_x: false,
         lines: vec![Line::thinned(
             column,
-            t.iter().copied().zip(y.iter().copied()).collect(),
-            1500,
+            t.iter().copied().zip(shown.iter().copied()).collect(),
+            3000,
         )],
         ..Default::default()
     };
     let spectrum = Chart {
-        title: format!("single-sided amplitude spectrum of {column}"),
-        x_desc: "frequency (Hz)".into(),
-        y_desc: format!("amplitude{}", history_unit(column)),
+        title: format!(
+            "amplitude spectrum of {} (trend removed, Hann window)",
+            q.short(column)
+        ),
+        x_desc: "frequency f (Hz)".into(),
+        y_desc: spectrum_axis(column),
         log_x: false,
-        lines: vec![Line::thinned(column, spectrum_points(&y, dt), 1500)],
+        lines: vec![Line::thinned(column, spectrum_points(&shown, dt), 3000)],
         ..Default::default()
     };
     let mut out = figure::save(&time, &dir.join(format!("{name}-{column}")))?;
