@@ -1,5 +1,5 @@
 //! Single-scenario time histories (`vbisweep history`): an [`Observer`] that keeps one
-//! row per step. Displacements are upward positive (SPEC), contact forces per wheel,
+//! row per step. Displacements are upward positive contact forces per wheel,
 //! compression positive.
 
 use crate::batch::ScenarioBatch;

@@ -44,7 +44,7 @@ impl ScenarioBatch {
         self.speed.is_empty()
     }
 
-    /// Expands the sweep's axes for the given ids (SPEC 2.1: last axis fastest).
+    /// Expands the sweep's axes for the given ids (last axis fastest).
     pub fn from_sweep(sweep: &Sweep, ids: std::ops::Range<usize>) -> ScenarioBatch {
         let mut b = ScenarioBatch {
             first_id: ids.start,

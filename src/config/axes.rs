@@ -1,4 +1,4 @@
-//! Sweep axes (SPEC 2.1): lists or ranges, expanded as a Cartesian product in file order,
+//! Sweep axes: lists or ranges, expanded as a Cartesian product in file order,
 //! last axis fastest. A scenario's id is its index in that order.
 
 use crate::error::InputError;

@@ -1,4 +1,4 @@
-//! Sweep files (SPEC §4): parsed, validated in one place, and turned into plain data —
+//! Sweep files: parsed, validated in one place, and turned into plain data —
 //! the modal model, the base vehicle, the solver settings and the axes.
 //!
 //! Syntax errors, unknown keys and wrong types are reported by the TOML parser (its

@@ -38,7 +38,7 @@ pub fn csv_header(spans: usize, monitors: usize) -> Vec<String> {
     for m in 1..=monitors {
         h.push(format!("max_down_m{m}"));
     }
-    // Beyond SPEC §4, appended so that the contract's columns keep their order.
+    // Appended after the original columns, so that those keep their positions.
     for s in [
         "loss_contact",
         "loss_position",

@@ -57,7 +57,7 @@ impl Newmark {
     }
 }
 
-/// How structure and car are coupled inside a step (SPEC 1.5).
+/// How structure and car are coupled inside a step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
@@ -98,7 +98,7 @@ impl SolverSettings {
     }
 }
 
-/// Where the time window ends (SPEC 1.3).
+/// Where the time window ends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum WindowEnd {

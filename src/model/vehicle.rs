@@ -1,4 +1,4 @@
-//! Vehicle models (SPEC 1.2) reduced to the one form the steppers use.
+//! Vehicle models reduced to the one form the steppers use.
 //!
 //! Every vehicle is a small linear system with at most [`MAX_DOFS`] degrees of freedom
 //! y (heave z at the centre of gravity, pitch θ nose-up) and at most [`MAX_CONTACTS`]
@@ -16,7 +16,7 @@ pub const MAX_DOFS: usize = 2;
 /// Largest number of contacts (two axles on two rail lines).
 pub const MAX_CONTACTS: usize = 4;
 
-/// Which vehicle model (SPEC 1.2).
+/// Which vehicle model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum VehicleKind {
@@ -28,7 +28,7 @@ pub enum VehicleKind {
     RigidCar,
 }
 
-/// How the pitch inertia follows a varied car mass (SPEC 1.2).
+/// How the pitch inertia follows a varied car mass.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PitchInertiaScaling {

@@ -1,5 +1,5 @@
 //! `--format parquet`: the scenario table as Apache Parquet (arrow + parquet crates), the
-//! columns of SPEC §4 with their names; readable by pandas and polars. Integer columns are
+//! columns of docs/outputs.md with their names; readable by pandas and polars. Integer columns are
 //! Int64, `status` is a string, every other column Float64; empty CSV cells are nulls.
 
 use std::path::Path;

@@ -111,6 +111,8 @@ impl Progress {
 pub fn human_seconds(s: f64) -> String {
     if !s.is_finite() {
         "?".into()
+    } else if s < 1.0 {
+        "under a second".into()
     } else if s < 90.0 {
         format!("{s:.0} s")
     } else if s < 5400.0 {

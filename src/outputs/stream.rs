@@ -147,7 +147,7 @@ pub fn run_to_dir(
     };
     let hash = sweep_hash(sweep);
     if !opts.resume {
-        claim_dir(out, &hash, opts.force)?;
+        claim_dir(out, sweep, opts.force)?;
     }
     std::fs::create_dir_all(out.join("chunks")).map_err(|e| Error::io(out, e))?;
     let default_chunk = match exec {
@@ -267,10 +267,11 @@ fn announce(sweep: &Sweep, manifest: &Manifest, threads: usize) -> String {
         String::new()
     };
     format!(
-        "{}: {} scenarios, about {steps:.2e} scenario-steps in {} chunks{estimate}",
+        "{}: {} scenarios, about {steps:.2e} scenario-steps in {} chunk{}{estimate}",
         sweep.name,
         ids.len(),
-        manifest.chunks
+        manifest.chunks,
+        if manifest.chunks == 1 { "" } else { "s" }
     )
 }
 
@@ -278,9 +279,10 @@ fn announce(sweep: &Sweep, manifest: &Manifest, threads: usize) -> String {
 /// order of magnitude for the up-front estimate; the progress lines give the real one.
 const NOMINAL_CPU_RATE: f64 = 1.5e6;
 
-/// A fresh run's directory: refused when it holds the outputs of another sweep (unless
-/// `force`); the earlier run's table, summary, chunks and plots are removed either way.
-fn claim_dir(out: &Path, hash: &str, force: bool) -> Result<()> {
+/// A fresh run's directory: refused when it holds the outputs of another sweep file (unless
+/// `force`; a run of the same file, edited or not, may replace its own); the earlier run's
+/// table, summary, chunks and plots are removed either way.
+fn claim_dir(out: &Path, sweep: &Sweep, force: bool) -> Result<()> {
     let ours = [
         "scenarios.csv",
         "scenarios.parquet",
@@ -291,7 +293,8 @@ fn claim_dir(out: &Path, hash: &str, force: bool) -> Result<()> {
         return Ok(());
     }
     let earlier = read_manifest(out).ok();
-    let same = earlier.as_ref().is_some_and(|m| m.sweep_hash == hash);
+    let file = sweep.file.display().to_string();
+    let same = earlier.as_ref().is_some_and(|m| m.sweep_file == file);
     if !same && !force {
         return Err(Error::Input(InputError::new(
             "(command line)",

@@ -1,4 +1,4 @@
-//! The exact coupled step (SPEC 1.5): the structure's modal matrix is diagonal and the
+//! The exact coupled step: the structure's modal matrix is diagonal and the
 //! coupling has the rank of the contact count, so the step's system is solved by
 //! eliminating the modal coordinates (q = u + D⁻¹ Φ F) and solving for the contact forces
 //! and the car DOFs: a ≤ 4×4 Schur complement and a 2×2 car system, never a dense

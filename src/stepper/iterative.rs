@@ -1,4 +1,4 @@
-//! The paper's iterative coupling (SPEC 1.5, after Yang & Fonder): alternate between the
+//! The paper's iterative coupling (after Yang & Fonder): alternate between the
 //! car's Newmark equation (given the rail displacements) and the diagonal modal Newmark
 //! equation (given the contact forces) until the modal coordinates stop changing.
 

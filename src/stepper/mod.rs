@@ -1,5 +1,5 @@
 //! Time stepping of one scenario: modal superposition + Newmark, with the structure–car
-//! coupling solved inside every step (SPEC 1.4, 1.5).
+//! coupling solved inside every step.
 //!
 //! [`simulate`] takes everything it touches explicitly (the shared modal model, the
 //! scenario's car and speed, the solver settings, an observer) and returns the scenario's

@@ -1,4 +1,4 @@
-//! The static reference of the DAF (SPEC 2.2): the car standing still with its centre at a
+//! The static reference of the DAF: the car standing still with its centre at a
 //! given x, in coupled static equilibrium with the structure, using the same modal model and
 //! the same car as the dynamic run (so DAF → 1 as v → 0).
 //!

@@ -1,4 +1,4 @@
-//! The two couplings of SPEC 1.5 checked against each other: the exact coupled step and
+//! The two couplings checked against each other: the exact coupled step and
 //! the paper's fixed-point iteration have the same answer, up to the iteration tolerance;
 //! where the plain iteration diverges (very stiff contact) the coupled step still works,
 //! the iteration says `unconverged`, and relaxation brings it back.

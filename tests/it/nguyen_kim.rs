@@ -1,4 +1,4 @@
-//! The paper's §2.2 check: the Nguyen & Kim moving oscillator (SPEC §3) on a 30 m simply
+//! The paper's §2.2 check: the Nguyen & Kim moving oscillator on a 30 m simply
 //! supported beam, first mode only, dt = 1 ms, against an independent RK4 integration of
 //! the same 2-DOF ODE at a 100× smaller step, written here:
 //!   q̈ = −ω² q + φ(vt) k (u − φ(vt) q),   m ü = −m g − k (u − φ(vt) q),

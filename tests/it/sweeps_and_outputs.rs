@@ -1,4 +1,4 @@
-//! Sweep expansion (ids, axes, overrides), the output files' contract (SPEC §4), and
+//! Sweep expansion (ids, axes, overrides), the output files' contract, and
 //! isolation of a scenario that blows up.
 
 use crate::common::*;

@@ -658,8 +658,8 @@ fn table2_section(
          `sweeps/paper/table2-boundary.toml`, by `vbisweep boundary`: for each mass ratio the \
          minimum contact ratio m(v) (minimum wheel force ÷ static wheel load) is scanned at \
          the sweep's {} speed ratios {}–{}, and every interval that the samples do not prove \
-         free of loss (a slope bound estimated from the samples, see the README's \
-         \"Trustworthy boundaries\") is refined to {resolution}; the boundary found is then \
+         free of loss (a slope bound estimated from the samples; the method and its limits are \
+         in vbisweep's docs/trustworthy-answers.md) is refined to {resolution}; the boundary found is then \
          recomputed at dt/2, dt/4, … until it moves less than the resolution \
          ([boundary.csv](table2/boundary.csv), every sample in [margin.csv](table2/margin.csv)). \
          v_cr = 2 l₁ f₁ = {:.3} m/s of our model (the paper: 38.236 m/s). The pitch inertia \
@@ -835,7 +835,7 @@ fn convergence_section(reports: &[(&str, crate::analysis::converge::ConvergeRepo
     doc += "\nThe mid-span deflections and DAFs of the paper's sweeps are converged at the \
             paper's dt = 5e-4 s only where the table says so; the minimum contact force and the \
             car's acceleration generally are not: they carry the contact spring's fast \
-            response. `dt = \"auto\"` (the README's \"Time step\") chooses a step from the \
+            response. `dt = \"auto\"` (vbisweep's docs/trustworthy-answers.md) chooses a step from the \
             highest frequency of the coupled system; the boundaries of Table 2 and of the map \
             above are converged by their own dt check.\n";
     doc

@@ -1,4 +1,4 @@
-//! Structure model 2 (SPEC 1.1.2): a multi-span Euler–Bernoulli beam by finite elements.
+//! Structure model 2: a multi-span Euler–Bernoulli beam by finite elements.
 //!
 //! Hermite cubic elements with consistent mass; supports with any vertical and rotational
 //! restraint (fixed, free or a stiffness); grounded springs and point masses placed
@@ -261,7 +261,7 @@ impl FeBeam {
     }
 }
 
-/// Bending stiffness and mass per length of the paper's composite section (SPEC 1.1.2):
+/// Bending stiffness and mass per length of the paper's composite section:
 /// a plate (E_p, width b, thickness h, density ρ_p) with `count` identical rails
 /// (E_r, A_r, I_r, ρ_r) whose neutral axis is `offset` above the plate's mid-plane.
 #[derive(Debug, Clone, Copy, PartialEq)]

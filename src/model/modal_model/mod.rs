@@ -119,7 +119,7 @@ impl ModalModel {
         self.omega[0] / (2.0 * std::f64::consts::PI)
     }
 
-    /// v_cr = 2 · l_1 · f_1 (SPEC 2.1): the speed at which a constant force crosses the
+    /// v_cr = 2 · l_1 · f_1: the speed at which a constant force crosses the
     /// first span in half a period of the first mode.
     pub fn critical_speed(&self) -> f64 {
         2.0 * self.spans()[0] * self.first_frequency_hz()

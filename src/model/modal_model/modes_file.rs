@@ -1,4 +1,4 @@
-//! Structure model 4 (SPEC 1.1.4): imported modes, as a plain CSV file.
+//! Structure model 4: imported modes, as a plain CSV file.
 //!
 //! The format (one header row, then rows keyed by their first column):
 //!

@@ -1,4 +1,4 @@
-//! Structure model 1 (SPEC 1.1.1): the analytic simply supported uniform beam.
+//! Structure model 1: the analytic simply supported uniform beam.
 //!
 //! φ_i(x) = sqrt(2/(mL)) sin(iπx/L),  ω_i = (iπ/L)² sqrt(EI/m).
 
