@@ -20,18 +20,28 @@ fn csv_error(path: &Path) -> impl Fn(csv::Error) -> Error + '_ {
     move |e| Error::io(path, e)
 }
 
+/// The header of both files: the other axes (named as in the sweep file), then `columns`.
+fn header(rows: &[BoundaryRow], columns: &[&str]) -> Vec<String> {
+    let others = rows
+        .first()
+        .map(|r| r.others.as_slice())
+        .unwrap_or_default();
+    others
+        .iter()
+        .map(|o| o.0.as_str().to_string())
+        .chain(columns.iter().map(|c| c.to_string()))
+        .collect()
+}
+
+/// The columns of `margin.csv` after the other axes.
+const MARGIN_COLUMNS: [&str; 4] = ["speed_ratio", "min_contact_ratio", "loss_of_contact", "dt"];
+
 /// Writes `boundary.csv`: one row per combination of the other axes.
 pub fn write_csv(path: &Path, rows: &[BoundaryRow]) -> Result<()> {
     let err = csv_error(path);
     let mut w = csv::Writer::from_path(path).map_err(&err)?;
-    let mut header: Vec<String> = rows
-        .first()
-        .map(|r| r.others.iter().map(|o| o.0.as_str().to_string()).collect())
-        .unwrap_or_default();
-    for h in BOUNDARY_COLUMNS {
-        header.push(h.into());
-    }
-    w.write_record(&header).map_err(&err)?;
+    w.write_record(header(rows, &BOUNDARY_COLUMNS))
+        .map_err(&err)?;
     for r in rows {
         let c = &r.curve;
         let margin = c.safe_side_margin();
@@ -91,12 +101,8 @@ pub const BOUNDARY_COLUMNS: [&str; 18] = [
 pub fn write_margin_csv(path: &Path, rows: &[BoundaryRow]) -> Result<()> {
     let err = csv_error(path);
     let mut w = csv::Writer::from_path(path).map_err(&err)?;
-    let mut header: Vec<String> = rows
-        .first()
-        .map(|r| r.others.iter().map(|o| o.0.as_str().to_string()).collect())
-        .unwrap_or_default();
-    header.extend(["speed_ratio", "min_contact_ratio", "loss_of_contact", "dt"].map(String::from));
-    w.write_record(&header).map_err(&err)?;
+    w.write_record(header(rows, &MARGIN_COLUMNS))
+        .map_err(&err)?;
     for r in rows {
         for s in &r.curve.samples {
             let mut rec: Vec<String> = r.others.iter().map(|o| num(o.1)).collect();
