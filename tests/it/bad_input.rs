@@ -1,8 +1,7 @@
 //! Bad input: exit code 2 and a message that names the file, the key and the value —
 //! never a panic, never a silent default.
 
-use crate::common::temp_dir;
-use std::process::Command;
+use crate::common::{temp_dir, vbisweep};
 
 const GOOD: &str = r#"
 [structure]
@@ -25,11 +24,8 @@ dt = 5e-4
 speed_ratio = [0.05, 0.1]
 "#;
 
-fn vbisweep(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
-        .args(args)
-        .output()
-        .expect("spawn vbisweep");
+fn cli(args: &[&str]) -> (i32, String) {
+    let out = vbisweep().args(args).output().expect("spawn vbisweep");
     let text =
         String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout);
     (out.status.code().unwrap_or(-1), text)
@@ -41,7 +37,7 @@ fn run_text(tag: &str, text: &str) -> (i32, String) {
     let file = dir.join(format!("{tag}.toml"));
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
-    vbisweep(&[
+    cli(&[
         "run",
         file.to_str().unwrap(),
         "--out",
@@ -404,17 +400,17 @@ fn bad_command_line_values_exit_2() {
     let f = file.to_str().unwrap();
     let out = dir.join("h.csv");
     let o = out.to_str().unwrap();
-    let (code, msg) = vbisweep(&["history", f, "--scenario", "2", "--out", o]);
+    let (code, msg) = cli(&["history", f, "--scenario", "2", "--out", o]);
     assert_eq!(code, 2, "{msg}");
     assert!(
         msg.contains("--scenario") && msg.contains('2') && msg.contains("0 to 1"),
         "{msg}"
     );
-    let (code, msg) = vbisweep(&["run", "/nonexistent/sweep.toml", "--out", o]);
+    let (code, msg) = cli(&["run", "/nonexistent/sweep.toml", "--out", o]);
     assert_eq!(code, 2, "{msg}");
     assert!(msg.contains("/nonexistent/sweep.toml"), "{msg}");
     // No adapter (only a backend this build lacks is allowed): a clear error, exit 2.
-    let out = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+    let out = vbisweep()
         .args(["run", f, "--out", o, "--backend", "gpu"])
         .env("WGPU_BACKEND", "dx12")
         .output()
@@ -426,7 +422,7 @@ fn bad_command_line_values_exit_2() {
         "{msg}"
     );
     // --precision f32 is a GPU choice: refused on the CPU.
-    let (code, msg) = vbisweep(&[
+    let (code, msg) = cli(&[
         "run",
         f,
         "--out",
@@ -438,9 +434,9 @@ fn bad_command_line_values_exit_2() {
     ]);
     assert_eq!(code, 2, "{msg}");
     assert!(msg.contains("--precision"), "{msg}");
-    let (code, _) = vbisweep(&["run", f, "--out", o, "--backend", "tpu"]);
+    let (code, _) = cli(&["run", f, "--out", o, "--backend", "tpu"]);
     assert_eq!(code, 2);
-    let (code, msg) = vbisweep(&["bench", "--scenarios", "0"]);
+    let (code, msg) = cli(&["bench", "--scenarios", "0"]);
     assert_eq!(code, 2, "{msg}");
     assert!(msg.contains("--scenarios"), "{msg}");
 }

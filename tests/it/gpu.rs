@@ -258,7 +258,7 @@ fn check_command_compares_the_backends() {
         ),
     )
     .unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+    let out = vbisweep()
         .args([
             "check",
             f.to_str().unwrap(),

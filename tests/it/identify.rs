@@ -1,7 +1,6 @@
 //! Identification: the paper's Eq. (8) and model updating.
 
 use crate::common::*;
-use std::process::Command;
 use vbisweep::analysis::identify::{
     Boundary, Parameter, Specimen, frequency_from_modulus, modulus_from_frequency, update,
     wave_number,
@@ -193,8 +192,7 @@ fn model_updating_recovers_known_parameters_with_and_without_noise() {
 
 #[test]
 fn identify_commands_run_and_refuse_bad_values() {
-    let bin = env!("CARGO_BIN_EXE_vbisweep");
-    let out = Command::new(bin)
+    let out = vbisweep()
         .args([
             "identify",
             "modulus",
@@ -219,7 +217,7 @@ fn identify_commands_run_and_refuse_bad_values() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("E = "));
-    let out = Command::new(bin)
+    let out = vbisweep()
         .args([
             "identify",
             "modulus",
@@ -241,7 +239,7 @@ fn identify_commands_run_and_refuse_bad_values() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--length"));
     let start = model_file("cli", 1.87, 8548.0);
-    let out = Command::new(bin)
+    let out = vbisweep()
         .args([
             "identify",
             "update",

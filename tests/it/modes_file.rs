@@ -3,7 +3,6 @@
 //! and column named.
 
 use crate::common::*;
-use std::process::Command;
 use vbisweep::model::modal_model::modes_file;
 
 const BEAM: &str = r#"
@@ -38,7 +37,7 @@ fn exported_then_imported_modes_give_the_same_sweep() {
     let model = d.join("beam.toml");
     std::fs::write(&model, BEAM).unwrap();
     let csv = d.join("beam-modes.csv");
-    let st = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+    let st = vbisweep()
         .args([
             "modes",
             model.to_str().unwrap(),
@@ -215,7 +214,7 @@ fn malformed_files_name_row_and_column() {
         }
         // The same through the command line: exit 2, the same message.
         std::fs::write(d.join("m.csv"), &text).unwrap();
-        let out = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+        let out = vbisweep()
             .args(["modes", model.to_str().unwrap()])
             .output()
             .unwrap();
@@ -246,7 +245,7 @@ fn a_bad_modes_file_in_a_sweep_exits_2() {
         format!("[structure]\nkind = \"modes_file\"\nmodes = 1\npath = \"m.csv\"\n{CAR}"),
     )
     .unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_vbisweep"))
+    let out = vbisweep()
         .args([
             "run",
             sweep_file.to_str().unwrap(),
