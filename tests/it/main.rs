@@ -21,6 +21,7 @@ mod identify;
 mod layering;
 mod modes_file;
 mod nguyen_kim;
+mod plate;
 mod plots;
 mod reproduce;
 mod streaming;

@@ -55,6 +55,8 @@ pub enum FeError {
     TooManyModes { requested: usize, available: usize },
     #[error("the mass matrix is not positive definite")]
     MassNotPositive,
+    #[error(transparent)]
+    Eigen(#[from] super::eigen::EigenError),
 }
 
 impl FeBeam {

@@ -3,15 +3,18 @@
 //! A modal model is shared, read-only data (the *Model* of the Model/Data split): natural
 //! circular frequencies ω_i (ascending), modal damping ratios, the support positions, the
 //! rail lines, the structure's total mass, and mass-normalised mode shapes φ_i(x, rail).
-//! Structure models (the analytic simply supported beam here; FE beams, plates and imported
-//! modes later) only have to fill a [`ModalModel`]; the steppers never see which one it was.
+//! Structure models (the analytic simply supported beam, the FE beam, the FE plate with rails,
+//! imported modes) only have to fill a [`ModalModel`]; the steppers never see which one it was.
 
+pub mod eigen;
 pub mod fe_beam;
+pub mod fe_plate;
 pub mod hermite;
 pub mod modes_file;
 pub mod simply_supported;
 
 pub use fe_beam::{FeBeam, FeError, Restraint, Support};
+pub use fe_plate::{FePlate, Longitudinal, PlateSection, RailSection};
 pub use hermite::HermiteShapes;
 pub use simply_supported::SimplySupportedBeam;
 
