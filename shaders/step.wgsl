@@ -29,6 +29,8 @@ const MAX_IT: u32 = {{MAX_IT}}u;
 const INCREMENTS: bool = {{INCREMENTS}};
 
 {{CONSTS}}
+// Columns of the coupled solve's right-hand sides: one per car DOF, then h.
+const XC: u32 = MAX_DOFS + 1u;
 
 struct Chunk {
     first_step: u32,   // 1-based index of the first step of this dispatch
@@ -79,11 +81,26 @@ var<private> q1: array<real, N>;
 var<private> qk: array<real, N>;
 
 // The coupling's answer for one step (q1 is written in place).
-struct Solution { y0: real, y1: real, iterations: u32, converged: bool, };
+struct Solution { y0: real, y1: real, y2: real, iterations: u32, converged: bool, };
 
 fn par(s: u32, k: u32) -> real { return params[s * P_STRIDE + k]; }
 fn lever(s: u32, c: u32, k: u32) -> real { return par(s, P_LEVER + MAX_DOFS * c + k); }
-fn lever_dot(s: u32, c: u32, a: real, b: real) -> real { return lever(s, c, 0u) * a + lever(s, c, 1u) * b; }
+fn lever_dot(s: u32, c: u32, a: real, b: real, d: real) -> real {
+    return lever(s, c, 0u) * a + lever(s, c, 1u) * b + lever(s, c, 2u) * d;
+}
+
+// The car's 3 × 3 system (padded DOFs carry identity rows) by Cramer's rule, as the CPU's
+// solve_car; a is row-major.
+fn solve_car(a: array<real, 9>, b: array<real, 3>) -> array<real, 3> {
+    let c00 = a[4] * a[8] - a[5] * a[7];
+    let c01 = a[5] * a[6] - a[3] * a[8];
+    let c02 = a[3] * a[7] - a[4] * a[6];
+    let inv_det = real(1.0) / (a[0] * c00 + a[1] * c01 + a[2] * c02);
+    let x0 = b[0] * c00 + a[1] * (b[2] * a[5] - b[1] * a[8]) + a[2] * (b[1] * a[7] - b[2] * a[4]);
+    let x1 = a[0] * (b[1] * a[8] - b[2] * a[5]) + b[0] * c01 + a[2] * (b[2] * a[3] - b[1] * a[6]);
+    let x2 = a[0] * (b[2] * a[4] - b[1] * a[7]) + a[1] * (b[1] * a[6] - b[2] * a[3]) + b[0] * c02;
+    return array<real, 3>(x0 * inv_det, x1 * inv_det, x2 * inv_det);
+}
 // Newmark constants: dt, γ, a0 … a5.
 fn nm(k: u32) -> real { return model[NEWMARK + k]; }
 
@@ -210,7 +227,7 @@ fn contact_terms(s: u32, time: real) {
                 psi[c * N + i] = g[c] * phi[c * N + i] + cd * v * dphi_x[c * N + i];
                 pv += phi[c * N + i] * vq[i];
             }
-            r[c] = cd * (pv - lever_dot(s, c, vy[0], vy[1]));
+            r[c] = cd * (pv - lever_dot(s, c, vy[0], vy[1], vy[2]));
         } else {
             for (var i = 0u; i < N; i++) { psi[c * N + i] = g[c] * phi[c * N + i]; }
         }
@@ -218,7 +235,7 @@ fn contact_terms(s: u32, time: real) {
             // F_c = g l·y1 − ψ·q1 + r = (g l·y0 − ψ·q0 + r) + g l·Δy − ψ·Δq.
             var pq = real(0.0);
             for (var i = 0u; i < N; i++) { pq += psi[c * N + i] * q[i]; }
-            r[c] += g[c] * lever_dot(s, c, y[0], y[1]) - pq;
+            r[c] += g[c] * lever_dot(s, c, y[0], y[1], y[2]) - pq;
         }
     }
 }
@@ -244,7 +261,7 @@ fn modal_response() {
 fn prescribed_solve(s: u32) -> Solution {
     for (var c = 0u; c < NC; c++) { force[c] = par(s, P_PRESCRIBED + c); }
     modal_response();
-    return Solution(real(0.0), real(0.0), 1u, true);
+    return Solution(real(0.0), real(0.0), real(0.0), 1u, true);
 }
 
 // The car's Newmark equation with the rail terms fixed (iterative coupling): the forces
@@ -252,24 +269,22 @@ fn prescribed_solve(s: u32) -> Solution {
 fn car_solve(s: u32, rail: array<real, MAX_CONTACTS>) -> Solution {
     var trials = 1u;
     if (UNILATERAL) { trials = 2u * NC + 2u; }
-    var y0 = real(0.0);
-    var y1 = real(0.0);
+    var y = array<real, 3>(real(0.0), real(0.0), real(0.0));
     for (var t = 0u; t < trials; t++) {
-        var a00 = car_diag[0]; var a01 = real(0.0); var a10 = real(0.0); var a11 = car_diag[1];
-        var b0 = car_rhs[0]; var b1 = car_rhs[1];
+        var a = array<real, 9>(car_diag[0], real(0.0), real(0.0), real(0.0), car_diag[1], real(0.0), real(0.0), real(0.0), car_diag[2]);
+        var b = array<real, 3>(car_rhs[0], car_rhs[1], car_rhs[2]);
         for (var c = 0u; c < NC; c++) {
             if (UNILATERAL && !in_contact[c]) { continue; }
-            let l0 = lever(s, c, 0u);
-            let l1 = lever(s, c, 1u);
-            a00 += g[c] * l0 * l0; a01 += g[c] * l0 * l1; a10 += g[c] * l1 * l0; a11 += g[c] * l1 * l1;
-            b0 -= l0 * (r[c] - rail[c]); b1 -= l1 * (r[c] - rail[c]);
+            for (var row = 0u; row < MAX_DOFS; row++) {
+                let lr = lever(s, c, row);
+                for (var col = 0u; col < MAX_DOFS; col++) { a[row * 3u + col] += g[c] * lr * lever(s, c, col); }
+                b[row] -= lr * (r[c] - rail[c]);
+            }
         }
-        let det = a00 * a11 - a01 * a10;
-        y0 = (b0 * a11 - a01 * b1) / det;
-        y1 = (a00 * b1 - a10 * b0) / det;
+        y = solve_car(a, b);
         var settled = true;
         for (var c = 0u; c < NC; c++) {
-            let f = g[c] * lever_dot(s, c, y0, y1) - rail[c] + r[c];
+            let f = g[c] * lever_dot(s, c, y[0], y[1], y[2]) - rail[c] + r[c];
             if (UNILATERAL) {
                 let now = f <= real(0.0);
                 settled = settled && (now == in_contact[c]);
@@ -279,9 +294,9 @@ fn car_solve(s: u32, rail: array<real, MAX_CONTACTS>) -> Solution {
                 force[c] = f;
             }
         }
-        if (settled) { return Solution(y0, y1, 1u, true); }
+        if (settled) { return Solution(y[0], y[1], y[2], 1u, true); }
     }
-    return Solution(y0, y1, 1u, false);
+    return Solution(y[0], y[1], y[2], 1u, false);
 }
 
 // The paper's iterative coupling, from the forces extrapolated from the last three steps.
@@ -323,12 +338,12 @@ fn iterative_solve(s: u32, prev: array<real, MAX_CONTACTS>) -> Solution {
         // NaN compares false: a blown-up iteration never counts as converged.
         let converged = car.converged && sqrt(diff2) <= TOL_EPS * (sqrt(step2) + TOL_FLOOR * sqrt(norm2));
         if (converged || iterations >= MAX_IT) {
-            return Solution(car.y0, car.y1, iterations, converged);
+            return Solution(car.y0, car.y1, car.y2, iterations, converged);
         }
         rail = next;
     }
     // Not reached: the loop returns.
-    return Solution(real(0.0), real(0.0), iterations, false);
+    return Solution(real(0.0), real(0.0), real(0.0), iterations, false);
 }
 
 // The exact coupled step: F = S⁻¹(G Lᵀ y + h), (a0 M + L S⁻¹ G Lᵀ) y = rhs − L S⁻¹ h.
@@ -348,24 +363,23 @@ fn coupled_solve(s: u32) -> Solution {
     }
     var trials = 1u;
     if (UNILATERAL) { trials = 2u * NC + 2u; }
-    var y0 = real(0.0);
-    var y1 = real(0.0);
+    var y = array<real, 3>(real(0.0), real(0.0), real(0.0));
     for (var t = 0u; t < trials; t++) {
-        // S (identity rows for inactive contacts) and the 3 right-hand sides.
+        // S (identity rows for inactive contacts) and the XC right-hand sides: g_c lever_c
+        // (one per car DOF), then h_c.
         var m: array<real, MAX_CONTACTS * MAX_CONTACTS>;
-        var x: array<real, MAX_CONTACTS * 3>;
+        var x: array<real, MAX_CONTACTS * XC>;
         for (var c = 0u; c < MAX_CONTACTS; c++) {
             for (var d = 0u; d < MAX_CONTACTS; d++) { m[c * MAX_CONTACTS + d] = select(real(0.0), real(1.0), c == d); }
-            x[c * 3u] = real(0.0); x[c * 3u + 1u] = real(0.0); x[c * 3u + 2u] = real(0.0);
+            for (var j = 0u; j < XC; j++) { x[c * XC + j] = real(0.0); }
         }
         for (var c = 0u; c < NC; c++) {
             if (UNILATERAL && !in_contact[c]) { continue; }
             for (var d = 0u; d < NC; d++) {
                 if (!UNILATERAL || in_contact[d]) { m[c * MAX_CONTACTS + d] += cpl[c * MAX_CONTACTS + d]; }
             }
-            x[c * 3u] = g[c] * lever(s, c, 0u);
-            x[c * 3u + 1u] = g[c] * lever(s, c, 1u);
-            x[c * 3u + 2u] = h[c];
+            for (var k = 0u; k < MAX_DOFS; k++) { x[c * XC + k] = g[c] * lever(s, c, k); }
+            x[c * XC + MAX_DOFS] = h[c];
         }
         // Gaussian elimination with partial pivoting (NC ≤ MAX_CONTACTS).
         for (var k = 0u; k < NC; k++) {
@@ -373,49 +387,50 @@ fn coupled_solve(s: u32) -> Solution {
             for (var i = k + 1u; i < NC; i++) { if (abs(m[i * MAX_CONTACTS + k]) > abs(m[p * MAX_CONTACTS + k])) { p = i; } }
             if (p != k) {
                 for (var j = 0u; j < MAX_CONTACTS; j++) { let tmp = m[k * MAX_CONTACTS + j]; m[k * MAX_CONTACTS + j] = m[p * MAX_CONTACTS + j]; m[p * MAX_CONTACTS + j] = tmp; }
-                for (var j = 0u; j < 3u; j++) { let tmp = x[k * 3u + j]; x[k * 3u + j] = x[p * 3u + j]; x[p * 3u + j] = tmp; }
+                for (var j = 0u; j < XC; j++) { let tmp = x[k * XC + j]; x[k * XC + j] = x[p * XC + j]; x[p * XC + j] = tmp; }
             }
             for (var i = k + 1u; i < NC; i++) {
                 let f = m[i * MAX_CONTACTS + k] / m[k * MAX_CONTACTS + k];
                 for (var j = k; j < MAX_CONTACTS; j++) { m[i * MAX_CONTACTS + j] -= f * m[k * MAX_CONTACTS + j]; }
-                for (var j = 0u; j < 3u; j++) { x[i * 3u + j] -= f * x[k * 3u + j]; }
+                for (var j = 0u; j < XC; j++) { x[i * XC + j] -= f * x[k * XC + j]; }
             }
         }
         for (var kk = 0u; kk < NC; kk++) {
             let k = NC - 1u - kk;
-            for (var j = 0u; j < 3u; j++) {
-                var acc = x[k * 3u + j];
-                for (var i = k + 1u; i < NC; i++) { acc -= m[k * MAX_CONTACTS + i] * x[i * 3u + j]; }
-                x[k * 3u + j] = acc / m[k * MAX_CONTACTS + k];
+            for (var j = 0u; j < XC; j++) {
+                var acc = x[k * XC + j];
+                for (var i = k + 1u; i < NC; i++) { acc -= m[k * MAX_CONTACTS + i] * x[i * XC + j]; }
+                x[k * XC + j] = acc / m[k * MAX_CONTACTS + k];
             }
         }
-        var a00 = car_diag[0]; var a01 = real(0.0); var a10 = real(0.0); var a11 = car_diag[1];
-        var b0 = car_rhs[0]; var b1 = car_rhs[1];
+        var a = array<real, 9>(car_diag[0], real(0.0), real(0.0), real(0.0), car_diag[1], real(0.0), real(0.0), real(0.0), car_diag[2]);
+        var b = array<real, 3>(car_rhs[0], car_rhs[1], car_rhs[2]);
         for (var c = 0u; c < NC; c++) {
-            let l0 = lever(s, c, 0u);
-            let l1 = lever(s, c, 1u);
-            a00 += l0 * x[c * 3u]; a01 += l0 * x[c * 3u + 1u]; b0 -= l0 * x[c * 3u + 2u];
-            a10 += l1 * x[c * 3u]; a11 += l1 * x[c * 3u + 1u]; b1 -= l1 * x[c * 3u + 2u];
+            for (var row = 0u; row < MAX_DOFS; row++) {
+                let lr = lever(s, c, row);
+                for (var col = 0u; col < MAX_DOFS; col++) { a[row * 3u + col] += lr * x[c * XC + col]; }
+                b[row] -= lr * x[c * XC + MAX_DOFS];
+            }
         }
-        let det = a00 * a11 - a01 * a10;
-        y0 = (b0 * a11 - a01 * b1) / det;
-        y1 = (a00 * b1 - a10 * b0) / det;
-        for (var c = 0u; c < NC; c++) { force[c] = x[c * 3u] * y0 + x[c * 3u + 1u] * y1 + x[c * 3u + 2u]; }
+        y = solve_car(a, b);
+        for (var c = 0u; c < NC; c++) {
+            force[c] = x[c * XC] * y[0] + x[c * XC + 1u] * y[1] + x[c * XC + 2u] * y[2] + x[c * XC + MAX_DOFS];
+        }
         modal_response();
-        if (!UNILATERAL) { return Solution(y0, y1, t + 1u, true); }
+        if (!UNILATERAL) { return Solution(y[0], y[1], y[2], t + 1u, true); }
         // The force each spring would carry at this solution; compressive ⇒ in contact.
         var settled = true;
         for (var c = 0u; c < NC; c++) {
             var pq = real(0.0);
             for (var i = 0u; i < N; i++) { pq += psi[c * N + i] * q1[i]; }
-            let f = g[c] * lever_dot(s, c, y0, y1) - pq + r[c];
+            let f = g[c] * lever_dot(s, c, y[0], y[1], y[2]) - pq + r[c];
             let now = f <= real(0.0);
             settled = settled && (now == in_contact[c]);
             in_contact[c] = now;
         }
-        if (settled) { return Solution(y0, y1, t + 1u, true); }
+        if (settled) { return Solution(y[0], y[1], y[2], t + 1u, true); }
     }
-    return Solution(y0, y1, trials, false);
+    return Solution(y[0], y[1], y[2], trials, false);
 }
 
 // Newmark update of structure and car; returns a sum that is finite iff the state is.
@@ -432,7 +447,7 @@ fn newmark_update(sol: Solution) -> real {
         if (!INCREMENTS) { q[i] = q1[i]; }
         finite_sum += q[i];
     }
-    let ynew = array<real, MAX_DOFS>(sol.y0, sol.y1);
+    let ynew = array<real, MAX_DOFS>(sol.y0, sol.y1, sol.y2);
     for (var k = 0u; k < DOFS; k++) {
         var dy = ynew[k] - y[k];
         if (INCREMENTS) { dy = ynew[k]; }
@@ -442,7 +457,7 @@ fn newmark_update(sol: Solution) -> real {
         y[k] = y[k] + dy;
         if (!INCREMENTS) { y[k] = ynew[k]; }
     }
-    return finite_sum + y[0] + y[1] + yd[0] + yd[1];
+    return finite_sum + y[0] + y[1] + y[2] + yd[0] + yd[1] + yd[2];
 }
 
 fn point_deflection(p: u32) -> real {

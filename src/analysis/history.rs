@@ -62,6 +62,7 @@ impl Observer for Recorder {
             .map(|i| 0.5 * (s.qd[i] * s.qd[i] + (s.omega[i] * s.q[i]).powi(2)))
             .sum();
         row.push(energy);
+        row.extend_from_slice(s.q);
         self.history.rows.push(row);
     }
 }
@@ -84,7 +85,7 @@ pub fn history_columns(sweep: &Sweep, id: usize) -> Result<Vec<String>> {
     columns.extend((1..=nc).map(|c| format!("x_{c}")));
     columns.extend((1..=nc).map(|c| format!("rail_w_{c}")));
     columns.extend((1..=nc).map(|c| format!("contact_force_{c}")));
-    let dof_names = ["car_heave", "car_pitch"];
+    let dof_names = ["car_heave", "car_pitch", "car_roll"];
     columns.extend(dof_names[..dofs].iter().map(|d| d.to_string()));
     columns.extend(dof_names[..dofs].iter().map(|d| format!("{d}_accel")));
     let spans = sweep.modal_model.supports.len() - 1;
@@ -92,6 +93,7 @@ pub fn history_columns(sweep: &Sweep, id: usize) -> Result<Vec<String>> {
     columns.extend((1..=sweep.monitor.len()).map(|m| format!("w_m{m}")));
     columns.push("iterations".into());
     columns.push("structure_energy".into());
+    columns.extend((1..=sweep.modal_model.modes()).map(|i| format!("q_{i}")));
     Ok(columns)
 }
 

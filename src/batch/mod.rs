@@ -31,6 +31,8 @@ pub struct ScenarioBatch {
     pub axle_spacing: Vec<f64>,
     pub contact_stiffness: Vec<f64>,
     pub damping_ratio: Vec<f64>,
+    pub roll_inertia: Vec<f64>,
+    pub lateral_offset: Vec<f64>,
     /// Time steps of each scenario's window.
     pub steps: Vec<usize>,
 }
@@ -59,6 +61,7 @@ impl ScenarioBatch {
             let mut spacing = base.axle_spacing;
             let mut stiffness = base.contact_stiffness;
             let mut zeta = sweep.damping_ratio;
+            let mut lateral = base.lateral_offset;
             for (axis, &k) in sweep.axes.iter().zip(&idx) {
                 let v = axis.values.get(k);
                 match axis.name {
@@ -70,11 +73,16 @@ impl ScenarioBatch {
                     AxisName::SpanRatio => spacing = v * sweep.first_span(),
                     AxisName::ContactStiffness => stiffness = v,
                     AxisName::DampingRatio => zeta = v,
+                    AxisName::LateralOffset => lateral = v,
                 }
             }
-            let inertia = match sweep.pitch_inertia_scaling {
-                PitchInertiaScaling::RadiusOfGyration => base.pitch_inertia * mass / base.mass,
-                PitchInertiaScaling::Fixed => base.pitch_inertia,
+            // Roll inertia follows the mass as pitch inertia does.
+            let (inertia, roll) = match sweep.pitch_inertia_scaling {
+                PitchInertiaScaling::RadiusOfGyration => (
+                    base.pitch_inertia * mass / base.mass,
+                    base.roll_inertia * mass / base.mass,
+                ),
+                PitchInertiaScaling::Fixed => (base.pitch_inertia, base.roll_inertia),
             };
             b.speed.push(speed);
             b.car_mass.push(mass);
@@ -82,6 +90,8 @@ impl ScenarioBatch {
             b.axle_spacing.push(spacing);
             b.contact_stiffness.push(stiffness);
             b.damping_ratio.push(zeta);
+            b.roll_inertia.push(roll);
+            b.lateral_offset.push(lateral);
             b.steps.push(0);
             let j = b.len() - 1;
             b.set_speed(sweep, j, speed);
@@ -100,6 +110,8 @@ impl ScenarioBatch {
         self.axle_spacing.extend(&other.axle_spacing);
         self.contact_stiffness.extend(&other.contact_stiffness);
         self.damping_ratio.extend(&other.damping_ratio);
+        self.roll_inertia.extend(&other.roll_inertia);
+        self.lateral_offset.extend(&other.lateral_offset);
         self.steps.extend(&other.steps);
     }
 
@@ -108,7 +120,7 @@ impl ScenarioBatch {
         self.speed[j] = speed;
         let car = Car::new(
             &self.vehicle(&sweep.vehicle, j),
-            sweep.modal_model.rails.len(),
+            &sweep.modal_model.rails,
         );
         self.steps[j] = window_steps(
             sweep.modal_model.length,
@@ -127,6 +139,8 @@ impl ScenarioBatch {
             pitch_inertia: self.pitch_inertia[j],
             axle_spacing: self.axle_spacing[j],
             contact_stiffness: self.contact_stiffness[j],
+            roll_inertia: self.roll_inertia[j],
+            lateral_offset: self.lateral_offset[j],
             ..*base
         }
     }
@@ -136,7 +150,7 @@ impl ScenarioBatch {
         ScenarioInput {
             car: Car::new(
                 &self.vehicle(&sweep.vehicle, j),
-                sweep.modal_model.rails.len(),
+                &sweep.modal_model.rails,
             ),
             speed: self.speed[j],
             damping_ratio: self.damping_ratio[j],
@@ -154,6 +168,8 @@ impl ScenarioBatch {
             axle_spacing: vec![self.axle_spacing[j]],
             contact_stiffness: vec![self.contact_stiffness[j]],
             damping_ratio: vec![self.damping_ratio[j]],
+            roll_inertia: vec![self.roll_inertia[j]],
+            lateral_offset: vec![self.lateral_offset[j]],
             steps: vec![self.steps[j]],
         }
     }

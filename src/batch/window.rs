@@ -39,9 +39,11 @@ mod tests {
                 axle_spacing: spacing,
                 contact_stiffness: 1e5,
                 contact_damping: 0.0,
+                roll_inertia: 0.0,
+                lateral_offset: 0.0,
                 gravity: 9.81,
             },
-            1,
+            &[0.0],
         )
     }
 

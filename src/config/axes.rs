@@ -15,10 +15,11 @@ pub enum AxisName {
     SpanRatio,
     ContactStiffness,
     DampingRatio,
+    LateralOffset,
 }
 
 impl AxisName {
-    pub const ALL: [AxisName; 8] = [
+    pub const ALL: [AxisName; 9] = [
         AxisName::Speed,
         AxisName::SpeedRatio,
         AxisName::CarMass,
@@ -27,6 +28,7 @@ impl AxisName {
         AxisName::SpanRatio,
         AxisName::ContactStiffness,
         AxisName::DampingRatio,
+        AxisName::LateralOffset,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -39,6 +41,7 @@ impl AxisName {
             AxisName::SpanRatio => "span_ratio",
             AxisName::ContactStiffness => "contact_stiffness",
             AxisName::DampingRatio => "damping_ratio",
+            AxisName::LateralOffset => "lateral_offset",
         }
     }
 
@@ -54,6 +57,7 @@ impl AxisName {
             AxisName::AxleSpacing | AxisName::SpanRatio => "axle spacing",
             AxisName::ContactStiffness => "contact stiffness",
             AxisName::DampingRatio => "damping ratio",
+            AxisName::LateralOffset => "lateral offset",
         }
     }
 
@@ -65,6 +69,8 @@ impl AxisName {
         match self {
             AxisName::DampingRatio if !(0.0..1.0).contains(&v) => Err("a damping ratio in [0, 1)"),
             AxisName::DampingRatio => Ok(()),
+            // Either side of the track centre.
+            AxisName::LateralOffset => Ok(()),
             // Zero axle spacing: both axles at one point (the moving-mass limit, Fig. 11).
             AxisName::AxleSpacing | AxisName::SpanRatio if v < 0.0 => Err("a number ≥ 0"),
             AxisName::AxleSpacing | AxisName::SpanRatio => Ok(()),

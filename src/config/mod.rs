@@ -57,6 +57,8 @@ struct RawCar {
     damping: Option<f64>,
     gravity: Option<f64>,
     pitch_inertia_scaling: Option<PitchInertiaScaling>,
+    roll_inertia: Option<f64>,
+    lateral_offset: Option<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -287,6 +289,14 @@ fn build(
     let axis_list = build_axes(file, &raw.sweep)?;
     let has_axis = |n: &[AxisName]| axis_list.iter().any(|a| n.contains(&a.name));
     let (vehicle, contact, pitch_inertia_scaling) = build_car(file, &raw.car, &axis_list)?;
+    if vehicle.roll_inertia > 0.0 && modal_model.rails.len() < 2 {
+        return Err(InputError::new(
+            file,
+            "car.roll_inertia",
+            vehicle.roll_inertia,
+            "no roll DOF on a structure with one rail line (roll needs kind = \"plate\" or imported modes with two rail lines)",
+        ));
+    }
     let motion = build_motion(file, &raw.motion, &modal_model, &axis_list)?;
     if has_axis(&[AxisName::MassRatio])
         && modal_model.total_mass.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
@@ -426,6 +436,7 @@ fn build_car(
                 &c.pitch_inertia_scaling,
                 "model = \"force\" has no pitch",
             )?;
+            no_roll(file, c, "model = \"force\" has no roll")?;
             if has_axis(&[AxisName::ContactStiffness]) {
                 return Err(InputError::new(
                     file,
@@ -444,6 +455,8 @@ fn build_car(
                 },
                 contact_stiffness: 0.0,
                 contact_damping: 0.0,
+                roll_inertia: 0.0,
+                lateral_offset: 0.0,
                 gravity,
             }
         }
@@ -466,6 +479,7 @@ fn build_car(
                 &c.pitch_inertia_scaling,
                 "model = \"oscillator\" has no pitch",
             )?;
+            no_roll(file, c, "model = \"oscillator\" has no roll")?;
             if spacing_axis {
                 return Err(InputError::new(
                     file,
@@ -486,6 +500,8 @@ fn build_car(
                     "model = \"oscillator\"",
                 )?,
                 contact_damping,
+                roll_inertia: 0.0,
+                lateral_offset: 0.0,
                 gravity,
             }
         }
@@ -515,15 +531,40 @@ fn build_car(
                 "model = \"rigid_car\"",
             )?,
             contact_damping,
+            roll_inertia: match c.roll_inertia {
+                None => 0.0,
+                Some(v) => check_positive(file, "car.roll_inertia", v)?,
+            },
+            lateral_offset: match c.lateral_offset {
+                None => 0.0,
+                Some(v) if v.is_finite() => v,
+                Some(v) => {
+                    return Err(InputError::new(file, "car.lateral_offset", v, "a finite offset (m)"));
+                }
+            },
             gravity,
         },
     };
+    let offset_axis = has_axis(&[AxisName::LateralOffset]);
+    if vehicle.roll_inertia == 0.0 && (vehicle.lateral_offset != 0.0 || offset_axis) {
+        return Err(InputError::new(
+            file,
+            if offset_axis { "sweep.lateral_offset" } else { "car.lateral_offset" },
+            if offset_axis { "(axis)".to_string() } else { vehicle.lateral_offset.to_string() },
+            "a car with a roll DOF (car.roll_inertia): without one it cannot carry an off-centre load",
+        ));
+    }
     let contact = c.contact.unwrap_or(ContactLaw::Bilateral);
     let pitch_inertia_scaling = c
         .pitch_inertia_scaling
         .unwrap_or(PitchInertiaScaling::RadiusOfGyration);
 
     Ok((vehicle, contact, pitch_inertia_scaling))
+}
+
+fn no_roll(file: &str, c: &RawCar, why: &str) -> std::result::Result<(), InputError> {
+    not_used(file, "car.roll_inertia", &c.roll_inertia, why)?;
+    not_used(file, "car.lateral_offset", &c.lateral_offset, why)
 }
 
 /// What `[motion]` decides.
@@ -764,6 +805,7 @@ fn overridden_keys(
             AxisName::AxleSpacing | AxisName::SpanRatio if axle_spacing_given => "car.axle_spacing",
             AxisName::ContactStiffness => "car.contact_stiffness",
             AxisName::DampingRatio => "structure.damping_ratio",
+            AxisName::LateralOffset => "car.lateral_offset",
             _ => continue,
         };
         overridden.push(format!("{key} (by sweep.{})", a.name.as_str()));
@@ -819,9 +861,13 @@ fn worst_cars(
                     pitch_inertia: inertia,
                     axle_spacing: s,
                     contact_stiffness: stiffness,
+                    roll_inertia: match scaling {
+                        PitchInertiaScaling::RadiusOfGyration => base.roll_inertia * mass / base.mass,
+                        PitchInertiaScaling::Fixed => base.roll_inertia,
+                    },
                     ..*base
                 },
-                model.rails.len(),
+                &model.rails,
             )
         })
         .collect()

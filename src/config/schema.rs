@@ -44,6 +44,7 @@ pub fn csv_header(spans: usize, monitors: usize) -> Vec<String> {
         "loss_position",
         "airborne_time",
         "max_car_disp_change",
+        "lateral_offset",
     ] {
         h.push(s.to_string());
     }

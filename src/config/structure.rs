@@ -11,7 +11,8 @@ use serde::Deserialize;
 use crate::error::{Error, InputError, Result, parse_toml};
 use crate::model::modal_model::fe_beam::CompositeSection;
 use crate::model::modal_model::{
-    FeBeam, ModalModel, Restraint, SimplySupportedBeam, Support, modes_file,
+    FeBeam, FePlate, Longitudinal, ModalModel, PlateSection, RailSection, Restraint,
+    SimplySupportedBeam, Support, modes_file,
 };
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -42,8 +43,52 @@ pub struct RawStructure {
     pub springs: Option<Vec<RawSpring>>,
     pub masses: Option<Vec<RawMass>>,
     pub supports: Option<Vec<RawSupport>>,
+    // plate (spans, springs, masses shared with beam)
+    pub width: Option<f64>,
+    pub mesh: Option<RawMesh>,
+    pub plate: Option<RawPlateMaterial>,
+    /// Reference surface (rail axes) above the plate's mid-surface, in thicknesses.
+    pub offset_ratio: Option<f64>,
+    /// The same in metres.
+    pub offset: Option<f64>,
+    pub rails: Option<Vec<RawRailLine>>,
+    /// Distance between the two wheel (rail) lines (m).
+    pub gauge: Option<f64>,
+    /// "first_support" (default) or "every_support".
+    pub longitudinal: Option<String>,
     // modes_file
     pub path: Option<String>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMesh {
+    pub per_span: Option<usize>,
+    pub across: Option<usize>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlateMaterial {
+    #[serde(rename = "E")]
+    pub e: f64,
+    pub nu: Option<f64>,
+    pub thickness: f64,
+    pub density: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRailLine {
+    pub y: Option<f64>,
+    #[serde(rename = "E")]
+    pub e: f64,
+    pub nu: Option<f64>,
+    pub area: f64,
+    pub inertia: f64,
+    pub lateral_inertia: Option<f64>,
+    pub torsion_constant: Option<f64>,
+    pub density: f64,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -85,6 +130,8 @@ pub struct RawRail {
 #[serde(deny_unknown_fields)]
 pub struct RawSpring {
     pub x: f64,
+    /// Plate only: lateral position from the centreline (m).
+    pub y: Option<f64>,
     pub k: f64,
 }
 
@@ -92,6 +139,8 @@ pub struct RawSpring {
 #[serde(deny_unknown_fields)]
 pub struct RawMass {
     pub x: f64,
+    /// Plate only: lateral position from the centreline (m).
+    pub y: Option<f64>,
     pub m: f64,
 }
 
@@ -248,6 +297,14 @@ fn merge(base: RawStructure, over: RawStructure) -> RawStructure {
         springs,
         masses,
         supports,
+        width,
+        mesh,
+        plate,
+        offset_ratio,
+        offset,
+        rails,
+        gauge,
+        longitudinal,
         path
     )
 }
@@ -317,6 +374,14 @@ fn build_model(
         ("springs", s.springs.is_some()),
         ("masses", s.masses.is_some()),
         ("supports", s.supports.is_some()),
+        ("width", s.width.is_some()),
+        ("mesh", s.mesh.is_some()),
+        ("plate", s.plate.is_some()),
+        ("offset_ratio", s.offset_ratio.is_some()),
+        ("offset", s.offset.is_some()),
+        ("rails", s.rails.is_some()),
+        ("gauge", s.gauge.is_some()),
+        ("longitudinal", s.longitudinal.is_some()),
         ("path", s.path.is_some()),
     ]
     .into_iter()
@@ -405,12 +470,31 @@ fn build_model(
             modes_file::parse(&text, &path.display().to_string(), s.modes)?
         }
         StructureKind::Plate => {
-            return Err(InputError::new(
-                file,
-                "structure.kind",
-                "\"plate\"",
-                "simply_supported, beam or modes_file (the 3-D plate model is not in this version; import its modes with kind = \"modes_file\")",
-            ));
+            only(
+                &[
+                    "spans",
+                    "width",
+                    "mesh",
+                    "plate",
+                    "offset_ratio",
+                    "offset",
+                    "rails",
+                    "gauge",
+                    "longitudinal",
+                    "springs",
+                    "masses",
+                ],
+                "kind = \"plate\" takes spans, width, mesh, plate, offset_ratio or offset, rails, gauge, longitudinal, springs, masses",
+            )?;
+            let plate = fe_plate(s, file)?;
+            plate.modal_model(modes).map_err(|e| {
+                InputError::new(
+                    file,
+                    "structure",
+                    "(the model)",
+                    format!("a model with {modes} vibration modes: {e}"),
+                )
+            })?
         }
     };
     Ok((model, damping_ratio))
@@ -531,8 +615,18 @@ fn fe_beam(s: &RawStructure, file: &str) -> std::result::Result<FeBeam, InputErr
             ))
         }
     };
+    let no_y = |key: String, y: Option<f64>| match y {
+        Some(v) => Err(InputError::new(
+            file,
+            key,
+            v,
+            "no y: a beam has one line (y is for kind = \"plate\")",
+        )),
+        None => Ok(()),
+    };
     let mut springs = Vec::new();
     for (i, sp) in s.springs.iter().flatten().enumerate() {
+        no_y(format!("structure.springs[{i}].y"), sp.y)?;
         springs.push((
             on_beam(format!("structure.springs[{i}].x"), sp.x)?,
             positive(file, &format!("structure.springs[{i}].k"), sp.k)?,
@@ -540,6 +634,7 @@ fn fe_beam(s: &RawStructure, file: &str) -> std::result::Result<FeBeam, InputErr
     }
     let mut masses = Vec::new();
     for (i, m) in s.masses.iter().flatten().enumerate() {
+        no_y(format!("structure.masses[{i}].y"), m.y)?;
         masses.push((
             on_beam(format!("structure.masses[{i}].x"), m.x)?,
             positive(file, &format!("structure.masses[{i}].m"), m.m)?,
@@ -575,5 +670,184 @@ fn fe_beam(s: &RawStructure, file: &str) -> std::result::Result<FeBeam, InputErr
         supports,
         springs,
         masses,
+    })
+}
+
+/// The rail gauge when neither `gauge` nor the rails' y say otherwise (m). The paper gives
+/// none; 50 mm puts each rail at the middle of its half of the 101.67 mm plate (b/4 =
+/// 25.4 mm), as the symmetric layout of the rig's photographs suggests.
+pub const DEFAULT_GAUGE: f64 = 0.05;
+/// Rail torsion constant per second moment when none is given: J = 0.1406 a⁴ of a solid
+/// square of the same I = a⁴/12, so J = 1.687 I.
+pub const TORSION_PER_INERTIA: f64 = 0.1406 * 12.0;
+
+fn fe_plate(s: &RawStructure, file: &str) -> std::result::Result<FePlate, InputError> {
+    let k = |name: &str| format!("structure.{name}");
+    let why = "kind = \"plate\"";
+    let spans = needed(file, &k("spans"), s.spans.clone(), why)?;
+    if spans.is_empty() {
+        return Err(InputError::new(file, k("spans"), "[]", "at least one span length"));
+    }
+    for (i, l) in spans.iter().enumerate() {
+        positive(file, &format!("structure.spans[{i}]"), *l)?;
+    }
+    let length: f64 = spans.iter().sum();
+    let width = positive(file, &k("width"), needed(file, &k("width"), s.width, why)?)?;
+    let half = 0.5 * width;
+    let (per_span, across) = match &s.mesh {
+        None => (30, 4),
+        Some(m) => (m.per_span.unwrap_or(30), m.across.unwrap_or(4)),
+    };
+    for (name, v) in [("mesh.per_span", per_span), ("mesh.across", across)] {
+        if v == 0 {
+            return Err(InputError::new(file, k(name), 0, "at least 1 element"));
+        }
+    }
+    if per_span * spans.len() > 20_000 || across > 200 {
+        return Err(InputError::new(
+            file,
+            k("mesh"),
+            format!("{{ per_span = {per_span}, across = {across} }}"),
+            "at most 20000 elements along the plate and 200 across",
+        ));
+    }
+    let pm = needed(file, &k("plate"), s.plate.as_ref(), why)?;
+    let nu = pm.nu.unwrap_or(0.3);
+    if !(nu.is_finite() && (0.0..0.5).contains(&nu)) {
+        return Err(InputError::new(file, k("plate.nu"), nu, "a Poisson ratio in [0, 0.5)"));
+    }
+    let plate = PlateSection {
+        e: positive(file, &k("plate.E"), pm.e)?,
+        nu,
+        thickness: positive(file, &k("plate.thickness"), pm.thickness)?,
+        density: positive(file, &k("plate.density"), pm.density)?,
+    };
+    let offset = match (s.offset, s.offset_ratio) {
+        (Some(_), Some(_)) => {
+            return Err(InputError::new(file, k("offset_ratio"), "(both)", "either offset or offset_ratio"));
+        }
+        (Some(e), None) if e.is_finite() => e,
+        (Some(e), None) => return Err(InputError::new(file, k("offset"), e, "a finite offset (m)")),
+        (None, Some(r)) if r.is_finite() => r * plate.thickness,
+        (None, Some(r)) => return Err(InputError::new(file, k("offset_ratio"), r, "a finite ratio")),
+        (None, None) => 0.0,
+    };
+    let inside = |key: String, y: f64| -> std::result::Result<f64, InputError> {
+        if y.is_finite() && y.abs() < half {
+            Ok(y)
+        } else {
+            Err(InputError::new(file, key, y, format!("a line inside the plate, |y| < {half}")))
+        }
+    };
+    let raw_rails = s.rails.clone().unwrap_or_default();
+    // Wheel lines: the two rails' y when both are given, else ±gauge/2.
+    let given_y: Vec<f64> = raw_rails.iter().filter_map(|r| r.y).collect();
+    let gauge = match (s.gauge, raw_rails.len(), given_y.len()) {
+        (Some(g), 2, 2) => {
+            let implied = (given_y[1] - given_y[0]).abs();
+            if (g - implied).abs() > 1e-9 * width {
+                return Err(InputError::new(
+                    file,
+                    k("gauge"),
+                    g,
+                    format!("the gauge of the two rails given (|{} − {}| = {implied}), or no gauge", given_y[1], given_y[0]),
+                ));
+            }
+            g
+        }
+        (Some(g), _, _) => positive(file, &k("gauge"), g)?,
+        (None, 2, 2) => (given_y[1] - given_y[0]).abs(),
+        (None, _, _) => DEFAULT_GAUGE,
+    };
+    let centre = if raw_rails.len() == 2 && given_y.len() == 2 {
+        0.5 * (given_y[0] + given_y[1])
+    } else {
+        0.0
+    };
+    let wheel_lines = vec![
+        inside(k("gauge"), centre - 0.5 * gauge)?,
+        inside(k("gauge"), centre + 0.5 * gauge)?,
+    ];
+    if gauge <= 0.0 {
+        return Err(InputError::new(file, k("gauge"), gauge, "two distinct rail lines"));
+    }
+    let mut rails = Vec::new();
+    for (i, r) in raw_rails.iter().enumerate() {
+        let rk = |name: &str| format!("structure.rails[{i}].{name}");
+        let y = match r.y {
+            Some(y) => inside(rk("y"), y)?,
+            None if raw_rails.len() == 2 => wheel_lines[i],
+            None if raw_rails.len() == 1 => 0.0,
+            None => {
+                return Err(InputError::new(file, rk("y"), "(missing)", "the rail's line y (m from the centreline)"));
+            }
+        };
+        let rail_nu = r.nu.unwrap_or(0.3);
+        if !(rail_nu.is_finite() && (0.0..0.5).contains(&rail_nu)) {
+            return Err(InputError::new(file, rk("nu"), rail_nu, "a Poisson ratio in [0, 0.5)"));
+        }
+        let e = positive(file, &rk("E"), r.e)?;
+        let inertia = positive(file, &rk("inertia"), r.inertia)?;
+        rails.push(RailSection {
+            y,
+            e,
+            g: e / (2.0 * (1.0 + rail_nu)),
+            area: positive(file, &rk("area"), r.area)?,
+            inertia,
+            lateral_inertia: match r.lateral_inertia {
+                Some(v) => positive(file, &rk("lateral_inertia"), v)?,
+                None => inertia,
+            },
+            torsion_constant: match r.torsion_constant {
+                Some(v) => positive(file, &rk("torsion_constant"), v)?,
+                None => TORSION_PER_INERTIA * inertia,
+            },
+            density: positive(file, &rk("density"), r.density)?,
+        });
+    }
+    let on_plate = |key: String, x: f64, ykey: String, y: Option<f64>| -> std::result::Result<(f64, f64), InputError> {
+        if !(x.is_finite() && (0.0..=length).contains(&x)) {
+            return Err(InputError::new(file, key, x, format!("a position on the plate, 0 ≤ x ≤ {length}")));
+        }
+        let y = y.unwrap_or(0.0);
+        if !(y.is_finite() && y.abs() <= half) {
+            return Err(InputError::new(file, ykey, y, format!("a position on the plate, |y| ≤ {half}")));
+        }
+        Ok((x, y))
+    };
+    let mut springs = Vec::new();
+    for (i, sp) in s.springs.iter().flatten().enumerate() {
+        let (x, y) = on_plate(format!("structure.springs[{i}].x"), sp.x, format!("structure.springs[{i}].y"), sp.y)?;
+        springs.push((x, y, positive(file, &format!("structure.springs[{i}].k"), sp.k)?));
+    }
+    let mut masses = Vec::new();
+    for (i, m) in s.masses.iter().flatten().enumerate() {
+        let (x, y) = on_plate(format!("structure.masses[{i}].x"), m.x, format!("structure.masses[{i}].y"), m.y)?;
+        masses.push((x, y, positive(file, &format!("structure.masses[{i}].m"), m.m)?));
+    }
+    let longitudinal = match s.longitudinal.as_deref() {
+        None | Some("first_support") => Longitudinal::FirstSupport,
+        Some("every_support") => Longitudinal::EverySupport,
+        Some(other) => {
+            return Err(InputError::new(
+                file,
+                k("longitudinal"),
+                format!("\"{other}\""),
+                "\"first_support\" (fixed bearing + rollers) or \"every_support\"",
+            ));
+        }
+    };
+    Ok(FePlate {
+        spans,
+        width,
+        per_span,
+        across,
+        plate,
+        offset,
+        rails,
+        wheel_lines,
+        springs,
+        masses,
+        longitudinal,
     })
 }

@@ -86,6 +86,8 @@ pub struct ScenarioRow {
     pub loss_position: Option<f64>,
     pub airborne_time: f64,
     pub max_car_disp_change: Option<f64>,
+    /// The rigid car's CG offset from the track centre; None for other models.
+    pub lateral_offset: Option<f64>,
 }
 
 impl ScenarioRow {
@@ -130,6 +132,7 @@ impl ScenarioRow {
             loss_position: m.loss.map(|l| l.position),
             airborne_time: m.airborne_time,
             max_car_disp_change: dynamic.then_some(m.max_car_disp_change),
+            lateral_offset: (kind == VehicleKind::RigidCar).then_some(batch.lateral_offset[j]),
         }
     }
 
@@ -175,6 +178,7 @@ impl ScenarioRow {
             Cell::opt(self.loss_position),
             Cell::Num(self.airborne_time),
             Cell::opt(self.max_car_disp_change),
+            opt_input(self.lateral_offset),
         ]);
         c
     }

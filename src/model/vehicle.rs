@@ -1,7 +1,8 @@
 //! Vehicle models reduced to the one form the steppers use.
 //!
 //! Every vehicle is a small linear system with at most [`MAX_DOFS`] degrees of freedom
-//! y (heave z at the centre of gravity, pitch θ nose-up) and at most [`MAX_CONTACTS`]
+//! y (heave z at the centre of gravity, pitch θ nose-up, and optionally roll φ about the
+//! x axis, positive lifting the +y side) and at most [`MAX_CONTACTS`]
 //! contact springs. Contact c sits a distance `offset[c]` behind the front axle on rail
 //! line `rail[c]`; the car's vertical displacement there is `lever[c] · y`. The spring's
 //! elongation is e_c = lever[c]·y − w_c and the force it puts on the structure is
@@ -11,8 +12,8 @@
 //! axle on a one-line beam model) are lumped into one contact of `wheels[c]` springs: the
 //! two springs see the same elongation, so the lumped spring is exact and halves the work.
 
-/// Largest number of vehicle degrees of freedom (heave, pitch).
-pub const MAX_DOFS: usize = 2;
+/// Largest number of vehicle degrees of freedom (heave, pitch, roll).
+pub const MAX_DOFS: usize = 3;
 /// Largest number of contacts (two axles on two rail lines).
 pub const MAX_CONTACTS: usize = 4;
 
@@ -62,6 +63,12 @@ pub struct VehicleParams {
     pub contact_stiffness: f64,
     /// Viscous damper beside each contact spring (N·s/m).
     pub contact_damping: f64,
+    /// Roll inertia about the CG's longitudinal axis (kg·m²); 0: no roll DOF. Rigid car on
+    /// a structure with two rail lines only.
+    pub roll_inertia: f64,
+    /// Lateral position of the CG from the track centre (m, +y toward the second rail
+    /// line); needs the roll DOF.
+    pub lateral_offset: f64,
     /// Gravitational acceleration (m/s²).
     pub gravity: f64,
 }
@@ -95,10 +102,13 @@ pub struct Car {
 }
 
 impl Car {
-    /// Builds the stepper's car for a structure with `rail_lines` rail lines (1 for a beam).
-    /// A rigid car puts one wheel of each axle on each of two rails; on a one-line model
-    /// both wheels of an axle stand on that line and are lumped.
-    pub fn new(p: &VehicleParams, rail_lines: usize) -> Car {
+    /// Builds the stepper's car for a structure with rail lines at lateral positions
+    /// `rails` (one line for a beam). A rigid car puts one wheel of each axle on each of
+    /// the first two lines (left on the first, right on the second); on a one-line model
+    /// both wheels of an axle stand on that line and are lumped. With a roll DOF the
+    /// wheel's lever gains (y_line − y_CG), y_CG = track centre + lateral offset.
+    pub fn new(p: &VehicleParams, rails: &[f64]) -> Car {
+        let rail_lines = rails.len();
         let mut car = Car {
             dofs: 0,
             mass: [1.0; MAX_DOFS],
@@ -117,15 +127,24 @@ impl Car {
         // Axles: (offset behind the front axle, lever row).
         let (axles, wheels_per_axle): (Vec<(f64, [f64; MAX_DOFS])>, usize) = match p.kind {
             VehicleKind::Force if p.axle_spacing > 0.0 => {
-                (vec![(0.0, [0.0; 2]), (p.axle_spacing, [0.0; 2])], 1)
+                (vec![(0.0, [0.0; 3]), (p.axle_spacing, [0.0; 3])], 1)
             }
-            VehicleKind::Force => (vec![(0.0, [0.0; 2])], 1),
-            VehicleKind::Oscillator => (vec![(0.0, [1.0, 0.0])], 1),
+            VehicleKind::Force => (vec![(0.0, [0.0; 3])], 1),
+            VehicleKind::Oscillator => (vec![(0.0, [1.0, 0.0, 0.0])], 1),
             VehicleKind::RigidCar => {
                 let h = 0.5 * p.axle_spacing;
                 // Front axle at +s/2 (z + θ s/2), rear at −s/2 (z − θ s/2).
-                (vec![(0.0, [1.0, h]), (p.axle_spacing, [1.0, -h])], 2)
+                (
+                    vec![(0.0, [1.0, h, 0.0]), (p.axle_spacing, [1.0, -h, 0.0])],
+                    2,
+                )
             }
+        };
+        let roll = p.kind == VehicleKind::RigidCar && p.roll_inertia > 0.0 && rail_lines >= 2;
+        let centre = if rail_lines >= 2 {
+            0.5 * (rails[0] + rails[1]) + p.lateral_offset
+        } else {
+            0.0
         };
         // Wheels of one axle: one per rail line when there are enough lines, else lumped.
         let lines = if wheels_per_axle > 1 {
@@ -141,6 +160,9 @@ impl Car {
                 car.offset[c] = *offset;
                 car.rail[c] = line;
                 car.lever[c] = *lever;
+                if roll {
+                    car.lever[c][2] = rails[line] - centre;
+                }
                 car.wheels[c] = lumped;
                 car.stiffness[c] = lumped * p.contact_stiffness;
                 car.damping[c] = lumped * p.contact_damping;
@@ -158,14 +180,19 @@ impl Car {
             }
             // Both axles at one point: pitch is neither loaded nor restrained, so it stays
             // zero; dropping it keeps the car's 2×2 systems from being singular.
-            VehicleKind::RigidCar if p.axle_spacing == 0.0 => {
+            VehicleKind::RigidCar if p.axle_spacing == 0.0 && !roll => {
                 car.dofs = 1;
                 car.mass[0] = p.mass;
                 car.gravity_load[0] = -weight;
             }
+            VehicleKind::RigidCar if roll => {
+                car.dofs = 3;
+                car.mass = [p.mass, p.pitch_inertia, p.roll_inertia];
+                car.gravity_load[0] = -weight;
+            }
             VehicleKind::RigidCar => {
                 car.dofs = 2;
-                car.mass = [p.mass, p.pitch_inertia];
+                car.mass = [p.mass, p.pitch_inertia, 1.0];
                 car.gravity_load[0] = -weight;
             }
         }
@@ -194,39 +221,24 @@ impl Car {
         k
     }
 
-    /// Natural frequencies (Hz) of the car on rigid ground, ascending by DOF: bounce, then
-    /// pitch. (The rigid car's bounce and pitch decouple because its CG is mid-wheelbase.)
+    /// Natural frequencies (Hz) of the car on rigid ground, ascending by DOF: bounce,
+    /// pitch, roll where they decouple (the CG mid-wheelbase and on the track centre),
+    /// else the eigenvalues of M⁻¹K in ascending order.
     pub fn rigid_ground_frequencies(&self) -> Vec<f64> {
         let k = self.ground_stiffness();
-        let m = self.mass;
-        match self.dofs {
-            0 => vec![],
-            1 => vec![(k[0][0] / m[0]).sqrt() / (2.0 * std::f64::consts::PI)],
-            _ => {
-                // Eigenvalues of M⁻¹K for a 2×2 system with diagonal M.
-                let (a, b, c, d) = (
-                    k[0][0] / m[0],
-                    k[0][1] / m[0],
-                    k[1][0] / m[1],
-                    k[1][1] / m[1],
-                );
-                let tr = a + d;
-                let det = a * d - b * c;
-                let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
-                let l1 = 0.5 * tr - disc;
-                let l2 = 0.5 * tr + disc;
-                // Report in DOF order (bounce, pitch) when decoupled.
-                let (bounce, pitch) = if b == 0.0 && c == 0.0 {
-                    (a, d)
-                } else {
-                    (l1, l2)
-                };
-                [bounce, pitch]
-                    .iter()
-                    .map(|l| l.sqrt() / (2.0 * std::f64::consts::PI))
-                    .collect()
-            }
+        let d = self.dofs;
+        let hz = |l: f64| l.max(0.0).sqrt() / (2.0 * std::f64::consts::PI);
+        let coupled = (0..d).any(|a| (0..d).any(|b| a != b && k[a][b] != 0.0));
+        if !coupled {
+            return (0..d).map(|a| hz(k[a][a] / self.mass[a])).collect();
         }
+        // M^-1/2 K M^-1/2 is symmetric: its eigenvalues are those of M⁻¹K.
+        let a = nalgebra::DMatrix::from_fn(d, d, |i, j| {
+            k[i][j] / (self.mass[i] * self.mass[j]).sqrt()
+        });
+        let mut l: Vec<f64> = a.symmetric_eigenvalues().iter().copied().collect();
+        l.sort_by(f64::total_cmp);
+        l.into_iter().map(hz).collect()
     }
 
     /// Static equilibrium on rigid ground: (Σ k_c lever_c lever_cᵀ) y = −M g e.
@@ -235,16 +247,42 @@ impl Car {
         for (d, row) in k.iter_mut().enumerate().skip(self.dofs) {
             row[d] = 1.0;
         }
-        solve2(k, self.gravity_load)
+        solve_car(k, self.gravity_load)
     }
 }
 
-/// Solves a 2×2 system by Cramer's rule.
-#[inline]
-pub fn solve2(a: [[f64; 2]; 2], b: [f64; 2]) -> [f64; 2] {
-    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-    [
-        (b[0] * a[1][1] - a[0][1] * b[1]) / det,
-        (a[0][0] * b[1] - a[1][0] * b[0]) / det,
-    ]
+/// Solves the car's 3×3 system (padded DOFs carry identity rows) by Cramer's rule:
+/// branch-free and exact enough for the well-conditioned car blocks.
+#[inline(always)]
+pub fn solve_car(a: [[f64; MAX_DOFS]; MAX_DOFS], b: [f64; MAX_DOFS]) -> [f64; MAX_DOFS] {
+    let c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
+    let c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
+    let c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
+    let inv_det = 1.0 / (a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02);
+    let x0 = b[0] * c00
+        + a[0][1] * (b[2] * a[1][2] - b[1] * a[2][2])
+        + a[0][2] * (b[1] * a[2][1] - b[2] * a[1][1]);
+    let x1 = a[0][0] * (b[1] * a[2][2] - b[2] * a[1][2])
+        + b[0] * c01
+        + a[0][2] * (b[2] * a[1][0] - b[1] * a[2][0]);
+    let x2 = a[0][0] * (b[2] * a[1][1] - b[1] * a[2][1])
+        + a[0][1] * (b[1] * a[2][0] - b[2] * a[1][0])
+        + b[0] * c02;
+    [x0 * inv_det, x1 * inv_det, x2 * inv_det]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cramer_matches_elimination() {
+        let a = [[4.0, 1.0, -2.0], [1.0, 3.0, 0.5], [-2.0, 0.5, 5.0]];
+        let b = [1.0, -2.0, 3.0];
+        let x = solve_car(a, b);
+        for r in 0..3 {
+            let ax: f64 = (0..3).map(|c| a[r][c] * x[c]).sum();
+            assert!((ax - b[r]).abs() < 1e-14, "row {r}: {ax} vs {}", b[r]);
+        }
+    }
 }

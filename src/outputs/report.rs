@@ -35,8 +35,10 @@ pub fn modes_table(m: &ModalModel) -> String {
     s
 }
 
-/// Writes `modes.csv` (x and every mode's shape along rail line 0, 400 intervals) and
-/// `modes.svg` and `modes.png` (the same, plotted) into `dir`.
+/// Writes `modes.csv` (x and every mode's shape along every rail line, 400 intervals)
+/// and `modes.svg` and `modes.png` (the same, plotted) into `dir`. With one rail line the
+/// columns are `mode_i`; with several, `mode_i_rail_r` (r from 1, the lines in the
+/// modal model's order).
 pub fn write_mode_shapes(m: &ModalModel, dir: &Path) -> Result<()> {
     let io =
         |p: &Path, e: &dyn std::fmt::Display| Error::io(p, std::io::Error::other(e.to_string()));
@@ -45,15 +47,27 @@ pub fn write_mode_shapes(m: &ModalModel, dir: &Path) -> Result<()> {
     let xs: Vec<f64> = (0..samples)
         .map(|k| m.length * k as f64 / (samples - 1) as f64)
         .collect();
-    let shapes: Vec<Vec<f64>> = xs.iter().map(|&x| m.shapes_at(x, 0)).collect();
+    let lines = m.rails.len();
+    // shapes[r][k] = all modes at xs[k] on rail line r.
+    let shapes: Vec<Vec<Vec<f64>>> = (0..lines)
+        .map(|r| xs.iter().map(|&x| m.shapes_at(x, r)).collect())
+        .collect();
     let csv_path = dir.join("modes.csv");
     let mut w = csv::Writer::from_path(&csv_path).map_err(|e| io(&csv_path, &e))?;
     let mut header = vec!["x".to_string()];
-    header.extend((1..=m.modes()).map(|i| format!("mode_{i}")));
+    for i in 1..=m.modes() {
+        if lines == 1 {
+            header.push(format!("mode_{i}"));
+        } else {
+            header.extend((1..=lines).map(|r| format!("mode_{i}_rail_{r}")));
+        }
+    }
     w.write_record(&header).map_err(|e| io(&csv_path, &e))?;
-    for (x, phi) in xs.iter().zip(&shapes) {
+    for (k, x) in xs.iter().enumerate() {
         let mut row = vec![format!("{x}")];
-        row.extend(phi.iter().map(|v| format!("{v}")));
+        for i in 0..m.modes() {
+            row.extend(shapes.iter().map(|s| format!("{}", s[k][i])));
+        }
         w.write_record(&row).map_err(|e| io(&csv_path, &e))?;
     }
     w.flush().map_err(|e| io(&csv_path, &e))?;
@@ -69,25 +83,33 @@ pub fn write_mode_shapes(m: &ModalModel, dir: &Path) -> Result<()> {
             ),
             x_desc: "x (m)".into(),
             y_desc: format!("φ{} (kg^-1/2)", i + 1),
-            lines: vec![
-                Line::curve(
-                    format!("mode {}", i + 1),
-                    xs.iter().zip(&shapes).map(|(x, p)| (*x, p[i])).collect(),
-                ),
-                Line {
+            lines: (0..lines)
+                .map(|r| {
+                    let label = if lines == 1 {
+                        format!("mode {}", i + 1)
+                    } else {
+                        format!("rail line {} (y = {} mm)", r + 1, 1e3 * m.rails[r])
+                    };
+                    Line::curve(label, xs.iter().zip(&shapes[r]).map(|(x, p)| (*x, p[i])).collect())
+                })
+                .chain([Line {
                     label: "supports".into(),
                     points: m.supports.iter().map(|&x| (x, 0.0)).collect(),
                     markers: true,
                     joined: false,
                     ..Default::default()
-                },
-            ],
-            no_legend: true,
+                }])
+                .collect(),
+            no_legend: lines == 1 || i > 0,
             ..Default::default()
         })
         .collect();
     let panels = Panels {
-        title: "Mass-normalised mode shapes φ_i(x) (supports marked)".into(),
+        title: if lines == 1 {
+            "Mass-normalised mode shapes φ_i(x) (supports marked)".into()
+        } else {
+            "Mass-normalised mode shapes φ_i(x) along each rail line (supports marked)".into()
+        },
         columns: 2,
         charts,
     };

@@ -212,7 +212,7 @@ impl Summary {
         backend: &BackendInfo,
     ) -> Summary {
         let model = &sweep.modal_model;
-        let base_car = Car::new(&sweep.vehicle, model.rails.len());
+        let base_car = Car::new(&sweep.vehicle, &model.rails);
         let mut s = Summary {
             name: sweep.name.clone(),
             sweep_file: sweep.file.display().to_string(),

@@ -1,19 +1,19 @@
 //! The exact coupled step: the structure's modal matrix is diagonal and the
 //! coupling has the rank of the contact count, so the step's system is solved by
 //! eliminating the modal coordinates (q = u + D⁻¹ Φ F) and solving for the contact forces
-//! and the car DOFs: a ≤ 4×4 Schur complement and a 2×2 car system, never a dense
+//! and the car DOFs: a ≤ 4×4 Schur complement and a ≤ 3×3 car system, never a dense
 //! factorisation of the whole system.
 //!
 //!   F = S⁻¹ (G Lᵀ y + h),   S = I + Ψᵀ D⁻¹ Φ,   h = r − Ψᵀ u
 //!   (a0 M + L S⁻¹ G Lᵀ) y = rhs − L S⁻¹ h
 
-use nalgebra::{Matrix4, Matrix4x3};
+use nalgebra::Matrix4;
 
 use super::{
     Coupling, ForceHistory, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response,
     prepare_modal,
 };
-use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve2};
+use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve_car};
 
 /// Coupled solve; `UNILATERAL` selects the contact law at compile time.
 pub(crate) struct Coupled<const UNILATERAL: bool>;
@@ -67,7 +67,8 @@ pub(crate) fn coupled_solve<const UNILATERAL: bool>(
     for trial in 1..=trials {
         // Inactive (or unused) contacts keep an identity row: F_c = 0.
         let mut s = Matrix4::<f64>::identity();
-        let mut rhs = Matrix4x3::<f64>::zeros();
+        // Columns: g_c lever_c (one per car DOF), then h_c.
+        let mut rhs = Matrix4::<f64>::zeros();
         for c in 0..nc {
             if UNILATERAL && !active[c] {
                 continue;
@@ -77,9 +78,10 @@ pub(crate) fn coupled_solve<const UNILATERAL: bool>(
                     s[(c, d)] += coupling[c][d];
                 }
             }
-            rhs[(c, 0)] = t.g[c] * t.lever[c][0];
-            rhs[(c, 1)] = t.g[c] * t.lever[c][1];
-            rhs[(c, 2)] = h[c];
+            for k in 0..MAX_DOFS {
+                rhs[(c, k)] = t.g[c] * t.lever[c][k];
+            }
+            rhs[(c, MAX_DOFS)] = h[c];
         }
         let Some(x) = s.lu().solve(&rhs) else {
             return (
@@ -89,19 +91,23 @@ pub(crate) fn coupled_solve<const UNILATERAL: bool>(
                 false,
             );
         };
-        let mut a = [[t.car_diag[0], 0.0], [0.0, t.car_diag[1]]];
+        let mut a = [[0.0; MAX_DOFS]; MAX_DOFS];
+        for (k, row) in a.iter_mut().enumerate() {
+            row[k] = t.car_diag[k];
+        }
         let mut b = t.car_rhs;
         for c in 0..nc {
             let l = &t.lever[c];
             for p in 0..MAX_DOFS {
-                a[p][0] += l[p] * x[(c, 0)];
-                a[p][1] += l[p] * x[(c, 1)];
-                b[p] -= l[p] * x[(c, 2)];
+                for q in 0..MAX_DOFS {
+                    a[p][q] += l[p] * x[(c, q)];
+                }
+                b[p] -= l[p] * x[(c, MAX_DOFS)];
             }
         }
-        y = solve2(a, b);
+        y = solve_car(a, b);
         for (c, f) in force.iter_mut().enumerate().take(nc) {
-            *f = x[(c, 0)] * y[0] + x[(c, 1)] * y[1] + x[(c, 2)];
+            *f = x[(c, MAX_DOFS)] + (0..MAX_DOFS).map(|k| x[(c, k)] * y[k]).sum::<f64>();
         }
         modal_response(n, nc, &scratch.u, &scratch.dphi, &force, q_out);
         if !UNILATERAL {

@@ -6,7 +6,7 @@ use super::{
     Coupling, ForceHistory, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response,
     prepare_modal,
 };
-use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve2};
+use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve_car};
 
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Settings {
@@ -110,7 +110,10 @@ fn car_solve<const UNILATERAL: bool>(
     let mut y = [0.0; MAX_DOFS];
     let mut force = [0.0; MAX_CONTACTS];
     for _ in 0..trials {
-        let mut a = [[t.car_diag[0], 0.0], [0.0, t.car_diag[1]]];
+        let mut a = [[0.0; MAX_DOFS]; MAX_DOFS];
+        for (k, row) in a.iter_mut().enumerate() {
+            row[k] = t.car_diag[k];
+        }
         let mut b = t.car_rhs;
         for c in 0..t.nc {
             if UNILATERAL && !active[c] {
@@ -124,7 +127,7 @@ fn car_solve<const UNILATERAL: bool>(
                 b[p] -= l[p] * (t.r[c] - rail[c]);
             }
         }
-        y = solve2(a, b);
+        y = solve_car(a, b);
         let mut settled = true;
         for c in 0..t.nc {
             let f = t.g[c] * lever_dot(&t.lever[c], &y) - rail[c] + t.r[c];

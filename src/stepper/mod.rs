@@ -227,7 +227,7 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 #[inline(always)]
 pub(crate) fn lever_dot(l: &[f64; MAX_DOFS], y: &[f64; MAX_DOFS]) -> f64 {
-    l[0] * y[0] + l[1] * y[1]
+    l[0] * y[0] + l[1] * y[1] + l[2] * y[2]
 }
 
 /// Runs one scenario, choosing the monomorphised stepper for its configuration.
@@ -606,7 +606,7 @@ fn newmark_update(
         yd[k] = vel;
         ydd[k] = a;
     }
-    (q.iter().sum::<f64>() + y[0] + y[1] + yd[0] + yd[1]).is_finite()
+    (q.iter().sum::<f64>() + y.iter().sum::<f64>() + yd.iter().sum::<f64>()).is_finite()
 }
 
 /// The step's metrics (the solver's counts always; the response only while finite).

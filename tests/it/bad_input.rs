@@ -241,10 +241,10 @@ const CASES: &[(&str, &str, &str, &[&str])] = &[
         &["output.monitor[0]", "4"],
     ),
     (
-        "unimplemented_structure",
+        "beam_keys_on_a_plate",
         "kind = \"simply_supported\"",
         "kind = \"plate\"",
-        &["structure.kind", "plate"],
+        &["structure.length", "plate"],
     ),
     ("syntax", "mass = 4.335", "mass = = 4", &["line"]),
 ];

@@ -18,9 +18,11 @@ fn paper_car(k: f64) -> Car {
         axle_spacing: 0.126,
         contact_stiffness: k,
         contact_damping: 0.0,
+        roll_inertia: 0.0,
+        lateral_offset: 0.0,
         gravity: 9.81,
     };
-    Car::new(&p, 2)
+    Car::new(&p, &[-0.025, 0.025])
 }
 
 #[test]
@@ -67,9 +69,11 @@ fn heave_and_pitch_decouple_on_the_one_line_beam_model_too() {
         axle_spacing: 0.126,
         contact_stiffness: 1e5,
         contact_damping: 0.0,
+        roll_inertia: 0.0,
+        lateral_offset: 0.0,
         gravity: 9.81,
     };
-    let one_line = Car::new(&p, 1);
+    let one_line = Car::new(&p, &[0.0]);
     assert_eq!((two_lines.contacts, one_line.contacts), (4, 2));
     let (a, b) = (
         two_lines.rigid_ground_frequencies(),
@@ -77,6 +81,49 @@ fn heave_and_pitch_decouple_on_the_one_line_beam_model_too() {
     );
     assert!(rel(a[0], b[0]) < 1e-14 && rel(a[1], b[1]) < 1e-14);
     assert_eq!(two_lines.static_wheel_load, one_line.static_wheel_load);
+}
+
+#[test]
+fn roll_frequency_and_off_centre_wheel_loads_follow_the_closed_forms() {
+    // Roll on four springs k at ±g/2: k_φ = 4 k (g/2)² = k g², f = √(k g² / I_φ) / 2π.
+    // Off-centre CG at e (toward the second line): the first line carries m g (g/2 − e)/g,
+    // the second m g (g/2 + e)/g, each split over its two wheels
+    // (the lever rule), and heave, pitch and roll stay decoupled only when e = 0.
+    let (gauge, roll, k) = (0.05, 0.004, 1e5);
+    let car = |e: f64| {
+        Car::new(
+            &VehicleParams {
+                kind: VehicleKind::RigidCar,
+                mass: 4.335,
+                pitch_inertia: 0.012045,
+                axle_spacing: 0.126,
+                contact_stiffness: k,
+                contact_damping: 0.0,
+                roll_inertia: roll,
+                lateral_offset: e,
+                gravity: 9.81,
+            },
+            &[-0.5 * gauge, 0.5 * gauge],
+        )
+    };
+    let centred = car(0.0);
+    assert_eq!(centred.dofs, 3);
+    let f = centred.rigid_ground_frequencies();
+    let closed = (k * gauge * gauge / roll).sqrt() / (2.0 * PI);
+    assert!(rel(f[2], closed) < 1e-12, "roll {} vs {closed}", f[2]);
+    let e = 0.01;
+    let off = car(e);
+    let y = off.rigid_ground_equilibrium();
+    let weight = 4.335 * 9.81;
+    for c in 0..off.contacts {
+        let l = &off.lever[c];
+        let elongation: f64 = (0..3).map(|d| l[d] * y[d]).sum();
+        let load = -k * elongation; // compression of one wheel
+        // A rail carries the weight in proportion to the CG's distance from the other rail.
+        let side = if off.rail[c] == 0 { 0.5 * gauge - e } else { 0.5 * gauge + e };
+        let expected = 0.5 * weight * side / gauge;
+        assert!(rel(load, expected) < 1e-12, "wheel {c}: {load} vs {expected}");
+    }
 }
 
 fn free_vibration_case(newmark: &str, zeta: f64) -> String {

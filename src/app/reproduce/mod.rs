@@ -446,7 +446,7 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
     for (i, &k) in TABLE3_STIFFNESS.iter().enumerate() {
         let mut p = fig13_full.vehicle;
         p.contact_stiffness = k;
-        let f = Car::new(&p, fig13_full.modal_model.rails.len()).rigid_ground_frequencies();
+        let f = Car::new(&p, &fig13_full.modal_model.rails).rigid_ground_frequencies();
         let _ = writeln!(
             doc,
             "| {k:.0e} | {} | {:.3} | {} | {:.3} | {:.3} |",

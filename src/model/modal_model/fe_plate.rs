@@ -32,7 +32,7 @@
 //! Kirchhoff plate theory and the Lévy solutions it is tested against neglect it.
 
 use super::eigen::{LanczosParams, SymmetricSparse, lowest_modes};
-use super::{FeError, HermiteShapes, ModalModel, ModeShapes};
+use super::{FeError, HermiteShapes, ModalModel, ModeShapes, line_kind};
 
 /// DOFs per node: u, v, w, ∂w/∂x, ∂w/∂y, ∂²w/∂x∂y, θz.
 pub const NODE_DOFS: usize = 7;
@@ -541,7 +541,7 @@ impl FePlate {
             kinds.push(if in_plane > vertical {
                 "in-plane"
             } else {
-                mode_kind(&values, mode, modes, nxn)
+                line_kind(&values, mode, modes)
             });
         }
         let length = self.length();
@@ -567,21 +567,6 @@ impl FePlate {
             )),
         })
     }
-}
-
-/// "torsion" when the two outer wheel lines move more in opposition than together.
-fn mode_kind(values: &[Vec<f64>], mode: usize, modes: usize, nodes: usize) -> &'static str {
-    if values.len() < 2 {
-        return "bending";
-    }
-    let (l, r) = (&values[0], &values[values.len() - 1]);
-    let (mut sym, mut anti) = (0.0, 0.0);
-    for i in 0..nodes {
-        let (a, b) = (l[i * modes + mode], r[i * modes + mode]);
-        sym += (a + b).powi(2);
-        anti += (a - b).powi(2);
-    }
-    if anti > sym { "torsion" } else { "bending" }
 }
 
 fn add_rail(

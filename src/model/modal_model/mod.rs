@@ -146,6 +146,22 @@ impl ModalModel {
     }
 }
 
+/// A mode's kind from its values along the rail lines (node-major tables, as
+/// [`HermiteShapes::value`]): "torsion" when the two outer lines move more in opposition
+/// than together, else "bending" (also with a single line, which cannot tell torsion).
+pub fn line_kind(values: &[Vec<f64>], mode: usize, modes: usize) -> &'static str {
+    if values.len() < 2 {
+        return "bending";
+    }
+    let (l, r) = (&values[0], &values[values.len() - 1]);
+    let (mut sym, mut anti) = (0.0, 0.0);
+    for (a, b) in l.iter().skip(mode).step_by(modes).zip(r.iter().skip(mode).step_by(modes)) {
+        sym += (a + b).powi(2);
+        anti += (a - b).powi(2);
+    }
+    if anti > sym { "torsion" } else { "bending" }
+}
+
 /// Calls `f` with the concrete shape evaluator, so that generic code is monomorphised
 /// once per run instead of matching on the representation inside the time loop.
 pub fn with_shapes<R>(model: &ModalModel, f: impl ShapeVisitor<Output = R>) -> R {

@@ -361,13 +361,19 @@ pub fn parse(text: &str, file: &str, modes: Option<usize>) -> Result<ModalModel,
         }
         rails[r] = y;
     }
+    // Two or more lines at the same stations tell bending from torsion; one cannot.
+    let kinds = if hx.len() >= 2 && hx.iter().all(|xs| *xs == hx[0]) {
+        (0..modes).map(|i| super::line_kind(&hv, i, modes)).collect()
+    } else {
+        vec!["imported"; modes]
+    };
     Ok(ModalModel {
         omega: freq[..modes].iter().map(|f| TWO_PI * f).collect(),
         length: x1 - x0,
         supports: supports.iter().map(|s| s - x0).collect(),
         rails,
         total_mass,
-        kinds: vec!["imported"; modes],
+        kinds,
         shapes: ModeShapes::Hermite(HermiteShapes::new(
             modes,
             hx.into_iter()

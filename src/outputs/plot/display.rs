@@ -44,6 +44,7 @@ pub fn quantity(column: &str) -> Quantity {
         "span_ratio" => q("span ratio", "s / l₁", "", 1.0),
         "contact_stiffness" => q("contact stiffness", "k", "N/m", 1.0),
         "damping_ratio" => q("damping ratio", "ζ", "", 1.0),
+        "lateral_offset" => q("lateral offset of the car's CG", "e_y", "mm", 1e3),
         "max_down" | "max_down_m" => q("largest downward deflection", "w_max", "mm", 1e3),
         "static_down" => q("static downward deflection", "w_static", "mm", 1e3),
         "daf" => q("dynamic amplification factor", "DAF", "", 1.0),
