@@ -118,10 +118,7 @@ impl ScenarioBatch {
     /// Sets the speed of scenario `j` (and its window), e.g. for a bisection.
     pub fn set_speed(&mut self, sweep: &Sweep, j: usize, speed: f64) {
         self.speed[j] = speed;
-        let car = Car::new(
-            &self.vehicle(&sweep.vehicle, j),
-            &sweep.modal_model.rails,
-        );
+        let car = Car::new(&self.vehicle(&sweep.vehicle, j), &sweep.modal_model.rails);
         self.steps[j] = window_steps(
             sweep.modal_model.length,
             &car,
@@ -148,10 +145,7 @@ impl ScenarioBatch {
     /// The stepper input of scenario `j` (batch index).
     pub fn input(&self, sweep: &Sweep, j: usize) -> ScenarioInput {
         ScenarioInput {
-            car: Car::new(
-                &self.vehicle(&sweep.vehicle, j),
-                &sweep.modal_model.rails,
-            ),
+            car: Car::new(&self.vehicle(&sweep.vehicle, j), &sweep.modal_model.rails),
             speed: self.speed[j],
             damping_ratio: self.damping_ratio[j],
             steps: self.steps[j],

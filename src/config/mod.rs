@@ -539,7 +539,12 @@ fn build_car(
                 None => 0.0,
                 Some(v) if v.is_finite() => v,
                 Some(v) => {
-                    return Err(InputError::new(file, "car.lateral_offset", v, "a finite offset (m)"));
+                    return Err(InputError::new(
+                        file,
+                        "car.lateral_offset",
+                        v,
+                        "a finite offset (m)",
+                    ));
                 }
             },
             gravity,
@@ -549,8 +554,16 @@ fn build_car(
     if vehicle.roll_inertia == 0.0 && (vehicle.lateral_offset != 0.0 || offset_axis) {
         return Err(InputError::new(
             file,
-            if offset_axis { "sweep.lateral_offset" } else { "car.lateral_offset" },
-            if offset_axis { "(axis)".to_string() } else { vehicle.lateral_offset.to_string() },
+            if offset_axis {
+                "sweep.lateral_offset"
+            } else {
+                "car.lateral_offset"
+            },
+            if offset_axis {
+                "(axis)".to_string()
+            } else {
+                vehicle.lateral_offset.to_string()
+            },
             "a car with a roll DOF (car.roll_inertia): without one it cannot carry an off-centre load",
         ));
     }
@@ -862,7 +875,9 @@ fn worst_cars(
                     axle_spacing: s,
                     contact_stiffness: stiffness,
                     roll_inertia: match scaling {
-                        PitchInertiaScaling::RadiusOfGyration => base.roll_inertia * mass / base.mass,
+                        PitchInertiaScaling::RadiusOfGyration => {
+                            base.roll_inertia * mass / base.mass
+                        }
                         PitchInertiaScaling::Fixed => base.roll_inertia,
                     },
                     ..*base

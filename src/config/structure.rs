@@ -686,7 +686,12 @@ fn fe_plate(s: &RawStructure, file: &str) -> std::result::Result<FePlate, InputE
     let why = "kind = \"plate\"";
     let spans = needed(file, &k("spans"), s.spans.clone(), why)?;
     if spans.is_empty() {
-        return Err(InputError::new(file, k("spans"), "[]", "at least one span length"));
+        return Err(InputError::new(
+            file,
+            k("spans"),
+            "[]",
+            "at least one span length",
+        ));
     }
     for (i, l) in spans.iter().enumerate() {
         positive(file, &format!("structure.spans[{i}]"), *l)?;
@@ -714,7 +719,12 @@ fn fe_plate(s: &RawStructure, file: &str) -> std::result::Result<FePlate, InputE
     let pm = needed(file, &k("plate"), s.plate.as_ref(), why)?;
     let nu = pm.nu.unwrap_or(0.3);
     if !(nu.is_finite() && (0.0..0.5).contains(&nu)) {
-        return Err(InputError::new(file, k("plate.nu"), nu, "a Poisson ratio in [0, 0.5)"));
+        return Err(InputError::new(
+            file,
+            k("plate.nu"),
+            nu,
+            "a Poisson ratio in [0, 0.5)",
+        ));
     }
     let plate = PlateSection {
         e: positive(file, &k("plate.E"), pm.e)?,
@@ -724,19 +734,38 @@ fn fe_plate(s: &RawStructure, file: &str) -> std::result::Result<FePlate, InputE
     };
     let offset = match (s.offset, s.offset_ratio) {
         (Some(_), Some(_)) => {
-            return Err(InputError::new(file, k("offset_ratio"), "(both)", "either offset or offset_ratio"));
+            return Err(InputError::new(
+                file,
+                k("offset_ratio"),
+                "(both)",
+                "either offset or offset_ratio",
+            ));
         }
         (Some(e), None) if e.is_finite() => e,
-        (Some(e), None) => return Err(InputError::new(file, k("offset"), e, "a finite offset (m)")),
+        (Some(e), None) => {
+            return Err(InputError::new(file, k("offset"), e, "a finite offset (m)"));
+        }
         (None, Some(r)) if r.is_finite() => r * plate.thickness,
-        (None, Some(r)) => return Err(InputError::new(file, k("offset_ratio"), r, "a finite ratio")),
+        (None, Some(r)) => {
+            return Err(InputError::new(
+                file,
+                k("offset_ratio"),
+                r,
+                "a finite ratio",
+            ));
+        }
         (None, None) => 0.0,
     };
     let inside = |key: String, y: f64| -> std::result::Result<f64, InputError> {
         if y.is_finite() && y.abs() < half {
             Ok(y)
         } else {
-            Err(InputError::new(file, key, y, format!("a line inside the plate, |y| < {half}")))
+            Err(InputError::new(
+                file,
+                key,
+                y,
+                format!("a line inside the plate, |y| < {half}"),
+            ))
         }
     };
     let raw_rails = s.rails.clone().unwrap_or_default();
@@ -750,7 +779,10 @@ fn fe_plate(s: &RawStructure, file: &str) -> std::result::Result<FePlate, InputE
                     file,
                     k("gauge"),
                     g,
-                    format!("the gauge of the two rails given (|{} − {}| = {implied}), or no gauge", given_y[1], given_y[0]),
+                    format!(
+                        "the gauge of the two rails given (|{} − {}| = {implied}), or no gauge",
+                        given_y[1], given_y[0]
+                    ),
                 ));
             }
             g
@@ -769,7 +801,12 @@ fn fe_plate(s: &RawStructure, file: &str) -> std::result::Result<FePlate, InputE
         inside(k("gauge"), centre + 0.5 * gauge)?,
     ];
     if gauge <= 0.0 {
-        return Err(InputError::new(file, k("gauge"), gauge, "two distinct rail lines"));
+        return Err(InputError::new(
+            file,
+            k("gauge"),
+            gauge,
+            "two distinct rail lines",
+        ));
     }
     let mut rails = Vec::new();
     for (i, r) in raw_rails.iter().enumerate() {
@@ -779,12 +816,22 @@ fn fe_plate(s: &RawStructure, file: &str) -> std::result::Result<FePlate, InputE
             None if raw_rails.len() == 2 => wheel_lines[i],
             None if raw_rails.len() == 1 => 0.0,
             None => {
-                return Err(InputError::new(file, rk("y"), "(missing)", "the rail's line y (m from the centreline)"));
+                return Err(InputError::new(
+                    file,
+                    rk("y"),
+                    "(missing)",
+                    "the rail's line y (m from the centreline)",
+                ));
             }
         };
         let rail_nu = r.nu.unwrap_or(0.3);
         if !(rail_nu.is_finite() && (0.0..0.5).contains(&rail_nu)) {
-            return Err(InputError::new(file, rk("nu"), rail_nu, "a Poisson ratio in [0, 0.5)"));
+            return Err(InputError::new(
+                file,
+                rk("nu"),
+                rail_nu,
+                "a Poisson ratio in [0, 0.5)",
+            ));
         }
         let e = positive(file, &rk("E"), r.e)?;
         let inertia = positive(file, &rk("inertia"), r.inertia)?;
@@ -805,25 +852,57 @@ fn fe_plate(s: &RawStructure, file: &str) -> std::result::Result<FePlate, InputE
             density: positive(file, &rk("density"), r.density)?,
         });
     }
-    let on_plate = |key: String, x: f64, ykey: String, y: Option<f64>| -> std::result::Result<(f64, f64), InputError> {
+    let on_plate = |key: String,
+                    x: f64,
+                    ykey: String,
+                    y: Option<f64>|
+     -> std::result::Result<(f64, f64), InputError> {
         if !(x.is_finite() && (0.0..=length).contains(&x)) {
-            return Err(InputError::new(file, key, x, format!("a position on the plate, 0 ≤ x ≤ {length}")));
+            return Err(InputError::new(
+                file,
+                key,
+                x,
+                format!("a position on the plate, 0 ≤ x ≤ {length}"),
+            ));
         }
         let y = y.unwrap_or(0.0);
         if !(y.is_finite() && y.abs() <= half) {
-            return Err(InputError::new(file, ykey, y, format!("a position on the plate, |y| ≤ {half}")));
+            return Err(InputError::new(
+                file,
+                ykey,
+                y,
+                format!("a position on the plate, |y| ≤ {half}"),
+            ));
         }
         Ok((x, y))
     };
     let mut springs = Vec::new();
     for (i, sp) in s.springs.iter().flatten().enumerate() {
-        let (x, y) = on_plate(format!("structure.springs[{i}].x"), sp.x, format!("structure.springs[{i}].y"), sp.y)?;
-        springs.push((x, y, positive(file, &format!("structure.springs[{i}].k"), sp.k)?));
+        let (x, y) = on_plate(
+            format!("structure.springs[{i}].x"),
+            sp.x,
+            format!("structure.springs[{i}].y"),
+            sp.y,
+        )?;
+        springs.push((
+            x,
+            y,
+            positive(file, &format!("structure.springs[{i}].k"), sp.k)?,
+        ));
     }
     let mut masses = Vec::new();
     for (i, m) in s.masses.iter().flatten().enumerate() {
-        let (x, y) = on_plate(format!("structure.masses[{i}].x"), m.x, format!("structure.masses[{i}].y"), m.y)?;
-        masses.push((x, y, positive(file, &format!("structure.masses[{i}].m"), m.m)?));
+        let (x, y) = on_plate(
+            format!("structure.masses[{i}].x"),
+            m.x,
+            format!("structure.masses[{i}].y"),
+            m.y,
+        )?;
+        masses.push((
+            x,
+            y,
+            positive(file, &format!("structure.masses[{i}].m"), m.m)?,
+        ));
     }
     let longitudinal = match s.longitudinal.as_deref() {
         None | Some("first_support") => Longitudinal::FirstSupport,

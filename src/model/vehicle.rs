@@ -233,9 +233,8 @@ impl Car {
             return (0..d).map(|a| hz(k[a][a] / self.mass[a])).collect();
         }
         // M^-1/2 K M^-1/2 is symmetric: its eigenvalues are those of M⁻¹K.
-        let a = nalgebra::DMatrix::from_fn(d, d, |i, j| {
-            k[i][j] / (self.mass[i] * self.mass[j]).sqrt()
-        });
+        let a =
+            nalgebra::DMatrix::from_fn(d, d, |i, j| k[i][j] / (self.mass[i] * self.mass[j]).sqrt());
         let mut l: Vec<f64> = a.symmetric_eigenvalues().iter().copied().collect();
         l.sort_by(f64::total_cmp);
         l.into_iter().map(hz).collect()

@@ -90,7 +90,10 @@ pub fn write_mode_shapes(m: &ModalModel, dir: &Path) -> Result<()> {
                     } else {
                         format!("rail line {} (y = {} mm)", r + 1, 1e3 * m.rails[r])
                     };
-                    Line::curve(label, xs.iter().zip(&shapes[r]).map(|(x, p)| (*x, p[i])).collect())
+                    Line::curve(
+                        label,
+                        xs.iter().zip(&shapes[r]).map(|(x, p)| (*x, p[i])).collect(),
+                    )
                 })
                 .chain([Line {
                     label: "supports".into(),

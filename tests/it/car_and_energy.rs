@@ -120,9 +120,16 @@ fn roll_frequency_and_off_centre_wheel_loads_follow_the_closed_forms() {
         let elongation: f64 = (0..3).map(|d| l[d] * y[d]).sum();
         let load = -k * elongation; // compression of one wheel
         // A rail carries the weight in proportion to the CG's distance from the other rail.
-        let side = if off.rail[c] == 0 { 0.5 * gauge - e } else { 0.5 * gauge + e };
+        let side = if off.rail[c] == 0 {
+            0.5 * gauge - e
+        } else {
+            0.5 * gauge + e
+        };
         let expected = 0.5 * weight * side / gauge;
-        assert!(rel(load, expected) < 1e-12, "wheel {c}: {load} vs {expected}");
+        assert!(
+            rel(load, expected) < 1e-12,
+            "wheel {c}: {load} vs {expected}"
+        );
     }
 }
 

@@ -394,3 +394,50 @@ fn the_f32_boundary_search_reruns_small_margins_in_f64() {
         }
     }
 }
+
+#[test]
+fn f64_kernel_matches_the_cpu_on_a_plate_sweep() {
+    // The plate's two rail lines, four contacts and the 3-DOF (rolling) car on the GPU.
+    let Some(mut g) = open() else { return };
+    for method in ["iterative", "coupled"] {
+        let text = format!(
+            r#"{}
+[car]
+model = "rigid_car"
+mass = 4.335
+pitch_inertia = 0.012045
+axle_spacing = 0.126
+contact_stiffness = 1e5
+roll_inertia = 0.004
+[motion]
+speed = 1.05
+[solver]
+method = "{method}"
+dt = 5e-4
+[sweep]
+speed = [1.5, 6.0]
+lateral_offset = [0.0, 0.01]
+mass_ratio = [0.2, 0.6]
+"#,
+            structure_from("plate-coarse.toml")
+        );
+        let (_, cpu) = run(&text);
+        let (gpu, back) = on_gpu(g, &text, Precision::F64);
+        g = back;
+        let ids: Vec<usize> = (0..cpu.len()).collect();
+        let (diffs, flags) = compare(&ids, &cpu, &gpu, true);
+        assert!(flags.is_empty(), "flags differ: {flags:?}");
+        for d in &diffs {
+            assert!(
+                d.largest < 1e-9,
+                "{method}: {} differs by {} at scenario {}",
+                d.quantity,
+                d.largest,
+                d.at_id
+            );
+        }
+        for (a, b) in cpu.iter().zip(&gpu) {
+            assert!(worst(a, b) < 1e-9);
+        }
+    }
+}

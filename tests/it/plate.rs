@@ -109,7 +109,11 @@ fn levy_spectrum(a: f64, b: f64, omega_max: f64) -> Vec<(f64, &'static str)> {
     let mut all = Vec::new();
     for m in 1..=8 {
         for (sym, kind) in [(true, "bending"), (false, "torsion")] {
-            all.extend(levy(a, b, &steel(), m, sym, omega_max).into_iter().map(|w| (w, kind)));
+            all.extend(
+                levy(a, b, &steel(), m, sym, omega_max)
+                    .into_iter()
+                    .map(|w| (w, kind)),
+            );
         }
     }
     all.sort_by(|x, y| x.0.total_cmp(&y.0));
@@ -132,7 +136,10 @@ fn levy_narrow_strip_bending_and_torsion_converge() {
     let reference = levy_spectrum(a, b, 2.0 * PI * 3000.0);
     // The strip's spectrum holds bending (sin(mπx/a)) and torsion modes.
     let kinds: Vec<&str> = reference.iter().take(6).map(|r| r.1).collect();
-    assert!(kinds.contains(&"bending") && kinds.contains(&"torsion"), "{kinds:?}");
+    assert!(
+        kinds.contains(&"bending") && kinds.contains(&"torsion"),
+        "{kinds:?}"
+    );
     let mut errors = Vec::new();
     for per_span in [6, 12, 24] {
         let model = bare_plate(a, b, per_span, 4).modal_model(6).unwrap();
@@ -140,7 +147,10 @@ fn levy_narrow_strip_bending_and_torsion_converge() {
     }
     // Seen: 1.3e-2, 8.7e-4, 5.8e-5 (the h⁴ of a conforming cubic element).
     assert!(errors[2] < 1e-4, "{errors:?}");
-    assert!(errors[2] < errors[1] && errors[1] < errors[0], "no convergence: {errors:?}");
+    assert!(
+        errors[2] < errors[1] && errors[1] < errors[0],
+        "no convergence: {errors:?}"
+    );
 }
 
 #[test]
@@ -155,7 +165,10 @@ fn levy_wide_plate_converges() {
     }
     // Seen: 4.2e-3, 2.9e-4, 2.0e-5.
     assert!(errors[2] < 1e-3, "{errors:?}");
-    assert!(errors[2] < errors[1] && errors[1] < errors[0], "no convergence: {errors:?}");
+    assert!(
+        errors[2] < errors[1] && errors[1] < errors[0],
+        "no convergence: {errors:?}"
+    );
 }
 
 #[test]
@@ -170,9 +183,17 @@ fn st_venant_torsion_of_a_strip() {
     let ip = p.thickness * b.powi(3) / 12.0;
     let exact = PI / a * (g * j / (p.density * ip)).sqrt();
     let model = bare_plate(a, b, 20, 4).modal_model(12).unwrap();
-    let i = model.kinds.iter().position(|k| *k == "torsion").expect("a torsion mode");
+    let i = model
+        .kinds
+        .iter()
+        .position(|k| *k == "torsion")
+        .expect("a torsion mode");
     let err = (model.omega[i] - exact).abs() / exact;
-    assert!(err < 5e-3, "torsion {} vs St Venant {exact}: {err:e}", model.omega[i]);
+    assert!(
+        err < 5e-3,
+        "torsion {} vs St Venant {exact}: {err:e}",
+        model.omega[i]
+    );
 }
 
 #[test]
@@ -225,7 +246,8 @@ fn membrane_patch_test() {
             .sum::<f64>()
     });
     let sol = kuu.lu().solve(&rhs).expect("regular");
-    let value = |f: usize| known[f].unwrap_or_else(|| sol[unknown.iter().position(|&u| u == f).unwrap()]);
+    let value =
+        |f: usize| known[f].unwrap_or_else(|| sol[unknown.iter().position(|&u| u == f).unwrap()]);
     let mut checked = 0;
     for i in 1..nx - 1 {
         for j in 1..ny - 1 {
@@ -233,7 +255,11 @@ fn membrane_patch_test() {
             let base = mesh.node(i, j) * NODE_DOFS;
             for (d, e) in [(0, u), (1, v), (2, 0.0)] {
                 if let Some(f) = asm.free[base + d] {
-                    assert!((value(f) - e).abs() < 1e-12, "node ({i},{j}) dof {d}: {} vs {e}", value(f));
+                    assert!(
+                        (value(f) - e).abs() < 1e-12,
+                        "node ({i},{j}) dof {d}: {} vs {e}",
+                        value(f)
+                    );
                     checked += 1;
                 }
             }
@@ -269,15 +295,24 @@ fn offset_rail_matches_the_composite_beam_formula() {
     let p = plate.plate;
     let r = plate.rails[0];
     let (ep_ap, er_ar) = (p.e * b * p.thickness, r.e * r.area);
-    let ei = p.e * b * p.thickness.powi(3) / 12.0 + r.e * r.inertia + ep_ap * er_ar / (ep_ap + er_ar) * e * e;
+    let ei = p.e * b * p.thickness.powi(3) / 12.0
+        + r.e * r.inertia
+        + ep_ap * er_ar / (ep_ap + er_ar) * e * e;
     let m = p.density * b * p.thickness + r.density * r.area;
     let exact = (PI / l).powi(2) * (ei / m).sqrt();
     let model = plate.modal_model(1).unwrap();
     let err = (model.omega[0] - exact).abs() / exact;
     // The offset adds a composite term 3× the members' own stiffness: without it the
     // frequency would be half as large, so this checks the offset coupling itself.
-    assert!(ep_ap * er_ar / (ep_ap + er_ar) * e * e > 2.0 * (ei - ep_ap * er_ar / (ep_ap + er_ar) * e * e));
-    assert!(err < 2e-3, "{} vs composite beam {exact}: {err:e}", model.omega[0]);
+    assert!(
+        ep_ap * er_ar / (ep_ap + er_ar) * e * e
+            > 2.0 * (ei - ep_ap * er_ar / (ep_ap + er_ar) * e * e)
+    );
+    assert!(
+        err < 2e-3,
+        "{} vs composite beam {exact}: {err:e}",
+        model.omega[0]
+    );
 }
 
 #[test]
@@ -325,7 +360,11 @@ fn stiff_rails_approach_the_beam_model() {
             }
             .modal_model(4)
             .unwrap();
-            let bending = model.omega.iter().zip(&model.kinds).filter(|(_, k)| **k == "bending");
+            let bending = model
+                .omega
+                .iter()
+                .zip(&model.kinds)
+                .filter(|(_, k)| **k == "bending");
             bending
                 .zip(&beam.omega)
                 .map(|((wp, _), wb)| (wp - wb).abs() / wb)
@@ -334,5 +373,158 @@ fn stiff_rails_approach_the_beam_model() {
         .collect();
     // Seen: 4.6e-3, 7.1e-4, 5.4e-6.
     assert!(errors[2] < 1e-4, "{errors:?}");
-    assert!(errors[2] < errors[1] && errors[1] < errors[0], "no approach: {errors:?}");
+    assert!(
+        errors[2] < errors[1] && errors[1] < errors[0],
+        "no approach: {errors:?}"
+    );
+}
+
+fn car_on_plate(extra_car: &str, method: &str, sweep_axes: &str) -> String {
+    format!(
+        r#"{}
+[car]
+model = "rigid_car"
+mass = 4.335
+pitch_inertia = 0.012045
+axle_spacing = 0.126
+contact_stiffness = 1e5
+{extra_car}
+[motion]
+speed = 3.0
+[solver]
+method = "{method}"
+dt = 5e-4
+{sweep_axes}
+"#,
+        crate::common::structure_from("plate-coarse.toml")
+    )
+}
+
+/// max |q_i| over the crossing, per mode, from a time history's q columns.
+fn modal_peaks(h: &vbisweep::analysis::history::History, modes: usize) -> Vec<f64> {
+    (1..=modes)
+        .map(|i| {
+            h.series(&format!("q_{i}"))
+                .iter()
+                .fold(0.0f64, |m, q| m.max(q.abs()))
+        })
+        .collect()
+}
+
+#[test]
+fn a_centred_car_excites_no_torsional_mode_and_an_offset_car_does() {
+    for method in ["iterative", "coupled"] {
+        let (s, _) = crate::common::run(&car_on_plate("roll_inertia = 0.004", method, ""));
+        let kinds = s.modal_model.kinds.clone();
+        assert!(
+            kinds.contains(&"torsion") && kinds.contains(&"bending"),
+            "{kinds:?}"
+        );
+        let peaks = |extra: &str| {
+            let (h, _) = crate::common::history(&car_on_plate(extra, method, ""), 0);
+            let p = modal_peaks(&h, kinds.len());
+            let of = |k: &str| {
+                p.iter()
+                    .zip(&kinds)
+                    .filter(|(_, kk)| **kk == k)
+                    .map(|(v, _)| *v)
+                    .fold(0.0, f64::max)
+            };
+            (of("bending"), of("torsion"))
+        };
+        let (bending, torsion) = peaks("roll_inertia = 0.004");
+        assert!(
+            bending > 1e-6,
+            "{method}: the bending modes move ({bending})"
+        );
+        // Round-off of the symmetric mesh and eigenvectors only (seen: 1.4e-12; with a
+        // 10 mm offset 1.9e-2).
+        assert!(
+            torsion < 1e-9 * bending,
+            "{method}: centred car, torsion {torsion} vs bending {bending}"
+        );
+        let (bending, torsion) = peaks("roll_inertia = 0.004\nlateral_offset = 0.01");
+        assert!(
+            torsion > 1e-3 * bending,
+            "{method}: offset car, torsion {torsion} vs bending {bending}"
+        );
+    }
+}
+
+#[test]
+fn the_roll_dof_needs_two_rail_lines_and_an_offset_needs_the_roll_dof() {
+    let beam = |extra: &str| {
+        format!(
+            "{}\n[car]\nmodel = \"rigid_car\"\nmass = 4.335\npitch_inertia = 0.012045\naxle_spacing = 0.126\ncontact_stiffness = 1e5\n{extra}\n[motion]\nspeed = 1.0\n[solver]\ndt = 5e-4\n",
+            crate::common::structure_from("four-span-beam.toml")
+        )
+    };
+    let err = |text: &str| {
+        vbisweep::config::Sweep::from_str(text, std::path::Path::new("t.toml"))
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default()
+    };
+    let e = err(&beam("roll_inertia = 0.004"));
+    assert!(
+        e.contains("car.roll_inertia") && e.contains("rail line"),
+        "{e}"
+    );
+    let e = err(&car_on_plate("lateral_offset = 0.01", "coupled", ""));
+    assert!(
+        e.contains("car.lateral_offset") && e.contains("roll"),
+        "{e}"
+    );
+    let e = err(&car_on_plate(
+        "",
+        "coupled",
+        "[sweep]\nlateral_offset = [0.0, 0.01]",
+    ));
+    assert!(e.contains("sweep.lateral_offset"), "{e}");
+}
+
+#[test]
+fn bad_plate_keys_are_named() {
+    let plate = |body: &str| {
+        format!(
+            "[structure]\nkind = \"plate\"\nmodes = 4\nspans = [0.9]\nwidth = 0.1\nplate = {{ E = 2e11, thickness = 3e-3, density = 7800.0 }}\n{body}\n[car]\nmodel = \"force\"\nmass = 1.0\n[motion]\nspeed = 1.0\n[solver]\ndt = 1e-3\n"
+        )
+    };
+    let ok = vbisweep::config::Sweep::from_str(&plate(""), std::path::Path::new("t.toml"));
+    assert!(ok.is_ok(), "{:?}", ok.err().map(|e| e.to_string()));
+    for (body, key, value) in [
+        ("gauge = 0.2", "structure.gauge", "0.1"),
+        (
+            "rails = [ { y = 0.07, E = 1e11, area = 1e-5, inertia = 1e-10, density = 8000.0 } ]",
+            "structure.rails[0].y",
+            "0.07",
+        ),
+        (
+            "springs = [ { x = 0.45, y = 0.2, k = 1e4 } ]",
+            "structure.springs[0].y",
+            "0.2",
+        ),
+        ("mesh = { per_span = 0 }", "structure.mesh.per_span", "0"),
+        (
+            "longitudinal = \"sideways\"",
+            "structure.longitudinal",
+            "sideways",
+        ),
+        (
+            "offset = 1.0\noffset_ratio = 2.0",
+            "structure.offset_ratio",
+            "both",
+        ),
+        (
+            "section = { EI = 1.0, mass_per_length = 1.0 }",
+            "structure.section",
+            "given",
+        ),
+    ] {
+        let e = vbisweep::config::Sweep::from_str(&plate(body), std::path::Path::new("t.toml"))
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(e.contains(key) && e.contains(value), "{body}: {e}");
+    }
 }

@@ -290,8 +290,12 @@ mod tests {
         let (k, m) = chain(n);
         let pairs = lowest_modes(&k, &m, 6, &LanczosParams::default()).unwrap();
         for (j, lam) in pairs.values.iter().enumerate() {
-            let exact = 3.0 * (1.0 - ((j + 1) as f64 * std::f64::consts::PI / (n + 1) as f64).cos());
-            assert!((lam - exact).abs() < 1e-9 * exact, "mode {j}: {lam} vs {exact}");
+            let exact =
+                3.0 * (1.0 - ((j + 1) as f64 * std::f64::consts::PI / (n + 1) as f64).cos());
+            assert!(
+                (lam - exact).abs() < 1e-9 * exact,
+                "mode {j}: {lam} vs {exact}"
+            );
         }
         // Mass-normalised: φᵀ M φ = 1, and M-orthogonal.
         let mut mx = vec![0.0; n];
@@ -306,7 +310,12 @@ mod tests {
         let n = 20;
         let mut ke = Vec::new();
         for i in 0..n - 1 {
-            ke.extend([(i, i, 1.0), (i + 1, i + 1, 1.0), (i, i + 1, -1.0), (i + 1, i, -1.0)]);
+            ke.extend([
+                (i, i, 1.0),
+                (i + 1, i + 1, 1.0),
+                (i, i + 1, -1.0),
+                (i + 1, i, -1.0),
+            ]);
         }
         let k = SymmetricSparse::from_entries(n, &ke).unwrap();
         let m = SymmetricSparse::from_entries(n, &(0..n).map(|i| (i, i, 1.0)).collect::<Vec<_>>())

@@ -127,7 +127,10 @@ impl Mesh {
                 .partition_point(|&l| l <= v)
                 .saturating_sub(1)
                 .min(lines.len() - 2);
-            (e, ((v - lines[e]) / (lines[e + 1] - lines[e])).clamp(0.0, 1.0))
+            (
+                e,
+                ((v - lines[e]) / (lines[e + 1] - lines[e])).clamp(0.0, 1.0),
+            )
         };
         let (i, s) = find(&self.xs, x);
         let (j, t) = find(&self.ys, y);
@@ -408,7 +411,11 @@ impl FePlate {
                     .iter()
                     .zip(GAUSS.1)
                     .flat_map(|(gs, ws)| {
-                        GAUSS.0.iter().zip(GAUSS.1).map(move |(gt, wt)| (*gs, *gt, ws * wt * hx * hy))
+                        GAUSS
+                            .0
+                            .iter()
+                            .zip(GAUSS.1)
+                            .map(move |(gt, wt)| (*gs, *gt, ws * wt * hx * hy))
                     })
                     .map(|(s, t, w)| (s, t, w, false))
                     .chain(std::iter::once((centre.0, centre.1, centre.2, true)));
@@ -485,12 +492,7 @@ impl FePlate {
                 available: n,
             });
         }
-        let pairs = lowest_modes(
-            &asm.stiffness,
-            &asm.mass,
-            modes,
-            &LanczosParams::default(),
-        )?;
+        let pairs = lowest_modes(&asm.stiffness, &asm.mass, modes, &LanczosParams::default())?;
         // Scale of the lowest bending eigenvalue: the bare plate strip on its longest span.
         let p = &self.plate;
         let d = p.e * p.thickness.powi(3) / (12.0 * (1.0 - p.nu * p.nu));
@@ -531,7 +533,9 @@ impl FePlate {
                     slopes[r][i * modes + mode] = sign * at(phi, i, j, WX);
                 }
             }
-            let vertical: f64 = (0..mesh.nodes()).map(|n| at(phi, n / mesh.ys.len(), n % mesh.ys.len(), W).powi(2)).sum();
+            let vertical: f64 = (0..mesh.nodes())
+                .map(|n| at(phi, n / mesh.ys.len(), n % mesh.ys.len(), W).powi(2))
+                .sum();
             let in_plane: f64 = (0..mesh.nodes())
                 .map(|n| {
                     let (i, j) = (n / mesh.ys.len(), n % mesh.ys.len());
@@ -608,14 +612,15 @@ fn add_rail(
             let lin = [1.0 - g, *g];
             let dlin = [-1.0 / h, 1.0 / h];
             // (block start, stiffness, shape, derivative in the energy, inertia)
-            let mut add = |start: usize, len: usize, stiff: f64, sh: &[f64], de: &[f64], inertia: f64| {
-                for p in 0..len {
-                    for q in 0..len {
-                        ke[(start + p) * N + start + q] += wgt * stiff * de[p] * de[q];
-                        me[(start + p) * N + start + q] += wgt * inertia * sh[p] * sh[q];
+            let mut add =
+                |start: usize, len: usize, stiff: f64, sh: &[f64], de: &[f64], inertia: f64| {
+                    for p in 0..len {
+                        for q in 0..len {
+                            ke[(start + p) * N + start + q] += wgt * stiff * de[p] * de[q];
+                            me[(start + p) * N + start + q] += wgt * inertia * sh[p] * sh[q];
+                        }
                     }
-                }
-            };
+                };
             add(0, 2, r.e * r.area, &lin, &dlin, r.density * r.area);
             add(2, 4, r.e * r.inertia, &f, &dd, r.density * r.area);
             add(6, 4, r.e * r.lateral_inertia, &f, &dd, r.density * r.area);

@@ -155,7 +155,12 @@ pub fn line_kind(values: &[Vec<f64>], mode: usize, modes: usize) -> &'static str
     }
     let (l, r) = (&values[0], &values[values.len() - 1]);
     let (mut sym, mut anti) = (0.0, 0.0);
-    for (a, b) in l.iter().skip(mode).step_by(modes).zip(r.iter().skip(mode).step_by(modes)) {
+    for (a, b) in l
+        .iter()
+        .skip(mode)
+        .step_by(modes)
+        .zip(r.iter().skip(mode).step_by(modes))
+    {
         sym += (a + b).powi(2);
         anti += (a - b).powi(2);
     }

@@ -363,7 +363,9 @@ pub fn parse(text: &str, file: &str, modes: Option<usize>) -> Result<ModalModel,
     }
     // Two or more lines at the same stations tell bending from torsion; one cannot.
     let kinds = if hx.len() >= 2 && hx.iter().all(|xs| *xs == hx[0]) {
-        (0..modes).map(|i| super::line_kind(&hv, i, modes)).collect()
+        (0..modes)
+            .map(|i| super::line_kind(&hv, i, modes))
+            .collect()
     } else {
         vec!["imported"; modes]
     };
