@@ -673,6 +673,9 @@ fn fe_beam(s: &RawStructure, file: &str) -> std::result::Result<FeBeam, InputErr
     })
 }
 
+/// The largest plate mesh, in elements.
+pub const MAX_PLATE_ELEMENTS: usize = 10_000;
+
 /// The rail gauge when neither `gauge` nor the rails' y say otherwise (m). The paper gives
 /// none; 50 mm puts each rail at the middle of its half of the 101.67 mm plate (b/4 =
 /// 25.4 mm), as the symmetric layout of the rig's photographs suggests.
@@ -708,12 +711,14 @@ fn fe_plate(s: &RawStructure, file: &str) -> std::result::Result<FePlate, InputE
             return Err(InputError::new(file, k(name), 0, "at least 1 element"));
         }
     }
-    if per_span * spans.len() > 20_000 || across > 200 {
+    // The eigen-solver's memory grows with the DOFs (about 7 per node): a cap that keeps
+    // it well under a gigabyte; the paper's plate has 480 elements.
+    if per_span.saturating_mul(spans.len()).saturating_mul(across) > MAX_PLATE_ELEMENTS {
         return Err(InputError::new(
             file,
             k("mesh"),
             format!("{{ per_span = {per_span}, across = {across} }}"),
-            "at most 20000 elements along the plate and 200 across",
+            format!("at most {MAX_PLATE_ELEMENTS} elements in all (per_span × spans × across)"),
         ));
     }
     let pm = needed(file, &k("plate"), s.plate.as_ref(), why)?;

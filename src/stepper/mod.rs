@@ -25,7 +25,8 @@ use crate::model::vehicle::{Car, ContactLaw, MAX_CONTACTS, MAX_DOFS};
 #[derive(Debug, Clone)]
 pub struct TrackedPoints {
     pub x: Vec<f64>,
-    /// φ at each point, point-major (points × modes), on rail line 0.
+    /// φ at each point, point-major (points × modes): the mean over the rail lines, i.e.
+    /// the track centre's deflection (the line itself on a one-line model).
     pub phi: Vec<f64>,
 }
 
@@ -36,7 +37,19 @@ impl TrackedPoints {
             .into_iter()
             .chain(monitor.iter().copied())
             .collect();
-        let phi = x.iter().flat_map(|&xp| model.shapes_at(xp, 0)).collect();
+        let lines = model.rails.len();
+        let phi = x
+            .iter()
+            .flat_map(|&xp| {
+                let mut mean = vec![0.0; model.modes()];
+                for r in 0..lines {
+                    for (m, v) in mean.iter_mut().zip(model.shapes_at(xp, r)) {
+                        *m += v / lines as f64;
+                    }
+                }
+                mean
+            })
+            .collect();
         TrackedPoints { x, phi }
     }
 }

@@ -256,3 +256,53 @@ fn identify_commands_run_and_refuse_bad_values() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("section.nothing"));
 }
+
+const PLATE: &str = r#"
+[structure]
+kind = "plate"
+modes = 8
+spans = [0.9, 0.9, 0.9, 0.9]
+width = 0.10167
+mesh = { per_span = 8, across = 4 }
+plate = { E = 183.4e9, nu = 0.3, thickness = 3.16e-3, density = 7699.8 }
+offset_ratio = OFFSET
+rails = [ { E = 86.6e9, area = 28.0e-6, inertia = 207.0e-12, density = 8356.5 },
+          { E = 86.6e9, area = 28.0e-6, inertia = 207.0e-12, density = 8356.5 } ]
+springs = [ { x = 0.45, y = 0.0, k = K }, { x = 1.35, y = 0.0, k = K }, { x = 2.25, y = 0.0, k = K }, { x = 3.15, y = 0.0, k = K } ]
+masses = [ { x = 0.45, y = 0.0, m = 0.05 }, { x = 1.35, y = 0.0, m = 0.05 }, { x = 2.25, y = 0.0, m = 0.05 }, { x = 3.15, y = 0.0, m = 0.05 } ]
+"#;
+
+#[test]
+fn plate_model_updating_recovers_known_offset_and_springs() {
+    // As the beam: frequencies of a plate with known offset ratio and spring stiffness are
+    // the "measurements"; the fit from the paper's nominal values must find them.
+    let file = |tag: &str, offset: f64, k: f64| {
+        let d = temp_dir(&format!("identify-plate-{tag}"));
+        let p = d.join("plate.toml");
+        std::fs::write(
+            &p,
+            PLATE
+                .replace("OFFSET", &offset.to_string())
+                .replace("K", &format!("{k:.1}")),
+        )
+        .unwrap();
+        p
+    };
+    let truth = frequencies(&file("truth", 1.6, 12000.0));
+    let start = file("start", 1.87, 8548.0);
+    let params = [
+        Parameter::parse("offset_ratio=1.0:3.0").unwrap(),
+        Parameter::parse("springs[*].k=4000:20000").unwrap(),
+    ];
+    let fit = update(&start, &params, &truth).unwrap();
+    assert!(
+        rel(fit.values[0], 1.6) < 1e-4,
+        "offset ratio {}",
+        fit.values[0]
+    );
+    assert!(
+        rel(fit.values[1], 12000.0) < 1e-3,
+        "spring {}",
+        fit.values[1]
+    );
+}

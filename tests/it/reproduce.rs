@@ -27,9 +27,24 @@ fn reduced_reproduce_writes_every_figure_and_table() {
         String::from_utf8_lossy(&run.stderr)
     );
     let readme = std::fs::read_to_string(out.join("README.md")).unwrap();
-    for t in ["Table 1", "Table 2", "Table 3", "Beyond the paper"] {
-        assert!(readme.contains(&format!("## {t}")), "{t} missing");
+    for t in [
+        "## Table 1",
+        "## Table 2",
+        "## Table 3",
+        "## Beyond the paper",
+        "### Table 1 with the plate model",
+        "### Table 2 on the plate model",
+        "### Does torsion matter?",
+        "### Fig. 8 on the plate",
+        "### Fig. 10 on the plate",
+    ] {
+        assert!(readme.contains(t), "{t} missing");
     }
+    // The plate model's first torsional mode is its 9th, as the paper's.
+    assert!(
+        readme.contains("The first torsional mode: mode 9 at"),
+        "torsion mode"
+    );
     for f in [2, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20] {
         assert!(
             readme.contains(&format!("### Fig. {f}:")),

@@ -23,8 +23,15 @@ pub const PAPER_FILES: &[(&str, &str)] = embedded!(
     "sweeps/paper/fig13-contact-stiffness.toml",
     "sweeps/paper/table2-boundary.toml",
     "sweeps/paper/beyond-map.toml",
+    "sweeps/paper/fig08-rigid-car-plate.toml",
+    "sweeps/paper/fig10-speed-plate.toml",
+    "sweeps/paper/table2-boundary-plate.toml",
+    "sweeps/paper/torsion-plate.toml",
+    "sweeps/paper/torsion-beam.toml",
     "sweeps/paper-structure.toml",
     "sweeps/paper-structure-nominal.toml",
+    "sweeps/paper-plate.toml",
+    "sweeps/paper-plate-nominal.toml",
 );
 
 /// The built-in copies.
@@ -87,6 +94,7 @@ mod tests {
             "catalogue.toml",
         )
         .unwrap();
-        assert_eq!(c.figure.len(), 14);
+        // The paper's 14 figures, then Figs. 8 and 10 on the plate model.
+        assert_eq!(c.figure.len(), 16);
     }
 }

@@ -8,6 +8,7 @@
 
 mod catalogue;
 mod files;
+mod plate;
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -57,6 +58,10 @@ fn io(path: &Path, e: impl std::fmt::Display) -> Error {
 }
 
 /// Cuts every axis of more than 5 values to its first, middle and last value.
+fn maybe_reduced_if(quick: bool, sweep: Sweep) -> Sweep {
+    if quick { reduced(sweep) } else { sweep }
+}
+
 fn reduced(mut sweep: Sweep) -> Sweep {
     for a in &mut sweep.axes {
         let n = a.values.len();
@@ -562,6 +567,21 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
             }
         }
     }
+
+    // The paper's own structure: the plate model beside the beam.
+    doc += &plate::plate_section(
+        &plate::PlateInputs {
+            files,
+            structures: &structures,
+            load: &load,
+            exec,
+            out,
+            quick: opts.quick,
+            boundary: boundary_options(t2_resolution),
+            beam_table2: &rows,
+        },
+        &f_updated,
+    )?;
 
     // Beyond the paper: the 100 × 100 map with the traced boundary.
     let map = maybe_reduced(load("beyond-map.toml")?);

@@ -150,7 +150,8 @@ pub fn lowest_modes(
         llt.solve_in_place(faer::MatMut::from_column_major_slice_mut(x, n, 1));
     };
 
-    let max_steps = params.max_steps.min(n).max(count);
+    // Enough room for slow convergence of close pairs, but not n vectors of a big model.
+    let max_steps = params.max_steps.min(4 * count + 80).min(n).max(count);
     // Krylov basis V (M-orthonormal) and M V, column by column.
     let mut v: Vec<Vec<f64>> = Vec::with_capacity(max_steps);
     let mut mv: Vec<Vec<f64>> = Vec::with_capacity(max_steps);
@@ -190,10 +191,12 @@ pub fn lowest_modes(
         let b = m_dot(&w, &mw).max(0.0).sqrt();
         let steps = j + 1;
         let exhausted = b <= 1e-14 * a.abs() || steps >= max_steps;
-        if steps >= first_check && (steps % 10 == 0 || exhausted) || exhausted {
-            if let Some(pairs) = ritz(&v, &alpha, &beta, b, count, params.tolerance, exhausted)? {
-                return Ok(pairs);
-            }
+        // Ritz values every 10 steps once the space can hold the modes, and at the end.
+        let check = exhausted || (steps >= first_check && steps.is_multiple_of(10));
+        if check
+            && let Some(pairs) = ritz(&v, &alpha, &beta, b, count, params.tolerance, exhausted)?
+        {
+            return Ok(pairs);
         }
         beta.push(b);
         q.iter_mut().zip(&w).for_each(|(x, y)| *x = y / b);
