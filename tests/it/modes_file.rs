@@ -280,3 +280,41 @@ fn rail_labels_are_free_and_the_file_says_how_many_modes() {
     assert_eq!(m.rails, vec![0.025, -0.025]);
     assert!(rel(m.shapes_at(0.5, 0)[0], 2.0) < 1e-12);
 }
+
+#[test]
+fn a_plate_exported_and_imported_keeps_its_two_rail_lines_and_its_sweep() {
+    // The plate's two wheel lines, their labels and the rolling, off-centre car survive
+    // the export → import round trip.
+    let d = temp_dir("modes-plate-roundtrip");
+    let csv = d.join("plate-modes.csv");
+    let st = vbisweep()
+        .args([
+            "modes",
+            &fixture("plate-coarse.toml"),
+            "--export",
+            csv.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let car = CAR.replace(
+        "contact_stiffness = 1e5",
+        "contact_stiffness = 1e5\nroll_inertia = 0.0027\nlateral_offset = 0.01",
+    );
+    let fe_text = structure_from("plate-coarse.toml") + &car;
+    let imported_text = format!(
+        "[structure]\nkind = \"modes_file\"\npath = \"{}\"\n{car}",
+        csv.display()
+    );
+    let (fe, a) = run(&fe_text);
+    let (imported, b) = run(&imported_text);
+    assert_eq!(fe.modal_model.rails, imported.modal_model.rails);
+    assert_eq!(fe.modal_model.kinds, imported.modal_model.kinds);
+    assert!(fe.modal_model.kinds.contains(&"torsion"));
+    for (x, y) in a.iter().zip(&b) {
+        for j in 0..4 {
+            assert!(rel(x.daf(j), y.daf(j)) < 1e-12, "span {}", j + 1);
+        }
+        assert!(rel(x.metrics.min_contact_force, y.metrics.min_contact_force) < 1e-10);
+    }
+}
