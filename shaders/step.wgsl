@@ -466,6 +466,12 @@ fn point_deflection(p: u32) -> real {
     return w;
 }
 
+fn point_accel(p: u32) -> real {
+    var a = real(0.0);
+    for (var i = 0u; i < N; i++) { a += model[POINT_PHI + p * N + i] * qdd[i]; }
+    return a;
+}
+
 // The step's metrics; false when the state became non-finite (the scenario stops there).
 fn record_metrics(s: u32, mo: u32, time: real, sol: Solution, finite_sum: real) -> bool {
     metrics[mo + M_STEPS] += real(1.0);
@@ -480,6 +486,7 @@ fn record_metrics(s: u32, mo: u32, time: real, sol: Solution, finite_sum: real) 
     }
     for (var p = 0u; p < NP; p++) {
         metrics[mo + M_MAX_DOWN + p] = max(metrics[mo + M_MAX_DOWN + p], -point_deflection(p));
+        metrics[mo + M_MAX_DECK_ACCEL + p] = max(metrics[mo + M_MAX_DECK_ACCEL + p], abs(point_accel(p)));
     }
     var airborne = false;
     for (var c = 0u; c < NC; c++) {

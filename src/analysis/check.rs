@@ -89,6 +89,14 @@ pub fn compare(
             };
             note(name, rel(*p, *q, 1e-12), id, true);
         }
+        for (k, (p, q)) in x.max_deck_accel.iter().zip(&y.max_deck_accel).enumerate() {
+            let name = if k < spans {
+                format!("max_deck_accel_{}", k + 1)
+            } else {
+                format!("max_deck_accel_m{}", k - spans + 1)
+            };
+            note(name, rel(*p, *q, 1e-9), id, true);
+        }
         for (k, (p, q)) in a.static_down.iter().zip(&b.static_down).enumerate() {
             note(
                 format!("static_down_{}", k + 1),

@@ -47,7 +47,7 @@ impl PlotSpec {
 }
 
 /// The per-span column families (`daf_1` … `daf_S`).
-pub const FAMILIES: [&str; 3] = ["daf", "max_down", "static_down"];
+pub const FAMILIES: [&str; 4] = ["daf", "max_down", "static_down", "max_deck_accel"];
 
 /// What a metric name selects among the columns.
 pub enum Metric {

@@ -48,5 +48,11 @@ pub fn csv_header(spans: usize, monitors: usize) -> Vec<String> {
     ] {
         h.push(s.to_string());
     }
+    for j in 1..=spans {
+        h.push(format!("max_deck_accel_{j}"));
+    }
+    for m in 1..=monitors {
+        h.push(format!("max_deck_accel_m{m}"));
+    }
     h
 }

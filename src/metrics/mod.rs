@@ -68,6 +68,8 @@ pub struct LossOfContact {
 pub struct ScenarioMetrics {
     /// Max downward deflection (m, positive downward) at each tracked point: mid-spans, then monitors.
     pub max_down: Vec<f64>,
+    /// Max |vertical acceleration| (m/s²) at each tracked point, from the retained modes.
+    pub max_deck_accel: Vec<f64>,
     /// Min contact force of one wheel over all contacts and the window (N, compression positive).
     pub min_contact_force: f64,
     pub static_wheel_load: f64,
@@ -124,6 +126,7 @@ impl MetricsAccumulator {
             m: ScenarioMetrics {
                 // Written every step: keep it off other threads' cache lines (see stepper::padded).
                 max_down: crate::alloc::padded_with(points, f64::NEG_INFINITY),
+                max_deck_accel: crate::alloc::padded_with(points, 0.0),
                 min_contact_force: f64::INFINITY,
                 static_wheel_load,
                 loss: None,
@@ -145,6 +148,14 @@ impl MetricsAccumulator {
     pub fn record_points(&mut self, w: &[f64]) {
         for (m, wp) in self.m.max_down.iter_mut().zip(w) {
             *m = m.max(-wp);
+        }
+    }
+
+    /// Accelerations (any sign) at the tracked points.
+    #[inline(always)]
+    pub fn record_point_accels(&mut self, a: &[f64]) {
+        for (m, ap) in self.m.max_deck_accel.iter_mut().zip(a) {
+            *m = m.max(ap.abs());
         }
     }
 

@@ -88,6 +88,8 @@ pub struct ScenarioRow {
     pub max_car_disp_change: Option<f64>,
     /// The rigid car's CG offset from the track centre; None for other models.
     pub lateral_offset: Option<f64>,
+    /// Max |deck acceleration| at the mid-spans, then the monitor points.
+    pub max_deck_accel: Vec<f64>,
 }
 
 impl ScenarioRow {
@@ -133,6 +135,7 @@ impl ScenarioRow {
             airborne_time: m.airborne_time,
             max_car_disp_change: dynamic.then_some(m.max_car_disp_change),
             lateral_offset: (kind == VehicleKind::RigidCar).then_some(batch.lateral_offset[j]),
+            max_deck_accel: m.max_deck_accel.clone(),
         }
     }
 
@@ -180,6 +183,7 @@ impl ScenarioRow {
             Cell::opt(self.max_car_disp_change),
             opt_input(self.lateral_offset),
         ]);
+        c.extend(self.max_deck_accel.iter().map(|&v| Cell::Num(v)));
         c
     }
 }

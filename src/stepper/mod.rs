@@ -377,6 +377,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
     let mut dphi = padded(n * MAX_CONTACTS);
     let mut psi = padded(n * MAX_CONTACTS);
     let mut wpoint = padded(np);
+    let mut apoint = padded(np);
     let mut scratch = Scratch::new(n);
     let mut xc = [0.0; MAX_CONTACTS];
     let car_diag = {
@@ -493,6 +494,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
         force = sol.force;
 
         point_deflections(points, &q, &mut wpoint);
+        point_deflections(points, &qdd, &mut apoint);
         record_metrics(
             &mut acc,
             &sol,
@@ -500,6 +502,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
             time,
             nb.dt,
             &wpoint,
+            &apoint,
             &force[..nc],
             car,
             &active[..nc],
@@ -632,6 +635,7 @@ fn record_metrics(
     time: f64,
     dt: f64,
     wpoint: &[f64],
+    apoint: &[f64],
     force: &[f64],
     car: &Car,
     active: &[bool],
@@ -642,11 +646,13 @@ fn record_metrics(
     acc.record_solver(sol.iterations, sol.converged);
     if finite {
         acc.record_points(wpoint);
+        acc.record_point_accels(apoint);
         acc.record_contacts(time, dt, force, &car.wheels[..force.len()], active, xc);
         acc.record_car(car_accel.abs(), car_disp_change);
     }
 }
 
+/// Σ φ_i(x_p) u_i at every tracked point (deflections from q, accelerations from q̈).
 #[inline(always)]
 fn point_deflections(points: &TrackedPoints, q: &[f64], w: &mut [f64]) {
     let n = q.len();

@@ -154,3 +154,41 @@ fn one_mode_history_matches_the_closed_form() {
         );
     }
 }
+
+/// Analytic mid-span acceleration: the second time derivative of the series above,
+/// q̈_i = −P A / (ω_i² − Ω_i²) · (−Ω_i² sin Ω_i t + Ω_i ω_i sin ω_i t).
+fn a_mid(t: f64, v: f64, modes: usize) -> f64 {
+    let a = (2.0 / (M * L)).sqrt();
+    let p = MASS * G;
+    (1..=modes)
+        .map(|i| {
+            let w = omega(i);
+            let big = i as f64 * PI * v / L;
+            let qdd = -p * a / (w * w - big * big)
+                * (-big * big * (big * t).sin() + big * w * (w * t).sin());
+            a * (i as f64 * PI / 2.0).sin() * qdd
+        })
+        .sum()
+}
+
+#[test]
+fn deck_acceleration_follows_the_analytic_series() {
+    // The largest |acceleration| at mid-span over the crossing, from the retained modes,
+    // against the differentiated series (3 modes; none resonant at these speeds). Seen:
+    // 1.4e-5 and 2.5e-6.
+    let modes = 3;
+    for alpha in [0.2, 0.45] {
+        let (_, results) = run(&force_sweep(modes, 1e-4, &format!("[{alpha}]")));
+        let v = alpha * v_cr();
+        let t_end = L / v;
+        let samples = 400_000;
+        let exact = (0..=samples)
+            .map(|k| a_mid(t_end * k as f64 / samples as f64, v, modes).abs())
+            .fold(0.0, f64::max);
+        let engine = results[0].metrics.max_deck_accel[0];
+        assert!(
+            rel(engine, exact) < 1e-4,
+            "α = {alpha}: engine {engine} m/s², analytic {exact} m/s²"
+        );
+    }
+}

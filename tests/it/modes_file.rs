@@ -296,7 +296,11 @@ fn a_plate_exported_and_imported_keeps_its_two_rail_lines_and_its_sweep() {
         ])
         .output()
         .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
     let car = CAR.replace(
         "contact_stiffness = 1e5",
         "contact_stiffness = 1e5\nroll_inertia = 0.0027\nlateral_offset = 0.01",

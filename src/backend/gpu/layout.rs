@@ -98,6 +98,8 @@ layout! {
         unconverged: 1,
         nonfinite: 1,
         max_down: np,
+        /// Max |acceleration| at each tracked point.
+        max_deck_accel: np,
     }
 }
 
@@ -143,7 +145,7 @@ mod tests {
         assert_eq!(p.mass, 5);
         assert_eq!(p.lever + MAX_CONTACTS * MAX_DOFS, p.stiff);
         let m = MetricLayout::new(6);
-        assert_eq!((m.max_down, m.stride), (12, 18));
+        assert_eq!((m.max_down, m.max_deck_accel, m.stride), (12, 18, 24));
         let names: Vec<String> = m.constants().into_iter().map(|c| c.0).collect();
         assert_eq!(names[0], "M_MIN_FORCE");
         assert_eq!(names.last().unwrap(), "M_STRIDE");

@@ -264,7 +264,8 @@ impl<'a> PreparedGpu<'a> {
             m[ml.loss_time] = -1.0;
             m[ml.nonfinite] = -1.0;
             // At t = 0 the structure is at rest: w = 0 at every point (as the CPU records).
-            m[ml.max_down..].fill(-0.0);
+            m[ml.max_down..ml.max_deck_accel].fill(-0.0);
+            m[ml.max_deck_accel..ml.stride].fill(0.0);
         }
         let storage = |label: &str, data: &[f64], extra: wgpu::BufferUsages| {
             dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -389,7 +390,8 @@ impl<'a> PreparedGpu<'a> {
             position: m[ml.loss_position],
         });
         ScenarioMetrics {
-            max_down: m[ml.max_down..].to_vec(),
+            max_down: m[ml.max_down..ml.max_deck_accel].to_vec(),
+            max_deck_accel: m[ml.max_deck_accel..ml.stride].to_vec(),
             min_contact_force: m[ml.min_force],
             static_wheel_load: car.static_wheel_load,
             loss,

@@ -47,6 +47,15 @@ pub fn quantity(column: &str) -> Quantity {
         "lateral_offset" => q("lateral offset of the car's CG", "e_y", "mm", 1e3),
         "max_down" | "max_down_m" => q("largest downward deflection", "w_max", "mm", 1e3),
         "static_down" => q("static downward deflection", "w_static", "mm", 1e3),
+        "max_deck_accel" | "max_deck_accel_m" => {
+            q("largest deck acceleration", "|a|_max", "m/s²", 1.0)
+        }
+        "max_deck_accel_max" => q(
+            "largest deck acceleration of the spans",
+            "|a|_max",
+            "m/s²",
+            1.0,
+        ),
         "daf" => q("dynamic amplification factor", "DAF", "", 1.0),
         "daf_max" => q("largest DAF of the spans", "DAF_max", "", 1.0),
         "max_down_max" => q(
