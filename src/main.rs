@@ -55,13 +55,20 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
-    /// Join shard outputs (`run --shard I/N`) into the outputs of a single run.
+    /// Join shard outputs (`run --shard I/N`) into the outputs of a single run; or, with
+    /// --check, list which shards of a folder are missing or unfinished.
     Merge {
-        /// The shard output folders, in any order.
+        /// The shard output folders, in any order (with --check: the one folder holding
+        /// shard-0 … shard-(N−1), as sweeps/cluster/submit.sh writes them).
+        #[arg(required = true)]
         dirs: Vec<PathBuf>,
         /// Output folder of the joined run.
-        #[arg(long)]
-        out: PathBuf,
+        #[arg(long, required_unless_present = "check")]
+        out: Option<PathBuf>,
+        /// Only report each shard's state and the command that finishes it; exit 1 when a
+        /// shard is missing or unfinished, 0 when all are complete.
+        #[arg(long, conflicts_with = "out")]
+        check: bool,
     },
     /// Write one scenario's time history as CSV (one row per time step).
     History {
@@ -320,7 +327,7 @@ fn execute(command: Command) -> Result<()> {
             format,
             force,
         ),
-        Command::Merge { dirs, out } => commands::merge(&dirs, &out),
+        Command::Merge { dirs, out, check } => commands::merge(&dirs, out.as_deref(), check),
         Command::History {
             sweep,
             scenario,

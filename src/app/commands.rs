@@ -75,7 +75,30 @@ pub fn run(
 }
 
 /// `vbisweep merge`.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
+pub fn merge(dirs: &[PathBuf], out: Option<&Path>, check: bool) -> Result<()> {
+    if check {
+        let [dir] = dirs else {
+            return Err(InputError::new(
+                "(command line)",
+                "DIR",
+                dirs.len(),
+                "one folder holding the shard-I folders (with --check)",
+            )
+            .into());
+        };
+        let report = crate::outputs::merge::check(dir)?;
+        print!("{}", report.table());
+        if report.all_complete() {
+            return Ok(());
+        }
+        return Err(crate::error::Error::Run(format!(
+            "{} of {} shards of {} are missing or unfinished",
+            report.incomplete(),
+            report.shards.len(),
+            dir.display()
+        )));
+    }
+    let out = out.expect("clap requires --out without --check");
     let (s, health) = crate::outputs::merge::merge(dirs, out)?;
     end_of_run(&s, &health, out);
     Ok(())

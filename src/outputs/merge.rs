@@ -203,3 +203,136 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Summary, Health)> {
     write_manifest(out, &merged)?;
     Ok((summary, health))
 }
+
+/// One shard's state, as `merge --check` reports it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ShardState {
+    Complete,
+    /// Started: `done` of `chunks` chunks written.
+    Unfinished { done: usize, chunks: usize },
+    Missing,
+}
+
+/// What `merge --check` found in a folder of shards.
+#[derive(Debug, Clone)]
+pub struct ShardReport {
+    pub dir: PathBuf,
+    pub sweep_file: String,
+    /// Per shard index 0 … N−1.
+    pub shards: Vec<ShardState>,
+}
+
+impl ShardReport {
+    pub fn all_complete(&self) -> bool {
+        self.shards.iter().all(|s| *s == ShardState::Complete)
+    }
+
+    pub fn incomplete(&self) -> usize {
+        self.shards.iter().filter(|s| **s != ShardState::Complete).count()
+    }
+
+    /// The command that finishes shard `i` (None when it is complete).
+    pub fn command(&self, i: usize) -> Option<String> {
+        let n = self.shards.len();
+        let out = self.dir.join(format!("shard-{i}"));
+        match self.shards[i] {
+            ShardState::Complete => None,
+            ShardState::Unfinished { .. } => Some(format!(
+                "vbisweep run {} --out {} --shard {i}/{n} --resume",
+                self.sweep_file,
+                out.display()
+            )),
+            ShardState::Missing => Some(format!(
+                "vbisweep run {} --out {} --shard {i}/{n}",
+                self.sweep_file,
+                out.display()
+            )),
+        }
+    }
+
+    /// The report as printed: one line per shard, then the merge command when all are done.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "{} shards of {} in {}\nshard  state       chunks  to finish it\n",
+            self.shards.len(),
+            self.sweep_file,
+            self.dir.display()
+        );
+        for (i, st) in self.shards.iter().enumerate() {
+            let (state, chunks) = match st {
+                ShardState::Complete => ("complete", String::new()),
+                ShardState::Unfinished { done, chunks } => ("unfinished", format!("{done}/{chunks}")),
+                ShardState::Missing => ("missing", String::new()),
+            };
+            s += &format!(
+                "{i:>5}  {state:<10}  {chunks:>6}  {}\n",
+                self.command(i).unwrap_or_default()
+            );
+        }
+        if self.all_complete() {
+            s += &format!(
+                "all complete: vbisweep merge {}/shard-*/ --out {}/merged\n",
+                self.dir.display(),
+                self.dir.display()
+            );
+        }
+        s
+    }
+}
+
+/// `vbisweep merge --check DIR`: the state of every shard `DIR/shard-I` of the sweep, the
+/// shard count and sweep file read from the manifests present.
+pub fn check(dir: &Path) -> Result<ShardReport> {
+    let mut found: Vec<(usize, Manifest)> = Vec::new();
+    let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    for e in entries {
+        let e = e.map_err(|e| Error::io(dir, e))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(index) = name.strip_prefix("shard-").and_then(|i| i.parse::<usize>().ok()) else {
+            continue;
+        };
+        if !e.path().join("manifest.json").exists() {
+            continue;
+        }
+        found.push((index, read_manifest(&e.path())?));
+    }
+    let Some((_, first)) = found.first() else {
+        return Err(Error::Input(InputError::new(
+            dir.display().to_string(),
+            "shard-I/manifest.json",
+            "(none)",
+            "a folder holding the shard-I folders of run --shard I/N",
+        )));
+    };
+    let Some(shard) = first.shard else {
+        return Err(refuse(dir, "shard", "none", "the outputs of runs with --shard I/N"));
+    };
+    let sweep_file = first.sweep_file.clone();
+    let mut shards = vec![ShardState::Missing; shard.count];
+    for (index, m) in &found {
+        match m.shard {
+            Some(s) if s.count == shard.count && s.index == *index && m.sweep_hash == first.sweep_hash => {}
+            _ => {
+                return Err(refuse(
+                    &dir.join(format!("shard-{index}")),
+                    "shard",
+                    format!("{:?}", m.shard),
+                    format!("shard {index}/{} of the same sweep as the other folders", shard.count),
+                ));
+            }
+        }
+        shards[*index] = if m.complete {
+            ShardState::Complete
+        } else {
+            ShardState::Unfinished {
+                done: m.completed.len(),
+                chunks: m.chunks,
+            }
+        };
+    }
+    Ok(ShardReport {
+        dir: dir.to_path_buf(),
+        sweep_file,
+        shards,
+    })
+}

@@ -1,37 +1,46 @@
 #!/bin/bash
-# Runs one sweep as a SLURM job array: each array task computes one shard (a contiguous id
-# range of about 1/N of the sweep's cost), then one dependent job merges the shards into
-# the outputs a single run writes. Submit from the repository root:
+# One task of a sweep's SLURM job array: computes shard I of N (a contiguous id range of
+# about 1/N of the sweep's cost) into OUTDIR/shard-I. Submit it with submit.sh, which also
+# submits the merge job:
 #
-#   sweeps/cluster/submit.sh sweeps/bench/scale-1e6.toml runs/scale 16
+#   sweeps/cluster/submit.sh sweeps/bench/scale-1e6.toml runs/scale 16 -- --cpus-per-task=8
 #
-# which is, by hand:
+# or by hand:
 #
-#   J=$(sbatch --parsable --array=0-15 sweeps/cluster/slurm-array.sh SWEEP.toml runs/scale)
-#   sbatch --dependency=afterok:$J --wrap "vbisweep merge runs/scale/shard-* --out runs/scale/merged"
+#   J=$(sbatch --parsable --array=0-15 --cpus-per-task=8 sweeps/cluster/slurm-array.sh SWEEP.toml runs/scale 16)
+#   sbatch --dependency=afterok:$J --kill-on-invalid-dep=yes --wrap "vbisweep merge runs/scale/shard-* --out runs/scale/merged"
 #
-# A task that was killed (pre-emption, time limit) is resubmitted with the same array
-# index; it resumes from its manifest (completed chunks are kept), so re-running the whole
-# array with `--resume` is safe too. Shards of another sweep or vbisweep version are
-# refused by merge.
+# It uses the CPUs it was given (SLURM_CPUS_PER_TASK, else every CPU of the allocation)
+# and runs on the GPU (--backend gpu) when SLURM allocated GPUs to it (--gpus-per-task,
+# --gpus, --gres=gpu), else on the CPU. A task that was killed (pre-emption, time limit,
+# scancel) is resubmitted with the same index; it resumes from its manifest (completed
+# chunks are kept). Shards of another sweep or vbisweep version are refused by merge.
+# VBISWEEP (the binary, default vbisweep) and VBISWEEP_RUN_ARGS (extra run arguments)
+# come from the environment submit.sh exports.
 #SBATCH --job-name=vbisweep
-#SBATCH --cpus-per-task=16
 #SBATCH --time=02:00:00
-#SBATCH --output=vbisweep-%A_%a.log
 set -euo pipefail
 
-SWEEP=${1:?usage: sbatch --array=0-(N-1) slurm-array.sh SWEEP.toml OUTDIR}
-OUTDIR=${2:?usage: sbatch --array=0-(N-1) slurm-array.sh SWEEP.toml OUTDIR}
+usage="usage: sbatch --array=0-(N-1) slurm-array.sh SWEEP.toml OUTDIR N"
+if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then echo "$usage"; exit 0; fi
+SWEEP=${1:?$usage}
+OUTDIR=${2:?$usage}
+N=${3:?$usage}
 VBISWEEP=${VBISWEEP:-vbisweep}   # or target/release/vbisweep
-
-I=${SLURM_ARRAY_TASK_ID:?run this as a job array: sbatch --array=0-(N-1)}
-N=${SLURM_ARRAY_TASK_COUNT:?run this as a job array: sbatch --array=0-(N-1)}
+I=${SLURM_ARRAY_TASK_ID:?run this as a job array: $usage}
 SHARD_DIR="$OUTDIR/shard-$I"
 
 RESUME=()
 if [[ -f "$SHARD_DIR/manifest.json" ]]; then
   RESUME=(--resume)             # a resubmitted task continues where it stopped
 fi
-# --backend auto: the GPU if the node has one, else every CPU of the allocation.
-"$VBISWEEP" run "$SWEEP" --out "$SHARD_DIR" --shard "$I/$N" \
-  --threads "${SLURM_CPUS_PER_TASK:-0}" "${RESUME[@]}"
+BACKEND=cpu
+if [[ -n "${SLURM_GPUS_ON_NODE:-}" && "${SLURM_GPUS_ON_NODE}" != "0" ]]; then
+  BACKEND=gpu
+fi
+THREADS=${SLURM_CPUS_PER_TASK:-0}   # 0: every CPU the task may use
+# Extra `vbisweep run` arguments for every shard, e.g. VBISWEEP_RUN_ARGS="--chunk 1024".
+read -r -a EXTRA <<< "${VBISWEEP_RUN_ARGS:-}"
+echo "vbisweep shard $I/$N on $(hostname): backend $BACKEND, threads $THREADS${RESUME:+, resuming}"
+exec "$VBISWEEP" run "$SWEEP" --out "$SHARD_DIR" --shard "$I/$N" --backend "$BACKEND" \
+  --threads "$THREADS" "${RESUME[@]}" "${EXTRA[@]}"

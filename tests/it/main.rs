@@ -24,6 +24,7 @@ mod nguyen_kim;
 mod plate;
 mod plots;
 mod reproduce;
+mod slurm;
 mod streaming;
 mod sweeps_and_outputs;
 mod unilateral;
