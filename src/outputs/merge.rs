@@ -209,7 +209,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Summary, Health)> {
 pub enum ShardState {
     Complete,
     /// Started: `done` of `chunks` chunks written.
-    Unfinished { done: usize, chunks: usize },
+    Unfinished {
+        done: usize,
+        chunks: usize,
+    },
     Missing,
 }
 
@@ -228,7 +231,10 @@ impl ShardReport {
     }
 
     pub fn incomplete(&self) -> usize {
-        self.shards.iter().filter(|s| **s != ShardState::Complete).count()
+        self.shards
+            .iter()
+            .filter(|s| **s != ShardState::Complete)
+            .count()
     }
 
     /// The command that finishes shard `i` (None when it is complete).
@@ -261,7 +267,9 @@ impl ShardReport {
         for (i, st) in self.shards.iter().enumerate() {
             let (state, chunks) = match st {
                 ShardState::Complete => ("complete", String::new()),
-                ShardState::Unfinished { done, chunks } => ("unfinished", format!("{done}/{chunks}")),
+                ShardState::Unfinished { done, chunks } => {
+                    ("unfinished", format!("{done}/{chunks}"))
+                }
                 ShardState::Missing => ("missing", String::new()),
             };
             s += &format!(
@@ -288,7 +296,10 @@ pub fn check(dir: &Path) -> Result<ShardReport> {
     for e in entries {
         let e = e.map_err(|e| Error::io(dir, e))?;
         let name = e.file_name().to_string_lossy().into_owned();
-        let Some(index) = name.strip_prefix("shard-").and_then(|i| i.parse::<usize>().ok()) else {
+        let Some(index) = name
+            .strip_prefix("shard-")
+            .and_then(|i| i.parse::<usize>().ok())
+        else {
             continue;
         };
         if !e.path().join("manifest.json").exists() {
@@ -305,19 +316,30 @@ pub fn check(dir: &Path) -> Result<ShardReport> {
         )));
     };
     let Some(shard) = first.shard else {
-        return Err(refuse(dir, "shard", "none", "the outputs of runs with --shard I/N"));
+        return Err(refuse(
+            dir,
+            "shard",
+            "none",
+            "the outputs of runs with --shard I/N",
+        ));
     };
     let sweep_file = first.sweep_file.clone();
     let mut shards = vec![ShardState::Missing; shard.count];
     for (index, m) in &found {
         match m.shard {
-            Some(s) if s.count == shard.count && s.index == *index && m.sweep_hash == first.sweep_hash => {}
+            Some(s)
+                if s.count == shard.count
+                    && s.index == *index
+                    && m.sweep_hash == first.sweep_hash => {}
             _ => {
                 return Err(refuse(
                     &dir.join(format!("shard-{index}")),
                     "shard",
                     format!("{:?}", m.shard),
-                    format!("shard {index}/{} of the same sweep as the other folders", shard.count),
+                    format!(
+                        "shard {index}/{} of the same sweep as the other folders",
+                        shard.count
+                    ),
                 ));
             }
         }

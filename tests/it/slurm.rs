@@ -81,7 +81,10 @@ fn ok(o: std::process::Output, what: &str) -> String {
 fn wait(what: &str, limit: Duration, mut done: impl FnMut() -> bool) {
     let start = Instant::now();
     while !done() {
-        assert!(start.elapsed() < limit, "timed out after {limit:?} waiting for {what}");
+        assert!(
+            start.elapsed() < limit,
+            "timed out after {limit:?} waiting for {what}"
+        );
         std::thread::sleep(Duration::from_millis(300));
     }
 }
@@ -117,7 +120,9 @@ fn a_sweep_as_a_slurm_job_array_merges_to_the_single_run_even_after_a_killed_sha
         return;
     }
     let d = temp_dir("slurm");
-    let cluster = Cluster { dir: d.join("cluster") };
+    let cluster = Cluster {
+        dir: d.join("cluster"),
+    };
     ok(
         Command::new(format!("{ROOT}/tests/slurm/cluster.sh"))
             .args(["start", cluster.dir.to_str().unwrap()])
@@ -127,7 +132,11 @@ fn a_sweep_as_a_slurm_job_array_merges_to_the_single_run_even_after_a_killed_sha
     );
     let conf = cluster.dir.join("slurm.conf");
     let sweep = d.join("sweep.toml");
-    std::fs::write(&sweep, SWEEP.replace("FIXTURE", &fixture("four-span-beam.toml"))).unwrap();
+    std::fs::write(
+        &sweep,
+        SWEEP.replace("FIXTURE", &fixture("four-span-beam.toml")),
+    )
+    .unwrap();
 
     // The reference: one run.
     let single = d.join("single");
@@ -153,7 +162,10 @@ fn a_sweep_as_a_slurm_job_array_merges_to_the_single_run_even_after_a_killed_sha
     });
     let merged = std::fs::read(out.join("merged/scenarios.csv"))
         .unwrap_or_else(|e| panic!("no merged table ({e}); logs in {}", out.display()));
-    assert!(merged == reference, "the merged table differs from the single run's");
+    assert!(
+        merged == reference,
+        "the merged table differs from the single run's"
+    );
     let check = sh(&conf, &format!("$VBISWEEP merge --check {}", out.display()));
     assert!(check.status.success());
     assert!(String::from_utf8_lossy(&check.stdout).contains("all complete"));
@@ -182,9 +194,11 @@ fn a_sweep_as_a_slurm_job_array_merges_to_the_single_run_even_after_a_killed_sha
     });
     ok(sh(&conf, &format!("scancel {array}_1")), "scancel");
     // The merge job depended on every shard: it must be removed, not left pending.
-    wait("the other shards and the merge job's removal", Duration::from_secs(90), || {
-        queue_empty(&conf)
-    });
+    wait(
+        "the other shards and the merge job's removal",
+        Duration::from_secs(90),
+        || queue_empty(&conf),
+    );
     assert!(!out.join("merged").exists(), "a merge ran without shard 1");
     let check = sh(&conf, &format!("$VBISWEEP merge --check {}", out.display()));
     let report = String::from_utf8_lossy(&check.stdout).into_owned();
@@ -208,12 +222,87 @@ fn a_sweep_as_a_slurm_job_array_merges_to_the_single_run_even_after_a_killed_sha
         ),
         "resubmitting shard 1",
     );
-    wait("the resubmitted shard and its merge", Duration::from_secs(90), || {
-        queue_empty(&conf)
-    });
+    wait(
+        "the resubmitted shard and its merge",
+        Duration::from_secs(90),
+        || queue_empty(&conf),
+    );
     let log = std::fs::read_to_string(out.join("shard-1.log")).unwrap_or_default();
     assert!(log.contains("resuming"), "shard 1 did not resume: {log}");
-    let merged = std::fs::read(out.join("merged/scenarios.csv")).expect("merged after resubmission");
-    assert!(merged == reference, "the merge after a killed shard differs from the single run's");
+    let merged =
+        std::fs::read(out.join("merged/scenarios.csv")).expect("merged after resubmission");
+    assert!(
+        merged == reference,
+        "the merge after a killed shard differs from the single run's"
+    );
     drop(cluster);
+}
+
+#[test]
+fn dry_run_prints_the_sbatch_lines_and_gpu_allocations_run_on_the_gpu() {
+    // No SLURM needed: --dry-run only prints, and the array script is run as SLURM would.
+    let d = temp_dir("slurm-dry");
+    let sweep = d.join("s.toml");
+    std::fs::write(&sweep, "name = \"s\"\n").unwrap();
+    let out = Command::new("bash")
+        .args([
+            &format!("{ROOT}/sweeps/cluster/submit.sh"),
+            "--dry-run",
+            sweep.to_str().unwrap(),
+            d.join("out").to_str().unwrap(),
+            "4",
+            "--",
+            "--partition=gpu",
+            "--gpus-per-task=1",
+            "--cpus-per-task=4",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 2, "{text}");
+    assert!(lines[0].contains("--array=0-3") && lines[0].contains("--gpus-per-task=1"));
+    assert!(lines[0].contains("--cpus-per-task=4") && lines[0].contains("--partition=gpu"));
+    assert!(
+        lines[1].contains("--dependency=afterok:")
+            && lines[1].contains("--kill-on-invalid-dep=yes")
+    );
+    assert!(lines[1].contains("--partition=gpu") && !lines[1].contains("gpus-per-task"));
+    assert!(!lines[1].contains("cpus-per-task"), "{}", lines[1]);
+    assert!(!d.join("out").exists(), "a dry run creates nothing");
+    // Bad arguments get usage and exit 2.
+    let bad = Command::new("bash")
+        .args([
+            &format!("{ROOT}/sweeps/cluster/submit.sh"),
+            sweep.to_str().unwrap(),
+            "out",
+            "zero",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    // The array task: GPUs allocated → --backend gpu with the allocation's CPUs.
+    let task = |gpus: &str| {
+        let o = Command::new("bash")
+            .args([
+                &format!("{ROOT}/sweeps/cluster/slurm-array.sh"),
+                "s.toml",
+                d.join("runs").to_str().unwrap(),
+                "4",
+            ])
+            .env("VBISWEEP", "echo")
+            .env("SLURM_ARRAY_TASK_ID", "2")
+            .env("SLURM_CPUS_PER_TASK", "4")
+            .env("SLURM_GPUS_ON_NODE", gpus)
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let gpu = task("1");
+    assert!(
+        gpu.contains("--shard 2/4") && gpu.contains("--backend gpu") && gpu.contains("--threads 4"),
+        "{gpu}"
+    );
+    assert!(task("0").contains("--backend cpu"));
 }
