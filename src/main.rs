@@ -275,6 +275,7 @@ enum Identify {
 
 fn main() -> ExitCode {
     quiet_display_probe();
+    ignore_file_size_signal();
     let cli = Cli::parse();
     match execute(cli.command) {
         Ok(()) | Err(Error::BrokenPipe) => ExitCode::SUCCESS,
@@ -282,6 +283,17 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code() as u8)
         }
+    }
+}
+
+/// A file-size limit (`ulimit -f`) makes the kernel send SIGXFSZ, whose default action kills
+/// the process mid-write. Ignored, the write fails with EFBIG instead, and the run exits 1
+/// naming the file, with every completed chunk and the manifest intact (resumable).
+fn ignore_file_size_signal() {
+    #[cfg(unix)]
+    // SAFETY: setting a signal's disposition to SIG_IGN at start-up, before any thread.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
 }
 

@@ -53,6 +53,20 @@ pub struct ChunkRecord {
     pub seconds: f64,
     /// GPU: scenario-steps executed in lockstep, and batches (useful steps: `scenario_steps`).
     pub gpu: crate::backend::BatchStats,
+    /// SHA-256 of the chunk file as written: a resume recomputes a chunk whose file no
+    /// longer matches (truncated, bit-flipped, missing).
+    #[serde(default)]
+    pub sha256: String,
+}
+
+/// The hex SHA-256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Whether chunk `c`'s file in `dir` still holds what was written.
+pub fn chunk_intact(dir: &Path, c: &ChunkRecord) -> bool {
+    std::fs::read(chunk_path(dir, c.chunk)).is_ok_and(|b| !c.sha256.is_empty() && sha256_hex(&b) == c.sha256)
 }
 
 /// `manifest.json`: what the run is, and which chunks are done.

@@ -201,6 +201,25 @@ pub fn run_to_dir(
         if let Some(c) = opts.chunk {
             check("chunk_size", &m.chunk_size.to_string(), &c.to_string())?;
         }
+        let mut m = m;
+        if !m.complete {
+            // A chunk file that no longer matches its checksum is recomputed, not trusted.
+            let (intact, damaged): (Vec<_>, Vec<_>) = m
+                .completed
+                .drain(..)
+                .partition(|c| super::manifest::chunk_intact(out, c));
+            for c in &damaged {
+                eprintln!(
+                    "note: {} is missing or does not match its checksum in manifest.json; recomputing chunk {}",
+                    chunk_path(out, c.chunk).display(),
+                    c.chunk
+                );
+            }
+            m.completed = intact;
+            if !damaged.is_empty() {
+                write_manifest(out, &m)?;
+            }
+        }
         m
     } else {
         // A fresh run replaces whatever the directory held.
@@ -377,13 +396,15 @@ fn run_chunks(
             .enumerate()
             .map(|(j, r)| ScenarioRow::new(sweep, &batch, j, r))
             .collect();
-        write_atomic(&chunk_path(out, k), &rows_csv(&rows)?)?;
+        let bytes = rows_csv(&rows)?;
+        write_atomic(&chunk_path(out, k), &bytes)?;
         manifest.completed.push(ChunkRecord {
             chunk: k,
             rows: results.len(),
             scenario_steps: batch.scenario_steps(),
             seconds,
             gpu,
+            sha256: super::manifest::sha256_hex(&bytes),
         });
         manifest.completed.sort_by_key(|c| c.chunk);
         write_manifest(out, manifest)?;

@@ -13,6 +13,7 @@ mod car_and_energy;
 mod cli;
 mod converge;
 mod coupling;
+mod faults;
 mod fe_beam;
 mod fryba;
 mod gpu;
