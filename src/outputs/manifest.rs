@@ -61,12 +61,16 @@ pub struct ChunkRecord {
 
 /// The hex SHA-256 of `bytes`.
 pub fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// Whether chunk `c`'s file in `dir` still holds what was written.
 pub fn chunk_intact(dir: &Path, c: &ChunkRecord) -> bool {
-    std::fs::read(chunk_path(dir, c.chunk)).is_ok_and(|b| !c.sha256.is_empty() && sha256_hex(&b) == c.sha256)
+    std::fs::read(chunk_path(dir, c.chunk))
+        .is_ok_and(|b| !c.sha256.is_empty() && sha256_hex(&b) == c.sha256)
 }
 
 /// `manifest.json`: what the run is, and which chunks are done.

@@ -9,11 +9,15 @@ use std::process::Command;
 use crate::common::*;
 
 fn sweep_file(d: &Path) -> std::path::PathBuf {
+    sweep_with(d, &structure_from("four-span-beam.toml"))
+}
+
+fn sweep_with(d: &Path, structure: &str) -> std::path::PathBuf {
     let p = d.join("sweep.toml");
     std::fs::write(
         &p,
         format!(
-            r#"{}
+            r#"{structure}
 [car]
 model = "rigid_car"
 mass = 4.335
@@ -27,8 +31,7 @@ dt = 1e-3
 [sweep]
 speed = {{ from = 2.0, to = 6.0, steps = 100 }}
 mass_ratio = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2]
-"#,
-            structure_from("four-span-beam.toml")
+"#
         ),
     )
     .unwrap();
@@ -64,14 +67,21 @@ fn faulted(d: &Path, sweep: &Path) -> std::path::PathBuf {
     let o = run_limited(sweep, &out, 64);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("scenarios.csv") && stderr.contains("too large"), "{stderr}");
+    assert!(
+        stderr.contains("scenarios.csv") && stderr.contains("too large"),
+        "{stderr}"
+    );
     // The manifest is valid JSON and every completed chunk is a whole, parseable table.
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap())
             .expect("a valid manifest");
     assert_eq!(m["complete"], false);
     let completed = m["completed"].as_array().unwrap();
-    assert_eq!(completed.len(), 12, "every chunk finished before the table join failed");
+    assert_eq!(
+        completed.len(),
+        12,
+        "every chunk finished before the table join failed"
+    );
     for c in completed {
         let k = c["chunk"].as_u64().unwrap();
         let path = out.join(format!("chunks/chunk-{k:08}.csv"));
@@ -82,7 +92,12 @@ fn faulted(d: &Path, sweep: &Path) -> std::path::PathBuf {
             .records()
             .map(|r| r.expect("a whole CSV row"))
             .count();
-        assert_eq!(rows as u64, c["rows"].as_u64().unwrap(), "{}", path.display());
+        assert_eq!(
+            rows as u64,
+            c["rows"].as_u64().unwrap(),
+            "{}",
+            path.display()
+        );
     }
     out
 }
@@ -115,7 +130,10 @@ fn corrupted_chunks_are_detected_on_resume_and_recomputed() {
     std::fs::write(&c1, &bytes[..bytes.len() / 2]).unwrap();
     let c2 = out.join("chunks/chunk-00000002.csv");
     let mut bytes = std::fs::read(&c2).unwrap();
-    let k = bytes.iter().rposition(|b| b.is_ascii_digit() && *b != b'9').unwrap();
+    let k = bytes
+        .iter()
+        .rposition(|b| b.is_ascii_digit() && *b != b'9')
+        .unwrap();
     bytes[k] += 1;
     std::fs::write(&c2, &bytes).unwrap();
     std::fs::remove_file(out.join("chunks/chunk-00000003.csv")).unwrap();
@@ -133,4 +151,69 @@ fn corrupted_chunks_are_detected_on_resume_and_recomputed() {
             == std::fs::read(reference.join("scenarios.csv")).unwrap(),
         "the table after recomputing differs from the unfaulted one"
     );
+}
+
+#[test]
+fn a_model_or_modes_file_changed_before_the_resume_is_refused() {
+    // The sweep file is unchanged; what it reads is not.
+    let d = temp_dir("fault-inputs");
+    let model = d.join("beam.toml");
+    std::fs::copy(fixture("four-span-beam.toml"), &model).unwrap();
+    let modes = d.join("modes.csv");
+    let export = vbisweep()
+        .args([
+            "modes",
+            model.to_str().unwrap(),
+            "--export",
+            modes.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(export.status.success());
+    for (file, structure) in [
+        (
+            &model,
+            format!("[structure]\nmodel_file = \"{}\"\n", model.display()),
+        ),
+        (
+            &modes,
+            format!(
+                "[structure]\nkind = \"modes_file\"\npath = \"{}\"\n",
+                modes.display()
+            ),
+        ),
+    ] {
+        let case = d.join(
+            file.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .replace('.', "-"),
+        );
+        std::fs::create_dir_all(&case).unwrap();
+        let sweep = sweep_with(&case, &structure);
+        let out = faulted(&case, &sweep);
+        // One digit of the file changed (a stiffness or a shape value).
+        let text = std::fs::read_to_string(file).unwrap();
+        let k = text
+            .rfind(|c: char| c.is_ascii_digit() && c != '9')
+            .unwrap();
+        let mut changed = text.into_bytes();
+        changed[k] += 1;
+        std::fs::write(file, &changed).unwrap();
+        let o = try_run_cli(&sweep, &out, &["--chunk", "50", "--resume"]);
+        let msg = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{}: {msg}", file.display());
+        assert!(
+            msg.contains("sweep_hash") && msg.contains("changed"),
+            "{msg}"
+        );
+        // Put it back: the resume is accepted again.
+        std::fs::write(file, {
+            let mut b = changed;
+            b[k] -= 1;
+            b
+        })
+        .unwrap();
+        resume(&sweep, &out);
+    }
 }
