@@ -166,6 +166,19 @@ impl Values {
         (0..self.len()).map(|i| self.get(i))
     }
 
+    /// The smallest and largest value, without visiting a range's values (a range is
+    /// monotone between its ends).
+    pub fn min_max(&self) -> (f64, f64) {
+        match self {
+            Values::List(v) => v
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+                    (lo.min(x), hi.max(x))
+                }),
+            Values::Range { from, to, .. } => (from.min(*to), from.max(*to)),
+        }
+    }
+
     /// Every value (for axes known to be short: a boundary's scan, a plot's lines).
     pub fn to_vec(&self) -> Vec<f64> {
         self.iter().collect()

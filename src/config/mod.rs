@@ -319,6 +319,14 @@ fn build(
         pitch_inertia_scaling,
     )?;
     let (monitor, plots) = build_output(file, &raw.output, &modal_model, &axis_list)?;
+    check_window(
+        file,
+        &modal_model,
+        &vehicle,
+        &motion,
+        &axis_list,
+        settings.newmark.dt,
+    )?;
     let overridden = overridden_keys(
         &axis_list,
         motion.speed.map(|s| s.1),
@@ -344,6 +352,49 @@ fn build(
         auto_dt,
         inputs: Vec::new(),
     })
+}
+
+/// The most time steps one scenario may take: beyond it a dt (or a speed) is a mistake,
+/// and the loop counters and histories would not fit.
+pub const MAX_STEPS_PER_SCENARIO: f64 = 1e9;
+
+/// Refuses a time step that gives the slowest, longest crossing of the sweep more than
+/// [`MAX_STEPS_PER_SCENARIO`] steps.
+fn check_window(
+    file: &str,
+    model: &ModalModel,
+    vehicle: &VehicleParams,
+    motion: &Motion,
+    axes: &[Axis],
+    dt: f64,
+) -> std::result::Result<(), InputError> {
+    let range = |names: &[AxisName]| axes.iter().find(|a| names.contains(&a.name));
+    let v_min = match range(&[AxisName::Speed, AxisName::SpeedRatio]) {
+        Some(a) if a.name == AxisName::SpeedRatio => a.values.min_max().0 * motion.critical_speed,
+        Some(a) => a.values.min_max().0,
+        None => motion.speed.map_or(f64::NAN, |s| s.0),
+    };
+    let s_max = match range(&[AxisName::AxleSpacing, AxisName::SpanRatio]) {
+        Some(a) if a.name == AxisName::SpanRatio => a.values.min_max().1 * model.spans()[0],
+        Some(a) => a.values.min_max().1,
+        None => vehicle.axle_spacing,
+    };
+    if v_min.is_nan() || v_min <= 0.0 {
+        return Ok(()); // no speed: refused elsewhere
+    }
+    let steps = ((model.length + s_max) / v_min + motion.free_vibration) / dt;
+    if steps.is_finite() && steps <= MAX_STEPS_PER_SCENARIO {
+        return Ok(());
+    }
+    Err(InputError::new(
+        file,
+        "solver.dt",
+        format!("{dt:e}"),
+        format!(
+            "a time step giving at most {MAX_STEPS_PER_SCENARIO:e} steps per scenario (the slowest crossing, {v_min} m/s over {} m, would take {steps:e})",
+            model.length + s_max
+        ),
+    ))
 }
 
 /// The `[sweep]` axes, at most one per quantity.

@@ -351,6 +351,14 @@ fn build_model(
             "at least 1 mode",
         ));
     }
+    if modes > MAX_MODES && (kind != StructureKind::ModesFile || s.modes.is_some()) {
+        return Err(InputError::new(
+            file,
+            "structure.modes",
+            modes,
+            format!("at most {MAX_MODES} modes"),
+        ));
+    }
     let damping_ratio = match s.damping_ratio {
         None => 0.0,
         Some(z) if z.is_finite() && (0.0..1.0).contains(&z) => z,
@@ -588,12 +596,15 @@ fn fe_beam(s: &RawStructure, file: &str) -> std::result::Result<FeBeam, InputErr
     }
     let length: f64 = spans.iter().sum();
     let elements_per_span = s.elements_per_span.unwrap_or(40);
-    if elements_per_span == 0 {
+    if elements_per_span == 0 || elements_per_span.saturating_mul(spans.len()) > MAX_BEAM_ELEMENTS {
         return Err(InputError::new(
             file,
             "structure.elements_per_span",
-            0,
-            "at least 1 element per span",
+            elements_per_span,
+            format!(
+                "at least 1 element per span and at most {MAX_BEAM_ELEMENTS} in all ({} spans)",
+                spans.len()
+            ),
         ));
     }
     let sec = needed(
@@ -672,6 +683,11 @@ fn fe_beam(s: &RawStructure, file: &str) -> std::result::Result<FeBeam, InputErr
         masses,
     })
 }
+
+/// The most modes a model may keep (the paper uses 8; every mode costs every step).
+pub const MAX_MODES: usize = 1000;
+/// The largest FE beam, in elements (its eigenproblem is solved densely).
+pub const MAX_BEAM_ELEMENTS: usize = 1000;
 
 /// The largest plate mesh, in elements.
 pub const MAX_PLATE_ELEMENTS: usize = 10_000;

@@ -90,7 +90,7 @@ fn faulted(d: &Path, sweep: &Path) -> std::path::PathBuf {
             .from_path(&path)
             .unwrap()
             .records()
-            .map(|r| r.expect("a whole CSV row"))
+            .inspect(|r| assert!(r.is_ok(), "a broken row in {}", path.display()))
             .count();
         assert_eq!(
             rows as u64,

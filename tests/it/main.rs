@@ -16,6 +16,7 @@ mod coupling;
 mod faults;
 mod fe_beam;
 mod fryba;
+mod fuzz;
 mod gpu;
 mod gpu_layout;
 mod identify;
