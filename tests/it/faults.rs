@@ -40,11 +40,15 @@ mass_ratio = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2]
 
 /// `vbisweep run` under a file-size limit of `kib` KiB (bash's ulimit -f).
 fn run_limited(sweep: &Path, out: &Path, kib: u32) -> std::process::Output {
+    run_limited_chunks(sweep, out, kib, 50)
+}
+
+fn run_limited_chunks(sweep: &Path, out: &Path, kib: u32, chunk: usize) -> std::process::Output {
     Command::new("bash")
         .args([
             "-c",
             &format!(
-                "ulimit -f {kib}; exec \"$0\" run \"$1\" --out \"$2\" --backend cpu --chunk 50"
+                "ulimit -f {kib}; exec \"$0\" run \"$1\" --out \"$2\" --backend cpu --chunk {chunk}"
             ),
             env!("CARGO_BIN_EXE_vbisweep"),
             sweep.to_str().unwrap(),
@@ -216,4 +220,34 @@ fn a_model_or_modes_file_changed_before_the_resume_is_refused() {
         .unwrap();
         resume(&sweep, &out);
     }
+}
+
+#[test]
+fn a_write_failure_between_chunks_keeps_the_completed_ones_and_resumes() {
+    // Chunks of 2 scenarios (about 1.4 KiB each) under a 2 KiB limit: the manifest, which
+    // grows by one record per chunk, outgrows the limit after a few chunks, mid-run.
+    let d = temp_dir("fault-mid");
+    let sweep = sweep_file(&d);
+    let reference = d.join("reference");
+    run_cli(&sweep, &reference, &["--chunk", "2"]);
+    let out = d.join("faulted");
+    let o = run_limited_chunks(&sweep, &out, 2, 2);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("manifest.json") && stderr.contains("too large"),
+        "{stderr}"
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap())
+            .expect("the last manifest written is whole");
+    let done = m["completed"].as_array().unwrap().len();
+    assert!(done > 0 && done < 300, "{done} chunks recorded");
+    let o = try_run_cli(&sweep, &out, &["--chunk", "2", "--resume"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        std::fs::read(out.join("scenarios.csv")).unwrap()
+            == std::fs::read(reference.join("scenarios.csv")).unwrap(),
+        "the resumed table differs from the unfaulted one"
+    );
 }
