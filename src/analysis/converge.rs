@@ -124,6 +124,7 @@ fn dt_dependent(column: &str) -> bool {
             | "span_ratio"
             | "contact_stiffness"
             | "damping_ratio"
+            | "lateral_offset"
             | "mean_iterations"
             | "max_iterations"
             | "unconverged_steps"

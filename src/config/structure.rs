@@ -406,6 +406,14 @@ fn build_model(
             None => Ok(()),
         }
     };
+    let fe_error = |e: crate::model::modal_model::FeError| {
+        InputError::new(
+            file,
+            "structure",
+            "(the model)",
+            format!("a model with {modes} vibration modes: {e}"),
+        )
+    };
     let model = match kind {
         StructureKind::SimplySupported => {
             only(
@@ -444,15 +452,7 @@ fn build_model(
                 ],
                 "kind = \"beam\" takes spans, section, elements_per_span, springs, masses, supports",
             )?;
-            let beam = fe_beam(s, file)?;
-            beam.modal_model(modes).map_err(|e| {
-                InputError::new(
-                    file,
-                    "structure",
-                    "(the model)",
-                    format!("a model with {modes} vibration modes: {e}"),
-                )
-            })?
+            fe_beam(s, file)?.modal_model(modes).map_err(fe_error)?
         }
         StructureKind::ModesFile => {
             only(
@@ -494,15 +494,7 @@ fn build_model(
                 ],
                 "kind = \"plate\" takes spans, width, mesh, plate, offset_ratio or offset, rails, gauge, longitudinal, springs, masses",
             )?;
-            let plate = fe_plate(s, file)?;
-            plate.modal_model(modes).map_err(|e| {
-                InputError::new(
-                    file,
-                    "structure",
-                    "(the model)",
-                    format!("a model with {modes} vibration modes: {e}"),
-                )
-            })?
+            fe_plate(s, file)?.modal_model(modes).map_err(fe_error)?
         }
     };
     Ok((model, damping_ratio))

@@ -250,6 +250,26 @@ impl Car {
     }
 }
 
+/// Solves the car's system of `dofs` ≤ 3 DOFs (the padded ones carry identity rows and
+/// zero loads, so they stay 0) by Cramer's rule, at its own size: the 2-DOF car (the
+/// paper's) pays for a 2×2 solve, not a 3×3 one.
+#[inline(always)]
+pub fn solve_car_dofs(
+    dofs: usize,
+    a: [[f64; MAX_DOFS]; MAX_DOFS],
+    b: [f64; MAX_DOFS],
+) -> [f64; MAX_DOFS] {
+    if dofs == 3 {
+        return solve_car(a, b);
+    }
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    [
+        (b[0] * a[1][1] - a[0][1] * b[1]) / det,
+        (a[0][0] * b[1] - a[1][0] * b[0]) / det,
+        0.0,
+    ]
+}
+
 /// Solves the car's 3×3 system (padded DOFs carry identity rows) by Cramer's rule:
 /// branch-free and exact enough for the well-conditioned car blocks.
 #[inline(always)]

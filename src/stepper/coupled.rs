@@ -13,7 +13,7 @@ use super::{
     Coupling, ForceHistory, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response,
     prepare_modal,
 };
-use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve_car};
+use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
 
 /// Coupled solve; `UNILATERAL` selects the contact law at compile time.
 pub(crate) struct Coupled<const UNILATERAL: bool>;
@@ -98,14 +98,14 @@ pub(crate) fn coupled_solve<const UNILATERAL: bool>(
         let mut b = t.car_rhs;
         for c in 0..nc {
             let l = &t.lever[c];
-            for p in 0..MAX_DOFS {
-                for q in 0..MAX_DOFS {
+            for p in 0..t.dofs {
+                for q in 0..t.dofs {
                     a[p][q] += l[p] * x[(c, q)];
                 }
                 b[p] -= l[p] * x[(c, MAX_DOFS)];
             }
         }
-        y = solve_car(a, b);
+        y = solve_car_dofs(t.dofs, a, b);
         for (c, f) in force.iter_mut().enumerate().take(nc) {
             *f = x[(c, MAX_DOFS)] + (0..MAX_DOFS).map(|k| x[(c, k)] * y[k]).sum::<f64>();
         }

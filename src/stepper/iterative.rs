@@ -6,7 +6,7 @@ use super::{
     Coupling, ForceHistory, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response,
     prepare_modal,
 };
-use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve_car};
+use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
 
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Settings {
@@ -120,14 +120,14 @@ fn car_solve<const UNILATERAL: bool>(
                 continue;
             }
             let l = &t.lever[c];
-            for p in 0..MAX_DOFS {
-                for q in 0..MAX_DOFS {
+            for p in 0..t.dofs {
+                for q in 0..t.dofs {
                     a[p][q] += t.g[c] * l[p] * l[q];
                 }
                 b[p] -= l[p] * (t.r[c] - rail[c]);
             }
         }
-        y = solve_car(a, b);
+        y = solve_car_dofs(t.dofs, a, b);
         let mut settled = true;
         for c in 0..t.nc {
             let f = t.g[c] * lever_dot(&t.lever[c], &y) - rail[c] + t.r[c];

@@ -107,6 +107,8 @@ pub(crate) struct StepTerms<'a> {
     pub car_diag: [f64; MAX_DOFS],
     /// Car effective load without contact forces (inertia history + gravity).
     pub car_rhs: [f64; MAX_DOFS],
+    /// The car's DOFs (the rest are padding): the car systems are solved at this size.
+    pub dofs: usize,
 }
 
 /// Scratch vectors of a coupling solver, allocated once per scenario.
@@ -479,6 +481,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
             rq: &rq,
             car_diag,
             car_rhs,
+            dofs: car.dofs,
         };
         let history = ForceHistory {
             now: force,

@@ -55,6 +55,7 @@ pub fn static_deflection(
             rq: &rq,
             car_diag,
             car_rhs: car.gravity_load,
+            dofs: car.dofs,
         };
         let mut active = [true; MAX_CONTACTS];
         let mut scratch = Scratch::new(n);

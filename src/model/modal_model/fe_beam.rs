@@ -85,11 +85,7 @@ impl FeBeam {
 
     /// Span boundaries: 0, l1, l1 + l2, …
     pub fn span_ends(&self) -> Vec<f64> {
-        let mut ends = vec![0.0];
-        for l in &self.spans {
-            ends.push(ends[ends.len() - 1] + l);
-        }
-        ends
+        super::span_ends(&self.spans)
     }
 
     /// Node positions: a uniform mesh of each span, plus a node at every support, spring

@@ -257,11 +257,7 @@ impl FePlate {
 
     /// Span boundaries: 0, l1, l1 + l2, …
     pub fn span_ends(&self) -> Vec<f64> {
-        let mut ends = vec![0.0];
-        for l in &self.spans {
-            ends.push(ends[ends.len() - 1] + l);
-        }
-        ends
+        super::span_ends(&self.spans)
     }
 
     /// Uniform elements in each span; across the width, mesh lines at both edges, every rail

@@ -146,6 +146,15 @@ impl ModalModel {
     }
 }
 
+/// Span boundaries 0, l₁, l₁ + l₂, … of a multi-span structure.
+pub fn span_ends(spans: &[f64]) -> Vec<f64> {
+    let mut ends = vec![0.0];
+    for l in spans {
+        ends.push(ends[ends.len() - 1] + l);
+    }
+    ends
+}
+
 /// A mode's kind from its values along the rail lines (node-major tables, as
 /// [`HermiteShapes::value`]): "torsion" when the two outer lines move more in opposition
 /// than together, else "bending" (also with a single line, which cannot tell torsion).
