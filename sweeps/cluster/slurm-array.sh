@@ -21,12 +21,20 @@
 #SBATCH --time=02:00:00
 set -euo pipefail
 
-usage="usage: sbatch --array=0-(N-1) slurm-array.sh SWEEP.toml OUTDIR N"
+usage="usage: sbatch --array=0-(N-1) slurm-array.sh SWEEP.toml OUTDIR N
+       slurm-array.sh --dry-run SWEEP.toml OUTDIR N   (prints the sbatch line; inside a
+       task, with SLURM_ARRAY_TASK_ID set, the vbisweep command it would run)"
 if [[ "${1:-}" == "-h" || "${1:-}" == "--help" ]]; then echo "$usage"; exit 0; fi
+DRY=0
+if [[ "${1:-}" == "--dry-run" ]]; then DRY=1; shift; fi
 SWEEP=${1:?$usage}
 OUTDIR=${2:?$usage}
 N=${3:?$usage}
 VBISWEEP=${VBISWEEP:-vbisweep}   # or target/release/vbisweep
+if [[ $DRY -eq 1 && -z "${SLURM_ARRAY_TASK_ID:-}" ]]; then
+  printf 'sbatch --array=0-%d %q %q %q %q\n' "$((N - 1))" "$0" "$SWEEP" "$OUTDIR" "$N"
+  exit 0
+fi
 I=${SLURM_ARRAY_TASK_ID:?run this as a job array: $usage}
 SHARD_DIR="$OUTDIR/shard-$I"
 
@@ -41,6 +49,9 @@ fi
 THREADS=${SLURM_CPUS_PER_TASK:-0}   # 0: every CPU the task may use
 # Extra `vbisweep run` arguments for every shard, e.g. VBISWEEP_RUN_ARGS="--chunk 1024".
 read -r -a EXTRA <<< "${VBISWEEP_RUN_ARGS:-}"
+COMMAND=("$VBISWEEP" run "$SWEEP" --out "$SHARD_DIR" --shard "$I/$N" --backend "$BACKEND"
+  --threads "$THREADS" "${RESUME[@]}" "${EXTRA[@]}")
+if [[ $DRY -eq 1 ]]; then printf '%q ' "${COMMAND[@]}"; echo; exit 0; fi
 echo "vbisweep shard $I/$N on $(hostname): backend $BACKEND, threads $THREADS${RESUME:+, resuming}"
 exec "$VBISWEEP" run "$SWEEP" --out "$SHARD_DIR" --shard "$I/$N" --backend "$BACKEND" \
   --threads "$THREADS" "${RESUME[@]}" "${EXTRA[@]}"

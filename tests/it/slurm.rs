@@ -305,4 +305,38 @@ fn dry_run_prints_the_sbatch_lines_and_gpu_allocations_run_on_the_gpu() {
         "{gpu}"
     );
     assert!(task("0").contains("--backend cpu"));
+    // The array script's own dry run: the sbatch line, and (in a task) the command.
+    let dry = Command::new("bash")
+        .args([
+            &format!("{ROOT}/sweeps/cluster/slurm-array.sh"),
+            "--dry-run",
+            "s.toml",
+            "runs",
+            "4",
+        ])
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .output()
+        .unwrap();
+    let line = String::from_utf8_lossy(&dry.stdout);
+    assert!(
+        dry.status.success() && line.starts_with("sbatch --array=0-3 "),
+        "{line}"
+    );
+    let dry = Command::new("bash")
+        .args([
+            &format!("{ROOT}/sweeps/cluster/slurm-array.sh"),
+            "--dry-run",
+            "s.toml",
+            "runs",
+            "4",
+        ])
+        .env("SLURM_ARRAY_TASK_ID", "3")
+        .env("VBISWEEP", "vbisweep")
+        .output()
+        .unwrap();
+    let line = String::from_utf8_lossy(&dry.stdout);
+    assert!(
+        line.starts_with("vbisweep run s.toml --out runs/shard-3 --shard 3/4"),
+        "{line}"
+    );
 }
