@@ -179,6 +179,9 @@ enum Command {
     },
     /// Throughput on the fixed bench sweep (the paper's car on the paper's structure).
     Bench {
+        /// The workload: the paper's car on the beam model, or on the plate model.
+        #[arg(long, value_enum, default_value = "paper")]
+        case: vbisweep::app::bench::BenchCase,
         /// Where to run it.
         #[arg(long, value_enum, default_value = "cpu")]
         backend: Backend,
@@ -419,12 +422,21 @@ fn execute(command: Command) -> Result<()> {
             precision,
         } => commands::check(&sweep, sample, precision),
         Command::Bench {
+            case,
             backend,
             precision,
             scenarios,
             json,
             threads,
             min_seconds,
-        } => commands::bench(backend, precision, scenarios, json, threads, min_seconds),
+        } => commands::bench(
+            case,
+            backend,
+            precision,
+            scenarios,
+            json,
+            threads,
+            min_seconds,
+        ),
     }
 }

@@ -10,10 +10,32 @@ use crate::outputs::summary::Health;
 
 /// The fixed bench sweep (`sweeps/bench/bench.toml`), compiled into the binary.
 pub const BENCH_SWEEP: &str = include_str!("../../sweeps/bench/bench.toml");
+/// The same workload on the plate model (`sweeps/bench/bench-plate.toml`).
+pub const BENCH_PLATE_SWEEP: &str = include_str!("../../sweeps/bench/bench-plate.toml");
+
+/// Which bench workload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BenchCase {
+    /// The paper's car on the beam model (8 modes, 2 car DOFs).
+    Paper,
+    /// The paper's car with roll on the plate model (12 modes, 3 car DOFs, 2 rail lines).
+    Plate,
+}
+
+impl BenchCase {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BenchCase::Paper => "paper",
+            BenchCase::Plate => "plate",
+        }
+    }
+}
 
 /// What `bench` measured (`--json` prints it).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct BenchReport {
+    pub case: BenchCase,
     pub backend: String,
     pub adapter: Option<String>,
     pub precision: String,
@@ -38,8 +60,12 @@ impl BenchReport {
 }
 
 /// The bench sweep with its speed axis resampled to `scenarios` speeds, run on `exec`.
-pub fn bench(scenarios: Option<usize>, exec: &Executor) -> Result<BenchReport> {
-    let mut sweep = Sweep::from_str(BENCH_SWEEP, Path::new("sweeps/bench/bench.toml"))?;
+pub fn bench(case: BenchCase, scenarios: Option<usize>, exec: &Executor) -> Result<BenchReport> {
+    let (text, file) = match case {
+        BenchCase::Paper => (BENCH_SWEEP, "sweeps/bench/bench.toml"),
+        BenchCase::Plate => (BENCH_PLATE_SWEEP, "sweeps/bench/bench-plate.toml"),
+    };
+    let mut sweep = Sweep::from_str(text, Path::new(file))?;
     if let Some(n) = scenarios {
         if n == 0 {
             return Err(Error::Input(InputError::new(
@@ -76,6 +102,7 @@ pub fn bench(scenarios: Option<usize>, exec: &Executor) -> Result<BenchReport> {
     let health = Health::of(0, &outcome.results);
     let b = &outcome.backend;
     Ok(BenchReport {
+        case,
         backend: b.backend.into(),
         adapter: b.adapter.clone(),
         precision: b.precision.into(),

@@ -298,6 +298,7 @@ pub fn check(sweep: &Path, sample: usize, precision: Precision) -> Result<()> {
 /// `vbisweep bench`: without `--scenarios`, the sweep is resized until one run takes at
 /// least `min_seconds`, so that the figure is stable.
 pub fn bench(
+    case: crate::app::bench::BenchCase,
     backend: Backend,
     precision: Option<Precision>,
     scenarios: Option<usize>,
@@ -306,13 +307,13 @@ pub fn bench(
     min_seconds: f64,
 ) -> Result<()> {
     let exec = Executor::new(backend, precision, threads)?;
-    let mut b = crate::app::bench::bench(scenarios, &exec)?;
+    let mut b = crate::app::bench::bench(case, scenarios, &exec)?;
     if scenarios.is_none() {
         while b.seconds < min_seconds && b.scenarios < 1 << 24 {
             // Aim 20 % past the minimum, growing at most 16× per try.
             let grow = (1.2 * min_seconds / b.seconds.max(1e-3)).clamp(1.5, 16.0);
             let n = (b.scenarios as f64 * grow).ceil() as usize;
-            b = crate::app::bench::bench(Some(n), &exec)?;
+            b = crate::app::bench::bench(case, Some(n), &exec)?;
         }
     }
     if json {
@@ -324,7 +325,8 @@ pub fn bench(
         (None, t) => format!("{t} threads"),
     };
     say(&format!(
-        "bench ({} {}, {on}): {} scenarios, {} scenario-steps in {:.3} s = {:.3e} scenario-steps/s, {:.3} iterations/step{}\n",
+        "bench {} ({} {}, {on}): {} scenarios, {} scenario-steps in {:.3} s = {:.3e} scenario-steps/s, {:.3} iterations/step{}\n",
+        b.case.as_str(),
         b.backend,
         b.precision,
         b.scenarios,

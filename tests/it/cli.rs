@@ -187,4 +187,15 @@ fn the_bench_names_its_threads_and_runs_long_enough() {
     let b: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(b["seconds"].as_f64().unwrap() >= 0.3, "{b}");
     assert_eq!(b["threads"], 2);
+    // The plate case runs the rolling car on the plate model.
+    let o = vbisweep()
+        .args(["bench", "--case", "plate", "--scenarios", "4", "--json"])
+        .output()
+        .unwrap();
+    let b: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        (b["case"].as_str(), b["scenarios"].as_u64()),
+        (Some("plate"), Some(4))
+    );
+    assert_eq!(b["unconverged"], 0);
 }
