@@ -18,13 +18,7 @@ fn sweep_with(d: &Path, structure: &str) -> std::path::PathBuf {
         &p,
         format!(
             r#"{structure}
-[car]
-model = "rigid_car"
-mass = 4.335
-pitch_inertia = 0.012045
-axle_spacing = 0.126
-contact_stiffness = 1e5
-[motion]
+{PAPER_CAR}[motion]
 speed = 2.0
 [solver]
 dt = 1e-3

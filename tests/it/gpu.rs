@@ -402,13 +402,7 @@ fn f64_kernel_matches_the_cpu_on_a_plate_sweep() {
     for method in ["iterative", "coupled"] {
         let text = format!(
             r#"{}
-[car]
-model = "rigid_car"
-mass = 4.335
-pitch_inertia = 0.012045
-axle_spacing = 0.126
-contact_stiffness = 1e5
-roll_inertia = 0.004
+{PAPER_CAR}roll_inertia = 0.004
 [motion]
 speed = 1.05
 [solver]

@@ -382,13 +382,7 @@ fn stiff_rails_approach_the_beam_model() {
 fn car_on_plate(extra_car: &str, method: &str, sweep_axes: &str) -> String {
     format!(
         r#"{}
-[car]
-model = "rigid_car"
-mass = 4.335
-pitch_inertia = 0.012045
-axle_spacing = 0.126
-contact_stiffness = 1e5
-{extra_car}
+{}{extra_car}
 [motion]
 speed = 3.0
 [solver]
@@ -396,7 +390,8 @@ method = "{method}"
 dt = 5e-4
 {sweep_axes}
 "#,
-        crate::common::structure_from("plate-coarse.toml")
+        crate::common::structure_from("plate-coarse.toml"),
+        crate::common::PAPER_CAR
     )
 }
 

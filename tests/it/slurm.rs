@@ -98,13 +98,7 @@ fn queue_empty(conf: &Path) -> bool {
 const SWEEP: &str = r#"
 [structure]
 model_file = "FIXTURE"
-[car]
-model = "rigid_car"
-mass = 4.335
-pitch_inertia = 0.012045
-axle_spacing = 0.126
-contact_stiffness = 1e5
-[motion]
+CAR[motion]
 speed = 2.0
 [solver]
 dt = 5e-4
@@ -134,7 +128,9 @@ fn a_sweep_as_a_slurm_job_array_merges_to_the_single_run_even_after_a_killed_sha
     let sweep = d.join("sweep.toml");
     std::fs::write(
         &sweep,
-        SWEEP.replace("FIXTURE", &fixture("four-span-beam.toml")),
+        SWEEP
+            .replace("FIXTURE", &fixture("four-span-beam.toml"))
+            .replace("CAR", PAPER_CAR),
     )
     .unwrap();
 

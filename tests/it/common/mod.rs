@@ -44,6 +44,9 @@ pub fn rel(a: f64, b: f64) -> f64 {
 }
 
 /// The paper's car on the 3.6 m simply supported stand-in structure (the bench sweep's).
+/// The paper's car, as a `[car]` section (tests add keys after it).
+pub const PAPER_CAR: &str = "[car]\nmodel = \"rigid_car\"\nmass = 4.335\npitch_inertia = 0.012045\naxle_spacing = 0.126\ncontact_stiffness = 1e5\n";
+
 pub fn paper_car(method: &str, extra_car: &str, extra_solver: &str, sweep: &str) -> String {
     format!(
         r#"
