@@ -5,7 +5,8 @@
 #   tests/slurm/cluster.sh start DIR   # writes DIR/slurm.conf, starts the daemons, waits
 #   tests/slurm/cluster.sh stop DIR    # stops every daemon start started
 #
-# Clients find the cluster with SLURM_CONF=DIR/slurm.conf.
+# Clients find the cluster with SLURM_CONF=DIR/slurm.conf. Addresses are 127.0.0.1, so the
+# host name need not resolve.
 set -euo pipefail
 cmd=${1:?usage: cluster.sh start|stop DIR}
 DIR=${2:?usage: cluster.sh start|stop DIR}
@@ -35,7 +36,7 @@ NODE=$(hostname -s)
 mkdir -p "$DIR/state" "$DIR/spool" "$DIR/log" "$DIR/munge"
 cat > "$SLURM_CONF" <<CONF
 ClusterName=vbisweep-test
-SlurmctldHost=$NODE
+SlurmctldHost=$NODE(127.0.0.1)
 SlurmUser=root
 AuthType=auth/munge
 CredType=cred/munge
@@ -59,7 +60,7 @@ ReturnToService=2
 SchedulerType=sched/backfill
 SchedulerParameters=sched_interval=1
 MinJobAge=300
-NodeName=$NODE CPUs=$(nproc) State=UNKNOWN
+NodeName=$NODE NodeAddr=127.0.0.1 CPUs=$(nproc) State=UNKNOWN
 PartitionName=test Nodes=$NODE Default=YES MaxTime=INFINITE State=UP
 CONF
 
