@@ -81,6 +81,28 @@ fn worst(a: &ScenarioResult, b: &ScenarioResult) -> f64 {
     d
 }
 
+/// The f64 kernel's results against the CPU's: the same flags, and every metric field
+/// (iteration counts included) within 1e-9. Returns the comparison.
+fn assert_f64_agreement(
+    label: &str,
+    cpu: &[ScenarioResult],
+    gpu: &[ScenarioResult],
+) -> Vec<vbisweep::analysis::check::Difference> {
+    let ids: Vec<usize> = (0..cpu.len()).collect();
+    let (diffs, flags) = compare(&ids, cpu, gpu, true);
+    assert!(flags.is_empty(), "{label}: flags differ: {flags:?}");
+    for d in &diffs {
+        assert!(
+            d.largest < 1e-9,
+            "{label}: {} differs by {} at scenario {}",
+            d.quantity,
+            d.largest,
+            d.at_id
+        );
+    }
+    diffs
+}
+
 #[test]
 fn f64_kernel_matches_the_cpu_on_a_mixed_sweep() {
     let Some(mut g) = open() else { return };
@@ -98,18 +120,7 @@ fn f64_kernel_matches_the_cpu_on_a_mixed_sweep() {
             g = back;
             // Every metric field, the iteration counts included (f64: the kernel iterates
             // as the CPU does, active-set trials of the coupled step too).
-            let ids: Vec<usize> = (0..cpu.len()).collect();
-            let (diffs, flags) = compare(&ids, &cpu, &gpu, true);
-            assert!(flags.is_empty(), "{method}/{law}: flags differ: {flags:?}");
-            for d in &diffs {
-                assert!(
-                    d.largest < 1e-9,
-                    "{method}/{law}: {} differs by {} at scenario {}",
-                    d.quantity,
-                    d.largest,
-                    d.at_id
-                );
-            }
+            let diffs = assert_f64_agreement(&format!("{method}/{law}"), &cpu, &gpu);
             assert!(diffs.iter().any(|d| d.quantity == "total_iterations"));
             let lost = cpu.iter().filter(|c| c.metrics.loss.is_some()).count();
             assert!(
@@ -418,18 +429,7 @@ mass_ratio = [0.2, 0.6]
         let (_, cpu) = run(&text);
         let (gpu, back) = on_gpu(g, &text, Precision::F64);
         g = back;
-        let ids: Vec<usize> = (0..cpu.len()).collect();
-        let (diffs, flags) = compare(&ids, &cpu, &gpu, true);
-        assert!(flags.is_empty(), "flags differ: {flags:?}");
-        for d in &diffs {
-            assert!(
-                d.largest < 1e-9,
-                "{method}: {} differs by {} at scenario {}",
-                d.quantity,
-                d.largest,
-                d.at_id
-            );
-        }
+        assert_f64_agreement(method, &cpu, &gpu);
         for (a, b) in cpu.iter().zip(&gpu) {
             assert!(worst(a, b) < 1e-9);
         }
