@@ -579,6 +579,7 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
             quick: opts.quick,
             boundary: boundary_options(t2_resolution),
             beam_table2: &rows,
+            beam_critical_speed: table2.critical_speed,
         },
         &f_updated,
     )?;
@@ -637,6 +638,8 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
         "fig11-span-ratio.toml",
         "fig13-contact-stiffness.toml",
         "beyond-map.toml",
+        "torsion-plate.toml",
+        "torsion-beam.toml",
     ] {
         let sweep = maybe_reduced(load(file)?);
         let copts = crate::analysis::converge::ConvergeOptions {

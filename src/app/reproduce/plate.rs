@@ -29,8 +29,9 @@ pub(super) struct PlateInputs<'a> {
     pub out: &'a Path,
     pub quick: bool,
     pub boundary: BoundaryOptions,
-    /// The beam model's Table 2 rows (same mass ratios).
+    /// The beam model's Table 2 rows (same mass ratios) and its v_cr.
     pub beam_table2: &'a [BoundaryRow],
+    pub beam_critical_speed: f64,
 }
 
 fn hz(m: &ModalModel) -> Vec<f64> {
@@ -151,7 +152,7 @@ pub(super) fn plate_section(p: &PlateInputs, beam_updated: &[f64]) -> Result<Str
     let t2 = super::maybe_reduced_if(p.quick, (p.load)("table2-boundary-plate.toml")?);
     let rows =
         crate::app::boundary::run_to_dir(&t2, &p.boundary, p.exec, &p.out.join("table2-plate"))?;
-    let beam_vcr = (p.load)("table2-boundary.toml")?.critical_speed;
+    let beam_vcr = p.beam_critical_speed;
     let _ = writeln!(
         doc,
         "### Table 2 on the plate model\n\n`sweeps/paper/table2-boundary-plate.toml` by the \
@@ -219,7 +220,11 @@ pub(super) fn plate_section(p: &PlateInputs, beam_updated: &[f64]) -> Result<Str
          `sweeps/paper/torsion-plate.toml` and `torsion-beam.toml`: mass ratio 0.4, three \
          speed ratios of Fig. 10, the car centred and off-centre on the plate (→ \
          [torsion-plate/](torsion-plate/), [torsion-beam/](torsion-beam/)). Worst-span DAF \
-         (the track centre's deflection on the plate) and the minimum wheel contact force:\n"
+         (the track centre's deflection on the plate) and the minimum wheel contact force, at \
+         the sweeps' dt = {:e} s: both models at the same dt, but the minimum contact force \
+         is not converged there — its dt error for these two files is in the convergence \
+         table below, and is what the differences here must be read against:\n",
+        plate_sweep.settings.newmark.dt
     );
     let mut header = String::from("| speed ratio | DAF, beam |");
     let mut rule = String::from("|---|---|");
