@@ -79,15 +79,13 @@ pub fn history_columns(sweep: &Sweep, id: usize) -> Result<Vec<String>> {
         )));
     }
     let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
-    let car = batch.input(sweep, 0).car;
-    let (nc, dofs) = (car.contacts, car.dofs);
+    let (nc, dof_names) = contacts_and_dofs(sweep, &batch.input(sweep, 0));
     let mut columns = vec!["time".to_string()];
     columns.extend((1..=nc).map(|c| format!("x_{c}")));
     columns.extend((1..=nc).map(|c| format!("rail_w_{c}")));
     columns.extend((1..=nc).map(|c| format!("contact_force_{c}")));
-    let dof_names = ["car_heave", "car_pitch", "car_roll"];
-    columns.extend(dof_names[..dofs].iter().map(|d| d.to_string()));
-    columns.extend(dof_names[..dofs].iter().map(|d| format!("{d}_accel")));
+    columns.extend(dof_names.iter().map(|d| d.to_string()));
+    columns.extend(dof_names.iter().map(|d| format!("{d}_accel")));
     let spans = sweep.modal_model.supports.len() - 1;
     columns.extend((1..=spans).map(|j| format!("w_mid_{j}")));
     columns.extend((1..=sweep.monitor.len()).map(|m| format!("w_m{m}")));
@@ -97,6 +95,41 @@ pub fn history_columns(sweep: &Sweep, id: usize) -> Result<Vec<String>> {
     Ok(columns)
 }
 
+/// The contacts a scenario's history reports and the names of the DOFs it records (of the
+/// first vehicle, for a train of sprung vehicles; none for prescribed forces).
+fn contacts_and_dofs(
+    sweep: &Sweep,
+    input: &crate::batch::ScenarioInput,
+) -> (usize, Vec<&'static str>) {
+    use crate::model::vehicle::VehicleKind;
+    if input.train.is_some() {
+        return (0, Vec::new());
+    }
+    let car = ["car_heave", "car_pitch", "car_roll"];
+    if !input.vehicle.needs_sprung_stepper() {
+        return (input.car.contacts, car[..input.car.dofs].to_vec());
+    }
+    let train = crate::model::sprung::SprungTrain::new(&input.vehicle, &sweep.modal_model.rails);
+    let names = match input.vehicle.kind {
+        VehicleKind::QuarterCar => vec!["body_heave", "wheel_heave"],
+        VehicleKind::HalfCar => vec!["body_heave", "body_pitch", "wheel_heave_1", "wheel_heave_2"],
+        VehicleKind::RailVehicle => vec![
+            "body_heave",
+            "body_pitch",
+            "bogie_heave_1",
+            "bogie_pitch_1",
+            "bogie_heave_2",
+            "bogie_pitch_2",
+            "wheelset_heave_1",
+            "wheelset_heave_2",
+            "wheelset_heave_3",
+            "wheelset_heave_4",
+        ],
+        _ => car[..input.car.dofs].to_vec(),
+    };
+    (train.contacts(), names)
+}
+
 /// Runs scenario `id` of `sweep` and records its time history.
 pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMetrics)> {
     let columns = history_columns(sweep, id)?;
@@ -104,7 +137,7 @@ pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMe
     let input = batch.input(sweep, 0);
     let model = &sweep.modal_model;
     let points = TrackedPoints::new(model, &sweep.monitor);
-    let dofs = input.car.dofs;
+    let dofs = contacts_and_dofs(sweep, &input).1.len();
     let mut rec = Recorder {
         dofs,
         history: History {

@@ -241,8 +241,9 @@ impl Prepared<'_> {
     }
 
     /// The static reference of every scenario of `batch`: the downward deflection at the
-    /// mid-span of each span j with the car's centre standing there; for a train, the
-    /// largest static deflection there as the train crawls across (EN 1991-2's y_stat).
+    /// mid-span of each span j with the car's centre standing there; for a train (of axle
+    /// loads or of sprung vehicles), the largest static deflection there as the train crawls
+    /// across (EN 1991-2's y_stat).
     fn static_references(&self, batch: &ScenarioBatch) -> Vec<Vec<f64>> {
         let sweep = self.sweep;
         let model = &sweep.modal_model;
@@ -251,7 +252,14 @@ impl Prepared<'_> {
             if let Some(k) = batch.train_of(sweep, j) {
                 return self.train_static[k][..mid.len()].to_vec();
             }
-            let car = batch.input(sweep, j).car;
+            let input = batch.input(sweep, j);
+            if input.vehicle.needs_sprung_stepper() {
+                // The vehicles' static wheel loads crawling across (as for a train).
+                let train = crate::model::sprung::SprungTrain::new(&input.vehicle, &model.rails);
+                let loads = train.static_loads();
+                return train_static_envelope(model, &self.points, &loads)[..mid.len()].to_vec();
+            }
+            let car = input.car;
             mid.iter()
                 .enumerate()
                 .map(|(span, &x)| static_deflection(model, &self.points, &car, x)[span])

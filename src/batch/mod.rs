@@ -21,6 +21,10 @@ pub struct ScenarioInput {
     pub steps: usize,
     /// `model = "train"`: the index of the scenario's train in `Sweep::trains`.
     pub train: Option<usize>,
+    /// The vehicle's parameters (the sprung stepper builds its vehicles from them).
+    pub vehicle: VehicleParams,
+    /// The track's profile (`[track]`; None: smooth).
+    pub profile: Option<crate::model::profile::Bump>,
 }
 
 /// Parameters of scenarios `first_id .. first_id + len`, one entry per scenario.
@@ -127,9 +131,14 @@ impl ScenarioBatch {
     /// Sets the speed of scenario `j` (and its window), e.g. for a bisection.
     pub fn set_speed(&mut self, sweep: &Sweep, j: usize, speed: f64) {
         self.speed[j] = speed;
+        let vehicle = self.vehicle(&sweep.vehicle, j);
+        let rails = &sweep.modal_model.rails;
         let rear = match self.train_of(sweep, j) {
             Some(k) => sweep.trains[k].length(),
-            None => Car::new(&self.vehicle(&sweep.vehicle, j), &sweep.modal_model.rails).length(),
+            None if vehicle.needs_sprung_stepper() => {
+                crate::model::sprung::SprungTrain::new(&vehicle, rails).length()
+            }
+            None => Car::new(&vehicle, rails).length(),
         };
         self.steps[j] = window_steps(
             sweep.modal_model.length,
@@ -156,12 +165,15 @@ impl ScenarioBatch {
 
     /// The stepper input of scenario `j` (batch index).
     pub fn input(&self, sweep: &Sweep, j: usize) -> ScenarioInput {
+        let vehicle = self.vehicle(&sweep.vehicle, j);
         ScenarioInput {
-            car: Car::new(&self.vehicle(&sweep.vehicle, j), &sweep.modal_model.rails),
+            car: Car::new(&vehicle, &sweep.modal_model.rails),
             speed: self.speed[j],
             damping_ratio: self.damping_ratio[j],
             steps: self.steps[j],
             train: self.train_of(sweep, j),
+            vehicle,
+            profile: sweep.profile,
         }
     }
 

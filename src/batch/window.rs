@@ -38,6 +38,7 @@ mod tests {
                 roll_inertia: 0.0,
                 lateral_offset: 0.0,
                 gravity: 9.81,
+                sprung: crate::model::vehicle::SprungParams::NONE,
             },
             &[0.0],
         )

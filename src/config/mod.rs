@@ -25,7 +25,9 @@ use crate::model::modal_model::ModalModel;
 use plot_spec::PlotSpec;
 pub use solver::{Method, Newmark, SolverSettings, WindowEnd};
 
-use crate::model::vehicle::{ContactLaw, PitchInertiaScaling, VehicleKind, VehicleParams};
+use crate::model::vehicle::{
+    ContactLaw, PitchInertiaScaling, SprungParams, VehicleKind, VehicleParams,
+};
 use structure::RawStructure;
 
 /// Standard gravity used unless `[car] gravity` says otherwise (m/s²).
@@ -44,6 +46,22 @@ struct RawSweep {
     sweep: toml::Table,
     #[serde(default)]
     output: RawOutput,
+    track: Option<RawTrack>,
+}
+
+/// `[track]`: the vertical profile under the wheels.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTrack {
+    bump: Option<RawBump>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBump {
+    start: f64,
+    length: f64,
+    height: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -62,6 +80,25 @@ struct RawCar {
     pitch_inertia_scaling: Option<PitchInertiaScaling>,
     roll_inertia: Option<f64>,
     lateral_offset: Option<f64>,
+    /// The sprung members' suspension (`[car.suspension]`).
+    suspension: Option<RawSuspension>,
+    /// A train of identical vehicles: how many, and the distance between the front axles of
+    /// neighbours.
+    vehicles: Option<usize>,
+    vehicle_spacing: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSuspension {
+    unsprung_mass: Option<f64>,
+    stiffness: Option<f64>,
+    damping: Option<f64>,
+    bogie_mass: Option<f64>,
+    bogie_pitch_inertia: Option<f64>,
+    bogie_spacing: Option<f64>,
+    secondary_stiffness: Option<f64>,
+    secondary_damping: Option<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -141,6 +178,8 @@ pub struct Sweep {
     /// `model = "train"`: the trains of the sweep (`car.train`, or the `train` axis's
     /// values, which index this list); empty for the other models.
     pub trains: Vec<crate::model::train::Train>,
+    /// `[track] bump`: the track's profile (None: smooth).
+    pub profile: Option<crate::model::profile::Bump>,
 }
 
 /// Where the sweep and the files it names are read from: the disk, or copies built into the
@@ -336,7 +375,15 @@ fn build(
         pitch_inertia_scaling,
     )?;
     let (monitor, plots) = build_output(file, &raw.output, &modal_model, &axis_list)?;
-    let longest_train = trains.iter().map(|t| t.length()).fold(0.0, f64::max);
+    let mut longest_train = trains.iter().map(|t| t.length()).fold(0.0, f64::max);
+    if vehicle.needs_sprung_stepper() {
+        let mut longest = vehicle;
+        if let Some(a) = axis_list.iter().find(|a| a.name == AxisName::AxleSpacing) {
+            longest.axle_spacing = a.values.min_max().1;
+        }
+        longest_train =
+            crate::model::sprung::SprungTrain::new(&longest, &modal_model.rails).length();
+    }
     check_window(
         file,
         &modal_model,
@@ -346,6 +393,7 @@ fn build(
         &axis_list,
         settings.newmark.dt,
     )?;
+    let profile = build_track(file, raw.track.as_ref(), &vehicle)?;
     let overridden = overridden_keys(
         &axis_list,
         motion.speed.map(|s| s.1),
@@ -371,7 +419,52 @@ fn build(
         auto_dt,
         inputs: Vec::new(),
         trains,
+        profile,
     })
+}
+
+/// `[track]`: a bump under the wheels of the sprung stepper's vehicles.
+fn build_track(
+    file: &str,
+    t: Option<&RawTrack>,
+    vehicle: &VehicleParams,
+) -> std::result::Result<Option<crate::model::profile::Bump>, InputError> {
+    let Some(b) = t.and_then(|t| t.bump.as_ref()) else {
+        return Ok(None);
+    };
+    if !vehicle.needs_sprung_stepper() {
+        return Err(InputError::new(
+            file,
+            "track.bump",
+            "(table)",
+            format!(
+                "a vehicle of the sprung stepper (quarter_car, half_car, rail_vehicle, or car.vehicles > 1), not model = \"{}\"",
+                vehicle.kind.as_str()
+            ),
+        ));
+    }
+    if !b.start.is_finite() {
+        return Err(InputError::new(
+            file,
+            "track.bump.start",
+            b.start,
+            "a finite position (m)",
+        ));
+    }
+    let length = check_positive(file, "track.bump.length", b.length)?;
+    if !b.height.is_finite() {
+        return Err(InputError::new(
+            file,
+            "track.bump.height",
+            b.height,
+            "a finite height (m)",
+        ));
+    }
+    Ok(Some(crate::model::profile::Bump {
+        start: b.start,
+        length,
+        height: b.height,
+    }))
 }
 
 /// The most time steps one scenario may take: beyond it a dt (or a speed) is a mistake,
@@ -551,6 +644,7 @@ fn build_car(
                 roll_inertia: 0.0,
                 lateral_offset: 0.0,
                 gravity,
+                sprung: SprungParams::NONE,
             }
         }
         VehicleKind::Force => {
@@ -606,6 +700,7 @@ fn build_car(
                 roll_inertia: 0.0,
                 lateral_offset: 0.0,
                 gravity,
+                sprung: SprungParams::NONE,
             }
         }
         VehicleKind::Oscillator => {
@@ -651,6 +746,56 @@ fn build_car(
                 roll_inertia: 0.0,
                 lateral_offset: 0.0,
                 gravity,
+                sprung: SprungParams::NONE,
+            }
+        }
+        VehicleKind::QuarterCar | VehicleKind::HalfCar | VehicleKind::RailVehicle => {
+            let model = format!("model = \"{}\"", c.model.as_str());
+            no_roll(file, c, &format!("{model} has no roll"))?;
+            let pitch = c.model != VehicleKind::QuarterCar;
+            if !pitch {
+                let why = "model = \"quarter_car\" has one wheel and no pitch";
+                not_used(file, "car.pitch_inertia", &c.pitch_inertia, why)?;
+                not_used(file, "car.axle_spacing", &c.axle_spacing, why)?;
+                not_used(
+                    file,
+                    "car.pitch_inertia_scaling",
+                    &c.pitch_inertia_scaling,
+                    why,
+                )?;
+                if spacing_axis {
+                    return Err(InputError::new(
+                        file,
+                        "sweep",
+                        "(axle-spacing axis)",
+                        "no axle-spacing or span-ratio axis with model = \"quarter_car\"",
+                    ));
+                }
+            }
+            VehicleParams {
+                kind: c.model,
+                mass,
+                pitch_inertia: if pitch {
+                    required(file, "car.pitch_inertia", c.pitch_inertia, &model)?
+                } else {
+                    0.0
+                },
+                axle_spacing: if !pitch || (spacing_axis && c.axle_spacing.is_none()) {
+                    0.0
+                } else {
+                    required(file, "car.axle_spacing", c.axle_spacing, &model)?
+                },
+                contact_stiffness: required(
+                    file,
+                    "car.contact_stiffness",
+                    c.contact_stiffness,
+                    &model,
+                )?,
+                contact_damping,
+                roll_inertia: 0.0,
+                lateral_offset: 0.0,
+                gravity,
+                sprung: SprungParams::NONE,
             }
         }
         VehicleKind::RigidCar => VehicleParams {
@@ -696,8 +841,11 @@ fn build_car(
                 }
             },
             gravity,
+            sprung: SprungParams::NONE,
         },
     };
+    let mut vehicle = vehicle;
+    vehicle.sprung = build_sprung(file, c, &vehicle, axis_list)?;
     let offset_axis = has_axis(&[AxisName::LateralOffset]);
     if vehicle.roll_inertia == 0.0 && (vehicle.lateral_offset != 0.0 || offset_axis) {
         return Err(InputError::new(
@@ -721,6 +869,175 @@ fn build_car(
         .unwrap_or(PitchInertiaScaling::RadiusOfGyration);
 
     Ok((vehicle, contact, pitch_inertia_scaling))
+}
+
+/// `[car.suspension]`, `car.vehicles` and `car.vehicle_spacing`, checked against the model.
+fn build_sprung(
+    file: &str,
+    c: &RawCar,
+    vehicle: &VehicleParams,
+    axis_list: &[Axis],
+) -> std::result::Result<SprungParams, InputError> {
+    let kind = c.model;
+    let model = format!("model = \"{}\"", kind.as_str());
+    let trainable =
+        kind.is_sprung() || matches!(kind, VehicleKind::RigidCar | VehicleKind::Oscillator);
+    if !trainable {
+        let why = format!("{model} is not a train of vehicles");
+        not_used(file, "car.vehicles", &c.vehicles, &why)?;
+        not_used(file, "car.vehicle_spacing", &c.vehicle_spacing, &why)?;
+    }
+    if !kind.is_sprung() {
+        let why = format!("{model} has no suspension (quarter_car, half_car, rail_vehicle have)");
+        not_used(file, "car.suspension", &c.suspension, &why)?;
+    }
+    let vehicles = match c.vehicles {
+        None => 1,
+        Some(0) => {
+            return Err(InputError::new(
+                file,
+                "car.vehicles",
+                0,
+                "at least one vehicle",
+            ));
+        }
+        Some(n) => n,
+    };
+    let axles = match kind {
+        VehicleKind::RailVehicle => 4,
+        VehicleKind::HalfCar | VehicleKind::RigidCar => 2,
+        _ => 1,
+    };
+    let max = crate::model::train::MAX_AXLES;
+    if vehicles * axles > max {
+        return Err(InputError::new(
+            file,
+            "car.vehicles",
+            vehicles,
+            format!(
+                "at most {max} axles in all ({} vehicles of {axles})",
+                max / axles
+            ),
+        ));
+    }
+    if (kind.is_sprung() || vehicles > 1) && c.contact == Some(ContactLaw::Unilateral) {
+        return Err(InputError::new(
+            file,
+            "car.contact",
+            "unilateral",
+            format!(
+                "contact = \"bilateral\" for {model} with car.vehicles = {vehicles} (the sprung stepper flags tension as loss of contact; lift-off is modelled for the single rigid car and oscillator only)"
+            ),
+        ));
+    }
+    // The distance from a vehicle's front axle to its rear one, at the longest axle
+    // spacing the sweep uses.
+    let spacing_max = axis_list
+        .iter()
+        .find(|a| a.name == AxisName::AxleSpacing)
+        .map_or(vehicle.axle_spacing, |a| a.values.min_max().1);
+    let s = c.suspension.as_ref();
+    let get = |key: &str, v: Option<f64>| -> std::result::Result<f64, InputError> {
+        required(file, &format!("car.suspension.{key}"), v, &model)
+    };
+    let damping = |key: &str, v: Option<f64>| -> std::result::Result<f64, InputError> {
+        v.map_or(Ok(0.0), |d| {
+            check_non_negative(file, &format!("car.suspension.{key}"), d)
+        })
+    };
+    let mut p = SprungParams {
+        vehicles,
+        ..SprungParams::NONE
+    };
+    let mut span = spacing_max;
+    if kind.is_sprung() {
+        let Some(s) = s else {
+            return Err(InputError::new(
+                file,
+                "car.suspension",
+                "(missing)",
+                format!("a [car.suspension] table ({model})"),
+            ));
+        };
+        p.unsprung_mass = get("unsprung_mass", s.unsprung_mass)?;
+        p.stiffness = get("stiffness", s.stiffness)?;
+        p.damping = damping("damping", s.damping)?;
+        if kind == VehicleKind::RailVehicle {
+            p.bogie_mass = get("bogie_mass", s.bogie_mass)?;
+            p.bogie_pitch_inertia = get("bogie_pitch_inertia", s.bogie_pitch_inertia)?;
+            p.bogie_spacing = get("bogie_spacing", s.bogie_spacing)?;
+            p.secondary_stiffness = get("secondary_stiffness", s.secondary_stiffness)?;
+            p.secondary_damping = damping("secondary_damping", s.secondary_damping)?;
+            if p.bogie_spacing <= spacing_max {
+                return Err(InputError::new(
+                    file,
+                    "car.suspension.bogie_spacing",
+                    p.bogie_spacing,
+                    format!(
+                        "a distance between the bogie centres longer than the bogie's wheelbase (car.axle_spacing, up to {spacing_max} m)"
+                    ),
+                ));
+            }
+            span += p.bogie_spacing;
+        } else {
+            let why = format!("{model} has no bogies");
+            not_used(file, "car.suspension.bogie_mass", &s.bogie_mass, &why)?;
+            not_used(
+                file,
+                "car.suspension.bogie_pitch_inertia",
+                &s.bogie_pitch_inertia,
+                &why,
+            )?;
+            not_used(file, "car.suspension.bogie_spacing", &s.bogie_spacing, &why)?;
+            not_used(
+                file,
+                "car.suspension.secondary_stiffness",
+                &s.secondary_stiffness,
+                &why,
+            )?;
+            not_used(
+                file,
+                "car.suspension.secondary_damping",
+                &s.secondary_damping,
+                &why,
+            )?;
+        }
+    }
+    if vehicles == 1 {
+        not_used(
+            file,
+            "car.vehicle_spacing",
+            &c.vehicle_spacing,
+            "one vehicle (car.vehicles = 1)",
+        )?;
+        return Ok(p);
+    }
+    if axis_list.iter().any(|a| a.name == AxisName::SpanRatio) {
+        return Err(InputError::new(
+            file,
+            "sweep.span_ratio",
+            "(axis)",
+            "an axle_spacing axis with a train of vehicles (car.vehicles > 1)",
+        ));
+    }
+    let spacing = required(
+        file,
+        "car.vehicle_spacing",
+        c.vehicle_spacing,
+        "a train of vehicles (car.vehicles > 1)",
+    )?;
+    if spacing <= span {
+        return Err(InputError::new(
+            file,
+            "car.vehicle_spacing",
+            spacing,
+            format!(
+                "a distance between the vehicles' front axles longer than one vehicle's axles span ({span} m)"
+            ),
+        ));
+    }
+    p.vehicle_spacing = spacing;
+    Ok(p)
 }
 
 fn no_roll(file: &str, c: &RawCar, why: &str) -> std::result::Result<(), InputError> {
@@ -849,8 +1166,20 @@ fn build_solver(
                     ));
                 }
             };
-            let cars = worst_cars(vehicle, axis_list, modal_model, pitch_inertia_scaling);
-            Some(crate::config::timestep::auto_dt(modal_model, &cars, ppp))
+            let worst = worst_vehicles(vehicle, axis_list, modal_model, pitch_inertia_scaling);
+            Some(if vehicle.needs_sprung_stepper() {
+                let trains: Vec<_> = worst
+                    .iter()
+                    .map(|p| crate::model::sprung::SprungTrain::new(p, &modal_model.rails))
+                    .collect();
+                crate::config::timestep::auto_dt_sprung(modal_model, &trains, ppp)
+            } else {
+                let cars: Vec<_> = worst
+                    .iter()
+                    .map(|p| crate::model::vehicle::Car::new(p, &modal_model.rails))
+                    .collect();
+                crate::config::timestep::auto_dt(modal_model, &cars, ppp)
+            })
         }
         RawDt::Word(w) => {
             return Err(InputError::new(
@@ -976,14 +1305,14 @@ fn overridden_keys(
     overridden
 }
 
-/// The cars that set the highest frequency of a sweep: the lightest car (with its pitch
+/// The vehicles that set the highest frequency of a sweep: the lightest car (with its pitch
 /// inertia) on the stiffest contact springs, at each axle spacing the sweep uses.
-fn worst_cars(
+fn worst_vehicles(
     base: &VehicleParams,
     axes: &[Axis],
     model: &ModalModel,
     scaling: PitchInertiaScaling,
-) -> Vec<crate::model::vehicle::Car> {
+) -> Vec<VehicleParams> {
     let values = |names: &[AxisName], scale: &dyn Fn(AxisName, f64) -> f64| -> Option<Vec<f64>> {
         axes.iter()
             .find(|a| names.contains(&a.name))
@@ -1016,23 +1345,16 @@ fn worst_cars(
     };
     spacings
         .into_iter()
-        .map(|s| {
-            crate::model::vehicle::Car::new(
-                &VehicleParams {
-                    mass,
-                    pitch_inertia: inertia,
-                    axle_spacing: s,
-                    contact_stiffness: stiffness,
-                    roll_inertia: match scaling {
-                        PitchInertiaScaling::RadiusOfGyration => {
-                            base.roll_inertia * mass / base.mass
-                        }
-                        PitchInertiaScaling::Fixed => base.roll_inertia,
-                    },
-                    ..*base
-                },
-                &model.rails,
-            )
+        .map(|s| VehicleParams {
+            mass,
+            pitch_inertia: inertia,
+            axle_spacing: s,
+            contact_stiffness: stiffness,
+            roll_inertia: match scaling {
+                PitchInertiaScaling::RadiusOfGyration => base.roll_inertia * mass / base.mass,
+                PitchInertiaScaling::Fixed => base.roll_inertia,
+            },
+            ..*base
         })
         .collect()
 }

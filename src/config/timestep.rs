@@ -129,3 +129,33 @@ pub fn auto_dt(model: &ModalModel, cars: &[Car], points_per_period: f64) -> Auto
         governed_by,
     }
 }
+
+/// dt = "auto" for the sprung stepper's vehicles: f_max is the largest of the highest
+/// retained mode and each vehicle's highest natural frequency on rigid ground (its wheels
+/// on their contact springs). The coupled structure–vehicle frequencies are not scanned
+/// for these: `vbisweep converge` checks the step.
+pub fn auto_dt_sprung(
+    model: &ModalModel,
+    trains: &[crate::model::sprung::SprungTrain],
+    points_per_period: f64,
+) -> AutoDt {
+    let mut best = (
+        model.omega.last().copied().unwrap_or(0.0) / (2.0 * std::f64::consts::PI),
+        Governing::StructureMode,
+    );
+    for t in trains {
+        for v in 0..t.vehicles.len().min(1) {
+            for f in t.rigid_ground_frequencies(v) {
+                if f > best.0 {
+                    best = (f, Governing::CarOnRigidGround);
+                }
+            }
+        }
+    }
+    AutoDt {
+        dt: 1.0 / (points_per_period * best.0),
+        highest_frequency_hz: best.0,
+        points_per_period,
+        governed_by: best.1,
+    }
+}

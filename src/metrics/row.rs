@@ -102,8 +102,10 @@ impl ScenarioRow {
         let spans = model.supports.len() - 1;
         let m = &r.metrics;
         let spacing = batch.axle_spacing[j];
-        let has_spacing =
-            kind == VehicleKind::RigidCar || (kind == VehicleKind::Force && spacing > 0.0);
+        let has_spacing = matches!(
+            kind,
+            VehicleKind::RigidCar | VehicleKind::HalfCar | VehicleKind::RailVehicle
+        ) || (kind == VehicleKind::Force && spacing > 0.0);
         let dynamic = !matches!(kind, VehicleKind::Force | VehicleKind::Train);
         let train = batch.train_of(sweep, j).map(|k| &sweep.trains[k]);
         // A train's mass is that of its axle loads.

@@ -3,5 +3,7 @@
 
 pub mod en1991;
 pub mod modal_model;
+pub mod profile;
+pub mod sprung;
 pub mod train;
 pub mod vehicle;

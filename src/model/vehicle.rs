@@ -30,6 +30,74 @@ pub enum VehicleKind {
     /// A train of moving axle loads (HSLM-A or a user's file): prescribed forces, any
     /// number of axles; the stepper takes its forces from the sweep's trains.
     Train,
+    /// Sprung and unsprung mass, suspension spring and damper, one wheel (`model::sprung`).
+    QuarterCar,
+    /// A two-axle vehicle in heave and pitch with an unsprung mass and suspension per axle.
+    HalfCar,
+    /// Car body and two bogies in heave and pitch, four wheelsets, primary and secondary
+    /// suspension.
+    RailVehicle,
+}
+
+impl VehicleKind {
+    /// The members with a suspension (stepped by the sprung stepper, CPU only).
+    pub fn is_sprung(self) -> bool {
+        matches!(
+            self,
+            VehicleKind::QuarterCar | VehicleKind::HalfCar | VehicleKind::RailVehicle
+        )
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            VehicleKind::Force => "force",
+            VehicleKind::Oscillator => "oscillator",
+            VehicleKind::RigidCar => "rigid_car",
+            VehicleKind::Train => "train",
+            VehicleKind::QuarterCar => "quarter_car",
+            VehicleKind::HalfCar => "half_car",
+            VehicleKind::RailVehicle => "rail_vehicle",
+        }
+    }
+}
+
+/// The suspension of the sprung members and the train they form (`[car.suspension]`,
+/// `car.vehicles`, `car.vehicle_spacing`); zeros where a member has no such part.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SprungParams {
+    /// Quarter and half car: the unsprung mass of a wheel; rail vehicle: of a wheelset (kg).
+    pub unsprung_mass: f64,
+    /// Quarter and half car: the suspension of a wheel; rail vehicle: the primary
+    /// suspension of a wheelset (N/m, N·s/m).
+    pub stiffness: f64,
+    pub damping: f64,
+    /// Rail vehicle: bogie mass (kg) and pitch inertia (kg·m²), the distance between the
+    /// bogie centres (m), the secondary suspension of a bogie (N/m, N·s/m).
+    pub bogie_mass: f64,
+    pub bogie_pitch_inertia: f64,
+    pub bogie_spacing: f64,
+    pub secondary_stiffness: f64,
+    pub secondary_damping: f64,
+    /// Identical vehicles in the train (1: a single vehicle) and the distance between the
+    /// front axles of neighbours (m).
+    pub vehicles: usize,
+    pub vehicle_spacing: f64,
+}
+
+impl SprungParams {
+    /// No suspension, one vehicle.
+    pub const NONE: SprungParams = SprungParams {
+        unsprung_mass: 0.0,
+        stiffness: 0.0,
+        damping: 0.0,
+        bogie_mass: 0.0,
+        bogie_pitch_inertia: 0.0,
+        bogie_spacing: 0.0,
+        secondary_stiffness: 0.0,
+        secondary_damping: 0.0,
+        vehicles: 1,
+        vehicle_spacing: 0.0,
+    };
 }
 
 /// How the pitch inertia follows a varied car mass.
@@ -74,6 +142,18 @@ pub struct VehicleParams {
     pub lateral_offset: f64,
     /// Gravitational acceleration (m/s²).
     pub gravity: f64,
+    /// Suspension and train of the sprung members.
+    pub sprung: SprungParams,
+}
+
+impl VehicleParams {
+    /// Whether the sprung stepper runs this vehicle: a member with a suspension, or a train
+    /// of several rigid cars or oscillators.
+    pub fn needs_sprung_stepper(&self) -> bool {
+        self.kind.is_sprung()
+            || (self.sprung.vehicles > 1
+                && matches!(self.kind, VehicleKind::RigidCar | VehicleKind::Oscillator))
+    }
 }
 
 /// The vehicle as the steppers see it: plain arrays, padded to the maximum sizes.
@@ -133,8 +213,12 @@ impl Car {
                 (vec![(0.0, [0.0; 3]), (p.axle_spacing, [0.0; 3])], 1)
             }
             VehicleKind::Force => (vec![(0.0, [0.0; 3])], 1),
-            // A train's axles live in its `TrainLoads`, not in the ≤ 4-contact car.
-            VehicleKind::Train => (vec![], 1),
+            // A train's axles live in its `TrainLoads`, a sprung member's in its
+            // `SprungTrain`: not in the ≤ 4-contact car.
+            VehicleKind::Train
+            | VehicleKind::QuarterCar
+            | VehicleKind::HalfCar
+            | VehicleKind::RailVehicle => (vec![], 1),
             VehicleKind::Oscillator => (vec![(0.0, [1.0, 0.0, 0.0])], 1),
             VehicleKind::RigidCar => {
                 let h = 0.5 * p.axle_spacing;
@@ -182,7 +266,11 @@ impl Car {
             f64::NAN
         };
         match p.kind {
-            VehicleKind::Force | VehicleKind::Train => {}
+            VehicleKind::Force
+            | VehicleKind::Train
+            | VehicleKind::QuarterCar
+            | VehicleKind::HalfCar
+            | VehicleKind::RailVehicle => {}
             VehicleKind::Oscillator => {
                 car.dofs = 1;
                 car.mass[0] = p.mass;

@@ -10,6 +10,7 @@
 
 mod coupled;
 mod iterative;
+mod sprung;
 pub mod static_solve;
 mod train;
 
@@ -66,8 +67,10 @@ pub struct Snapshot<'a> {
     pub q: &'a [f64],
     pub qd: &'a [f64],
     pub omega: &'a [f64],
-    pub y: [f64; MAX_DOFS],
-    pub ydd: [f64; MAX_DOFS],
+    /// The vehicle's DOFs and their accelerations (the first vehicle's, for a train of
+    /// vehicles; none for prescribed forces).
+    pub y: &'a [f64],
+    pub ydd: &'a [f64],
     /// Force of each contact on the structure (upward positive).
     pub force: &'a [f64],
     pub wheels: &'a [f64],
@@ -301,6 +304,9 @@ pub fn run_vehicle<O: Observer>(
                     model, shapes, points, &trains[k], input, settings, observer,
                 );
             }
+            if input.vehicle.needs_sprung_stepper() {
+                return simulate_library(model, shapes, points, input, settings, observer);
+            }
             let s = settings;
             let iterative = || iterative::Settings {
                 tolerance: s.tolerance,
@@ -356,6 +362,62 @@ pub fn run_vehicle<O: Observer>(
             observer,
         },
     )
+}
+
+/// Runs one scenario on the sprung stepper, whatever the vehicle: the library's general
+/// path (`run_vehicle` sends the sprung members and trains of vehicles here; the single
+/// rigid car and oscillator take their own ≤ 4-contact stepper, and this one reproduces it).
+pub fn run_sprung<O: Observer>(
+    model: &ModalModel,
+    points: &TrackedPoints,
+    input: &ScenarioInput,
+    settings: &SolverSettings,
+    observer: &mut O,
+) -> ScenarioMetrics {
+    struct Visit<'a, O: Observer> {
+        model: &'a ModalModel,
+        points: &'a TrackedPoints,
+        input: &'a ScenarioInput,
+        settings: &'a SolverSettings,
+        observer: &'a mut O,
+    }
+    impl<O: Observer> ShapeVisitor for Visit<'_, O> {
+        type Output = ScenarioMetrics;
+        fn visit<S: ShapeEval>(self, shapes: &S) -> ScenarioMetrics {
+            let v = self;
+            simulate_library(v.model, shapes, v.points, v.input, v.settings, v.observer)
+        }
+    }
+    let visit = Visit {
+        model,
+        points,
+        input,
+        settings,
+        observer,
+    };
+    with_shapes(model, visit)
+}
+
+/// The sprung stepper, monomorphised for the contact dampers and the track profile.
+fn simulate_library<S: ShapeEval, O: Observer>(
+    model: &ModalModel,
+    shapes: &S,
+    points: &TrackedPoints,
+    input: &ScenarioInput,
+    settings: &SolverSettings,
+    observer: &mut O,
+) -> ScenarioMetrics {
+    use crate::model::profile::Smooth;
+    use sprung::simulate_sprung as run;
+    let train = crate::model::sprung::SprungTrain::new(&input.vehicle, &model.rails);
+    let damped = train.contact_damping.iter().any(|&c| c != 0.0);
+    let (p, s, o, t) = (points, settings, observer, &train);
+    match (input.profile, damped) {
+        (None, false) => run::<S, _, O, false>(model, shapes, &Smooth, p, t, input, s, o),
+        (None, true) => run::<S, _, O, true>(model, shapes, &Smooth, p, t, input, s, o),
+        (Some(b), false) => run::<S, _, O, false>(model, shapes, &b, p, t, input, s, o),
+        (Some(b), true) => run::<S, _, O, true>(model, shapes, &b, p, t, input, s, o),
+    }
 }
 
 /// The time loop of one scenario; `DAMPED` (contact dampers present) adds the slope terms.
@@ -449,8 +511,8 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
                 q: &q,
                 qd: &qd,
                 omega: &model.omega,
-                y,
-                ydd,
+                y: &y[..car.dofs],
+                ydd: &ydd[..car.dofs],
                 force: &force[..nc],
                 wheels: &car.wheels[..nc],
                 point_deflection: &wpoint,

@@ -12,7 +12,6 @@ use crate::config::SolverSettings;
 use crate::metrics::{MetricsAccumulator, ScenarioMetrics};
 use crate::model::modal_model::{ModalModel, ShapeEval};
 use crate::model::train::TrainLoads;
-use crate::model::vehicle::MAX_DOFS;
 
 /// The time loop of one train scenario (chosen by `run_vehicle`).
 pub(super) fn simulate_train<S: ShapeEval, O: Observer>(
@@ -59,8 +58,8 @@ pub(super) fn simulate_train<S: ShapeEval, O: Observer>(
                 q: &q,
                 qd: &qd,
                 omega: &model.omega,
-                y: [0.0; MAX_DOFS],
-                ydd: [0.0; MAX_DOFS],
+                y: &[],
+                ydd: &[],
                 force: &[],
                 wheels: &[],
                 point_deflection: &wpoint,

@@ -21,6 +21,7 @@ fn paper_car(k: f64) -> Car {
         roll_inertia: 0.0,
         lateral_offset: 0.0,
         gravity: 9.81,
+        sprung: vbisweep::model::vehicle::SprungParams::NONE,
     };
     Car::new(&p, &[-0.025, 0.025])
 }
@@ -72,6 +73,7 @@ fn heave_and_pitch_decouple_on_the_one_line_beam_model_too() {
         roll_inertia: 0.0,
         lateral_offset: 0.0,
         gravity: 9.81,
+        sprung: vbisweep::model::vehicle::SprungParams::NONE,
     };
     let one_line = Car::new(&p, &[0.0]);
     assert_eq!((two_lines.contacts, one_line.contacts), (4, 2));
@@ -102,6 +104,7 @@ fn roll_frequency_and_off_centre_wheel_loads_follow_the_closed_forms() {
                 roll_inertia: roll,
                 lateral_offset: e,
                 gravity: 9.81,
+                sprung: vbisweep::model::vehicle::SprungParams::NONE,
             },
             &[-0.5 * gauge, 0.5 * gauge],
         )

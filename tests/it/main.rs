@@ -31,3 +31,4 @@ mod slurm;
 mod streaming;
 mod sweeps_and_outputs;
 mod unilateral;
+mod vehicles;

@@ -62,6 +62,18 @@ impl<'a> PreparedGpu<'a> {
                 format!("f32: the adapter {} has no SHADER_F64", gpu.adapter_name),
             )));
         }
+        if sweep.vehicle.needs_sprung_stepper() {
+            return Err(Error::Input(InputError::new(
+                "(command line)",
+                "--backend",
+                "gpu",
+                format!(
+                    "--backend cpu: model = \"{}\" with car.vehicles = {} runs on the sprung stepper, which the GPU kernel does not have yet",
+                    sweep.vehicle.kind.as_str(),
+                    sweep.vehicle.sprung.vehicles
+                ),
+            )));
+        }
         let (model_data, bins, model_consts) = model_buffer(sweep, points);
         let bytes = match precision {
             Precision::F32 => bytemuck::cast_slice(&to_real::<f32>(&model_data)).to_vec(),
