@@ -197,9 +197,10 @@ enum Command {
     },
     /// Throughput on the fixed bench sweep (the paper's car on the paper's structure).
     Bench {
-        /// The workload: the paper's car on the beam model or on the plate model, or the
+        /// The workload: the paper's car on the beam model or on the plate model, the
         /// HSLM-A trains over a 2 × 20 m beam (a fixed 1010-passage sweep; there
-        /// --scenarios sets the speeds per train).
+        /// --scenarios sets the speeds per train), or eight sprung rail vehicles over the
+        /// same beam (a fixed 101-passage sweep).
         #[arg(long, value_enum, default_value = "paper")]
         case: vbisweep::app::bench::BenchCase,
         /// Where to run it.

@@ -47,9 +47,16 @@ pub struct TrainEnvelope {
     pub phi_dyn: f64,
     pub speed_kmh_at_phi_dyn: f64,
     pub phi_dyn_dt_change: f64,
+    /// φ′dyn of the mid-span sagging moments (beam models; NaN otherwise), its speed and
+    /// dt change, and the retained modes' truncation of the static moment (the largest
+    /// over the spans): the moment from the modes converges more slowly than the deflection.
+    pub phi_dyn_moment: f64,
+    pub speed_kmh_at_phi_dyn_moment: f64,
+    pub phi_dyn_moment_dt_change: f64,
+    pub moment_truncation: f64,
     /// The peak acceleration within the limit.
     pub passes: bool,
-    /// Both changes within the tolerance.
+    /// Every dt change within the tolerance.
     pub converged: bool,
     /// Scenarios of this train that did not finish ok (unconverged or non-finite).
     pub failed_scenarios: usize,
@@ -70,15 +77,22 @@ pub struct En1991Report {
 /// Runs `sweep` at dt and dt/2 on `exec` and reduces it per train.
 pub fn check(sweep: &Sweep, opts: &En1991Options, exec: &Executor) -> Result<En1991Report> {
     let file = sweep.file.display().to_string();
-    if sweep.vehicle.kind != VehicleKind::Train {
+    // The trains: those of a train sweep, or the sweep's one train of sprung vehicles.
+    let names: Vec<&'static str> = if sweep.vehicle.kind == VehicleKind::Train {
+        sweep.trains.iter().map(|t| t.name).collect()
+    } else if sweep.vehicle.needs_sprung_stepper() {
+        let v = &sweep.vehicle;
+        let name = format!("{} × {}", v.sprung.vehicles, v.kind.as_str());
+        vec![Box::leak(name.into_boxed_str())]
+    } else {
         return Err(InputError::new(
             &file,
             "car.model",
-            format!("{:?}", sweep.vehicle.kind),
-            "\"train\": the EN 1991-2 check sweeps trains",
+            sweep.vehicle.kind.as_str(),
+            "\"train\" or a sprung vehicle (quarter_car, half_car, rail_vehicle, or car.vehicles > 1): the EN 1991-2 check sweeps trains",
         )
         .into());
-    }
+    };
     if !sweep.axes.iter().any(|a| {
         matches!(
             a.name,
@@ -99,14 +113,20 @@ pub fn check(sweep: &Sweep, opts: &En1991Options, exec: &Executor) -> Result<En1
     let spans = sweep.modal_model.supports.len() - 1;
     let mut trains = Vec::new();
     let mut curves = Vec::new();
-    for (k, t) in sweep.trains.iter().enumerate() {
+    let truncation = sweep
+        .moment_truncation
+        .iter()
+        .fold(f64::NAN, |a, &b| a.max(b.abs()));
+    for (k, &name) in names.iter().enumerate() {
         let c = peaks(sweep, &coarse.batch, &coarse.results, k, spans);
         let f = peaks(sweep, &fine.batch, &fine.results, k, spans);
         let change = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
         let accel_dt_change = change(c.accel, f.accel);
         let phi_dyn_dt_change = change(c.phi_dyn, f.phi_dyn);
+        let moment_change = change(c.phi_moment, f.phi_moment);
+        let moment_converged = f.phi_moment.is_nan() || moment_change <= opts.tolerance;
         trains.push(TrainEnvelope {
-            train: t.name,
+            train: name,
             max_deck_accel: f.accel,
             speed_kmh_at_max: f.accel_speed * 3.6,
             point_at_max: point_name(f.accel_point, spans),
@@ -114,8 +134,18 @@ pub fn check(sweep: &Sweep, opts: &En1991Options, exec: &Executor) -> Result<En1
             phi_dyn: f.phi_dyn,
             speed_kmh_at_phi_dyn: f.phi_speed * 3.6,
             phi_dyn_dt_change,
+            phi_dyn_moment: f.phi_moment,
+            speed_kmh_at_phi_dyn_moment: f.phi_moment_speed * 3.6,
+            phi_dyn_moment_dt_change: if f.phi_moment.is_nan() {
+                f64::NAN
+            } else {
+                moment_change
+            },
+            moment_truncation: truncation,
             passes: f.accel <= opts.limit,
-            converged: accel_dt_change <= opts.tolerance && phi_dyn_dt_change <= opts.tolerance,
+            converged: accel_dt_change <= opts.tolerance
+                && phi_dyn_dt_change <= opts.tolerance
+                && moment_converged,
             failed_scenarios: c.failed.max(f.failed),
         });
         curves.push(f.curve);
@@ -143,6 +173,9 @@ struct Peaks {
     accel_point: usize,
     phi_dyn: f64,
     phi_speed: f64,
+    /// NaN without moments.
+    phi_moment: f64,
+    phi_moment_speed: f64,
     failed: usize,
     curve: Vec<(f64, f64)>,
 }
@@ -160,11 +193,13 @@ fn peaks(
         accel_point: 0,
         phi_dyn: f64::NEG_INFINITY,
         phi_speed: f64::NAN,
+        phi_moment: f64::NAN,
+        phi_moment_speed: f64::NAN,
         failed: 0,
         curve: Vec::new(),
     };
     for (j, r) in results.iter().enumerate() {
-        if batch.train_of(sweep, j) != Some(train) {
+        if batch.train_of(sweep, j).unwrap_or(0) != train {
             continue;
         }
         if r.metrics.status() != crate::metrics::Status::Ok {
@@ -185,6 +220,11 @@ fn peaks(
             let phi = r.daf(s) - 1.0;
             if phi > p.phi_dyn {
                 (p.phi_dyn, p.phi_speed) = (phi, v);
+            }
+            let phi_m = r.daf_moment(s) - 1.0;
+            // NaN (no moment) never wins; the first real value replaces the NaN start.
+            if phi_m > p.phi_moment || (p.phi_moment.is_nan() && !phi_m.is_nan()) {
+                (p.phi_moment, p.phi_moment_speed) = (phi_m, v);
             }
         }
     }

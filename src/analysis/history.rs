@@ -32,6 +32,8 @@ impl History {
 
 struct Recorder {
     dofs: usize,
+    /// The trailing tracked rows that are mid-span moments (recorded as M, sagging +).
+    moments: usize,
     history: History,
 }
 
@@ -55,7 +57,10 @@ impl Observer for Recorder {
         for k in 0..self.dofs {
             row.push(s.ydd[k]);
         }
-        row.extend_from_slice(s.point_deflection);
+        let deflections = s.point_deflection.len() - self.moments;
+        row.extend_from_slice(&s.point_deflection[..deflections]);
+        // A moment row holds −EI φ″ (see TrackedPoints): its value is −M.
+        row.extend(s.point_deflection[deflections..].iter().map(|m| -m + 0.0));
         row.push(s.iterations as f64);
         // Kinetic + strain energy of the structure: ½ Σ (q̇² + ω² q²).
         let energy: f64 = (0..n)
@@ -89,6 +94,9 @@ pub fn history_columns(sweep: &Sweep, id: usize) -> Result<Vec<String>> {
     let spans = sweep.modal_model.supports.len() - 1;
     columns.extend((1..=spans).map(|j| format!("w_mid_{j}")));
     columns.extend((1..=sweep.monitor.len()).map(|m| format!("w_m{m}")));
+    if sweep.modal_model.bending.is_some() {
+        columns.extend((1..=spans).map(|j| format!("moment_mid_{j}")));
+    }
     columns.push("iterations".into());
     columns.push("structure_energy".into());
     columns.extend((1..=sweep.modal_model.modes()).map(|i| format!("q_{i}")));
@@ -140,6 +148,7 @@ pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMe
     let dofs = contacts_and_dofs(sweep, &input).1.len();
     let mut rec = Recorder {
         dofs,
+        moments: points.moments,
         history: History {
             columns,
             rows: Vec::with_capacity(input.steps + 1),

@@ -14,6 +14,8 @@ pub const BENCH_SWEEP: &str = include_str!("../../sweeps/bench/bench.toml");
 pub const BENCH_PLATE_SWEEP: &str = include_str!("../../sweeps/bench/bench-plate.toml");
 /// HSLM-A1 … A10 over a 2 × 20 m beam (`sweeps/bench/bench-hslm.toml`).
 pub const BENCH_HSLM_SWEEP: &str = include_str!("../../sweeps/bench/bench-hslm.toml");
+/// Eight sprung rail vehicles over the same beam (`sweeps/bench/bench-rail.toml`).
+pub const BENCH_RAIL_SWEEP: &str = include_str!("../../sweeps/bench/bench-rail.toml");
 
 /// Which bench workload.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -25,6 +27,8 @@ pub enum BenchCase {
     Plate,
     /// HSLM-A1 … A10 as moving axle loads on a 2 × 20 m beam, 101 speeds each.
     Hslm,
+    /// Eight sprung rail vehicles (10 DOFs, 4 wheelsets each) on the same beam, 101 speeds.
+    Rail,
 }
 
 impl BenchCase {
@@ -33,7 +37,13 @@ impl BenchCase {
             BenchCase::Paper => "paper",
             BenchCase::Plate => "plate",
             BenchCase::Hslm => "hslm",
+            BenchCase::Rail => "rail",
         }
+    }
+
+    /// A fixed workload: the whole sweep is the figure (passages per second).
+    pub fn is_fixed(self) -> bool {
+        matches!(self, BenchCase::Hslm | BenchCase::Rail)
     }
 }
 
@@ -70,6 +80,7 @@ pub fn bench(case: BenchCase, scenarios: Option<usize>, exec: &Executor) -> Resu
         BenchCase::Paper => (BENCH_SWEEP, "sweeps/bench/bench.toml"),
         BenchCase::Plate => (BENCH_PLATE_SWEEP, "sweeps/bench/bench-plate.toml"),
         BenchCase::Hslm => (BENCH_HSLM_SWEEP, "sweeps/bench/bench-hslm.toml"),
+        BenchCase::Rail => (BENCH_RAIL_SWEEP, "sweeps/bench/bench-rail.toml"),
     };
     let mut sweep = Sweep::from_str(text, Path::new(file))?;
     if let Some(n) = scenarios {

@@ -352,8 +352,8 @@ pub fn bench(
 ) -> Result<()> {
     let exec = Executor::new(backend, precision, threads)?;
     let mut b = crate::app::bench::bench(case, scenarios, &exec)?;
-    // The HSLM case is a fixed workload (the whole 1010-passage sweep is the figure).
-    if scenarios.is_none() && case != crate::app::bench::BenchCase::Hslm {
+    // The railway cases are fixed workloads (the whole sweep of passages is the figure).
+    if scenarios.is_none() && !case.is_fixed() {
         while b.seconds < min_seconds && b.scenarios < 1 << 24 {
             // Aim 20 % past the minimum, growing at most 16× per try.
             let grow = (1.2 * min_seconds / b.seconds.max(1e-3)).clamp(1.5, 16.0);

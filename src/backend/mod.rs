@@ -224,12 +224,17 @@ impl Prepared<'_> {
             }
         };
         let statics = self.static_references(batch);
+        let moments = self.points.moments;
         let results = metrics
             .into_iter()
             .zip(statics)
-            .map(|(metrics, static_down)| ScenarioResult {
-                metrics,
-                static_down,
+            .map(|(mut metrics, (static_down, static_moment))| {
+                metrics.split_moments(moments);
+                ScenarioResult {
+                    metrics,
+                    static_down,
+                    static_moment,
+                }
             })
             .collect();
         Ok((results, stats))
@@ -244,26 +249,42 @@ impl Prepared<'_> {
     /// mid-span of each span j with the car's centre standing there; for a train (of axle
     /// loads or of sprung vehicles), the largest static deflection there as the train crawls
     /// across (EN 1991-2's y_stat).
-    fn static_references(&self, batch: &ScenarioBatch) -> Vec<Vec<f64>> {
+    /// With each, the static sagging moment at every mid-span (beam models; the same load).
+    fn static_references(&self, batch: &ScenarioBatch) -> Vec<(Vec<f64>, Vec<f64>)> {
         let sweep = self.sweep;
         let model = &sweep.modal_model;
         let mid = model.mid_spans();
-        let one = |j: usize| -> Vec<f64> {
+        let spans = mid.len();
+        let first_moment = self.points.deflection_points();
+        let moments = self.points.moments;
+        // The mid-span values and the moments of one envelope over every tracked row.
+        let split = |all: &[f64]| -> (Vec<f64>, Vec<f64>) {
+            (
+                all[..spans].to_vec(),
+                all[first_moment..first_moment + moments].to_vec(),
+            )
+        };
+        let one = |j: usize| -> (Vec<f64>, Vec<f64>) {
             if let Some(k) = batch.train_of(sweep, j) {
-                return self.train_static[k][..mid.len()].to_vec();
+                return split(&self.train_static[k]);
             }
             let input = batch.input(sweep, j);
             if input.vehicle.needs_sprung_stepper() {
                 // The vehicles' static wheel loads crawling across (as for a train).
                 let train = crate::model::sprung::SprungTrain::new(&input.vehicle, &model.rails);
                 let loads = train.static_loads();
-                return train_static_envelope(model, &self.points, &loads)[..mid.len()].to_vec();
+                return split(&train_static_envelope(model, &self.points, &loads));
             }
+            // The car's centre at mid-span j: its deflection and (beams) its moment there.
             let car = input.car;
-            mid.iter()
-                .enumerate()
-                .map(|(span, &x)| static_deflection(model, &self.points, &car, x)[span])
-                .collect()
+            let at: Vec<Vec<f64>> = mid
+                .iter()
+                .map(|&x| static_deflection(model, &self.points, &car, x))
+                .collect();
+            (
+                (0..spans).map(|s| at[s][s]).collect(),
+                (0..moments).map(|s| at[s][first_moment + s]).collect(),
+            )
         };
         match &self.kind {
             PreparedKind::Cpu(c) => {

@@ -180,6 +180,9 @@ pub struct Sweep {
     pub trains: Vec<crate::model::train::Train>,
     /// `[track] bump`: the track's profile (None: smooth).
     pub profile: Option<crate::model::profile::Bump>,
+    /// Beam models, per span: the retained modes' relative error in the static mid-span
+    /// moment (`ModalModel::moment_truncation`); empty otherwise.
+    pub moment_truncation: Vec<f64>,
 }
 
 /// Where the sweep and the files it names are read from: the disk, or copies built into the
@@ -394,6 +397,7 @@ fn build(
         settings.newmark.dt,
     )?;
     let profile = build_track(file, raw.track.as_ref(), &vehicle)?;
+    let moment_truncation = modal_model.moment_truncation();
     let overridden = overridden_keys(
         &axis_list,
         motion.speed.map(|s| s.1),
@@ -420,6 +424,7 @@ fn build(
         inputs: Vec::new(),
         trains,
         profile,
+        moment_truncation,
     })
 }
 

@@ -55,5 +55,12 @@ pub fn csv_header(spans: usize, monitors: usize) -> Vec<String> {
         h.push(format!("max_deck_accel_m{m}"));
     }
     h.push("train".to_string());
+    // Beam models: the mid-span bending moments (empty cells for the plate, imported modes).
+    for j in 1..=spans {
+        h.push(format!("max_moment_{j}"));
+        h.push(format!("static_moment_{j}"));
+        h.push(format!("daf_moment_{j}"));
+        h.push(format!("moment_truncation_{j}"));
+    }
     h
 }

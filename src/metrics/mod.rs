@@ -13,6 +13,9 @@ pub struct ScenarioResult {
     pub metrics: ScenarioMetrics,
     /// Static downward deflection at the mid-span of span j with the car's centre there (m).
     pub static_down: Vec<f64>,
+    /// Beam models: the static sagging moment at mid-span j under the same static load as
+    /// `static_down` (N·m), with the same modes; empty otherwise.
+    pub static_moment: Vec<f64>,
 }
 
 impl ScenarioResult {
@@ -24,6 +27,15 @@ impl ScenarioResult {
             self.metrics.max_down[j] / self.static_down[j]
         } else {
             f64::NAN
+        }
+    }
+
+    /// The dynamic factor of the mid-span moment of span j: max sagging moment / static
+    /// one (1 + φ′dyn of the moment); NaN where there is no moment or it is not sagging.
+    pub fn daf_moment(&self, j: usize) -> f64 {
+        match (self.metrics.max_moment.get(j), self.static_moment.get(j)) {
+            (Some(&m), Some(&s)) if s > 0.0 => m / s,
+            _ => f64::NAN,
         }
     }
 }
@@ -86,9 +98,21 @@ pub struct ScenarioMetrics {
     pub unconverged_steps: u64,
     /// Time of the first non-finite state, if any.
     pub nonfinite_time: Option<f64>,
+    /// Beam models: the largest sagging bending moment at each mid-span (N·m), from the
+    /// retained modes (empty otherwise; see `split_moments`).
+    pub max_moment: Vec<f64>,
 }
 
 impl ScenarioMetrics {
+    /// Moves the last `moments` tracked rows (the mid-span moments, see
+    /// `stepper::TrackedPoints`) out of the deflection and acceleration lists into
+    /// `max_moment`.
+    pub fn split_moments(&mut self, moments: usize) {
+        let keep = self.max_down.len() - moments;
+        self.max_moment = self.max_down.split_off(keep);
+        self.max_deck_accel.truncate(keep);
+    }
+
     pub fn status(&self) -> Status {
         // Non-convergence is the root cause when both happen (a diverging iteration is
         // what usually blows up), so it is reported first.
@@ -138,6 +162,7 @@ impl MetricsAccumulator {
                 max_iterations: 0,
                 unconverged_steps: 0,
                 nonfinite_time: None,
+                max_moment: Vec::new(),
             },
             law,
         }

@@ -92,6 +92,21 @@ pub struct ScenarioRow {
     pub max_deck_accel: Vec<f64>,
     /// `model = "train"`: the train's name.
     pub train: Option<&'static str>,
+    /// Beam models: the mid-span moment columns per span (empty: no moment output).
+    pub moments: Vec<MomentColumns>,
+}
+
+/// The per-span moment columns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MomentColumns {
+    /// Largest sagging moment at the mid-span (N·m).
+    pub max_moment: f64,
+    pub static_moment: f64,
+    /// max / static (1 + φ′dyn of the moment).
+    pub daf_moment: f64,
+    /// The retained modes' relative error in the static mid-span moment under a unit force
+    /// there (the sweep's, see `ModalModel::moment_truncation`).
+    pub truncation: f64,
 }
 
 impl ScenarioRow {
@@ -147,6 +162,14 @@ impl ScenarioRow {
             lateral_offset: (kind == VehicleKind::RigidCar).then_some(batch.lateral_offset[j]),
             max_deck_accel: m.max_deck_accel.clone(),
             train: train.map(|t| t.name),
+            moments: (0..m.max_moment.len())
+                .map(|s| MomentColumns {
+                    max_moment: m.max_moment[s],
+                    static_moment: r.static_moment[s],
+                    daf_moment: r.daf_moment(s),
+                    truncation: sweep.moment_truncation[s],
+                })
+                .collect(),
         }
     }
 
@@ -196,6 +219,17 @@ impl ScenarioRow {
         ]);
         c.extend(self.max_deck_accel.iter().map(|&v| Cell::Num(v)));
         c.push(self.train.map_or(Cell::Empty, Cell::Text));
+        for s in 0..self.spans.len() {
+            match self.moments.get(s) {
+                Some(m) => c.extend([
+                    Cell::Num(m.max_moment),
+                    Cell::Num(m.static_moment),
+                    Cell::Num(m.daf_moment),
+                    Cell::Num(m.truncation),
+                ]),
+                None => c.extend([Cell::Empty; 4]),
+            }
+        }
         c
     }
 }

@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 use crate::outputs::plot::figure::{Chart, Line, save};
 
 /// Column names of `en1991.csv`.
-pub const COLUMNS: [&str; 13] = [
+pub const COLUMNS: [&str; 17] = [
     "train",
     "max_deck_accel",
     "speed_kmh_at_max",
@@ -22,6 +22,10 @@ pub const COLUMNS: [&str; 13] = [
     "converged",
     "critical",
     "failed_scenarios",
+    "phi_dyn_moment",
+    "speed_kmh_at_phi_dyn_moment",
+    "phi_dyn_moment_dt_change",
+    "moment_truncation",
 ];
 
 /// Writes DIR/en1991.csv and DIR/en1991.{svg,png}; returns the files written.
@@ -47,6 +51,10 @@ pub fn write(dir: &Path, report: &En1991Report) -> Result<Vec<PathBuf>> {
             (t.converged as u8).to_string(),
             ((k == report.critical) as u8).to_string(),
             t.failed_scenarios.to_string(),
+            t.phi_dyn_moment.to_string(),
+            t.speed_kmh_at_phi_dyn_moment.to_string(),
+            t.phi_dyn_moment_dt_change.to_string(),
+            t.moment_truncation.to_string(),
         ])
         .map_err(err)?;
     }
@@ -95,8 +103,8 @@ fn plot(dir: &Path, report: &En1991Report) -> Result<Vec<PathBuf>> {
 /// The check as a text table, one line per train, then the verdict.
 pub fn table(report: &En1991Report) -> String {
     let mut s = format!(
-        "{:<10} {:>12} {:>9} {:<12} {:>8} {:>9} {:>9}  verdict\n",
-        "train", "max a m/s²", "at km/h", "where", "dt Δ", "φ'dyn", "dt Δ"
+        "{:<10} {:>12} {:>9} {:<12} {:>8} {:>9} {:>9} {:>9} {:>9}  verdict\n",
+        "train", "max a m/s²", "at km/h", "where", "dt Δ", "φ'dyn", "dt Δ", "φ'dyn M", "dt Δ"
     );
     for (k, t) in report.trains.iter().enumerate() {
         let verdict = match (t.passes, t.converged) {
@@ -111,7 +119,7 @@ pub fn table(report: &En1991Report) -> String {
             ""
         };
         s.push_str(&format!(
-            "{:<10} {:>12.4} {:>9.1} {:<12} {:>7.2}% {:>9.4} {:>7.2}%  {verdict}{critical}\n",
+            "{:<10} {:>12.4} {:>9.1} {:<12} {:>7.2}% {:>9.4} {:>7.2}% {:>9.4} {:>7.2}%  {verdict}{critical}\n",
             t.train,
             t.max_deck_accel,
             t.speed_kmh_at_max,
@@ -119,6 +127,16 @@ pub fn table(report: &En1991Report) -> String {
             100.0 * t.accel_dt_change,
             t.phi_dyn,
             100.0 * t.phi_dyn_dt_change,
+            t.phi_dyn_moment,
+            100.0 * t.phi_dyn_moment_dt_change,
+        ));
+    }
+    if let Some(t) = report.trains.first()
+        && t.moment_truncation.is_finite()
+    {
+        s.push_str(&format!(
+            "φ'dyn M: the mid-span moments from the retained modes, whose static moment is {:.1} % off the exact one (the modes truncate the moment more than the deflection)\n",
+            100.0 * t.moment_truncation
         ));
     }
     s

@@ -24,13 +24,20 @@ use crate::metrics::{MetricsAccumulator, ScenarioMetrics};
 use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
 use crate::model::vehicle::{Car, ContactLaw, MAX_CONTACTS, MAX_DOFS};
 
-/// Points whose deflection is tracked: the mid-spans first, then the monitor points.
+/// Linear functionals of q that are tracked: the deflections at the mid-spans, then at the
+/// monitor points, then (beam models) the mid-span bending moments. Every row is tracked
+/// alike (its largest "downward" value and the largest |row · q̈|), on both backends; the
+/// backend splits the moments off (see `metrics::ScenarioMetrics::split_moments`).
 #[derive(Debug, Clone)]
 pub struct TrackedPoints {
+    /// Position of each row (the moments' at their mid-spans).
     pub x: Vec<f64>,
-    /// φ at each point, point-major (points × modes): the mean over the rail lines, i.e.
-    /// the track centre's deflection (the line itself on a one-line model).
+    /// Each row, row-major (rows × modes): for a deflection point φ, the mean over the rail
+    /// lines (the track centre's deflection; the line itself on a one-line model); for a
+    /// moment −EI φ″, so that its "downward" maximum is the largest sagging moment.
     pub phi: Vec<f64>,
+    /// How many of the rows (the last ones) are mid-span moments.
+    pub moments: usize,
 }
 
 impl TrackedPoints {
@@ -52,8 +59,21 @@ impl TrackedPoints {
                 }
                 mean
             })
-            .collect();
-        TrackedPoints { x, phi }
+            .collect::<Vec<f64>>();
+        let moment_rows = model.mid_span_moment_rows();
+        let moments = moment_rows.len() / model.modes().max(1);
+        let mut x = x;
+        let mut phi = phi;
+        if moments > 0 {
+            x.extend(model.mid_spans());
+            phi.extend(moment_rows);
+        }
+        TrackedPoints { x, phi, moments }
+    }
+
+    /// The deflection points (mid-spans and monitors), without the moment rows.
+    pub fn deflection_points(&self) -> usize {
+        self.x.len() - self.moments
     }
 }
 

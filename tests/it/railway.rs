@@ -214,6 +214,10 @@ fn the_gpu_runs_hslm_trains_as_the_cpu_does() {
         assert_eq!(a.metrics.min_contact_force, b.metrics.min_contact_force);
         assert_eq!(a.metrics.steps, b.metrics.steps);
         assert_eq!(a.daf(0), b.daf(0));
+        assert_eq!(a.metrics.max_moment.len(), 2);
+        for (p, q) in a.metrics.max_moment.iter().zip(&b.metrics.max_moment) {
+            assert!(rel(*p, *q) < 1e-9, "max_moment {p} vs {q}");
+        }
     }
     if let Executor::Gpu { precision, .. } = &mut exec {
         *precision = Precision::F32;
@@ -309,4 +313,93 @@ fn the_en1991_envelope_is_the_rows_reduced_per_train() {
     let o = en1991(&[]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("car.model"));
+}
+
+/// Mid-span moment EI w″ of the undamped simple span under one force P entering at t = 0:
+/// the Fryba series of `fryba_w_mid` with φ″_i = −(iπ/L)² φ_i.
+fn fryba_moment_mid(t: f64, v: f64, p: f64, modes: usize) -> f64 {
+    if !(0.0..=L / v).contains(&t) {
+        return 0.0;
+    }
+    let a = (2.0 / (M * L)).sqrt();
+    (1..=modes)
+        .map(|i| {
+            let k = i as f64 * PI / L;
+            let w = omega(i);
+            let big = k * v;
+            let q = -p * a / (w * w - big * big) * ((big * t).sin() - big / w * (w * t).sin());
+            -EI * k * k * a * (i as f64 * PI / 2.0).sin() * q
+        })
+        .sum()
+}
+
+#[test]
+fn the_mid_span_moment_of_a_moving_force_is_the_fryba_series_and_its_truncation_is_flagged() {
+    // One force over a simple span: the largest sagging moment the engine tracks equals the
+    // maximum over time of the analytic modal series with the same modes, and the
+    // truncation estimate is the closed form 1 − (8/π²) Σ_{odd i ≤ n} 1/i².
+    let (v, p, modes) = (17.0, 1.0e5, 5);
+    let text = format!(
+        "{}[car]\nmodel = \"train\"\ntrain = \"train.csv\"\n[motion]\nspeed = {v}\n[solver]\ndt = 2e-5\n",
+        simply_supported(modes)
+    );
+    let s = train_sweep("moment", &[(0.0, p)], &text);
+    let out = run_sweep(&s, 0).unwrap();
+    let r = &out.results[0];
+    let dt = 2e-5;
+    let analytic = (0..=((L / v) / dt) as usize)
+        .map(|k| fryba_moment_mid(k as f64 * dt, v, p, modes))
+        .fold(0.0, f64::max);
+    let got = r.metrics.max_moment[0];
+    assert!(rel(got, analytic) < 1e-4, "{got} vs {analytic} N·m");
+    // And step by step in the history, while the force is on the span.
+    let (h, _) = scenario_history(&s, 0).unwrap();
+    let worst = h
+        .series("time")
+        .iter()
+        .zip(h.series("moment_mid_1"))
+        .filter(|(t, _)| **t <= L / v)
+        .map(|(&t, m)| (m - fryba_moment_mid(t, v, p, modes)).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-4 * analytic, "history: {worst} N·m off");
+    // The static moment of the crawl, with the same modes: P L/4 times (1 − truncation).
+    let odd: f64 = (1..=modes).step_by(2).map(|i| 1.0 / (i * i) as f64).sum();
+    let truncation = 1.0 - 8.0 / (PI * PI) * odd;
+    assert!((s.moment_truncation[0] - truncation).abs() < 1e-12);
+    assert!(rel(r.static_moment[0], p * L / 4.0 * (1.0 - truncation)) < 1e-6);
+    // More modes, less truncation: 61 modes leave under 1 %.
+    let many = train_sweep(
+        "moment-61",
+        &[(0.0, p)],
+        &text.replace("modes = 5", "modes = 61"),
+    );
+    assert!(many.moment_truncation[0] > 0.0 && many.moment_truncation[0] < 0.01);
+}
+
+#[test]
+fn a_two_span_beam_s_exact_mid_span_moment_is_13_pl_over_64() {
+    // A point load at the centre of one of two equal continuous spans: M = 13 P L / 64
+    // under the load (the classic three-moment result), whether the mid-span is a node of
+    // the mesh or not.
+    for elements in [10, 7] {
+        let text = format!(
+            "[structure]\nkind = \"beam\"\nspans = [8.0, 8.0]\nelements_per_span = {elements}\nsection = {{ EI = 1e8, mass_per_length = 1000.0 }}\nmodes = 4\n[car]\nmodel = \"force\"\nmass = 1000.0\n[motion]\nspeed = 10\n[solver]\ndt = 1e-3\n"
+        );
+        let s = sweep(&text);
+        let b = s.modal_model.bending.as_ref().unwrap();
+        for m in &b.unit_moment {
+            assert!(
+                rel(*m, 13.0 * 8.0 / 64.0) < 1e-9,
+                "{elements} elements: {m}"
+            );
+        }
+        // Four modes leave a truncation that the row reports.
+        assert!(s.moment_truncation.iter().all(|t| *t > 0.01 && *t < 0.5));
+    }
+    // The plate has no beam moment: the columns stay empty.
+    let plate = sweep(&format!(
+        "{}{PAPER_CAR}[motion]\nspeed = 1.0\n[solver]\ndt = 5e-4\n",
+        structure_from("plate-coarse.toml")
+    ));
+    assert!(plate.modal_model.bending.is_none() && plate.moment_truncation.is_empty());
 }

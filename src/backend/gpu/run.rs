@@ -432,6 +432,7 @@ impl<'a> PreparedGpu<'a> {
             max_iterations: m[ml.iter_max] as u32,
             unconverged_steps: m[ml.unconverged] as u64,
             nonfinite_time: (m[ml.nonfinite] >= 0.0).then_some(m[ml.nonfinite]),
+            max_moment: Vec::new(),
         }
     }
 }

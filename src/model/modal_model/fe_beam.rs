@@ -255,7 +255,49 @@ impl FeBeam {
                 vec![value],
                 vec![slope],
             )),
+            bending: Some(super::Bending {
+                ei: self.ei,
+                unit_moment: self.mid_span_unit_moments(),
+            }),
         })
+    }
+
+    /// Per span, the static sagging moment at its mid-span under a unit downward force
+    /// there, exact for Euler–Bernoulli elements: the mid-spans are made nodes, K u = f is
+    /// solved, and the moment is EI times the curvature at the node's left element end.
+    pub fn mid_span_unit_moments(&self) -> Vec<f64> {
+        let mut beam = self.clone();
+        let ends = self.span_ends();
+        let mids: Vec<f64> = ends.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
+        beam.masses.extend(mids.iter().map(|&x| (x, 0.0)));
+        let nodes = beam.nodes();
+        let (k, _, fixed) = beam.assemble(&nodes);
+        let free: Vec<usize> = (0..fixed.len()).filter(|&d| !fixed[d]).collect();
+        let kf = DMatrix::from_fn(free.len(), free.len(), |i, j| k[(free[i], free[j])]);
+        let lu = kf.lu();
+        mids.iter()
+            .map(|&x| {
+                let node = nodes
+                    .iter()
+                    .position(|&xn| (xn - x).abs() <= 1e-9 * self.length())
+                    .unwrap_or(1)
+                    .max(1);
+                let f = nalgebra::DVector::from_fn(free.len(), |i, _| {
+                    if free[i] == 2 * node { -1.0 } else { 0.0 }
+                });
+                let Some(u) = lu.solve(&f) else {
+                    return f64::NAN;
+                };
+                let mut full = vec![0.0; fixed.len()];
+                for (i, &d) in free.iter().enumerate() {
+                    full[d] = u[i];
+                }
+                let h = nodes[node] - nodes[node - 1];
+                let (v0, t0) = (full[2 * node - 2], full[2 * node - 1]);
+                let (v1, t1) = (full[2 * node], full[2 * node + 1]);
+                self.ei * (6.0 * v0 + 2.0 * h * t0 - 6.0 * v1 + 4.0 * h * t1) / (h * h)
+            })
+            .collect()
     }
 }
 

@@ -565,6 +565,7 @@ impl FePlate {
                 values,
                 slopes,
             )),
+            bending: None,
         })
     }
 }

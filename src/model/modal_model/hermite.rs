@@ -80,6 +80,44 @@ impl HermiteShapes {
         }
     }
 
+    /// Curvatures φ″_i(x) on one line: the cubic's second derivative in the element
+    /// holding x; at a node between two elements, the mean of their end values (allocates).
+    pub fn curvatures(&self, x: f64, rail: usize) -> Vec<f64> {
+        let n = self.modes;
+        let nodes = &self.x[rail];
+        let last = nodes.len() - 1;
+        let mut out = vec![0.0; n];
+        if !(x >= nodes[0] && x <= nodes[last]) {
+            return out;
+        }
+        let tol = 1e-9 * (nodes[last] - nodes[0]);
+        let e = nodes
+            .partition_point(|&xn| xn <= x)
+            .saturating_sub(1)
+            .min(last - 1);
+        // Elements whose curvature counts at x: the one holding it, and the left one too
+        // when x is an interior node.
+        let mut elements = vec![e];
+        if e > 0 && (x - nodes[e]).abs() <= tol {
+            elements.push(e - 1);
+        }
+        let (v, t) = (&self.value[rail], &self.slope[rail]);
+        for &el in &elements {
+            let h = nodes[el + 1] - nodes[el];
+            let s = ((x - nodes[el]) / h).clamp(0.0, 1.0);
+            let c1 = (12.0 * s - 6.0) / (h * h);
+            let c2 = (6.0 * s - 4.0) / h;
+            let c3 = (6.0 - 12.0 * s) / (h * h);
+            let c4 = (6.0 * s - 2.0) / h;
+            let (a, b) = (el * n, (el + 1) * n);
+            for i in 0..n {
+                out[i] += (c1 * v[a + i] + c2 * t[a + i] + c3 * v[b + i] + c4 * t[b + i])
+                    / elements.len() as f64;
+            }
+        }
+        out
+    }
+
     /// The structure covers [x_first, x_last] of each line; outside it the ramp has φ = 0.
     pub fn extent(&self, rail: usize) -> (f64, f64) {
         let x = &self.x[rail];

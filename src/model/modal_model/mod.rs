@@ -97,6 +97,19 @@ pub struct ModalModel {
     /// Short description of each mode's shape ("bending", "torsion", …).
     pub kinds: Vec<&'static str>,
     pub shapes: ModeShapes,
+    /// Beam models: the bending stiffness and the exact static reference of the mid-span
+    /// moments (None for the plate and imported modes: no moment output there).
+    pub bending: Option<Bending>,
+}
+
+/// What a beam model knows about its bending moments.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bending {
+    /// EI (N·m²).
+    pub ei: f64,
+    /// Per span j, the exact static sagging moment at mid-span j under a unit downward force
+    /// there (N·m per N): L/4 for a simple span, from an FE static solve for the FE beam.
+    pub unit_moment: Vec<f64>,
 }
 
 impl ModalModel {
@@ -169,6 +182,57 @@ impl ModalModel {
     /// Mode shapes at one point (allocates: for set-up and reporting, not the time loop).
     pub fn shapes_at(&self, x: f64, rail: usize) -> Vec<f64> {
         self.shapes_and_slopes_at(x, rail).0
+    }
+
+    /// Curvatures φ″_i(x) of every mode (at a node of the FE beam, the mean of the two
+    /// elements' values; allocates).
+    pub fn curvatures_at(&self, x: f64, rail: usize) -> Vec<f64> {
+        match &self.shapes {
+            ModeShapes::Sine(s) => {
+                let phi = self.shapes_at(x, rail);
+                (0..s.modes)
+                    .map(|i| -((i + 1) as f64 * std::f64::consts::PI / s.length).powi(2) * phi[i])
+                    .collect()
+            }
+            ModeShapes::Hermite(h) => h.curvatures(x, rail),
+        }
+    }
+
+    /// Per span, the tracked row of the mid-span sagging moment M = EI w″ = EI Σ φ″_i q_i,
+    /// as −EI φ″_i(x_mid) so that the trackers' "downward" maximum is the sagging maximum
+    /// (spans × modes; empty without a beam).
+    pub fn mid_span_moment_rows(&self) -> Vec<f64> {
+        let Some(b) = &self.bending else {
+            return Vec::new();
+        };
+        self.mid_spans()
+            .iter()
+            .flat_map(|&x| self.curvatures_at(x, 0).into_iter().map(|k| -b.ei * k))
+            .collect()
+    }
+
+    /// Per span, the relative error of the retained modes' static mid-span moment under a
+    /// unit force there: 1 − M_modes / M_exact (positive: the modes underestimate). The
+    /// moment converges more slowly with the modes than the deflection; this is its
+    /// truncation estimate. Empty without a beam.
+    pub fn moment_truncation(&self) -> Vec<f64> {
+        let Some(b) = &self.bending else {
+            return Vec::new();
+        };
+        let n = self.modes();
+        let rows = self.mid_span_moment_rows();
+        self.mid_spans()
+            .iter()
+            .enumerate()
+            .map(|(j, &x)| {
+                let phi = self.shapes_at(x, 0);
+                // q_i = −φ_i(x) / ω_i² under F = −1; M = −row · q.
+                let m: f64 = (0..n)
+                    .map(|i| rows[j * n + i] * phi[i] / (self.omega[i] * self.omega[i]))
+                    .sum();
+                1.0 - m / b.unit_moment[j]
+            })
+            .collect()
     }
 }
 

@@ -384,6 +384,7 @@ pub fn parse(text: &str, file: &str, modes: Option<usize>) -> Result<ModalModel,
             hv,
             hs,
         )),
+        bending: None,
     })
 }
 

@@ -35,6 +35,10 @@ impl SimplySupportedBeam {
                 amplitude: (2.0 / (self.mass_per_length * l)).sqrt(),
                 modes,
             }),
+            bending: Some(super::Bending {
+                ei: self.ei,
+                unit_moment: vec![0.25 * l],
+            }),
         }
     }
 }
