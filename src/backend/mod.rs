@@ -257,6 +257,32 @@ impl Prepared<'_> {
         let spans = mid.len();
         let first_moment = self.points.deflection_points();
         let moments = self.points.moments;
+        // Sprung vehicles: their static wheel loads crawling across (as for a train). The
+        // loads depend on the vehicles only, not the speed: one envelope per distinct set.
+        let mut sprung_loads: Vec<crate::model::train::TrainLoads> = Vec::new();
+        let sprung_group: Vec<Option<usize>> = (0..batch.len())
+            .map(|j| {
+                let vehicle = batch.vehicle(&sweep.vehicle, j);
+                if !vehicle.needs_sprung_stepper() {
+                    return None;
+                }
+                let loads =
+                    crate::model::sprung::SprungTrain::new(&vehicle, &model.rails).static_loads();
+                Some(match sprung_loads.iter().position(|l| *l == loads) {
+                    Some(k) => k,
+                    None => {
+                        sprung_loads.push(loads);
+                        sprung_loads.len() - 1
+                    }
+                })
+            })
+            .collect();
+        let envelope =
+            |l: &crate::model::train::TrainLoads| train_static_envelope(model, &self.points, l);
+        let sprung_static: Vec<Vec<f64>> = match &self.kind {
+            PreparedKind::Cpu(c) => c.install(|| sprung_loads.par_iter().map(envelope).collect()),
+            PreparedKind::Gpu(_) => sprung_loads.par_iter().map(envelope).collect(),
+        };
         // The mid-span values and the moments of one envelope over every tracked row.
         let split = |all: &[f64]| -> (Vec<f64>, Vec<f64>) {
             (
@@ -269,11 +295,8 @@ impl Prepared<'_> {
                 return split(&self.train_static[k]);
             }
             let input = batch.input(sweep, j);
-            if input.vehicle.needs_sprung_stepper() {
-                // The vehicles' static wheel loads crawling across (as for a train).
-                let train = crate::model::sprung::SprungTrain::new(&input.vehicle, &model.rails);
-                let loads = train.static_loads();
-                return split(&train_static_envelope(model, &self.points, &loads));
+            if let Some(k) = sprung_group[j] {
+                return split(&sprung_static[k]);
             }
             // The car's centre at mid-span j: its deflection and (beams) its moment there.
             let car = input.car;

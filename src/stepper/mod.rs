@@ -468,7 +468,8 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
     let mut dphi = padded(n * MAX_CONTACTS);
     let mut psi = padded(n * MAX_CONTACTS);
     let mut wpoint = padded(np);
-    let mut apoint = padded(np);
+    // Accelerations at the deflection points only (not of the moment rows).
+    let mut apoint = padded(points.deflection_points());
     let mut scratch = Scratch::new(n);
     let mut xc = [0.0; MAX_CONTACTS];
     let car_diag = {

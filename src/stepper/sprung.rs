@@ -177,7 +177,8 @@ pub(super) fn simulate_sprung<S: ShapeEval, R: Elevation, O: Observer, const DAM
     let mut dphi = padded(nc * n);
     let mut psi = padded(nc * n);
     let mut wpoint = padded(np);
-    let mut apoint = padded(np);
+    // Accelerations at the deflection points only (not of the moment rows).
+    let mut apoint = padded(points.deflection_points());
     let mut y = y_eq.clone();
     let mut yd = vec![0.0; nd];
     let mut ydd = vec![0.0; nd];

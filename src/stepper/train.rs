@@ -38,7 +38,8 @@ pub(super) fn simulate_train<S: ShapeEval, O: Observer>(
     let mut phi = padded(n);
     let mut unused_slopes = padded(n);
     let mut wpoint = padded(np);
-    let mut apoint = padded(np);
+    // Accelerations at the deflection points only (not of the moment rows).
+    let mut apoint = padded(points.deflection_points());
     let wheels = vec![1.0; nc];
     let active = vec![true; nc];
     let mut acc = MetricsAccumulator::new(np, loads.mean_wheel_load(), settings.contact);
