@@ -97,6 +97,9 @@ pub fn compare(
             };
             note(name, rel(*p, *q, 1e-9), id, true);
         }
+        for (k, (p, q)) in x.max_moment.iter().zip(&y.max_moment).enumerate() {
+            note(format!("max_moment_{}", k + 1), rel(*p, *q, 1e-9), id, true);
+        }
         for (k, (p, q)) in a.static_down.iter().zip(&b.static_down).enumerate() {
             note(
                 format!("static_down_{}", k + 1),

@@ -437,3 +437,56 @@ mass_ratio = [0.2, 0.6]
         }
     }
 }
+
+#[test]
+fn the_gpu_bench_script_prints_its_table_on_any_adapter() {
+    // sweeps/bench/gpu.sh is what a GPU machine without a toolchain runs: here on the
+    // adapter the tests use (lavapipe in CI), at small sizes, with this build's binary.
+    let Some(g) = open() else { return };
+    let out = temp_dir("gpu-script");
+    let o = std::process::Command::new("sh")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/bench/gpu.sh"))
+        .arg(env!("CARGO_BIN_EXE_vbisweep"))
+        .env("VBISWEEP_GPU_SCENARIOS", "48")
+        .env("VBISWEEP_GPU_SAMPLE", "3")
+        .env("VBISWEEP_GPU_MAP", "sweeps/paper/fig10-speed.toml")
+        .env("VBISWEEP_GPU_OUT", &out)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(lines[0].starts_with("adapter") && lines[0].contains("max CPU/GPU"));
+    // bench f32, bench f64, check f64, check f32, the map-sized run.
+    let rows = &lines[1..6];
+    for (row, precision) in rows.iter().zip(["f32", "f64", "f64", "f32", "f32"]) {
+        assert!(row.contains(&g.adapter_name), "{row}");
+        assert!(row.contains(precision), "{row}");
+    }
+    for row in [rows[0], rows[1], rows[4]] {
+        // A measured throughput and lockstep efficiency.
+        let cells: Vec<&str> = row.split_whitespace().collect();
+        let n = cells.len();
+        assert!(cells[n - 3].parse::<f64>().unwrap() > 0.0, "{row}");
+        let eff: f64 = cells[n - 2].parse().unwrap();
+        assert!(eff > 0.0 && eff <= 1.0, "{row}");
+    }
+    for row in &rows[2..5] {
+        assert!(row.contains("PASS"), "{row}");
+        let diff: f64 = row.split_whitespace().last().unwrap().parse().unwrap();
+        assert!(diff < 1e-3, "{row}");
+    }
+    // What it needs and cannot find is named, with exit 3 (here: the binary).
+    let o = std::process::Command::new("sh")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/bench/gpu.sh"))
+        .arg("/nonexistent/vbisweep")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no vbisweep binary"));
+}
