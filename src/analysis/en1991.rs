@@ -82,7 +82,12 @@ pub fn check(sweep: &Sweep, opts: &En1991Options, exec: &Executor) -> Result<En1
         sweep.trains.iter().map(|t| t.name).collect()
     } else if sweep.vehicle.needs_sprung_stepper() {
         let v = &sweep.vehicle;
-        let name = format!("{} × {}", v.sprung.vehicles, v.kind.as_str());
+        let name = if v.kind == VehicleKind::Consist {
+            let n: usize = v.sprung.consist.iter().map(|m| m.1.sprung.vehicles).sum();
+            format!("consist of {n}")
+        } else {
+            format!("{} × {}", v.sprung.vehicles, v.kind.as_str())
+        };
         vec![Box::leak(name.into_boxed_str())]
     } else {
         return Err(InputError::new(

@@ -118,7 +118,13 @@ fn contacts_and_dofs(
         return (input.car.contacts, car[..input.car.dofs].to_vec());
     }
     let train = crate::model::sprung::SprungTrain::new(&input.vehicle, &sweep.modal_model.rails);
-    let names = match input.vehicle.kind {
+    // A consist records its first vehicle.
+    let first = match input.vehicle.sprung.consist.first() {
+        Some((_, m)) if input.vehicle.kind == VehicleKind::Consist => *m,
+        _ => input.vehicle,
+    };
+    let first_car = crate::model::vehicle::Car::new(&first, &sweep.modal_model.rails);
+    let names = match first.kind {
         VehicleKind::QuarterCar => vec!["body_heave", "wheel_heave"],
         VehicleKind::HalfCar => vec!["body_heave", "body_pitch", "wheel_heave_1", "wheel_heave_2"],
         VehicleKind::RailVehicle => vec![
@@ -133,7 +139,7 @@ fn contacts_and_dofs(
             "wheelset_heave_3",
             "wheelset_heave_4",
         ],
-        _ => car[..input.car.dofs].to_vec(),
+        _ => car[..first_car.dofs].to_vec(),
     };
     (train.contacts(), names)
 }

@@ -7,6 +7,7 @@
 //! was expected.
 
 pub mod axes;
+mod consist;
 pub mod plot_spec;
 pub mod schema;
 pub mod solver;
@@ -66,7 +67,7 @@ struct RawBump {
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawCar {
+pub(super) struct RawCar {
     model: VehicleKind,
     mass: Option<f64>,
     /// `model = "train"`: a built-in train ("HSLM-A1" …) or a train CSV file.
@@ -86,6 +87,8 @@ struct RawCar {
     /// neighbours.
     vehicles: Option<usize>,
     vehicle_spacing: Option<f64>,
+    /// `model = "consist"`: the file of its vehicles.
+    consist: Option<String>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -234,7 +237,10 @@ impl Sweep {
         inputs.extend(structure.inputs.iter().cloned());
         let trains = trains::resolve(&raw.car, &raw.sweep, &file, path, files, &mut inputs)
             .map_err(Error::Input)?;
-        let mut sweep = build(raw, structure, trains, &file, path).map_err(Error::Input)?;
+        let consist =
+            consist::resolve(&raw.car, &file, path, files, &mut inputs).map_err(Error::Input)?;
+        let mut sweep =
+            build(raw, structure, trains, consist, &file, path).map_err(Error::Input)?;
         sweep.inputs = inputs;
         Ok(sweep)
     }
@@ -336,6 +342,7 @@ fn build(
     raw: RawSweep,
     structure: structure::Structure,
     trains: Vec<crate::model::train::Train>,
+    consist: &'static [(f64, VehicleParams)],
     file: &str,
     path: &Path,
 ) -> std::result::Result<Sweep, InputError> {
@@ -347,7 +354,7 @@ fn build(
     let modal_model = structure.modal_model;
     let axis_list = build_axes(file, &raw.sweep, trains.len())?;
     let has_axis = |n: &[AxisName]| axis_list.iter().any(|a| n.contains(&a.name));
-    let (vehicle, contact, pitch_inertia_scaling) = build_car(file, &raw.car, &axis_list)?;
+    let (vehicle, contact, pitch_inertia_scaling) = build_car(file, &raw.car, &axis_list, consist)?;
     if vehicle.roll_inertia > 0.0 && modal_model.rails.len() < 2 {
         return Err(InputError::new(
             file,
@@ -571,12 +578,16 @@ fn build_axes(
 
 /// The `[car]`: the base vehicle, its contact law and how its pitch inertia follows a varied
 /// mass.
-fn build_car(
+pub(super) fn build_car(
     file: &str,
     c: &RawCar,
     axis_list: &[Axis],
+    consist: &'static [(f64, VehicleParams)],
 ) -> std::result::Result<(VehicleParams, ContactLaw, PitchInertiaScaling), InputError> {
     let has_axis = |n: &[AxisName]| axis_list.iter().any(|a| n.contains(&a.name));
+    if c.model == VehicleKind::Consist {
+        return build_consist(file, c, axis_list, consist);
+    }
     let mass = if c.model == VehicleKind::Train {
         not_used(
             file,
@@ -803,6 +814,7 @@ fn build_car(
                 sprung: SprungParams::NONE,
             }
         }
+        VehicleKind::Consist => unreachable!("build_consist takes it"),
         VehicleKind::RigidCar => VehicleParams {
             kind: VehicleKind::RigidCar,
             mass,
@@ -876,8 +888,88 @@ fn build_car(
     Ok((vehicle, contact, pitch_inertia_scaling))
 }
 
+/// `model = "consist"`: `[car]` names the file (read by `consist::resolve`); the vehicles'
+/// own keys are in it, so the vehicle keys and axes are refused here.
+fn build_consist(
+    file: &str,
+    c: &RawCar,
+    axis_list: &[Axis],
+    consist: &'static [(f64, VehicleParams)],
+) -> std::result::Result<(VehicleParams, ContactLaw, PitchInertiaScaling), InputError> {
+    let why = "model = \"consist\" takes its vehicles from the car.consist file";
+    not_used(file, "car.mass", &c.mass, why)?;
+    not_used(file, "car.train", &c.train, why)?;
+    not_used(file, "car.pitch_inertia", &c.pitch_inertia, why)?;
+    not_used(file, "car.axle_spacing", &c.axle_spacing, why)?;
+    not_used(file, "car.contact_stiffness", &c.contact_stiffness, why)?;
+    not_used(file, "car.damping", &c.damping, why)?;
+    not_used(
+        file,
+        "car.pitch_inertia_scaling",
+        &c.pitch_inertia_scaling,
+        why,
+    )?;
+    not_used(file, "car.suspension", &c.suspension, why)?;
+    not_used(file, "car.vehicles", &c.vehicles, why)?;
+    not_used(file, "car.vehicle_spacing", &c.vehicle_spacing, why)?;
+    not_used(
+        file,
+        "car.gravity",
+        &c.gravity,
+        "each vehicle of the consist takes its own gravity key",
+    )?;
+    no_roll(file, c, why)?;
+    if c.contact == Some(ContactLaw::Unilateral) {
+        return Err(InputError::new(
+            file,
+            "car.contact",
+            "unilateral",
+            "bilateral (a consist runs on the sprung stepper)",
+        ));
+    }
+    if let Some(a) = axis_list.iter().find(|a| {
+        [
+            AxisName::CarMass,
+            AxisName::MassRatio,
+            AxisName::AxleSpacing,
+            AxisName::SpanRatio,
+            AxisName::ContactStiffness,
+            AxisName::LateralOffset,
+        ]
+        .contains(&a.name)
+    }) {
+        return Err(InputError::new(
+            file,
+            format!("sweep.{}", a.name.as_str()),
+            "(axis)",
+            "no vehicle axis with model = \"consist\" (its vehicles are fixed by its file)",
+        ));
+    }
+    let first = consist.first().map(|m| m.1);
+    let vehicle = VehicleParams {
+        kind: VehicleKind::Consist,
+        // The bodies' masses (the car_mass column); each member keeps its own.
+        mass: consist
+            .iter()
+            .map(|(_, m)| m.mass * m.sprung.vehicles as f64)
+            .sum(),
+        pitch_inertia: 0.0,
+        axle_spacing: 0.0,
+        contact_stiffness: first.map_or(0.0, |m| m.contact_stiffness),
+        contact_damping: 0.0,
+        roll_inertia: 0.0,
+        lateral_offset: 0.0,
+        gravity: first.map_or(STANDARD_GRAVITY, |m| m.gravity),
+        sprung: SprungParams {
+            consist,
+            ..SprungParams::NONE
+        },
+    };
+    Ok((vehicle, ContactLaw::Bilateral, PitchInertiaScaling::Fixed))
+}
+
 /// `[car.suspension]`, `car.vehicles` and `car.vehicle_spacing`, checked against the model.
-fn build_sprung(
+pub(super) fn build_sprung(
     file: &str,
     c: &RawCar,
     vehicle: &VehicleParams,

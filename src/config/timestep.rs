@@ -144,7 +144,7 @@ pub fn auto_dt_sprung(
         Governing::StructureMode,
     );
     for t in trains {
-        for v in 0..t.vehicles.len().min(1) {
+        for v in 0..t.vehicles.len() {
             for f in t.rigid_ground_frequencies(v) {
                 if f > best.0 {
                     best = (f, Governing::CarOnRigidGround);

@@ -136,7 +136,9 @@ impl ScenarioRow {
             mass_ratio: car_mass / model.total_mass,
             axle_spacing: has_spacing.then_some(spacing),
             span_ratio: has_spacing.then(|| spacing / sweep.first_span()),
-            contact_stiffness: dynamic.then_some(batch.contact_stiffness[j]),
+            // A consist's vehicles each have their own (in its file).
+            contact_stiffness: (dynamic && kind != VehicleKind::Consist)
+                .then_some(batch.contact_stiffness[j]),
             damping_ratio: batch.damping_ratio[j],
             spans: (0..spans)
                 .map(|s| SpanColumns {

@@ -112,24 +112,56 @@ impl SprungTrain {
     /// with rail lines at `rails`. A force model has no DOFs (use the prescribed-force
     /// steppers); a `train` has its own loads (see `model::train`).
     pub fn new(p: &VehicleParams, rails: &[f64]) -> SprungTrain {
+        let mut train = SprungTrain::empty();
+        if p.kind == VehicleKind::Consist {
+            for (front, member) in p.sprung.consist {
+                train.push_vehicles(member, *front, rails);
+            }
+        } else {
+            train.push_vehicles(p, 0.0, rails);
+        }
+        train
+    }
+
+    /// Appends `p.sprung.vehicles` vehicles of `p`, the first one's front axle `front`
+    /// behind the train's first axle.
+    fn push_vehicles(&mut self, p: &VehicleParams, front: f64, rails: &[f64]) {
         let one = match p.kind {
             VehicleKind::QuarterCar => quarter_car(p),
             VehicleKind::HalfCar => half_car(p),
             VehicleKind::RailVehicle => rail_vehicle(p),
             VehicleKind::Oscillator | VehicleKind::RigidCar | VehicleKind::Force => {
-                return SprungTrain::of_cars(
-                    &Car::new(p, rails),
-                    p.sprung.vehicles,
-                    p.sprung.vehicle_spacing,
-                );
+                let car = Car::new(p, rails);
+                let cars = SprungTrain::of_cars(&car, p.sprung.vehicles, p.sprung.vehicle_spacing);
+                self.append(cars, front);
+                return;
             }
-            VehicleKind::Train => Builder::new(&[], p.gravity),
+            VehicleKind::Train | VehicleKind::Consist => return,
         };
-        let mut train = SprungTrain::empty();
         for v in 0..p.sprung.vehicles.max(1) {
-            train.push(&one, v as f64 * p.sprung.vehicle_spacing, p, rails);
+            self.push(&one, front + v as f64 * p.sprung.vehicle_spacing, p, rails);
         }
-        train
+    }
+
+    /// Appends another train, shifted `front` back.
+    fn append(&mut self, other: SprungTrain, front: f64) {
+        let (dofs, contacts) = (self.dofs(), self.contacts());
+        self.vehicles
+            .extend(other.vehicles.into_iter().map(|b| VehicleBlock {
+                first_dof: b.first_dof + dofs,
+                first_contact: b.first_contact + contacts,
+                ..b
+            }));
+        self.mass.extend(other.mass);
+        self.stiffness.extend(other.stiffness);
+        self.damping.extend(other.damping);
+        self.gravity_load.extend(other.gravity_load);
+        self.offset.extend(other.offset.iter().map(|o| o + front));
+        self.rail.extend(other.rail);
+        self.lever.extend(other.lever);
+        self.contact_stiffness.extend(other.contact_stiffness);
+        self.contact_damping.extend(other.contact_damping);
+        self.wheels.extend(other.wheels);
     }
 
     fn empty() -> SprungTrain {

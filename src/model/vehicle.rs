@@ -37,6 +37,9 @@ pub enum VehicleKind {
     /// Car body and two bogies in heave and pitch, four wheelsets, primary and secondary
     /// suspension.
     RailVehicle,
+    /// A train of different vehicles from a file (`car.consist`): each member one of the
+    /// above but `force` and `train`.
+    Consist,
 }
 
 impl VehicleKind {
@@ -57,13 +60,15 @@ impl VehicleKind {
             VehicleKind::QuarterCar => "quarter_car",
             VehicleKind::HalfCar => "half_car",
             VehicleKind::RailVehicle => "rail_vehicle",
+            VehicleKind::Consist => "consist",
         }
     }
 }
 
 /// The suspension of the sprung members and the train they form (`[car.suspension]`,
-/// `car.vehicles`, `car.vehicle_spacing`); zeros where a member has no such part.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// `car.vehicles`, `car.vehicle_spacing`, `car.consist`); zeros where a member has no such
+/// part.
+#[derive(Debug, Clone, Copy)]
 pub struct SprungParams {
     /// Quarter and half car: the unsprung mass of a wheel; rail vehicle: of a wheelset (kg).
     pub unsprung_mass: f64,
@@ -82,6 +87,9 @@ pub struct SprungParams {
     /// front axles of neighbours (m).
     pub vehicles: usize,
     pub vehicle_spacing: f64,
+    /// `model = "consist"`: its members, each with its front axle's distance behind the
+    /// first vehicle's (m), in order (read once per sweep, kept for the run).
+    pub consist: &'static [(f64, VehicleParams)],
 }
 
 impl SprungParams {
@@ -97,6 +105,7 @@ impl SprungParams {
         secondary_damping: 0.0,
         vehicles: 1,
         vehicle_spacing: 0.0,
+        consist: &[],
     };
 }
 
@@ -151,6 +160,7 @@ impl VehicleParams {
     /// of several rigid cars or oscillators.
     pub fn needs_sprung_stepper(&self) -> bool {
         self.kind.is_sprung()
+            || self.kind == VehicleKind::Consist
             || (self.sprung.vehicles > 1
                 && matches!(self.kind, VehicleKind::RigidCar | VehicleKind::Oscillator))
     }
@@ -218,7 +228,8 @@ impl Car {
             VehicleKind::Train
             | VehicleKind::QuarterCar
             | VehicleKind::HalfCar
-            | VehicleKind::RailVehicle => (vec![], 1),
+            | VehicleKind::RailVehicle
+            | VehicleKind::Consist => (vec![], 1),
             VehicleKind::Oscillator => (vec![(0.0, [1.0, 0.0, 0.0])], 1),
             VehicleKind::RigidCar => {
                 let h = 0.5 * p.axle_spacing;
@@ -270,7 +281,8 @@ impl Car {
             | VehicleKind::Train
             | VehicleKind::QuarterCar
             | VehicleKind::HalfCar
-            | VehicleKind::RailVehicle => {}
+            | VehicleKind::RailVehicle
+            | VehicleKind::Consist => {}
             VehicleKind::Oscillator => {
                 car.dofs = 1;
                 car.mass[0] = p.mass;

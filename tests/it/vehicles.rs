@@ -415,3 +415,128 @@ fn the_gpu_backend_refuses_a_sprung_vehicle_with_exit_code_2() {
         "{err}"
     );
 }
+
+/// A rail vehicle as a consist's `[[vehicle]]` table (its front and extra keys first).
+fn consist_member(head: &str, mass: f64, bogie_spacing: f64) -> String {
+    format!(
+        "[[vehicle]]\n{head}\nmodel = \"rail_vehicle\"\nmass = {mass}\npitch_inertia = 2.0e6\naxle_spacing = 2.5\ncontact_stiffness = 1.4e9\n[vehicle.suspension]\nunsprung_mass = 1800.0\nstiffness = 2.4e6\ndamping = 2.0e4\nbogie_mass = 3000.0\nbogie_pitch_inertia = 3900.0\nbogie_spacing = {bogie_spacing}\nsecondary_stiffness = 1.0e6\nsecondary_damping = 1.5e5\n"
+    )
+}
+
+/// Writes a consist file and a sweep of it; returns the sweep's path.
+fn consist_sweep(tag: &str, consist: &str, extra: &str) -> std::path::PathBuf {
+    let dir = temp_dir(tag);
+    std::fs::write(dir.join("consist.toml"), consist).unwrap();
+    let path = dir.join("sweep.toml");
+    std::fs::write(
+        &path,
+        format!("[structure]\nkind = \"beam\"\nmodes = {{ up_to_hz = 30 }}\nspans = [20.0, 20.0]\nelements_per_span = 20\nsection = {{ EI = 5.0e10, mass_per_length = 15000.0 }}\ndamping_ratio = 0.01\n[car]\nmodel = \"consist\"\nconsist = \"consist.toml\"\n[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 1e-3\nmethod = \"coupled\"\n[sweep]\nspeed_kmh = [200, 320]\n{extra}"),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn a_consist_of_repeated_vehicles_is_the_train_of_identical_ones() {
+    // The same four coaches as a consist file (one table, repeat = 4) and as
+    // car.vehicles = 4: the same train, the same numbers to the last bit.
+    let path = consist_sweep(
+        "consist-repeat",
+        &consist_member("front = 0\nrepeat = 4\nspacing = 25.0", 40000.0, 17.5),
+        "",
+    );
+    let a = vbisweep::config::Sweep::from_file(&path).unwrap();
+    let b = sweep(&format!(
+        "[structure]\nkind = \"beam\"\nmodes = {{ up_to_hz = 30 }}\nspans = [20.0, 20.0]\nelements_per_span = 20\nsection = {{ EI = 5.0e10, mass_per_length = 15000.0 }}\ndamping_ratio = 0.01\n{}[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 1e-3\nmethod = \"coupled\"\n[sweep]\nspeed_kmh = [200, 320]\n",
+        rail_vehicle("vehicles = 4\nvehicle_spacing = 25.0\n")
+    ));
+    let ra = vbisweep::backend::run_sweep(&a, 0).unwrap().results;
+    let rb = vbisweep::backend::run_sweep(&b, 0).unwrap().results;
+    assert_eq!(ra, rb);
+    // The consist file is part of the sweep's fingerprint.
+    assert!(a.inputs.iter().any(|f| f.path.ends_with("consist.toml")));
+}
+
+#[test]
+fn a_consist_of_different_vehicles_carries_each_one_s_weight_and_couples_alike() {
+    // A heavy power car, two coaches (repeat) and a shorter coach: each vehicle's static
+    // wheelset loads are its own weight / 4, and the coupled and iterative methods agree.
+    let text = [
+        consist_member("front = 0", 60000.0, 11.0),
+        consist_member("front = 18.0\nrepeat = 2\nspacing = 24.0", 40000.0, 17.5),
+        consist_member("front = 70.0", 30000.0, 14.0),
+    ]
+    .concat();
+    let path = consist_sweep("consist-mixed", &text, "");
+    let s = vbisweep::config::Sweep::from_file(&path).unwrap();
+    let train = SprungTrain::new(&s.vehicle, &s.modal_model.rails);
+    assert_eq!(train.vehicles.len(), 4);
+    assert_eq!(train.contacts(), 16);
+    let loads = train.static_loads();
+    let unsprung = 2.0 * 3000.0 + 4.0 * 1800.0;
+    for (v, body) in [60000.0, 40000.0, 40000.0, 30000.0].iter().enumerate() {
+        for f in &loads.force[4 * v..4 * v + 4] {
+            assert!(
+                rel(-f, (body + unsprung) * 9.81 / 4.0) < 1e-9,
+                "vehicle {v}: {f}"
+            );
+        }
+    }
+    assert_eq!(loads.offset[4], 18.0);
+    assert!((loads.offset[8] - 42.0).abs() < 1e-12 && (loads.offset[12] - 70.0).abs() < 1e-12);
+    let coupled = vbisweep::backend::run_sweep(&s, 0).unwrap().results;
+    let it =
+        vbisweep::config::Sweep::from_file(&consist_sweep("consist-mixed-it", &text, "")).unwrap();
+    let mut it = it;
+    it.settings.method = vbisweep::config::Method::Iterative;
+    let iterative = vbisweep::backend::run_sweep(&it, 0).unwrap().results;
+    for (c, i) in coupled.iter().zip(&iterative) {
+        assert_eq!(c.metrics.status().as_str(), "ok");
+        assert!(rel(i.metrics.max_down[0], c.metrics.max_down[0]) < 1e-6);
+        assert!(rel(i.metrics.min_contact_force, c.metrics.min_contact_force) < 1e-6);
+        assert!(c.daf(0) > 1.0);
+    }
+}
+
+#[test]
+fn a_bad_consist_names_its_file_the_vehicle_and_the_key() {
+    let coach = |head: &str| consist_member(head, 40000.0, 17.5);
+    let cases = [
+        (coach("front = 1.0"), "vehicle[0].front"),
+        (
+            [coach("front = 0"), coach("front = 10.0")].concat(),
+            "vehicle[1].front",
+        ),
+        (coach("front = 0\nvehicles = 2"), "vehicle[0].vehicles"),
+        (coach("front = 0\nrepeat = 2"), "vehicle[0].spacing"),
+        (
+            coach("front = 0").replace("mass = 40000", "mass = -1"),
+            "vehicle[0].mass",
+        ),
+        (
+            coach("front = 0").replace("bogie_spacing", "bogie_spaceing"),
+            "vehicle[0]",
+        ),
+        (
+            "[[vehicle]]\nfront = 0\nmodel = \"force\"\nmass = 1.0\n".to_string(),
+            "vehicle[0].model",
+        ),
+        ("nothing = 1\n".to_string(), "nothing"),
+    ];
+    for (text, key) in cases {
+        let path = consist_sweep("consist-bad", &text, "");
+        let err = vbisweep::config::Sweep::from_file(&path)
+            .expect_err(key)
+            .to_string();
+        assert!(
+            err.contains(key) && err.contains("consist.toml"),
+            "{key}: {err}"
+        );
+    }
+    // The sweep's own vehicle keys and axes are refused beside a consist.
+    let path = consist_sweep("consist-axis", &coach("front = 0"), "mass = [1.0, 2.0]\n");
+    let err = vbisweep::config::Sweep::from_file(&path)
+        .expect_err("axis")
+        .to_string();
+    assert!(err.contains("sweep.mass"), "{err}");
+}
