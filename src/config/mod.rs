@@ -450,7 +450,7 @@ fn build_track(
             "track.bump",
             "(table)",
             format!(
-                "a vehicle of the sprung stepper (quarter_car, half_car, rail_vehicle, or car.vehicles > 1), not model = \"{}\"",
+                "a vehicle of the sprung stepper (quarter_car, half_car, rail_vehicle, consist, or car.vehicles > 1), not model = \"{}\"",
                 vehicle.kind.as_str()
             ),
         ));
@@ -617,39 +617,13 @@ pub(super) fn build_car(
     let vehicle = match c.model {
         VehicleKind::Train => {
             let why = "model = \"train\" is a train of moving axle loads";
-            not_used(file, "car.pitch_inertia", &c.pitch_inertia, why)?;
-            not_used(file, "car.axle_spacing", &c.axle_spacing, why)?;
-            not_used(file, "car.contact_stiffness", &c.contact_stiffness, why)?;
+            no_vehicle_keys(file, c, why)?;
             not_used(file, "car.contact", &c.contact, why)?;
-            not_used(file, "car.damping", &c.damping, why)?;
-            not_used(
+            no_vehicle_axes(
                 file,
-                "car.pitch_inertia_scaling",
-                &c.pitch_inertia_scaling,
-                why,
+                axis_list,
+                "model = \"train\" (vary the train instead)",
             )?;
-            no_roll(file, c, why)?;
-            if let Some(a) = axis_list.iter().find(|a| {
-                [
-                    AxisName::CarMass,
-                    AxisName::MassRatio,
-                    AxisName::AxleSpacing,
-                    AxisName::SpanRatio,
-                    AxisName::ContactStiffness,
-                    AxisName::LateralOffset,
-                ]
-                .contains(&a.name)
-            }) {
-                return Err(InputError::new(
-                    file,
-                    format!("sweep.{}", a.name.as_str()),
-                    "(axis)",
-                    format!(
-                        "no {} axis with model = \"train\" (vary the train instead)",
-                        a.name.as_str()
-                    ),
-                ));
-            }
             VehicleParams {
                 kind: VehicleKind::Train,
                 mass,
@@ -814,7 +788,8 @@ pub(super) fn build_car(
                 sprung: SprungParams::NONE,
             }
         }
-        VehicleKind::Consist => unreachable!("build_consist takes it"),
+        // Taken above, before the mass.
+        VehicleKind::Consist => return build_consist(file, c, axis_list, consist),
         VehicleKind::RigidCar => VehicleParams {
             kind: VehicleKind::RigidCar,
             mass,
@@ -899,16 +874,7 @@ fn build_consist(
     let why = "model = \"consist\" takes its vehicles from the car.consist file";
     not_used(file, "car.mass", &c.mass, why)?;
     not_used(file, "car.train", &c.train, why)?;
-    not_used(file, "car.pitch_inertia", &c.pitch_inertia, why)?;
-    not_used(file, "car.axle_spacing", &c.axle_spacing, why)?;
-    not_used(file, "car.contact_stiffness", &c.contact_stiffness, why)?;
-    not_used(file, "car.damping", &c.damping, why)?;
-    not_used(
-        file,
-        "car.pitch_inertia_scaling",
-        &c.pitch_inertia_scaling,
-        why,
-    )?;
+    no_vehicle_keys(file, c, why)?;
     not_used(file, "car.suspension", &c.suspension, why)?;
     not_used(file, "car.vehicles", &c.vehicles, why)?;
     not_used(file, "car.vehicle_spacing", &c.vehicle_spacing, why)?;
@@ -918,7 +884,6 @@ fn build_consist(
         &c.gravity,
         "each vehicle of the consist takes its own gravity key",
     )?;
-    no_roll(file, c, why)?;
     if c.contact == Some(ContactLaw::Unilateral) {
         return Err(InputError::new(
             file,
@@ -927,24 +892,11 @@ fn build_consist(
             "bilateral (a consist runs on the sprung stepper)",
         ));
     }
-    if let Some(a) = axis_list.iter().find(|a| {
-        [
-            AxisName::CarMass,
-            AxisName::MassRatio,
-            AxisName::AxleSpacing,
-            AxisName::SpanRatio,
-            AxisName::ContactStiffness,
-            AxisName::LateralOffset,
-        ]
-        .contains(&a.name)
-    }) {
-        return Err(InputError::new(
-            file,
-            format!("sweep.{}", a.name.as_str()),
-            "(axis)",
-            "no vehicle axis with model = \"consist\" (its vehicles are fixed by its file)",
-        ));
-    }
+    no_vehicle_axes(
+        file,
+        axis_list,
+        "model = \"consist\" (its vehicles are fixed by its file)",
+    )?;
     let first = consist.first().map(|m| m.1);
     let vehicle = VehicleParams {
         kind: VehicleKind::Consist,
@@ -1135,6 +1087,48 @@ pub(super) fn build_sprung(
     }
     p.vehicle_spacing = spacing;
     Ok(p)
+}
+
+/// The keys of a vehicle's own dynamics, refused where `[car]` has none (a train of axle
+/// loads, a consist).
+fn no_vehicle_keys(file: &str, c: &RawCar, why: &str) -> std::result::Result<(), InputError> {
+    not_used(file, "car.pitch_inertia", &c.pitch_inertia, why)?;
+    not_used(file, "car.axle_spacing", &c.axle_spacing, why)?;
+    not_used(file, "car.contact_stiffness", &c.contact_stiffness, why)?;
+    not_used(file, "car.damping", &c.damping, why)?;
+    not_used(
+        file,
+        "car.pitch_inertia_scaling",
+        &c.pitch_inertia_scaling,
+        why,
+    )?;
+    no_roll(file, c, why)
+}
+
+/// The axes that vary `[car]`'s vehicle, refused where it has none (`with` says which
+/// model and what to vary instead).
+fn no_vehicle_axes(
+    file: &str,
+    axis_list: &[Axis],
+    with: &str,
+) -> std::result::Result<(), InputError> {
+    let vehicle_axes = [
+        AxisName::CarMass,
+        AxisName::MassRatio,
+        AxisName::AxleSpacing,
+        AxisName::SpanRatio,
+        AxisName::ContactStiffness,
+        AxisName::LateralOffset,
+    ];
+    match axis_list.iter().find(|a| vehicle_axes.contains(&a.name)) {
+        Some(a) => Err(InputError::new(
+            file,
+            format!("sweep.{}", a.name.as_str()),
+            "(axis)",
+            format!("no {} axis with {with}", a.name.as_str()),
+        )),
+        None => Ok(()),
+    }
 }
 
 fn no_roll(file: &str, c: &RawCar, why: &str) -> std::result::Result<(), InputError> {
