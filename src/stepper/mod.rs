@@ -432,11 +432,23 @@ fn simulate_library<S: ShapeEval, O: Observer>(
     let train = crate::model::sprung::SprungTrain::new(&input.vehicle, &model.rails);
     let damped = train.contact_damping.iter().any(|&c| c != 0.0);
     let (p, s, o, t) = (points, settings, observer, &train);
-    match (input.profile, damped) {
-        (None, false) => run::<S, _, O, false>(model, shapes, &Smooth, p, t, input, s, o),
-        (None, true) => run::<S, _, O, true>(model, shapes, &Smooth, p, t, input, s, o),
-        (Some(b), false) => run::<S, _, O, false>(model, shapes, &b, p, t, input, s, o),
-        (Some(b), true) => run::<S, _, O, true>(model, shapes, &b, p, t, input, s, o),
+    let coupled = settings.method == Method::Coupled;
+    // Profile, dampers and method as type parameters: decided here, once per scenario.
+    macro_rules! on {
+        ($r:expr) => {
+            match (damped, coupled) {
+                (false, false) => {
+                    run::<S, _, O, false, false>(model, shapes, $r, p, t, input, s, o)
+                }
+                (false, true) => run::<S, _, O, false, true>(model, shapes, $r, p, t, input, s, o),
+                (true, false) => run::<S, _, O, true, false>(model, shapes, $r, p, t, input, s, o),
+                (true, true) => run::<S, _, O, true, true>(model, shapes, $r, p, t, input, s, o),
+            }
+        };
+    }
+    match input.profile {
+        None => on!(&Smooth),
+        Some(b) => on!(&b),
     }
 }
 

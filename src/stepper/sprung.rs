@@ -22,7 +22,7 @@
 use super::{Observer, Snapshot, TrackedPoints, dot, point_deflections};
 use crate::alloc::padded;
 use crate::batch::ScenarioInput;
-use crate::config::{Method, Newmark, SolverSettings};
+use crate::config::{Newmark, SolverSettings};
 use crate::metrics::{MetricsAccumulator, ScenarioMetrics};
 use crate::model::modal_model::{ModalModel, ShapeEval};
 use crate::model::profile::Elevation;
@@ -130,9 +130,16 @@ fn solve_in_place(a: &mut [f64], m: usize, b: &mut [f64]) -> bool {
 }
 
 /// The time loop of one scenario of sprung vehicles (chosen by `run_vehicle`); `DAMPED`:
-/// contact dampers present; `R`: the track profile.
+/// contact dampers present; `COUPLED`: the coupled method (else the iterative one); `R`:
+/// the track profile.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn simulate_sprung<S: ShapeEval, R: Elevation, O: Observer, const DAMPED: bool>(
+pub(super) fn simulate_sprung<
+    S: ShapeEval,
+    R: Elevation,
+    O: Observer,
+    const DAMPED: bool,
+    const COUPLED: bool,
+>(
     model: &ModalModel,
     shapes: &S,
     profile: &R,
@@ -149,7 +156,6 @@ pub(super) fn simulate_sprung<S: ShapeEval, R: Elevation, O: Observer, const DAM
     let length = model.length;
     let nc = train.contacts();
     let nd = train.dofs();
-    let coupled = settings.method == Method::Coupled;
     // --- set-up (allocations happen here, once per scenario) ---
     let (cmodal, dinv) = super::modal_diagonal(model, input.damping_ratio, nb);
     let g: Vec<f64> = (0..nc)
@@ -340,7 +346,7 @@ pub(super) fn simulate_sprung<S: ShapeEval, R: Elevation, O: Observer, const DAM
             }
         }
         let m = hi - lo;
-        let (iterations, converged) = if coupled {
+        let (iterations, converged) = if COUPLED {
             coupled_rail_terms(
                 n, lo, hi, train, &vt, &owner, &psi, &dphi, &u, &f0, &mut pmat, &mut sys, &mut z,
                 &mut zb,
@@ -398,7 +404,7 @@ pub(super) fn simulate_sprung<S: ShapeEval, R: Elevation, O: Observer, const DAM
                 }
             }
         }
-        if coupled || m == 0 {
+        if COUPLED || m == 0 {
             q1[..n].copy_from_slice(&u[..n]);
             for c in lo..hi {
                 for i in 0..n {
