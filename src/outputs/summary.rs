@@ -213,6 +213,16 @@ impl Summary {
     ) -> Summary {
         let model = &sweep.modal_model;
         let base_car = Car::new(&sweep.vehicle, &model.rails);
+        // The sprung stepper's vehicles: the first vehicle's frequencies, the mean wheel load.
+        let (static_wheel_load, car_frequencies) = if sweep.vehicle.needs_sprung_stepper() {
+            let train = crate::model::sprung::SprungTrain::new(&sweep.vehicle, &model.rails);
+            (train.mean_wheel_load(), train.rigid_ground_frequencies(0))
+        } else {
+            (
+                base_car.static_wheel_load,
+                base_car.rigid_ground_frequencies(),
+            )
+        };
         let mut s = Summary {
             name: sweep.name.clone(),
             sweep_file: sweep.file.display().to_string(),
@@ -237,8 +247,8 @@ impl Summary {
                 critical_speed_source: sweep.critical_speed_source.into(),
                 first_span: sweep.first_span(),
                 structure_mass: model.total_mass,
-                static_wheel_load: base_car.static_wheel_load,
-                car_rigid_ground_frequencies_hz: base_car.rigid_ground_frequencies(),
+                static_wheel_load,
+                car_rigid_ground_frequencies_hz: car_frequencies,
                 modes: model.modes(),
                 spans: model.spans(),
             },

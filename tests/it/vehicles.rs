@@ -323,6 +323,25 @@ fn a_half_car_s_static_axle_loads_follow_its_geometry_and_it_crosses_cleanly() {
     let (_, r) = run(&text);
     assert_eq!(r[0].metrics.status().as_str(), "ok");
     assert!(r[0].daf(0) > 1.0 && r[0].daf(0) < 1.5, "{}", r[0].daf(0));
+    // summary.json reports the vehicle's own frequencies and wheel load.
+    let dir = temp_dir("half-car-cli");
+    let path = dir.join("sweep.toml");
+    std::fs::write(&path, &text).unwrap();
+    run_cli(&path, &dir.join("out"), &[]);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap())
+            .unwrap();
+    let derived = &summary["derived"];
+    let f = derived["car_rigid_ground_frequencies_hz"]
+        .as_array()
+        .unwrap();
+    assert_eq!(f.len(), 4);
+    let want = train.rigid_ground_frequencies(0);
+    for (a, b) in f.iter().zip(&want) {
+        assert!(rel(a.as_f64().unwrap(), *b) < 1e-12);
+    }
+    let w = derived["static_wheel_load"].as_f64().unwrap();
+    assert!(rel(w, 640.0 * 9.81) < 1e-12, "{w}");
 }
 
 #[test]
