@@ -506,8 +506,21 @@ fn check_window(
         Some(a) => a.values.min_max().1,
         None => vehicle.axle_spacing.max(train_length),
     };
-    if v_min.is_nan() || v_min <= 0.0 {
+    if v_min.is_nan() {
         return Ok(()); // no speed: refused elsewhere
+    }
+    if v_min <= 0.0 {
+        // A positive ratio times a tiny critical speed can underflow to 0 m/s.
+        let key = match range(&[AxisName::Speed, AxisName::SpeedRatio, AxisName::SpeedKmh]) {
+            Some(a) => format!("sweep.{}", a.name.as_str()),
+            None => "motion.speed".to_string(),
+        };
+        return Err(InputError::new(
+            file,
+            key,
+            v_min,
+            "speeds above 0 m/s (the slowest scenario's speed is 0: a speed ratio times motion.critical_speed underflows)",
+        ));
     }
     let steps = ((model.length + s_max) / v_min + motion.free_vibration) / dt;
     if steps.is_finite() && steps <= MAX_STEPS_PER_SCENARIO {

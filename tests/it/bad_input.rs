@@ -175,6 +175,14 @@ const CASES: &[(&str, &str, &str, &[&str])] = &[
         &["motion.critical_speed", "positive"],
     ),
     (
+        // A positive ratio times a subnormal critical speed underflows to 0 m/s (found by
+        // the fuzz test: it overflowed the step count).
+        "underflowing_speed",
+        "speed = 1.05",
+        "critical_speed = 5e-324",
+        &["sweep.speed_ratio", "above 0 m/s"],
+    ),
+    (
         "no_speed",
         "speed = 1.05\n[solver]\ndt = 5e-4\n[sweep]\nspeed_ratio = [0.05, 0.1]",
         "[solver]\ndt = 5e-4\n[sweep]\nmass_ratio = [0.4]",
