@@ -294,12 +294,11 @@ impl Prepared<'_> {
             if let Some(k) = batch.train_of(sweep, j) {
                 return split(&self.train_static[k]);
             }
-            let input = batch.input(sweep, j);
             if let Some(k) = sprung_group[j] {
                 return split(&sprung_static[k]);
             }
             // The car's centre at mid-span j: its deflection and (beams) its moment there.
-            let car = input.car;
+            let car = batch.input(sweep, j).car;
             let at: Vec<Vec<f64>> = mid
                 .iter()
                 .map(|&x| static_deflection(model, &self.points, &car, x))

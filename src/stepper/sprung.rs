@@ -198,17 +198,17 @@ pub(super) fn simulate_sprung<
     let mut sys = vec![0.0; nc * nc];
     let mut pmat = vec![0.0; nc * nc];
     let mut zb = vec![0.0; nc];
+    let owner: Vec<usize> = (0..nc).map(|c| vehicle_of(train, c)).collect();
     // Forces of the static equilibrium on the approach.
     let mut force: Vec<f64> = (0..nc)
         .map(|c| {
-            let b = &train.vehicles[vehicle_of(train, c)];
+            let b = &train.vehicles[owner[c]];
             train.contact_stiffness[c] * dot(&train.lever[c], &y[b.first_dof..b.first_dof + b.dofs])
         })
         .collect();
     let mut force_old = force.clone();
     let mut force_old2 = force.clone();
     let active = vec![true; nc];
-    let owner: Vec<usize> = (0..nc).map(|c| vehicle_of(train, c)).collect();
 
     // --- t = 0: the front wheels at x = 0 ---
     let (mut lo, mut hi) = (0, 0);
@@ -290,7 +290,8 @@ pub(super) fn simulate_sprung<
             for k in o..o + d {
                 vy[k] = nb.velocity_history(y[k], yd[k], ydd[k]);
             }
-            let c_block = train.damping_block(vi);
+            // The C block, at the same offset as the vehicle's Â⁻¹ (no search per step).
+            let c_block = &train.damping[vt.block[vi]..vt.block[vi] + d * d];
             for i in 0..d {
                 let cv: f64 = (0..d).map(|j| c_block[i * d + j] * vy[o + j]).sum();
                 rhs[o + i] = train.mass[o + i]
@@ -379,18 +380,7 @@ pub(super) fn simulate_sprung<
         // Every stepped wheel feels its vehicle's response to the wheels on the structure,
         // also one still on the approach or already on the exit.
         for c in 0..stepped {
-            let b = &train.vehicles[owner[c]];
-            let mut f = f0[c];
-            for (k, hcd) in vt.h[c].iter().enumerate() {
-                let d = b.first_contact + k;
-                if (lo..hi).contains(&d) {
-                    f += hcd * z[d];
-                }
-            }
-            if (lo..hi).contains(&c) {
-                f -= z[c];
-            }
-            force[c] = f;
+            force[c] = wheel_force(c, lo..hi, train, &vt, &owner, &f0, &z);
         }
         for b in &train.vehicles[..entered] {
             for c in b.first_contact..b.first_contact + b.contacts {
@@ -458,6 +448,31 @@ pub(super) fn simulate_sprung<
         }
     }
     acc.finish()
+}
+
+/// Wheel c's force from the rail terms z of the wheels `on` the structure:
+/// F_c = f0_c + Σ_{d∈v} H_cd z_d − z_c (z = 0 off the structure).
+#[inline(always)]
+fn wheel_force(
+    c: usize,
+    on: std::ops::Range<usize>,
+    train: &SprungTrain,
+    vt: &VehicleTerms,
+    owner: &[usize],
+    f0: &[f64],
+    z: &[f64],
+) -> f64 {
+    let first = train.vehicles[owner[c]].first_contact;
+    let mut f = f0[c];
+    for (k, hcd) in vt.h[c].iter().enumerate() {
+        if on.contains(&(first + k)) {
+            f += hcd * z[first + k];
+        }
+    }
+    if on.contains(&c) {
+        f -= z[c];
+    }
+    f
 }
 
 /// The vehicle that owns contact c.
@@ -567,14 +582,7 @@ fn iterative_rail_terms(
         // q′ = u + Σ_c D⁻¹φ_c F_c(z).
         q1[..n].copy_from_slice(&u[..n]);
         for c in lo..hi {
-            let b = &train.vehicles[owner[c]];
-            let mut f = f0[c] - z[c];
-            for (k, hcd) in vt.h[c].iter().enumerate() {
-                let d = b.first_contact + k;
-                if (lo..hi).contains(&d) {
-                    f += hcd * z[d];
-                }
-            }
+            let f = wheel_force(c, lo..hi, train, vt, owner, f0, z);
             for i in 0..n {
                 q1[i] += dphi[c * n + i] * f;
             }
