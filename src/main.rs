@@ -244,26 +244,6 @@ impl On {
     fn executor(&self) -> Result<Executor> {
         Executor::new(self.backend, self.precision, self.threads)
     }
-
-    /// The executor for the sweep at `sweep`: as [`On::executor`], except that `auto`'s GPU
-    /// gives way to the CPU (with a note) for a sweep the kernel does not run (the sprung
-    /// vehicles). A sweep that does not read is left to the command to report.
-    fn executor_for(&self, sweep: &std::path::Path) -> Result<Executor> {
-        let exec = self.executor()?;
-        if self.backend == Backend::Auto
-            && matches!(exec, Executor::Gpu { .. })
-            && vbisweep::config::Sweep::from_file(sweep)
-                .is_ok_and(|s| s.vehicle.needs_sprung_stepper())
-        {
-            eprintln!(
-                "note: --backend auto: this sweep's vehicles run on the sprung stepper, which the GPU kernel does not have yet; running on the CPU"
-            );
-            return Ok(Executor::Cpu {
-                threads: self.threads,
-            });
-        }
-        Ok(exec)
-    }
 }
 
 #[derive(Subcommand)]
@@ -376,7 +356,7 @@ fn execute(command: Command) -> Result<()> {
         } => commands::run(
             &sweep,
             &out,
-            &on.executor_for(&sweep)?,
+            &on.executor()?,
             chunk,
             shard,
             resume,
@@ -448,7 +428,7 @@ fn execute(command: Command) -> Result<()> {
                 },
                 max_dt_halvings,
             };
-            commands::boundary(&sweep, &out, &opts, &on.executor_for(&sweep)?)
+            commands::boundary(&sweep, &out, &opts, &on.executor()?)
         }
         Command::Converge {
             sweep,
@@ -468,7 +448,7 @@ fn execute(command: Command) -> Result<()> {
             track,
             tolerance,
             on,
-        } => commands::en1991(&sweep, &out, track, tolerance, &on.executor_for(&sweep)?),
+        } => commands::en1991(&sweep, &out, track, tolerance, &on.executor()?),
         Command::Bench {
             case,
             backend,

@@ -11,6 +11,7 @@
 mod coupled;
 mod iterative;
 mod sprung;
+pub(crate) use sprung::{VehicleTerms, contact_g, vehicle_of, vehicle_terms};
 pub mod static_solve;
 mod train;
 

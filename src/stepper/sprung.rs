@@ -9,8 +9,9 @@
 //!
 //!   y_v = y0_v + Σ_{c∈v} a_c z_c,   F_c = f0_c + Σ_{d∈v} H_cd z_d − z_c,
 //!
-//! where y0_v, f0_c hold the step's history, gravity and the track profile: each vehicle is
-//! solved block-wise by a matrix–vector product. The structure closes the loop,
+//! where y is measured from the vehicles' static equilibrium on rigid ground (gravity drops
+//! out), y0_v holds the step's history and the track profile, and f0_c also the wheel's
+//! static load: each vehicle is solved block-wise by a matrix–vector product. The structure closes the loop,
 //! q = u + Σ_c D⁻¹φ_c F_c. The **coupled** method solves for z exactly, an m × m system over
 //! the m wheels on the structure: (I + P − P H) z = Ψᵀu + P f0, P_cd = ψ_c·D⁻¹φ_d. The
 //! **iterative** method (the paper's) alternates the two with the same predictor,
@@ -31,19 +32,28 @@ use crate::model::sprung::SprungTrain;
 /// The most DOFs of one vehicle (the rail vehicle has 10): its load vector lives on the stack.
 const MAX_VEHICLE_DOFS: usize = 16;
 
-/// What the scenario's set-up derives once from its vehicles.
-struct VehicleTerms {
+/// What the scenario's set-up derives once from its vehicles (the GPU kernel receives the
+/// same numbers).
+pub(crate) struct VehicleTerms {
     /// Per vehicle, Â_v⁻¹ (dofs × dofs, row-major), concatenated.
-    inverse: Vec<f64>,
+    pub(crate) inverse: Vec<f64>,
     /// Per contact, a_c = Â⁻¹ l_c over its vehicle's DOFs.
-    a: Vec<Vec<f64>>,
+    pub(crate) a: Vec<Vec<f64>>,
     /// Per contact c, H_cd for the contacts d of its vehicle (in that vehicle's order).
-    h: Vec<Vec<f64>>,
+    pub(crate) h: Vec<Vec<f64>>,
     /// Per vehicle, where its block starts in `inverse` (and in the train's K, C).
-    block: Vec<usize>,
+    pub(crate) block: Vec<usize>,
 }
 
-fn vehicle_terms(train: &SprungTrain, nb: &Newmark, g: &[f64]) -> Option<VehicleTerms> {
+/// g_c = k_c + a1 c_c per wheel: its contact spring and damper in the Newmark step.
+pub(crate) fn contact_g(train: &SprungTrain, nb: &Newmark) -> Vec<f64> {
+    (0..train.contacts())
+        .map(|c| train.contact_stiffness[c] + nb.a1 * train.contact_damping[c])
+        .collect()
+}
+
+/// The terms of every vehicle; None if one has more than 16 DOFs or is a mechanism.
+pub(crate) fn vehicle_terms(train: &SprungTrain, nb: &Newmark, g: &[f64]) -> Option<VehicleTerms> {
     let mut t = VehicleTerms {
         inverse: Vec::new(),
         a: vec![Vec::new(); train.contacts()],
@@ -158,9 +168,7 @@ pub(super) fn simulate_sprung<
     let nd = train.dofs();
     // --- set-up (allocations happen here, once per scenario) ---
     let (cmodal, dinv) = super::modal_diagonal(model, input.damping_ratio, nb);
-    let g: Vec<f64> = (0..nc)
-        .map(|c| train.contact_stiffness[c] + nb.a1 * train.contact_damping[c])
-        .collect();
+    let g = contact_g(train, nb);
     let mut acc = MetricsAccumulator::new(np, train.mean_wheel_load(), settings.contact);
     let (Some(vt), Some(y_eq)) = (
         vehicle_terms(train, nb, &g),
@@ -185,7 +193,12 @@ pub(super) fn simulate_sprung<
     let mut wpoint = padded(np);
     // Accelerations at the deflection points only (not of the moment rows).
     let mut apoint = padded(points.deflection_points());
-    let mut y = y_eq.clone();
+    // The vehicles move about their static equilibrium on rigid ground: y holds y − y_eq,
+    // so gravity and the static wheel loads drop out of the vehicles' step (a wheel's force
+    // is its static load plus the dynamic part), and Newmark's ÿ = a0 (y1 − y0) − … is not
+    // taken from totals carrying the suspension's static sag, whose last bits a0 = 4/dt²
+    // would amplify.
+    let mut y = vec![0.0; nd];
     let mut yd = vec![0.0; nd];
     let mut ydd = vec![0.0; nd];
     let mut y0 = vec![0.0; nd];
@@ -199,13 +212,15 @@ pub(super) fn simulate_sprung<
     let mut pmat = vec![0.0; nc * nc];
     let mut zb = vec![0.0; nc];
     let owner: Vec<usize> = (0..nc).map(|c| vehicle_of(train, c)).collect();
-    // Forces of the static equilibrium on the approach.
-    let mut force: Vec<f64> = (0..nc)
+    // The static wheel loads (upward on the structure): the forces on the approach.
+    let static_force: Vec<f64> = (0..nc)
         .map(|c| {
             let b = &train.vehicles[owner[c]];
-            train.contact_stiffness[c] * dot(&train.lever[c], &y[b.first_dof..b.first_dof + b.dofs])
+            let ys = &y_eq[b.first_dof..b.first_dof + b.dofs];
+            train.contact_stiffness[c] * dot(&train.lever[c], ys)
         })
         .collect();
+    let mut force = static_force.clone();
     let mut force_old = force.clone();
     let mut force_old2 = force.clone();
     let active = vec![true; nc];
@@ -229,10 +244,14 @@ pub(super) fn simulate_sprung<
     point_deflections(points, &q, &mut wpoint);
     acc.record_points(&wpoint);
     acc.record_contacts(0.0, 0.0, &force, &train.wheels, &active, &xc);
-    let y_start = y.clone();
+    // The first vehicle's absolute y, for the observer.
+    let first = train.vehicles.first().map_or(0, |b| b.dofs);
+    let mut y_abs = vec![0.0; first];
     macro_rules! snapshot {
         ($time:expr, $step:expr, $iterations:expr) => {{
-            let first = train.vehicles.first().map_or(0, |b| b.dofs);
+            for (a, (r, e)) in y_abs.iter_mut().zip(y.iter().zip(&y_eq)) {
+                *a = r + e;
+            }
             observer.record(&Snapshot {
                 time: $time,
                 step: $step,
@@ -241,7 +260,7 @@ pub(super) fn simulate_sprung<
                 q: &q,
                 qd: &qd,
                 omega: &model.omega,
-                y: &y[..first],
+                y: &y_abs,
                 ydd: &ydd[..first],
                 force: &force,
                 wheels: &train.wheels,
@@ -294,10 +313,8 @@ pub(super) fn simulate_sprung<
             let c_block = &train.damping[vt.block[vi]..vt.block[vi] + d * d];
             for i in 0..d {
                 let cv: f64 = (0..d).map(|j| c_block[i * d + j] * vy[o + j]).sum();
-                rhs[o + i] = train.mass[o + i]
-                    * nb.inertia_history(y[o + i], yd[o + i], ydd[o + i])
-                    + cv
-                    + train.gravity_load[o + i];
+                rhs[o + i] =
+                    train.mass[o + i] * nb.inertia_history(y[o + i], yd[o + i], ydd[o + i]) + cv;
             }
         }
         for (x, o) in xc.iter_mut().zip(&train.offset) {
@@ -327,7 +344,7 @@ pub(super) fn simulate_sprung<
                 r[c] += train.contact_damping[c] * dot(pc, &vq[..n]);
             }
         }
-        // y0_v = Â⁻¹ (rhs − Σ_c l_c r_c); f0_c = g_c l_c·y0 + r_c.
+        // y0_v = Â⁻¹ (rhs − Σ_c l_c r_c); f0_c = g_c l_c·y0 + r_c + F_static,c.
         for (vi, b) in train.vehicles[..entered].iter().enumerate() {
             let (o, d) = (b.first_dof, b.dofs);
             let mut load = [0.0; MAX_VEHICLE_DOFS];
@@ -343,7 +360,7 @@ pub(super) fn simulate_sprung<
                 y0[o + i] = dot(&inv[i * d..(i + 1) * d], load);
             }
             for c in b.first_contact..b.first_contact + b.contacts {
-                f0[c] = g[c] * dot(&train.lever[c], &y0[o..o + d]) + r[c];
+                f0[c] = g[c] * dot(&train.lever[c], &y0[o..o + d]) + r[c] + static_force[c];
             }
         }
         let m = hi - lo;
@@ -427,7 +444,7 @@ pub(super) fn simulate_sprung<
         }
         for b in &train.vehicles[..entered] {
             car_accel = car_accel.max(ydd[b.first_dof].abs());
-            car_disp = car_disp.max((y[b.first_dof] - y_start[b.first_dof]).abs());
+            car_disp = car_disp.max(y[b.first_dof].abs());
         }
         let finite = finite_sum.is_finite();
         acc.record_solver(iterations, converged);
@@ -476,7 +493,7 @@ fn wheel_force(
 }
 
 /// The vehicle that owns contact c.
-fn vehicle_of(train: &SprungTrain, c: usize) -> usize {
+pub(crate) fn vehicle_of(train: &SprungTrain, c: usize) -> usize {
     train
         .vehicles
         .iter()

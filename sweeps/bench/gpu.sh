@@ -1,6 +1,7 @@
 #!/bin/sh
 # The GPU measured on the machine it runs on, in one call: `bench --backend gpu` in f32 and
-# f64, `check` (CPU against GPU) on the Fig. 10 sweep, and a map-sized sweep; then one table
+# f64, `check` (CPU against GPU) on the Fig. 10 sweep, a map-sized sweep, and the sprung
+# rail-vehicle bench (`bench --case rail`, f64 and f32); then one table
 # (adapter, precision, workload, scenario-steps/s, lockstep efficiency, largest CPU/GPU
 # difference). Made for a GPU machine with no Rust toolchain and no network: it runs a
 # release binary built elsewhere, finds the Vulkan loader and the NVIDIA driver's ICD, or
@@ -120,6 +121,18 @@ else
     failed=1
     row "(failed: $(tail -n 1 "$out/map.log"))" "f32" "run $(basename "$map_sweep" .toml)" "–" "–" "–"
 fi
+
+# 4. the sprung rail vehicles (8 coaches, 32 axles, 101 speeds), f64 and f32
+for p in f64 f32; do
+    if "$bin" bench --case rail --backend gpu --precision "$p" --json >"$out/rail-$p.json" 2>"$out/rail-$p.err"; then
+        row "$(field "$out/rail-$p.json" adapter)" "$p" "bench rail, $(field "$out/rail-$p.json" scenarios) passages" \
+            "$(field "$out/rail-$p.json" scenario_steps_per_s | awk '{ printf "%.3e", $1 }')" \
+            "$(field "$out/rail-$p.json" lockstep_efficiency | awk '{ printf "%.3f", $1 }')" "–"
+    else
+        failed=1
+        row "(failed: $(tail -n 1 "$out/rail-$p.err"))" "$p" "bench rail" "–" "–" "–"
+    fi
+done
 
 printf '%-44s %-9s %-34s %14s %10s %12s\n' adapter precision workload "steps/s" lockstep "max CPU/GPU"
 printf '%s' "$rows"

@@ -85,7 +85,7 @@ fn worst(a: &ScenarioResult, b: &ScenarioResult) -> f64 {
 
 /// The f64 kernel's results against the CPU's: the same flags, and every metric field
 /// (iteration counts included) within 1e-9. Returns the comparison.
-fn assert_f64_agreement(
+pub(crate) fn assert_f64_agreement(
     label: &str,
     cpu: &[ScenarioResult],
     gpu: &[ScenarioResult],
@@ -462,13 +462,15 @@ fn the_gpu_bench_script_prints_its_table_on_any_adapter() {
     );
     let lines: Vec<&str> = text.lines().collect();
     assert!(lines[0].starts_with("adapter") && lines[0].contains("max CPU/GPU"));
-    // bench f32, bench f64, check f64, check f32, the map-sized run.
-    let rows = &lines[1..6];
-    for (row, precision) in rows.iter().zip(["f32", "f64", "f64", "f32", "f32"]) {
+    // bench f32, bench f64, check f64, check f32, the map-sized run, the rail bench f64, f32.
+    let rows = &lines[1..8];
+    let precisions = ["f32", "f64", "f64", "f32", "f32", "f64", "f32"];
+    for (row, precision) in rows.iter().zip(precisions) {
         assert!(row.contains(&g.adapter_name), "{row}");
         assert!(row.contains(precision), "{row}");
     }
-    for row in [rows[0], rows[1], rows[4]] {
+    assert!(rows[5].contains("bench rail, 101 passages"), "{}", rows[5]);
+    for row in [rows[0], rows[1], rows[4], rows[5], rows[6]] {
         // A measured throughput and lockstep efficiency.
         let cells: Vec<&str> = row.split_whitespace().collect();
         let n = cells.len();

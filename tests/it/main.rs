@@ -19,6 +19,7 @@ mod fryba;
 mod fuzz;
 mod gpu;
 mod gpu_layout;
+mod gpu_sprung;
 mod identify;
 mod layering;
 mod modes_file;

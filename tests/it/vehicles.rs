@@ -410,29 +410,30 @@ fn bad_vehicle_keys_name_the_key_and_what_was_expected() {
 }
 
 #[test]
-fn the_gpu_backend_refuses_a_sprung_vehicle_with_exit_code_2() {
+fn check_compares_a_sprung_vehicle_on_both_backends_from_the_command_line() {
+    // `vbisweep check` runs the sweep on the CPU and the GPU kernel (f64 here) and exits 0
+    // when they agree (tests/it/gpu_sprung.rs holds them to every column).
+    if crate::gpu::open().is_none() {
+        return;
+    }
     let dir = temp_dir("sprung-gpu");
     let path = dir.join("sweep.toml");
     std::fs::write(
         &path,
         format!(
-            "{BEAM}{}[motion]\nspeed = 10\n[solver]\ndt = 1e-3\n",
-            quarter_car(400.0, 40.0, 2e4, 0.0, 2e5)
+            "[structure]\nkind = \"beam\"\nspans = [10.0]\nelements_per_span = 10\nsection = {{ EI = 1.0e9, mass_per_length = 1000.0 }}\nmodes = 4\n{}[motion]\nspeed = 10\n[solver]\ndt = 1e-3\n[sweep]\nspeed = [8.0, 16.0]\n",
+            quarter_car(400.0, 40.0, 2e4, 500.0, 2e5)
         ),
     )
     .unwrap();
     let out = vbisweep()
-        .args(["run", path.to_str().unwrap(), "--out"])
-        .arg(dir.join("out"))
-        .args(["--backend", "gpu"])
+        .args(["check", path.to_str().unwrap(), "--precision", "f64"])
         .output()
         .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("--backend cpu") || err.contains("GPU adapter"),
-        "{err}"
-    );
+    assert_eq!(out.status.code(), Some(0), "{text}\n{err}");
+    assert!(text.contains("max_car_accel"), "{text}");
 }
 
 /// A rail vehicle as a consist's `[[vehicle]]` table (its front and extra keys first).

@@ -1,18 +1,21 @@
 //! The kernel: `shaders/step.wgsl` with its placeholders filled once per sweep and kernel
 //! variant, and the shared model buffer it reads.
 
-use super::layout::Layouts;
+use super::layout::{Layouts, SprungDims};
 use crate::config::{Method, Sweep};
 use crate::model::modal_model::{HermiteShapes, ModalModel, ModeShapes};
+use crate::model::sprung::SprungTrain;
 use crate::model::vehicle::{Car, ContactLaw};
 use crate::stepper::TrackedPoints;
 
 /// What varies between the kernels of one sweep: the car's DOFs and contacts (a zero axle
-/// spacing drops the pitch DOF, so one sweep can need two kernels).
+/// spacing drops the pitch DOF, so one sweep can need two kernels), or the sizes of a train
+/// of sprung vehicles.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Variant {
     pub dofs: usize,
     pub contacts: usize,
+    pub sprung: SprungDims,
 }
 
 impl Variant {
@@ -20,7 +23,57 @@ impl Variant {
         Variant {
             dofs: car.dofs,
             contacts: car.contacts,
+            sprung: SprungDims::default(),
         }
+    }
+
+    /// The kernel of a train of sprung vehicles on a structure of `length`.
+    pub fn of_sprung(train: &SprungTrain, length: f64) -> Variant {
+        Variant {
+            dofs: 0,
+            contacts: 0,
+            sprung: sprung_dims(train, length),
+        }
+    }
+
+    pub fn is_sprung(&self) -> bool {
+        self.sprung.wheels > 0
+    }
+}
+
+/// Whether the sweep's vehicles have contact dampers. It is a property of the car (or of a
+/// consist's vehicles), not an axis: one flag per sweep, and a kernel with dampers gives
+/// the same numbers where one is zero.
+pub(super) fn contact_dampers(sweep: &Sweep) -> bool {
+    let v = &sweep.vehicle;
+    v.contact_damping != 0.0
+        || v.sprung
+            .consist
+            .iter()
+            .any(|(_, p)| p.contact_damping != 0.0)
+}
+
+/// The array sizes of a sprung train's kernel.
+fn sprung_dims(train: &SprungTrain, length: f64) -> SprungDims {
+    let nc = train.contacts();
+    // The most wheels on the structure at once, [front − L, front], with room for the
+    // rounding of the front's position in f32.
+    let span = length * 1.001 + 1e-3;
+    let mut most = 0;
+    let mut j = 0;
+    for i in 0..nc {
+        while j < nc && train.offset[j] <= train.offset[i] + span {
+            j += 1;
+        }
+        most = most.max(j - i);
+    }
+    SprungDims {
+        vehicles: train.vehicles.len(),
+        wheels: nc,
+        dofs: train.dofs(),
+        vehicle_dofs: train.vehicles.iter().map(|b| b.dofs).max().unwrap_or(0),
+        vehicle_wheels: train.vehicles.iter().map(|b| b.contacts).max().unwrap_or(0),
+        on_structure: most,
     }
 }
 
@@ -187,6 +240,7 @@ pub(super) fn shader_source<R: Real>(
             "{{TRAIN}}",
             flag(sweep.vehicle.kind == crate::model::vehicle::VehicleKind::Train),
         )
+        .replace("{{SPRUNG}}", flag(variant.is_sprung()))
         .replace("{{CONSTS}}", &c)
 }
 
@@ -199,7 +253,7 @@ fn constants(
     model_consts: &[(String, usize)],
 ) -> Vec<(String, usize)> {
     let mut v: Vec<(String, usize)> = model_consts.to_vec();
-    v.extend(Layouts::new(n, np).constants());
+    v.extend(Layouts::new(n, np, variant.sprung).constants());
     v.push(("NC_N".into(), variant.contacts.max(1) * n));
     v
 }
@@ -213,25 +267,26 @@ pub struct ChunkUniform {
     pub first_step: u32,
     pub count: u32,
     pub scenarios: u32,
-    pub _pad: u32,
+    /// The trip count of the kernel's loop-budget probe (`loops_intact`): 2.
+    pub probe: u32,
 }
 
 /// The kernel source for the first scenario of a sweep, as the GPU backend compiles it,
 /// and every offset and stride it is given (for tests and tools).
 pub fn kernel_source(sweep: &Sweep, precision: super::Precision) -> (String, Vec<(String, usize)>) {
     let points = TrackedPoints::new(&sweep.modal_model, &sweep.monitor);
-    let car = crate::batch::ScenarioBatch::from_sweep(sweep, 0..1)
-        .input(sweep, 0)
-        .car;
+    let input = crate::batch::ScenarioBatch::from_sweep(sweep, 0..1).input(sweep, 0);
     let (_, _, consts) = model_buffer(sweep, &points);
-    let variant = Variant::of(&car);
-    let damped = car.damping.iter().any(|&d| d != 0.0);
+    let m = &sweep.modal_model;
+    let variant = if input.vehicle.needs_sprung_stepper() {
+        Variant::of_sprung(&SprungTrain::new(&input.vehicle, &m.rails), m.length)
+    } else {
+        Variant::of(&input.car)
+    };
+    let damped = contact_dampers(sweep);
     let src = match precision {
         super::Precision::F32 => shader_source::<f32>(sweep, &points, variant, damped, &consts),
         super::Precision::F64 => shader_source::<f64>(sweep, &points, variant, damped, &consts),
     };
-    (
-        src,
-        constants(sweep.modal_model.modes(), points.x.len(), variant, &consts),
-    )
+    (src, constants(m.modes(), points.x.len(), variant, &consts))
 }

@@ -43,9 +43,42 @@ macro_rules! layout {
     };
 }
 
+/// The sizes of a sprung-vehicle kernel's arrays, from its scenarios' trains (all 0 for
+/// the single car and for moving-force trains: their fields then take no room).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct SprungDims {
+    /// Vehicles of the train.
+    pub vehicles: usize,
+    /// Its wheels (contacts) and DOFs.
+    pub wheels: usize,
+    pub dofs: usize,
+    /// The most DOFs and wheels of one vehicle (the padded block sizes).
+    pub vehicle_dofs: usize,
+    pub vehicle_wheels: usize,
+    /// The most wheels on the structure at once (the coupled system's size).
+    pub on_structure: usize,
+}
+
+impl SprungDims {
+    /// The elementwise maximum: one kernel serves both.
+    pub fn max(self, o: SprungDims) -> SprungDims {
+        SprungDims {
+            vehicles: self.vehicles.max(o.vehicles),
+            wheels: self.wheels.max(o.wheels),
+            dofs: self.dofs.max(o.dofs),
+            vehicle_dofs: self.vehicle_dofs.max(o.vehicle_dofs),
+            vehicle_wheels: self.vehicle_wheels.max(o.vehicle_wheels),
+            on_structure: self.on_structure.max(o.on_structure),
+        }
+    }
+}
+
 layout! {
-    /// Per-scenario parameters (read-only).
-    ParamLayout() as "P" {
+    /// Per-scenario parameters (read-only). The `sv_*` (per vehicle, sv = vehicles) and
+    /// `sw_*` (per wheel, sc = wheels) fields hold a sprung train and what the CPU's
+    /// sprung stepper derives from it once per scenario (Â⁻¹, a_c = Â⁻¹ l_c, H), each
+    /// vehicle block padded to vd DOFs and vc wheels.
+    ParamLayout(sv, sc, sd, vd, vc) as "P" {
         speed: 1,
         zeta: 1,
         steps: 1,
@@ -64,12 +97,44 @@ layout! {
         prescribed: MAX_CONTACTS,
         /// `model = "train"`: the train's index in the model buffer's train table.
         train: 1,
+        /// Sprung trains: vehicles and wheels of this scenario's train.
+        sprung_vehicles: 1,
+        sprung_wheels: 1,
+        /// The cosine bump [start, length, height] (length 0: smooth).
+        bump: 3,
+        sv_first_dof: sv,
+        sv_dofs: sv,
+        sv_first_wheel: sv,
+        sv_wheels: sv,
+        /// Â_v⁻¹, C_v and K_v, vd × vd each, row-major.
+        sv_inverse: sv * vd * vd,
+        sv_damping: sv * vd * vd,
+        sv_stiffness: sv * vd * vd,
+        /// Diagonal of M.
+        sd_mass: sd,
+        sw_offset: sc,
+        sw_rail: sc,
+        sw_stiff: sc,
+        sw_damp: sc,
+        /// g_c = k_c + a1 c_c.
+        sw_g: sc,
+        sw_wheels: sc,
+        /// The wheel's static load, k_c l_c·y_eq (upward on the structure).
+        sw_static: sc,
+        /// The vehicle the wheel belongs to.
+        sw_owner: sc,
+        /// lever_c and a_c over the vehicle's DOFs (vd each); H_cd over its wheels (vc).
+        sw_lever: sc * vd,
+        sw_a: sc * vd,
+        sw_h: sc * vc,
     }
 }
 
 layout! {
-    /// Per-scenario state, kept on the GPU between dispatches.
-    StateLayout(n) as "S" {
+    /// Per-scenario state, kept on the GPU between dispatches; the `sd_`/`sw_` fields are
+    /// a sprung train's (sd DOFs, sc wheels, mm of them on the structure at most) and its
+    /// step's work arrays.
+    StateLayout(n, sd, sc, mm) as "S" {
         q: n,
         qd: n,
         qdd: n,
@@ -81,6 +146,30 @@ layout! {
         f1: MAX_CONTACTS,
         f2: MAX_CONTACTS,
         active: MAX_CONTACTS,
+        /// y − y_eq (from the static equilibrium on rigid ground), ẏ, ÿ.
+        sd_y: sd,
+        sd_yd: sd,
+        sd_ydd: sd,
+        /// The step's y0_v (then y1), velocity history and right-hand side.
+        sd_y0: sd,
+        sd_vy: sd,
+        sd_rhs: sd,
+        /// Wheel forces of the last three steps.
+        sw_f: sc,
+        sw_f1: sc,
+        sw_f2: sc,
+        /// r_c, f0_c and the rail terms z_c.
+        sw_r: sc,
+        sw_f0: sc,
+        sw_z: sc,
+        /// φ_c, ψ_c and D⁻¹φ_c of the wheels on the structure (n each).
+        sw_phi: sc * n,
+        sw_psi: sc * n,
+        sw_dph: sc * n,
+        /// The coupled system: P and I + P − P H (mm × mm), its right-hand side.
+        sm_p: mm * mm,
+        sm_sys: mm * mm,
+        sm_b: mm,
     }
 }
 
@@ -99,6 +188,8 @@ layout! {
         iter_max: 1,
         unconverged: 1,
         nonfinite: 1,
+        /// 1 when a loop of the kernel was cut short (lavapipe's loop limit).
+        truncated: 1,
         max_down: np,
         /// Max |acceleration| at each tracked point.
         max_deck_accel: np,
@@ -111,15 +202,24 @@ pub struct Layouts {
     pub params: ParamLayout,
     pub state: StateLayout,
     pub metrics: MetricLayout,
+    pub sprung: SprungDims,
 }
 
 impl Layouts {
-    /// For `n` modes and `np` tracked points.
-    pub fn new(n: usize, np: usize) -> Layouts {
+    /// For `n` modes, `np` tracked points and a sprung train of `sprung`'s sizes.
+    pub fn new(n: usize, np: usize, sprung: SprungDims) -> Layouts {
+        let d = sprung;
         Layouts {
-            params: ParamLayout::new(),
-            state: StateLayout::new(n),
+            params: ParamLayout::new(
+                d.vehicles,
+                d.wheels,
+                d.dofs,
+                d.vehicle_dofs,
+                d.vehicle_wheels,
+            ),
+            state: StateLayout::new(n, d.dofs, d.wheels, d.on_structure),
             metrics: MetricLayout::new(np),
+            sprung,
         }
     }
 
@@ -130,6 +230,12 @@ impl Layouts {
         v.extend(self.metrics.constants());
         v.push(("MAX_CONTACTS".into(), MAX_CONTACTS));
         v.push(("MAX_DOFS".into(), MAX_DOFS));
+        let d = &self.sprung;
+        v.push(("SV".into(), d.vehicles));
+        v.push(("SC".into(), d.wheels));
+        v.push(("VD".into(), d.vehicle_dofs));
+        v.push(("VC".into(), d.vehicle_wheels));
+        v.push(("MM".into(), d.on_structure));
         v
     }
 }
@@ -140,14 +246,14 @@ mod tests {
 
     #[test]
     fn fields_follow_each_other_in_table_order() {
-        let s = StateLayout::new(8);
+        let s = StateLayout::new(8, 0, 0, 0);
         assert_eq!((s.q, s.qd, s.qdd, s.y), (0, 8, 16, 24));
         assert_eq!(s.stride, 24 + 3 * MAX_DOFS + 4 * MAX_CONTACTS);
-        let p = ParamLayout::new();
+        let p = ParamLayout::new(0, 0, 0, 0, 0);
         assert_eq!(p.mass, 5);
         assert_eq!(p.lever + MAX_CONTACTS * MAX_DOFS, p.stiff);
         let m = MetricLayout::new(6);
-        assert_eq!((m.max_down, m.max_deck_accel, m.stride), (12, 18, 24));
+        assert_eq!((m.max_down, m.max_deck_accel, m.stride), (13, 19, 25));
         let names: Vec<String> = m.constants().into_iter().map(|c| c.0).collect();
         assert_eq!(names[0], "M_MIN_FORCE");
         assert_eq!(names.last().unwrap(), "M_STRIDE");

@@ -12,12 +12,15 @@ use super::kernel::{ChunkUniform, Real, Variant, model_buffer, shader_source};
 use super::layout::Layouts;
 use super::{Gpu, Precision};
 use crate::backend::BatchMetrics;
-use crate::batch::ScenarioBatch;
+use crate::batch::{ScenarioBatch, ScenarioInput};
 use crate::config::Sweep;
 use crate::error::{Error, InputError, Result};
 use crate::metrics::{LossOfContact, ScenarioMetrics};
+use crate::model::sprung::SprungTrain;
 use crate::model::vehicle::{Car, MAX_CONTACTS, MAX_DOFS};
-use crate::stepper::{TrackedPoints, lever_dot};
+use crate::stepper::{
+    TrackedPoints, VehicleTerms, contact_g, dot, lever_dot, vehicle_of, vehicle_terms,
+};
 
 /// What a GPU run reports beside the results.
 #[derive(Debug, Clone, Copy, Default)]
@@ -30,6 +33,11 @@ pub struct GpuStats {
 
 /// Steps per dispatch: the state stays on the GPU between dispatches.
 const CHUNK_STEPS: u32 = 256;
+/// The trip count of the kernel's loop-budget probe.
+const PROBE: u32 = 2;
+/// Mesa's software driver ends an invocation's loops after 65535 iterations in all; a
+/// dispatch is sized to use at most this many.
+const SOFTWARE_LOOP_BUDGET: usize = 48_000;
 /// Invocations per workgroup (the kernel's `@workgroup_size`).
 const WORKGROUP: usize = 64;
 
@@ -37,7 +45,8 @@ const WORKGROUP: usize = 64;
 pub struct PreparedGpu<'a> {
     gpu: &'a Gpu,
     precision: Precision,
-    layouts: Layouts,
+    /// Modes of the model (the layouts' sizes follow from them and the variant).
+    modes: usize,
     model: wgpu::Buffer,
     bins: wgpu::Buffer,
     model_consts: Vec<(String, usize)>,
@@ -62,18 +71,6 @@ impl<'a> PreparedGpu<'a> {
                 format!("f32: the adapter {} has no SHADER_F64", gpu.adapter_name),
             )));
         }
-        if sweep.vehicle.needs_sprung_stepper() {
-            return Err(Error::Input(InputError::new(
-                "(command line)",
-                "--backend",
-                "gpu",
-                format!(
-                    "--backend cpu: model = \"{}\" with car.vehicles = {} runs on the sprung stepper, which the GPU kernel does not have yet",
-                    sweep.vehicle.kind.as_str(),
-                    sweep.vehicle.sprung.vehicles
-                ),
-            )));
-        }
         let (model_data, bins, model_consts) = model_buffer(sweep, points);
         let bytes = match precision {
             Precision::F32 => bytemuck::cast_slice(&to_real::<f32>(&model_data)).to_vec(),
@@ -87,12 +84,11 @@ impl<'a> PreparedGpu<'a> {
                     usage: wgpu::BufferUsages::STORAGE,
                 })
         };
-        // The contact damping is a property of the car, not an axis: one flag per sweep.
-        let damped = sweep.vehicle.contact_damping != 0.0;
+        let damped = super::kernel::contact_dampers(sweep);
         Ok(PreparedGpu {
             gpu,
             precision,
-            layouts: Layouts::new(sweep.modal_model.modes(), points.x.len()),
+            modes: sweep.modal_model.modes(),
             model: storage("model", &bytes),
             bins: storage("bins", bytemuck::cast_slice(&bins)),
             model_consts,
@@ -162,48 +158,70 @@ impl<'a> PreparedGpu<'a> {
         batch: &ScenarioBatch,
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<(BatchMetrics, GpuStats)> {
-        let cars: Vec<Car> = (0..batch.len())
-            .map(|j| batch.input(sweep, j).car)
+        let scenarios = Scenarios::new(sweep, batch);
+        let variants: Vec<Variant> = (0..batch.len())
+            .map(|j| scenarios.variant(sweep, j))
             .collect();
-        // A train's wheel loads are its axle loads: the mean one is its reference (as on
-        // the CPU), the least one its minimum contact force; once per train.
-        let train_wheels: Vec<(f64, f64)> = sweep
-            .train_loads()
-            .iter()
-            .map(|t| (t.mean_wheel_load(), t.least_wheel_load()))
-            .collect();
-        let wheel = |j: usize| -> (f64, f64) {
-            match batch.train_of(sweep, j) {
-                Some(k) => train_wheels[k],
-                None => (cars[j].static_wheel_load, f64::INFINITY),
-            }
-        };
-        let st = &self.layouts.state;
-        let (ps, ms) = (self.layouts.params.stride, self.layouts.metrics.stride);
         let real_bytes = std::mem::size_of::<R>();
-        // Scenarios per GPU batch: what the binding limit and the dispatch limit allow.
         let limits = &self.gpu.limits;
-        let per_binding = (limits.max_storage_buffer_binding_size as usize)
-            / (st.stride.max(ps).max(ms) * real_bytes);
-        let per_dispatch = limits.max_compute_workgroups_per_dimension as usize * WORKGROUP;
-        let batch_size = per_binding
-            .min(per_dispatch)
-            .min(self.gpu.batch_limit.unwrap_or(usize::MAX))
-            .clamp(1, 1 << 20);
-
         // By variant, then by step count, so that a GPU batch's scenarios end together.
         let mut order: Vec<usize> = (0..batch.len()).collect();
-        order.sort_by_key(|&j| (Variant::of(&cars[j]), std::cmp::Reverse(batch.steps[j])));
+        order.sort_by_key(|&j| (variants[j], std::cmp::Reverse(batch.steps[j])));
         let mut results: Vec<Option<ScenarioMetrics>> = vec![None; batch.len()];
         let mut stats = GpuStats::default();
-        for same in order.chunk_by(|&a, &b| Variant::of(&cars[a]) == Variant::of(&cars[b])) {
-            let pipeline = self.pipeline::<R>(sweep, points, Variant::of(&cars[same[0]]))?;
+        for same in order.chunk_by(|&a, &b| variants[a] == variants[b]) {
+            let variant = variants[same[0]];
+            let layouts = Layouts::new(self.modes, points.x.len(), variant.sprung);
+            let (st, ps, ms) = (
+                layouts.state.stride,
+                layouts.params.stride,
+                layouts.metrics.stride,
+            );
+            // Scenarios per GPU batch: what the binding limit and the dispatch limit allow.
+            let per_binding = (limits.max_storage_buffer_binding_size as usize)
+                / (st.max(ps).max(ms) * real_bytes);
+            let per_dispatch = limits.max_compute_workgroups_per_dimension as usize * WORKGROUP;
+            let batch_size = per_binding
+                .min(per_dispatch)
+                .min(self.gpu.batch_limit.unwrap_or(usize::MAX))
+                .clamp(1, 1 << 20);
+            let pipeline = self.pipeline::<R>(sweep, points, variant)?;
+            let first_chunk = if self.gpu.software {
+                let per_step = loops_per_step(&variant, self.modes, points.x.len(), sweep);
+                (SOFTWARE_LOOP_BUDGET / per_step.max(1)).clamp(1, CHUNK_STEPS as usize) as u32
+            } else {
+                CHUNK_STEPS
+            };
             for group in same.chunks(batch_size) {
                 stats.batches += 1;
-                let out =
-                    self.dispatch::<R>(&pipeline, sweep, batch, &cars, &wheel, group, &mut stats)?;
+                let mut chunk_steps = first_chunk;
+                // A dispatch whose loops were cut short (the software driver's limit) is
+                // rerun from the start in shorter ones.
+                let out = loop {
+                    let (out, truncated) = self.dispatch::<R>(
+                        &pipeline,
+                        &layouts,
+                        sweep,
+                        batch,
+                        &scenarios,
+                        group,
+                        chunk_steps,
+                        &mut stats,
+                    )?;
+                    if !truncated {
+                        break out;
+                    }
+                    if chunk_steps == 1 {
+                        return Err(Error::Run(format!(
+                            "GPU ({}): one step of this sweep's kernel runs more loop iterations than the driver allows (65535); use --backend cpu",
+                            self.gpu.adapter_name
+                        )));
+                    }
+                    chunk_steps = (chunk_steps / 4).max(1);
+                };
                 for (k, &j) in group.iter().enumerate() {
-                    results[j] = Some(self.read_metrics(&out[k * ms..(k + 1) * ms], wheel(j).0));
+                    let m = &out[k * ms..(k + 1) * ms];
+                    results[j] = Some(read_metrics(&layouts, m, scenarios.wheels[j].0));
                 }
                 progress(group.len());
             }
@@ -218,23 +236,21 @@ impl<'a> PreparedGpu<'a> {
     }
 
     /// Fills the buffers of `group` (batch indices, longest first), steps them to their
-    /// ends and reads the metrics back.
+    /// ends in dispatches of `chunk_steps` and reads the metrics back; true beside them if
+    /// a loop of the kernel was cut short.
     #[allow(clippy::too_many_arguments)]
     fn dispatch<R: Real>(
         &self,
         pipeline: &wgpu::ComputePipeline,
+        layouts: &Layouts,
         sweep: &Sweep,
         batch: &ScenarioBatch,
-        cars: &[Car],
-        wheel: &dyn Fn(usize) -> (f64, f64),
+        scenarios: &Scenarios,
         group: &[usize],
+        chunk_steps: u32,
         stats: &mut GpuStats,
-    ) -> Result<Vec<f64>> {
-        let (pl, st, ml) = (
-            &self.layouts.params,
-            &self.layouts.state,
-            &self.layouts.metrics,
-        );
+    ) -> Result<(Vec<f64>, bool)> {
+        let (pl, st, ml) = (&layouts.params, &layouts.state, &layouts.metrics);
         let (dev, queue) = (&self.gpu.device, &self.gpu.queue);
         let count = group.len();
         let max_steps = group.iter().map(|&j| batch.steps[j]).max().unwrap_or(0);
@@ -242,59 +258,31 @@ impl<'a> PreparedGpu<'a> {
         let mut state = vec![0.0; count * st.stride];
         let mut metrics = vec![0.0; count * ml.stride];
         for (k, &j) in group.iter().enumerate() {
-            let car = &cars[j];
             let p = &mut params[k * pl.stride..(k + 1) * pl.stride];
-            let y0 = if car.dofs > 0 {
-                car.rigid_ground_equilibrium()
-            } else {
-                [0.0; MAX_DOFS]
-            };
+            let s = &mut state[k * st.stride..(k + 1) * st.stride];
+            let m = &mut metrics[k * ml.stride..(k + 1) * ml.stride];
             p[pl.speed] = batch.speed[j];
             p[pl.zeta] = batch.damping_ratio[j];
             p[pl.steps] = batch.steps[j] as f64;
-            p[pl.wheel_load] = wheel(j).0;
+            p[pl.wheel_load] = scenarios.wheels[j].0;
             p[pl.train] = batch.train_of(sweep, j).unwrap_or(0) as f64;
-            p[pl.y0] = y0[0];
-            p[pl.mass..pl.mass + MAX_DOFS].copy_from_slice(&car.mass);
-            p[pl.gravity..pl.gravity + MAX_DOFS].copy_from_slice(&car.gravity_load);
-            for c in 0..MAX_CONTACTS {
-                p[pl.offset + c] = car.offset[c];
-                p[pl.rail + c] = car.rail[c] as f64;
-                for d in 0..MAX_DOFS {
-                    p[pl.lever + MAX_DOFS * c + d] = car.lever[c][d];
-                }
-                p[pl.stiff + c] = car.stiffness[c];
-                p[pl.damp + c] = car.damping[c];
-                p[pl.wheels + c] = car.wheels[c];
-                p[pl.prescribed + c] = car.prescribed_force[c];
-            }
-            // Initial state, as the CPU stepper: the car in equilibrium on the ramp.
-            let s = &mut state[k * st.stride..(k + 1) * st.stride];
-            s[st.y..st.y + MAX_DOFS].copy_from_slice(&y0);
-            let mut min_force = wheel(j).1;
-            for c in 0..car.contacts {
-                let f0 = if car.dofs > 0 {
-                    car.stiffness[c] * lever_dot(&car.lever[c], &y0)
-                } else {
-                    car.prescribed_force[c]
-                };
-                s[st.f + c] = f0;
-                s[st.f1 + c] = f0;
-                s[st.f2 + c] = f0;
-                let phi = sweep.modal_model.shapes_at(-car.offset[c], car.rail[c]);
-                for (i, p) in phi.iter().enumerate() {
-                    s[st.qdd + i] += p * f0;
-                }
-                min_force = min_force.min(-f0 / car.wheels[c] + 0.0);
-            }
-            s[st.active..st.active + MAX_CONTACTS].fill(1.0);
-            let m = &mut metrics[k * ml.stride..(k + 1) * ml.stride];
-            m[ml.min_force] = min_force;
             m[ml.loss_time] = -1.0;
             m[ml.nonfinite] = -1.0;
             // At t = 0 the structure is at rest: w = 0 at every point (as the CPU records).
             m[ml.max_down..ml.max_deck_accel].fill(-0.0);
             m[ml.max_deck_accel..ml.stride].fill(0.0);
+            match &scenarios.sprung[j] {
+                Some(sc) => fill_sprung(layouts, sweep, &scenarios.inputs[j], sc, p, s, m),
+                None => fill_car(
+                    layouts,
+                    sweep,
+                    &scenarios.inputs[j].car,
+                    scenarios.wheels[j].1,
+                    p,
+                    s,
+                    m,
+                ),
+            }
         }
         let storage = |label: &str, data: &[f64], extra: wgpu::BufferUsages| {
             dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -343,13 +331,13 @@ impl<'a> PreparedGpu<'a> {
                 .take_while(|&&j| batch.steps[j] >= first as usize)
                 .count();
             let groups = active.div_ceil(WORKGROUP) as u32;
-            let span = (CHUNK_STEPS as usize).min(max_steps + 1 - first as usize);
+            let span = (chunk_steps as usize).min(max_steps + 1 - first as usize);
             stats.executed_steps += (groups as usize * WORKGROUP * span) as u64;
             let chunk = ChunkUniform {
                 first_step: first,
-                count: CHUNK_STEPS,
+                count: chunk_steps,
                 scenarios: count as u32,
-                _pad: 0,
+                probe: PROBE,
             };
             queue.write_buffer(&chunk_buf, 0, bytemuck::bytes_of(&chunk));
             let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -368,9 +356,11 @@ impl<'a> PreparedGpu<'a> {
             // One chunk in flight: the uniform must not change under a running dispatch.
             dev.poll(wgpu::PollType::wait_indefinitely())
                 .map_err(|e| Error::Run(format!("GPU: {e}")))?;
-            first += CHUNK_STEPS;
+            first += chunk_steps;
         }
-        self.read_back::<R>(&metrics_buf, count * ml.stride)
+        let out = self.read_back::<R>(&metrics_buf, count * ml.stride)?;
+        let truncated = (0..count).any(|k| out[k * ml.stride + ml.truncated] != 0.0);
+        Ok((out, truncated))
     }
 
     /// Copies `len` reals of `buffer` back to the host.
@@ -409,31 +399,262 @@ impl<'a> PreparedGpu<'a> {
         read.unmap();
         Ok(out)
     }
+}
 
-    /// The metrics of one scenario from its slice of the metric buffer.
-    fn read_metrics(&self, m: &[f64], static_wheel_load: f64) -> ScenarioMetrics {
-        let ml = &self.layouts.metrics;
-        let loss = (m[ml.loss_time] >= 0.0).then(|| LossOfContact {
-            time: m[ml.loss_time],
-            contact: m[ml.loss_contact] as usize,
-            position: m[ml.loss_position],
-        });
-        ScenarioMetrics {
-            max_down: m[ml.max_down..ml.max_deck_accel].to_vec(),
-            max_deck_accel: m[ml.max_deck_accel..ml.stride].to_vec(),
-            min_contact_force: m[ml.min_force],
-            static_wheel_load,
-            loss,
-            airborne_time: m[ml.airborne],
-            max_car_accel: m[ml.max_accel],
-            max_car_disp_change: m[ml.max_disp],
-            steps: m[ml.steps] as usize,
-            total_iterations: m[ml.iter_sum] as u64,
-            max_iterations: m[ml.iter_max] as u32,
-            unconverged_steps: m[ml.unconverged] as u64,
-            nonfinite_time: (m[ml.nonfinite] >= 0.0).then_some(m[ml.nonfinite]),
-            max_moment: Vec::new(),
+/// Loop iterations of one step of a sprung kernel, an upper estimate (with up to 8
+/// coupling iterations; a step that takes more is caught by the kernel's probe). The car's
+/// and the moving-force train's loops run over compile-time sizes or a few axles: 1.
+fn loops_per_step(variant: &Variant, n: usize, np: usize, sweep: &Sweep) -> usize {
+    if !variant.is_sprung() {
+        return 1;
+    }
+    let d = &variant.sprung;
+    let (sv, sc, sd, vd, vc, mm) = (
+        d.vehicles,
+        d.wheels,
+        d.dofs,
+        d.vehicle_dofs,
+        d.vehicle_wheels,
+        d.on_structure,
+    );
+    let history = sd + sv * (vd + vd * vd) + 4 * n;
+    let wheels = sc * (1 + 2 * vd) + mm * (2 * n + 4);
+    let vehicles = sv * (2 * vc * vd + vd * vd + vd + vc);
+    let rail_terms = match sweep.settings.method {
+        crate::config::Method::Coupled => mm * mm * (n + 3 + vc) + mm * n + mm * mm * mm + mm,
+        crate::config::Method::Iterative => {
+            let iterations = (sweep.settings.max_iterations as usize).min(8);
+            mm * n + iterations * (mm * n + mm * (vc + n) + n + mm)
         }
+    };
+    let forces = sc * (2 + vc) + mm * (vd + n) + n;
+    let record = 2 * np * n + sc + sv;
+    history + wheels + vehicles + rail_terms + forces + sd + record + 16
+}
+
+/// A batch's scenarios as the kernels receive them.
+struct Scenarios {
+    inputs: Vec<ScenarioInput>,
+    /// Per scenario on the sprung stepper, its train and terms.
+    sprung: Vec<Option<SprungScenario>>,
+    /// Per scenario, the reference wheel load of the contact-force ratio and the least
+    /// compression it starts from (a train's least axle load; ∞ for a car, whose start
+    /// the host records).
+    wheels: Vec<(f64, f64)>,
+}
+
+/// A train of sprung vehicles: what the CPU's sprung stepper derives from it once per
+/// scenario, the same numbers for the kernel.
+struct SprungScenario {
+    train: SprungTrain,
+    g: Vec<f64>,
+    /// The vehicles' terms and their rigid-ground equilibrium; None: a mechanism.
+    terms: Option<(VehicleTerms, Vec<f64>)>,
+}
+
+impl Scenarios {
+    fn new(sweep: &Sweep, batch: &ScenarioBatch) -> Scenarios {
+        let m = &sweep.modal_model;
+        let nb = &sweep.settings.newmark;
+        let inputs: Vec<ScenarioInput> = (0..batch.len()).map(|j| batch.input(sweep, j)).collect();
+        let sprung: Vec<Option<SprungScenario>> = inputs
+            .iter()
+            .map(|input| {
+                input.vehicle.needs_sprung_stepper().then(|| {
+                    let train = SprungTrain::new(&input.vehicle, &m.rails);
+                    let g = contact_g(&train, nb);
+                    let terms = vehicle_terms(&train, nb, &g).zip(train.rigid_ground_equilibrium());
+                    SprungScenario { train, g, terms }
+                })
+            })
+            .collect();
+        // A train's wheel loads are its axle loads: the mean one is its reference (as on
+        // the CPU), the least one its minimum contact force; once per train.
+        let train_wheels: Vec<(f64, f64)> = sweep
+            .train_loads()
+            .iter()
+            .map(|t| (t.mean_wheel_load(), t.least_wheel_load()))
+            .collect();
+        let wheels = (0..batch.len())
+            .map(|j| match (&sprung[j], batch.train_of(sweep, j)) {
+                (Some(sc), _) => (sc.train.mean_wheel_load(), f64::INFINITY),
+                (None, Some(k)) => train_wheels[k],
+                (None, None) => (inputs[j].car.static_wheel_load, f64::INFINITY),
+            })
+            .collect();
+        Scenarios {
+            inputs,
+            sprung,
+            wheels,
+        }
+    }
+
+    fn variant(&self, sweep: &Sweep, j: usize) -> Variant {
+        match &self.sprung[j] {
+            Some(sc) => Variant::of_sprung(&sc.train, sweep.modal_model.length),
+            None => Variant::of(&self.inputs[j].car),
+        }
+    }
+}
+
+/// The car's (or a train's) parameters, start and first metrics, as the CPU stepper starts:
+/// the car in equilibrium on the ramp.
+fn fill_car(
+    layouts: &Layouts,
+    sweep: &Sweep,
+    car: &Car,
+    least_compression: f64,
+    p: &mut [f64],
+    s: &mut [f64],
+    m: &mut [f64],
+) {
+    let (pl, st, ml) = (&layouts.params, &layouts.state, &layouts.metrics);
+    let y0 = if car.dofs > 0 {
+        car.rigid_ground_equilibrium()
+    } else {
+        [0.0; MAX_DOFS]
+    };
+    p[pl.y0] = y0[0];
+    p[pl.mass..pl.mass + MAX_DOFS].copy_from_slice(&car.mass);
+    p[pl.gravity..pl.gravity + MAX_DOFS].copy_from_slice(&car.gravity_load);
+    for c in 0..MAX_CONTACTS {
+        p[pl.offset + c] = car.offset[c];
+        p[pl.rail + c] = car.rail[c] as f64;
+        for d in 0..MAX_DOFS {
+            p[pl.lever + MAX_DOFS * c + d] = car.lever[c][d];
+        }
+        p[pl.stiff + c] = car.stiffness[c];
+        p[pl.damp + c] = car.damping[c];
+        p[pl.wheels + c] = car.wheels[c];
+        p[pl.prescribed + c] = car.prescribed_force[c];
+    }
+    s[st.y..st.y + MAX_DOFS].copy_from_slice(&y0);
+    let mut min_force = least_compression;
+    for c in 0..car.contacts {
+        let f0 = if car.dofs > 0 {
+            car.stiffness[c] * lever_dot(&car.lever[c], &y0)
+        } else {
+            car.prescribed_force[c]
+        };
+        s[st.f + c] = f0;
+        s[st.f1 + c] = f0;
+        s[st.f2 + c] = f0;
+        let phi = sweep.modal_model.shapes_at(-car.offset[c], car.rail[c]);
+        for (i, p) in phi.iter().enumerate() {
+            s[st.qdd + i] += p * f0;
+        }
+        min_force = min_force.min(-f0 / car.wheels[c] + 0.0);
+    }
+    s[st.active..st.active + MAX_CONTACTS].fill(1.0);
+    m[ml.min_force] = min_force;
+}
+
+/// A sprung train's parameters (its blocks padded to the kernel's sizes), start and first
+/// metrics, as the CPU's sprung stepper starts: every vehicle in equilibrium on the
+/// approach, the wheels at x ≤ 0 loading the structure's accelerations.
+fn fill_sprung(
+    layouts: &Layouts,
+    sweep: &Sweep,
+    input: &ScenarioInput,
+    sc: &SprungScenario,
+    p: &mut [f64],
+    s: &mut [f64],
+    m: &mut [f64],
+) {
+    let (pl, st, ml) = (&layouts.params, &layouts.state, &layouts.metrics);
+    let (vd, vc) = (layouts.sprung.vehicle_dofs, layouts.sprung.vehicle_wheels);
+    let t = &sc.train;
+    let Some((terms, start)) = &sc.terms else {
+        // A vehicle that is a mechanism has no step: flagged, nothing stepped (as the CPU).
+        m[ml.min_force] = f64::INFINITY;
+        m[ml.nonfinite] = 0.0;
+        return;
+    };
+    p[pl.sprung_vehicles] = t.vehicles.len() as f64;
+    p[pl.sprung_wheels] = t.contacts() as f64;
+    if let Some(b) = input.profile {
+        p[pl.bump..pl.bump + 3].copy_from_slice(&[b.start, b.length, b.height]);
+    }
+    for (v, b) in t.vehicles.iter().enumerate() {
+        p[pl.sv_first_dof + v] = b.first_dof as f64;
+        p[pl.sv_dofs + v] = b.dofs as f64;
+        p[pl.sv_first_wheel + v] = b.first_contact as f64;
+        p[pl.sv_wheels + v] = b.contacts as f64;
+        let d = b.dofs;
+        let blocks = [
+            (
+                pl.sv_inverse,
+                &terms.inverse[terms.block[v]..terms.block[v] + d * d],
+            ),
+            (pl.sv_damping, t.damping_block(v)),
+            (pl.sv_stiffness, t.stiffness_block(v)),
+        ];
+        for (at, block) in blocks {
+            for i in 0..d {
+                for k in 0..d {
+                    p[at + v * vd * vd + i * vd + k] = block[i * d + k];
+                }
+            }
+        }
+    }
+    let nd = t.dofs();
+    // The vehicles start at rest in their static equilibrium: y − y_eq = 0.
+    p[pl.sd_mass..pl.sd_mass + nd].copy_from_slice(&t.mass);
+    let mut min_force = f64::INFINITY;
+    for c in 0..t.contacts() {
+        let owner = vehicle_of(t, c);
+        let b = &t.vehicles[owner];
+        p[pl.sw_offset + c] = t.offset[c];
+        p[pl.sw_rail + c] = t.rail[c] as f64;
+        p[pl.sw_stiff + c] = t.contact_stiffness[c];
+        p[pl.sw_damp + c] = t.contact_damping[c];
+        p[pl.sw_g + c] = sc.g[c];
+        p[pl.sw_wheels + c] = t.wheels[c];
+        p[pl.sw_owner + c] = owner as f64;
+        p[pl.sw_lever + c * vd..pl.sw_lever + c * vd + b.dofs].copy_from_slice(&t.lever[c]);
+        p[pl.sw_a + c * vd..pl.sw_a + c * vd + b.dofs].copy_from_slice(&terms.a[c]);
+        p[pl.sw_h + c * vc..pl.sw_h + c * vc + b.contacts].copy_from_slice(&terms.h[c]);
+        // The static equilibrium's forces; those at x ≤ 0 load the structure at t = 0.
+        let ys = &start[b.first_dof..b.first_dof + b.dofs];
+        let f = t.contact_stiffness[c] * dot(&t.lever[c], ys);
+        p[pl.sw_static + c] = f;
+        s[st.sw_f + c] = f;
+        s[st.sw_f1 + c] = f;
+        s[st.sw_f2 + c] = f;
+        if t.offset[c] <= 0.0 {
+            let phi = sweep.modal_model.shapes_at(-t.offset[c], t.rail[c]);
+            for (i, p) in phi.iter().enumerate() {
+                s[st.qdd + i] += p * f;
+            }
+        }
+        min_force = min_force.min(-f / t.wheels[c] + 0.0);
+    }
+    m[ml.min_force] = min_force;
+}
+
+/// The metrics of one scenario from its slice of the metric buffer.
+fn read_metrics(layouts: &Layouts, m: &[f64], static_wheel_load: f64) -> ScenarioMetrics {
+    let ml = &layouts.metrics;
+    let loss = (m[ml.loss_time] >= 0.0).then(|| LossOfContact {
+        time: m[ml.loss_time],
+        contact: m[ml.loss_contact] as usize,
+        position: m[ml.loss_position],
+    });
+    ScenarioMetrics {
+        max_down: m[ml.max_down..ml.max_deck_accel].to_vec(),
+        max_deck_accel: m[ml.max_deck_accel..ml.stride].to_vec(),
+        min_contact_force: m[ml.min_force],
+        static_wheel_load,
+        loss,
+        airborne_time: m[ml.airborne],
+        max_car_accel: m[ml.max_accel],
+        max_car_disp_change: m[ml.max_disp],
+        steps: m[ml.steps] as usize,
+        total_iterations: m[ml.iter_sum] as u64,
+        max_iterations: m[ml.iter_max] as u32,
+        unconverged_steps: m[ml.unconverged] as u64,
+        nonfinite_time: (m[ml.nonfinite] >= 0.0).then_some(m[ml.nonfinite]),
+        max_moment: Vec::new(),
     }
 }
 
