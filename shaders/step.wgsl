@@ -86,6 +86,12 @@ var<private> u: array<real, N>;           // D⁻¹ rq
 var<private> dph: array<real, NC_N>;      // D⁻¹ φ_c
 var<private> q1: array<real, N>;
 var<private> qk: array<real, N>;
+// The moments' static correction (beam models, NM mid-spans): IL_j(x_c) per contact, and
+// the step's Σ_c F_c IL_j, Σ_c F_c φ_c and correction of each moment row.
+var<private> il: array<real, NC_NM>;
+var<private> mexact: array<real, NM1>;
+var<private> mmodal: array<real, N>;
+var<private> mcorr: array<real, NM1>;
 
 // The coupling's answer for one step (q1 is written in place).
 struct Solution { y0: real, y1: real, y2: real, iterations: u32, converged: bool, };
@@ -183,6 +189,7 @@ fn eval_shapes(c: u32, x: real, rail: u32) {
     let x1 = model[xo + nodes - 1u];
     if (!(x >= x0 && x <= x1)) {
         for (var i = 0u; i < N; i++) { phi[c * N + i] = real(0.0); dphi_x[c * N + i] = real(0.0); }
+        for (var j = 0u; j < NM; j++) { il[c * NM + j] = real(0.0); }
         return;
     }
     // Element lookup as ElementIndex::element: bins, then a short forward scan.
@@ -217,6 +224,36 @@ fn eval_shapes(c: u32, x: real, rail: u32) {
         let tb = model[so + bb + i];
         phi[c * N + i] = n1 * va + n2 * ta + n3 * vb + n4 * tb;
         if (DAMPED) { dphi_x[c * N + i] = d1 * va + d2 * ta + d3 * vb + d4 * tb; }
+    }
+    // The moments' influence lines IL_j = S_j − ½|x − s_j|, S_j on line 0's nodes.
+    if (rail == 0u) {
+        for (var j = 0u; j < NM; j++) {
+            let sa = model[IL_VAL_OFF + e * NM + j];
+            let sb = model[IL_VAL_OFF + (e + 1u) * NM + j];
+            let ta = model[IL_SLOPE_OFF + e * NM + j];
+            let tb = model[IL_SLOPE_OFF + (e + 1u) * NM + j];
+            il[c * NM + j] = n1 * sa + n2 * ta + n3 * sb + n4 * tb - real(0.5) * abs(x - model[IL_SECTIONS + j]);
+        }
+    }
+}
+
+// The static (mode-acceleration) correction of the mid-span moments, as the CPU's
+// correct_moments: the retained modes miss the quasi-static moment of the others, which the
+// exact influence lines restore. moments_add per force F_c (its shapes at phi[pb..], its
+// lines at il[lb..]); moments_finish gives mcorr[j] = Σ F IL_j − Σ_i row_ji/ω_i² Σ F φ_i.
+fn moments_clear() {
+    for (var j = 0u; j < NM; j++) { mexact[j] = real(0.0); mcorr[j] = real(0.0); }
+    for (var i = 0u; i < N; i++) { mmodal[i] = real(0.0); }
+}
+fn moments_add(pb: u32, lb: u32, f: real) {
+    for (var i = 0u; i < N; i++) { mmodal[i] += f * phi[pb + i]; }
+    for (var j = 0u; j < NM; j++) { mexact[j] += f * il[lb + j]; }
+}
+fn moments_finish() {
+    for (var j = 0u; j < NM; j++) {
+        var acc = real(0.0);
+        for (var i = 0u; i < N; i++) { acc += model[STATIC_ROWS + j * N + i] * mmodal[i]; }
+        mcorr[j] = mexact[j] - acc;
     }
 }
 
@@ -285,6 +322,7 @@ fn train_solve(s: u32, time: real) -> Solution {
     let front = par(s, P_SPEED) * time;
     let length = model[LENGTH];
     for (var i = 0u; i < N; i++) { q1[i] = rq[i]; }
+    moments_clear();
     for (var c = train_lo; c < count; c++) {
         let offset = model[base + c];
         if (offset > front) { break; }
@@ -292,7 +330,9 @@ fn train_solve(s: u32, time: real) -> Solution {
         eval_shapes(0u, front - offset, u32(model[base + count + c]));
         let f = model[base + 2u * count + c];
         for (var i = 0u; i < N; i++) { q1[i] += phi[i] * f; }
+        moments_add(0u, 0u, f);
     }
+    moments_finish();
     for (var i = 0u; i < N; i++) { q1[i] *= dinv[i]; }
     return Solution(real(0.0), real(0.0), real(0.0), 1u, true);
 }
@@ -519,7 +559,9 @@ fn record_step(mo: u32, time: real, sol: Solution, finite_sum: real) -> bool {
         return false;
     }
     for (var p = 0u; p < NP; p++) {
-        metrics[mo + M_MAX_DOWN + p] = max(metrics[mo + M_MAX_DOWN + p], -point_deflection(p));
+        var w = point_deflection(p);
+        if (p + NM >= NP) { w += mcorr[p + NM - NP]; }
+        metrics[mo + M_MAX_DOWN + p] = max(metrics[mo + M_MAX_DOWN + p], -w);
         metrics[mo + M_MAX_DECK_ACCEL + p] = max(metrics[mo + M_MAX_DECK_ACCEL + p], abs(point_accel(p)));
     }
     return true;
@@ -690,10 +732,12 @@ fn sprung_wheel_terms(s: u32, so: u32, front: real) {
         for (var i = 0u; i < N; i++) {
             var ps = gc * phi[i];
             if (DAMPED) { ps += cd * v * dphi_x[i]; pv += phi[i] * vq[i]; }
+            state[so + S_SW_PHI + c * N + i] = phi[i];
             state[so + S_SW_PSI + c * N + i] = ps;
             state[so + S_SW_DPH + c * N + i] = dinv[i] * phi[i];
             pq += ps * q[i];
         }
+        for (var j = 0u; j < NM; j++) { state[so + S_SW_IL + c * NM + j] = il[j]; }
         var r = state[so + S_SW_R + c];
         if (DAMPED) { r += cd * pv; }
         if (INCREMENTS) { r -= pq; }
@@ -900,6 +944,13 @@ fn sprung_update(so: u32) -> real {
 // The step's metrics of a sprung train: every wheel's force (also those not yet stepped,
 // standing in equilibrium), each stepped vehicle's first DOF (its body's heave).
 fn sprung_record(s: u32, so: u32, mo: u32, time: real, sol: Solution, finite_sum: real) -> bool {
+    moments_clear();
+    for (var c = sp_lo; c < sp_hi; c++) {
+        let f = state[so + S_SW_F + c];
+        for (var i = 0u; i < N; i++) { mmodal[i] += f * state[so + S_SW_PHI + c * N + i]; }
+        for (var j = 0u; j < NM; j++) { mexact[j] += f * state[so + S_SW_IL + c * NM + j]; }
+    }
+    moments_finish();
     if (!record_step(mo, time, sol, finite_sum)) { return false; }
     let front = par(s, P_SPEED) * time;
     for (var c = 0u; c < pu(s, P_SPRUNG_WHEELS); c++) {
@@ -982,6 +1033,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let finite_sum = newmark_update(sol);
         f_old2 = f_old;
         f_old = prev;
+        moments_clear();
+        for (var c = 0u; c < NC; c++) { moments_add(c * N, c * NM, force[c]); }
+        moments_finish();
         if (!record_metrics(s, mo, time, sol, finite_sum)) { break; }
     }
     loops_intact(mo);

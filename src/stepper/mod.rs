@@ -39,6 +39,9 @@ pub struct TrackedPoints {
     pub phi: Vec<f64>,
     /// How many of the rows (the last ones) are mid-span moments.
     pub moments: usize,
+    /// Per moment row j, row_ji / ω_i² (moments × modes): the retained modes' static
+    /// moment per unit modal force, the part the static correction replaces.
+    pub static_rows: Vec<f64>,
 }
 
 impl TrackedPoints {
@@ -65,11 +68,20 @@ impl TrackedPoints {
         let moments = moment_rows.len() / model.modes().max(1);
         let mut x = x;
         let mut phi = phi;
+        let n = model.modes();
+        let static_rows = (0..moment_rows.len())
+            .map(|k| moment_rows[k] / (model.omega[k % n] * model.omega[k % n]))
+            .collect();
         if moments > 0 {
             x.extend(model.mid_spans());
             phi.extend(moment_rows);
         }
-        TrackedPoints { x, phi, moments }
+        TrackedPoints {
+            x,
+            phi,
+            moments,
+            static_rows,
+        }
     }
 
     /// The deflection points (mid-spans and monitors), without the moment rows.
@@ -485,6 +497,9 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
     let mut apoint = padded(points.deflection_points());
     let mut scratch = Scratch::new(n);
     let mut xc = [0.0; MAX_CONTACTS];
+    // The moments' influence values per contact and the correction's modal scratch.
+    let mut il = vec![0.0; MAX_CONTACTS * points.moments];
+    let mut modal = vec![0.0; n];
     let car_diag = {
         let mut d = [1.0; MAX_DOFS];
         for (k, dk) in d.iter_mut().enumerate().take(car.dofs) {
@@ -570,7 +585,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
             nb, car, &cmodal, &q, &qd, &qdd, &y, &yd, &ydd, &mut vq, &mut rq,
         );
         let r = contact_terms::<S, DAMPED>(
-            shapes, car, v, time, &g, &vq, &vy, &mut xc, &mut phi, &mut dphi, &mut psi,
+            shapes, car, v, time, &g, &vq, &vy, &mut xc, &mut phi, &mut dphi, &mut psi, &mut il,
         );
         let terms = StepTerms {
             n,
@@ -600,6 +615,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
         force = sol.force;
 
         point_deflections(points, &q, &mut wpoint);
+        correct_moments(points, &force[..nc], &phi, &il, &mut modal, &mut wpoint);
         point_deflections(points, &qdd, &mut apoint);
         record_metrics(
             &mut acc,
@@ -686,13 +702,15 @@ fn contact_terms<S: ShapeEval, const DAMPED: bool>(
     phi: &mut [f64],
     dphi: &mut [f64],
     psi: &mut [f64],
+    il: &mut [f64],
 ) -> [f64; MAX_CONTACTS] {
     let n = vq.len();
+    let m = il.len() / MAX_CONTACTS;
     let mut r = [0.0; MAX_CONTACTS];
     for c in 0..car.contacts {
         xc[c] = v * time - car.offset[c];
         let (pc, dc) = (&mut phi[c * n..(c + 1) * n], &mut dphi[c * n..(c + 1) * n]);
-        shapes.eval::<DAMPED>(xc[c], car.rail[c], pc, dc);
+        shapes.eval_il::<DAMPED>(xc[c], car.rail[c], pc, dc, &mut il[c * m..(c + 1) * m]);
         if DAMPED {
             let cd = car.damping[c];
             let cv = cd * v;
@@ -768,6 +786,58 @@ fn record_metrics(
         acc.record_point_accels(apoint);
         acc.record_contacts(time, dt, force, &car.wheels[..force.len()], active, xc);
         acc.record_car(car_accel.abs(), car_disp_change);
+    }
+}
+
+/// The static (mode-acceleration) correction of the mid-span moments: the retained modes
+/// miss the quasi-static moment of the modes left out, which the exact influence lines
+/// restore. For the wheel forces F_c (upward on the structure) with shapes φ_c and influence
+/// values il_c (`il[c · m + j]`, m moments), the moment rows of `w` (−M, like deflections)
+/// gain Σ_c F_c (IL_j(x_c) − Σ_i row_ji φ_ci / ω_i²); `modal` (n) is scratch.
+#[inline(always)]
+pub(crate) fn correct_moments(
+    points: &TrackedPoints,
+    force: &[f64],
+    phi: &[f64],
+    il: &[f64],
+    modal: &mut [f64],
+    w: &mut [f64],
+) {
+    let m = points.moments;
+    if m == 0 {
+        return;
+    }
+    let n = modal.len();
+    modal.fill(0.0);
+    for (c, f) in force.iter().enumerate() {
+        for (p, ph) in modal.iter_mut().zip(&phi[c * n..(c + 1) * n]) {
+            *p += f * ph;
+        }
+    }
+    let first = w.len() - m;
+    for j in 0..m {
+        let exact: f64 = force
+            .iter()
+            .enumerate()
+            .map(|(c, f)| f * il[c * m + j])
+            .sum();
+        w[first + j] += exact - dot(&points.static_rows[j * n..(j + 1) * n], modal);
+    }
+}
+
+/// The same correction from its two sums: `exact[j]` = Σ_c F_c IL_j(x_c) and
+/// `modal[i]` = Σ_c F_c φ_i(x_c) (the train's stepper accumulates them axle by axle).
+#[inline(always)]
+pub(crate) fn add_moment_correction(
+    points: &TrackedPoints,
+    exact: &[f64],
+    modal: &[f64],
+    w: &mut [f64],
+) {
+    let (m, n) = (points.moments, modal.len());
+    let first = w.len() - m;
+    for (j, e) in exact.iter().enumerate().take(m) {
+        w[first + j] += e - dot(&points.static_rows[j * n..(j + 1) * n], modal);
     }
 }
 

@@ -20,7 +20,7 @@
 //! stepped. A vehicle that has not yet reached the structure stands in exact equilibrium on
 //! the approach and is not stepped at all.
 
-use super::{Observer, Snapshot, TrackedPoints, dot, point_deflections};
+use super::{Observer, Snapshot, TrackedPoints, correct_moments, dot, point_deflections};
 use crate::alloc::padded;
 use crate::batch::ScenarioInput;
 use crate::config::{Newmark, SolverSettings};
@@ -190,6 +190,10 @@ pub(super) fn simulate_sprung<
     let mut slope = padded(nc * n);
     let mut dphi = padded(nc * n);
     let mut psi = padded(nc * n);
+    // The moments' influence values per wheel and the correction's modal scratch.
+    let moments = points.moments;
+    let mut il = vec![0.0; nc * moments];
+    let mut modal = vec![0.0; n];
     let mut wpoint = padded(np);
     // Accelerations at the deflection points only (not of the moment rows).
     let mut apoint = padded(points.deflection_points());
@@ -334,7 +338,13 @@ pub(super) fn simulate_sprung<
         }
         for c in lo..hi {
             let (pc, sc) = (&mut phi[c * n..(c + 1) * n], &mut slope[c * n..(c + 1) * n]);
-            shapes.eval::<DAMPED>(xc[c], train.rail[c], pc, sc);
+            shapes.eval_il::<DAMPED>(
+                xc[c],
+                train.rail[c],
+                pc,
+                sc,
+                &mut il[c * moments..(c + 1) * moments],
+            );
             let cv = train.contact_damping[c] * v;
             for i in 0..n {
                 psi[c * n + i] = g[c] * pc[i] + if DAMPED { cv * sc[i] } else { 0.0 };
@@ -449,6 +459,14 @@ pub(super) fn simulate_sprung<
         let finite = finite_sum.is_finite();
         acc.record_solver(iterations, converged);
         point_deflections(points, &q, &mut wpoint);
+        correct_moments(
+            points,
+            &force[lo..hi],
+            &phi[lo * n..hi * n],
+            &il[lo * moments..hi * moments],
+            &mut modal,
+            &mut wpoint,
+        );
         point_deflections(points, &qdd, &mut apoint);
         if finite {
             acc.record_points(&wpoint);

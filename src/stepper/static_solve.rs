@@ -7,7 +7,9 @@
 
 use crate::model::modal_model::ModalModel;
 use crate::model::vehicle::{Car, MAX_CONTACTS, MAX_DOFS};
-use crate::stepper::{Scratch, StepTerms, TrackedPoints, coupled_solve};
+use crate::stepper::{
+    Scratch, StepTerms, TrackedPoints, add_moment_correction, correct_moments, coupled_solve,
+};
 
 /// Static downward deflection (m, positive downward) at every tracked point with the car's
 /// centre at `x_centre`.
@@ -27,7 +29,9 @@ pub fn static_deflection(
     }
     let dinv: Vec<f64> = model.omega.iter().map(|w| 1.0 / (w * w)).collect();
     let mut q = vec![0.0; n];
+    let force;
     if car.dofs == 0 {
+        force = car.prescribed_force;
         for c in 0..nc {
             for i in 0..n {
                 q[i] += dinv[i] * phi[c * n + i] * car.prescribed_force[c];
@@ -59,12 +63,19 @@ pub fn static_deflection(
         };
         let mut active = [true; MAX_CONTACTS];
         let mut scratch = Scratch::new(n);
-        coupled_solve::<false>(&terms, &mut active, &mut scratch, &mut q);
+        force = coupled_solve::<false>(&terms, &mut active, &mut scratch, &mut q).1;
     }
     let np = points.x.len();
-    (0..np)
-        .map(|p| -crate::stepper::dot(&points.phi[p * n..(p + 1) * n], &q))
-        .collect()
+    let mut w: Vec<f64> = (0..np)
+        .map(|p| crate::stepper::dot(&points.phi[p * n..(p + 1) * n], &q))
+        .collect();
+    // The moments exact, as the dynamic run's (the static correction of the modes left out).
+    let il: Vec<f64> = (0..nc)
+        .flat_map(|c| model.moment_influence_at(x_front - car.offset[c], car.rail[c]))
+        .collect();
+    let mut modal = vec![0.0; n];
+    correct_moments(points, &force[..nc], &phi, &il, &mut modal, &mut w);
+    w.iter().map(|v| -v).collect()
 }
 
 /// The static reference of a train: the largest static downward deflection (m, positive
@@ -84,22 +95,39 @@ pub fn train_static_envelope(
     let positions = ((length + loads.length()) / dx).ceil() as usize;
     let mut envelope = vec![f64::NEG_INFINITY; np];
     let mut q = vec![0.0; n];
+    let m = points.moments;
+    let (mut exact, mut modal, mut w) = (vec![0.0; m], vec![0.0; n], vec![0.0; np]);
     for k in 0..=positions {
         let front = k as f64 * dx;
         q.fill(0.0);
+        exact.fill(0.0);
+        modal.fill(0.0);
         for c in 0..loads.contacts() {
             let x = front - loads.offset[c];
             if !(0.0..=length).contains(&x) {
                 continue;
             }
             let phi = model.shapes_at(x, loads.rail[c]);
+            let f = loads.force[c];
             for i in 0..n {
-                q[i] += phi[i] * loads.force[c] / (model.omega[i] * model.omega[i]);
+                q[i] += phi[i] * f / (model.omega[i] * model.omega[i]);
+                modal[i] += phi[i] * f;
+            }
+            if m > 0 {
+                for (e, l) in exact
+                    .iter_mut()
+                    .zip(model.moment_influence_at(x, loads.rail[c]))
+                {
+                    *e += f * l;
+                }
             }
         }
-        for (p, e) in envelope.iter_mut().enumerate() {
-            let down = -crate::stepper::dot(&points.phi[p * n..(p + 1) * n], &q);
-            *e = e.max(down);
+        for (p, wp) in w.iter_mut().enumerate() {
+            *wp = crate::stepper::dot(&points.phi[p * n..(p + 1) * n], &q);
+        }
+        add_moment_correction(points, &exact, &modal, &mut w);
+        for (e, wp) in envelope.iter_mut().zip(&w) {
+            *e = e.max(-wp);
         }
     }
     envelope

@@ -333,11 +333,29 @@ fn fryba_moment_mid(t: f64, v: f64, p: f64, modes: usize) -> f64 {
         .sum()
 }
 
+/// The static correction of the first `modes` sine modes' mid-span moment for a downward
+/// force P at x: P (IL(x) − Σ_i (2L/(iπ)²) sin(iπ/2) sin(iπx/L)), IL(x) = min(x, L − x)/2 —
+/// the moment of the modes left out, quasi-statically (the truncated Fourier series of the
+/// triangle).
+fn static_correction_mid(x: f64, p: f64, modes: usize) -> f64 {
+    if !(0.0..=L).contains(&x) {
+        return 0.0;
+    }
+    let modal: f64 = (1..=modes)
+        .map(|i| {
+            let k = i as f64 * PI;
+            2.0 * L / (k * k) * (k / 2.0).sin() * (k * x / L).sin()
+        })
+        .sum();
+    p * (0.5 * x.min(L - x) - modal)
+}
+
 #[test]
-fn the_mid_span_moment_of_a_moving_force_is_the_fryba_series_and_its_truncation_is_flagged() {
-    // One force over a simple span: the largest sagging moment the engine tracks equals the
-    // maximum over time of the analytic modal series with the same modes, and the
-    // truncation estimate is the closed form 1 − (8/π²) Σ_{odd i ≤ n} 1/i².
+fn the_mid_span_moment_of_a_moving_force_is_the_corrected_fryba_series_and_converges() {
+    // One force over a simple span. The engine's moment is the retained modes' plus their
+    // static correction: it equals, at every step, the analytic modal series with the same
+    // modes plus the closed-form correction, and its maximum is within 5e-4 of the series
+    // with 400 modes (converged: 1.4e-4 measured), which 5 modes alone miss by 1.2 %.
     let (v, p, modes) = (17.0, 1.0e5, 5);
     let text = format!(
         "{}[car]\nmodel = \"train\"\ntrain = \"train.csv\"\n[motion]\nspeed = {v}\n[solver]\ndt = 2e-5\n",
@@ -347,9 +365,12 @@ fn the_mid_span_moment_of_a_moving_force_is_the_fryba_series_and_its_truncation_
     let out = run_sweep(&s, 0).unwrap();
     let r = &out.results[0];
     let dt = 2e-5;
-    let analytic = (0..=((L / v) / dt) as usize)
-        .map(|k| fryba_moment_mid(k as f64 * dt, v, p, modes))
-        .fold(0.0, f64::max);
+    let times: Vec<f64> = (0..=((L / v) / dt) as usize)
+        .map(|k| k as f64 * dt)
+        .collect();
+    let corrected =
+        |t: f64| fryba_moment_mid(t, v, p, modes) + static_correction_mid(v * t, p, modes);
+    let analytic = times.iter().map(|&t| corrected(t)).fold(0.0, f64::max);
     let got = r.metrics.max_moment[0];
     assert!(rel(got, analytic) < 1e-4, "{got} vs {analytic} N·m");
     // And step by step in the history, while the force is on the span.
@@ -359,14 +380,33 @@ fn the_mid_span_moment_of_a_moving_force_is_the_fryba_series_and_its_truncation_
         .iter()
         .zip(h.series("moment_mid_1"))
         .filter(|(t, _)| **t <= L / v)
-        .map(|(&t, m)| (m - fryba_moment_mid(t, v, p, modes)).abs())
+        .map(|(&t, m)| (m - corrected(t)).abs())
         .fold(0.0, f64::max);
     assert!(worst < 1e-4 * analytic, "history: {worst} N·m off");
-    // The static moment of the crawl, with the same modes: P L/4 times (1 − truncation).
+    // Converged: the series with 400 modes (each mode's dynamic response, no correction).
+    let converged = times
+        .iter()
+        .map(|&t| fryba_moment_mid(t, v, p, 400))
+        .fold(0.0, f64::max);
+    let modes_only = times
+        .iter()
+        .map(|&t| fryba_moment_mid(t, v, p, modes))
+        .fold(0.0, f64::max);
+    assert!(
+        rel(got, converged) < 5e-4,
+        "{got} vs converged {converged} N·m"
+    );
+    assert!(rel(modes_only, converged) > 5.0 * rel(got, converged));
+    // The static reference is the exact P L/4; the truncation the correction restores is
+    // still reported: the closed form 1 − (8/π²) Σ_{odd i ≤ n} 1/i².
+    assert!(
+        rel(r.static_moment[0], p * L / 4.0) < 1e-6,
+        "{}",
+        r.static_moment[0]
+    );
     let odd: f64 = (1..=modes).step_by(2).map(|i| 1.0 / (i * i) as f64).sum();
     let truncation = 1.0 - 8.0 / (PI * PI) * odd;
     assert!((s.moment_truncation[0] - truncation).abs() < 1e-12);
-    assert!(rel(r.static_moment[0], p * L / 4.0 * (1.0 - truncation)) < 1e-6);
     // More modes, less truncation: 61 modes leave under 1 %.
     let many = train_sweep(
         "moment-61",
@@ -402,4 +442,66 @@ fn a_two_span_beam_s_exact_mid_span_moment_is_13_pl_over_64() {
         structure_from("plate-coarse.toml")
     ));
     assert!(plate.modal_model.bending.is_none() && plate.moment_truncation.is_empty());
+}
+
+/// The mid-span moment of span 1 of two equal continuous spans L under a unit downward force
+/// at x (the three-moment equation): the simple span's moment plus half the support moment
+/// M_B = −a (L² − a²) / (4 L²), a the force's distance from its span's outer support.
+fn two_span_influence(l: f64, x: f64) -> f64 {
+    let a = if x <= l { x } else { 2.0 * l - x };
+    let support = -a * (l * l - a * a) / (4.0 * l * l);
+    let simple = if x <= l { 0.5 * x.min(l - x) } else { 0.0 };
+    simple + 0.5 * support
+}
+
+#[test]
+fn the_mid_span_moment_influence_lines_are_exact() {
+    use vbisweep::model::modal_model::{ModeShapes, ShapeEval};
+    // The FE beam's influence lines (nodal values and slopes from one static solve per side
+    // of each mid-span) against the three-moment closed form, at points inside every kind
+    // of element (next to the section, next to the middle support, the far span), odd and
+    // even meshes; and the simple span's x/2.
+    let l = 8.0;
+    for elements in [10, 7] {
+        let text = format!(
+            "[structure]\nkind = \"beam\"\nspans = [{l}, {l}]\nelements_per_span = {elements}\nsection = {{ EI = 1e8, mass_per_length = 1000.0 }}\nmodes = 4\n[car]\nmodel = \"force\"\nmass = 1000.0\n[motion]\nspeed = 10\n[solver]\ndt = 1e-3\n"
+        );
+        let s = sweep(&text);
+        let ModeShapes::Hermite(h) = &s.modal_model.shapes else {
+            panic!("FE shapes")
+        };
+        let (mut phi, mut slope, mut il) = (vec![0.0; 4], vec![0.0; 4], vec![0.0; 2]);
+        for k in 0..=160 {
+            let x = 2.0 * l * k as f64 / 160.0 + if k % 2 == 1 { 1e-3 } else { 0.0 };
+            let x = x.min(2.0 * l);
+            h.eval_il::<false>(x, 0, &mut phi, &mut slope, &mut il);
+            let exact = two_span_influence(l, x);
+            assert!(
+                (il[0] - exact).abs() < 1e-10 * l,
+                "{elements}: IL_1({x}) = {} vs {exact}",
+                il[0]
+            );
+            // Span 2's line is span 1's mirrored.
+            let mirror = two_span_influence(l, 2.0 * l - x);
+            assert!(
+                (il[1] - mirror).abs() < 1e-10 * l,
+                "{elements}: IL_2({x}) = {} vs {mirror}",
+                il[1]
+            );
+        }
+        h.eval_il::<false>(-0.5, 0, &mut phi, &mut slope, &mut il);
+        assert_eq!(il, [0.0, 0.0]);
+    }
+    let s = sweep(&format!(
+        "{}[car]\nmodel = \"force\"\nmass = 1000.0\n[motion]\nspeed = 10\n[solver]\ndt = 1e-3\n",
+        simply_supported(3)
+    ));
+    let ModeShapes::Sine(sine) = &s.modal_model.shapes else {
+        panic!("sine shapes")
+    };
+    let (mut phi, mut slope, mut il) = (vec![0.0; 3], vec![0.0; 3], vec![0.0; 1]);
+    for x in [0.0, 1.0, 4.9, 5.0, 7.5, 10.0] {
+        sine.eval_il::<false>(x, 0, &mut phi, &mut slope, &mut il);
+        assert!((il[0] - 0.5 * x.min(L - x)).abs() < 1e-15);
+    }
 }

@@ -178,6 +178,31 @@ pub(super) fn model_buffer(
     }
     consts.push(("POINT_PHI".into(), data.len()));
     data.extend(&points.phi);
+    // The moments' static correction: the influence lines' smooth parts S_j on line 0's
+    // nodes (node-major, NM per node), their sections, and row_ji / ω_i².
+    let nm = points.moments;
+    let nodes = h.x[0].len();
+    let (il_value, il_slope, sections) = match (&m.shapes, &h.influence) {
+        (ModeShapes::Sine(s), _) if nm > 0 => {
+            // The simple span's x/2 up to L/2 and (L − x)/2 after: S = L/4 everywhere.
+            (
+                vec![0.25 * s.length; nodes],
+                vec![0.0; nodes],
+                vec![0.5 * s.length],
+            )
+        }
+        (_, Some(inf)) if nm > 0 => (inf.value.clone(), inf.slope.clone(), inf.sections.clone()),
+        _ => (Vec::new(), Vec::new(), Vec::new()),
+    };
+    consts.push(("IL_VAL_OFF".into(), data.len()));
+    data.extend(&il_value);
+    consts.push(("IL_SLOPE_OFF".into(), data.len()));
+    data.extend(&il_slope);
+    consts.push(("IL_SECTIONS".into(), data.len()));
+    data.extend(&sections);
+    consts.push(("STATIC_ROWS".into(), data.len()));
+    data.extend(&points.static_rows);
+    consts.push(("NM".into(), nm));
     consts.push(("LENGTH".into(), data.len()));
     data.push(m.length);
     // Trains: per train [table offset, contacts], then each table: offsets, rails, forces.
@@ -253,8 +278,11 @@ fn constants(
     model_consts: &[(String, usize)],
 ) -> Vec<(String, usize)> {
     let mut v: Vec<(String, usize)> = model_consts.to_vec();
-    v.extend(Layouts::new(n, np, variant.sprung).constants());
+    let nm = model_consts.iter().find(|c| c.0 == "NM").map_or(0, |c| c.1);
+    v.extend(Layouts::new(n, np, nm, variant.sprung).constants());
     v.push(("NC_N".into(), variant.contacts.max(1) * n));
+    v.push(("NC_NM".into(), variant.contacts.max(1) * nm.max(1)));
+    v.push(("NM1".into(), nm.max(1)));
     v
 }
 

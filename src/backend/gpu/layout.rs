@@ -134,7 +134,7 @@ layout! {
     /// Per-scenario state, kept on the GPU between dispatches; the `sd_`/`sw_` fields are
     /// a sprung train's (sd DOFs, sc wheels, mm of them on the structure at most) and its
     /// step's work arrays.
-    StateLayout(n, sd, sc, mm) as "S" {
+    StateLayout(n, sd, sc, mm, nm) as "S" {
         q: n,
         qd: n,
         qdd: n,
@@ -162,8 +162,10 @@ layout! {
         sw_r: sc,
         sw_f0: sc,
         sw_z: sc,
-        /// φ_c, ψ_c and D⁻¹φ_c of the wheels on the structure (n each).
+        /// φ_c, ψ_c and D⁻¹φ_c of the wheels on the structure (n each), and their
+        /// moments' influence values (nm each).
         sw_phi: sc * n,
+        sw_il: sc * nm,
         sw_psi: sc * n,
         sw_dph: sc * n,
         /// The coupled system: P and I + P − P H (mm × mm), its right-hand side.
@@ -206,8 +208,9 @@ pub struct Layouts {
 }
 
 impl Layouts {
-    /// For `n` modes, `np` tracked points and a sprung train of `sprung`'s sizes.
-    pub fn new(n: usize, np: usize, sprung: SprungDims) -> Layouts {
+    /// For `n` modes, `np` tracked points (`nm` of them moments) and a sprung train of
+    /// `sprung`'s sizes.
+    pub fn new(n: usize, np: usize, nm: usize, sprung: SprungDims) -> Layouts {
         let d = sprung;
         Layouts {
             params: ParamLayout::new(
@@ -217,7 +220,7 @@ impl Layouts {
                 d.vehicle_dofs,
                 d.vehicle_wheels,
             ),
-            state: StateLayout::new(n, d.dofs, d.wheels, d.on_structure),
+            state: StateLayout::new(n, d.dofs, d.wheels, d.on_structure, nm),
             metrics: MetricLayout::new(np),
             sprung,
         }
@@ -246,7 +249,7 @@ mod tests {
 
     #[test]
     fn fields_follow_each_other_in_table_order() {
-        let s = StateLayout::new(8, 0, 0, 0);
+        let s = StateLayout::new(8, 0, 0, 0, 0);
         assert_eq!((s.q, s.qd, s.qdd, s.y), (0, 8, 16, 24));
         assert_eq!(s.stride, 24 + 3 * MAX_DOFS + 4 * MAX_CONTACTS);
         let p = ParamLayout::new(0, 0, 0, 0, 0);

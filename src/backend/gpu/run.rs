@@ -171,7 +171,7 @@ impl<'a> PreparedGpu<'a> {
         let mut stats = GpuStats::default();
         for same in order.chunk_by(|&a, &b| variants[a] == variants[b]) {
             let variant = variants[same[0]];
-            let layouts = Layouts::new(self.modes, points.x.len(), variant.sprung);
+            let layouts = Layouts::new(self.modes, points.x.len(), points.moments, variant.sprung);
             let (st, ps, ms) = (
                 layouts.state.stride,
                 layouts.params.stride,
@@ -187,7 +187,8 @@ impl<'a> PreparedGpu<'a> {
                 .clamp(1, 1 << 20);
             let pipeline = self.pipeline::<R>(sweep, points, variant)?;
             let first_chunk = if self.gpu.software {
-                let per_step = loops_per_step(&variant, self.modes, points.x.len(), sweep);
+                let per_step =
+                    loops_per_step(&variant, self.modes, points.x.len(), points.moments, sweep);
                 (SOFTWARE_LOOP_BUDGET / per_step.max(1)).clamp(1, CHUNK_STEPS as usize) as u32
             } else {
                 CHUNK_STEPS
@@ -404,7 +405,7 @@ impl<'a> PreparedGpu<'a> {
 /// Loop iterations of one step of a sprung kernel, an upper estimate (with up to 8
 /// coupling iterations; a step that takes more is caught by the kernel's probe). The car's
 /// and the moving-force train's loops run over compile-time sizes or a few axles: 1.
-fn loops_per_step(variant: &Variant, n: usize, np: usize, sweep: &Sweep) -> usize {
+fn loops_per_step(variant: &Variant, n: usize, np: usize, nm: usize, sweep: &Sweep) -> usize {
     if !variant.is_sprung() {
         return 1;
     }
@@ -428,7 +429,7 @@ fn loops_per_step(variant: &Variant, n: usize, np: usize, sweep: &Sweep) -> usiz
         }
     };
     let forces = sc * (2 + vc) + mm * (vd + n) + n;
-    let record = 2 * np * n + sc + sv;
+    let record = 2 * np * n + sc + sv + mm * (n + nm) + nm * n;
     history + wheels + vehicles + rail_terms + forces + sd + record + 16
 }
 

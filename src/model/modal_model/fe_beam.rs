@@ -10,7 +10,7 @@
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
-use super::{HermiteShapes, ModalModel, ModeShapes};
+use super::{HermiteShapes, InfluenceColumns, ModalModel, ModeShapes};
 
 /// Restraint of one DOF at a support.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -88,8 +88,9 @@ impl FeBeam {
         super::span_ends(&self.spans)
     }
 
-    /// Node positions: a uniform mesh of each span, plus a node at every support, spring
-    /// and mass that does not already fall on one.
+    /// Node positions: a uniform mesh of each span, plus a node at every support, spring,
+    /// mass and mid-span that does not already fall on one (the mid-spans carry the
+    /// moments, whose influence lines are exact with their sections as nodes).
     pub fn nodes(&self) -> Vec<f64> {
         let ends = self.span_ends();
         let mut x: Vec<f64> = Vec::new();
@@ -105,7 +106,8 @@ impl FeBeam {
             .iter()
             .map(|s| s.x)
             .chain(self.springs.iter().map(|s| s.0))
-            .chain(self.masses.iter().map(|m| m.0));
+            .chain(self.masses.iter().map(|m| m.0))
+            .chain(ends.windows(2).map(|w| 0.5 * (w[0] + w[1])));
         for p in extra.collect::<Vec<_>>() {
             if !x.iter().any(|&xn| (xn - p).abs() <= tol) {
                 x.push(p);
@@ -251,7 +253,7 @@ impl FeBeam {
             kinds: vec!["bending"; modes],
             shapes: ModeShapes::Hermite(HermiteShapes::new(
                 modes,
-                vec![nodes],
+                vec![nodes.clone()],
                 vec![value],
                 vec![slope],
             )),
@@ -259,6 +261,86 @@ impl FeBeam {
                 ei: self.ei,
                 unit_moment: self.mid_span_unit_moments(),
             }),
+        })
+        .map(|mut model| {
+            let influence = self.mid_span_influence(&nodes, &k, &fixed);
+            if influence.is_none() {
+                // No exact influence line, no moment output (its correction needs one).
+                model.bending = None;
+            }
+            if let ModeShapes::Hermite(h) = &mut model.shapes {
+                h.influence = influence;
+            }
+            model
+        })
+    }
+
+    /// The mid-spans' moment influence lines on the mesh `nodes` (which holds every
+    /// mid-span): per node, S_j = IL_j + ½|x − s_j| and its slope, IL_j(x) the exact static
+    /// sagging moment at mid-span j under a unit downward force at x. By Maxwell–Betti the
+    /// line's nodal values and slopes are −K⁻¹g, g the moment at s_j as a function of the
+    /// nodal DOFs: through the left element's end curvature (M(s_j⁻), exact for loads right
+    /// of s_j) or the right element's (M(s_j⁺), exact for loads left of it). The two
+    /// differ only in the rotation at s_j, by the line's unit kink. None if K is singular.
+    fn mid_span_influence(
+        &self,
+        nodes: &[f64],
+        k: &DMatrix<f64>,
+        fixed: &[bool],
+    ) -> Option<InfluenceColumns> {
+        let ends = self.span_ends();
+        let mids: Vec<f64> = ends.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
+        let (m, nn) = (mids.len(), nodes.len());
+        let free: Vec<usize> = (0..fixed.len()).filter(|&d| !fixed[d]).collect();
+        let lu = DMatrix::from_fn(free.len(), free.len(), |i, j| k[(free[i], free[j])]).lu();
+        let solve = |g: &[(usize, f64)]| -> Option<Vec<f64>> {
+            let f = nalgebra::DVector::from_fn(free.len(), |i, _| {
+                g.iter().filter(|e| e.0 == free[i]).map(|e| e.1).sum()
+            });
+            let u = lu.solve(&f)?;
+            let mut full = vec![0.0; 2 * nn];
+            for (i, &d) in free.iter().enumerate() {
+                full[d] = u[i];
+            }
+            Some(full)
+        };
+        let tol = 1e-9 * self.length();
+        let mut value = vec![0.0; nn * m];
+        let mut slope = vec![0.0; nn * m];
+        for (j, &s) in mids.iter().enumerate() {
+            let node = nodes.iter().position(|&x| (x - s).abs() <= tol)?;
+            if node == 0 || node + 1 >= nn {
+                return None;
+            }
+            let ei = self.ei;
+            let (hl, hr) = (nodes[node] - nodes[node - 1], nodes[node + 1] - nodes[node]);
+            let d = 2 * node;
+            let left = [
+                (d - 2, 6.0 * ei / (hl * hl)),
+                (d - 1, 2.0 * ei / hl),
+                (d, -6.0 * ei / (hl * hl)),
+                (d + 1, 4.0 * ei / hl),
+            ];
+            let right = [
+                (d, -6.0 * ei / (hr * hr)),
+                (d + 1, -4.0 * ei / hr),
+                (d + 2, 6.0 * ei / (hr * hr)),
+                (d + 3, -2.0 * ei / hr),
+            ];
+            let (w_left, w_right) = (solve(&left)?, solve(&right)?);
+            for kx in 0..nn {
+                let w = if kx <= node { &w_right } else { &w_left };
+                let dx = nodes[kx] - s;
+                // At s_j itself the left piece's slope, and ½|x − s_j|'s from the left.
+                let kink = if kx == node { -0.5 } else { 0.5 * dx.signum() };
+                value[kx * m + j] = -w[2 * kx] + 0.5 * dx.abs();
+                slope[kx * m + j] = -w[2 * kx + 1] + kink;
+            }
+        }
+        Some(InfluenceColumns {
+            sections: mids,
+            value,
+            slope,
         })
     }
 

@@ -18,6 +18,22 @@ pub struct HermiteShapes {
     pub slope: Vec<Vec<f64>>,
     /// Per rail line: element lookup, see [`ElementIndex`].
     pub index: Vec<ElementIndex>,
+    /// Beam models: the mid-span moments' influence lines on line 0 (same nodes).
+    pub influence: Option<InfluenceColumns>,
+}
+
+/// The exact static influence lines IL_j(x) of the sagging moment at sections s_j (per
+/// unit downward force at x), stored on the shape table's nodes as the smooth part
+/// S_j = IL_j + ½|x − s_j| (an influence line of a moment has a unit kink at its section,
+/// which ½|x − s_j| carries), so that one element lookup serves the modes and the lines.
+/// Exact when every s_j is a node: between nodes IL_j is the deflection of the unloaded
+/// elements under a unit kink at s_j (Müller-Breslau), a cubic.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InfluenceColumns {
+    pub sections: Vec<f64>,
+    /// S_j and dS_j/dx at the nodes, node-major (node · sections + j).
+    pub value: Vec<f64>,
+    pub slope: Vec<f64>,
 }
 
 /// Finds the element holding x in O(1): equal bins over the line, each holding the
@@ -77,6 +93,7 @@ impl HermiteShapes {
             value,
             slope,
             index,
+            influence: None,
         }
     }
 
@@ -127,7 +144,14 @@ impl HermiteShapes {
 
 impl ShapeEval for HermiteShapes {
     #[inline]
-    fn eval<const SLOPES: bool>(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
+    fn eval_il<const SLOPES: bool>(
+        &self,
+        x: f64,
+        rail: usize,
+        phi: &mut [f64],
+        dphi: &mut [f64],
+        il: &mut [f64],
+    ) {
         let n = self.modes;
         let (phi, dphi) = (&mut phi[..n], &mut dphi[..n]);
         let nodes = &self.x[rail];
@@ -135,6 +159,7 @@ impl ShapeEval for HermiteShapes {
         if !(x >= nodes[0] && x <= nodes[last]) {
             phi.fill(0.0);
             dphi.fill(0.0);
+            il.fill(0.0);
             return;
         }
         // Element e spans nodes e and e + 1 (the last node belongs to the last element).
@@ -162,6 +187,20 @@ impl ShapeEval for HermiteShapes {
                 dphi[i] = d1 * v[a + i] + d2 * t[a + i] + d3 * v[b + i] + d4 * t[b + i];
             }
         }
+        if let (Some(inf), 0) = (&self.influence, rail) {
+            let m = inf.sections.len();
+            let (a, b) = (e * m, (e + 1) * m);
+            let (sv, st) = (&inf.value, &inf.slope);
+            for (j, (l, &sj)) in il.iter_mut().zip(&inf.sections).enumerate() {
+                let smooth = n1 * sv[a + j] + n2 * st[a + j] + n3 * sv[b + j] + n4 * st[b + j];
+                *l = smooth - 0.5 * (x - sj).abs();
+            }
+        }
+    }
+
+    #[inline]
+    fn eval<const SLOPES: bool>(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
+        self.eval_il::<SLOPES>(x, rail, phi, dphi, &mut []);
     }
 }
 

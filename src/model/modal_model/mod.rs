@@ -15,7 +15,7 @@ pub mod simply_supported;
 
 pub use fe_beam::{FeBeam, FeError, Restraint, Support};
 pub use fe_plate::{FePlate, Longitudinal, PlateSection, RailSection};
-pub use hermite::HermiteShapes;
+pub use hermite::{HermiteShapes, InfluenceColumns};
 pub use simply_supported::SimplySupportedBeam;
 
 /// Evaluates every mode shape (and its slope dφ/dx) at one point of one rail line.
@@ -27,6 +27,19 @@ pub trait ShapeEval: Sync {
     /// Fill `phi[i] = φ_i(x, rail)` and, when `SLOPES`, `dphi[i] = dφ_i/dx (x, rail)` for
     /// every mode i (the slopes are only needed with contact dampers).
     fn eval<const SLOPES: bool>(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]);
+
+    /// As `eval`, and `il[j]` = IL_j(x), the exact static influence line of mid-span j's
+    /// sagging moment per unit downward force at x (beam models, one entry per mid-span;
+    /// `il` is empty for the others): the moments' static correction needs it wherever
+    /// the shapes are needed.
+    fn eval_il<const SLOPES: bool>(
+        &self,
+        x: f64,
+        rail: usize,
+        phi: &mut [f64],
+        dphi: &mut [f64],
+        il: &mut [f64],
+    );
 }
 
 /// The mode-shape representations a modal model may carry.
@@ -50,13 +63,31 @@ pub struct SineShapes {
 
 impl ShapeEval for SineShapes {
     #[inline]
-    fn eval<const SLOPES: bool>(&self, x: f64, _rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
+    fn eval<const SLOPES: bool>(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
+        self.eval_il::<SLOPES>(x, rail, phi, dphi, &mut []);
+    }
+
+    #[inline]
+    fn eval_il<const SLOPES: bool>(
+        &self,
+        x: f64,
+        _rail: usize,
+        phi: &mut [f64],
+        dphi: &mut [f64],
+        il: &mut [f64],
+    ) {
         let n = self.modes;
         let (phi, dphi) = (&mut phi[..n], &mut dphi[..n]);
         if !(0.0..=self.length).contains(&x) {
             phi.fill(0.0);
             dphi.fill(0.0);
+            il.fill(0.0);
             return;
+        }
+        // The simple span's influence line of its mid-span moment: x/2 up to L/2, then
+        // (L − x)/2.
+        if let Some(l) = il.first_mut() {
+            *l = 0.5 * x.min(self.length - x);
         }
         // sin(iθ), cos(iθ) by the Chebyshev recurrence: one sin_cos per point instead of
         // one per mode (the stepper calls this once per contact per step).
@@ -182,6 +213,24 @@ impl ModalModel {
     /// Mode shapes at one point (allocates: for set-up and reporting, not the time loop).
     pub fn shapes_at(&self, x: f64, rail: usize) -> Vec<f64> {
         self.shapes_and_slopes_at(x, rail).0
+    }
+
+    /// The mid-spans' moment influence lines at x on rail line `rail` (IL_j(x), the exact
+    /// static sagging moment at mid-span j per unit downward force at x; empty without a
+    /// beam; allocates).
+    pub fn moment_influence_at(&self, x: f64, rail: usize) -> Vec<f64> {
+        let m = if self.bending.is_some() {
+            self.mid_spans().len()
+        } else {
+            0
+        };
+        let (n, mut il) = (self.modes(), vec![0.0; m]);
+        let (mut phi, mut slope) = (vec![0.0; n], vec![0.0; n]);
+        match &self.shapes {
+            ModeShapes::Sine(s) => s.eval_il::<false>(x, rail, &mut phi, &mut slope, &mut il),
+            ModeShapes::Hermite(h) => h.eval_il::<false>(x, rail, &mut phi, &mut slope, &mut il),
+        }
+        il
     }
 
     /// Curvatures φ″_i(x) of every mode (at a node of the FE beam, the mean of the two
