@@ -86,11 +86,9 @@ var<private> u: array<real, N>;           // D⁻¹ rq
 var<private> dph: array<real, NC_N>;      // D⁻¹ φ_c
 var<private> q1: array<real, N>;
 var<private> qk: array<real, N>;
-// The moments' static correction (beam models, NM mid-spans): IL_j(x_c) per contact, and
-// the step's Σ_c F_c IL_j, Σ_c F_c φ_c and correction of each moment row.
+// The moments' static correction (beam models, NM mid-spans): the residuals R_j(x_c) per
+// contact, and the step's correction Σ_c F_c R_j of each moment row.
 var<private> il: array<real, NC_NM>;
-var<private> mexact: array<real, NM1>;
-var<private> mmodal: array<real, N>;
 var<private> mcorr: array<real, NM1>;
 
 // The coupling's answer for one step (q1 is written in place).
@@ -225,7 +223,7 @@ fn eval_shapes(c: u32, x: real, rail: u32) {
         phi[c * N + i] = n1 * va + n2 * ta + n3 * vb + n4 * tb;
         if (DAMPED) { dphi_x[c * N + i] = d1 * va + d2 * ta + d3 * vb + d4 * tb; }
     }
-    // The moments' influence lines IL_j = S_j − ½|x − s_j|, S_j on line 0's nodes.
+    // The moments' residuals R_j = R̃_j − ½|x − s_j|, R̃_j on line 0's nodes.
     if (rail == 0u) {
         for (var j = 0u; j < NM; j++) {
             let sa = model[IL_VAL_OFF + e * NM + j];
@@ -239,22 +237,12 @@ fn eval_shapes(c: u32, x: real, rail: u32) {
 
 // The static (mode-acceleration) correction of the mid-span moments, as the CPU's
 // correct_moments: the retained modes miss the quasi-static moment of the others, which the
-// exact influence lines restore. moments_add per force F_c (its shapes at phi[pb..], its
-// lines at il[lb..]); moments_finish gives mcorr[j] = Σ F IL_j − Σ_i row_ji/ω_i² Σ F φ_i.
+// exact influence lines restore; moments_add adds F_c R_j(x_c) (its residuals at il[lb..]).
 fn moments_clear() {
-    for (var j = 0u; j < NM; j++) { mexact[j] = real(0.0); mcorr[j] = real(0.0); }
-    for (var i = 0u; i < N; i++) { mmodal[i] = real(0.0); }
+    for (var j = 0u; j < NM; j++) { mcorr[j] = real(0.0); }
 }
-fn moments_add(pb: u32, lb: u32, f: real) {
-    for (var i = 0u; i < N; i++) { mmodal[i] += f * phi[pb + i]; }
-    for (var j = 0u; j < NM; j++) { mexact[j] += f * il[lb + j]; }
-}
-fn moments_finish() {
-    for (var j = 0u; j < NM; j++) {
-        var acc = real(0.0);
-        for (var i = 0u; i < N; i++) { acc += model[STATIC_ROWS + j * N + i] * mmodal[i]; }
-        mcorr[j] = mexact[j] - acc;
-    }
+fn moments_add(lb: u32, f: real) {
+    for (var j = 0u; j < NM; j++) { mcorr[j] += f * il[lb + j]; }
 }
 
 // Contact positions, shapes and the terms F_c = g l·y − ψ·q + r at t1.
@@ -330,9 +318,8 @@ fn train_solve(s: u32, time: real) -> Solution {
         eval_shapes(0u, front - offset, u32(model[base + count + c]));
         let f = model[base + 2u * count + c];
         for (var i = 0u; i < N; i++) { q1[i] += phi[i] * f; }
-        moments_add(0u, 0u, f);
+        moments_add(0u, f);
     }
-    moments_finish();
     for (var i = 0u; i < N; i++) { q1[i] *= dinv[i]; }
     return Solution(real(0.0), real(0.0), real(0.0), 1u, true);
 }
@@ -732,7 +719,6 @@ fn sprung_wheel_terms(s: u32, so: u32, front: real) {
         for (var i = 0u; i < N; i++) {
             var ps = gc * phi[i];
             if (DAMPED) { ps += cd * v * dphi_x[i]; pv += phi[i] * vq[i]; }
-            state[so + S_SW_PHI + c * N + i] = phi[i];
             state[so + S_SW_PSI + c * N + i] = ps;
             state[so + S_SW_DPH + c * N + i] = dinv[i] * phi[i];
             pq += ps * q[i];
@@ -947,10 +933,8 @@ fn sprung_record(s: u32, so: u32, mo: u32, time: real, sol: Solution, finite_sum
     moments_clear();
     for (var c = sp_lo; c < sp_hi; c++) {
         let f = state[so + S_SW_F + c];
-        for (var i = 0u; i < N; i++) { mmodal[i] += f * state[so + S_SW_PHI + c * N + i]; }
-        for (var j = 0u; j < NM; j++) { mexact[j] += f * state[so + S_SW_IL + c * NM + j]; }
+        for (var j = 0u; j < NM; j++) { mcorr[j] += f * state[so + S_SW_IL + c * NM + j]; }
     }
-    moments_finish();
     if (!record_step(mo, time, sol, finite_sum)) { return false; }
     let front = par(s, P_SPEED) * time;
     for (var c = 0u; c < pu(s, P_SPRUNG_WHEELS); c++) {
@@ -1034,8 +1018,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         f_old2 = f_old;
         f_old = prev;
         moments_clear();
-        for (var c = 0u; c < NC; c++) { moments_add(c * N, c * NM, force[c]); }
-        moments_finish();
+        for (var c = 0u; c < NC; c++) { moments_add(c * NM, force[c]); }
         if (!record_metrics(s, mo, time, sol, finite_sum)) { break; }
     }
     loops_intact(mo);

@@ -39,9 +39,6 @@ pub struct TrackedPoints {
     pub phi: Vec<f64>,
     /// How many of the rows (the last ones) are mid-span moments.
     pub moments: usize,
-    /// Per moment row j, row_ji / ω_i² (moments × modes): the retained modes' static
-    /// moment per unit modal force, the part the static correction replaces.
-    pub static_rows: Vec<f64>,
 }
 
 impl TrackedPoints {
@@ -68,20 +65,11 @@ impl TrackedPoints {
         let moments = moment_rows.len() / model.modes().max(1);
         let mut x = x;
         let mut phi = phi;
-        let n = model.modes();
-        let static_rows = (0..moment_rows.len())
-            .map(|k| moment_rows[k] / (model.omega[k % n] * model.omega[k % n]))
-            .collect();
         if moments > 0 {
             x.extend(model.mid_spans());
             phi.extend(moment_rows);
         }
-        TrackedPoints {
-            x,
-            phi,
-            moments,
-            static_rows,
-        }
+        TrackedPoints { x, phi, moments }
     }
 
     /// The deflection points (mid-spans and monitors), without the moment rows.
@@ -497,9 +485,8 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
     let mut apoint = padded(points.deflection_points());
     let mut scratch = Scratch::new(n);
     let mut xc = [0.0; MAX_CONTACTS];
-    // The moments' influence values per contact and the correction's modal scratch.
-    let mut il = vec![0.0; MAX_CONTACTS * points.moments];
-    let mut modal = vec![0.0; n];
+    // The moments' residuals R_j(x_c) per contact.
+    let mut residual = vec![0.0; MAX_CONTACTS * points.moments];
     let car_diag = {
         let mut d = [1.0; MAX_DOFS];
         for (k, dk) in d.iter_mut().enumerate().take(car.dofs) {
@@ -585,7 +572,18 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
             nb, car, &cmodal, &q, &qd, &qdd, &y, &yd, &ydd, &mut vq, &mut rq,
         );
         let r = contact_terms::<S, DAMPED>(
-            shapes, car, v, time, &g, &vq, &vy, &mut xc, &mut phi, &mut dphi, &mut psi, &mut il,
+            shapes,
+            car,
+            v,
+            time,
+            &g,
+            &vq,
+            &vy,
+            &mut xc,
+            &mut phi,
+            &mut dphi,
+            &mut psi,
+            &mut residual,
         );
         let terms = StepTerms {
             n,
@@ -615,7 +613,7 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
         force = sol.force;
 
         point_deflections(points, &q, &mut wpoint);
-        correct_moments(points, &force[..nc], &phi, &il, &mut modal, &mut wpoint);
+        correct_moments(points.moments, &force[..nc], &residual, &mut wpoint);
         point_deflections(points, &qdd, &mut apoint);
         record_metrics(
             &mut acc,
@@ -702,15 +700,21 @@ fn contact_terms<S: ShapeEval, const DAMPED: bool>(
     phi: &mut [f64],
     dphi: &mut [f64],
     psi: &mut [f64],
-    il: &mut [f64],
+    residual: &mut [f64],
 ) -> [f64; MAX_CONTACTS] {
     let n = vq.len();
-    let m = il.len() / MAX_CONTACTS;
+    let m = residual.len() / MAX_CONTACTS;
     let mut r = [0.0; MAX_CONTACTS];
     for c in 0..car.contacts {
         xc[c] = v * time - car.offset[c];
         let (pc, dc) = (&mut phi[c * n..(c + 1) * n], &mut dphi[c * n..(c + 1) * n]);
-        shapes.eval_il::<DAMPED>(xc[c], car.rail[c], pc, dc, &mut il[c * m..(c + 1) * m]);
+        shapes.eval_residual::<DAMPED>(
+            xc[c],
+            car.rail[c],
+            pc,
+            dc,
+            &mut residual[c * m..(c + 1) * m],
+        );
         if DAMPED {
             let cd = car.damping[c];
             let cv = cd * v;
@@ -791,53 +795,19 @@ fn record_metrics(
 
 /// The static (mode-acceleration) correction of the mid-span moments: the retained modes
 /// miss the quasi-static moment of the modes left out, which the exact influence lines
-/// restore. For the wheel forces F_c (upward on the structure) with shapes φ_c and influence
-/// values il_c (`il[c · m + j]`, m moments), the moment rows of `w` (−M, like deflections)
-/// gain Σ_c F_c (IL_j(x_c) − Σ_i row_ji φ_ci / ω_i²); `modal` (n) is scratch.
+/// restore. For the wheel forces F_c (upward on the structure) with their residuals
+/// R_j(x_c) (`residual[c · m + j]`, m moments; `ShapeEval::eval_residual`), the last m rows
+/// of `w` (moments as −M, like deflections) gain Σ_c F_c R_j(x_c).
 #[inline(always)]
-pub(crate) fn correct_moments(
-    points: &TrackedPoints,
-    force: &[f64],
-    phi: &[f64],
-    il: &[f64],
-    modal: &mut [f64],
-    w: &mut [f64],
-) {
-    let m = points.moments;
-    if m == 0 {
-        return;
-    }
-    let n = modal.len();
-    modal.fill(0.0);
-    for (c, f) in force.iter().enumerate() {
-        for (p, ph) in modal.iter_mut().zip(&phi[c * n..(c + 1) * n]) {
-            *p += f * ph;
-        }
-    }
+pub(crate) fn correct_moments(m: usize, force: &[f64], residual: &[f64], w: &mut [f64]) {
     let first = w.len() - m;
     for j in 0..m {
-        let exact: f64 = force
+        let sum: f64 = force
             .iter()
             .enumerate()
-            .map(|(c, f)| f * il[c * m + j])
+            .map(|(c, f)| f * residual[c * m + j])
             .sum();
-        w[first + j] += exact - dot(&points.static_rows[j * n..(j + 1) * n], modal);
-    }
-}
-
-/// The same correction from its two sums: `exact[j]` = Σ_c F_c IL_j(x_c) and
-/// `modal[i]` = Σ_c F_c φ_i(x_c) (the train's stepper accumulates them axle by axle).
-#[inline(always)]
-pub(crate) fn add_moment_correction(
-    points: &TrackedPoints,
-    exact: &[f64],
-    modal: &[f64],
-    w: &mut [f64],
-) {
-    let (m, n) = (points.moments, modal.len());
-    let first = w.len() - m;
-    for (j, e) in exact.iter().enumerate().take(m) {
-        w[first + j] += e - dot(&points.static_rows[j * n..(j + 1) * n], modal);
+        w[first + j] += sum;
     }
 }
 

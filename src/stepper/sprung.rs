@@ -190,10 +190,9 @@ pub(super) fn simulate_sprung<
     let mut slope = padded(nc * n);
     let mut dphi = padded(nc * n);
     let mut psi = padded(nc * n);
-    // The moments' influence values per wheel and the correction's modal scratch.
+    // The moments' residuals R_j(x_c) per wheel.
     let moments = points.moments;
-    let mut il = vec![0.0; nc * moments];
-    let mut modal = vec![0.0; n];
+    let mut residual = vec![0.0; nc * moments];
     let mut wpoint = padded(np);
     // Accelerations at the deflection points only (not of the moment rows).
     let mut apoint = padded(points.deflection_points());
@@ -338,12 +337,12 @@ pub(super) fn simulate_sprung<
         }
         for c in lo..hi {
             let (pc, sc) = (&mut phi[c * n..(c + 1) * n], &mut slope[c * n..(c + 1) * n]);
-            shapes.eval_il::<DAMPED>(
+            shapes.eval_residual::<DAMPED>(
                 xc[c],
                 train.rail[c],
                 pc,
                 sc,
-                &mut il[c * moments..(c + 1) * moments],
+                &mut residual[c * moments..(c + 1) * moments],
             );
             let cv = train.contact_damping[c] * v;
             for i in 0..n {
@@ -460,11 +459,9 @@ pub(super) fn simulate_sprung<
         acc.record_solver(iterations, converged);
         point_deflections(points, &q, &mut wpoint);
         correct_moments(
-            points,
+            moments,
             &force[lo..hi],
-            &phi[lo * n..hi * n],
-            &il[lo * moments..hi * moments],
-            &mut modal,
+            &residual[lo * moments..hi * moments],
             &mut wpoint,
         );
         point_deflections(points, &qdd, &mut apoint);

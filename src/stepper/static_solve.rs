@@ -7,9 +7,7 @@
 
 use crate::model::modal_model::ModalModel;
 use crate::model::vehicle::{Car, MAX_CONTACTS, MAX_DOFS};
-use crate::stepper::{
-    Scratch, StepTerms, TrackedPoints, add_moment_correction, correct_moments, coupled_solve,
-};
+use crate::stepper::{Scratch, StepTerms, TrackedPoints, correct_moments, coupled_solve};
 
 /// Static downward deflection (m, positive downward) at every tracked point with the car's
 /// centre at `x_centre`.
@@ -70,11 +68,10 @@ pub fn static_deflection(
         .map(|p| crate::stepper::dot(&points.phi[p * n..(p + 1) * n], &q))
         .collect();
     // The moments exact, as the dynamic run's (the static correction of the modes left out).
-    let il: Vec<f64> = (0..nc)
-        .flat_map(|c| model.moment_influence_at(x_front - car.offset[c], car.rail[c]))
+    let residual: Vec<f64> = (0..nc)
+        .flat_map(|c| model.moment_residual_at(x_front - car.offset[c], car.rail[c]))
         .collect();
-    let mut modal = vec![0.0; n];
-    correct_moments(points, &force[..nc], &phi, &il, &mut modal, &mut w);
+    correct_moments(points.moments, &force[..nc], &residual, &mut w);
     w.iter().map(|v| -v).collect()
 }
 
@@ -96,12 +93,11 @@ pub fn train_static_envelope(
     let mut envelope = vec![f64::NEG_INFINITY; np];
     let mut q = vec![0.0; n];
     let m = points.moments;
-    let (mut exact, mut modal, mut w) = (vec![0.0; m], vec![0.0; n], vec![0.0; np]);
+    let (mut correction, mut w) = (vec![0.0; m], vec![0.0; np]);
     for k in 0..=positions {
         let front = k as f64 * dx;
         q.fill(0.0);
-        exact.fill(0.0);
-        modal.fill(0.0);
+        correction.fill(0.0);
         for c in 0..loads.contacts() {
             let x = front - loads.offset[c];
             if !(0.0..=length).contains(&x) {
@@ -111,21 +107,22 @@ pub fn train_static_envelope(
             let f = loads.force[c];
             for i in 0..n {
                 q[i] += phi[i] * f / (model.omega[i] * model.omega[i]);
-                modal[i] += phi[i] * f;
             }
             if m > 0 {
-                for (e, l) in exact
+                for (e, r) in correction
                     .iter_mut()
-                    .zip(model.moment_influence_at(x, loads.rail[c]))
+                    .zip(model.moment_residual_at(x, loads.rail[c]))
                 {
-                    *e += f * l;
+                    *e += f * r;
                 }
             }
         }
         for (p, wp) in w.iter_mut().enumerate() {
             *wp = crate::stepper::dot(&points.phi[p * n..(p + 1) * n], &q);
         }
-        add_moment_correction(points, &exact, &modal, &mut w);
+        for (wp, e) in w[np - m..].iter_mut().zip(&correction) {
+            *wp += e;
+        }
         for (e, wp) in envelope.iter_mut().zip(&w) {
             *e = e.max(-wp);
         }

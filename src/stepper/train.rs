@@ -5,7 +5,7 @@
 //! structure at time t (v t − L ≤ offset ≤ v t) are one contiguous window [lo, hi) whose ends
 //! only move forward: contacts before or after the structure cost nothing.
 
-use super::{Observer, Snapshot, TrackedPoints, add_moment_correction, point_deflections};
+use super::{Observer, Snapshot, TrackedPoints, point_deflections};
 use crate::alloc::padded;
 use crate::batch::ScenarioInput;
 use crate::config::SolverSettings;
@@ -37,11 +37,10 @@ pub(super) fn simulate_train<S: ShapeEval, O: Observer>(
     let mut load = padded(n);
     let mut phi = padded(n);
     let mut unused_slopes = padded(n);
-    // The moments' static correction: Σ F IL_j per mid-span and Σ F φ_i, axle by axle.
+    // The moments' static correction Σ_c F_c R_j(x_c), axle by axle.
     let m = points.moments;
-    let mut il = vec![0.0; m];
-    let mut exact = vec![0.0; m];
-    let mut modal = vec![0.0; n];
+    let mut residual = vec![0.0; m];
+    let mut correction = vec![0.0; m];
     let mut wpoint = padded(np);
     // Accelerations at the deflection points only (not of the moment rows).
     let mut apoint = padded(points.deflection_points());
@@ -91,23 +90,21 @@ pub(super) fn simulate_train<S: ShapeEval, O: Observer>(
             let vq = nb.velocity_history(q[i], qd[i], qdd[i]);
             load[i] = nb.inertia_history(q[i], qd[i], qdd[i]) + cmodal[i] * vq;
         }
-        exact.fill(0.0);
-        modal.fill(0.0);
+        correction.fill(0.0);
         for c in lo..hi {
-            shapes.eval_il::<false>(
+            shapes.eval_residual::<false>(
                 front - loads.offset[c],
                 loads.rail[c],
                 &mut phi,
                 &mut unused_slopes,
-                &mut il,
+                &mut residual,
             );
             let f = loads.force[c];
-            for ((l, md), p) in load[..n].iter_mut().zip(modal.iter_mut()).zip(&phi[..n]) {
+            for (l, p) in load[..n].iter_mut().zip(&phi[..n]) {
                 *l += p * f;
-                *md += p * f;
             }
-            for (e, l) in exact.iter_mut().zip(&il) {
-                *e += f * l;
+            for (e, r) in correction.iter_mut().zip(&residual) {
+                *e += f * r;
             }
         }
         let mut finite_sum = 0.0;
@@ -125,7 +122,10 @@ pub(super) fn simulate_train<S: ShapeEval, O: Observer>(
             break;
         }
         point_deflections(points, &q, &mut wpoint);
-        add_moment_correction(points, &exact, &modal, &mut wpoint);
+        let first = np - m;
+        for (w, e) in wpoint[first..].iter_mut().zip(&correction) {
+            *w += e;
+        }
         point_deflections(points, &qdd, &mut apoint);
         acc.record_points(&wpoint);
         acc.record_point_accels(&apoint);

@@ -456,25 +456,40 @@ fn two_span_influence(l: f64, x: f64) -> f64 {
 
 #[test]
 fn the_mid_span_moment_influence_lines_are_exact() {
-    use vbisweep::model::modal_model::{ModeShapes, ShapeEval};
-    // The FE beam's influence lines (nodal values and slopes from one static solve per side
-    // of each mid-span) against the three-moment closed form, at points inside every kind
-    // of element (next to the section, next to the middle support, the far span), odd and
-    // even meshes; and the simple span's x/2.
+    use vbisweep::model::modal_model::{ModalModel, ModeShapes, ShapeEval};
+    // The moments' residuals R_j = IL_j − Σ_i row_ji φ_i / ω_i² (what the static correction
+    // adds): with the retained modes' share added back, the FE beam's influence lines (nodal
+    // values and slopes from one static solve per side of each mid-span) against the
+    // three-moment closed form, at points inside every kind of element (next to the
+    // section, next to the middle support, the far span), odd and even meshes; and the
+    // simple span's x/2.
+    fn influence(model: &ModalModel, r: &[f64], phi: &[f64]) -> Vec<f64> {
+        let n = model.modes();
+        let rows = model.mid_span_moment_rows();
+        (0..r.len())
+            .map(|j| {
+                r[j] + (0..n)
+                    .map(|i| rows[j * n + i] * phi[i] / (model.omega[i] * model.omega[i]))
+                    .sum::<f64>()
+            })
+            .collect()
+    }
     let l = 8.0;
     for elements in [10, 7] {
         let text = format!(
             "[structure]\nkind = \"beam\"\nspans = [{l}, {l}]\nelements_per_span = {elements}\nsection = {{ EI = 1e8, mass_per_length = 1000.0 }}\nmodes = 4\n[car]\nmodel = \"force\"\nmass = 1000.0\n[motion]\nspeed = 10\n[solver]\ndt = 1e-3\n"
         );
         let s = sweep(&text);
-        let ModeShapes::Hermite(h) = &s.modal_model.shapes else {
+        let model = &s.modal_model;
+        let ModeShapes::Hermite(h) = &model.shapes else {
             panic!("FE shapes")
         };
-        let (mut phi, mut slope, mut il) = (vec![0.0; 4], vec![0.0; 4], vec![0.0; 2]);
+        let (mut phi, mut slope, mut r) = (vec![0.0; 4], vec![0.0; 4], vec![0.0; 2]);
         for k in 0..=160 {
             let x = 2.0 * l * k as f64 / 160.0 + if k % 2 == 1 { 1e-3 } else { 0.0 };
             let x = x.min(2.0 * l);
-            h.eval_il::<false>(x, 0, &mut phi, &mut slope, &mut il);
+            h.eval_residual::<false>(x, 0, &mut phi, &mut slope, &mut r);
+            let il = influence(model, &r, &phi);
             let exact = two_span_influence(l, x);
             assert!(
                 (il[0] - exact).abs() < 1e-10 * l,
@@ -489,8 +504,17 @@ fn the_mid_span_moment_influence_lines_are_exact() {
                 il[1]
             );
         }
-        h.eval_il::<false>(-0.5, 0, &mut phi, &mut slope, &mut il);
-        assert_eq!(il, [0.0, 0.0]);
+        h.eval_residual::<false>(-0.5, 0, &mut phi, &mut slope, &mut r);
+        assert_eq!(r, [0.0, 0.0]);
+        // Fewer modes, a larger residual: it is recomputed for the modes kept.
+        let two = model.truncated(2);
+        let ModeShapes::Hermite(h2) = &two.shapes else {
+            panic!("FE shapes")
+        };
+        let (mut phi2, mut slope2, mut r2) = (vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]);
+        h2.eval_residual::<false>(0.5 * l, 0, &mut phi2, &mut slope2, &mut r2);
+        let il = influence(&two, &r2, &phi2);
+        assert!((il[0] - two_span_influence(l, 0.5 * l)).abs() < 1e-10 * l);
     }
     let s = sweep(&format!(
         "{}[car]\nmodel = \"force\"\nmass = 1000.0\n[motion]\nspeed = 10\n[solver]\ndt = 1e-3\n",
@@ -499,9 +523,10 @@ fn the_mid_span_moment_influence_lines_are_exact() {
     let ModeShapes::Sine(sine) = &s.modal_model.shapes else {
         panic!("sine shapes")
     };
-    let (mut phi, mut slope, mut il) = (vec![0.0; 3], vec![0.0; 3], vec![0.0; 1]);
+    let (mut phi, mut slope, mut r) = (vec![0.0; 3], vec![0.0; 3], vec![0.0; 1]);
     for x in [0.0, 1.0, 4.9, 5.0, 7.5, 10.0] {
-        sine.eval_il::<false>(x, 0, &mut phi, &mut slope, &mut il);
-        assert!((il[0] - 0.5 * x.min(L - x)).abs() < 1e-15);
+        sine.eval_residual::<false>(x, 0, &mut phi, &mut slope, &mut r);
+        let il = influence(&s.modal_model, &r, &phi);
+        assert!((il[0] - 0.5 * x.min(L - x)).abs() < 1e-12);
     }
 }

@@ -178,20 +178,30 @@ pub(super) fn model_buffer(
     }
     consts.push(("POINT_PHI".into(), data.len()));
     data.extend(&points.phi);
-    // The moments' static correction: the influence lines' smooth parts S_j on line 0's
-    // nodes (node-major, NM per node), their sections, and row_ji / ω_i².
+    // The moments' static correction: the residual influence lines R̃_j on line 0's nodes
+    // (node-major, NM per node; `ModalModel::refresh_moment_residuals`) and their sections.
     let nm = points.moments;
     let nodes = h.x[0].len();
+    let n = m.modes();
     let (il_value, il_slope, sections) = match (&m.shapes, &h.influence) {
         (ModeShapes::Sine(s), _) if nm > 0 => {
-            // The simple span's x/2 up to L/2 and (L − x)/2 after: S = L/4 everywhere.
-            (
-                vec![0.25 * s.length; nodes],
-                vec![0.0; nodes],
-                vec![0.5 * s.length],
-            )
+            // The simple span's S = L/4 everywhere, less Σ c_i φ_i at the tabulated nodes.
+            let c = &s.residual_rows;
+            let mut value = vec![0.25 * s.length; nodes];
+            let mut slope = vec![0.0; nodes];
+            for k in 0..nodes {
+                for i in 0..n {
+                    value[k] -= c[i] * h.value[0][k * n + i];
+                    slope[k] -= c[i] * h.slope[0][k * n + i];
+                }
+            }
+            (value, slope, vec![0.5 * s.length])
         }
-        (_, Some(inf)) if nm > 0 => (inf.value.clone(), inf.slope.clone(), inf.sections.clone()),
+        (_, Some(inf)) if nm > 0 => (
+            inf.residual_value.clone(),
+            inf.residual_slope.clone(),
+            inf.sections.clone(),
+        ),
         _ => (Vec::new(), Vec::new(), Vec::new()),
     };
     consts.push(("IL_VAL_OFF".into(), data.len()));
@@ -200,8 +210,6 @@ pub(super) fn model_buffer(
     data.extend(&il_slope);
     consts.push(("IL_SECTIONS".into(), data.len()));
     data.extend(&sections);
-    consts.push(("STATIC_ROWS".into(), data.len()));
-    data.extend(&points.static_rows);
     consts.push(("NM".into(), nm));
     consts.push(("LENGTH".into(), data.len()));
     data.push(m.length);

@@ -162,9 +162,8 @@ layout! {
         sw_r: sc,
         sw_f0: sc,
         sw_z: sc,
-        /// φ_c, ψ_c and D⁻¹φ_c of the wheels on the structure (n each), and their
-        /// moments' influence values (nm each).
-        sw_phi: sc * n,
+        /// The moments' residuals R_j (nm each), ψ_c and D⁻¹φ_c (n each) of the wheels on
+        /// the structure.
         sw_il: sc * nm,
         sw_psi: sc * n,
         sw_dph: sc * n,

@@ -271,6 +271,7 @@ impl FeBeam {
             if let ModeShapes::Hermite(h) = &mut model.shapes {
                 h.influence = influence;
             }
+            model.refresh_moment_residuals();
             model
         })
     }
@@ -341,6 +342,8 @@ impl FeBeam {
             sections: mids,
             value,
             slope,
+            residual_value: Vec::new(),
+            residual_slope: Vec::new(),
         })
     }
 

@@ -27,13 +27,19 @@ pub struct HermiteShapes {
 /// S_j = IL_j + ½|x − s_j| (an influence line of a moment has a unit kink at its section,
 /// which ½|x − s_j| carries), so that one element lookup serves the modes and the lines.
 /// Exact when every s_j is a node: between nodes IL_j is the deflection of the unloaded
-/// elements under a unit kink at s_j (Müller-Breslau), a cubic.
+/// elements under a unit kink at s_j (Müller-Breslau), a cubic. Beside it the residual the
+/// time loop uses, R̃_j = S_j − Σ_i c_ji φ_i with c_ji = EI φ″_i(s_j) / ω_i² the retained
+/// modes' static moment per unit force (`ModalModel::refresh_moment_residuals`): the same
+/// Hermite field, as the shapes share the nodes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InfluenceColumns {
     pub sections: Vec<f64>,
     /// S_j and dS_j/dx at the nodes, node-major (node · sections + j).
     pub value: Vec<f64>,
     pub slope: Vec<f64>,
+    /// R̃_j and dR̃_j/dx at the nodes, likewise.
+    pub residual_value: Vec<f64>,
+    pub residual_slope: Vec<f64>,
 }
 
 /// Finds the element holding x in O(1): equal bins over the line, each holding the
@@ -144,13 +150,13 @@ impl HermiteShapes {
 
 impl ShapeEval for HermiteShapes {
     #[inline]
-    fn eval_il<const SLOPES: bool>(
+    fn eval_residual<const SLOPES: bool>(
         &self,
         x: f64,
         rail: usize,
         phi: &mut [f64],
         dphi: &mut [f64],
-        il: &mut [f64],
+        residual: &mut [f64],
     ) {
         let n = self.modes;
         let (phi, dphi) = (&mut phi[..n], &mut dphi[..n]);
@@ -159,7 +165,7 @@ impl ShapeEval for HermiteShapes {
         if !(x >= nodes[0] && x <= nodes[last]) {
             phi.fill(0.0);
             dphi.fill(0.0);
-            il.fill(0.0);
+            residual.fill(0.0);
             return;
         }
         // Element e spans nodes e and e + 1 (the last node belongs to the last element).
@@ -190,8 +196,8 @@ impl ShapeEval for HermiteShapes {
         if let (Some(inf), 0) = (&self.influence, rail) {
             let m = inf.sections.len();
             let (a, b) = (e * m, (e + 1) * m);
-            let (sv, st) = (&inf.value, &inf.slope);
-            for (j, (l, &sj)) in il.iter_mut().zip(&inf.sections).enumerate() {
+            let (sv, st) = (&inf.residual_value, &inf.residual_slope);
+            for (j, (l, &sj)) in residual.iter_mut().zip(&inf.sections).enumerate() {
                 let smooth = n1 * sv[a + j] + n2 * st[a + j] + n3 * sv[b + j] + n4 * st[b + j];
                 *l = smooth - 0.5 * (x - sj).abs();
             }
@@ -200,7 +206,7 @@ impl ShapeEval for HermiteShapes {
 
     #[inline]
     fn eval<const SLOPES: bool>(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
-        self.eval_il::<SLOPES>(x, rail, phi, dphi, &mut []);
+        self.eval_residual::<SLOPES>(x, rail, phi, dphi, &mut []);
     }
 }
 

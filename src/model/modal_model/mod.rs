@@ -28,17 +28,18 @@ pub trait ShapeEval: Sync {
     /// every mode i (the slopes are only needed with contact dampers).
     fn eval<const SLOPES: bool>(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]);
 
-    /// As `eval`, and `il[j]` = IL_j(x), the exact static influence line of mid-span j's
-    /// sagging moment per unit downward force at x (beam models, one entry per mid-span;
-    /// `il` is empty for the others): the moments' static correction needs it wherever
-    /// the shapes are needed.
-    fn eval_il<const SLOPES: bool>(
+    /// As `eval`, and `residual[j]` = R_j(x) = IL_j(x) − Σ_i EI φ″_i(s_j) φ_i(x) / ω_i²: the
+    /// exact static influence line of mid-span j's sagging moment (per unit downward force
+    /// at x) less the retained modes' share of it — the quasi-static moment of the modes
+    /// left out, which the moments' static correction adds (beam models, one entry per
+    /// mid-span; `residual` is empty for the others).
+    fn eval_residual<const SLOPES: bool>(
         &self,
         x: f64,
         rail: usize,
         phi: &mut [f64],
         dphi: &mut [f64],
-        il: &mut [f64],
+        residual: &mut [f64],
     );
 }
 
@@ -59,35 +60,32 @@ pub struct SineShapes {
     /// sqrt(2 / (m L)): the mass-normalising amplitude.
     pub amplitude: f64,
     pub modes: usize,
+    /// c_i = EI φ″_i(L/2) / ω_i² (`ModalModel::refresh_moment_residuals`).
+    pub residual_rows: Vec<f64>,
 }
 
 impl ShapeEval for SineShapes {
     #[inline]
     fn eval<const SLOPES: bool>(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
-        self.eval_il::<SLOPES>(x, rail, phi, dphi, &mut []);
+        self.eval_residual::<SLOPES>(x, rail, phi, dphi, &mut []);
     }
 
     #[inline]
-    fn eval_il<const SLOPES: bool>(
+    fn eval_residual<const SLOPES: bool>(
         &self,
         x: f64,
         _rail: usize,
         phi: &mut [f64],
         dphi: &mut [f64],
-        il: &mut [f64],
+        residual: &mut [f64],
     ) {
         let n = self.modes;
         let (phi, dphi) = (&mut phi[..n], &mut dphi[..n]);
         if !(0.0..=self.length).contains(&x) {
             phi.fill(0.0);
             dphi.fill(0.0);
-            il.fill(0.0);
+            residual.fill(0.0);
             return;
-        }
-        // The simple span's influence line of its mid-span moment: x/2 up to L/2, then
-        // (L − x)/2.
-        if let Some(l) = il.first_mut() {
-            *l = 0.5 * x.min(self.length - x);
         }
         // sin(iθ), cos(iθ) by the Chebyshev recurrence: one sin_cos per point instead of
         // one per mode (the stepper calls this once per contact per step).
@@ -108,6 +106,17 @@ impl ShapeEval for SineShapes {
             c_prev = c;
             s = s_next;
             c = c_next;
+        }
+        // The simple span's influence line of its mid-span moment, x/2 up to L/2 and
+        // (L − x)/2 after, less the modes' share.
+        if let Some(r) = residual.first_mut() {
+            let modal: f64 = self
+                .residual_rows
+                .iter()
+                .zip(phi.iter())
+                .map(|(c, p)| c * p)
+                .sum();
+            *r = 0.5 * x.min(self.length - x) - modal;
         }
     }
 }
@@ -202,12 +211,14 @@ impl ModalModel {
                 ..h.clone()
             }),
         };
-        ModalModel {
+        let mut model = ModalModel {
             omega: self.omega[..n].to_vec(),
             kinds: self.kinds[..n].to_vec(),
             shapes,
             ..self.clone()
-        }
+        };
+        model.refresh_moment_residuals();
+        model
     }
 
     /// Mode shapes at one point (allocates: for set-up and reporting, not the time loop).
@@ -215,22 +226,57 @@ impl ModalModel {
         self.shapes_and_slopes_at(x, rail).0
     }
 
-    /// The mid-spans' moment influence lines at x on rail line `rail` (IL_j(x), the exact
-    /// static sagging moment at mid-span j per unit downward force at x; empty without a
-    /// beam; allocates).
-    pub fn moment_influence_at(&self, x: f64, rail: usize) -> Vec<f64> {
+    /// The mid-spans' moment residuals R_j(x) on rail line `rail` (`ShapeEval::eval_residual`;
+    /// empty without a beam; allocates).
+    pub fn moment_residual_at(&self, x: f64, rail: usize) -> Vec<f64> {
         let m = if self.bending.is_some() {
             self.mid_spans().len()
         } else {
             0
         };
-        let (n, mut il) = (self.modes(), vec![0.0; m]);
+        let (n, mut r) = (self.modes(), vec![0.0; m]);
         let (mut phi, mut slope) = (vec![0.0; n], vec![0.0; n]);
         match &self.shapes {
-            ModeShapes::Sine(s) => s.eval_il::<false>(x, rail, &mut phi, &mut slope, &mut il),
-            ModeShapes::Hermite(h) => h.eval_il::<false>(x, rail, &mut phi, &mut slope, &mut il),
+            ModeShapes::Sine(s) => s.eval_residual::<false>(x, rail, &mut phi, &mut slope, &mut r),
+            ModeShapes::Hermite(h) => {
+                h.eval_residual::<false>(x, rail, &mut phi, &mut slope, &mut r)
+            }
         }
-        il
+        r
+    }
+
+    /// Recomputes the moments' residual influence lines for the retained modes (after the
+    /// modes were built or truncated): c_ji = row_ji / ω_i² from the moment rows, then
+    /// R̃_j = S_j − Σ_i c_ji φ_i at every node (the sine shapes keep the c_i).
+    pub fn refresh_moment_residuals(&mut self) {
+        let n = self.modes();
+        let rows = self.mid_span_moment_rows();
+        let c: Vec<f64> = (0..rows.len())
+            .map(|k| rows[k] / (self.omega[k % n] * self.omega[k % n]))
+            .collect();
+        match &mut self.shapes {
+            ModeShapes::Sine(s) => s.residual_rows = c,
+            ModeShapes::Hermite(h) => {
+                let Some(inf) = &mut h.influence else {
+                    return;
+                };
+                let m = inf.sections.len();
+                let nodes = h.x[0].len();
+                inf.residual_value = vec![0.0; nodes * m];
+                inf.residual_slope = vec![0.0; nodes * m];
+                for k in 0..nodes {
+                    let v = &h.value[0][k * n..(k + 1) * n];
+                    let t = &h.slope[0][k * n..(k + 1) * n];
+                    for j in 0..m {
+                        let cj = &c[j * n..(j + 1) * n];
+                        let dv: f64 = cj.iter().zip(v).map(|(a, b)| a * b).sum();
+                        let dt: f64 = cj.iter().zip(t).map(|(a, b)| a * b).sum();
+                        inf.residual_value[k * m + j] = inf.value[k * m + j] - dv;
+                        inf.residual_slope[k * m + j] = inf.slope[k * m + j] - dt;
+                    }
+                }
+            }
+        }
     }
 
     /// Curvatures φ″_i(x) of every mode (at a node of the FE beam, the mean of the two

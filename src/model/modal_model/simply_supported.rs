@@ -23,7 +23,7 @@ impl SimplySupportedBeam {
         let omega = (1..=modes)
             .map(|i| (i as f64 * std::f64::consts::PI / l).powi(2) * root)
             .collect();
-        ModalModel {
+        let mut model = ModalModel {
             omega,
             supports: vec![0.0, l],
             length: l,
@@ -34,11 +34,14 @@ impl SimplySupportedBeam {
                 length: l,
                 amplitude: (2.0 / (self.mass_per_length * l)).sqrt(),
                 modes,
+                residual_rows: Vec::new(),
             }),
             bending: Some(super::Bending {
                 ei: self.ei,
                 unit_moment: vec![0.25 * l],
             }),
-        }
+        };
+        model.refresh_moment_residuals();
+        model
     }
 }
