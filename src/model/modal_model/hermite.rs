@@ -168,11 +168,8 @@ impl ShapeEval for HermiteShapes {
             residual.fill(0.0);
             return;
         }
-        // Element e spans nodes e and e + 1 (the last node belongs to the last element).
-        let e = nodes
-            .partition_point(|&xn| xn <= x)
-            .saturating_sub(1)
-            .min(last - 1);
+        // Element e spans nodes e and e + 1, found in O(1) as the kernel finds it.
+        let e = self.index[rail].element(nodes, x);
         let h = nodes[e + 1] - nodes[e];
         let s = (x - nodes[e]) / h;
         let (s2, s3) = (s * s, s * s * s);
