@@ -86,16 +86,25 @@ rows=""
 row() { rows="$rows$(printf '%-44s %-9s %-34s %14s %10s %12s' "$1" "$2" "$3" "$4" "$5" "$6")
 "; }
 
-# 1. bench, f32 and f64
-for p in f32 f64; do
-    if "$bin" bench --backend gpu --precision "$p" --scenarios "$scenarios" --json >"$out/bench-$p.json" 2>"$out/bench-$p.err"; then
-        row "$(field "$out/bench-$p.json" adapter)" "$p" "bench paper, $(field "$out/bench-$p.json" scenarios) scenarios" \
-            "$(field "$out/bench-$p.json" scenario_steps_per_s | awk '{ printf "%.3e", $1 }')" \
-            "$(field "$out/bench-$p.json" lockstep_efficiency | awk '{ printf "%.3f", $1 }')" "–"
+# One `bench --backend gpu` row: $1 the case's arguments, $2 its label, $3 what it counts,
+# $4 the precision, $5 the files' stem.
+bench_row() {
+    j="$out/$5-$4.json"
+    # $1 is split into its arguments on purpose.
+    # shellcheck disable=SC2086
+    if "$bin" bench --backend gpu --precision "$4" $1 --json >"$j" 2>"$out/$5-$4.err"; then
+        row "$(field "$j" adapter)" "$4" "$2, $(field "$j" scenarios) $3" \
+            "$(field "$j" scenario_steps_per_s | awk '{ printf "%.3e", $1 }')" \
+            "$(field "$j" lockstep_efficiency | awk '{ printf "%.3f", $1 }')" "–"
     else
         failed=1
-        row "(failed: $(tail -n 1 "$out/bench-$p.err"))" "$p" "bench paper" "–" "–" "–"
+        row "(failed: $(tail -n 1 "$out/$5-$4.err"))" "$4" "$2" "–" "–" "–"
     fi
+}
+
+# 1. bench, f32 and f64
+for p in f32 f64; do
+    bench_row "--scenarios $scenarios" "bench paper" scenarios "$p" bench
 done
 
 # 2. check on the Fig. 10 sweep, f64 and f32
@@ -124,14 +133,7 @@ fi
 
 # 4. the sprung rail vehicles (8 coaches, 32 axles, 101 speeds), f64 and f32
 for p in f64 f32; do
-    if "$bin" bench --case rail --backend gpu --precision "$p" --json >"$out/rail-$p.json" 2>"$out/rail-$p.err"; then
-        row "$(field "$out/rail-$p.json" adapter)" "$p" "bench rail, $(field "$out/rail-$p.json" scenarios) passages" \
-            "$(field "$out/rail-$p.json" scenario_steps_per_s | awk '{ printf "%.3e", $1 }')" \
-            "$(field "$out/rail-$p.json" lockstep_efficiency | awk '{ printf "%.3f", $1 }')" "–"
-    else
-        failed=1
-        row "(failed: $(tail -n 1 "$out/rail-$p.err"))" "$p" "bench rail" "–" "–" "–"
-    fi
+    bench_row "--case rail" "bench rail" passages "$p" rail
 done
 
 printf '%-44s %-9s %-34s %14s %10s %12s\n' adapter precision workload "steps/s" lockstep "max CPU/GPU"
