@@ -94,6 +94,7 @@ pub fn train_static_envelope(
     let mut q = vec![0.0; n];
     let m = points.moments;
     let (mut correction, mut w) = (vec![0.0; m], vec![0.0; np]);
+    let (mut phi, mut slope, mut residual) = (vec![0.0; n], vec![0.0; n], vec![0.0; m]);
     for k in 0..=positions {
         let front = k as f64 * dx;
         q.fill(0.0);
@@ -103,18 +104,13 @@ pub fn train_static_envelope(
             if !(0.0..=length).contains(&x) {
                 continue;
             }
-            let phi = model.shapes_at(x, loads.rail[c]);
+            model.eval_residual_into(x, loads.rail[c], &mut phi, &mut slope, &mut residual);
             let f = loads.force[c];
             for i in 0..n {
                 q[i] += phi[i] * f / (model.omega[i] * model.omega[i]);
             }
-            if m > 0 {
-                for (e, r) in correction
-                    .iter_mut()
-                    .zip(model.moment_residual_at(x, loads.rail[c]))
-                {
-                    *e += f * r;
-                }
+            for (e, r) in correction.iter_mut().zip(&residual) {
+                *e += f * r;
             }
         }
         for (p, wp) in w.iter_mut().enumerate() {

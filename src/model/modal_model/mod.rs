@@ -236,13 +236,24 @@ impl ModalModel {
         };
         let (n, mut r) = (self.modes(), vec![0.0; m]);
         let (mut phi, mut slope) = (vec![0.0; n], vec![0.0; n]);
-        match &self.shapes {
-            ModeShapes::Sine(s) => s.eval_residual::<false>(x, rail, &mut phi, &mut slope, &mut r),
-            ModeShapes::Hermite(h) => {
-                h.eval_residual::<false>(x, rail, &mut phi, &mut slope, &mut r)
-            }
-        }
+        self.eval_residual_into(x, rail, &mut phi, &mut slope, &mut r);
         r
+    }
+
+    /// φ(x) and the moment residuals into the caller's buffers (`ShapeEval::eval_residual`
+    /// on whichever shapes the model has; for set-up loops such as the static crawl).
+    pub fn eval_residual_into(
+        &self,
+        x: f64,
+        rail: usize,
+        phi: &mut [f64],
+        slope: &mut [f64],
+        residual: &mut [f64],
+    ) {
+        match &self.shapes {
+            ModeShapes::Sine(s) => s.eval_residual::<false>(x, rail, phi, slope, residual),
+            ModeShapes::Hermite(h) => h.eval_residual::<false>(x, rail, phi, slope, residual),
+        }
     }
 
     /// Recomputes the moments' residual influence lines for the retained modes (after the
