@@ -48,8 +48,8 @@ pub struct TrainEnvelope {
     pub speed_kmh_at_phi_dyn: f64,
     pub phi_dyn_dt_change: f64,
     /// φ′dyn of the mid-span sagging moments (beam models; NaN otherwise), its speed and
-    /// dt change, and the retained modes' truncation of the static moment (the largest
-    /// over the spans): the moment from the modes converges more slowly than the deflection.
+    /// dt change, and the retained modes' own truncation of the static moment (the largest
+    /// over the spans): the share of the moment their static correction supplies.
     pub phi_dyn_moment: f64,
     pub speed_kmh_at_phi_dyn_moment: f64,
     pub phi_dyn_moment_dt_change: f64,

@@ -319,8 +319,8 @@ impl ModalModel {
 
     /// Per span, the relative error of the retained modes' static mid-span moment under a
     /// unit force there: 1 − M_modes / M_exact (positive: the modes underestimate). The
-    /// moment converges more slowly with the modes than the deflection; this is its
-    /// truncation estimate. Empty without a beam.
+    /// moment converges more slowly with the modes than the deflection: this is the share
+    /// the static correction (`ShapeEval::eval_residual`) supplies. Empty without a beam.
     pub fn moment_truncation(&self) -> Vec<f64> {
         let Some(b) = &self.bending else {
             return Vec::new();
