@@ -780,6 +780,9 @@ fn sw_psi_dot(so: u32, c: u32, x: array<real, N>) -> real {
 fn sprung_coupled(s: u32, so: u32) -> bool {
     let m = sp_hi - sp_lo;
     if (m == 0u) { return true; }
+    // More wheels on the structure than the host sized the system for (it allows for
+    // rounding): unconverged, never a write past the scenario's state.
+    if (m > MM) { return false; }
     let lo = sp_lo;
     for (var i = 0u; i < m; i++) {
         for (var j = 0u; j < m; j++) {
