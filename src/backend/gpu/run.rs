@@ -159,9 +159,7 @@ impl<'a> PreparedGpu<'a> {
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<(BatchMetrics, GpuStats)> {
         let scenarios = Scenarios::new(sweep, batch);
-        let variants: Vec<Variant> = (0..batch.len())
-            .map(|j| scenarios.variant(sweep, j))
-            .collect();
+        let variants = &scenarios.variants;
         let real_bytes = std::mem::size_of::<R>();
         let limits = &self.gpu.limits;
         // By variant, then by step count, so that a GPU batch's scenarios end together.
@@ -272,9 +270,12 @@ impl<'a> PreparedGpu<'a> {
             // At t = 0 the structure is at rest: w = 0 at every point (as the CPU records).
             m[ml.max_down..ml.max_deck_accel].fill(-0.0);
             m[ml.max_deck_accel..ml.stride].fill(0.0);
-            match &scenarios.sprung[j] {
-                Some(sc) => fill_sprung(layouts, sweep, &scenarios.inputs[j], sc, p, s, m),
-                None => fill_car(
+            if scenarios.variants[j].is_sprung() {
+                let input = &scenarios.inputs[j];
+                let sc = SprungScenario::new(sweep, input);
+                fill_sprung(layouts, sweep, input, &sc, p, s, m);
+            } else {
+                fill_car(
                     layouts,
                     sweep,
                     &scenarios.inputs[j].car,
@@ -282,7 +283,7 @@ impl<'a> PreparedGpu<'a> {
                     p,
                     s,
                     m,
-                ),
+                );
             }
         }
         let storage = |label: &str, data: &[f64], extra: wgpu::BufferUsages| {
@@ -436,8 +437,8 @@ fn loops_per_step(variant: &Variant, n: usize, np: usize, nm: usize, sweep: &Swe
 /// A batch's scenarios as the kernels receive them.
 struct Scenarios {
     inputs: Vec<ScenarioInput>,
-    /// Per scenario on the sprung stepper, its train and terms.
-    sprung: Vec<Option<SprungScenario>>,
+    /// Per scenario, its kernel.
+    variants: Vec<Variant>,
     /// Per scenario, the reference wheel load of the contact-force ratio and the least
     /// compression it starts from (a train's least axle load; ∞ for a car, whose start
     /// the host records).
@@ -445,7 +446,8 @@ struct Scenarios {
 }
 
 /// A train of sprung vehicles: what the CPU's sprung stepper derives from it once per
-/// scenario, the same numbers for the kernel.
+/// scenario, the same numbers for the kernel. Built per GPU batch, as its buffers are
+/// filled (a batch of the sweep may hold 10⁵ scenarios: their trains are not kept).
 struct SprungScenario {
     train: SprungTrain,
     g: Vec<f64>,
@@ -456,16 +458,18 @@ struct SprungScenario {
 impl Scenarios {
     fn new(sweep: &Sweep, batch: &ScenarioBatch) -> Scenarios {
         let m = &sweep.modal_model;
-        let nb = &sweep.settings.newmark;
         let inputs: Vec<ScenarioInput> = (0..batch.len()).map(|j| batch.input(sweep, j)).collect();
-        let sprung: Vec<Option<SprungScenario>> = inputs
+        // A sprung train's kernel and reference wheel load (the train itself is rebuilt
+        // when its batch's buffers are filled).
+        let sprung: Vec<Option<(Variant, f64)>> = inputs
             .iter()
             .map(|input| {
                 input.vehicle.needs_sprung_stepper().then(|| {
                     let train = SprungTrain::new(&input.vehicle, &m.rails);
-                    let g = contact_g(&train, nb);
-                    let terms = vehicle_terms(&train, nb, &g).zip(train.rigid_ground_equilibrium());
-                    SprungScenario { train, g, terms }
+                    (
+                        Variant::of_sprung(&train, m.length),
+                        train.mean_wheel_load(),
+                    )
                 })
             })
             .collect();
@@ -478,23 +482,32 @@ impl Scenarios {
             .collect();
         let wheels = (0..batch.len())
             .map(|j| match (&sprung[j], batch.train_of(sweep, j)) {
-                (Some(sc), _) => (sc.train.mean_wheel_load(), f64::INFINITY),
+                (Some((_, wheel)), _) => (*wheel, f64::INFINITY),
                 (None, Some(k)) => train_wheels[k],
                 (None, None) => (inputs[j].car.static_wheel_load, f64::INFINITY),
             })
             .collect();
+        let variants = (0..batch.len())
+            .map(|j| match &sprung[j] {
+                Some((v, _)) => *v,
+                None => Variant::of(&inputs[j].car),
+            })
+            .collect();
         Scenarios {
             inputs,
-            sprung,
+            variants,
             wheels,
         }
     }
+}
 
-    fn variant(&self, sweep: &Sweep, j: usize) -> Variant {
-        match &self.sprung[j] {
-            Some(sc) => Variant::of_sprung(&sc.train, sweep.modal_model.length),
-            None => Variant::of(&self.inputs[j].car),
-        }
+impl SprungScenario {
+    fn new(sweep: &Sweep, input: &ScenarioInput) -> SprungScenario {
+        let nb = &sweep.settings.newmark;
+        let train = SprungTrain::new(&input.vehicle, &sweep.modal_model.rails);
+        let g = contact_g(&train, nb);
+        let terms = vehicle_terms(&train, nb, &g).zip(train.rigid_ground_equilibrium());
+        SprungScenario { train, g, terms }
     }
 }
 
