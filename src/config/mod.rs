@@ -758,14 +758,7 @@ pub(super) fn build_car(
             let pitch = c.model != VehicleKind::QuarterCar;
             if !pitch {
                 let why = "model = \"quarter_car\" has one wheel and no pitch";
-                not_used(file, "car.pitch_inertia", &c.pitch_inertia, why)?;
-                not_used(file, "car.axle_spacing", &c.axle_spacing, why)?;
-                not_used(
-                    file,
-                    "car.pitch_inertia_scaling",
-                    &c.pitch_inertia_scaling,
-                    why,
-                )?;
+                no_pitch_keys(file, c, why)?;
                 if spacing_axis {
                     return Err(InputError::new(
                         file,
@@ -1105,17 +1098,22 @@ pub(super) fn build_sprung(
 /// The keys of a vehicle's own dynamics, refused where `[car]` has none (a train of axle
 /// loads, a consist).
 fn no_vehicle_keys(file: &str, c: &RawCar, why: &str) -> std::result::Result<(), InputError> {
-    not_used(file, "car.pitch_inertia", &c.pitch_inertia, why)?;
-    not_used(file, "car.axle_spacing", &c.axle_spacing, why)?;
+    no_pitch_keys(file, c, why)?;
     not_used(file, "car.contact_stiffness", &c.contact_stiffness, why)?;
     not_used(file, "car.damping", &c.damping, why)?;
+    no_roll(file, c, why)
+}
+
+/// The keys of a pitching body with two axles, refused where there is none.
+fn no_pitch_keys(file: &str, c: &RawCar, why: &str) -> std::result::Result<(), InputError> {
+    not_used(file, "car.pitch_inertia", &c.pitch_inertia, why)?;
+    not_used(file, "car.axle_spacing", &c.axle_spacing, why)?;
     not_used(
         file,
         "car.pitch_inertia_scaling",
         &c.pitch_inertia_scaling,
         why,
-    )?;
-    no_roll(file, c, why)
+    )
 }
 
 /// The axes that vary `[car]`'s vehicle, refused where it has none (`with` says which
