@@ -10,7 +10,8 @@
 // Buffers (all `real`, scenario-major with a fixed stride):
 //   Model (read-only, shared): model = [Newmark constants][omega n][shape tables per rail]
 //                              [point φ np·n], bins = element lookup per rail line
-//   Data in:   params,  P_STRIDE reals per scenario (P_* offsets)
+//   Data in:   params,  P_STRIDE reals per scenario (P_* offsets),
+//              profile, the track's table per scenario (as src/model/profile.rs reads it)
 //   Data:      state,   S_STRIDE reals per scenario (S_*), kept between dispatches
 //   Data out:  metrics, M_STRIDE reals per scenario (M_*)
 
@@ -34,6 +35,8 @@ const TRAIN: bool = {{TRAIN}};
 // A train of sprung vehicles (model::sprung: any number of vehicles, DOFs and wheels)
 // instead of the car: the sprung_* functions below, as the CPU's simulate_sprung.
 const SPRUNG: bool = {{SPRUNG}};
+// A track profile (its table per scenario in `profile`); false: the smooth track.
+const ROUGH: bool = {{ROUGH}};
 
 {{CONSTS}}
 // Columns of the coupled solve's right-hand sides: one per car DOF, then h.
@@ -44,6 +47,10 @@ struct Chunk {
     count: u32,
     scenarios: u32,
     probe: u32,        // the trip count of loops_intact's loop (2)
+    profile_stride: u32, // reals of each scenario's profile table
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
 };
 
 // Model
@@ -55,6 +62,9 @@ struct Chunk {
 @group(0) @binding(3) var<storage, read_write> state: array<real>;
 @group(0) @binding(4) var<storage, read_write> metrics: array<real>;
 @group(0) @binding(5) var<uniform> chunk: Chunk;
+// Data in: each scenario's profile table, [r, r′] per node per rail line
+// (chunk.profile_stride reals per scenario; P_PROF_* describe it).
+@group(0) @binding(6) var<storage, read> profile: array<real>;
 
 // The scenario's state (loaded from and stored to `state`).
 var<private> q: array<real, N>;
@@ -263,6 +273,9 @@ fn contact_terms(s: u32, time: real) {
         } else {
             for (var i = 0u; i < N; i++) { psi[c * N + i] = g[c] * phi[c * N + i]; }
         }
+        // The profile: e = l·y − w − r, ė with ṙ = v r′.
+        let e = profile_at(s, xc[c], u32(par(s, P_RAIL + c)));
+        r[c] -= par(s, P_STIFF + c) * e.r + cd * v * e.slope;
         if (INCREMENTS) {
             // F_c = g l·y1 − ψ·q1 + r = (g l·y0 − ψ·q0 + r) + g l·Δy − ψ·Δq.
             var pq = real(0.0);
@@ -663,38 +676,33 @@ fn sprung_history(s: u32, so: u32) {
     }
 }
 
-const PI: real = real(3.141592653589793);
-
-// cos a and sin a for 0 ≤ a ≤ 2π, in the kernel's precision: SPIR-V's Cos and Sin take no
-// f64. Reduced to |x| ≤ π/2 (cos(x ± π) = −cos x, likewise sin), then the Taylor series
-// to x²⁰ in Horner form (truncation below 10⁻¹⁶).
-struct CosSin { c: real, s: real, };
-fn cos_sin(a: real) -> CosSin {
-    var x = a - PI;
-    var sign = real(-1.0);
-    if (x > real(0.5) * PI) { x -= PI; sign = -sign; }
-    if (x < real(-0.5) * PI) { x += PI; sign = -sign; }
-    let x2 = x * x;
-    var c = real(1.0);
-    var sn = real(1.0);
-    for (var k = 10u; k >= 1u; k--) {
-        let j = real(2u * k);
-        c = real(1.0) - x2 / ((j - real(1.0)) * j) * c;
-        sn = real(1.0) - x2 / (j * (j + real(1.0))) * sn;
-    }
-    return CosSin(sign * c, sign * x * sn);
-}
-
-// The cosine bump r(x) = h/2 (1 − cos 2π(x − x0)/ℓ) and its slope (0 and 0 off it, or smooth).
+// The track profile r(x) and r′(x) on rail line `rail`: the scenario's table
+// (model::profile::ProfileTable), cubic Hermite between its nodes, 0 off it.
 struct Elevation { r: real, slope: real, };
-fn bump_at(s: u32, x: real) -> Elevation {
-    let len = par(s, P_BUMP + 1u);
-    if (len <= real(0.0)) { return Elevation(real(0.0), real(0.0)); }
-    let t = (x - par(s, P_BUMP)) / len;
-    if (!(t >= real(0.0) && t <= real(1.0))) { return Elevation(real(0.0), real(0.0)); }
-    let h = par(s, P_BUMP + 2u);
-    let cs = cos_sin(real(2.0) * PI * t);
-    return Elevation(real(0.5) * h * (real(1.0) - cs.c), h * PI * cs.s / len);
+fn profile_at(s: u32, x: real, rail: u32) -> Elevation {
+    let zero = Elevation(real(0.0), real(0.0));
+    if (!ROUGH) { return zero; }
+    let nodes = par(s, P_PROF_NODES);
+    if (nodes < real(2.0)) { return zero; }
+    let h = par(s, P_PROF_H);
+    let t = (x - par(s, P_PROF_X0)) / h;
+    if (!(t >= real(0.0) && t <= nodes - real(1.0))) { return zero; }
+    let n = u32(nodes);
+    let i = min(u32(t), n - 2u);
+    let u = t - real(i);
+    let line = min(rail, u32(par(s, P_PROF_LINES)) - 1u);
+    let b = s * chunk.profile_stride + (line * n + i) * 2u;
+    let r0 = profile[b];
+    let s0 = profile[b + 1u];
+    let r1 = profile[b + 2u];
+    let s1 = profile[b + 3u];
+    let u2 = u * u;
+    let u3 = u2 * u;
+    let r = (real(2.0) * u3 - real(3.0) * u2 + real(1.0)) * r0 + (u3 - real(2.0) * u2 + u) * h * s0
+        + (real(3.0) * u2 - real(2.0) * u3) * r1 + (u3 - u2) * h * s1;
+    let sl = (real(6.0) * u2 - real(6.0) * u) * (r0 - r1) / h
+        + (real(3.0) * u2 - real(4.0) * u + real(1.0)) * s0 + (real(3.0) * u2 - real(2.0) * u) * s1;
+    return Elevation(r, sl);
 }
 
 // r_c of every stepped wheel (profile, damper history), then ψ_c, D⁻¹φ_c of those on the
@@ -704,7 +712,7 @@ fn sprung_wheel_terms(s: u32, so: u32, front: real) {
     for (var c = 0u; c < sp_stepped; c++) {
         let kc = par(s, P_SW_STIFF + c);
         let cc = par(s, P_SW_DAMP + c);
-        let e = bump_at(s, front - sw_offset(s, c));
+        let e = profile_at(s, front - sw_offset(s, c), pu(s, P_SW_RAIL + c));
         var r = -kc * e.r - cc * v * e.slope;
         if (DAMPED) { r -= cc * sw_lever_dot(s, so, c, S_SD_VY); }
         if (INCREMENTS) { r += par(s, P_SW_G + c) * sw_lever_dot(s, so, c, S_SD_Y); }

@@ -23,8 +23,9 @@ pub struct ScenarioInput {
     pub train: Option<usize>,
     /// The vehicle's parameters (the sprung stepper builds its vehicles from them).
     pub vehicle: VehicleParams,
-    /// The track's profile (`[track]`; None: smooth).
-    pub profile: Option<crate::model::profile::Bump>,
+    /// The track's profile (`[track]`), and the seed of a random one.
+    pub track: crate::model::profile::Track,
+    pub irregularity_seed: u64,
 }
 
 /// Parameters of scenarios `first_id .. first_id + len`, one entry per scenario.
@@ -41,6 +42,8 @@ pub struct ScenarioBatch {
     pub lateral_offset: Vec<f64>,
     /// Index into `Sweep::trains` (0 where the model is not a train).
     pub train: Vec<usize>,
+    /// The random profile's seed (the sweep's where no axis varies it).
+    pub irregularity_seed: Vec<u64>,
     /// Time steps of each scenario's window.
     pub steps: Vec<usize>,
 }
@@ -71,6 +74,7 @@ impl ScenarioBatch {
             let mut zeta = sweep.damping_ratio;
             let mut lateral = base.lateral_offset;
             let mut train = 0;
+            let mut seed = sweep.irregularity_seed;
             for (axis, &k) in sweep.axes.iter().zip(&idx) {
                 let v = axis.values.get(k);
                 match axis.name {
@@ -85,6 +89,7 @@ impl ScenarioBatch {
                     AxisName::LateralOffset => lateral = v,
                     AxisName::SpeedKmh => speed = v / 3.6,
                     AxisName::Train => train = v as usize,
+                    AxisName::IrregularitySeed => seed = v.round() as u64,
                 }
             }
             // Roll inertia follows the mass as pitch inertia does.
@@ -104,6 +109,7 @@ impl ScenarioBatch {
             b.roll_inertia.push(roll);
             b.lateral_offset.push(lateral);
             b.train.push(train);
+            b.irregularity_seed.push(seed);
             b.steps.push(0);
             let j = b.len() - 1;
             b.set_speed(sweep, j, speed);
@@ -125,6 +131,7 @@ impl ScenarioBatch {
         self.roll_inertia.extend(&other.roll_inertia);
         self.lateral_offset.extend(&other.lateral_offset);
         self.train.extend(&other.train);
+        self.irregularity_seed.extend(&other.irregularity_seed);
         self.steps.extend(&other.steps);
     }
 
@@ -173,7 +180,8 @@ impl ScenarioBatch {
             steps: self.steps[j],
             train: self.train_of(sweep, j),
             vehicle,
-            profile: sweep.profile,
+            track: sweep.track,
+            irregularity_seed: self.irregularity_seed[j],
         }
     }
 
@@ -195,6 +203,7 @@ impl ScenarioBatch {
             roll_inertia: vec![self.roll_inertia[j]],
             lateral_offset: vec![self.lateral_offset[j]],
             train: vec![self.train[j]],
+            irregularity_seed: vec![self.irregularity_seed[j]],
             steps: vec![self.steps[j]],
         }
     }

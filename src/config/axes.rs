@@ -21,10 +21,12 @@ pub enum AxisName {
     /// The train of a `model = "train"` car: an index into the sweep's trains (the file
     /// names them: `train = "HSLM-A"` or a list of names and files).
     Train,
+    /// The seed of the random track profile (`[track] roughness`): one road per value.
+    IrregularitySeed,
 }
 
 impl AxisName {
-    pub const ALL: [AxisName; 11] = [
+    pub const ALL: [AxisName; 12] = [
         AxisName::Speed,
         AxisName::SpeedRatio,
         AxisName::CarMass,
@@ -36,6 +38,7 @@ impl AxisName {
         AxisName::LateralOffset,
         AxisName::SpeedKmh,
         AxisName::Train,
+        AxisName::IrregularitySeed,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -51,6 +54,7 @@ impl AxisName {
             AxisName::LateralOffset => "lateral_offset",
             AxisName::SpeedKmh => "speed_kmh",
             AxisName::Train => "train",
+            AxisName::IrregularitySeed => "irregularity_seed",
         }
     }
 
@@ -68,6 +72,7 @@ impl AxisName {
             AxisName::DampingRatio => "damping ratio",
             AxisName::LateralOffset => "lateral offset",
             AxisName::Train => "train",
+            AxisName::IrregularitySeed => "irregularity seed",
         }
     }
 
@@ -83,6 +88,10 @@ impl AxisName {
             AxisName::LateralOffset => Ok(()),
             AxisName::Train if v < 0.0 || v.fract() != 0.0 => Err("a train index"),
             AxisName::Train => Ok(()),
+            AxisName::IrregularitySeed if v < 0.0 || v.fract() != 0.0 || v > 9007199254740992.0 => {
+                Err("an integer seed from 0 to 2^53")
+            }
+            AxisName::IrregularitySeed => Ok(()),
             // Zero axle spacing: both axles at one point (the moving-mass limit, Fig. 11).
             AxisName::AxleSpacing | AxisName::SpanRatio if v < 0.0 => Err("a number ≥ 0"),
             AxisName::AxleSpacing | AxisName::SpanRatio => Ok(()),
@@ -233,6 +242,26 @@ pub fn parse_axis(file: &str, key: &str, value: &toml::Value) -> Result<Axis, In
                     .map(|(i, v)| number(&format!("{full}[{i}]"), v))
                     .collect::<Result<Vec<_>, _>>()?,
             )
+        }
+        // `irregularity_seed = { seeds = N }`: the seeds 1 … N.
+        toml::Value::Table(t) if name == AxisName::IrregularitySeed => {
+            let n = match (t.len(), t.get("seeds")) {
+                (1, Some(toml::Value::Integer(n))) if *n >= 1 => *n,
+                _ => {
+                    return Err(InputError::new(
+                        file,
+                        &full,
+                        value,
+                        "{ seeds = N } (the seeds 1 … N, N ≥ 1) or a list of seeds",
+                    ));
+                }
+            };
+            Values::Range {
+                from: 1.0,
+                to: n as f64,
+                steps: n as usize,
+                log: false,
+            }
         }
         toml::Value::Table(t) => {
             for k in t.keys() {

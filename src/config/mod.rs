@@ -13,6 +13,7 @@ pub mod schema;
 pub mod solver;
 pub mod structure;
 pub mod timestep;
+mod track;
 mod trains;
 
 use std::path::{Path, PathBuf};
@@ -47,22 +48,7 @@ struct RawSweep {
     sweep: toml::Table,
     #[serde(default)]
     output: RawOutput,
-    track: Option<RawTrack>,
-}
-
-/// `[track]`: the vertical profile under the wheels.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawTrack {
-    bump: Option<RawBump>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawBump {
-    start: f64,
-    length: f64,
-    height: f64,
+    track: Option<track::RawTrack>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -181,8 +167,10 @@ pub struct Sweep {
     /// `model = "train"`: the trains of the sweep (`car.train`, or the `train` axis's
     /// values, which index this list); empty for the other models.
     pub trains: Vec<crate::model::train::Train>,
-    /// `[track] bump`: the track's profile (None: smooth).
-    pub profile: Option<crate::model::profile::Bump>,
+    /// `[track]`: the profile under the wheels.
+    pub track: crate::model::profile::Track,
+    /// `[track] irregularity_seed`: a random profile's seed where no axis varies it.
+    pub irregularity_seed: u64,
     /// Beam models, per span: the retained modes' relative error in the static mid-span
     /// moment (`ModalModel::moment_truncation`); empty otherwise.
     pub moment_truncation: Vec<f64>,
@@ -239,8 +227,10 @@ impl Sweep {
             .map_err(Error::Input)?;
         let consist =
             consist::resolve(&raw.car, &file, path, files, &mut inputs).map_err(Error::Input)?;
-        let mut sweep =
-            build(raw, structure, trains, consist, &file, path).map_err(Error::Input)?;
+        let profile_file = track::read_file(raw.track.as_ref(), &file, path, files, &mut inputs)
+            .map_err(Error::Input)?;
+        let mut sweep = build(raw, structure, trains, consist, profile_file, &file, path)
+            .map_err(Error::Input)?;
         sweep.inputs = inputs;
         Ok(sweep)
     }
@@ -343,6 +333,7 @@ fn build(
     structure: structure::Structure,
     trains: Vec<crate::model::train::Train>,
     consist: &'static [(f64, VehicleParams)],
+    profile_file: Option<&'static crate::model::profile::FileProfile>,
     file: &str,
     path: &Path,
 ) -> std::result::Result<Sweep, InputError> {
@@ -403,7 +394,14 @@ fn build(
         &axis_list,
         settings.newmark.dt,
     )?;
-    let profile = build_track(file, raw.track.as_ref(), &vehicle)?;
+    let (track, irregularity_seed) = track::build(
+        file,
+        raw.track.as_ref(),
+        profile_file,
+        &vehicle,
+        modal_model.length,
+        &axis_list,
+    )?;
     let moment_truncation = modal_model.moment_truncation();
     let overridden = overridden_keys(
         &axis_list,
@@ -430,53 +428,10 @@ fn build(
         auto_dt,
         inputs: Vec::new(),
         trains,
-        profile,
+        track,
+        irregularity_seed,
         moment_truncation,
     })
-}
-
-/// `[track]`: a bump under the wheels of the sprung stepper's vehicles.
-fn build_track(
-    file: &str,
-    t: Option<&RawTrack>,
-    vehicle: &VehicleParams,
-) -> std::result::Result<Option<crate::model::profile::Bump>, InputError> {
-    let Some(b) = t.and_then(|t| t.bump.as_ref()) else {
-        return Ok(None);
-    };
-    if !vehicle.needs_sprung_stepper() {
-        return Err(InputError::new(
-            file,
-            "track.bump",
-            "(table)",
-            format!(
-                "a vehicle of the sprung stepper (quarter_car, half_car, rail_vehicle, consist, or car.vehicles > 1), not model = \"{}\"",
-                vehicle.kind.as_str()
-            ),
-        ));
-    }
-    if !b.start.is_finite() {
-        return Err(InputError::new(
-            file,
-            "track.bump.start",
-            b.start,
-            "a finite position (m)",
-        ));
-    }
-    let length = check_positive(file, "track.bump.length", b.length)?;
-    if !b.height.is_finite() {
-        return Err(InputError::new(
-            file,
-            "track.bump.height",
-            b.height,
-            "a finite height (m)",
-        ));
-    }
-    Ok(Some(crate::model::profile::Bump {
-        start: b.start,
-        length,
-        height: b.height,
-    }))
 }
 
 /// The most time steps one scenario may take: beyond it a dt (or a speed) is a mistake,
@@ -1399,6 +1354,7 @@ fn overridden_keys(
             AxisName::DampingRatio => "structure.damping_ratio",
             AxisName::LateralOffset => "car.lateral_offset",
             AxisName::Train => "car.train",
+            AxisName::IrregularitySeed => "track.irregularity_seed",
             _ => continue,
         };
         overridden.push(format!("{key} (by sweep.{})", a.name.as_str()));

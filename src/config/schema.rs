@@ -62,5 +62,7 @@ pub fn csv_header(spans: usize, monitors: usize) -> Vec<String> {
         h.push(format!("daf_moment_{j}"));
         h.push(format!("moment_truncation_{j}"));
     }
+    // The random track profile's seed (empty on a deterministic or smooth track).
+    h.push("irregularity_seed".to_string());
     h
 }

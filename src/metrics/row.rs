@@ -94,6 +94,8 @@ pub struct ScenarioRow {
     pub train: Option<&'static str>,
     /// Beam models: the mid-span moment columns per span (empty: no moment output).
     pub moments: Vec<MomentColumns>,
+    /// The random track profile's seed (None: no random profile).
+    pub irregularity_seed: Option<u64>,
 }
 
 /// The per-span moment columns.
@@ -172,6 +174,8 @@ impl ScenarioRow {
                     truncation: sweep.moment_truncation[s],
                 })
                 .collect(),
+            irregularity_seed: matches!(sweep.track, crate::model::profile::Track::Rough(_))
+                .then_some(batch.irregularity_seed[j]),
         }
     }
 
@@ -232,6 +236,7 @@ impl ScenarioRow {
                 None => c.extend([Cell::Empty; 4]),
             }
         }
+        c.push(self.irregularity_seed.map_or(Cell::Empty, Cell::Int));
         c
     }
 }

@@ -1,7 +1,27 @@
 //! The track's vertical profile under the wheels: r(x), upward positive, that the contact
-//! spring sees (e = lever·y − w − r). The smooth track is r = 0; a single cosine bump is
-//! the first profile (for the sprung vehicles' closed-form tests); random irregularity
-//! profiles are to follow.
+//! spring sees (e = lever·y − w − r, ė with ṙ = v r′).
+//!
+//! A sweep's [`Track`] is one of: smooth, a cosine bump, a sinusoid, a random irregularity
+//! profile of a spectrum ([`Roughness`]: ISO 8608 A–H, FRA 1–6, German low/high
+//! interference, or an ISO-form spectrum of one's own), or a measured profile from a file.
+//! Every non-smooth profile reaches the steppers as the same [`ProfileTable`]: r and r′ at
+//! equally spaced nodes along the wheels' path, interpolated by cubic Hermite polynomials
+//! (C¹). The CPU steppers and the GPU kernel read the one table, built once per scenario by
+//! [`Track::table`], so a profile is the same on both backends, any thread count and any
+//! chunking.
+//!
+//! Random profiles follow the spectral representation method:
+//! r(x) = Σ_k A_k cos(2π n_k x + θ_k), n_k at the centres of N equal bins of the band
+//! [n_min, n_max] (cycles/m), A_k = √(2 G(n_k) Δn) (G the one-sided PSD), times the contact
+//! patch's moving-average gain sinc(n_k a). The phases θ_k = 2π U are drawn by ChaCha8 (a
+//! counter-based generator) keyed by the irregularity seed, with the rail line as its
+//! stream and k as its counter: a seed is one road (its shape at every class, speed and
+//! vehicle: common random numbers), the rails' lines share it (`identical`) or each has its
+//! own stream (`independent`). The profile fades in from 0 at x = 0 over `fade_in` metres
+//! (raised cosine), so that every wheel starts on level ground.
+
+use rand_chacha::ChaCha8Rng;
+use rand_chacha::rand_core::{RngCore, SeedableRng};
 
 /// r(x) = h/2 (1 − cos 2π (x − x0)/ℓ) on x0 ≤ x ≤ x0 + ℓ, 0 elsewhere.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -14,9 +34,176 @@ pub struct Bump {
     pub height: f64,
 }
 
-/// An elevation r(x) and its slope r′(x) at a wheel.
+/// r(x) = a sin 2π (x − x0)/λ for x ≥ x0, 0 before.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Sinusoid {
+    pub amplitude: f64,
+    pub wavelength: f64,
+    pub start: f64,
+}
+
+/// A one-sided displacement PSD G(n) (m²/(cycle/m)) of spatial frequency n (cycles/m).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub enum Spectrum {
+    /// ISO 8608: G(n) = G_d(n₀) (n/n₀)^(−w), n₀ = 0.1 cycle/m.
+    Iso8608 { gd_n0: f64, waviness: f64 },
+    /// FRA (US Federal Railroad Administration) vertical profile, class 1–6:
+    /// S(Ω) = k A Ω_c² / (Ω² (Ω² + Ω_c²)) cm²/(rad/m), k = 0.25, Ω_c = 0.8245 rad/m, A in
+    /// cm²·rad/m.
+    Fra { a: f64 },
+    /// German (DB) vertical profile: S(Ω) = A Ω_c² / ((Ω² + Ω_r²)(Ω² + Ω_c²)) m²/(rad/m),
+    /// Ω_c = 0.8246, Ω_r = 0.0206 rad/m, A in m·rad.
+    German { a: f64 },
+}
+
+/// ISO 8608 classes A–H: G_d(n₀) at the class's geometric mean (m³), waviness 2.
+pub const ISO_CLASSES: [(char, f64); 8] = [
+    ('A', 16e-6),
+    ('B', 64e-6),
+    ('C', 256e-6),
+    ('D', 1024e-6),
+    ('E', 4096e-6),
+    ('F', 16384e-6),
+    ('G', 65536e-6),
+    ('H', 262144e-6),
+];
+
+/// FRA classes 1–6: A_v (cm²·rad/m).
+pub const FRA_CLASSES: [f64; 6] = [1.2107, 1.0181, 0.6816, 0.5376, 0.2095, 0.0339];
+
+/// German low- and high-interference spectra: A_v (m·rad).
+pub const GERMAN_LOW: f64 = 4.032e-7;
+pub const GERMAN_HIGH: f64 = 1.080e-6;
+
+const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
+
+impl Spectrum {
+    /// The spectrum of a named class ("ISO-C", "FRA-4", "German-low", …), case-insensitive.
+    pub fn named(name: &str) -> Option<Spectrum> {
+        let l = name.to_ascii_lowercase();
+        if let Some(c) = l.strip_prefix("iso-") {
+            let mut chars = c.chars();
+            let (Some(ch), None) = (chars.next(), chars.next()) else {
+                return None;
+            };
+            let (_, gd) = ISO_CLASSES
+                .iter()
+                .find(|(k, _)| k.to_ascii_lowercase() == ch)?;
+            return Some(Spectrum::Iso8608 {
+                gd_n0: *gd,
+                waviness: 2.0,
+            });
+        }
+        if let Some(c) = l.strip_prefix("fra-") {
+            let k: usize = c.parse().ok()?;
+            return (1..=6).contains(&k).then(|| Spectrum::Fra {
+                a: FRA_CLASSES[k - 1],
+            });
+        }
+        match l.as_str() {
+            "german-low" => Some(Spectrum::German { a: GERMAN_LOW }),
+            "german-high" => Some(Spectrum::German { a: GERMAN_HIGH }),
+            _ => None,
+        }
+    }
+
+    /// The names [`Spectrum::named`] knows.
+    pub const NAMES: &'static str = "ISO-A … ISO-H, FRA-1 … FRA-6, German-low, German-high";
+
+    /// G(n), one-sided, m²/(cycle/m).
+    pub fn psd(&self, n: f64) -> f64 {
+        match *self {
+            Spectrum::Iso8608 { gd_n0, waviness } => gd_n0 * (n / 0.1).powf(-waviness),
+            Spectrum::Fra { a } => {
+                // cm²/(rad/m) → m²/(cycle/m): × 10⁻⁴ × 2π (dΩ = 2π dn).
+                let (w, wc) = (TWO_PI * n, 0.8245);
+                let s = 0.25 * a * wc * wc / (w * w * (w * w + wc * wc));
+                s * 1e-4 * TWO_PI
+            }
+            Spectrum::German { a } => {
+                let (w, wc, wr) = (TWO_PI * n, 0.8246, 0.0206);
+                let s = a * wc * wc / ((w * w + wr * wr) * (w * w + wc * wc));
+                s * TWO_PI
+            }
+        }
+    }
+
+    /// The default band [n_min, n_max] (cycles/m): ISO 8608's classification range
+    /// (0.011–2.83), the FRA's wavelengths 1.524–304.8 m (5–1000 ft), and wavelengths
+    /// 1–80 m for the German spectra.
+    pub fn default_band(&self) -> [f64; 2] {
+        match self {
+            Spectrum::Iso8608 { .. } => [0.011, 2.83],
+            Spectrum::Fra { .. } => [1.0 / 304.8, 1.0 / 1.524],
+            Spectrum::German { .. } => [1.0 / 80.0, 1.0],
+        }
+    }
+}
+
+/// Whether the rail lines of a two-line structure share one profile.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RailProfiles {
+    Identical,
+    Independent,
+}
+
+/// A random irregularity profile's definition (the seed comes per scenario).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Roughness {
+    pub spectrum: Spectrum,
+    /// [n_min, n_max], cycles/m.
+    pub band: [f64; 2],
+    /// N, the cosines of the sum.
+    pub cosines: usize,
+    /// The contact patch's length a (m; 0: a point contact).
+    pub patch: f64,
+    pub rails: RailProfiles,
+    /// The length over which the profile fades in from x = 0 (m).
+    pub fade_in: f64,
+}
+
+/// A measured profile: r at x0 + i·dx.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FileProfile {
+    pub x0: f64,
+    pub dx: f64,
+    pub r: Vec<f64>,
+}
+
+/// The sweep's track.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub enum Track {
+    Smooth,
+    Bump(Bump),
+    Sinusoid(Sinusoid),
+    Rough(Roughness),
+    /// Read once per sweep and shared (never freed: a sweep file is read once per process).
+    File(&'static FileProfile),
+}
+
+/// Nodes per wavelength of the shortest cosine (random profiles) or of the sinusoid, and per
+/// bump: the Hermite interpolation's error is below h⁴κ⁴/384 of a component's amplitude
+/// (κ = 2π/λ): 2·10⁻⁷ at 64 nodes per wavelength, 4·10⁻⁶ at 32.
+pub const NODES_PER_WAVELENGTH: f64 = 32.0;
+const NODES_PER_BUMP: f64 = 64.0;
+const NODES_PER_SINE: f64 = 64.0;
+/// The most nodes of one table (per rail line): beyond it a sweep is refused.
+pub const MAX_TABLE_NODES: f64 = 5e7;
+
+/// r and r′ at equally spaced nodes, per rail line (line-major, [r, r′] per node).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProfileTable {
+    pub x0: f64,
+    pub h: f64,
+    pub nodes: usize,
+    pub lines: usize,
+    pub data: Vec<f64>,
+}
+
+/// An elevation r(x) and its slope r′(x) at a wheel on rail line `line`.
 pub trait Elevation: Sync {
-    fn at(&self, x: f64) -> (f64, f64);
+    fn at(&self, x: f64, line: usize) -> (f64, f64);
 }
 
 /// The smooth track: compiled away.
@@ -24,22 +211,351 @@ pub struct Smooth;
 
 impl Elevation for Smooth {
     #[inline(always)]
-    fn at(&self, _x: f64) -> (f64, f64) {
+    fn at(&self, _x: f64, _line: usize) -> (f64, f64) {
         (0.0, 0.0)
     }
 }
 
-impl Elevation for Bump {
+impl Elevation for ProfileTable {
     #[inline(always)]
-    fn at(&self, x: f64) -> (f64, f64) {
-        let s = (x - self.start) / self.length;
-        if !(0.0..=1.0).contains(&s) {
+    fn at(&self, x: f64, line: usize) -> (f64, f64) {
+        let t = (x - self.x0) / self.h;
+        let last = (self.nodes - 1) as f64;
+        if !(t >= 0.0 && t <= last) {
             return (0.0, 0.0);
         }
-        let a = 2.0 * std::f64::consts::PI * s;
-        (
-            0.5 * self.height * (1.0 - a.cos()),
-            0.5 * self.height * a.sin() * 2.0 * std::f64::consts::PI / self.length,
-        )
+        let i = (t as usize).min(self.nodes - 2);
+        let u = t - i as f64;
+        let b = (line.min(self.lines - 1) * self.nodes + i) * 2;
+        let d = &self.data[b..b + 4];
+        hermite(d[0], d[1], d[2], d[3], self.h, u)
+    }
+}
+
+/// The cubic Hermite interpolant of (r0, s0) and (r1, s1) over one interval of length h, at
+/// u ∈ [0, 1]: the value and the slope.
+#[inline(always)]
+pub fn hermite(r0: f64, s0: f64, r1: f64, s1: f64, h: f64, u: f64) -> (f64, f64) {
+    let (u2, u3) = (u * u, u * u * u);
+    let h00 = 2.0 * u3 - 3.0 * u2 + 1.0;
+    let h10 = u3 - 2.0 * u2 + u;
+    let h01 = -2.0 * u3 + 3.0 * u2;
+    let h11 = u3 - u2;
+    let d00 = 6.0 * u2 - 6.0 * u;
+    let d10 = 3.0 * u2 - 4.0 * u + 1.0;
+    let d11 = 3.0 * u2 - 2.0 * u;
+    let r = h00 * r0 + h10 * h * s0 + h01 * r1 + h11 * h * s1;
+    let s = (d00 * (r0 - r1)) / h + d10 * s0 + d11 * s1;
+    (r, s)
+}
+
+/// The cosines of one random profile on one rail line: r(x) = Σ a_k cos(κ_k x + θ_k).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cosines {
+    pub amplitude: Vec<f64>,
+    /// κ_k = 2π n_k (rad/m).
+    pub wavenumber: Vec<f64>,
+    pub phase: Vec<f64>,
+}
+
+/// The phase of every cosine of `seed` on rail `stream`: 2π U, U uniform on [0, 1).
+pub fn phases(seed: u64, stream: u64, count: usize) -> Vec<f64> {
+    let mut key = [0u8; 32];
+    key[..8].copy_from_slice(&seed.to_le_bytes());
+    key[8..16].copy_from_slice(b"vbisweep");
+    let mut rng = ChaCha8Rng::from_seed(key);
+    rng.set_stream(stream);
+    (0..count)
+        .map(|_| TWO_PI * ((rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)))
+        .collect()
+}
+
+impl Roughness {
+    /// The cosines of seed `seed` on rail line `line`.
+    pub fn cosines(&self, seed: u64, line: usize) -> Cosines {
+        let [lo, hi] = self.band;
+        let n = self.cosines;
+        let dn = (hi - lo) / n as f64;
+        let stream = match self.rails {
+            RailProfiles::Identical => 0,
+            RailProfiles::Independent => line as u64,
+        };
+        let phase = phases(seed, stream, n);
+        let mut amplitude = Vec::with_capacity(n);
+        let mut wavenumber = Vec::with_capacity(n);
+        for k in 0..n {
+            let nk = lo + (k as f64 + 0.5) * dn;
+            // The moving average over the patch a: gain sin(π n a) / (π n a).
+            let z = std::f64::consts::PI * nk * self.patch;
+            let gain = if z == 0.0 { 1.0 } else { z.sin() / z };
+            amplitude.push((2.0 * self.spectrum.psd(nk) * dn).sqrt() * gain);
+            wavenumber.push(TWO_PI * nk);
+        }
+        Cosines {
+            amplitude,
+            wavenumber,
+            phase,
+        }
+    }
+
+    /// The raised-cosine fade-in w(x) and w′(x).
+    fn fade(&self, x: f64) -> (f64, f64) {
+        if x <= 0.0 {
+            (0.0, 0.0)
+        } else if x >= self.fade_in {
+            (1.0, 0.0)
+        } else {
+            let a = std::f64::consts::PI / self.fade_in;
+            (0.5 * (1.0 - (a * x).cos()), 0.5 * a * (a * x).sin())
+        }
+    }
+}
+
+/// A random profile evaluated in place, cosine by cosine (the table's reference, and the
+/// alternative to the table that `bench --case rough` measures).
+pub struct CosineSum {
+    pub roughness: Roughness,
+    pub lines: Vec<Cosines>,
+}
+
+impl CosineSum {
+    pub fn new(roughness: &Roughness, seed: u64, lines: usize) -> CosineSum {
+        CosineSum {
+            roughness: *roughness,
+            lines: (0..lines).map(|l| roughness.cosines(seed, l)).collect(),
+        }
+    }
+}
+
+impl Elevation for CosineSum {
+    fn at(&self, x: f64, line: usize) -> (f64, f64) {
+        let c = &self.lines[line.min(self.lines.len() - 1)];
+        let (mut r, mut s) = (0.0, 0.0);
+        for k in 0..c.amplitude.len() {
+            let (sn, cs) = (c.wavenumber[k] * x + c.phase[k]).sin_cos();
+            r += c.amplitude[k] * cs;
+            s -= c.amplitude[k] * c.wavenumber[k] * sn;
+        }
+        let (w, dw) = self.roughness.fade(x);
+        (w * r, dw * r + w * s)
+    }
+}
+
+impl Track {
+    /// The profile's table for wheels reaching at most `x_end`, on `lines` rail lines; None
+    /// where the track is smooth there.
+    pub fn table(&self, seed: u64, x_end: f64, lines: usize) -> Option<ProfileTable> {
+        let lines = lines.max(1);
+        match *self {
+            Track::Smooth => None,
+            Track::Bump(b) => {
+                let h = b.length / NODES_PER_BUMP;
+                let nodes = NODES_PER_BUMP as usize + 1;
+                let f = |x: f64| {
+                    let a = TWO_PI * (x - b.start) / b.length;
+                    (
+                        0.5 * b.height * (1.0 - a.cos()),
+                        0.5 * b.height * a.sin() * TWO_PI / b.length,
+                    )
+                };
+                Some(tabulate(b.start, h, nodes, 1, |_, x| f(x)))
+            }
+            Track::Sinusoid(s) => {
+                let h = s.wavelength / NODES_PER_SINE;
+                let nodes = node_count(s.start, x_end, h)?;
+                let k = TWO_PI / s.wavelength;
+                let f = |x: f64| {
+                    let a = k * (x - s.start);
+                    (s.amplitude * a.sin(), s.amplitude * k * a.cos())
+                };
+                Some(tabulate(s.start, h, nodes, 1, |_, x| f(x)))
+            }
+            Track::Rough(r) => {
+                let h = 1.0 / (NODES_PER_WAVELENGTH * r.band[1]);
+                let nodes = node_count(0.0, x_end, h)?;
+                let lines = match r.rails {
+                    RailProfiles::Identical => 1,
+                    RailProfiles::Independent => lines,
+                };
+                Some(rough_table(&r, seed, h, nodes, lines))
+            }
+            Track::File(f) => {
+                let nodes = f.r.len();
+                let slope = |i: usize| {
+                    let (a, b) = (i.saturating_sub(1), (i + 1).min(nodes - 1));
+                    (f.r[b] - f.r[a]) / ((b - a) as f64 * f.dx)
+                };
+                let mut data = Vec::with_capacity(2 * nodes);
+                for i in 0..nodes {
+                    data.push(f.r[i]);
+                    data.push(slope(i));
+                }
+                Some(ProfileTable {
+                    x0: f.x0,
+                    h: f.dx,
+                    nodes,
+                    lines: 1,
+                    data,
+                })
+            }
+        }
+    }
+
+    pub fn is_smooth(&self) -> bool {
+        matches!(self, Track::Smooth)
+    }
+
+    /// The reals of [`Track::table`]'s data, without building it.
+    pub fn table_reals(&self, x_end: f64, lines: usize) -> usize {
+        let nodes = match *self {
+            Track::Smooth => 0,
+            Track::Bump(_) => NODES_PER_BUMP as usize + 1,
+            Track::Sinusoid(s) => {
+                node_count(s.start, x_end, s.wavelength / NODES_PER_SINE).unwrap_or(0)
+            }
+            Track::Rough(r) => {
+                let lines = match r.rails {
+                    RailProfiles::Identical => 1,
+                    RailProfiles::Independent => lines.max(1),
+                };
+                node_count(0.0, x_end, 1.0 / (NODES_PER_WAVELENGTH * r.band[1])).unwrap_or(0)
+                    * lines
+            }
+            Track::File(f) => f.r.len(),
+        };
+        2 * nodes
+    }
+}
+
+/// Nodes from `x0` to past `x_end` (two spare intervals for rounding); None if none.
+fn node_count(x0: f64, x_end: f64, h: f64) -> Option<usize> {
+    if !(x_end > x0) {
+        return None;
+    }
+    Some(((x_end - x0) / h).ceil() as usize + 3)
+}
+
+fn tabulate(
+    x0: f64,
+    h: f64,
+    nodes: usize,
+    lines: usize,
+    f: impl Fn(usize, f64) -> (f64, f64),
+) -> ProfileTable {
+    let mut data = Vec::with_capacity(2 * nodes * lines);
+    for l in 0..lines {
+        for i in 0..nodes {
+            let (r, s) = f(l, x0 + i as f64 * h);
+            data.push(r);
+            data.push(s);
+        }
+    }
+    ProfileTable {
+        x0,
+        h,
+        nodes,
+        lines,
+        data,
+    }
+}
+
+/// The table of a random profile, node by node: each cosine is advanced from node to node
+/// by a rotation (one complex product instead of a cosine and a sine), restarted exactly
+/// every 256 nodes so that rounding cannot accumulate.
+fn rough_table(r: &Roughness, seed: u64, h: f64, nodes: usize, lines: usize) -> ProfileTable {
+    let mut data = vec![0.0; 2 * nodes * lines];
+    for l in 0..lines {
+        let c = r.cosines(seed, l);
+        let out = &mut data[2 * nodes * l..2 * nodes * (l + 1)];
+        for k in 0..c.amplitude.len() {
+            let (a, kw, ph) = (c.amplitude[k], c.wavenumber[k], c.phase[k]);
+            let (rs, rc) = (kw * h).sin_cos();
+            let (mut zs, mut zc) = (0.0, 0.0);
+            for i in 0..nodes {
+                if i % 256 == 0 {
+                    (zs, zc) = (kw * (i as f64 * h) + ph).sin_cos();
+                }
+                out[2 * i] += a * zc;
+                out[2 * i + 1] -= a * kw * zs;
+                (zc, zs) = (zc * rc - zs * rs, zs * rc + zc * rs);
+            }
+        }
+        for i in 0..nodes {
+            let (w, dw) = r.fade(i as f64 * h);
+            let (v, s) = (out[2 * i], out[2 * i + 1]);
+            out[2 * i] = w * v;
+            out[2 * i + 1] = dw * v + w * s;
+        }
+    }
+    ProfileTable {
+        x0: 0.0,
+        h,
+        nodes,
+        lines,
+        data,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn iso_c() -> Roughness {
+        Roughness {
+            spectrum: Spectrum::named("ISO-C").unwrap(),
+            band: [0.011, 2.83],
+            cosines: 64,
+            patch: 0.0,
+            rails: RailProfiles::Independent,
+            fade_in: 0.5,
+        }
+    }
+
+    #[test]
+    fn the_table_follows_the_cosine_sum_within_the_hermite_bound() {
+        let r = iso_c();
+        let table = Track::Rough(r).table(7, 30.0, 2).unwrap();
+        let direct = CosineSum::new(&r, 7, 2);
+        // The bound h⁴κ⁴/384 of the shortest cosine times the sum of the amplitudes.
+        let h = table.h;
+        let k = TWO_PI * r.band[1];
+        let sum: f64 = direct.lines[0].amplitude.iter().sum();
+        let bound = (h * k).powi(4) / 384.0 * sum;
+        let mut worst: f64 = 0.0;
+        for i in 0..3000 {
+            let x = i as f64 * 0.01 + 0.003;
+            for line in 0..2 {
+                let (a, b) = (table.at(x, line), direct.at(x, line));
+                worst = worst.max((a.0 - b.0).abs());
+            }
+        }
+        assert!(worst < bound, "{worst} vs {bound}");
+        assert!(worst > 0.0);
+        // The lines are independent, and before x = 0 the track is level.
+        assert!((table.at(10.0, 0).0 - table.at(10.0, 1).0).abs() > 1e-6);
+        assert_eq!(table.at(-0.1, 0), (0.0, 0.0));
+    }
+
+    #[test]
+    fn phases_depend_on_seed_and_stream_only() {
+        assert_eq!(phases(3, 1, 10), phases(3, 1, 10));
+        assert_ne!(phases(3, 1, 10), phases(4, 1, 10));
+        assert_ne!(phases(3, 0, 10), phases(3, 1, 10));
+        // The first k phases do not depend on how many are drawn.
+        assert_eq!(phases(3, 0, 5)[..], phases(3, 0, 10)[..5]);
+        assert!(
+            phases(9, 0, 1000)
+                .iter()
+                .all(|&p| (0.0..TWO_PI).contains(&p))
+        );
+    }
+
+    #[test]
+    fn hermite_reproduces_a_cubic() {
+        let f = |x: f64| (x * x * x - 2.0 * x + 1.0, 3.0 * x * x - 2.0);
+        let (a, b) = (f(0.5), f(0.8));
+        let (r, s) = hermite(a.0, a.1, b.0, b.1, 0.3, 0.4);
+        let e = f(0.5 + 0.4 * 0.3);
+        assert!((r - e.0).abs() < 1e-14 && (s - e.1).abs() < 1e-13);
     }
 }

@@ -13,12 +13,13 @@ use parquet::arrow::ArrowWriter;
 use crate::error::{Error, Result};
 use crate::outputs::summary::Health;
 
-const INTEGER: [&str; 5] = [
+const INTEGER: [&str; 6] = [
     "id",
     "loss_of_contact",
     "max_iterations",
     "unconverged_steps",
     "loss_contact",
+    "irregularity_seed",
 ];
 const ROWS_PER_GROUP: usize = 65_536;
 

@@ -23,6 +23,7 @@ use crate::config::Newmark;
 use crate::config::{Method, SolverSettings};
 use crate::metrics::{MetricsAccumulator, ScenarioMetrics};
 use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
+use crate::model::profile::{Elevation, ProfileTable, Smooth};
 use crate::model::vehicle::{Car, ContactLaw, MAX_CONTACTS, MAX_DOFS};
 
 /// Linear functionals of q that are tracked: the deflections at the mid-spans, then at the
@@ -302,14 +303,25 @@ pub fn run_vehicle<O: Observer>(
                 coupling: &C,
                 observer: &mut O,
             ) -> ScenarioMetrics {
-                if input.car.damping.iter().any(|&c| c != 0.0) {
-                    crate::stepper::simulate::<S, C, O, true>(
-                        model, shapes, points, input, settings, coupling, observer,
-                    )
-                } else {
-                    crate::stepper::simulate::<S, C, O, false>(
-                        model, shapes, points, input, settings, coupling, observer,
-                    )
+                // Dampers and profile as type parameters: decided here, once per scenario.
+                let damped = input.car.damping.iter().any(|&c| c != 0.0);
+                let table = profile_table(model, input, settings);
+                macro_rules! on {
+                    ($r:expr) => {
+                        if damped {
+                            crate::stepper::simulate::<S, C, O, _, true>(
+                                model, shapes, $r, points, input, settings, coupling, observer,
+                            )
+                        } else {
+                            crate::stepper::simulate::<S, C, O, _, false>(
+                                model, shapes, $r, points, input, settings, coupling, observer,
+                            )
+                        }
+                    };
+                }
+                match &table {
+                    None => on!(&Smooth),
+                    Some(t) => on!(t),
                 }
             }
             let Visit {
@@ -428,7 +440,6 @@ fn simulate_library<S: ShapeEval, O: Observer>(
     settings: &SolverSettings,
     observer: &mut O,
 ) -> ScenarioMetrics {
-    use crate::model::profile::Smooth;
     use sprung::simulate_sprung as run;
     let train = crate::model::sprung::SprungTrain::new(&input.vehicle, &model.rails);
     let damped = train.contact_damping.iter().any(|&c| c != 0.0);
@@ -447,16 +458,32 @@ fn simulate_library<S: ShapeEval, O: Observer>(
             }
         };
     }
-    match input.profile {
+    match profile_table(model, input, settings) {
         None => on!(&Smooth),
-        Some(b) => on!(&b),
+        Some(t) => on!(&t),
     }
 }
 
-/// The time loop of one scenario; `DAMPED` (contact dampers present) adds the slope terms.
-fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
+/// The scenario's profile table over the wheels' whole path (front axle at v·t_end), once
+/// per scenario; None on a smooth track.
+pub fn profile_table(
+    model: &ModalModel,
+    input: &ScenarioInput,
+    settings: &SolverSettings,
+) -> Option<ProfileTable> {
+    let x_end = input.speed * input.steps as f64 * settings.newmark.dt;
+    input
+        .track
+        .table(input.irregularity_seed, x_end, model.rails.len())
+}
+
+/// The time loop of one scenario; `DAMPED` (contact dampers present) adds the slope terms,
+/// `R` is the track profile.
+#[allow(clippy::too_many_arguments)]
+fn simulate<S: ShapeEval, C: Coupling, O: Observer, R: Elevation, const DAMPED: bool>(
     model: &ModalModel,
     shapes: &S,
+    profile: &R,
     points: &TrackedPoints,
     input: &ScenarioInput,
     settings: &SolverSettings,
@@ -571,8 +598,9 @@ fn simulate<S: ShapeEval, C: Coupling, O: Observer, const DAMPED: bool>(
         let (vy, car_rhs) = history_terms(
             nb, car, &cmodal, &q, &qd, &qdd, &y, &yd, &ydd, &mut vq, &mut rq,
         );
-        let r = contact_terms::<S, DAMPED>(
+        let r = contact_terms::<S, R, DAMPED>(
             shapes,
+            profile,
             car,
             v,
             time,
@@ -688,8 +716,9 @@ fn history_terms(
 /// F_c = g_c l_c·y − ψ_c·q + r_c (returned: r).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn contact_terms<S: ShapeEval, const DAMPED: bool>(
+fn contact_terms<S: ShapeEval, R: Elevation, const DAMPED: bool>(
     shapes: &S,
+    profile: &R,
     car: &Car,
     v: f64,
     time: f64,
@@ -731,6 +760,9 @@ fn contact_terms<S: ShapeEval, const DAMPED: bool>(
                 *s = g[c] * p;
             }
         }
+        // The profile: e = l·y − w − r, ė with ṙ = v r′.
+        let (elev, slope) = profile.at(xc[c], car.rail[c]);
+        r[c] -= car.stiffness[c] * elev + car.damping[c] * v * slope;
     }
     r
 }

@@ -329,7 +329,7 @@ pub(super) fn simulate_sprung<
             let b = &train.vehicles[owner[c]];
             let ys = &vy[b.first_dof..b.first_dof + b.dofs];
             let (kc, cc) = (train.contact_stiffness[c], train.contact_damping[c]);
-            let (elev, elev_slope) = profile.at(xc[c]);
+            let (elev, elev_slope) = profile.at(xc[c], train.rail[c]);
             r[c] = -kc * elev - cc * v * elev_slope;
             if DAMPED {
                 r[c] -= cc * dot(&train.lever[c], ys);

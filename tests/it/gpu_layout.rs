@@ -45,6 +45,10 @@ fn chunk_uniform_matches_the_wgsl_struct() {
         ("count", offset_of!(ChunkUniform, count)),
         ("scenarios", offset_of!(ChunkUniform, scenarios)),
         ("probe", offset_of!(ChunkUniform, probe)),
+        ("profile_stride", offset_of!(ChunkUniform, profile_stride)),
+        ("pad0", offset_of!(ChunkUniform, pad)),
+        ("pad1", offset_of!(ChunkUniform, pad) + 4),
+        ("pad2", offset_of!(ChunkUniform, pad) + 8),
     ];
     assert_eq!(members.len(), rust.len());
     for (mem, (name, off)) in members.iter().zip(rust) {

@@ -28,6 +28,7 @@ mod plate;
 mod plots;
 mod railway;
 mod reproduce;
+mod roughness;
 mod slurm;
 mod streaming;
 mod sweeps_and_outputs;

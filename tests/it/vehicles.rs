@@ -390,12 +390,6 @@ fn bad_vehicle_keys_name_the_key_and_what_was_expected() {
             format!("{BEAM}{PAPER_CAR}[car.suspension]\nstiffness = 1.0\n"),
             "car.suspension",
         ),
-        (
-            format!(
-                "{BEAM}{PAPER_CAR}[track]\nbump = {{ start = 1, length = 1, height = 0.01 }}\n"
-            ),
-            "track.bump",
-        ),
     ];
     for (body, key) in cases {
         let text = format!("{body}[motion]\nspeed = 10\n[solver]\ndt = 1e-3\n");

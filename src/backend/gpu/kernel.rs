@@ -274,6 +274,7 @@ pub(super) fn shader_source<R: Real>(
             flag(sweep.vehicle.kind == crate::model::vehicle::VehicleKind::Train),
         )
         .replace("{{SPRUNG}}", flag(variant.is_sprung()))
+        .replace("{{ROUGH}}", flag(!sweep.track.is_smooth()))
         .replace("{{CONSTS}}", &c)
 }
 
@@ -305,6 +306,9 @@ pub struct ChunkUniform {
     pub scenarios: u32,
     /// The trip count of the kernel's loop-budget probe (`loops_intact`): 2.
     pub probe: u32,
+    /// Reals of each scenario's table in the `profile` buffer.
+    pub profile_stride: u32,
+    pub pad: [u32; 3],
 }
 
 /// The kernel source for the first scenario of a sweep, as the GPU backend compiles it,

@@ -100,8 +100,12 @@ layout! {
         /// Sprung trains: vehicles and wheels of this scenario's train.
         sprung_vehicles: 1,
         sprung_wheels: 1,
-        /// The cosine bump [start, length, height] (length 0: smooth).
-        bump: 3,
+        /// The profile table (`profile` buffer): first node's x, node spacing, nodes per
+        /// rail line (0: smooth), lines.
+        prof_x0: 1,
+        prof_h: 1,
+        prof_nodes: 1,
+        prof_lines: 1,
         sv_first_dof: sv,
         sv_dofs: sv,
         sv_first_wheel: sv,

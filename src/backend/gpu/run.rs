@@ -19,7 +19,8 @@ use crate::metrics::{LossOfContact, ScenarioMetrics};
 use crate::model::sprung::SprungTrain;
 use crate::model::vehicle::{Car, MAX_CONTACTS, MAX_DOFS};
 use crate::stepper::{
-    TrackedPoints, VehicleTerms, contact_g, dot, lever_dot, vehicle_of, vehicle_terms,
+    TrackedPoints, VehicleTerms, contact_g, dot, lever_dot, profile_table, vehicle_of,
+    vehicle_terms,
 };
 
 /// What a GPU run reports beside the results.
@@ -175,9 +176,15 @@ impl<'a> PreparedGpu<'a> {
                 layouts.params.stride,
                 layouts.metrics.stride,
             );
+            // The largest profile table of the variant's scenarios (0: smooth).
+            let table = same
+                .iter()
+                .map(|&j| table_reals(sweep, &scenarios.inputs[j]))
+                .max()
+                .unwrap_or(0);
             // Scenarios per GPU batch: what the binding limit and the dispatch limit allow.
             let per_binding = (limits.max_storage_buffer_binding_size as usize)
-                / (st.max(ps).max(ms) * real_bytes);
+                / (st.max(ps).max(ms).max(table) * real_bytes);
             let per_dispatch = limits.max_compute_workgroups_per_dimension as usize * WORKGROUP;
             let batch_size = per_binding
                 .min(per_dispatch)
@@ -256,6 +263,25 @@ impl<'a> PreparedGpu<'a> {
         let mut params = vec![0.0; count * pl.stride];
         let mut state = vec![0.0; count * st.stride];
         let mut metrics = vec![0.0; count * ml.stride];
+        // Each scenario's profile table, as the CPU stepper builds it, at a common stride.
+        let profile_stride = group
+            .iter()
+            .map(|&j| table_reals(sweep, &scenarios.inputs[j]))
+            .max()
+            .unwrap_or(0);
+        let mut profile = vec![0.0; (count * profile_stride).max(1)];
+        for (k, &j) in group.iter().enumerate() {
+            let input = &scenarios.inputs[j];
+            if let Some(t) = profile_table(&sweep.modal_model, input, &sweep.settings) {
+                let p = &mut params[k * pl.stride..(k + 1) * pl.stride];
+                p[pl.prof_x0] = t.x0;
+                p[pl.prof_h] = t.h;
+                p[pl.prof_nodes] = t.nodes as f64;
+                p[pl.prof_lines] = t.lines as f64;
+                profile[k * profile_stride..k * profile_stride + t.data.len()]
+                    .copy_from_slice(&t.data);
+            }
+        }
         for (k, &j) in group.iter().enumerate() {
             let p = &mut params[k * pl.stride..(k + 1) * pl.stride];
             let s = &mut state[k * st.stride..(k + 1) * st.stride];
@@ -273,7 +299,7 @@ impl<'a> PreparedGpu<'a> {
             if scenarios.variants[j].is_sprung() {
                 let input = &scenarios.inputs[j];
                 let sc = SprungScenario::new(sweep, input);
-                fill_sprung(layouts, sweep, input, &sc, p, s, m);
+                fill_sprung(layouts, sweep, &sc, p, s, m);
             } else {
                 fill_car(
                     layouts,
@@ -296,6 +322,7 @@ impl<'a> PreparedGpu<'a> {
         let params_buf = storage("params", &params, wgpu::BufferUsages::empty());
         let state_buf = storage("state", &state, wgpu::BufferUsages::empty());
         let metrics_buf = storage("metrics", &metrics, wgpu::BufferUsages::COPY_SRC);
+        let profile_buf = storage("profile", &profile, wgpu::BufferUsages::empty());
         let chunk_buf = dev.create_buffer(&wgpu::BufferDescriptor {
             label: Some("chunk"),
             size: std::mem::size_of::<ChunkUniform>() as u64,
@@ -310,6 +337,7 @@ impl<'a> PreparedGpu<'a> {
             &state_buf,
             &metrics_buf,
             &chunk_buf,
+            &profile_buf,
         ];
         let entries: Vec<wgpu::BindGroupEntry> = buffers
             .iter()
@@ -340,6 +368,8 @@ impl<'a> PreparedGpu<'a> {
                 count: chunk_steps,
                 scenarios: count as u32,
                 probe: PROBE,
+                profile_stride: profile_stride as u32,
+                pad: [0; 3],
             };
             queue.write_buffer(&chunk_buf, 0, bytemuck::bytes_of(&chunk));
             let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -501,6 +531,14 @@ impl Scenarios {
     }
 }
 
+/// The reals of scenario `input`'s profile table (as `profile_table` would build it).
+fn table_reals(sweep: &Sweep, input: &ScenarioInput) -> usize {
+    let x_end = input.speed * input.steps as f64 * sweep.settings.newmark.dt;
+    sweep
+        .track
+        .table_reals(x_end, sweep.modal_model.rails.len())
+}
+
 impl SprungScenario {
     fn new(sweep: &Sweep, input: &ScenarioInput) -> SprungScenario {
         let nb = &sweep.settings.newmark;
@@ -569,7 +607,6 @@ fn fill_car(
 fn fill_sprung(
     layouts: &Layouts,
     sweep: &Sweep,
-    input: &ScenarioInput,
     sc: &SprungScenario,
     p: &mut [f64],
     s: &mut [f64],
@@ -586,9 +623,6 @@ fn fill_sprung(
     };
     p[pl.sprung_vehicles] = t.vehicles.len() as f64;
     p[pl.sprung_wheels] = t.contacts() as f64;
-    if let Some(b) = input.profile {
-        p[pl.bump..pl.bump + 3].copy_from_slice(&[b.start, b.length, b.height]);
-    }
     for (v, b) in t.vehicles.iter().enumerate() {
         p[pl.sv_first_dof + v] = b.first_dof as f64;
         p[pl.sv_dofs + v] = b.dofs as f64;

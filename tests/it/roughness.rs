@@ -1,0 +1,381 @@
+//! Rough tracks (`[track]`): the generated profiles' PSD against each class's formula
+//! (written out here, not taken from the code), a zero-roughness spectrum against the
+//! smooth track bit for bit, a quarter car over a sinusoid on rigid ground against the
+//! closed-form steady state, and one seed's profile the same on the CPU and the GPU, for
+//! any thread count and chunking.
+
+use std::f64::consts::PI;
+
+use crate::common::*;
+use vbisweep::backend::gpu::{Gpu, Precision};
+use vbisweep::backend::{Executor, run_sweep_on};
+use vbisweep::config::Sweep;
+use vbisweep::metrics::ScenarioResult;
+use vbisweep::model::profile::{Elevation, RailProfiles, Roughness, Spectrum, Track};
+
+/// The classes' one-sided PSDs G(n), m²/(cycle/m), as their sources write them.
+fn iso_c(n: f64) -> f64 {
+    256e-6 * (n / 0.1).powi(-2)
+}
+fn fra_4(n: f64) -> f64 {
+    // S(Ω) = 0.25 A Ωc² / (Ω² (Ω² + Ωc²)) cm²/(rad/m), A = 0.5376, Ωc = 0.8245.
+    let w = 2.0 * PI * n;
+    let s = 0.25 * 0.5376 * 0.8245f64.powi(2) / (w * w * (w * w + 0.8245f64.powi(2)));
+    s * 1e-4 * 2.0 * PI
+}
+fn german_low(n: f64) -> f64 {
+    let w = 2.0 * PI * n;
+    let s =
+        4.032e-7 * 0.8246f64.powi(2) / ((w * w + 0.0206f64.powi(2)) * (w * w + 0.8246f64.powi(2)));
+    s * 2.0 * PI
+}
+
+/// Welch's estimate (Hann windows, half overlap) of the one-sided PSD of `x` sampled at
+/// `dx`, segments of `len`: (frequencies, PSD).
+fn welch(x: &[f64], dx: f64, len: usize, acc: &mut [f64]) -> usize {
+    use rustfft::{FftPlanner, num_complex::Complex};
+    let fft = FftPlanner::<f64>::new().plan_fft_forward(len);
+    let w: Vec<f64> = (0..len)
+        .map(|i| 0.5 - 0.5 * (2.0 * PI * i as f64 / len as f64).cos())
+        .collect();
+    let u: f64 = w.iter().map(|v| v * v).sum::<f64>();
+    let mut segments = 0;
+    let mut start = 0;
+    while start + len <= x.len() {
+        let mut buf: Vec<Complex<f64>> = (0..len)
+            .map(|i| Complex::new(x[start + i] * w[i], 0.0))
+            .collect();
+        fft.process(&mut buf);
+        for (k, a) in acc.iter_mut().enumerate() {
+            // One-sided: 2 |X|² dx / U.
+            *a += 2.0 * buf[k].norm_sqr() * dx / u;
+        }
+        segments += 1;
+        start += len / 2;
+    }
+    segments
+}
+
+#[test]
+fn generated_profiles_have_their_class_psd_over_the_band() {
+    // 30 seeds of 200 m each, Welch over 40 m segments (0.025 cycle/m bins); every bin from
+    // 4 bins above n_min to half of n_max within 12 %: the estimator's own scatter over
+    // ~270 segments is ~6 % per bin (2σ), the bins' curvature below 2 % there.
+    let classes: [(&str, fn(f64) -> f64, [f64; 2]); 3] = [
+        ("ISO-C", iso_c, [0.011, 2.83]),
+        ("FRA-4", fra_4, [1.0 / 304.8, 1.0 / 1.524]),
+        ("German-low", german_low, [1.0 / 80.0, 1.0]),
+    ];
+    for (name, psd, band) in classes {
+        let spectrum = Spectrum::named(name).unwrap();
+        assert_eq!(spectrum.default_band(), band, "{name}");
+        let r = Roughness {
+            spectrum,
+            band,
+            cosines: 1024,
+            patch: 0.0,
+            rails: RailProfiles::Identical,
+            fade_in: 1e-9,
+        };
+        let dx = 1.0 / (4.0 * band[1]);
+        let len = (40.0 / dx) as usize;
+        let mut acc = vec![0.0; len / 2];
+        let mut segments = 0;
+        for seed in 0..30 {
+            let table = Track::Rough(r).table(seed, 200.0, 1).unwrap();
+            let x: Vec<f64> = (0..(198.0 / dx) as usize)
+                .map(|i| table.at(1.0 + i as f64 * dx, 0).0)
+                .collect();
+            segments += welch(&x, dx, len, &mut acc);
+        }
+        let dn = 1.0 / (len as f64 * dx);
+        let mut checked = 0;
+        for (k, a) in acc.iter().enumerate() {
+            let n = k as f64 * dn;
+            if n < band[0] + 4.0 * dn || n > 0.5 * band[1] {
+                continue;
+            }
+            let got = a / segments as f64;
+            let want = psd(n);
+            assert!(
+                (got / want - 1.0).abs() < 0.12,
+                "{name}: G({n:.4}) = {got:e}, the class gives {want:e}"
+            );
+            checked += 1;
+        }
+        assert!(checked >= 8, "{name}: {checked} bins");
+    }
+}
+
+fn on_gpu(g: Gpu, s: &Sweep) -> (Vec<ScenarioResult>, Gpu) {
+    let exec = Executor::Gpu {
+        gpu: Box::new(g),
+        precision: Precision::F64,
+    };
+    let out = run_sweep_on(s, &exec).expect("GPU run");
+    let Executor::Gpu { gpu, .. } = exec else {
+        unreachable!()
+    };
+    (out.results, *gpu)
+}
+
+/// The paper's car over `track` on the 3.6 m beam at two speeds and three seeds.
+fn rough_car(track: &str, seeds: &str, method: &str) -> String {
+    format!(
+        "{}[track]\n{track}\n",
+        paper_car(
+            method,
+            "damping = 20.0",
+            "",
+            &format!("speed = [0.8, 2.5]\n{seeds}")
+        )
+    )
+}
+
+#[test]
+fn a_zero_roughness_spectrum_is_the_smooth_track_bit_for_bit() {
+    for method in ["iterative", "coupled"] {
+        let smooth = paper_car(method, "damping = 20.0", "", "speed = [0.8, 2.5]");
+        let zero = rough_car(
+            "roughness = { gd_n0 = 0.0 }",
+            "irregularity_seed = [1, 2]",
+            method,
+        );
+        let (_, a) = run(&smooth);
+        let (_, b) = run(&zero);
+        for (i, x) in a.iter().enumerate() {
+            for y in &b[2 * i..2 * i + 2] {
+                assert_eq!(format!("{:?}", x.metrics), format!("{:?}", y.metrics));
+                assert_eq!(x.static_down, y.static_down);
+            }
+        }
+    }
+}
+
+#[test]
+fn roughness_shifts_the_answer_and_a_seed_is_one_road_at_every_speed() {
+    let text = rough_car(
+        "roughness = \"ISO-C\"",
+        "irregularity_seed = [1, 2, 3]",
+        "coupled",
+    );
+    let (_, r) = run(&text);
+    let (_, smooth) = run(&paper_car(
+        "coupled",
+        "damping = 20.0",
+        "",
+        "speed = [0.8, 2.5]",
+    ));
+    // Each seed changes the DAF, and the seeds differ from each other.
+    for v in 0..2 {
+        let dafs: Vec<f64> = (0..3).map(|s| r[3 * v + s].daf(0)).collect();
+        for d in &dafs {
+            assert!((d - smooth[v].daf(0)).abs() > 1e-4, "{dafs:?}");
+        }
+        let spread =
+            dafs.iter().fold(0.0_f64, |m, &d| m.max(d)) - dafs.iter().fold(9.0_f64, |m, &d| m.min(d));
+        assert!(spread > 1e-3, "{dafs:?}");
+    }
+    // The profile a seed draws does not depend on the speed (common random numbers).
+    let s = sweep(&text);
+    let Track::Rough(rough) = s.track else {
+        panic!("a random track")
+    };
+    let a = Track::Rough(rough).table(2, 3.0, 1).unwrap();
+    let b = Track::Rough(rough).table(2, 9.0, 1).unwrap();
+    for i in 0..300 {
+        let x = 0.01 * i as f64;
+        assert_eq!(a.at(x, 0), b.at(x, 0));
+    }
+}
+
+/// CPU against GPU (f64): every column to 1e-9 except those made of accelerations (the
+/// car's, the deck's, and the contact forces they load), to 1e-5. Newmark's acceleration
+/// a0 (y1 − y0) − … carries the last bits of a displacement times a0 = 4/dt² through a
+/// neutrally stable recurrence, and the two backends round differently: the rigid car's
+/// stepper advances absolute coordinates (y ≈ 10⁻³ m), so its acceleration differs by
+/// 2·10⁻⁸ relative on the smooth track and up to 2·10⁻⁶ over roughness (the sprung
+/// stepper's, about the static equilibrium, by 10⁻¹¹; the deck's by 2·10⁻⁹). Deflections,
+/// DAF and moments agree to 10⁻¹⁰.
+fn assert_same_answers(label: &str, cpu: &[ScenarioResult], gpu: &[ScenarioResult]) {
+    let ids: Vec<usize> = (0..cpu.len()).collect();
+    let (diffs, flags) = vbisweep::analysis::check::compare(&ids, cpu, gpu, true);
+    assert!(flags.is_empty(), "{label}: flags differ: {flags:?}");
+    for d in &diffs {
+        let q = &d.quantity;
+        let tol =
+            if q.contains("accel") || q.contains("contact_force") || q.contains("contact_ratio") {
+                1e-5
+            } else {
+                1e-9
+            };
+        assert!(
+            d.largest < tol,
+            "{label}: {q} differs by {} at {}",
+            d.largest,
+            d.at_id
+        );
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_answer_on_cpu_and_gpu_and_any_chunking() {
+    // A plate with independent rails (two profiles, four wheels), the beam with a contact
+    // patch, and a quarter car (the sprung stepper's kernel), each over two seeds.
+    let plate = format!(
+        "{}\n{PAPER_CAR}roll_inertia = 0.004\ndamping = 20.0\n[motion]\nspeed = 1.05\n[solver]\nmethod = \"coupled\"\ndt = 5e-4\n[sweep]\nspeed = [1.5, 3.0]\nirregularity_seed = [5, 6]\n[track]\nroughness = \"ISO-B\"\nrails = \"independent\"\n",
+        structure_from("plate-coarse.toml")
+    );
+    let beam = rough_car(
+        "roughness = \"ISO-C\"\npatch = 0.01",
+        "irregularity_seed = [7, 8]",
+        "coupled",
+    );
+    let quarter = "[structure]\nkind = \"simply_supported\"\nlength = 20.0\nEI = 1.0e9\nmass_per_length = 1000.0\nmodes = 4\n[car]\nmodel = \"quarter_car\"\nmass = 400.0\ncontact_stiffness = 2e5\n[car.suspension]\nunsprung_mass = 40.0\nstiffness = 2e4\ndamping = 2e3\n[track]\nroughness = \"ISO-D\"\n[motion]\nspeed = 20.0\n[solver]\ndt = 1e-3\nmethod = \"coupled\"\n[sweep]\nirregularity_seed = [1, 2]\n".to_string();
+    let mut g = crate::gpu::open();
+    for (label, text) in [
+        ("plate", &plate),
+        ("beam", &beam),
+        ("quarter car", &quarter),
+    ] {
+        let (s, cpu) = run(text);
+        // A different seed moves the answer far beyond the tolerances.
+        assert!(rel(cpu[0].daf(0), cpu[1].daf(0)) > 1e-4, "{label}");
+        if let Some(gpu) = g.take() {
+            let (out, back) = on_gpu(gpu, &s);
+            assert_same_answers(label, &cpu, &out);
+            g = Some(back);
+        }
+    }
+    let d = temp_dir("rough-chunks");
+    let f = d.join("s.toml");
+    std::fs::write(&f, &beam).unwrap();
+    let mut tables = Vec::new();
+    for (threads, chunk) in [("1", "1"), ("2", "3"), ("2", "1000")] {
+        let out = d.join(format!("t{threads}-c{chunk}"));
+        run_cli(
+            &f,
+            &out,
+            &["--threads", threads, "--chunk", chunk, "--backend", "cpu"],
+        );
+        tables.push(std::fs::read_to_string(out.join("scenarios.csv")).unwrap());
+    }
+    assert!(tables.iter().all(|t| *t == tables[0]));
+    assert!(
+        tables[0]
+            .lines()
+            .next()
+            .unwrap()
+            .ends_with(",irregularity_seed")
+    );
+}
+
+#[test]
+fn a_quarter_car_over_a_sinusoid_reaches_the_closed_form_steady_state() {
+    // A damped quarter car at 10 m/s over r = a sin 2π x/λ on rigid ground (EI = 10¹⁴):
+    // after the start-up transient has decayed (e^(−ζωt) < 10⁻⁸), body and wheel follow
+    // Y = (K − ω²M + iωC)⁻¹ [0, k_t] a, ω = 2π v/λ.
+    let (ms, mu, ks, cs, kt) = (400.0, 40.0, 2.0e4, 3.0e3, 2.0e5);
+    let (v, a, lambda) = (10.0, 0.005, 2.0);
+    let text = format!(
+        "[structure]\nkind = \"simply_supported\"\nlength = 100.0\nEI = 1.0e14\nmass_per_length = 1000.0\nmodes = 1\n[car]\nmodel = \"quarter_car\"\nmass = {ms}\ncontact_stiffness = {kt}\n[car.suspension]\nunsprung_mass = {mu}\nstiffness = {ks}\ndamping = {cs}\n[track]\nsinusoid = {{ amplitude = {a}, wavelength = {lambda} }}\n[motion]\nspeed = {v}\n[solver]\ndt = 2e-4\nmethod = \"coupled\"\n"
+    );
+    let s = sweep(&text);
+    let (hist, metrics) = vbisweep::analysis::history::scenario_history(&s, 0).unwrap();
+    assert_eq!(metrics.status().as_str(), "ok");
+    let w = 2.0 * PI * v / lambda;
+    // (K − ω²M + iωC) Y = [0, k_t a], 2 × 2 complex, by Cramer's rule.
+    type C = (f64, f64);
+    let mul = |x: C, y: C| (x.0 * y.0 - x.1 * y.1, x.0 * y.1 + x.1 * y.0);
+    let sub = |x: C, y: C| (x.0 - y.0, x.1 - y.1);
+    let div = |x: C, y: C| {
+        let d = y.0 * y.0 + y.1 * y.1;
+        ((x.0 * y.0 + x.1 * y.1) / d, (x.1 * y.0 - x.0 * y.1) / d)
+    };
+    let a11 = (ks - w * w * ms, w * cs);
+    let a12 = (-ks, -w * cs);
+    let a22 = (ks + kt - w * w * mu, w * cs);
+    let det = sub(mul(a11, a22), mul(a12, a12));
+    let f = (kt * a, 0.0);
+    let body = div(mul((-a12.0, -a12.1), f), det);
+    let wheel = div(mul(a11, f), det);
+    let time = hist.series("time");
+    let zb = hist.series("body_heave");
+    let zw = hist.series("wheel_heave");
+    let (b0, w0) = (zb[0], zw[0]);
+    let (mut worst, mut samples) = (0.0_f64, 0);
+    let peak = (body.0.hypot(body.1)).max(wheel.0.hypot(wheel.1));
+    for k in 0..time.len() {
+        let t = time[k];
+        if t < 7.0 {
+            continue;
+        }
+        // r = a sin ωt = Im(a e^{iωt}): y = Im(Y e^{iωt}).
+        let (c, sn) = ((w * t).cos(), (w * t).sin());
+        let yb = body.0 * sn + body.1 * c;
+        let yw = wheel.0 * sn + wheel.1 * c;
+        worst = worst
+            .max((zb[k] - b0 - yb).abs())
+            .max((zw[k] - w0 - yw).abs());
+        samples += 1;
+    }
+    assert!(samples > 10_000, "{samples}");
+    // The discrete steady state differs from the continuous one by O((ω dt)²) ≈ 4·10⁻⁵.
+    assert!(worst < 2e-4 * peak, "{worst} of {peak}");
+}
+
+#[test]
+fn bad_tracks_name_the_key() {
+    let cases: Vec<(String, &str)> = vec![
+        (rough_car("roughness = \"ISO-Z\"", "", "coupled"), "track.roughness"),
+        (rough_car("roughness = \"ISO-C\"\nband = [2.0, 1.0]", "", "coupled"), "track.band"),
+        (rough_car("roughness = \"ISO-C\"\ncosines = 0", "", "coupled"), "track.cosines"),
+        (rough_car("bump = { start = 1, length = 1, height = 0.01 }\ncosines = 10", "", "coupled"), "track.cosines"),
+        (rough_car("roughness = \"FRA-4\"\nsinusoid = { amplitude = 0.01, wavelength = 1 }", "", "coupled"), "track.sinusoid"),
+        (rough_car("roughness = \"ISO-C\"\nirregularity_seed = 3", "irregularity_seed = [1]", "coupled"), "track.irregularity_seed"),
+        (rough_car("bump = { start = 1, length = 1, height = 0.01 }", "irregularity_seed = [1]", "coupled"), "sweep.irregularity_seed"),
+        (rough_car("roughness = \"ISO-C\"", "irregularity_seed = [1.5]", "coupled"), "sweep.irregularity_seed[0]"),
+        (rough_car("roughness = \"ISO-C\"", "irregularity_seed = { seeds = 0 }", "coupled"), "sweep.irregularity_seed"),
+        (rough_car("sinusoid = { amplitude = 0.01, wavelength = -1 }", "", "coupled"), "track.sinusoid.wavelength"),
+        (
+            "[structure]\nkind = \"simply_supported\"\nmodes = 4\nlength = 3.6\nEI = 241.4\nmass_per_length = 2.942\n[car]\nmodel = \"force\"\nmass = 4.335\n[motion]\nspeed = 1.05\n[solver]\ndt = 5e-4\n[track]\nroughness = \"ISO-C\"\n".to_string(),
+            "track.roughness",
+        ),
+    ];
+    for (text, key) in cases {
+        let err = Sweep::from_str(&text, std::path::Path::new("bad.toml")).expect_err(key);
+        let msg = err.to_string();
+        assert!(
+            msg.contains("bad.toml") && msg.contains(key),
+            "{key}: {msg}"
+        );
+    }
+}
+
+#[test]
+fn a_profile_file_is_read_interpolated_and_its_errors_name_the_row() {
+    let d = temp_dir("profile-file");
+    // r = 1 cm · sin(2π x / 0.5) sampled every 5 mm.
+    let mut csv = String::from("x,r\n");
+    for i in 0..=800 {
+        let x = i as f64 * 0.005;
+        csv.push_str(&format!("{x},{}\n", 0.01 * (2.0 * PI * x / 0.5).sin()));
+    }
+    std::fs::write(d.join("p.csv"), &csv).unwrap();
+    let text = rough_car("file = \"p.csv\"", "", "coupled");
+    let s = Sweep::from_str(&text, &d.join("s.toml")).unwrap();
+    let t = s.track.table(0, 4.0, 1).unwrap();
+    for i in 0..400 {
+        let x = 0.0013 + i as f64 * 0.0097;
+        let want = 0.01 * (2.0 * PI * x / 0.5).sin();
+        // Hermite with central-difference slopes at 100 nodes per wavelength.
+        assert!((t.at(x, 0).0 - want).abs() < 1e-5, "{x}");
+    }
+    assert!(s.inputs.iter().any(|f| f.path.ends_with("p.csv")));
+    std::fs::write(d.join("bad.csv"), "x,r\n0,0\n0.1,0\n0.25,0\n").unwrap();
+    let text = rough_car("file = \"bad.csv\"", "", "coupled");
+    let msg = Sweep::from_str(&text, &d.join("s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains("bad.csv") && msg.contains("row 4, x"), "{msg}");
+}
