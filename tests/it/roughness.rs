@@ -172,8 +172,8 @@ fn roughness_shifts_the_answer_and_a_seed_is_one_road_at_every_speed() {
         for d in &dafs {
             assert!((d - smooth[v].daf(0)).abs() > 1e-4, "{dafs:?}");
         }
-        let spread =
-            dafs.iter().fold(0.0_f64, |m, &d| m.max(d)) - dafs.iter().fold(9.0_f64, |m, &d| m.min(d));
+        let spread = dafs.iter().fold(0.0_f64, |m, &d| m.max(d))
+            - dafs.iter().fold(9.0_f64, |m, &d| m.min(d));
         assert!(spread > 1e-3, "{dafs:?}");
     }
     // The profile a seed draws does not depend on the speed (common random numbers).
@@ -253,11 +253,7 @@ fn the_same_seed_gives_the_same_answer_on_cpu_and_gpu_and_any_chunking() {
     let mut tables = Vec::new();
     for (threads, chunk) in [("1", "1"), ("2", "3"), ("2", "1000")] {
         let out = d.join(format!("t{threads}-c{chunk}"));
-        run_cli(
-            &f,
-            &out,
-            &["--threads", threads, "--chunk", chunk, "--backend", "cpu"],
-        );
+        run_cli(&f, &out, &["--threads", threads, "--chunk", chunk]);
         tables.push(std::fs::read_to_string(out.join("scenarios.csv")).unwrap());
     }
     assert!(tables.iter().all(|t| *t == tables[0]));
