@@ -123,6 +123,10 @@ enum Command {
         /// How often dt may be halved to converge each boundary (0: no dt check).
         #[arg(long, default_value_t = 4)]
         max_dt_halvings: usize,
+        /// Over an irregularity_seed axis: probability levels of loss of contact whose
+        /// speeds probability.csv gives (comma-separated, each in (0, 1)).
+        #[arg(long, value_delimiter = ',', default_value = "0.05")]
+        p_loss: Vec<f64>,
         #[command(flatten)]
         on: On,
     },
@@ -418,8 +422,19 @@ fn execute(command: Command) -> Result<()> {
             resolution,
             safety,
             max_dt_halvings,
+            p_loss,
             on,
         } => {
+            if let Some(p) = p_loss.iter().find(|p| !(**p > 0.0 && **p < 1.0)) {
+                return Err(vbisweep::error::Error::Input(
+                    vbisweep::error::InputError::new(
+                        "(command line)",
+                        "--p-loss",
+                        p,
+                        "probability levels in (0, 1)",
+                    ),
+                ));
+            }
             let opts = BoundaryOptions {
                 search: SearchParams {
                     resolution,
@@ -427,6 +442,7 @@ fn execute(command: Command) -> Result<()> {
                     ..Default::default()
                 },
                 max_dt_halvings,
+                p_loss,
             };
             commands::boundary(&sweep, &out, &opts, &on.executor()?)
         }

@@ -8,3 +8,4 @@ pub mod converge;
 pub mod en1991;
 pub mod history;
 pub mod identify;
+pub mod statistics;

@@ -23,5 +23,18 @@ pub fn run_to_dir(
     write_margin_csv(&out.join("margin.csv"), &rows)?;
     write_plot(&out.join("boundary"), &rows)?;
     write_margin_plot(&out.join("margin"), &rows, opts.search.resolution)?;
+    let seeds = rows.first().is_some_and(|r| {
+        r.others
+            .iter()
+            .any(|(a, _)| *a == crate::config::AxisName::IrregularitySeed)
+    });
+    if seeds {
+        let p: Vec<_> = opts
+            .p_loss
+            .iter()
+            .flat_map(|&level| crate::analysis::statistics::probability_boundary(&rows, level))
+            .collect();
+        crate::outputs::statistics::write_probability(&out.join("probability.csv"), &p)?;
+    }
     Ok(rows)
 }

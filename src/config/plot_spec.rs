@@ -24,6 +24,11 @@ pub struct PlotSpec {
     /// boundary of `boundary.csv` in the same directory drawn over it when there is one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub map: Option<String>,
+    /// Over an `irregularity_seed` axis: the mean of `y` over the seeds (statistics.csv)
+    /// with its 5–95 % band shaded (`p_loss`: the probability of loss of contact with its
+    /// 95 % interval).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub band: bool,
     /// Logarithmic horizontal axis (e.g. contact stiffness).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub log_x: bool,
@@ -41,6 +46,7 @@ impl PlotSpec {
         match (&self.name, &self.map) {
             (Some(n), _) => n.clone(),
             (None, Some(m)) => format!("map-{m}-{}-{}", self.x, self.y),
+            (None, None) if self.band => format!("band-{}-{}", self.y, self.x),
             (None, None) => format!("plot-{}-{}", self.y, self.x),
         }
     }
@@ -109,6 +115,26 @@ pub fn validate(
     column("x", &spec.x)?;
     for (k, _) in spec.filter.iter().flatten() {
         column(&format!("where.{k}"), k)?;
+    }
+    if spec.band {
+        if spec.y != "p_loss" {
+            column("y", &spec.y)?;
+        }
+        for (field, v) in [
+            ("lines", &spec.lines),
+            ("panels", &spec.panels),
+            ("map", &spec.map),
+        ] {
+            if let Some(v) = v {
+                return Err(InputError::new(
+                    file,
+                    format!("{key}.{field}"),
+                    v,
+                    "nothing: a band plot draws one mean and its band",
+                ));
+            }
+        }
+        return Ok(());
     }
     if let Some(m) = &spec.map {
         metric("map", m)?;
@@ -194,6 +220,18 @@ pub fn validate_axes(
                 ));
             }
         }
+    }
+    if spec.band {
+        // The seeds are what a band plot reduces.
+        if !axes.iter().any(|a| a.name == AxisName::IrregularitySeed) {
+            return Err(InputError::new(
+                file,
+                format!("{key}.band"),
+                "true",
+                "a sweep.irregularity_seed axis (the band is over the seeds)",
+            ));
+        }
+        used.push(AxisName::IrregularitySeed.quantity());
     }
     for a in axes.iter().filter(|a| a.values.len() > 1) {
         if !used.contains(&a.name.quantity()) {

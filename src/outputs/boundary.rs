@@ -236,6 +236,7 @@ pub fn write_margin_plot(
                 lines,
                 y_range: Some((clip - 0.05, hi)),
                 no_legend: true,
+                bands: Vec::new(),
             }
         })
         .collect();

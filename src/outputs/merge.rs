@@ -191,6 +191,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Summary, Health)> {
     summary.scenarios = expect;
     summary.set_run(timing, &single.backend_info());
     summary.set_health(&health);
+    super::statistics::write(out)?;
     for p in &summary.plots {
         super::plot::draw(out, p)?;
     }

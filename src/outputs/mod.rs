@@ -14,6 +14,7 @@ pub mod parquet;
 pub mod plot;
 pub mod progress;
 pub mod report;
+pub mod statistics;
 pub mod stream;
 pub mod summary;
 pub mod table;

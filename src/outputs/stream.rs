@@ -307,6 +307,7 @@ fn claim_dir(out: &Path, sweep: &Sweep, force: bool) -> Result<()> {
         "scenarios.parquet",
         "summary.json",
         "manifest.json",
+        "statistics.csv",
     ];
     if !ours.iter().any(|f| out.join(f).exists()) {
         return Ok(());
@@ -463,6 +464,8 @@ fn write_summary(
     summary.format = manifest.format;
     // Plots read scenarios.csv; a shard's plots would show a slice, so they wait for merge.
     if manifest.format == Format::Csv && manifest.shard.is_none() {
+        // The seeds' statistics first: band plots read them.
+        super::statistics::write(out)?;
         for p in &sweep.plots {
             crate::outputs::plot::draw(out, p)?;
         }

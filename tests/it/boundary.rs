@@ -36,6 +36,7 @@ fn options(resolution: f64, max_dt_halvings: usize) -> BoundaryOptions {
             ..Default::default()
         },
         max_dt_halvings,
+        ..Default::default()
     }
 }
 

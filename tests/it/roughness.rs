@@ -375,3 +375,147 @@ fn a_profile_file_is_read_interpolated_and_its_errors_name_the_row() {
         .to_string();
     assert!(msg.contains("bad.csv") && msg.contains("row 4, x"), "{msg}");
 }
+
+/// NumPy's default quantile (linear between order statistics), written out.
+fn numpy_quantile(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let h = p * (v.len() - 1) as f64;
+    let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
+    v[lo] + (h - lo as f64) * (v[hi] - v[lo])
+}
+
+fn read_csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let h = r.headers().unwrap().iter().map(String::from).collect();
+    let rows = r
+        .records()
+        .map(|x| x.unwrap().iter().map(String::from).collect())
+        .collect();
+    (h, rows)
+}
+
+#[test]
+fn statistics_over_the_seeds_equal_a_direct_computation_from_the_rows() {
+    let d = temp_dir("rough-statistics");
+    let text = format!(
+        "{}\n[output]\nplots = [ {{ y = \"daf_1\", x = \"speed\", band = true }}, {{ y = \"p_loss\", x = \"speed\", band = true }} ]\n",
+        rough_car(
+            "roughness = \"ISO-C\"",
+            "irregularity_seed = { seeds = 12 }",
+            "coupled"
+        )
+        .replace("speed = [0.8, 2.5]", "speed = [0.8, 2.5, 3.0]")
+    );
+    let f = d.join("s.toml");
+    std::fs::write(&f, text).unwrap();
+    let out = d.join("out");
+    run_cli(&f, &out, &[]);
+    let (h, rows) = read_csv(&out.join("scenarios.csv"));
+    let (sh, stats) = read_csv(&out.join("statistics.csv"));
+    let c = |h: &[String], n: &str| h.iter().position(|x| x == n).unwrap();
+    assert_eq!(rows.len(), 36);
+    assert_eq!(stats.len(), 3);
+    for s in &stats {
+        let v: f64 = s[c(&sh, "speed")].parse().unwrap();
+        let group: Vec<&Vec<String>> = rows
+            .iter()
+            .filter(|r| r[c(&h, "speed")].parse::<f64>().unwrap() == v)
+            .collect();
+        assert_eq!(group.len(), 12);
+        assert_eq!(s[c(&sh, "seeds")], "12");
+        let mut daf: Vec<f64> = group
+            .iter()
+            .map(|r| r[c(&h, "daf_1")].parse().unwrap())
+            .collect();
+        let n = daf.len() as f64;
+        let mean = daf.iter().sum::<f64>() / n;
+        let std = (daf.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let max = daf.iter().cloned().fold(f64::MIN, f64::max);
+        let want = [
+            ("daf_1_mean", mean),
+            ("daf_1_std", std),
+            ("daf_1_q05", numpy_quantile(&mut daf, 0.05)),
+            ("daf_1_q50", numpy_quantile(&mut daf, 0.5)),
+            ("daf_1_q95", numpy_quantile(&mut daf, 0.95)),
+            ("daf_1_max", max),
+        ];
+        for (name, w) in want {
+            let got: f64 = s[c(&sh, name)].parse().unwrap();
+            assert!(rel(got, w) < 1e-12, "{name} at {v}: {got} vs {w}");
+        }
+        let lost = group
+            .iter()
+            .filter(|r| r[c(&h, "loss_of_contact")] == "1")
+            .count();
+        let p: f64 = s[c(&sh, "p_loss")].parse().unwrap();
+        assert_eq!(p, lost as f64 / 12.0);
+        let (lo, hi): (f64, f64) = (
+            s[c(&sh, "p_loss_low")].parse().unwrap(),
+            s[c(&sh, "p_loss_high")].parse().unwrap(),
+        );
+        assert!(lo <= p && p <= hi && hi - lo > 0.1, "{lo} {p} {hi}");
+    }
+    // The speeds span no loss to frequent loss, and the band plots are drawn.
+    let p: Vec<f64> = stats
+        .iter()
+        .map(|s| s[c(&sh, "p_loss")].parse().unwrap())
+        .collect();
+    assert!(p[0] < p[2], "{p:?}");
+    for stem in ["band-daf_1-speed", "band-p_loss-speed"] {
+        assert!(out.join(format!("{stem}.svg")).exists(), "{stem}");
+        assert!(out.join(format!("{stem}.png")).exists(), "{stem}");
+    }
+}
+
+#[test]
+fn the_probability_boundary_is_the_seeds_boundaries_order_statistic() {
+    let d = temp_dir("rough-probability");
+    let text = rough_car(
+        "roughness = \"ISO-C\"",
+        "irregularity_seed = { seeds = 6 }",
+        "coupled",
+    )
+    .replace(
+        "speed = [0.8, 2.5]",
+        "speed_ratio = { from = 0.02, to = 0.12, steps = 11 }",
+    );
+    let f = d.join("s.toml");
+    std::fs::write(&f, text).unwrap();
+    let out = d.join("out");
+    let o = vbisweep()
+        .args(["boundary"])
+        .arg(&f)
+        .args(["--out"])
+        .arg(&out)
+        .args([
+            "--max-dt-halvings",
+            "0",
+            "--resolution",
+            "0.005",
+            "--p-loss",
+            "0.2,0.5",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (bh, b) = read_csv(&out.join("boundary.csv"));
+    let (ph, p) = read_csv(&out.join("probability.csv"));
+    let c = |h: &[String], n: &str| h.iter().position(|x| x == n).unwrap();
+    assert_eq!(b.len(), 6);
+    assert_eq!(p.len(), 2);
+    let mut found: Vec<f64> = b
+        .iter()
+        .filter_map(|r| r[c(&bh, "boundary")].parse::<f64>().ok())
+        .collect();
+    found.sort_by(f64::total_cmp);
+    for r in &p {
+        let level: f64 = r[c(&ph, "level")].parse().unwrap();
+        // P(v) > level first at the k-th lowest boundary, k = ⌊6 level⌋ + 1.
+        let k = (6.0 * level).floor() as usize + 1;
+        let got = &r[c(&ph, "speed_ratio")];
+        match found.get(k - 1) {
+            Some(w) => assert_eq!(got.parse::<f64>().unwrap(), *w, "level {level}"),
+            None => assert!(got.is_empty(), "level {level}: {got}"),
+        }
+    }
+}

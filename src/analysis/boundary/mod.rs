@@ -119,11 +119,14 @@ impl<'a> Backends<'a> {
 }
 
 /// What `vbisweep boundary` is asked for.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct BoundaryOptions {
     pub search: SearchParams,
     /// How many times dt may be halved to converge the boundary (0: no dt check).
     pub max_dt_halvings: usize,
+    /// Over an `irregularity_seed` axis: the levels of the probability of loss of contact
+    /// whose speeds `probability.csv` reports.
+    pub p_loss: Vec<f64>,
 }
 
 impl Default for BoundaryOptions {
@@ -131,6 +134,7 @@ impl Default for BoundaryOptions {
         BoundaryOptions {
             search: SearchParams::default(),
             max_dt_halvings: 4,
+            p_loss: vec![0.05],
         }
     }
 }

@@ -434,6 +434,7 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
             ..Default::default()
         },
         max_dt_halvings: if opts.quick { 1 } else { 4 },
+        ..Default::default()
     };
     let t2_resolution = if opts.quick { 0.01 } else { 1e-4 };
     let rows = crate::app::boundary::run_to_dir(

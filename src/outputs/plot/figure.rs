@@ -91,6 +91,8 @@ pub struct Chart {
     pub y_range: Option<(f64, f64)>,
     /// No legend even with several lines (the title or caption explains them).
     pub no_legend: bool,
+    /// Shaded bands (x, low, high), drawn under the lines.
+    pub bands: Vec<Vec<(f64, f64, f64)>>,
 }
 
 /// Charts side by side, `columns` per row (the paper's panels (a)–(d)).
@@ -274,7 +276,18 @@ impl Chart {
     where
         DB::ErrorType: 'static,
     {
-        let pts = || self.lines.iter().flat_map(|l| l.points.iter());
+        let band_pts: Vec<(f64, f64)> = self
+            .bands
+            .iter()
+            .flatten()
+            .flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)])
+            .collect();
+        let pts = || {
+            self.lines
+                .iter()
+                .flat_map(|l| l.points.iter())
+                .chain(&band_pts)
+        };
         let (x0, x1) = range_of(pts().map(|p| p.0));
         let (y0, y1) = self.y_range.unwrap_or_else(|| {
             padded(
@@ -327,6 +340,17 @@ impl Chart {
             // Major grid lines only: the fine mesh adds nothing at report size but bytes.
             .max_light_lines(0)
             .draw()?;
+        for b in &self.bands {
+            let outline: Vec<(f64, f64)> = b
+                .iter()
+                .map(|p| (p.0, p.2))
+                .chain(b.iter().rev().map(|p| (p.0, p.1)))
+                .collect();
+            chart.draw_series(std::iter::once(Polygon::new(
+                outline,
+                PALETTE[0].mix(0.2).filled(),
+            )))?;
+        }
         let mut palette = PALETTE.iter().cycle();
         for l in &self.lines {
             let color = match l.color {

@@ -223,6 +223,9 @@ fn boundary_points(dir: &Path, spec: &PlotSpec) -> Result<Vec<(f64, f64, f64, f6
 
 /// Draws `spec` from `dir/scenarios.csv` into `dir/<stem>.svg` and `.png`; returns the paths.
 pub fn draw(dir: &Path, spec: &PlotSpec) -> Result<Vec<PathBuf>> {
+    if spec.band {
+        return band_plot(dir, spec);
+    }
     let t = Table::read(&dir.join("scenarios.csv"))?;
     validate(spec, &t.header, &t.path, "plot").map_err(Error::Input)?;
     let fixed: Vec<(usize, f64)> = spec
@@ -297,6 +300,83 @@ pub fn draw(dir: &Path, spec: &PlotSpec) -> Result<Vec<PathBuf>> {
     let mut chart = line_chart(&t, &rows, spec, &spec.y)?;
     chart.title += &filter_note(spec);
     figure::save(&chart, &stem)
+}
+
+/// A band plot: the mean of `y` over the seeds against `x` from statistics.csv, its 5–95 %
+/// quantiles shaded (`p_loss`: the probability and its 95 % interval).
+fn band_plot(dir: &Path, spec: &PlotSpec) -> Result<Vec<PathBuf>> {
+    let t = Table::read(&dir.join("statistics.csv"))?;
+    let (mean, lo, hi) = if spec.y == "p_loss" {
+        (
+            "p_loss".to_string(),
+            "p_loss_low".to_string(),
+            "p_loss_high".to_string(),
+        )
+    } else {
+        let y = &spec.y;
+        (format!("{y}_mean"), format!("{y}_q05"), format!("{y}_q95"))
+    };
+    let find = |c: &str| {
+        t.header.iter().position(|h| h == c).ok_or_else(|| {
+            Error::Input(InputError::new(
+                &t.path,
+                "plot.y",
+                &spec.y,
+                format!("a metric of statistics.csv (no column {c})"),
+            ))
+        })
+    };
+    let (xk, mk, lk, hk) = (find(&spec.x)?, find(&mean)?, find(&lo)?, find(&hi)?);
+    let fixed: Vec<(usize, f64)> = spec
+        .filter
+        .iter()
+        .flatten()
+        .map(|(k, v)| Ok((find(k)?, *v)))
+        .collect::<Result<_>>()?;
+    let (qx, qy) = (quantity(&spec.x), quantity(&spec.y));
+    let mut rows: Vec<(f64, f64, f64, f64)> = t
+        .rows
+        .iter()
+        .filter(|r| fixed.iter().all(|&(k, v)| close(r[k], v)))
+        .map(|r| {
+            (
+                r[xk] * qx.scale,
+                r[mk] * qy.scale,
+                r[lk] * qy.scale,
+                r[hk] * qy.scale,
+            )
+        })
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .collect();
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let band_label = if spec.y == "p_loss" {
+        "95 % interval"
+    } else {
+        "5–95 % of the seeds"
+    };
+    let chart = Chart {
+        title: format!(
+            "{} over the seeds against {}{}",
+            qy.short(&spec.y),
+            qx.short(&spec.x),
+            filter_note(spec)
+        ),
+        x_desc: qx.axis(&spec.x),
+        y_desc: format!("{} (mean; shaded: {band_label})", qy.axis(&spec.y)),
+        log_x: spec.log_x,
+        lines: vec![Line::sampled(
+            "mean",
+            rows.iter().map(|p| (p.0, p.1)).collect(),
+        )],
+        bands: vec![
+            rows.iter()
+                .filter(|p| p.2.is_finite() && p.3.is_finite())
+                .map(|p| (p.0, p.2, p.3))
+                .collect(),
+        ],
+        ..Default::default()
+    };
+    figure::save(&chart, &dir.join(spec.stem()))
 }
 
 /// (a), (b), … as the paper labels its panels.
