@@ -16,6 +16,8 @@ pub const BENCH_PLATE_SWEEP: &str = include_str!("../../sweeps/bench/bench-plate
 pub const BENCH_HSLM_SWEEP: &str = include_str!("../../sweeps/bench/bench-hslm.toml");
 /// Eight sprung rail vehicles over the same beam (`sweeps/bench/bench-rail.toml`).
 pub const BENCH_RAIL_SWEEP: &str = include_str!("../../sweeps/bench/bench-rail.toml");
+/// The paper's car over ISO 8608 class C, 10 000 seeds (`sweeps/bench/bench-rough.toml`).
+pub const BENCH_ROUGH_SWEEP: &str = include_str!("../../sweeps/bench/bench-rough.toml");
 
 /// Which bench workload.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -29,6 +31,9 @@ pub enum BenchCase {
     Hslm,
     /// Eight sprung rail vehicles (10 DOFs, 4 wheelsets each) on the same beam, 101 speeds.
     Rail,
+    /// The paper's car over ISO 8608 class C, 10 000 seeds, beside the same scenarios on
+    /// the smooth track.
+    Rough,
 }
 
 impl BenchCase {
@@ -38,12 +43,13 @@ impl BenchCase {
             BenchCase::Plate => "plate",
             BenchCase::Hslm => "hslm",
             BenchCase::Rail => "rail",
+            BenchCase::Rough => "rough",
         }
     }
 
     /// A fixed workload: the whole sweep is the figure (passages per second).
     pub fn is_fixed(self) -> bool {
-        matches!(self, BenchCase::Hslm | BenchCase::Rail)
+        matches!(self, BenchCase::Hslm | BenchCase::Rail | BenchCase::Rough)
     }
 }
 
@@ -64,6 +70,14 @@ pub struct BenchReport {
     pub lockstep_efficiency: Option<f64>,
     pub unconverged: usize,
     pub nonfinite: usize,
+    /// `rough`: the same scenarios on the smooth track, run in the same call.
+    pub smooth_scenario_steps_per_s: Option<f64>,
+    /// `rough`: (rough − smooth wall time) / scenario-steps, in nanoseconds.
+    pub roughness_ns_per_step: Option<f64>,
+    /// `rough`: one profile evaluation r(x), r′(x) from the table, and by the cosine sum
+    /// in place (the alternative), in nanoseconds.
+    pub table_ns_per_eval: Option<f64>,
+    pub cosine_sum_ns_per_eval: Option<f64>,
 }
 
 impl BenchReport {
@@ -81,8 +95,30 @@ pub fn bench(case: BenchCase, scenarios: Option<usize>, exec: &Executor) -> Resu
         BenchCase::Plate => (BENCH_PLATE_SWEEP, "sweeps/bench/bench-plate.toml"),
         BenchCase::Hslm => (BENCH_HSLM_SWEEP, "sweeps/bench/bench-hslm.toml"),
         BenchCase::Rail => (BENCH_RAIL_SWEEP, "sweeps/bench/bench-rail.toml"),
+        BenchCase::Rough => (BENCH_ROUGH_SWEEP, "sweeps/bench/bench-rough.toml"),
     };
     let mut sweep = Sweep::from_str(text, Path::new(file))?;
+    if case == BenchCase::Rough
+        && let Some(n) = scenarios
+    {
+        // `--scenarios N`: N seeds.
+        let seeds = sweep
+            .axes
+            .iter_mut()
+            .find(|a| a.name == AxisName::IrregularitySeed)
+            .ok_or_else(|| Error::Run("the rough bench has no seed axis".into()))?;
+        seeds.values = Values::Range {
+            from: 1.0,
+            to: n.max(1) as f64,
+            steps: n.max(1),
+            log: false,
+        };
+    }
+    let scenarios = if case == BenchCase::Rough {
+        None
+    } else {
+        scenarios
+    };
     if let Some(n) = scenarios {
         if n == 0 {
             return Err(Error::Input(InputError::new(
@@ -118,6 +154,16 @@ pub fn bench(case: BenchCase, scenarios: Option<usize>, exec: &Executor) -> Resu
     let steps: u64 = outcome.results.iter().map(|r| r.metrics.steps as u64).sum();
     let health = Health::of(0, &outcome.results);
     let b = &outcome.backend;
+    let (mut smooth_rate, mut rough_cost, mut evals) = (None, None, (None, None));
+    if case == BenchCase::Rough {
+        // The same scenarios (and windows) on the smooth track, in this call.
+        let mut smooth = sweep.clone();
+        smooth.track = crate::model::profile::Track::Smooth;
+        let s = run_sweep_on(&smooth, exec)?.timing;
+        smooth_rate = Some(s.scenario_steps as f64 / s.wall_seconds.max(1e-12));
+        rough_cost = Some((t.wall_seconds - s.wall_seconds) / t.scenario_steps.max(1) as f64 * 1e9);
+        evals = profile_evaluations(&sweep);
+    }
     Ok(BenchReport {
         case,
         backend: b.backend.into(),
@@ -133,5 +179,35 @@ pub fn bench(case: BenchCase, scenarios: Option<usize>, exec: &Executor) -> Resu
         lockstep_efficiency: b.lockstep_efficiency,
         unconverged: health.unconverged,
         nonfinite: health.nonfinite,
+        smooth_scenario_steps_per_s: smooth_rate,
+        roughness_ns_per_step: rough_cost,
+        table_ns_per_eval: evals.0,
+        cosine_sum_ns_per_eval: evals.1,
     })
+}
+
+/// The time of one profile evaluation from the table and by the cosine sum, over the
+/// first seed's profile along the whole crossing (10⁶ and 10⁴ evaluations).
+fn profile_evaluations(sweep: &Sweep) -> (Option<f64>, Option<f64>) {
+    use crate::model::profile::{CosineSum, Elevation, Track};
+    let Track::Rough(r) = sweep.track else {
+        return (None, None);
+    };
+    let length = sweep.modal_model.length;
+    let Some(table) = sweep.track.table(1, length, 1) else {
+        return (None, None);
+    };
+    let direct = CosineSum::new(&r, 1, 1);
+    let time = |f: &dyn Fn(f64) -> f64, n: usize| {
+        let start = std::time::Instant::now();
+        let mut sum = 0.0;
+        for i in 0..n {
+            sum += f(length * (i as f64 + 0.5) / n as f64);
+        }
+        std::hint::black_box(sum);
+        start.elapsed().as_secs_f64() / n as f64 * 1e9
+    };
+    let t = time(&|x| table.at(x, 0).0, 1_000_000);
+    let c = time(&|x| direct.at(x, 0).0, 10_000);
+    (Some(t), Some(c))
 }

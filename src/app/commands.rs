@@ -383,7 +383,18 @@ pub fn bench(
         b.lockstep_efficiency
             .map(|e| format!(", lockstep efficiency {e:.2}"))
             .unwrap_or_default()
-    ))
+    ))?;
+    if let (Some(smooth), Some(cost)) = (b.smooth_scenario_steps_per_s, b.roughness_ns_per_step) {
+        say(&format!(
+            "  smooth track, same scenarios, same call: {smooth:.3e} scenario-steps/s; roughness costs {cost:.1} ns per scenario-step\n"
+        ))?;
+    }
+    if let (Some(t), Some(c)) = (b.table_ns_per_eval, b.cosine_sum_ns_per_eval) {
+        say(&format!(
+            "  one profile evaluation: {t:.1} ns from the table, {c:.0} ns by the cosine sum in place\n"
+        ))?;
+    }
+    Ok(())
 }
 
 /// `vbisweep identify modulus`.
