@@ -149,7 +149,8 @@ pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMe
     let columns = history_columns(sweep, id)?;
     let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
     let input = batch.input(sweep, 0);
-    let model = &sweep.modal_model;
+    // The scenario's structure state (its own modal model over damage or temperature).
+    let model = &sweep.state(batch.state[0]).modal_model;
     let points = TrackedPoints::new(model, &sweep.monitor);
     let dofs = contacts_and_dofs(sweep, &input).1.len();
     let mut rec = Recorder {

@@ -71,8 +71,16 @@ pub fn wilson(k: usize, n: usize) -> (f64, f64) {
     let centre = (p + z * z / (2.0 * n)) / d;
     let half = z / d * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt();
     // At k = 0 (k = n) the bound is 0 (1) exactly; rounding would leave 10⁻¹⁷.
-    let lo = if k == 0 { 0.0 } else { (centre - half).max(0.0) };
-    let hi = if p == 1.0 { 1.0 } else { (centre + half).min(1.0) };
+    let lo = if k == 0 {
+        0.0
+    } else {
+        (centre - half).max(0.0)
+    };
+    let hi = if p == 1.0 {
+        1.0
+    } else {
+        (centre + half).min(1.0)
+    };
     (lo, hi)
 }
 

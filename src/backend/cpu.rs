@@ -11,7 +11,8 @@ use crate::stepper::{NoObserver, TrackedPoints, run_vehicle};
 
 /// The thread pool of a run.
 pub struct PreparedCpu {
-    pool: rayon::ThreadPool,
+    /// Shared by the structure states of one run.
+    pool: std::sync::Arc<rayon::ThreadPool>,
 }
 
 impl PreparedCpu {
@@ -21,7 +22,16 @@ impl PreparedCpu {
             .num_threads(threads)
             .build()
             .map_err(|e| Error::Run(format!("thread pool: {e}")))?;
-        Ok(PreparedCpu { pool })
+        Ok(PreparedCpu {
+            pool: std::sync::Arc::new(pool),
+        })
+    }
+
+    /// The same pool, for another structure state of the run.
+    pub fn share(&self) -> PreparedCpu {
+        PreparedCpu {
+            pool: self.pool.clone(),
+        }
     }
 
     pub fn threads(&self) -> usize {

@@ -154,14 +154,43 @@ impl Executor {
         )
     }
 
-    /// Builds what every batch of `sweep` shares; done once per run.
+    /// Builds what every batch of `sweep` shares; done once per run. A sweep over structure
+    /// states prepares each state's model (one CPU thread pool for them all).
     pub fn prepare<'a>(&'a self, sweep: &'a Sweep) -> Result<Prepared<'a>> {
+        let pool = match self {
+            Executor::Cpu { threads } => Some(cpu::PreparedCpu::new(*threads)?),
+            Executor::Gpu { .. } => None,
+        };
+        if !sweep.states.is_empty() {
+            let states = sweep
+                .states
+                .iter()
+                .map(|s| self.prepare_one(s, pool.as_ref()))
+                .collect::<Result<Vec<_>>>()?;
+            return Ok(Prepared {
+                sweep,
+                points: TrackedPoints::new(&sweep.modal_model, &sweep.monitor),
+                kind: PreparedKind::States(states),
+                train_static: Vec::new(),
+            });
+        }
+        self.prepare_one(sweep, pool.as_ref())
+    }
+
+    fn prepare_one<'a>(
+        &'a self,
+        sweep: &'a Sweep,
+        pool: Option<&cpu::PreparedCpu>,
+    ) -> Result<Prepared<'a>> {
         let points = TrackedPoints::new(&sweep.modal_model, &sweep.monitor);
-        let kind = match self {
-            Executor::Cpu { threads } => PreparedKind::Cpu(cpu::PreparedCpu::new(*threads)?),
-            Executor::Gpu { gpu, precision } => PreparedKind::Gpu(Box::new(gpu::PreparedGpu::new(
-                gpu, sweep, &points, *precision,
-            )?)),
+        let kind = match (self, pool) {
+            (Executor::Cpu { .. }, Some(p)) => PreparedKind::Cpu(p.share()),
+            (Executor::Cpu { threads }, None) => {
+                PreparedKind::Cpu(cpu::PreparedCpu::new(*threads)?)
+            }
+            (Executor::Gpu { gpu, precision }, _) => PreparedKind::Gpu(Box::new(
+                gpu::PreparedGpu::new(gpu, sweep, &points, *precision)?,
+            )),
         };
         // A train's static reference depends on the train only: computed once per run.
         let train_static = sweep
@@ -181,6 +210,8 @@ impl Executor {
 enum PreparedKind<'a> {
     Cpu(cpu::PreparedCpu),
     Gpu(Box<gpu::PreparedGpu<'a>>),
+    /// One per structure state (`Sweep::states`).
+    States(Vec<Prepared<'a>>),
 }
 
 /// A backend prepared for one sweep: run it on any number of batches.
@@ -198,6 +229,7 @@ impl Prepared<'_> {
         match &self.kind {
             PreparedKind::Cpu(c) => c.threads(),
             PreparedKind::Gpu(_) => 1,
+            PreparedKind::States(s) => s.first().map_or(1, |p| p.threads()),
         }
     }
 
@@ -208,6 +240,7 @@ impl Prepared<'_> {
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<(Vec<ScenarioResult>, BatchStats)> {
         let (metrics, stats) = match &self.kind {
+            PreparedKind::States(states) => return run_states(states, batch, progress),
             PreparedKind::Cpu(c) => (
                 c.run(self.sweep, &self.points, batch, progress),
                 BatchStats::default(),
@@ -281,7 +314,7 @@ impl Prepared<'_> {
             |l: &crate::model::train::TrainLoads| train_static_envelope(model, &self.points, l);
         let sprung_static: Vec<Vec<f64>> = match &self.kind {
             PreparedKind::Cpu(c) => c.install(|| sprung_loads.par_iter().map(envelope).collect()),
-            PreparedKind::Gpu(_) => sprung_loads.par_iter().map(envelope).collect(),
+            _ => sprung_loads.par_iter().map(envelope).collect(),
         };
         // The mid-span values and the moments of one envelope over every tracked row.
         let split = |all: &[f64]| -> (Vec<f64>, Vec<f64>) {
@@ -312,9 +345,45 @@ impl Prepared<'_> {
             PreparedKind::Cpu(c) => {
                 c.install(|| (0..batch.len()).into_par_iter().map(one).collect())
             }
-            PreparedKind::Gpu(_) => (0..batch.len()).into_par_iter().map(one).collect(),
+            _ => (0..batch.len()).into_par_iter().map(one).collect(),
         }
     }
+}
+
+/// Runs each structure state's scenarios of `batch` on that state's prepared backend and
+/// puts the results back in batch order.
+fn run_states(
+    states: &[Prepared],
+    batch: &ScenarioBatch,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<(Vec<ScenarioResult>, BatchStats)> {
+    let mut results: Vec<Option<ScenarioResult>> = (0..batch.len()).map(|_| None).collect();
+    let mut stats = BatchStats::default();
+    for (k, state) in states.iter().enumerate() {
+        let js: Vec<usize> = (0..batch.len()).filter(|&j| batch.state[j] == k).collect();
+        if js.is_empty() {
+            continue;
+        }
+        let (r, s) = state.run_with_progress(&batch.select(&js), progress)?;
+        let add = |a: Option<u64>, b: Option<u64>| match (a, b) {
+            (None, None) => None,
+            (a, b) => Some(a.unwrap_or(0) + b.unwrap_or(0)),
+        };
+        stats.lockstep_steps = add(stats.lockstep_steps, s.lockstep_steps);
+        stats.gpu_batches = add(
+            stats.gpu_batches.map(|v| v as u64),
+            s.gpu_batches.map(|v| v as u64),
+        )
+        .map(|v| v as usize);
+        for (j, r) in js.into_iter().zip(r) {
+            results[j] = Some(r);
+        }
+    }
+    let results = results
+        .into_iter()
+        .map(|r| r.ok_or_else(|| Error::Run("a scenario of no structure state".into())))
+        .collect::<Result<Vec<_>>>()?;
+    Ok((results, stats))
 }
 
 /// A finished in-memory run (tests, bench, check; `vbisweep run` streams in chunks).

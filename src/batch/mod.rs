@@ -44,6 +44,8 @@ pub struct ScenarioBatch {
     pub train: Vec<usize>,
     /// The random profile's seed (the sweep's where no axis varies it).
     pub irregularity_seed: Vec<u64>,
+    /// The structure's state: an index into `Sweep::states` (0 without state axes).
+    pub state: Vec<usize>,
     /// Time steps of each scenario's window.
     pub steps: Vec<usize>,
 }
@@ -75,6 +77,7 @@ impl ScenarioBatch {
             let mut lateral = base.lateral_offset;
             let mut train = 0;
             let mut seed = sweep.irregularity_seed;
+            let mut state = 0;
             for (axis, &k) in sweep.axes.iter().zip(&idx) {
                 let v = axis.values.get(k);
                 match axis.name {
@@ -90,6 +93,10 @@ impl ScenarioBatch {
                     AxisName::SpeedKmh => speed = v / 3.6,
                     AxisName::Train => train = v as usize,
                     AxisName::IrregularitySeed => seed = v.round() as u64,
+                    // The structure states in axis order, last fastest (`Sweep::states`).
+                    AxisName::DamageFactor | AxisName::ModulusFactor => {
+                        state = state * axis.values.len() + k;
+                    }
                 }
             }
             // Roll inertia follows the mass as pitch inertia does.
@@ -110,6 +117,7 @@ impl ScenarioBatch {
             b.lateral_offset.push(lateral);
             b.train.push(train);
             b.irregularity_seed.push(seed);
+            b.state.push(state);
             b.steps.push(0);
             let j = b.len() - 1;
             b.set_speed(sweep, j, speed);
@@ -132,6 +140,7 @@ impl ScenarioBatch {
         self.lateral_offset.extend(&other.lateral_offset);
         self.train.extend(&other.train);
         self.irregularity_seed.extend(&other.irregularity_seed);
+        self.state.extend(&other.state);
         self.steps.extend(&other.steps);
     }
 
@@ -204,7 +213,29 @@ impl ScenarioBatch {
             lateral_offset: vec![self.lateral_offset[j]],
             train: vec![self.train[j]],
             irregularity_seed: vec![self.irregularity_seed[j]],
+            state: vec![self.state[j]],
             steps: vec![self.steps[j]],
+        }
+    }
+
+    /// The scenarios `js` (batch indices) as a batch of their own (first id kept: ids are
+    /// then the caller's business).
+    pub fn select(&self, js: &[usize]) -> ScenarioBatch {
+        let pick = |v: &Vec<f64>| js.iter().map(|&j| v[j]).collect();
+        ScenarioBatch {
+            first_id: self.first_id,
+            speed: pick(&self.speed),
+            car_mass: pick(&self.car_mass),
+            pitch_inertia: pick(&self.pitch_inertia),
+            axle_spacing: pick(&self.axle_spacing),
+            contact_stiffness: pick(&self.contact_stiffness),
+            damping_ratio: pick(&self.damping_ratio),
+            roll_inertia: pick(&self.roll_inertia),
+            lateral_offset: pick(&self.lateral_offset),
+            train: js.iter().map(|&j| self.train[j]).collect(),
+            steps: js.iter().map(|&j| self.steps[j]).collect(),
+            irregularity_seed: js.iter().map(|&j| self.irregularity_seed[j]).collect(),
+            state: js.iter().map(|&j| self.state[j]).collect(),
         }
     }
 

@@ -23,10 +23,14 @@ pub enum AxisName {
     Train,
     /// The seed of the random track profile (`[track] roughness`): one road per value.
     IrregularitySeed,
+    /// The stiffness factor of `[structure] damage`'s region (1: intact).
+    DamageFactor,
+    /// The factor on every element's modulus (temperature).
+    ModulusFactor,
 }
 
 impl AxisName {
-    pub const ALL: [AxisName; 12] = [
+    pub const ALL: [AxisName; 14] = [
         AxisName::Speed,
         AxisName::SpeedRatio,
         AxisName::CarMass,
@@ -39,6 +43,8 @@ impl AxisName {
         AxisName::SpeedKmh,
         AxisName::Train,
         AxisName::IrregularitySeed,
+        AxisName::DamageFactor,
+        AxisName::ModulusFactor,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -55,7 +61,14 @@ impl AxisName {
             AxisName::SpeedKmh => "speed_kmh",
             AxisName::Train => "train",
             AxisName::IrregularitySeed => "irregularity_seed",
+            AxisName::DamageFactor => "damage_factor",
+            AxisName::ModulusFactor => "modulus_factor",
         }
+    }
+
+    /// An axis of the structure's state: each of its values is a modal model of its own.
+    pub fn is_structure_state(self) -> bool {
+        matches!(self, AxisName::DamageFactor | AxisName::ModulusFactor)
     }
 
     pub fn parse(s: &str) -> Option<AxisName> {
@@ -73,6 +86,8 @@ impl AxisName {
             AxisName::LateralOffset => "lateral offset",
             AxisName::Train => "train",
             AxisName::IrregularitySeed => "irregularity seed",
+            AxisName::DamageFactor => "damage factor",
+            AxisName::ModulusFactor => "modulus factor",
         }
     }
 

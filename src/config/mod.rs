@@ -174,6 +174,13 @@ pub struct Sweep {
     /// Beam models, per span: the retained modes' relative error in the static mid-span
     /// moment (`ModalModel::moment_truncation`); empty otherwise.
     pub moment_truncation: Vec<f64>,
+    /// The structure's states over the `damage_factor` and `modulus_factor` axes (in axis
+    /// order, last fastest; `ScenarioBatch::state` indexes them): this sweep with the modal
+    /// model of each, built once per run and shared by its scenarios. Empty without such
+    /// an axis (every scenario then uses `modal_model`).
+    pub states: Vec<Sweep>,
+    /// `[structure] damage` and `modulus_factor` of the base structure.
+    pub stiffness: crate::model::modal_model::StiffnessFactor,
 }
 
 /// Where the sweep and the files it names are read from: the disk, or copies built into the
@@ -220,6 +227,7 @@ impl Sweep {
     pub fn from_str_in(files: &dyn Files, text: &str, path: &Path) -> Result<Sweep> {
         let file = path.display().to_string();
         let raw: RawSweep = crate::error::parse_toml(text, &file)?;
+        let raw_structure = raw.structure.clone();
         let structure = structure::build(raw.structure.clone(), path, files)?;
         let mut inputs = vec![structure::InputFile::new(path, text.as_bytes())];
         inputs.extend(structure.inputs.iter().cloned());
@@ -232,7 +240,13 @@ impl Sweep {
         let mut sweep = build(raw, structure, trains, consist, profile_file, &file, path)
             .map_err(Error::Input)?;
         sweep.inputs = inputs;
+        sweep.states = structure_states(&sweep, &raw_structure, &file, path, files)?;
         Ok(sweep)
+    }
+
+    /// The sweep of scenario state `k` (itself without state axes).
+    pub fn state(&self, k: usize) -> &Sweep {
+        self.states.get(k).unwrap_or(self)
     }
 
     pub fn scenario_count(&self) -> usize {
@@ -269,6 +283,7 @@ impl Sweep {
         let mut s = self.clone();
         let nb = self.settings.newmark;
         s.settings.newmark = Newmark::new(nb.gamma, nb.beta, dt);
+        s.states = self.states.iter().map(|st| st.with_dt(dt)).collect();
         s
     }
 
@@ -431,7 +446,93 @@ fn build(
         track,
         irregularity_seed,
         moment_truncation,
+        states: Vec::new(),
+        stiffness: structure.stiffness,
     })
+}
+
+/// The most structure states (distinct modal models) one sweep may build.
+pub const MAX_STRUCTURE_STATES: usize = 10_000;
+
+/// Per combination of the `damage_factor` and `modulus_factor` axes, the sweep with the
+/// modal model of that state (see `Sweep::states`).
+fn structure_states(
+    sweep: &Sweep,
+    raw: &RawStructure,
+    file: &str,
+    path: &Path,
+    files: &dyn Files,
+) -> Result<Vec<Sweep>> {
+    let axes: Vec<&Axis> = sweep
+        .axes
+        .iter()
+        .filter(|a| a.name.is_structure_state())
+        .collect();
+    if axes.is_empty() {
+        return Ok(Vec::new());
+    }
+    let key = |a: &Axis| format!("sweep.{}", a.name.as_str());
+    for a in &axes {
+        if raw.kind == Some(structure::StructureKind::ModesFile)
+            || (a.name == AxisName::DamageFactor
+                && raw.kind == Some(structure::StructureKind::SimplySupported))
+        {
+            return Err(Error::Input(InputError::new(
+                file,
+                key(a),
+                "(axis)",
+                "a structure the engine builds: kind = \"beam\" or \"plate\" (a modulus factor also kind = \"simply_supported\")",
+            )));
+        }
+        if a.name == AxisName::DamageFactor && raw.damage.is_none() {
+            return Err(Error::Input(InputError::new(
+                file,
+                key(a),
+                "(axis)",
+                "a damaged region to scale: [structure] damage = { x0, x1, factor }",
+            )));
+        }
+    }
+    let count = axes.iter().map(|a| a.values.len()).product::<usize>();
+    if count > MAX_STRUCTURE_STATES {
+        return Err(Error::Input(InputError::new(
+            file,
+            "sweep",
+            format!("{count} structure states"),
+            format!(
+                "at most {MAX_STRUCTURE_STATES} combinations of damage_factor and modulus_factor (each is a modal model)"
+            ),
+        )));
+    }
+    let mut states = Vec::with_capacity(count);
+    let mut idx = vec![0; axes.len()];
+    for k in 0..count {
+        let mut rest = k;
+        for (i, a) in axes.iter().enumerate().rev() {
+            idx[i] = rest % a.values.len();
+            rest /= a.values.len();
+        }
+        let mut r = raw.clone();
+        for (a, &i) in axes.iter().zip(&idx) {
+            let v = a.values.get(i);
+            match a.name {
+                AxisName::DamageFactor => {
+                    if let Some(d) = r.damage.as_mut() {
+                        d.factor = v;
+                    }
+                }
+                _ => r.modulus_factor = Some(v),
+            }
+        }
+        let st = structure::build(r, path, files)?;
+        let mut s = sweep.clone();
+        s.states = Vec::new();
+        s.moment_truncation = st.modal_model.moment_truncation();
+        s.stiffness = st.stiffness;
+        s.modal_model = st.modal_model;
+        states.push(s);
+    }
+    Ok(states)
 }
 
 /// The most time steps one scenario may take: beyond it a dt (or a speed) is a mistake,
@@ -1355,6 +1456,8 @@ fn overridden_keys(
             AxisName::LateralOffset => "car.lateral_offset",
             AxisName::Train => "car.train",
             AxisName::IrregularitySeed => "track.irregularity_seed",
+            AxisName::DamageFactor => "structure.damage.factor",
+            AxisName::ModulusFactor => "structure.modulus_factor",
             _ => continue,
         };
         overridden.push(format!("{key} (by sweep.{})", a.name.as_str()));

@@ -64,5 +64,8 @@ pub fn csv_header(spans: usize, monitors: usize) -> Vec<String> {
     }
     // The random track profile's seed (empty on a deterministic or smooth track).
     h.push("irregularity_seed".to_string());
+    // The structure's state (empty when the sweep gives neither).
+    h.push("damage_factor".to_string());
+    h.push("modulus_factor".to_string());
     h
 }

@@ -58,6 +58,18 @@ pub struct RawStructure {
     pub longitudinal: Option<String>,
     // modes_file
     pub path: Option<String>,
+    /// Bridge states (beam, plate): a stiffness reduction over a region, and (also the
+    /// simply supported beam) the modulus factor of temperature.
+    pub damage: Option<RawDamage>,
+    pub modulus_factor: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDamage {
+    pub x0: f64,
+    pub x1: f64,
+    pub factor: f64,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -165,6 +177,8 @@ struct RawModelFile {
 #[derive(Debug, Clone)]
 pub struct Structure {
     pub modal_model: ModalModel,
+    /// `damage` and `modulus_factor` as given (checked by the model's builder).
+    pub stiffness: crate::model::modal_model::StiffnessFactor,
     pub damping_ratio: f64,
     pub source: PathBuf,
     pub inputs: Vec<InputFile>,
@@ -221,6 +235,7 @@ pub fn structure_from_file_in(files: &dyn super::Files, path: &Path) -> Result<S
         let sweep = crate::config::Sweep::from_str_in(files, &text, path)?;
         return Ok(Structure {
             modal_model: sweep.modal_model,
+            stiffness: sweep.stiffness,
             damping_ratio: sweep.damping_ratio,
             source: path.to_path_buf(),
             inputs: sweep.inputs,
@@ -270,12 +285,61 @@ pub fn build(raw: RawStructure, path: &Path, files: &dyn super::Files) -> Result
     let base_dir = source.parent().unwrap_or(Path::new(".")).to_path_buf();
     let (modal_model, damping_ratio) =
         build_model(&raw, &file, &base_dir, files, &mut inputs).map_err(Error::Input)?;
+    let stiffness = crate::model::modal_model::StiffnessFactor {
+        modulus: raw.modulus_factor.unwrap_or(1.0),
+        damage: raw.damage.map(|d| crate::model::modal_model::Damage {
+            x0: d.x0,
+            x1: d.x1,
+            factor: d.factor,
+        }),
+    };
     Ok(Structure {
         modal_model,
+        stiffness,
         damping_ratio,
         source,
         inputs,
     })
+}
+
+/// `damage` and `modulus_factor`, checked: factors positive, the region inside [0, length].
+fn stiffness_factor(
+    s: &RawStructure,
+    file: &str,
+    length: f64,
+) -> std::result::Result<crate::model::modal_model::StiffnessFactor, InputError> {
+    let modulus = match s.modulus_factor {
+        None => 1.0,
+        Some(f) => positive(file, "structure.modulus_factor", f)?,
+    };
+    let damage = match s.damage {
+        None => None,
+        Some(d) => {
+            let factor = positive(file, "structure.damage.factor", d.factor)?;
+            if !(d.x0.is_finite() && d.x0 >= 0.0 && d.x0 < length) {
+                return Err(InputError::new(
+                    file,
+                    "structure.damage.x0",
+                    d.x0,
+                    format!("a position on the structure, 0 ≤ x0 < {length} m"),
+                ));
+            }
+            if !(d.x1.is_finite() && d.x1 > d.x0 && d.x1 <= length) {
+                return Err(InputError::new(
+                    file,
+                    "structure.damage.x1",
+                    d.x1,
+                    format!("a position x0 < x1 ≤ {length} m"),
+                ));
+            }
+            Some(crate::model::modal_model::Damage {
+                x0: d.x0,
+                x1: d.x1,
+                factor,
+            })
+        }
+    };
+    Ok(crate::model::modal_model::StiffnessFactor { modulus, damage })
 }
 
 /// Keys of `over` replace those of `base`.
@@ -305,7 +369,9 @@ fn merge(base: RawStructure, over: RawStructure) -> RawStructure {
         rails,
         gauge,
         longitudinal,
-        path
+        path,
+        damage,
+        modulus_factor
     )
 }
 
@@ -520,6 +586,8 @@ fn build_model(
         ("gauge", s.gauge.is_some()),
         ("longitudinal", s.longitudinal.is_some()),
         ("path", s.path.is_some()),
+        ("damage", s.damage.is_some()),
+        ("modulus_factor", s.modulus_factor.is_some()),
     ]
     .into_iter()
     .filter_map(|(k, present)| present.then_some(k))
@@ -546,8 +614,8 @@ fn build_model(
     let model = match kind {
         StructureKind::SimplySupported => {
             only(
-                &["length", "EI", "mass_per_length"],
-                "kind = \"simply_supported\" takes length, EI, mass_per_length",
+                &["length", "EI", "mass_per_length", "modulus_factor"],
+                "kind = \"simply_supported\" takes length, EI, mass_per_length, modulus_factor (a damaged region needs kind = \"beam\" or \"plate\")",
             )?;
             let why = "kind = \"simply_supported\"";
             SimplySupportedBeam {
@@ -560,7 +628,7 @@ fn build_model(
                     file,
                     "structure.EI",
                     needed(file, "structure.EI", s.ei, why)?,
-                )?,
+                )? * stiffness_factor(s, file, f64::INFINITY)?.modulus,
                 mass_per_length: positive(
                     file,
                     "structure.mass_per_length",
@@ -578,8 +646,10 @@ fn build_model(
                     "springs",
                     "masses",
                     "supports",
+                    "damage",
+                    "modulus_factor",
                 ],
-                "kind = \"beam\" takes spans, section, elements_per_span, springs, masses, supports",
+                "kind = \"beam\" takes spans, section, elements_per_span, springs, masses, supports, damage, modulus_factor",
             )?;
             let beam = fe_beam(s, file)?;
             probe(modes, cutoff.is_some(), |m| beam.modal_model(m)).map_err(fe_error)?
@@ -621,8 +691,10 @@ fn build_model(
                     "longitudinal",
                     "springs",
                     "masses",
+                    "damage",
+                    "modulus_factor",
                 ],
-                "kind = \"plate\" takes spans, width, mesh, plate, offset_ratio or offset, rails, gauge, longitudinal, springs, masses",
+                "kind = \"plate\" takes spans, width, mesh, plate, offset_ratio or offset, rails, gauge, longitudinal, springs, masses, damage, modulus_factor",
             )?;
             let plate = fe_plate(s, file)?;
             probe(modes, cutoff.is_some(), |m| plate.modal_model(m)).map_err(fe_error)?
@@ -825,7 +897,9 @@ fn fe_beam(s: &RawStructure, file: &str) -> std::result::Result<FeBeam, InputErr
             out
         }
     };
+    let length: f64 = spans.iter().sum();
     Ok(FeBeam {
+        stiffness_factor: stiffness_factor(s, file, length)?,
         spans,
         elements_per_span,
         ei,
@@ -1089,7 +1163,9 @@ fn fe_plate(s: &RawStructure, file: &str) -> std::result::Result<FePlate, InputE
             ));
         }
     };
+    let length: f64 = spans.iter().sum();
     Ok(FePlate {
+        stiffness_factor: stiffness_factor(s, file, length)?,
         spans,
         width,
         per_span,

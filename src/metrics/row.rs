@@ -96,6 +96,10 @@ pub struct ScenarioRow {
     pub moments: Vec<MomentColumns>,
     /// The random track profile's seed (None: no random profile).
     pub irregularity_seed: Option<u64>,
+    /// The structure's state: the damaged region's stiffness factor (None: no damage) and
+    /// the modulus factor (None: neither given).
+    pub damage_factor: Option<f64>,
+    pub modulus_factor: Option<f64>,
 }
 
 /// The per-span moment columns.
@@ -124,6 +128,11 @@ impl ScenarioRow {
             VehicleKind::RigidCar | VehicleKind::HalfCar | VehicleKind::RailVehicle
         ) || (kind == VehicleKind::Force && spacing > 0.0);
         let dynamic = !matches!(kind, VehicleKind::Force | VehicleKind::Train);
+        let state = sweep.state(batch.state[j]);
+        let stiffness = state.stiffness;
+        let bridge_state = sweep.stiffness.damage.is_some()
+            || sweep.stiffness.modulus != 1.0
+            || !sweep.states.is_empty();
         let train = batch.train_of(sweep, j).map(|k| &sweep.trains[k]);
         // A train's mass is that of its axle loads.
         let car_mass = match train {
@@ -171,11 +180,13 @@ impl ScenarioRow {
                     max_moment: m.max_moment[s],
                     static_moment: r.static_moment[s],
                     daf_moment: r.daf_moment(s),
-                    truncation: sweep.moment_truncation[s],
+                    truncation: state.moment_truncation[s],
                 })
                 .collect(),
             irregularity_seed: matches!(sweep.track, crate::model::profile::Track::Rough(_))
                 .then_some(batch.irregularity_seed[j]),
+            damage_factor: stiffness.damage.map(|d| d.factor),
+            modulus_factor: bridge_state.then_some(stiffness.modulus),
         }
     }
 
@@ -237,6 +248,8 @@ impl ScenarioRow {
             }
         }
         c.push(self.irregularity_seed.map_or(Cell::Empty, Cell::Int));
+        c.push(opt_input(self.damage_factor));
+        c.push(opt_input(self.modulus_factor));
         c
     }
 }

@@ -14,7 +14,7 @@ use crate::analysis::statistics::{ProbabilityRow, Stats, wilson};
 use crate::error::{Error, Result};
 
 /// The input columns repeated in each row (their values are the group's).
-const INPUTS: [&str; 10] = [
+const INPUTS: [&str; 12] = [
     "speed",
     "speed_ratio",
     "car_mass",
@@ -25,6 +25,8 @@ const INPUTS: [&str; 10] = [
     "damping_ratio",
     "lateral_offset",
     "train",
+    "damage_factor",
+    "modulus_factor",
 ];
 
 /// Columns that are not metrics of the response (inputs, flags, identifiers, and the

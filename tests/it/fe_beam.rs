@@ -14,6 +14,7 @@ const M: f64 = 2.942;
 
 fn beam(spans: Vec<f64>, elements: usize) -> FeBeam {
     FeBeam {
+        stiffness_factor: vbisweep::model::modal_model::StiffnessFactor::NONE,
         supports: FeBeam::pinned_supports(&spans),
         spans,
         elements_per_span: elements,

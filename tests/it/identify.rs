@@ -62,6 +62,7 @@ fn eq8_round_trip_and_agreement_with_the_fe_beam() {
             });
         }
         FeBeam {
+            stiffness_factor: vbisweep::model::modal_model::StiffnessFactor::NONE,
             spans: vec![length],
             elements_per_span: 40,
             ei,

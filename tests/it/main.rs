@@ -9,6 +9,7 @@ mod common;
 
 mod bad_input;
 mod boundary;
+mod bridge_states;
 mod car_and_energy;
 mod cli;
 mod converge;

@@ -90,6 +90,7 @@ fn steel() -> PlateSection {
 /// A bare single-span plate, the wheel lines on its edges.
 fn bare_plate(a: f64, b: f64, per_span: usize, across: usize) -> FePlate {
     FePlate {
+        stiffness_factor: vbisweep::model::modal_model::StiffnessFactor::NONE,
         spans: vec![a],
         width: b,
         per_span,
@@ -350,6 +351,7 @@ fn stiff_rails_approach_the_beam_model() {
                 offset: e,
             };
             let beam = FeBeam {
+                stiffness_factor: vbisweep::model::modal_model::StiffnessFactor::NONE,
                 spans: spans.clone(),
                 elements_per_span: 16,
                 ei: section.ei(),

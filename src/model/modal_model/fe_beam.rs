@@ -43,6 +43,8 @@ pub struct FeBeam {
     pub springs: Vec<(f64, f64)>,
     /// Point masses (x, m).
     pub masses: Vec<(f64, f64)>,
+    /// The bridge state: modulus and damage factors on EI.
+    pub stiffness_factor: super::StiffnessFactor,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -107,7 +109,15 @@ impl FeBeam {
             .map(|s| s.x)
             .chain(self.springs.iter().map(|s| s.0))
             .chain(self.masses.iter().map(|m| m.0))
-            .chain(ends.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+            .chain(ends.windows(2).map(|w| 0.5 * (w[0] + w[1])))
+            // The damaged region's ends: its elements lie wholly in it or out of it.
+            .chain(
+                self.stiffness_factor
+                    .damage
+                    .iter()
+                    .flat_map(|d| [d.x0, d.x1])
+                    .filter(|&x| x > 0.0 && x < self.length()),
+            );
         for p in extra.collect::<Vec<_>>() {
             if !x.iter().any(|&xn| (xn - p).abs() <= tol) {
                 x.push(p);
@@ -138,7 +148,8 @@ impl FeBeam {
                 [54.0, 13.0 * h, 156.0, -22.0 * h],
                 [-13.0 * h, -3.0 * h * h, -22.0 * h, 4.0 * h * h],
             ];
-            let (kf, mf) = (ei / h.powi(3), rho * h / 420.0);
+            let ei_e = ei * self.stiffness_factor.at(0.5 * (nodes[e] + nodes[e + 1]));
+            let (kf, mf) = (ei_e / h.powi(3), rho * h / 420.0);
             for a in 0..4 {
                 for b in 0..4 {
                     k[(2 * e + a, 2 * e + b)] += kf * ke[a][b];
@@ -258,7 +269,7 @@ impl FeBeam {
                 vec![slope],
             )),
             bending: Some(super::Bending {
-                ei: self.ei,
+                ei: self.mid_span_ei(),
                 unit_moment: self.mid_span_unit_moments(),
             }),
         })
@@ -313,8 +324,11 @@ impl FeBeam {
             if node == 0 || node + 1 >= nn {
                 return None;
             }
-            let ei = self.ei;
             let (hl, hr) = (nodes[node] - nodes[node - 1], nodes[node + 1] - nodes[node]);
+            // Each element end's moment with its own EI (a damaged region may end here).
+            let sf = &self.stiffness_factor;
+            let ei = self.ei * sf.at(nodes[node] - 0.5 * hl);
+            let eir = self.ei * sf.at(nodes[node] + 0.5 * hr);
             let d = 2 * node;
             let left = [
                 (d - 2, 6.0 * ei / (hl * hl)),
@@ -323,10 +337,10 @@ impl FeBeam {
                 (d + 1, 4.0 * ei / hl),
             ];
             let right = [
-                (d, -6.0 * ei / (hr * hr)),
-                (d + 1, -4.0 * ei / hr),
-                (d + 2, 6.0 * ei / (hr * hr)),
-                (d + 3, -2.0 * ei / hr),
+                (d, -6.0 * eir / (hr * hr)),
+                (d + 1, -4.0 * eir / hr),
+                (d + 2, 6.0 * eir / (hr * hr)),
+                (d + 3, -2.0 * eir / hr),
             ];
             let (w_left, w_right) = (solve(&left)?, solve(&right)?);
             for kx in 0..nn {
@@ -345,6 +359,24 @@ impl FeBeam {
             residual_value: Vec::new(),
             residual_slope: Vec::new(),
         })
+    }
+
+    /// Per span, EI at the mid-span section: that of the element to its left (the side the
+    /// moments are evaluated on).
+    pub fn mid_span_ei(&self) -> Vec<f64> {
+        let nodes = self.nodes();
+        let ends = self.span_ends();
+        ends.windows(2)
+            .map(|w| {
+                let x = 0.5 * (w[0] + w[1]);
+                let left = nodes
+                    .iter()
+                    .copied()
+                    .filter(|&n| n < x - 1e-9 * self.length())
+                    .fold(w[0], f64::max);
+                self.ei * self.stiffness_factor.at(0.5 * (left + x))
+            })
+            .collect()
     }
 
     /// Per span, the static sagging moment at its mid-span under a unit downward force
@@ -380,7 +412,8 @@ impl FeBeam {
                 let h = nodes[node] - nodes[node - 1];
                 let (v0, t0) = (full[2 * node - 2], full[2 * node - 1]);
                 let (v1, t1) = (full[2 * node], full[2 * node + 1]);
-                self.ei * (6.0 * v0 + 2.0 * h * t0 - 6.0 * v1 + 4.0 * h * t1) / (h * h)
+                let ei = self.ei * self.stiffness_factor.at(nodes[node] - 0.5 * h);
+                ei * (6.0 * v0 + 2.0 * h * t0 - 6.0 * v1 + 4.0 * h * t1) / (h * h)
             })
             .collect()
     }

@@ -99,6 +99,8 @@ pub struct FePlate {
     /// Point masses (x, y, m), vertical inertia.
     pub masses: Vec<(f64, f64, f64)>,
     pub longitudinal: Longitudinal,
+    /// The bridge state: modulus and damage factors on the plate's and rails' stiffness.
+    pub stiffness_factor: super::StiffnessFactor,
 }
 
 /// The mesh: node lines in x and y, node (i, j) = i · ys.len() + j.
@@ -345,7 +347,7 @@ impl FePlate {
         self.add_plate(&mesh, &free, &mut kk, &mut mm);
         for r in &self.rails {
             let j = Mesh::line(&mesh.ys, r.y).expect("rails are mesh lines");
-            add_rail(r, &mesh, j, &free, &mut kk, &mut mm);
+            add_rail(r, &mesh, j, &free, &self.stiffness_factor, &mut kk, &mut mm);
         }
         for &(x, y, k) in &self.springs {
             add_point(&mesh, &free, x, y, k, &mut kk);
@@ -472,6 +474,10 @@ impl FePlate {
                         }
                     }
                 }
+                let f = self
+                    .stiffness_factor
+                    .at(0.5 * (mesh.xs[i] + mesh.xs[i + 1]));
+                ke.iter_mut().for_each(|k| *k *= f);
                 scatter(kk, free, &dofs, &ke);
                 scatter(mm, free, &dofs, &me);
             }
@@ -575,6 +581,7 @@ fn add_rail(
     mesh: &Mesh,
     j: usize,
     free: &[Option<usize>],
+    factor: &super::StiffnessFactor,
     kk: &mut Vec<(usize, usize, f64)>,
     mm: &mut Vec<(usize, usize, f64)>,
 ) {
@@ -623,6 +630,8 @@ fn add_rail(
             add(6, 4, r.e * r.lateral_inertia, &f, &dd, r.density * r.area);
             add(10, 4, r.g * r.torsion_constant, &f, &d, polar);
         }
+        let f = factor.at(0.5 * (mesh.xs[i] + mesh.xs[i + 1]));
+        ke.iter_mut().for_each(|k| *k *= f);
         scatter(kk, free, &dofs, &ke);
         scatter(mm, free, &dofs, &me);
     }

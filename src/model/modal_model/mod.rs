@@ -142,11 +142,44 @@ pub struct ModalModel {
     pub bending: Option<Bending>,
 }
 
+/// A bridge state's stiffness: every element's material modulus times `modulus`
+/// (temperature), and times `damage.factor` over the region [x0, x1] of the damage (the
+/// elements whose centre lies there). Springs, supports and masses are unchanged.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct StiffnessFactor {
+    pub modulus: f64,
+    pub damage: Option<Damage>,
+}
+
+/// A stiffness reduction over a region of the deck.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Damage {
+    pub x0: f64,
+    pub x1: f64,
+    pub factor: f64,
+}
+
+impl StiffnessFactor {
+    /// The intact structure at its reference modulus.
+    pub const NONE: StiffnessFactor = StiffnessFactor {
+        modulus: 1.0,
+        damage: None,
+    };
+
+    /// The factor on the stiffness of an element centred at `x`.
+    pub fn at(&self, x: f64) -> f64 {
+        match self.damage {
+            Some(d) if x >= d.x0 && x <= d.x1 => self.modulus * d.factor,
+            _ => self.modulus,
+        }
+    }
+}
+
 /// What a beam model knows about its bending moments.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bending {
-    /// EI (N·m²).
-    pub ei: f64,
+    /// Per span, EI at its mid-span section (of the element to its left) (N·m²).
+    pub ei: Vec<f64>,
     /// Per span j, the exact static sagging moment at mid-span j under a unit downward force
     /// there (N·m per N): L/4 for a simple span, from an FE static solve for the FE beam.
     pub unit_moment: Vec<f64>,
@@ -313,7 +346,8 @@ impl ModalModel {
         };
         self.mid_spans()
             .iter()
-            .flat_map(|&x| self.curvatures_at(x, 0).into_iter().map(|k| -b.ei * k))
+            .zip(&b.ei)
+            .flat_map(|(&x, &ei)| self.curvatures_at(x, 0).into_iter().map(move |k| -ei * k))
             .collect()
     }
 

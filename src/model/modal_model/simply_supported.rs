@@ -37,7 +37,7 @@ impl SimplySupportedBeam {
                 residual_rows: Vec::new(),
             }),
             bending: Some(super::Bending {
-                ei: self.ei,
+                ei: vec![self.ei],
                 unit_moment: vec![0.25 * l],
             }),
         };
