@@ -516,20 +516,28 @@ mod tests {
         let r = iso_c();
         let table = Track::Rough(r).table(7, 30.0, 2).unwrap();
         let direct = CosineSum::new(&r, 7, 2);
-        // The bound h⁴κ⁴/384 of the shortest cosine times the sum of the amplitudes.
+        // The bound h⁴/384 · max|(w r)⁗|: past the fade-in κ⁴ ΣA (κ the shortest cosine's);
+        // inside it, by the product rule with |w⁽ᵏ⁾| ≤ aᵏ/2 (a = π/ℓ): Σ C(4,k) aᵏ/2 κ⁴⁻ᵏ ΣA.
         let h = table.h;
         let k = TWO_PI * r.band[1];
+        let a = std::f64::consts::PI / r.fade_in;
         let sum: f64 = direct.lines[0].amplitude.iter().sum();
-        let bound = (h * k).powi(4) / 384.0 * sum;
+        let outside = h.powi(4) / 384.0 * k.powi(4) * sum;
+        let fade = k.powi(4)
+            + 0.5 * (4.0 * a * k.powi(3) + 6.0 * a * a * k * k + 4.0 * a.powi(3) * k + a.powi(4));
+        let inside = h.powi(4) / 384.0 * fade * sum;
         let mut worst: f64 = 0.0;
         for i in 0..3000 {
             let x = i as f64 * 0.01 + 0.003;
+            // An interval that reaches into the fade-in takes its bound.
+            let bound = if x < r.fade_in + h { inside } else { outside };
             for line in 0..2 {
                 let (a, b) = (table.at(x, line), direct.at(x, line));
-                worst = worst.max((a.0 - b.0).abs());
+                let e = (a.0 - b.0).abs();
+                assert!(e < bound, "x = {x}: {e} vs {bound}");
+                worst = worst.max(e);
             }
         }
-        assert!(worst < bound, "{worst} vs {bound}");
         assert!(worst > 0.0);
         // The lines are independent, and before x = 0 the track is level.
         assert!((table.at(10.0, 0).0 - table.at(10.0, 1).0).abs() > 1e-6);
