@@ -54,6 +54,14 @@ enum Command {
         /// Replace the outputs of another sweep found in DIR (its table, summary, chunks, plots).
         #[arg(long)]
         force: bool,
+        /// Also write these columns of every scenario's time history (as `vbisweep history`
+        /// names them, comma-separated) to DIR/histories/part-*.parquet, sampled at
+        /// --sample-rate (needs the `parquet` cargo feature).
+        #[arg(long, value_delimiter = ',', requires = "sample_rate")]
+        histories: Vec<String>,
+        /// Samples per second of --histories.
+        #[arg(long, requires = "histories")]
+        sample_rate: Option<f64>,
     },
     /// Join shard outputs (`run --shard I/N`) into the outputs of a single run; or, with
     /// --check, list which shards of a folder are missing or unfinished.
@@ -357,15 +365,24 @@ fn execute(command: Command) -> Result<()> {
             resume,
             format,
             force,
+            histories,
+            sample_rate,
         } => commands::run(
             &sweep,
             &out,
             &on.executor()?,
-            chunk,
-            shard,
-            resume,
-            format,
-            force,
+            vbisweep::outputs::stream::RunOptions {
+                chunk,
+                shard,
+                resume,
+                format,
+                progress: true,
+                force,
+                histories: sample_rate.map(|r| vbisweep::analysis::history::HistorySpec {
+                    columns: histories,
+                    sample_rate: r,
+                }),
+            },
         ),
         Command::Merge { dirs, out, check } => commands::merge(&dirs, out.as_deref(), check),
         Command::History {

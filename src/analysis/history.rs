@@ -165,3 +165,69 @@ pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMe
     let metrics = run_vehicle(model, &points, &trains, &input, &sweep.settings, &mut rec);
     Ok((rec.history, metrics))
 }
+
+/// What `run --histories` keeps of each scenario: the chosen columns at a fixed rate.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct HistorySpec {
+    /// Columns of the scenario's history (as `vbisweep history` names them).
+    pub columns: Vec<String>,
+    /// Samples per second.
+    pub sample_rate: f64,
+}
+
+/// One scenario's series at the fixed rate: t_k = k / rate over the window, each column
+/// linearly interpolated between the steps around t_k (no anti-alias filter: what lies
+/// above rate / 2 folds into the band).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampledHistory {
+    pub id: usize,
+    pub time: Vec<f64>,
+    /// Per chosen column, its samples.
+    pub series: Vec<Vec<f64>>,
+}
+
+/// Scenario `id`'s history sampled as `spec` asks; an input error naming `--histories`
+/// when the scenario's history has no such column.
+pub fn sampled_history(sweep: &Sweep, id: usize, spec: &HistorySpec) -> Result<SampledHistory> {
+    let (h, _) = scenario_history(sweep, id)?;
+    let cols = spec
+        .columns
+        .iter()
+        .map(|c| {
+            h.column(c).filter(|_| c != "time").ok_or_else(|| {
+                Error::Input(crate::error::InputError::new(
+                    "(command line)",
+                    "--histories",
+                    c,
+                    format!(
+                        "columns of scenario {id}'s history: {}",
+                        h.columns[1..].join(", ")
+                    ),
+                ))
+            })
+        })
+        .collect::<Result<Vec<usize>>>()?;
+    let end = h.rows.last().map_or(0.0, |r| r[0]);
+    let samples = (end * spec.sample_rate + 1e-9).floor() as usize + 1;
+    let mut time = Vec::with_capacity(samples);
+    let mut series = vec![Vec::with_capacity(samples); cols.len()];
+    let mut i = 0;
+    for k in 0..samples {
+        let t = k as f64 / spec.sample_rate;
+        while i + 2 < h.rows.len() && h.rows[i + 1][0] < t {
+            i += 1;
+        }
+        let (a, b) = (&h.rows[i], &h.rows[(i + 1).min(h.rows.len() - 1)]);
+        let span = b[0] - a[0];
+        let w = if span > 0.0 {
+            ((t - a[0]) / span).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        time.push(t);
+        for (s, &c) in series.iter_mut().zip(&cols) {
+            s.push(a[c] + w * (b[c] - a[c]));
+        }
+    }
+    Ok(SampledHistory { id, time, series })
+}

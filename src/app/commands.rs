@@ -13,7 +13,7 @@ use crate::backend::{Backend, Executor};
 use crate::config::Sweep;
 use crate::config::structure::structure_from_file;
 use crate::error::{Error, InputError, Result};
-use crate::outputs::stream::{Format, RunOptions, Shard};
+use crate::outputs::stream::RunOptions;
 use crate::outputs::summary::{Health, Summary};
 
 /// Writes `text` to stdout; a reader that went away (`… | head`) ends the command quietly.
@@ -50,25 +50,8 @@ fn end_of_run(s: &Summary, health: &Health, out: &Path) {
 
 /// `vbisweep run`.
 #[allow(clippy::too_many_arguments)]
-pub fn run(
-    sweep: &Path,
-    out: &Path,
-    exec: &Executor,
-    chunk: Option<usize>,
-    shard: Option<Shard>,
-    resume: bool,
-    format: Format,
-    force: bool,
-) -> Result<()> {
+pub fn run(sweep: &Path, out: &Path, exec: &Executor, opts: RunOptions) -> Result<()> {
     let sweep = Sweep::from_file(sweep)?;
-    let opts = RunOptions {
-        chunk,
-        shard,
-        resume,
-        format,
-        progress: true,
-        force,
-    };
     let (s, health) = crate::outputs::stream::run_to_dir(&sweep, out, exec, &opts)?;
     end_of_run(&s, &health, out);
     Ok(())

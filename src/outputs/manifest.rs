@@ -93,6 +93,9 @@ pub struct Manifest {
     pub chunks: usize,
     pub completed: Vec<ChunkRecord>,
     pub complete: bool,
+    /// `run --histories`: what each chunk's part holds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub histories: Option<crate::analysis::history::HistorySpec>,
 }
 
 /// The fingerprint of what a sweep computes: the hashes of the files it read, and the

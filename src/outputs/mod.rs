@@ -6,6 +6,8 @@ pub mod atomic;
 pub mod boundary;
 pub mod convergence;
 pub mod en1991;
+#[cfg(feature = "parquet")]
+pub mod histories;
 pub mod history;
 pub mod manifest;
 pub mod merge;

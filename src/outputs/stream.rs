@@ -40,6 +40,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Replace the outputs of another sweep's run found in the directory.
     pub force: bool,
+    /// `--histories COLS --sample-rate HZ`: the sampled time series of every scenario.
+    pub histories: Option<crate::analysis::history::HistorySpec>,
 }
 
 impl Default for RunOptions {
@@ -51,6 +53,7 @@ impl Default for RunOptions {
             format: Format::Csv,
             progress: true,
             force: false,
+            histories: None,
         }
     }
 }
@@ -131,6 +134,9 @@ pub fn run_to_dir(
             "csv: this vbisweep was built without the `parquet` feature (cargo build --features parquet)",
         )));
     }
+    if let Some(h) = &opts.histories {
+        check_histories(sweep, h)?;
+    }
     if opts.chunk == Some(0) {
         return Err(Error::Input(InputError::new(
             "(command line)",
@@ -151,6 +157,8 @@ pub fn run_to_dir(
     }
     std::fs::create_dir_all(out.join("chunks")).map_err(|e| Error::io(out, e))?;
     let default_chunk = match exec {
+        // A chunk's time series are held in memory until its part is written.
+        _ if opts.histories.is_some() => 256,
         Executor::Cpu { .. } => 4096,
         Executor::Gpu { .. } => 262_144,
     };
@@ -201,13 +209,19 @@ pub fn run_to_dir(
         if let Some(c) = opts.chunk {
             check("chunk_size", &m.chunk_size.to_string(), &c.to_string())?;
         }
+        check(
+            "histories",
+            &format!("{:?}", m.histories),
+            &format!("{:?}", opts.histories),
+        )?;
         let mut m = m;
         if !m.complete {
-            // A chunk file that no longer matches its checksum is recomputed, not trusted.
-            let (intact, damaged): (Vec<_>, Vec<_>) = m
-                .completed
-                .drain(..)
-                .partition(|c| super::manifest::chunk_intact(out, c));
+            // A chunk file that no longer matches its checksum (or whose histories part is
+            // missing) is recomputed, not trusted.
+            let (intact, damaged): (Vec<_>, Vec<_>) = m.completed.drain(..).partition(|c| {
+                super::manifest::chunk_intact(out, c)
+                    && (opts.histories.is_none() || histories_part(out, c.chunk).exists())
+            });
             for c in &damaged {
                 eprintln!(
                     "note: {} is missing or does not match its checksum in manifest.json; recomputing chunk {}",
@@ -251,6 +265,7 @@ pub fn run_to_dir(
             chunks: ids.len().div_ceil(chunk_size),
             completed: vec![],
             complete: false,
+            histories: opts.histories.clone(),
         };
         write_manifest(out, &m)?;
         m
@@ -338,9 +353,11 @@ fn claim_dir(out: &Path, sweep: &Sweep, force: bool) -> Result<()> {
     for f in files.iter().filter(|f| f.exists()) {
         std::fs::remove_file(f).map_err(|e| Error::io(f, e))?;
     }
-    let chunks = out.join("chunks");
-    if chunks.exists() {
-        std::fs::remove_dir_all(&chunks).map_err(|e| Error::io(&chunks, e))?;
+    for dir in ["chunks", "histories"] {
+        let d = out.join(dir);
+        if d.exists() {
+            std::fs::remove_dir_all(&d).map_err(|e| Error::io(&d, e))?;
+        }
     }
     Ok(())
 }
@@ -397,6 +414,9 @@ fn run_chunks(
             .enumerate()
             .map(|(j, r)| ScenarioRow::new(sweep, &batch, j, r))
             .collect();
+        if let Some(h) = &opts.histories {
+            write_histories(sweep, out, k, a..b, &rows, h)?;
+        }
         let bytes = rows_csv(&rows)?;
         write_atomic(&chunk_path(out, k), &bytes)?;
         manifest.completed.push(ChunkRecord {
@@ -412,6 +432,80 @@ fn run_chunks(
     }
     pb.finish();
     Ok(())
+}
+
+/// Refuses a bad `--histories`: no parquet feature, a rate that is not positive, a column
+/// the first scenario's history does not have.
+fn check_histories(sweep: &Sweep, h: &crate::analysis::history::HistorySpec) -> Result<()> {
+    if !cfg!(feature = "parquet") {
+        return Err(Error::Input(InputError::new(
+            "(command line)",
+            "--histories",
+            h.columns.join(","),
+            "a vbisweep built with the `parquet` feature (cargo build --features parquet)",
+        )));
+    }
+    if !(h.sample_rate.is_finite() && h.sample_rate > 0.0) {
+        return Err(Error::Input(InputError::new(
+            "(command line)",
+            "--sample-rate",
+            h.sample_rate,
+            "a positive rate (samples per second)",
+        )));
+    }
+    let columns = crate::analysis::history::history_columns(sweep, 0)?;
+    for c in &h.columns {
+        if c == "time" || !columns.contains(c) {
+            return Err(Error::Input(InputError::new(
+                "(command line)",
+                "--histories",
+                c,
+                format!(
+                    "columns of the scenarios' histories: {}",
+                    columns[1..].join(", ")
+                ),
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn histories_part(out: &Path, chunk: usize) -> std::path::PathBuf {
+    out.join("histories")
+        .join(format!("part-{chunk:05}.parquet"))
+}
+
+/// Chunk `k`'s sampled histories (scenarios `ids`, table rows `rows`) as its Parquet part.
+#[cfg(feature = "parquet")]
+fn write_histories(
+    sweep: &Sweep,
+    out: &Path,
+    k: usize,
+    ids: std::ops::Range<usize>,
+    rows: &[ScenarioRow],
+    h: &crate::analysis::history::HistorySpec,
+) -> Result<()> {
+    use rayon::prelude::*;
+    let series = ids
+        .into_par_iter()
+        .map(|id| crate::analysis::history::sampled_history(sweep, id, h))
+        .collect::<Result<Vec<_>>>()?;
+    let rows: Vec<&ScenarioRow> = rows.iter().collect();
+    super::histories::write_part(&histories_part(out, k), &h.columns, &rows, &series)
+}
+
+#[cfg(not(feature = "parquet"))]
+fn write_histories(
+    _: &Sweep,
+    _: &Path,
+    _: usize,
+    _: std::ops::Range<usize>,
+    _: &[ScenarioRow],
+    _: &crate::analysis::history::HistorySpec,
+) -> Result<()> {
+    Err(Error::Run(
+        "this vbisweep was built without the `parquet` feature".into(),
+    ))
 }
 
 /// Joins the chunks into the scenario table, writes summary.json and the plots, marks the

@@ -262,7 +262,7 @@ fn the_same_seed_gives_the_same_answer_on_cpu_and_gpu_and_any_chunking() {
             .lines()
             .next()
             .unwrap()
-            .ends_with(",irregularity_seed")
+            .contains(",irregularity_seed,")
     );
 }
 
@@ -518,4 +518,118 @@ fn the_probability_boundary_is_the_seeds_boundaries_order_statistic() {
             None => assert!(got.is_empty(), "level {level}: {got}"),
         }
     }
+}
+
+/// Reads every part of a `histories` folder: per row (id, time, the named columns).
+#[cfg(feature = "parquet")]
+fn read_histories(dir: &std::path::Path, columns: &[&str]) -> Vec<(i64, f64, Vec<f64>)> {
+    use arrow_array::{Array, Float64Array, Int64Array};
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let mut parts: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    parts.sort();
+    let mut rows = Vec::new();
+    for p in parts {
+        let reader = ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&p).unwrap())
+            .unwrap()
+            .build()
+            .unwrap();
+        for batch in reader {
+            let b = batch.unwrap();
+            let col = |n: &str| b.column(b.schema().index_of(n).unwrap()).clone();
+            let id = col("id");
+            let id = id.as_any().downcast_ref::<Int64Array>().unwrap();
+            let t = col("time");
+            let t = t.as_any().downcast_ref::<Float64Array>().unwrap();
+            let cs: Vec<_> = columns.iter().map(|c| col(c)).collect();
+            for i in 0..b.num_rows() {
+                let v = cs
+                    .iter()
+                    .map(|c| c.as_any().downcast_ref::<Float64Array>().unwrap().value(i))
+                    .collect();
+                rows.push((id.value(i), t.value(i), v));
+            }
+            assert!(!b.column(b.schema().index_of("speed").unwrap()).is_null(0));
+        }
+    }
+    rows
+}
+
+#[cfg(feature = "parquet")]
+#[test]
+fn histories_at_a_fixed_rate_are_the_steps_interpolated_for_any_chunking() {
+    let d = temp_dir("rough-histories");
+    let f = d.join("s.toml");
+    std::fs::write(
+        &f,
+        rough_car(
+            "roughness = \"ISO-B\"",
+            "irregularity_seed = [1, 2, 3]",
+            "coupled",
+        ),
+    )
+    .unwrap();
+    let cols = ["car_heave_accel", "contact_force_1"];
+    let args = |chunk: &'static str| {
+        vec![
+            "--histories",
+            "car_heave_accel,contact_force_1",
+            "--sample-rate",
+            "400",
+            "--chunk",
+            chunk,
+        ]
+    };
+    let (a, b) = (d.join("c2"), d.join("c5"));
+    run_cli(&f, &a, &args("2"));
+    run_cli(&f, &b, &args("5"));
+    let ra = read_histories(&a.join("histories"), &cols);
+    let rb = read_histories(&b.join("histories"), &cols);
+    assert_eq!(ra, rb, "the dataset does not depend on the chunking");
+    assert_eq!(std::fs::read_dir(a.join("histories")).unwrap().count(), 3);
+    // Scenario 4 against its full history (every step), interpolated here at k / 400 s.
+    let h = d.join("h4.csv");
+    let o = vbisweep()
+        .args(["history"])
+        .arg(&f)
+        .args(["--scenario", "4", "--out"])
+        .arg(&h)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (hh, rows) = read_csv(&h);
+    let c = |n: &str| hh.iter().position(|x| x == n).unwrap();
+    let steps: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|r| r.iter().map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let mine: Vec<&(i64, f64, Vec<f64>)> = ra.iter().filter(|r| r.0 == 4).collect();
+    let end = steps.last().unwrap()[c("time")];
+    assert_eq!(mine.len(), (end * 400.0 + 1e-9).floor() as usize + 1);
+    for (k, (_, t, v)) in mine.iter().enumerate() {
+        assert!((t - k as f64 / 400.0).abs() < 1e-12);
+        let i = steps
+            .partition_point(|s| s[c("time")] <= *t)
+            .clamp(1, steps.len() - 1);
+        let (s0, s1) = (&steps[i - 1], &steps[i]);
+        let w = (t - s0[c("time")]) / (s1[c("time")] - s0[c("time")]);
+        for (j, name) in cols.iter().enumerate() {
+            let want = s0[c(name)] + w * (s1[c(name)] - s0[c(name)]);
+            assert!(
+                (v[j] - want).abs() <= 1e-9 * want.abs().max(1.0),
+                "{name} at {t}: {} vs {want}",
+                v[j]
+            );
+        }
+    }
+    // A column the history does not have is refused, naming it.
+    let o = try_run_cli(
+        &f,
+        &d.join("bad"),
+        &["--histories", "nope", "--sample-rate", "400"],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nope"));
 }
