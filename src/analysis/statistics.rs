@@ -114,7 +114,8 @@ pub fn probability_boundary(rows: &[BoundaryRow], level: f64) -> Vec<Probability
             .filter(|(a, _)| *a != AxisName::IrregularitySeed)
             .collect()
     };
-    let mut groups: Vec<(Vec<(AxisName, f64)>, Vec<&BoundaryRow>)> = Vec::new();
+    type Group<'a> = (Vec<(AxisName, f64)>, Vec<&'a BoundaryRow>);
+    let mut groups: Vec<Group> = Vec::new();
     for r in rows {
         let k = key(r);
         match groups.iter_mut().find(|g| g.0 == k) {

@@ -129,7 +129,7 @@ pub fn parse_profile(pfile: &str, text: &str) -> Result<FileProfile, InputError>
         ));
     }
     let dx = xs[1] - xs[0];
-    if !(dx > 0.0) {
+    if dx.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err(InputError::new(
             pfile,
             "row 3, x",

@@ -429,7 +429,7 @@ impl Track {
 
 /// Nodes from `x0` to past `x_end` (two spare intervals for rounding); None if none.
 fn node_count(x0: f64, x_end: f64, h: f64) -> Option<usize> {
-    if !(x_end > x0) {
+    if x_end.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     Some(((x_end - x0) / h).ceil() as usize + 3)

@@ -81,8 +81,12 @@ pub fn write(out: &Path) -> Result<bool> {
     let mut g: Vec<Group> = Vec::new();
     let mut index: std::collections::HashMap<Vec<String>, usize> = Default::default();
     let mut seeds = std::collections::HashSet::new();
-    for rec in reader.records() {
+    for (i, rec) in reader.records().enumerate() {
         let rec = rec.map_err(|e| bad(&e))?;
+        // A table without seeds is left at its first row (it may hold 10⁷ rows).
+        if i == 0 && rec[seed_col].is_empty() {
+            return Ok(false);
+        }
         seeds.insert(rec[seed_col].to_string());
         let key: Vec<String> = inputs.iter().map(|&k| rec[k].to_string()).collect();
         let gi = *index.entry(key.clone()).or_insert_with(|| {

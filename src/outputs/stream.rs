@@ -559,7 +559,13 @@ fn write_summary(
     // Plots read scenarios.csv; a shard's plots would show a slice, so they wait for merge.
     if manifest.format == Format::Csv && manifest.shard.is_none() {
         // The seeds' statistics first: band plots read them.
-        super::statistics::write(out)?;
+        if sweep
+            .axes
+            .iter()
+            .any(|a| a.name == crate::config::AxisName::IrregularitySeed)
+        {
+            super::statistics::write(out)?;
+        }
         for p in &sweep.plots {
             crate::outputs::plot::draw(out, p)?;
         }

@@ -61,7 +61,8 @@ fn generated_profiles_have_their_class_psd_over_the_band() {
     // 30 seeds of 200 m each, Welch over 40 m segments (0.025 cycle/m bins); every bin from
     // 4 bins above n_min to half of n_max within 12 %: the estimator's own scatter over
     // ~270 segments is ~6 % per bin (2σ), the bins' curvature below 2 % there.
-    let classes: [(&str, fn(f64) -> f64, [f64; 2]); 3] = [
+    type Class = (&'static str, fn(f64) -> f64, [f64; 2]);
+    let classes: [Class; 3] = [
         ("ISO-C", iso_c, [0.011, 2.83]),
         ("FRA-4", fra_4, [1.0 / 304.8, 1.0 / 1.524]),
         ("German-low", german_low, [1.0 / 80.0, 1.0]),
