@@ -37,37 +37,43 @@ struct Recorder {
     history: History,
 }
 
+/// One step's row of every history column, written into `row` (cleared first).
+fn history_row(s: &Snapshot, dofs: usize, moments: usize, row: &mut Vec<f64>) {
+    row.clear();
+    let nc = s.contact_x.len();
+    let n = s.q.len();
+    row.push(s.time);
+    row.extend_from_slice(s.contact_x);
+    for c in 0..nc {
+        row.push(dot(&s.contact_phi[c * n..(c + 1) * n], s.q));
+    }
+    for c in 0..nc {
+        row.push(-s.force[c] / s.wheels[c] + 0.0);
+    }
+    for k in 0..dofs {
+        row.push(s.y[k]);
+    }
+    for k in 0..dofs {
+        row.push(s.ydd[k]);
+    }
+    let deflections = s.point_deflection.len() - moments;
+    row.extend_from_slice(&s.point_deflection[..deflections]);
+    // A moment row holds −EI φ″ (see TrackedPoints): its value is −M.
+    row.extend(s.point_deflection[deflections..].iter().map(|m| -m + 0.0));
+    row.push(s.iterations as f64);
+    // Kinetic + strain energy of the structure: ½ Σ (q̇² + ω² q²).
+    let energy: f64 = (0..n)
+        .map(|i| 0.5 * (s.qd[i] * s.qd[i] + (s.omega[i] * s.q[i]).powi(2)))
+        .sum();
+    row.push(energy);
+    row.extend_from_slice(s.q);
+}
+
 impl Observer for Recorder {
     const ACTIVE: bool = true;
     fn record(&mut self, s: &Snapshot) {
-        let nc = s.contact_x.len();
-        let n = s.q.len();
         let mut row = Vec::with_capacity(self.history.columns.len());
-        row.push(s.time);
-        row.extend_from_slice(s.contact_x);
-        for c in 0..nc {
-            row.push(dot(&s.contact_phi[c * n..(c + 1) * n], s.q));
-        }
-        for c in 0..nc {
-            row.push(-s.force[c] / s.wheels[c] + 0.0);
-        }
-        for k in 0..self.dofs {
-            row.push(s.y[k]);
-        }
-        for k in 0..self.dofs {
-            row.push(s.ydd[k]);
-        }
-        let deflections = s.point_deflection.len() - self.moments;
-        row.extend_from_slice(&s.point_deflection[..deflections]);
-        // A moment row holds −EI φ″ (see TrackedPoints): its value is −M.
-        row.extend(s.point_deflection[deflections..].iter().map(|m| -m + 0.0));
-        row.push(s.iterations as f64);
-        // Kinetic + strain energy of the structure: ½ Σ (q̇² + ω² q²).
-        let energy: f64 = (0..n)
-            .map(|i| 0.5 * (s.qd[i] * s.qd[i] + (s.omega[i] * s.q[i]).powi(2)))
-            .sum();
-        row.push(energy);
-        row.extend_from_slice(s.q);
+        history_row(s, self.dofs, self.moments, &mut row);
         self.history.rows.push(row);
     }
 }
@@ -186,48 +192,113 @@ pub struct SampledHistory {
     pub series: Vec<Vec<f64>>,
 }
 
-/// Scenario `id`'s history sampled as `spec` asks; an input error naming `--histories`
-/// when the scenario's history has no such column.
+/// Samples the chosen columns as the steps pass (no full history is kept): sample k at
+/// t_k = k / rate is the previous and the current step's values interpolated.
+struct Sampler {
+    dofs: usize,
+    moments: usize,
+    columns: Vec<usize>,
+    rate: f64,
+    row: Vec<f64>,
+    /// The previous step's time and chosen values (None before the first), and the
+    /// current step's: two buffers swapped each step, so that nothing is allocated.
+    previous: Option<f64>,
+    before: Vec<f64>,
+    now: Vec<f64>,
+    out: SampledHistory,
+}
+
+impl Observer for Sampler {
+    const ACTIVE: bool = true;
+    fn record(&mut self, s: &Snapshot) {
+        history_row(s, self.dofs, self.moments, &mut self.row);
+        let t = self.row[0];
+        self.now.clear();
+        self.now.extend(self.columns.iter().map(|&c| self.row[c]));
+        let t0 = self.previous.unwrap_or(t);
+        let before = if self.previous.is_some() {
+            &self.before
+        } else {
+            &self.now
+        };
+        loop {
+            let k = self.out.time.len();
+            let tk = k as f64 / self.rate;
+            // The last sample may sit a rounding above the window's last step.
+            if tk > t + 1e-9 / self.rate {
+                break;
+            }
+            let span = t - t0;
+            let w = if span > 0.0 {
+                ((tk - t0) / span).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            self.out.time.push(tk);
+            for ((series, a), b) in self.out.series.iter_mut().zip(before).zip(&self.now) {
+                series.push(a + w * (b - a));
+            }
+        }
+        self.previous = Some(t);
+        std::mem::swap(&mut self.before, &mut self.now);
+    }
+}
+
+/// Scenario `id`'s history sampled as `spec` asks (the chosen columns at t_k = k / rate,
+/// each linearly interpolated between the steps around t_k; no anti-alias filter: what
+/// lies above rate / 2 folds into the band); an input error naming `--histories` when the
+/// scenario's history has no such column.
 pub fn sampled_history(sweep: &Sweep, id: usize, spec: &HistorySpec) -> Result<SampledHistory> {
-    let (h, _) = scenario_history(sweep, id)?;
-    let cols = spec
+    let names = history_columns(sweep, id)?;
+    let columns = spec
         .columns
         .iter()
         .map(|c| {
-            h.column(c).filter(|_| c != "time").ok_or_else(|| {
-                Error::Input(crate::error::InputError::new(
-                    "(command line)",
-                    "--histories",
-                    c,
-                    format!(
-                        "columns of scenario {id}'s history: {}",
-                        h.columns[1..].join(", ")
-                    ),
-                ))
-            })
+            names
+                .iter()
+                .position(|n| n == c)
+                .filter(|_| c != "time")
+                .ok_or_else(|| {
+                    Error::Input(crate::error::InputError::new(
+                        "(command line)",
+                        "--histories",
+                        c,
+                        format!(
+                            "columns of scenario {id}'s history: {}",
+                            names[1..].join(", ")
+                        ),
+                    ))
+                })
         })
         .collect::<Result<Vec<usize>>>()?;
-    let end = h.rows.last().map_or(0.0, |r| r[0]);
-    let samples = (end * spec.sample_rate + 1e-9).floor() as usize + 1;
-    let mut time = Vec::with_capacity(samples);
-    let mut series = vec![Vec::with_capacity(samples); cols.len()];
-    let mut i = 0;
-    for k in 0..samples {
-        let t = k as f64 / spec.sample_rate;
-        while i + 2 < h.rows.len() && h.rows[i + 1][0] < t {
-            i += 1;
-        }
-        let (a, b) = (&h.rows[i], &h.rows[(i + 1).min(h.rows.len() - 1)]);
-        let span = b[0] - a[0];
-        let w = if span > 0.0 {
-            ((t - a[0]) / span).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        time.push(t);
-        for (s, &c) in series.iter_mut().zip(&cols) {
-            s.push(a[c] + w * (b[c] - a[c]));
-        }
-    }
-    Ok(SampledHistory { id, time, series })
+    let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
+    let input = batch.input(sweep, 0);
+    let model = &sweep.state(batch.state[0]).modal_model;
+    let points = TrackedPoints::new(model, &sweep.monitor);
+    let samples = (input.steps as f64 * sweep.settings.newmark.dt * spec.sample_rate) as usize + 2;
+    let mut sampler = Sampler {
+        dofs: contacts_and_dofs(sweep, &input).1.len(),
+        moments: points.moments,
+        rate: spec.sample_rate,
+        row: Vec::with_capacity(names.len()),
+        previous: None,
+        before: Vec::with_capacity(columns.len()),
+        now: Vec::with_capacity(columns.len()),
+        out: SampledHistory {
+            id,
+            time: Vec::with_capacity(samples),
+            series: vec![Vec::with_capacity(samples); columns.len()],
+        },
+        columns,
+    };
+    let trains = sweep.train_loads();
+    run_vehicle(
+        model,
+        &points,
+        &trains,
+        &input,
+        &sweep.settings,
+        &mut sampler,
+    );
+    Ok(sampler.out)
 }

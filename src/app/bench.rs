@@ -78,6 +78,8 @@ pub struct BenchReport {
     /// in place (the alternative), in nanoseconds.
     pub table_ns_per_eval: Option<f64>,
     pub cosine_sum_ns_per_eval: Option<f64>,
+    /// `rough`: building one scenario's table, per scenario-step of its crossing (ns).
+    pub table_build_ns_per_step: Option<f64>,
 }
 
 impl BenchReport {
@@ -154,7 +156,7 @@ pub fn bench(case: BenchCase, scenarios: Option<usize>, exec: &Executor) -> Resu
     let steps: u64 = outcome.results.iter().map(|r| r.metrics.steps as u64).sum();
     let health = Health::of(0, &outcome.results);
     let b = &outcome.backend;
-    let (mut smooth_rate, mut rough_cost, mut evals) = (None, None, (None, None));
+    let (mut smooth_rate, mut rough_cost, mut evals) = (None, None, (None, None, None));
     if case == BenchCase::Rough {
         // The same scenarios (and windows) on the smooth track, in this call.
         let mut smooth = sweep.clone();
@@ -183,20 +185,35 @@ pub fn bench(case: BenchCase, scenarios: Option<usize>, exec: &Executor) -> Resu
         roughness_ns_per_step: rough_cost,
         table_ns_per_eval: evals.0,
         cosine_sum_ns_per_eval: evals.1,
+        table_build_ns_per_step: evals.2,
     })
 }
 
 /// The time of one profile evaluation from the table and by the cosine sum, over the
-/// first seed's profile along the whole crossing (10⁶ and 10⁴ evaluations).
-fn profile_evaluations(sweep: &Sweep) -> (Option<f64>, Option<f64>) {
+/// first seed's profile along the whole crossing (10⁶ and 10⁴ evaluations), and of building
+/// the first scenario's table (over 100 seeds) per step of its crossing.
+fn profile_evaluations(sweep: &Sweep) -> (Option<f64>, Option<f64>, Option<f64>) {
     use crate::model::profile::{CosineSum, Elevation, Track};
     let Track::Rough(r) = sweep.track else {
-        return (None, None);
+        return (None, None, None);
     };
     let length = sweep.modal_model.length;
     let Some(table) = sweep.track.table(1, length, 1) else {
-        return (None, None);
+        return (None, None, None);
     };
+    let input = crate::batch::ScenarioBatch::from_sweep(sweep, 0..1).input(sweep, 0);
+    let start = std::time::Instant::now();
+    for seed in 0..100 {
+        std::hint::black_box(crate::stepper::profile_table(
+            &sweep.modal_model,
+            &crate::batch::ScenarioInput {
+                irregularity_seed: seed,
+                ..input
+            },
+            &sweep.settings,
+        ));
+    }
+    let build = start.elapsed().as_secs_f64() / 100.0 / input.steps.max(1) as f64 * 1e9;
     let direct = CosineSum::new(&r, 1, 1);
     let time = |f: &dyn Fn(f64) -> f64, n: usize| {
         let start = std::time::Instant::now();
@@ -209,5 +226,5 @@ fn profile_evaluations(sweep: &Sweep) -> (Option<f64>, Option<f64>) {
     };
     let t = time(&|x| table.at(x, 0).0, 1_000_000);
     let c = time(&|x| direct.at(x, 0).0, 10_000);
-    (Some(t), Some(c))
+    (Some(t), Some(c), Some(build))
 }

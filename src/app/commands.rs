@@ -372,9 +372,13 @@ pub fn bench(
             "  smooth track, same scenarios, same call: {smooth:.3e} scenario-steps/s; roughness costs {cost:.1} ns per scenario-step\n"
         ))?;
     }
-    if let (Some(t), Some(c)) = (b.table_ns_per_eval, b.cosine_sum_ns_per_eval) {
+    if let (Some(t), Some(c), Some(build)) = (
+        b.table_ns_per_eval,
+        b.cosine_sum_ns_per_eval,
+        b.table_build_ns_per_step,
+    ) {
         say(&format!(
-            "  one profile evaluation: {t:.1} ns from the table, {c:.0} ns by the cosine sum in place\n"
+            "  one profile evaluation: {t:.1} ns from the table, {c:.0} ns by the cosine sum in place; building a scenario's table: {build:.1} ns per scenario-step\n"
         ))?;
     }
     Ok(())

@@ -634,3 +634,23 @@ fn histories_at_a_fixed_rate_are_the_steps_interpolated_for_any_chunking() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("nope"));
 }
+
+#[test]
+fn the_rough_bench_reports_its_smooth_twin_and_the_profile_costs() {
+    let o = vbisweep()
+        .args(["bench", "--case", "rough", "--scenarios", "6", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["scenarios"], 6);
+    for k in [
+        "smooth_scenario_steps_per_s",
+        "roughness_ns_per_step",
+        "table_ns_per_eval",
+        "cosine_sum_ns_per_eval",
+        "table_build_ns_per_step",
+    ] {
+        assert!(v[k].as_f64().is_some(), "{k}: {v}");
+    }
+}
