@@ -654,3 +654,58 @@ fn the_rough_bench_reports_its_smooth_twin_and_the_profile_costs() {
         assert!(v[k].as_f64().is_some(), "{k}: {v}");
     }
 }
+
+#[cfg(feature = "parquet")]
+#[test]
+fn an_interrupted_histories_run_resumes_and_recomputes_a_missing_part() {
+    let d = temp_dir("rough-histories-resume");
+    let f = d.join("s.toml");
+    std::fs::write(
+        &f,
+        rough_car(
+            "roughness = \"ISO-B\"",
+            "irregularity_seed = { seeds = 20 }",
+            "coupled",
+        ),
+    )
+    .unwrap();
+    let args = [
+        "--histories",
+        "contact_force_1",
+        "--sample-rate",
+        "200",
+        "--chunk",
+        "1",
+    ];
+    let reference = d.join("ref");
+    run_cli(&f, &reference, &args);
+    // Interrupted (Ctrl-C) once two parts are written: it stops after the chunk in flight.
+    let out = d.join("cut");
+    let mut child = vbisweep()
+        .arg("run")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .args(args)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let parts = out.join("histories");
+    while std::fs::read_dir(&parts).map_or(0, |r| r.count()) < 2 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let status = child.wait().unwrap();
+    let done = std::fs::read_dir(&parts).unwrap().count();
+    assert!(!status.success() && done < 40, "{status:?}, {done} parts");
+    // A finished part lost: the resume recomputes it with the chunks not yet run.
+    std::fs::remove_file(parts.join("part-00001.parquet")).unwrap();
+    let mut resume = args.to_vec();
+    resume.push("--resume");
+    run_cli(&f, &out, &resume);
+    let cols = ["contact_force_1"];
+    assert_eq!(
+        read_histories(&out.join("histories"), &cols),
+        read_histories(&reference.join("histories"), &cols)
+    );
+}
