@@ -461,30 +461,37 @@ fn tabulate(
 
 /// The table of a random profile, node by node: each cosine is advanced from node to node
 /// by a rotation (one complex product instead of a cosine and a sine), restarted exactly
-/// every 256 nodes so that rounding cannot accumulate.
+/// every 256 nodes so that rounding cannot accumulate. The cosines are the inner loop: their
+/// rotations are independent of each other, so they pipeline (a node-major loop would wait
+/// on each rotation's latency).
 fn rough_table(r: &Roughness, seed: u64, h: f64, nodes: usize, lines: usize) -> ProfileTable {
     let mut data = vec![0.0; 2 * nodes * lines];
     for l in 0..lines {
         let c = r.cosines(seed, l);
+        let n = c.amplitude.len();
         let out = &mut data[2 * nodes * l..2 * nodes * (l + 1)];
-        for k in 0..c.amplitude.len() {
-            let (a, kw, ph) = (c.amplitude[k], c.wavenumber[k], c.phase[k]);
-            let (rs, rc) = (kw * h).sin_cos();
-            let (mut zs, mut zc) = (0.0, 0.0);
-            for i in 0..nodes {
-                if i % 256 == 0 {
-                    (zs, zc) = (kw * (i as f64 * h) + ph).sin_cos();
-                }
-                out[2 * i] += a * zc;
-                out[2 * i + 1] -= a * kw * zs;
-                (zc, zs) = (zc * rc - zs * rs, zs * rc + zc * rs);
-            }
-        }
+        let (rot_s, rot_c): (Vec<f64>, Vec<f64>) =
+            c.wavenumber.iter().map(|&kw| (kw * h).sin_cos()).unzip();
+        let slope_amp: Vec<f64> = (0..n).map(|k| c.amplitude[k] * c.wavenumber[k]).collect();
+        let (mut zs, mut zc) = (vec![0.0; n], vec![0.0; n]);
         for i in 0..nodes {
+            if i % 256 == 0 {
+                for k in 0..n {
+                    (zs[k], zc[k]) = (c.wavenumber[k] * (i as f64 * h) + c.phase[k]).sin_cos();
+                }
+            }
+            let (mut value, mut slope) = (0.0, 0.0);
+            for k in 0..n {
+                value += c.amplitude[k] * zc[k];
+                slope -= slope_amp[k] * zs[k];
+                (zc[k], zs[k]) = (
+                    zc[k] * rot_c[k] - zs[k] * rot_s[k],
+                    zs[k] * rot_c[k] + zc[k] * rot_s[k],
+                );
+            }
             let (w, dw) = r.fade(i as f64 * h);
-            let (v, s) = (out[2 * i], out[2 * i + 1]);
-            out[2 * i] = w * v;
-            out[2 * i + 1] = dw * v + w * s;
+            out[2 * i] = w * value;
+            out[2 * i + 1] = dw * value + w * slope;
         }
     }
     ProfileTable {
