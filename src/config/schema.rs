@@ -1,22 +1,31 @@
 //! The columns of `scenarios.csv`: one schema, used to validate plots before a run and
 //! to write, merge and read tables after it.
 
+/// The input columns of `scenarios.csv`, what makes a scenario (every sweep axis sets one):
+/// the first eight follow `id`, the others stand later in the table. The reducers and the
+/// history datasets repeat them beside their values.
+pub const INPUT_COLUMNS: [&str; 13] = [
+    "speed",
+    "speed_ratio",
+    "car_mass",
+    "mass_ratio",
+    "axle_spacing",
+    "span_ratio",
+    "contact_stiffness",
+    "damping_ratio",
+    "lateral_offset",
+    "train",
+    "irregularity_seed",
+    "damage_factor",
+    "modulus_factor",
+];
+
 /// Column names of `scenarios.csv` for a sweep with `spans` spans and `monitors` monitor points.
 pub fn csv_header(spans: usize, monitors: usize) -> Vec<String> {
-    let mut h: Vec<String> = [
-        "id",
-        "speed",
-        "speed_ratio",
-        "car_mass",
-        "mass_ratio",
-        "axle_spacing",
-        "span_ratio",
-        "contact_stiffness",
-        "damping_ratio",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    let mut h: Vec<String> = std::iter::once("id")
+        .chain(INPUT_COLUMNS[..8].iter().copied())
+        .map(|s| s.to_string())
+        .collect();
     for j in 1..=spans {
         h.push(format!("max_down_{j}"));
         h.push(format!("static_down_{j}"));

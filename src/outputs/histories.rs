@@ -16,37 +16,31 @@ use crate::analysis::history::SampledHistory;
 use crate::error::{Error, Result};
 use crate::metrics::row::ScenarioRow;
 
-/// The input columns beside each sample (as in scenarios.csv; null where empty).
-pub const INPUT_COLUMNS: [&str; 12] = [
-    "speed",
-    "speed_ratio",
-    "car_mass",
-    "mass_ratio",
-    "axle_spacing",
-    "span_ratio",
-    "contact_stiffness",
-    "damping_ratio",
-    "lateral_offset",
-    "irregularity_seed",
-    "damage_factor",
-    "modulus_factor",
-];
+/// The input columns beside each sample: scenarios.csv's numeric ones (not `train`),
+/// null where the table's cell is empty.
+fn input_columns() -> impl Iterator<Item = &'static str> {
+    crate::config::schema::INPUT_COLUMNS
+        .into_iter()
+        .filter(|c| *c != "train")
+}
 
-fn inputs(r: &ScenarioRow) -> [Option<f64>; 12] {
-    [
-        Some(r.speed),
-        Some(r.speed_ratio),
-        Some(r.car_mass),
-        Some(r.mass_ratio),
-        r.axle_spacing,
-        r.span_ratio,
-        r.contact_stiffness,
-        Some(r.damping_ratio),
-        r.lateral_offset,
-        r.irregularity_seed.map(|s| s as f64),
-        r.damage_factor,
-        r.modulus_factor,
-    ]
+/// Row `r`'s value of input column `name`.
+fn input(r: &ScenarioRow, name: &str) -> Option<f64> {
+    match name {
+        "speed" => Some(r.speed),
+        "speed_ratio" => Some(r.speed_ratio),
+        "car_mass" => Some(r.car_mass),
+        "mass_ratio" => Some(r.mass_ratio),
+        "axle_spacing" => r.axle_spacing,
+        "span_ratio" => r.span_ratio,
+        "contact_stiffness" => r.contact_stiffness,
+        "damping_ratio" => Some(r.damping_ratio),
+        "lateral_offset" => r.lateral_offset,
+        "irregularity_seed" => r.irregularity_seed.map(|s| s as f64),
+        "damage_factor" => r.damage_factor,
+        "modulus_factor" => r.modulus_factor,
+        _ => None,
+    }
 }
 
 /// Writes one chunk's part: `rows[j]` is the table row of `series[j]`'s scenario.
@@ -58,11 +52,7 @@ pub fn write_part(
 ) -> Result<()> {
     let err = |e: &dyn std::fmt::Display| Error::Run(format!("{}: {e}", path.display()));
     let mut fields = vec![Field::new("id", DataType::Int64, false)];
-    fields.extend(
-        INPUT_COLUMNS
-            .iter()
-            .map(|c| Field::new(*c, DataType::Float64, true)),
-    );
+    fields.extend(input_columns().map(|c| Field::new(c, DataType::Float64, true)));
     fields.push(Field::new("time", DataType::Float64, false));
     fields.extend(
         columns
@@ -82,7 +72,7 @@ pub fn write_part(
         let mut id = Int64Builder::with_capacity(n);
         id.append_slice(&vec![s.id as i64; n]);
         let mut arrays: Vec<ArrayRef> = vec![Arc::new(id.finish())];
-        for v in inputs(row) {
+        for v in input_columns().map(|c| input(row, c)) {
             let mut b = Float64Builder::with_capacity(n);
             match v {
                 Some(x) => b.append_slice(&vec![x; n]),

@@ -11,36 +11,21 @@
 use std::path::Path;
 
 use crate::analysis::statistics::{ProbabilityRow, Stats, wilson};
+use crate::config::schema::INPUT_COLUMNS;
 use crate::error::{Error, Result};
 
-/// The input columns repeated in each row (their values are the group's).
-const INPUTS: [&str; 12] = [
-    "speed",
-    "speed_ratio",
-    "car_mass",
-    "mass_ratio",
-    "axle_spacing",
-    "span_ratio",
-    "contact_stiffness",
-    "damping_ratio",
-    "lateral_offset",
-    "train",
-    "damage_factor",
-    "modulus_factor",
-];
+/// The input columns repeated in each row (their values are the group's): all but the seed.
+fn inputs() -> impl Iterator<Item = &'static str> {
+    INPUT_COLUMNS
+        .into_iter()
+        .filter(|c| *c != "irregularity_seed")
+}
 
 /// Columns that are not metrics of the response (inputs, flags, identifiers, and the
 /// static references, equal for every seed).
 fn is_metric(name: &str) -> bool {
-    !(INPUTS.contains(&name)
-        || [
-            "id",
-            "status",
-            "loss_of_contact",
-            "loss_contact",
-            "irregularity_seed",
-        ]
-        .contains(&name)
+    !(INPUT_COLUMNS.contains(&name)
+        || ["id", "status", "loss_of_contact", "loss_contact"].contains(&name)
         || name.starts_with("static_")
         || name.starts_with("moment_truncation"))
 }
@@ -69,7 +54,7 @@ pub fn write(out: &Path) -> Result<bool> {
     let metrics: Vec<usize> = (0..header.len())
         .filter(|&k| is_metric(&header[k]))
         .collect();
-    let inputs: Vec<usize> = INPUTS.iter().filter_map(|n| col(n)).collect();
+    let inputs: Vec<usize> = inputs().filter_map(col).collect();
     // Per group: the inputs' cells, (ok, lost, flagged) counts, each metric's values.
     struct Group {
         inputs: Vec<String>,

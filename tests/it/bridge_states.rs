@@ -5,7 +5,6 @@
 //! each state's model as the CPU does.
 
 use crate::common::*;
-use vbisweep::config::Sweep;
 
 /// A 40-element simple span of 4 m under one moving force at mid-span (`force` model) or
 /// the paper's car; `extra` adds `[structure]` keys, `axes` the `[sweep]`.
@@ -135,14 +134,7 @@ fn bad_bridge_states_name_the_key() {
             "structure.damage",
         ),
     ];
-    for (text, key) in cases {
-        let err = Sweep::from_str(&text, std::path::Path::new("bad.toml")).expect_err(key);
-        let msg = err.to_string();
-        assert!(
-            msg.contains("bad.toml") && msg.contains(key),
-            "{key}: {msg}"
-        );
-    }
+    assert_refused(&cases);
 }
 
 #[test]

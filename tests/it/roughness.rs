@@ -339,14 +339,7 @@ fn bad_tracks_name_the_key() {
             "track.roughness",
         ),
     ];
-    for (text, key) in cases {
-        let err = Sweep::from_str(&text, std::path::Path::new("bad.toml")).expect_err(key);
-        let msg = err.to_string();
-        assert!(
-            msg.contains("bad.toml") && msg.contains(key),
-            "{key}: {msg}"
-        );
-    }
+    assert_refused(&cases);
 }
 
 #[test]

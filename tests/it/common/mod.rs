@@ -39,6 +39,18 @@ pub fn temp_dir(tag: &str) -> std::path::PathBuf {
     d
 }
 
+/// Each sweep text is refused with a message naming the file (bad.toml) and its key.
+pub fn assert_refused(cases: &[(String, &str)]) {
+    for (text, key) in cases {
+        let err = Sweep::from_str(text, Path::new("bad.toml")).expect_err(key);
+        let msg = err.to_string();
+        assert!(
+            msg.contains("bad.toml") && msg.contains(key),
+            "{key}: {msg}"
+        );
+    }
+}
+
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-300)
 }
