@@ -233,6 +233,19 @@ impl Prepared<'_> {
         }
     }
 
+    /// Runs `f` on this backend's CPU threads (the run's pool on the CPU, so that
+    /// `--threads` holds; rayon's global pool beside a GPU).
+    pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        match &self.kind {
+            PreparedKind::Cpu(c) => c.install(f),
+            PreparedKind::Gpu(_) => f(),
+            PreparedKind::States(s) => match s.first() {
+                Some(p) => p.install(f),
+                None => f(),
+            },
+        }
+    }
+
     /// Runs `batch`; `progress` gets the number of scenarios done as they finish.
     pub fn run_with_progress(
         &self,

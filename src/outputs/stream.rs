@@ -415,7 +415,7 @@ fn run_chunks(
             .map(|(j, r)| ScenarioRow::new(sweep, &batch, j, r))
             .collect();
         if let Some(h) = &opts.histories {
-            write_histories(sweep, out, k, a..b, &rows, h)?;
+            prepared.install(|| write_histories(sweep, out, k, a..b, &rows, h))?;
         }
         let bytes = rows_csv(&rows)?;
         write_atomic(&chunk_path(out, k), &bytes)?;
