@@ -153,23 +153,40 @@ fn contacts_and_dofs(
 /// Runs scenario `id` of `sweep` and records its time history.
 pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMetrics)> {
     let columns = history_columns(sweep, id)?;
-    let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
-    let input = batch.input(sweep, 0);
-    // The scenario's structure state (its own modal model over damage or temperature).
-    let model = &sweep.state(batch.state[0]).modal_model;
-    let points = TrackedPoints::new(model, &sweep.monitor);
-    let dofs = contacts_and_dofs(sweep, &input).1.len();
-    let mut rec = Recorder {
+    let (rec, metrics) = observe(sweep, id, |input, dofs, moments| Recorder {
         dofs,
-        moments: points.moments,
+        moments,
         history: History {
             columns,
             rows: Vec::with_capacity(input.steps + 1),
         },
-    };
-    let trains = sweep.train_loads();
-    let metrics = run_vehicle(model, &points, &trains, &input, &sweep.settings, &mut rec);
+    });
     Ok((rec.history, metrics))
+}
+
+/// Runs scenario `id` on its structure state's model (damage, temperature) with the observer
+/// `make` builds from its input, its vehicle's DOF count and its moment rows.
+fn observe<O: Observer>(
+    sweep: &Sweep,
+    id: usize,
+    make: impl FnOnce(&crate::batch::ScenarioInput, usize, usize) -> O,
+) -> (O, ScenarioMetrics) {
+    let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
+    let input = batch.input(sweep, 0);
+    let model = &sweep.state(batch.state[0]).modal_model;
+    let points = TrackedPoints::new(model, &sweep.monitor);
+    let dofs = contacts_and_dofs(sweep, &input).1.len();
+    let mut observer = make(&input, dofs, points.moments);
+    let trains = sweep.train_loads();
+    let metrics = run_vehicle(
+        model,
+        &points,
+        &trains,
+        &input,
+        &sweep.settings,
+        &mut observer,
+    );
+    (observer, metrics)
 }
 
 /// What `run --histories` keeps of each scenario: the chosen columns at a fixed rate.
@@ -271,34 +288,24 @@ pub fn sampled_history(sweep: &Sweep, id: usize, spec: &HistorySpec) -> Result<S
                 })
         })
         .collect::<Result<Vec<usize>>>()?;
-    let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
-    let input = batch.input(sweep, 0);
-    let model = &sweep.state(batch.state[0]).modal_model;
-    let points = TrackedPoints::new(model, &sweep.monitor);
-    let samples = (input.steps as f64 * sweep.settings.newmark.dt * spec.sample_rate) as usize + 2;
-    let mut sampler = Sampler {
-        dofs: contacts_and_dofs(sweep, &input).1.len(),
-        moments: points.moments,
-        rate: spec.sample_rate,
-        row: Vec::with_capacity(names.len()),
-        previous: None,
-        before: Vec::with_capacity(columns.len()),
-        now: Vec::with_capacity(columns.len()),
-        out: SampledHistory {
-            id,
-            time: Vec::with_capacity(samples),
-            series: vec![Vec::with_capacity(samples); columns.len()],
-        },
-        columns,
-    };
-    let trains = sweep.train_loads();
-    run_vehicle(
-        model,
-        &points,
-        &trains,
-        &input,
-        &sweep.settings,
-        &mut sampler,
-    );
+    let (sampler, _) = observe(sweep, id, |input, dofs, moments| {
+        let samples =
+            (input.steps as f64 * sweep.settings.newmark.dt * spec.sample_rate) as usize + 2;
+        Sampler {
+            dofs,
+            moments,
+            rate: spec.sample_rate,
+            row: Vec::with_capacity(names.len()),
+            previous: None,
+            before: Vec::with_capacity(columns.len()),
+            now: Vec::with_capacity(columns.len()),
+            out: SampledHistory {
+                id,
+                time: Vec::with_capacity(samples),
+                series: vec![Vec::with_capacity(samples); columns.len()],
+            },
+            columns,
+        }
+    });
     Ok(sampler.out)
 }

@@ -72,6 +72,20 @@ pub struct BatchStats {
     pub gpu_batches: Option<usize>,
 }
 
+impl BatchStats {
+    /// Adds another batch's counts (each stays None where neither has one).
+    fn add(&mut self, other: &BatchStats) {
+        fn sum<T: std::ops::Add<Output = T> + Default>(a: Option<T>, b: Option<T>) -> Option<T> {
+            match (a, b) {
+                (None, None) => None,
+                (a, b) => Some(a.unwrap_or_default() + b.unwrap_or_default()),
+            }
+        }
+        self.lockstep_steps = sum(self.lockstep_steps, other.lockstep_steps);
+        self.gpu_batches = sum(self.gpu_batches, other.gpu_batches);
+    }
+}
+
 impl Executor {
     /// Resolves `--backend` and `--precision` (None: f32 on the GPU, f64 on the CPU).
     pub fn new(backend: Backend, precision: Option<Precision>, threads: usize) -> Result<Executor> {
@@ -378,16 +392,7 @@ fn run_states(
             continue;
         }
         let (r, s) = state.run_with_progress(&batch.select(&js), progress)?;
-        let add = |a: Option<u64>, b: Option<u64>| match (a, b) {
-            (None, None) => None,
-            (a, b) => Some(a.unwrap_or(0) + b.unwrap_or(0)),
-        };
-        stats.lockstep_steps = add(stats.lockstep_steps, s.lockstep_steps);
-        stats.gpu_batches = add(
-            stats.gpu_batches.map(|v| v as u64),
-            s.gpu_batches.map(|v| v as u64),
-        )
-        .map(|v| v as usize);
+        stats.add(&s);
         for (j, r) in js.into_iter().zip(r) {
             results[j] = Some(r);
         }

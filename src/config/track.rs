@@ -359,8 +359,8 @@ pub(super) fn build(
             ));
         }
     };
-    // The table must fit: the longest path is bounded by the window's check; refuse a band
-    // whose node spacing would make a table of more than MAX_TABLE_NODES per metre × 10³.
+    // A sanity bound on n_max: at most MAX_TABLE_NODES nodes per kilometre of path. It does
+    // not bound a table's size, which also grows with the path's length.
     if NODES_PER_WAVELENGTH * band[1] * 1e3 > MAX_TABLE_NODES {
         return Err(InputError::new(
             file,

@@ -341,64 +341,88 @@ impl Elevation for CosineSum {
     }
 }
 
+/// Where a table's nodes lie: the first node, their spacing, nodes per line, lines.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Layout {
+    x0: f64,
+    h: f64,
+    nodes: usize,
+    lines: usize,
+}
+
 impl Track {
-    /// The profile's table for wheels reaching at most `x_end`, on `lines` rail lines; None
-    /// where the track is smooth there.
-    pub fn table(&self, seed: u64, x_end: f64, lines: usize) -> Option<ProfileTable> {
-        let lines = lines.max(1);
+    /// The nodes of the profile's table for wheels reaching at most `x_end` on `lines` rail
+    /// lines (one place for both [`Track::table`] and [`Track::table_reals`]); None where
+    /// the track is smooth there.
+    fn layout(&self, x_end: f64, lines: usize) -> Option<Layout> {
+        let one = |x0: f64, h: f64, nodes: usize| Layout {
+            x0,
+            h,
+            nodes,
+            lines: 1,
+        };
         match *self {
             Track::Smooth => None,
-            Track::Bump(b) => {
-                let h = b.length / NODES_PER_BUMP;
-                let nodes = NODES_PER_BUMP as usize + 1;
-                let f = |x: f64| {
-                    let a = TWO_PI * (x - b.start) / b.length;
-                    (
-                        0.5 * b.height * (1.0 - a.cos()),
-                        0.5 * b.height * a.sin() * TWO_PI / b.length,
-                    )
-                };
-                Some(tabulate(b.start, h, nodes, 1, |_, x| f(x)))
-            }
+            Track::Bump(b) => Some(one(
+                b.start,
+                b.length / NODES_PER_BUMP,
+                NODES_PER_BUMP as usize + 1,
+            )),
             Track::Sinusoid(s) => {
                 let h = s.wavelength / NODES_PER_SINE;
-                let nodes = node_count(s.start, x_end, h)?;
-                let k = TWO_PI / s.wavelength;
-                let f = |x: f64| {
-                    let a = k * (x - s.start);
-                    (s.amplitude * a.sin(), s.amplitude * k * a.cos())
-                };
-                Some(tabulate(s.start, h, nodes, 1, |_, x| f(x)))
+                Some(one(s.start, h, node_count(s.start, x_end, h)?))
             }
             Track::Rough(r) => {
                 let h = 1.0 / (NODES_PER_WAVELENGTH * r.band[1]);
-                let nodes = node_count(0.0, x_end, h)?;
-                let lines = match r.rails {
-                    RailProfiles::Identical => 1,
-                    RailProfiles::Independent => lines,
-                };
-                Some(rough_table(&r, seed, h, nodes, lines))
+                Some(Layout {
+                    lines: match r.rails {
+                        RailProfiles::Identical => 1,
+                        RailProfiles::Independent => lines.max(1),
+                    },
+                    ..one(0.0, h, node_count(0.0, x_end, h)?)
+                })
             }
+            Track::File(f) => Some(one(f.x0, f.dx, f.r.len())),
+        }
+    }
+
+    /// The profile's table for wheels reaching at most `x_end`, on `lines` rail lines; None
+    /// where the track is smooth there.
+    pub fn table(&self, seed: u64, x_end: f64, lines: usize) -> Option<ProfileTable> {
+        let at = self.layout(x_end, lines)?;
+        Some(match *self {
+            Track::Smooth => return None,
+            Track::Bump(b) => tabulate(at, |x| {
+                let a = TWO_PI * (x - b.start) / b.length;
+                (
+                    0.5 * b.height * (1.0 - a.cos()),
+                    0.5 * b.height * a.sin() * TWO_PI / b.length,
+                )
+            }),
+            Track::Sinusoid(s) => {
+                let k = TWO_PI / s.wavelength;
+                tabulate(at, |x| {
+                    let a = k * (x - s.start);
+                    (s.amplitude * a.sin(), s.amplitude * k * a.cos())
+                })
+            }
+            Track::Rough(r) => rough_table(&r, seed, at),
             Track::File(f) => {
                 let nodes = f.r.len();
                 let slope = |i: usize| {
                     let (a, b) = (i.saturating_sub(1), (i + 1).min(nodes - 1));
                     (f.r[b] - f.r[a]) / ((b - a) as f64 * f.dx)
                 };
-                let mut data = Vec::with_capacity(2 * nodes);
-                for i in 0..nodes {
-                    data.push(f.r[i]);
-                    data.push(slope(i));
-                }
-                Some(ProfileTable {
-                    x0: f.x0,
-                    h: f.dx,
+                let data = (0..nodes).flat_map(|i| [f.r[i], slope(i)]).collect();
+                ProfileTable {
+                    x0: at.x0,
+                    h: at.h,
                     nodes,
                     lines: 1,
                     data,
-                })
+                }
             }
-        }
+        })
     }
 
     pub fn is_smooth(&self) -> bool {
@@ -407,23 +431,8 @@ impl Track {
 
     /// The reals of [`Track::table`]'s data, without building it.
     pub fn table_reals(&self, x_end: f64, lines: usize) -> usize {
-        let nodes = match *self {
-            Track::Smooth => 0,
-            Track::Bump(_) => NODES_PER_BUMP as usize + 1,
-            Track::Sinusoid(s) => {
-                node_count(s.start, x_end, s.wavelength / NODES_PER_SINE).unwrap_or(0)
-            }
-            Track::Rough(r) => {
-                let lines = match r.rails {
-                    RailProfiles::Identical => 1,
-                    RailProfiles::Independent => lines.max(1),
-                };
-                node_count(0.0, x_end, 1.0 / (NODES_PER_WAVELENGTH * r.band[1])).unwrap_or(0)
-                    * lines
-            }
-            Track::File(f) => f.r.len(),
-        };
-        2 * nodes
+        self.layout(x_end, lines)
+            .map_or(0, |at| 2 * at.nodes * at.lines)
     }
 }
 
@@ -435,26 +444,19 @@ fn node_count(x0: f64, x_end: f64, h: f64) -> Option<usize> {
     Some(((x_end - x0) / h).ceil() as usize + 3)
 }
 
-fn tabulate(
-    x0: f64,
-    h: f64,
-    nodes: usize,
-    lines: usize,
-    f: impl Fn(usize, f64) -> (f64, f64),
-) -> ProfileTable {
-    let mut data = Vec::with_capacity(2 * nodes * lines);
-    for l in 0..lines {
-        for i in 0..nodes {
-            let (r, s) = f(l, x0 + i as f64 * h);
-            data.push(r);
-            data.push(s);
-        }
-    }
+/// A one-line table of a profile known in closed form, f(x) = (r, r′).
+fn tabulate(at: Layout, f: impl Fn(f64) -> (f64, f64)) -> ProfileTable {
+    let data = (0..at.nodes)
+        .flat_map(|i| {
+            let (r, s) = f(at.x0 + i as f64 * at.h);
+            [r, s]
+        })
+        .collect();
     ProfileTable {
-        x0,
-        h,
-        nodes,
-        lines,
+        x0: at.x0,
+        h: at.h,
+        nodes: at.nodes,
+        lines: 1,
         data,
     }
 }
@@ -464,7 +466,8 @@ fn tabulate(
 /// every 256 nodes so that rounding cannot accumulate. The cosines are the inner loop: their
 /// rotations are independent of each other, so they pipeline (a node-major loop would wait
 /// on each rotation's latency).
-fn rough_table(r: &Roughness, seed: u64, h: f64, nodes: usize, lines: usize) -> ProfileTable {
+fn rough_table(r: &Roughness, seed: u64, at: Layout) -> ProfileTable {
+    let (h, nodes, lines) = (at.h, at.nodes, at.lines);
     let mut data = vec![0.0; 2 * nodes * lines];
     for l in 0..lines {
         let c = r.cosines(seed, l);
@@ -495,7 +498,7 @@ fn rough_table(r: &Roughness, seed: u64, h: f64, nodes: usize, lines: usize) -> 
         }
     }
     ProfileTable {
-        x0: 0.0,
+        x0: at.x0,
         h,
         nodes,
         lines,

@@ -471,10 +471,27 @@ pub fn profile_table(
     input: &ScenarioInput,
     settings: &SolverSettings,
 ) -> Option<ProfileTable> {
-    let x_end = input.speed * input.steps as f64 * settings.newmark.dt;
+    input.track.table(
+        input.irregularity_seed,
+        path_end(input, settings),
+        model.rails.len(),
+    )
+}
+
+/// The reals of [`profile_table`]'s data, without building it (the GPU sizes its buffer).
+pub fn profile_table_reals(
+    model: &ModalModel,
+    input: &ScenarioInput,
+    settings: &SolverSettings,
+) -> usize {
     input
         .track
-        .table(input.irregularity_seed, x_end, model.rails.len())
+        .table_reals(path_end(input, settings), model.rails.len())
+}
+
+/// The front axle's position at the window's last step: the farthest any wheel gets.
+fn path_end(input: &ScenarioInput, settings: &SolverSettings) -> f64 {
+    input.speed * input.steps as f64 * settings.newmark.dt
 }
 
 /// The time loop of one scenario; `DAMPED` (contact dampers present) adds the slope terms,

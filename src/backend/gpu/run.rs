@@ -19,8 +19,8 @@ use crate::metrics::{LossOfContact, ScenarioMetrics};
 use crate::model::sprung::SprungTrain;
 use crate::model::vehicle::{Car, MAX_CONTACTS, MAX_DOFS};
 use crate::stepper::{
-    TrackedPoints, VehicleTerms, contact_g, dot, lever_dot, profile_table, vehicle_of,
-    vehicle_terms,
+    TrackedPoints, VehicleTerms, contact_g, dot, lever_dot, profile_table, profile_table_reals,
+    vehicle_of, vehicle_terms,
 };
 
 /// What a GPU run reports beside the results.
@@ -179,7 +179,9 @@ impl<'a> PreparedGpu<'a> {
             // The largest profile table of the variant's scenarios (0: smooth).
             let table = same
                 .iter()
-                .map(|&j| table_reals(sweep, &scenarios.inputs[j]))
+                .map(|&j| {
+                    profile_table_reals(&sweep.modal_model, &scenarios.inputs[j], &sweep.settings)
+                })
                 .max()
                 .unwrap_or(0);
             // Scenarios per GPU batch: what the binding limit and the dispatch limit allow.
@@ -266,14 +268,17 @@ impl<'a> PreparedGpu<'a> {
         // Each scenario's profile table, as the CPU stepper builds it, at a common stride.
         let profile_stride = group
             .iter()
-            .map(|&j| table_reals(sweep, &scenarios.inputs[j]))
+            .map(|&j| {
+                profile_table_reals(&sweep.modal_model, &scenarios.inputs[j], &sweep.settings)
+            })
             .max()
             .unwrap_or(0);
         let mut profile = vec![0.0; (count * profile_stride).max(1)];
         for (k, &j) in group.iter().enumerate() {
-            let input = &scenarios.inputs[j];
-            if let Some(t) = profile_table(&sweep.modal_model, input, &sweep.settings) {
-                let p = &mut params[k * pl.stride..(k + 1) * pl.stride];
+            let p = &mut params[k * pl.stride..(k + 1) * pl.stride];
+            if let Some(t) =
+                profile_table(&sweep.modal_model, &scenarios.inputs[j], &sweep.settings)
+            {
                 p[pl.prof_x0] = t.x0;
                 p[pl.prof_h] = t.h;
                 p[pl.prof_nodes] = t.nodes as f64;
@@ -281,9 +286,6 @@ impl<'a> PreparedGpu<'a> {
                 profile[k * profile_stride..k * profile_stride + t.data.len()]
                     .copy_from_slice(&t.data);
             }
-        }
-        for (k, &j) in group.iter().enumerate() {
-            let p = &mut params[k * pl.stride..(k + 1) * pl.stride];
             let s = &mut state[k * st.stride..(k + 1) * st.stride];
             let m = &mut metrics[k * ml.stride..(k + 1) * ml.stride];
             p[pl.speed] = batch.speed[j];
@@ -529,14 +531,6 @@ impl Scenarios {
             wheels,
         }
     }
-}
-
-/// The reals of scenario `input`'s profile table (as `profile_table` would build it).
-fn table_reals(sweep: &Sweep, input: &ScenarioInput) -> usize {
-    let x_end = input.speed * input.steps as f64 * sweep.settings.newmark.dt;
-    sweep
-        .track
-        .table_reals(x_end, sweep.modal_model.rails.len())
 }
 
 impl SprungScenario {
