@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 use vbisweep::analysis::boundary::{BoundaryOptions, SearchParams};
 use vbisweep::app::commands;
 use vbisweep::backend::gpu::Precision;
-use vbisweep::backend::{Backend, Executor};
+use vbisweep::backend::{Backend, CpuEngine, Executor};
 use vbisweep::outputs::stream::{Format, Shard};
 use vbisweep::{Error, Result};
 
@@ -234,6 +234,10 @@ enum Command {
         /// Without --scenarios, the shortest run that counts (s).
         #[arg(long, default_value_t = 2.0)]
         min_seconds: f64,
+        /// The CPU engine measured; with lockstep (the default) the scalar engine runs the
+        /// same sweep in the same call, as the baseline.
+        #[arg(long, value_enum, default_value = "lockstep")]
+        cpu_engine: CpuEngine,
     },
 }
 
@@ -250,11 +254,16 @@ struct On {
     /// Worker threads on the CPU (0: one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
+    /// How the CPU steps: lockstep (eight scenarios per vector lane group) or scalar (one
+    /// at a time; the same numbers, bit for bit).
+    #[arg(long, value_enum, default_value = "lockstep")]
+    cpu_engine: CpuEngine,
 }
 
 impl On {
     fn executor(&self) -> Result<Executor> {
-        Executor::new(self.backend, self.precision, self.threads)
+        Ok(Executor::new(self.backend, self.precision, self.threads)?
+            .with_cpu_engine(self.cpu_engine))
     }
 }
 
@@ -490,6 +499,7 @@ fn execute(command: Command) -> Result<()> {
             json,
             threads,
             min_seconds,
+            cpu_engine,
         } => commands::bench(
             case,
             backend,
@@ -498,6 +508,7 @@ fn execute(command: Command) -> Result<()> {
             json,
             threads,
             min_seconds,
+            cpu_engine,
         ),
     }
 }

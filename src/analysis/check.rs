@@ -217,7 +217,7 @@ pub fn check(sweep: &Sweep, sample: usize, gpu: &Executor) -> Result<CheckReport
     for &id in &ids {
         batch.append(&ScenarioBatch::from_sweep(sweep, id..id + 1));
     }
-    let cpu = Executor::Cpu { threads: 0 };
+    let cpu = Executor::cpu(0);
     let cpu_results = cpu.prepare(sweep)?.run(&batch)?;
     let gpu_results = gpu.prepare(sweep)?.run(&batch)?;
     let (differences, mismatches) = compare(

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use crate::backend::{Executor, run_sweep_on};
+use crate::backend::{CpuEngine, Executor, run_sweep_on};
 use crate::config::axes::Values;
 use crate::config::{Axis, AxisName, Method, Sweep};
 use crate::error::{Error, InputError, Result};
@@ -60,6 +60,10 @@ pub struct BenchReport {
     pub backend: String,
     pub adapter: Option<String>,
     pub precision: String,
+    /// The CPU's engine (None on the GPU).
+    pub engine: Option<CpuEngine>,
+    /// The lockstep engine's instruction set on this CPU (avx512, avx2+fma, scalar).
+    pub instruction_set: Option<String>,
     pub method: Method,
     pub threads: usize,
     pub scenarios: usize,
@@ -70,6 +74,9 @@ pub struct BenchReport {
     pub lockstep_efficiency: Option<f64>,
     pub unconverged: usize,
     pub nonfinite: usize,
+    /// The lockstep engine's run: the scalar engine on the same sweep, same call.
+    pub scalar_scenario_steps_per_s: Option<f64>,
+    pub lockstep_speedup: Option<f64>,
     /// `rough`: the same scenarios on the smooth track, run in the same call.
     pub smooth_scenario_steps_per_s: Option<f64>,
     /// `rough`: (rough − smooth wall time) / scenario-steps, in nanoseconds.
@@ -92,6 +99,82 @@ impl BenchReport {
 
 /// The bench sweep with its speed axis resampled to `scenarios` speeds, run on `exec`.
 pub fn bench(case: BenchCase, scenarios: Option<usize>, exec: &Executor) -> Result<BenchReport> {
+    let sweep = bench_sweep(case, scenarios)?;
+    let outcome = run_sweep_on(&sweep, exec)?;
+    let t = outcome.timing;
+    let iterations: u64 = outcome
+        .results
+        .iter()
+        .map(|r| r.metrics.total_iterations)
+        .sum();
+    let steps: u64 = outcome.results.iter().map(|r| r.metrics.steps as u64).sum();
+    let health = Health::of(0, &outcome.results);
+    let b = &outcome.backend;
+    let (mut smooth_rate, mut rough_cost, mut evals) = (None, None, (None, None, None));
+    if case == BenchCase::Rough {
+        // The same scenarios (and windows) on the smooth track, in this call.
+        let mut smooth = sweep.clone();
+        smooth.track = crate::model::profile::Track::Smooth;
+        let s = run_sweep_on(&smooth, exec)?.timing;
+        smooth_rate = Some(s.scenario_steps as f64 / s.wall_seconds.max(1e-12));
+        rough_cost = Some((t.wall_seconds - s.wall_seconds) / t.scenario_steps.max(1) as f64 * 1e9);
+        evals = profile_evaluations(&sweep);
+    }
+    let engine = match exec {
+        Executor::Cpu { engine, .. } => Some(*engine),
+        Executor::Gpu { .. } => None,
+    };
+    Ok(BenchReport {
+        case,
+        backend: b.backend.into(),
+        adapter: b.adapter.clone(),
+        precision: b.precision.into(),
+        engine,
+        instruction_set: (engine == Some(CpuEngine::Lockstep))
+            .then(|| crate::stepper::lockstep::instruction_set().to_string()),
+        method: sweep.settings.method,
+        threads: t.threads,
+        scenarios: outcome.results.len(),
+        scenario_steps: t.scenario_steps,
+        seconds: t.wall_seconds,
+        scenario_steps_per_s: t.scenario_steps as f64 / t.wall_seconds.max(1e-12),
+        mean_iterations_per_step: iterations as f64 / steps.max(1) as f64,
+        lockstep_efficiency: b.lockstep_efficiency,
+        unconverged: health.unconverged,
+        nonfinite: health.nonfinite,
+        scalar_scenario_steps_per_s: None,
+        lockstep_speedup: None,
+        smooth_scenario_steps_per_s: smooth_rate,
+        roughness_ns_per_step: rough_cost,
+        table_ns_per_eval: evals.0,
+        cosine_sum_ns_per_eval: evals.1,
+        table_build_ns_per_step: evals.2,
+    })
+}
+
+/// The same bench (`scenarios` as given to [`bench`]) on the scalar CPU engine with
+/// `threads` workers, in this call: the lockstep engine's baseline. Fills the report's
+/// scalar rate and the speed-up.
+pub fn scalar_baseline(
+    report: &mut BenchReport,
+    scenarios: Option<usize>,
+    threads: usize,
+) -> Result<()> {
+    let scalar = Executor::Cpu {
+        threads,
+        engine: CpuEngine::Scalar,
+    };
+    let sweep = bench_sweep(report.case, scenarios)?;
+    let t = run_sweep_on(&sweep, &scalar)?.timing;
+    let rate = t.scenario_steps as f64 / t.wall_seconds.max(1e-12);
+    report.scalar_scenario_steps_per_s = Some(rate);
+    report.lockstep_speedup = Some(report.scenario_steps_per_s / rate.max(1e-300));
+    Ok(())
+}
+
+/// The bench sweep of `case`, its speed axis (its seed axis for `rough`) resampled to
+/// `scenarios` values.
+fn bench_sweep(case: BenchCase, scenarios: Option<usize>) -> Result<Sweep> {
     let (text, file) = match case {
         BenchCase::Paper => (BENCH_SWEEP, "sweeps/bench/bench.toml"),
         BenchCase::Plate => (BENCH_PLATE_SWEEP, "sweeps/bench/bench-plate.toml"),
@@ -146,47 +229,7 @@ pub fn bench(case: BenchCase, scenarios: Option<usize>, exec: &Executor) -> Resu
             },
         };
     }
-    let outcome = run_sweep_on(&sweep, exec)?;
-    let t = outcome.timing;
-    let iterations: u64 = outcome
-        .results
-        .iter()
-        .map(|r| r.metrics.total_iterations)
-        .sum();
-    let steps: u64 = outcome.results.iter().map(|r| r.metrics.steps as u64).sum();
-    let health = Health::of(0, &outcome.results);
-    let b = &outcome.backend;
-    let (mut smooth_rate, mut rough_cost, mut evals) = (None, None, (None, None, None));
-    if case == BenchCase::Rough {
-        // The same scenarios (and windows) on the smooth track, in this call.
-        let mut smooth = sweep.clone();
-        smooth.track = crate::model::profile::Track::Smooth;
-        let s = run_sweep_on(&smooth, exec)?.timing;
-        smooth_rate = Some(s.scenario_steps as f64 / s.wall_seconds.max(1e-12));
-        rough_cost = Some((t.wall_seconds - s.wall_seconds) / t.scenario_steps.max(1) as f64 * 1e9);
-        evals = profile_evaluations(&sweep);
-    }
-    Ok(BenchReport {
-        case,
-        backend: b.backend.into(),
-        adapter: b.adapter.clone(),
-        precision: b.precision.into(),
-        method: sweep.settings.method,
-        threads: t.threads,
-        scenarios: outcome.results.len(),
-        scenario_steps: t.scenario_steps,
-        seconds: t.wall_seconds,
-        scenario_steps_per_s: t.scenario_steps as f64 / t.wall_seconds.max(1e-12),
-        mean_iterations_per_step: iterations as f64 / steps.max(1) as f64,
-        lockstep_efficiency: b.lockstep_efficiency,
-        unconverged: health.unconverged,
-        nonfinite: health.nonfinite,
-        smooth_scenario_steps_per_s: smooth_rate,
-        roughness_ns_per_step: rough_cost,
-        table_ns_per_eval: evals.0,
-        cosine_sum_ns_per_eval: evals.1,
-        table_build_ns_per_step: evals.2,
-    })
+    Ok(sweep)
 }
 
 /// The time of one profile evaluation from the table and by the cosine sum, over the

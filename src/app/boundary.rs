@@ -16,7 +16,7 @@ pub fn run_to_dir(
     exec: &Executor,
     out: &Path,
 ) -> Result<Vec<BoundaryRow>> {
-    let cpu = Executor::Cpu { threads: 0 };
+    let cpu = Executor::cpu(0);
     let rows = boundary(sweep, opts, &Backends::for_executor(exec, &cpu))?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     write_csv(&out.join("boundary.csv"), &rows)?;

@@ -9,7 +9,7 @@ use std::time::Instant;
 use crate::analysis::boundary::BoundaryOptions;
 use crate::analysis::identify::{self as id, Parameter, Specimen};
 use crate::backend::gpu::Precision;
-use crate::backend::{Backend, Executor};
+use crate::backend::{Backend, CpuEngine, Executor};
 use crate::config::Sweep;
 use crate::config::structure::structure_from_file;
 use crate::error::{Error, InputError, Result};
@@ -206,7 +206,7 @@ pub fn converge(
 ) -> Result<()> {
     let sweep = Sweep::from_file(sweep)?;
     check_tolerance(tolerance)?;
-    let exec = Executor::Cpu { threads };
+    let exec = Executor::cpu(threads);
     let opts = crate::analysis::converge::ConvergeOptions { sample, tolerance };
     let report = crate::analysis::converge::converge(&sweep, &opts, &exec)?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
@@ -324,6 +324,7 @@ pub fn check(sweep: &Path, sample: usize, precision: Precision) -> Result<()> {
 
 /// `vbisweep bench`: without `--scenarios`, the sweep is resized until one run takes at
 /// least `min_seconds`, so that the figure is stable.
+#[allow(clippy::too_many_arguments)]
 pub fn bench(
     case: crate::app::bench::BenchCase,
     backend: Backend,
@@ -332,9 +333,11 @@ pub fn bench(
     json: bool,
     threads: usize,
     min_seconds: f64,
+    cpu_engine: CpuEngine,
 ) -> Result<()> {
-    let exec = Executor::new(backend, precision, threads)?;
+    let exec = Executor::new(backend, precision, threads)?.with_cpu_engine(cpu_engine);
     let mut b = crate::app::bench::bench(case, scenarios, &exec)?;
+    let mut used = scenarios;
     // The railway cases are fixed workloads (the whole sweep of passages is the figure).
     if scenarios.is_none() && !case.is_fixed() {
         while b.seconds < min_seconds && b.scenarios < 1 << 24 {
@@ -342,7 +345,15 @@ pub fn bench(
             let grow = (1.2 * min_seconds / b.seconds.max(1e-3)).clamp(1.5, 16.0);
             let n = (b.scenarios as f64 * grow).ceil() as usize;
             b = crate::app::bench::bench(case, Some(n), &exec)?;
+            used = Some(n);
         }
+    }
+    if let Executor::Cpu {
+        engine: CpuEngine::Lockstep,
+        ..
+    } = exec
+    {
+        crate::app::bench::scalar_baseline(&mut b, used, threads)?;
     }
     if json {
         return say(&(b.to_json()? + "\n"));
@@ -367,6 +378,16 @@ pub fn bench(
             .map(|e| format!(", lockstep efficiency {e:.2}"))
             .unwrap_or_default()
     ))?;
+    if let (Some(isa), Some(scalar), Some(x)) = (
+        &b.instruction_set,
+        b.scalar_scenario_steps_per_s,
+        b.lockstep_speedup,
+    ) {
+        say(&format!(
+            "  lockstep engine ({isa}, {} lanes); the scalar engine, same sweep, same call: {scalar:.3e} scenario-steps/s: {x:.2}x\n",
+            crate::stepper::lockstep::W
+        ))?;
+    }
     if let (Some(smooth), Some(cost)) = (b.smooth_scenario_steps_per_s, b.roughness_ns_per_step) {
         say(&format!(
             "  smooth track, same scenarios, same call: {smooth:.3e} scenario-steps/s; roughness costs {cost:.1} ns per scenario-step\n"

@@ -30,11 +30,24 @@ pub enum Backend {
     Gpu,
 }
 
+/// How the CPU steps its scenarios (`--cpu-engine`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CpuEngine {
+    /// Eight scenarios per vector lane group (`stepper::lockstep`), the scalar steppers for
+    /// trains and sprung vehicles.
+    #[default]
+    Lockstep,
+    /// One scenario at a time (the reference the lockstep engine is tested against).
+    Scalar,
+}
+
 /// Where a run executes.
 pub enum Executor {
     /// `threads` worker threads (0: one per core).
     Cpu {
         threads: usize,
+        engine: CpuEngine,
     },
     Gpu {
         gpu: Box<Gpu>,
@@ -87,6 +100,22 @@ impl BatchStats {
 }
 
 impl Executor {
+    /// The CPU with `threads` workers (0: one per core) and the lockstep engine.
+    pub fn cpu(threads: usize) -> Executor {
+        Executor::Cpu {
+            threads,
+            engine: CpuEngine::Lockstep,
+        }
+    }
+
+    /// This executor with the CPU engine `engine` (the GPU is left as it is).
+    pub fn with_cpu_engine(self, engine: CpuEngine) -> Executor {
+        match self {
+            Executor::Cpu { threads, .. } => Executor::Cpu { threads, engine },
+            gpu => gpu,
+        }
+    }
+
     /// Resolves `--backend` and `--precision` (None: f32 on the GPU, f64 on the CPU).
     pub fn new(backend: Backend, precision: Option<Precision>, threads: usize) -> Result<Executor> {
         let gpu_error = |why: String| {
@@ -98,7 +127,7 @@ impl Executor {
             ))
         };
         let exec = match backend {
-            Backend::Cpu => Executor::Cpu { threads },
+            Backend::Cpu => Executor::cpu(threads),
             Backend::Gpu => Executor::Gpu {
                 gpu: Box::new(gpu::open(true).map_err(gpu_error)?),
                 precision: precision.unwrap_or(Precision::F32),
@@ -108,7 +137,7 @@ impl Executor {
                     gpu: Box::new(g),
                     precision: precision.unwrap_or(Precision::F32),
                 },
-                Err(_) => Executor::Cpu { threads },
+                Err(_) => Executor::cpu(threads),
             },
         };
         if let (Executor::Cpu { .. }, Some(Precision::F32)) = (&exec, precision) {
@@ -125,8 +154,8 @@ impl Executor {
     /// Worker threads (CPU), 1 for the GPU host.
     pub fn threads(&self) -> usize {
         match self {
-            Executor::Cpu { threads: 0 } => rayon::current_num_threads(),
-            Executor::Cpu { threads } => *threads,
+            Executor::Cpu { threads: 0, .. } => rayon::current_num_threads(),
+            Executor::Cpu { threads, .. } => *threads,
             Executor::Gpu { .. } => 1,
         }
     }
@@ -172,7 +201,7 @@ impl Executor {
     /// states prepares each state's model (one CPU thread pool for them all).
     pub fn prepare<'a>(&'a self, sweep: &'a Sweep) -> Result<Prepared<'a>> {
         let pool = match self {
-            Executor::Cpu { threads } => Some(cpu::PreparedCpu::new(*threads)?),
+            Executor::Cpu { threads, engine } => Some(cpu::PreparedCpu::new(*threads, *engine)?),
             Executor::Gpu { .. } => None,
         };
         if !sweep.states.is_empty() {
@@ -199,8 +228,8 @@ impl Executor {
         let points = TrackedPoints::new(&sweep.modal_model, &sweep.monitor);
         let kind = match (self, pool) {
             (Executor::Cpu { .. }, Some(p)) => PreparedKind::Cpu(p.share()),
-            (Executor::Cpu { threads }, None) => {
-                PreparedKind::Cpu(cpu::PreparedCpu::new(*threads)?)
+            (Executor::Cpu { threads, engine }, None) => {
+                PreparedKind::Cpu(cpu::PreparedCpu::new(*threads, *engine)?)
             }
             (Executor::Gpu { gpu, precision }, _) => PreparedKind::Gpu(Box::new(
                 gpu::PreparedGpu::new(gpu, sweep, &points, *precision)?,
@@ -268,10 +297,16 @@ impl Prepared<'_> {
     ) -> Result<(Vec<ScenarioResult>, BatchStats)> {
         let (metrics, stats) = match &self.kind {
             PreparedKind::States(states) => return run_states(states, batch, progress),
-            PreparedKind::Cpu(c) => (
-                c.run(self.sweep, &self.points, batch, progress),
-                BatchStats::default(),
-            ),
+            PreparedKind::Cpu(c) => {
+                let (m, lane_steps) = c.run(self.sweep, &self.points, batch, progress);
+                (
+                    m,
+                    BatchStats {
+                        lockstep_steps: lane_steps,
+                        gpu_batches: None,
+                    },
+                )
+            }
             PreparedKind::Gpu(g) => {
                 let (m, s) = g.run(self.sweep, &self.points, batch, progress)?;
                 (
@@ -453,7 +488,7 @@ pub fn run_sweep_on(sweep: &Sweep, exec: &Executor) -> Result<RunOutcome> {
 
 /// Runs every scenario of the sweep on the CPU with `threads` threads (0: all cores).
 pub fn run_sweep(sweep: &Sweep, threads: usize) -> Result<RunOutcome> {
-    run_sweep_on(sweep, &Executor::Cpu { threads })
+    run_sweep_on(sweep, &Executor::cpu(threads))
 }
 
 /// Runs an arbitrary batch of `sweep` on `exec` (prepares the backend for it).

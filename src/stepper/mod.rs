@@ -10,12 +10,14 @@
 
 mod coupled;
 mod iterative;
+pub mod lockstep;
 mod sprung;
 pub(crate) use sprung::{VehicleTerms, contact_g, vehicle_of, vehicle_terms};
 pub mod static_solve;
 mod train;
 
 pub(crate) use coupled::coupled_solve;
+pub(crate) use iterative::Settings as IterativeSettings;
 
 use crate::alloc::padded;
 use crate::batch::ScenarioInput;

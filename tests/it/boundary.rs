@@ -41,7 +41,7 @@ fn options(resolution: f64, max_dt_halvings: usize) -> BoundaryOptions {
 }
 
 fn on_cpu(s: &Sweep, opts: &BoundaryOptions) -> Vec<vbisweep::analysis::boundary::BoundaryRow> {
-    let exec = Executor::Cpu { threads: 0 };
+    let exec = Executor::cpu(0);
     boundary(
         s,
         opts,

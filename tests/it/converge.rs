@@ -50,7 +50,7 @@ fn richardson_recovers_a_known_order_and_error() {
 #[test]
 fn the_estimate_is_within_a_factor_of_two_of_the_actual_error() {
     let s = sweep(&paper_sweep("2e-4"));
-    let exec = Executor::Cpu { threads: 0 };
+    let exec = Executor::cpu(0);
     let report = converge(&s, &ConvergeOptions::default(), &exec).unwrap();
     // The actual error at dt: against a run at dt/16.
     let fine = s.with_dt(s.settings.newmark.dt / 16.0);
@@ -114,12 +114,7 @@ fn a_coarse_dt_is_flagged_and_named() {
     assert!(row.ends_with(",0"), "{row}");
     // The same sweep at dt = "auto" is adequate for the contact force and the deflections.
     let s = sweep(&paper_sweep("\"auto\""));
-    let report = converge(
-        &s,
-        &ConvergeOptions::default(),
-        &Executor::Cpu { threads: 0 },
-    )
-    .unwrap();
+    let report = converge(&s, &ConvergeOptions::default(), &Executor::cpu(0)).unwrap();
     for col in [
         "min_contact_force",
         "max_down_1",

@@ -360,7 +360,7 @@ fn the_f32_boundary_search_reruns_small_margins_in_f64() {
         max_dt_halvings: 0,
         ..Default::default()
     };
-    let cpu = Executor::Cpu { threads: 0 };
+    let cpu = Executor::cpu(0);
     let reference = boundary(
         &s,
         &opts,

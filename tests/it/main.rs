@@ -23,6 +23,7 @@ mod gpu_layout;
 mod gpu_sprung;
 mod identify;
 mod layering;
+mod lockstep;
 mod modes_file;
 mod nguyen_kim;
 mod plate;

@@ -647,7 +647,7 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
             sample,
             ..Default::default()
         };
-        let cpu = Executor::Cpu { threads: 0 };
+        let cpu = Executor::cpu(0);
         let report = crate::analysis::converge::converge(&sweep, &copts, &cpu)?;
         let dir = out.join("convergence");
         std::fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;

@@ -4,7 +4,7 @@
 //! FE beam's modes are evaluated between nodes exactly as the FE model defines them; and
 //! it is the form imported modes are brought into (slopes given, or from a cubic spline).
 
-use super::ShapeEval;
+use super::{ShapeEval, inside_or_zero};
 
 /// Nodal values and slopes of every mode along each rail line.
 #[derive(Debug, Clone, PartialEq)]
@@ -204,6 +204,79 @@ impl ShapeEval for HermiteShapes {
     #[inline]
     fn eval<const SLOPES: bool>(&self, x: f64, rail: usize, phi: &mut [f64], dphi: &mut [f64]) {
         self.eval_residual::<SLOPES>(x, rail, phi, dphi, &mut []);
+    }
+
+    #[inline(always)]
+    fn eval_residual_lanes<const SLOPES: bool, const W: usize>(
+        &self,
+        x: &[f64; W],
+        rail: usize,
+        phi: &mut [[f64; W]],
+        dphi: &mut [[f64; W]],
+        residual: &mut [[f64; W]],
+    ) {
+        let n = self.modes;
+        let nodes = &self.x[rail];
+        let last = nodes.len() - 1;
+        // Per lane: its element and the Hermite weights there (element 0 off the line,
+        // where the lane's values are zeroed at the end).
+        let mut inside = [false; W];
+        let mut elem = [0usize; W];
+        let mut w = [[0.0; W]; 8];
+        for l in 0..W {
+            inside[l] = x[l] >= nodes[0] && x[l] <= nodes[last];
+            let e = if inside[l] {
+                self.index[rail].element(nodes, x[l])
+            } else {
+                0
+            };
+            elem[l] = e;
+            let h = nodes[e + 1] - nodes[e];
+            let s = (x[l] - nodes[e]) / h;
+            let (s2, s3) = (s * s, s * s * s);
+            w[0][l] = 1.0 - 3.0 * s2 + 2.0 * s3;
+            w[1][l] = h * (s - 2.0 * s2 + s3);
+            w[2][l] = 3.0 * s2 - 2.0 * s3;
+            w[3][l] = h * (s3 - s2);
+            w[4][l] = (6.0 * s2 - 6.0 * s) / h;
+            w[5][l] = 1.0 - 4.0 * s + 3.0 * s2;
+            w[6][l] = (6.0 * s - 6.0 * s2) / h;
+            w[7][l] = 3.0 * s2 - 2.0 * s;
+        }
+        let v = &self.value[rail];
+        let t = &self.slope[rail];
+        for i in 0..n {
+            let (mut p, mut d) = ([0.0; W], [0.0; W]);
+            for l in 0..W {
+                let (a, b) = (elem[l] * n + i, (elem[l] + 1) * n + i);
+                p[l] = w[0][l] * v[a] + w[1][l] * t[a] + w[2][l] * v[b] + w[3][l] * t[b];
+                if SLOPES {
+                    d[l] = w[4][l] * v[a] + w[5][l] * t[a] + w[6][l] * v[b] + w[7][l] * t[b];
+                }
+            }
+            phi[i] = inside_or_zero(&inside, p);
+            if SLOPES {
+                dphi[i] = inside_or_zero(&inside, d);
+            }
+        }
+        // Off the line every residual is 0; on it only the influence lines' are written.
+        for r in residual.iter_mut() {
+            *r = inside_or_zero(&inside, *r);
+        }
+        if let (Some(inf), 0) = (&self.influence, rail) {
+            let m = inf.sections.len();
+            let (sv, st) = (&inf.residual_value, &inf.residual_slope);
+            for (j, (r, &sj)) in residual.iter_mut().zip(&inf.sections).enumerate() {
+                let mut out = [0.0; W];
+                for l in 0..W {
+                    let (a, b) = (elem[l] * m + j, (elem[l] + 1) * m + j);
+                    let smooth =
+                        w[0][l] * sv[a] + w[1][l] * st[a] + w[2][l] * sv[b] + w[3][l] * st[b];
+                    out[l] = smooth - 0.5 * (x[l] - sj).abs();
+                }
+                *r = inside_or_zero(&inside, out);
+            }
+        }
     }
 }
 

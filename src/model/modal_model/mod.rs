@@ -41,6 +41,29 @@ pub trait ShapeEval: Sync {
         dphi: &mut [f64],
         residual: &mut [f64],
     );
+
+    /// `eval_residual` at W points at once (one per lane of the lockstep engine), in
+    /// structure-of-arrays form: `phi[i][l]` is mode i at lane l's `x[l]`, and likewise
+    /// `dphi` and `residual`. Each lane gets exactly what `eval_residual` gives at its x (the
+    /// same operations in the same order), so that the two engines agree bit for bit.
+    fn eval_residual_lanes<const SLOPES: bool, const W: usize>(
+        &self,
+        x: &[f64; W],
+        rail: usize,
+        phi: &mut [[f64; W]],
+        dphi: &mut [[f64; W]],
+        residual: &mut [[f64; W]],
+    );
+}
+
+/// Lane l of `value` where `inside[l]`, else 0 (a point off the structure).
+#[inline(always)]
+pub(crate) fn inside_or_zero<const W: usize>(inside: &[bool; W], value: [f64; W]) -> [f64; W] {
+    let mut out = [0.0; W];
+    for l in 0..W {
+        out[l] = if inside[l] { value[l] } else { 0.0 };
+    }
+    out
 }
 
 /// The mode-shape representations a modal model may carry.
@@ -117,6 +140,60 @@ impl ShapeEval for SineShapes {
                 .map(|(c, p)| c * p)
                 .sum();
             *r = 0.5 * x.min(self.length - x) - modal;
+        }
+    }
+
+    #[inline(always)]
+    fn eval_residual_lanes<const SLOPES: bool, const W: usize>(
+        &self,
+        x: &[f64; W],
+        _rail: usize,
+        phi: &mut [[f64; W]],
+        dphi: &mut [[f64; W]],
+        residual: &mut [[f64; W]],
+    ) {
+        let n = self.modes;
+        let mut inside = [false; W];
+        let (mut s, mut c, mut two_c1) = ([0.0; W], [0.0; W], [0.0; W]);
+        let k = std::f64::consts::PI / self.length;
+        for l in 0..W {
+            inside[l] = (0.0..=self.length).contains(&x[l]);
+            (s[l], c[l]) = (k * x[l]).sin_cos();
+            two_c1[l] = 2.0 * c[l];
+        }
+        // The Chebyshev recurrence of `eval_residual`, lane by lane.
+        let (mut s_prev, mut c_prev) = ([0.0; W], [1.0; W]);
+        for i in 0..n {
+            let ki = k * (i + 1) as f64;
+            let (mut p, mut d) = ([0.0; W], [0.0; W]);
+            for l in 0..W {
+                p[l] = self.amplitude * s[l];
+                d[l] = self.amplitude * ki * c[l];
+                let s_next = two_c1[l] * s[l] - s_prev[l];
+                let c_next = two_c1[l] * c[l] - c_prev[l];
+                s_prev[l] = s[l];
+                c_prev[l] = c[l];
+                s[l] = s_next;
+                c[l] = c_next;
+            }
+            phi[i] = inside_or_zero(&inside, p);
+            if SLOPES {
+                dphi[i] = inside_or_zero(&inside, d);
+            }
+        }
+        if let Some(r) = residual.first_mut() {
+            let mut out = [0.0; W];
+            for l in 0..W {
+                let mut modal = -0.0;
+                for (ci, p) in self.residual_rows.iter().zip(&phi[..n]) {
+                    modal += ci * p[l];
+                }
+                out[l] = 0.5 * x[l].min(self.length - x[l]) - modal;
+            }
+            *r = inside_or_zero(&inside, out);
+            for rest in residual.iter_mut().skip(1) {
+                *rest = inside_or_zero(&inside, *rest);
+            }
         }
     }
 }

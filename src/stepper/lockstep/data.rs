@@ -1,0 +1,237 @@
+//! The lockstep engine's Model and Data: what a group of scenarios shares (read-only), and
+//! the per-scenario state with a trailing lane axis (`[f64; W]` per quantity), as the GPU
+//! kernel holds its scenarios. A lane is filled from one `ScenarioInput` exactly as the
+//! scalar stepper sets up its scenario, so that the two agree bit for bit.
+
+use super::{L, W};
+use crate::batch::ScenarioInput;
+use crate::config::{Newmark, SolverSettings};
+use crate::model::modal_model::ShapeEval;
+use crate::model::profile::ProfileTable;
+use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS};
+use crate::stepper::TrackedPoints;
+
+/// Shared by every lane of a group: the modal model, the tracked points, the solver's
+/// settings, and the car layout every scenario of the group has in common.
+pub(crate) struct LaneModel<'a, S: ShapeEval> {
+    pub shapes: &'a S,
+    pub omega: &'a [f64],
+    pub points: &'a TrackedPoints,
+    pub settings: &'a SolverSettings,
+    /// Modes.
+    pub n: usize,
+    /// Car DOFs (0: prescribed forces) and contacts, and each contact's rail line.
+    pub dofs: usize,
+    pub nc: usize,
+    pub rail: [usize; MAX_CONTACTS],
+}
+
+impl<S: ShapeEval> LaneModel<'_, S> {
+    pub fn newmark(&self) -> &Newmark {
+        &self.settings.newmark
+    }
+}
+
+/// The state of W scenarios, one per lane. Mode-sized arrays are `Vec<L>` (one entry per
+/// mode, contact-major for the per-contact ones), allocated once per group.
+pub(crate) struct LaneData {
+    /// Which scenario of the group each lane runs; `live` lanes are stepping.
+    pub scenario: [usize; W],
+    pub live: [bool; W],
+    pub step: [usize; W],
+    pub steps: [usize; W],
+    pub time: L,
+    pub speed: L,
+    // --- the car, per lane ---
+    pub mass: [L; MAX_DOFS],
+    pub gravity_load: [L; MAX_DOFS],
+    /// a0 M on the car's DOFs, 1 on the padded ones.
+    pub car_diag: [L; MAX_DOFS],
+    pub offset: [L; MAX_CONTACTS],
+    pub lever: [[L; MAX_DOFS]; MAX_CONTACTS],
+    pub stiffness: [L; MAX_CONTACTS],
+    pub damping: [L; MAX_CONTACTS],
+    /// g_c = k_c + a1 c_c.
+    pub g: [L; MAX_CONTACTS],
+    pub wheels: [L; MAX_CONTACTS],
+    pub prescribed_force: [L; MAX_CONTACTS],
+    pub y_start: L,
+    /// The lane's profile table (None: smooth there).
+    pub profile: [Option<ProfileTable>; W],
+    // --- modal constants, per lane (the damping ratio may vary) ---
+    pub cmodal: Vec<L>,
+    pub dinv: Vec<L>,
+    // --- state ---
+    pub q: Vec<L>,
+    pub qd: Vec<L>,
+    pub qdd: Vec<L>,
+    pub q1: Vec<L>,
+    pub y: [L; MAX_DOFS],
+    pub yd: [L; MAX_DOFS],
+    pub ydd: [L; MAX_DOFS],
+    pub force: [L; MAX_CONTACTS],
+    pub force_old: [L; MAX_CONTACTS],
+    pub force_old2: [L; MAX_CONTACTS],
+    pub active: [[bool; W]; MAX_CONTACTS],
+    // --- the step's terms and scratch ---
+    pub xc: [L; MAX_CONTACTS],
+    pub rq: Vec<L>,
+    pub vq: Vec<L>,
+    pub phi: Vec<L>,
+    pub slope: Vec<L>,
+    pub psi: Vec<L>,
+    pub residual: Vec<L>,
+    pub wpoint: Vec<L>,
+    pub apoint: Vec<L>,
+    pub u: Vec<L>,
+    pub dphi: Vec<L>,
+    pub q_k: Vec<L>,
+    pub q_prime: Vec<L>,
+    /// One scalar scenario's shapes (a lane's start).
+    start_phi: Vec<f64>,
+    start_slope: Vec<f64>,
+}
+
+impl LaneData {
+    pub fn new<S: ShapeEval>(model: &LaneModel<S>) -> LaneData {
+        let n = model.n;
+        let modes = || vec![[0.0; W]; n];
+        let per_contact = || vec![[0.0; W]; n * MAX_CONTACTS];
+        let np = model.points.x.len();
+        LaneData {
+            scenario: [usize::MAX; W],
+            live: [false; W],
+            step: [0; W],
+            steps: [0; W],
+            time: [0.0; W],
+            speed: [0.0; W],
+            mass: [[1.0; W]; MAX_DOFS],
+            gravity_load: [[0.0; W]; MAX_DOFS],
+            car_diag: [[1.0; W]; MAX_DOFS],
+            offset: [[0.0; W]; MAX_CONTACTS],
+            lever: [[[0.0; W]; MAX_DOFS]; MAX_CONTACTS],
+            stiffness: [[0.0; W]; MAX_CONTACTS],
+            damping: [[0.0; W]; MAX_CONTACTS],
+            g: [[0.0; W]; MAX_CONTACTS],
+            wheels: [[1.0; W]; MAX_CONTACTS],
+            prescribed_force: [[0.0; W]; MAX_CONTACTS],
+            y_start: [0.0; W],
+            profile: std::array::from_fn(|_| None),
+            // A lane never filled keeps a regular (finite) structure: dinv = 1.
+            cmodal: modes(),
+            dinv: vec![[1.0; W]; n],
+            q: modes(),
+            qd: modes(),
+            qdd: modes(),
+            q1: modes(),
+            y: [[0.0; W]; MAX_DOFS],
+            yd: [[0.0; W]; MAX_DOFS],
+            ydd: [[0.0; W]; MAX_DOFS],
+            force: [[0.0; W]; MAX_CONTACTS],
+            force_old: [[0.0; W]; MAX_CONTACTS],
+            force_old2: [[0.0; W]; MAX_CONTACTS],
+            active: [[true; W]; MAX_CONTACTS],
+            xc: [[0.0; W]; MAX_CONTACTS],
+            rq: modes(),
+            vq: modes(),
+            phi: per_contact(),
+            slope: per_contact(),
+            psi: per_contact(),
+            residual: vec![[0.0; W]; model.points.moments * MAX_CONTACTS],
+            wpoint: vec![[0.0; W]; np],
+            apoint: vec![[0.0; W]; model.points.deflection_points()],
+            u: modes(),
+            dphi: per_contact(),
+            q_k: modes(),
+            q_prime: modes(),
+            start_phi: vec![0.0; n],
+            start_slope: vec![0.0; n],
+        }
+    }
+
+    /// Puts scenario `input` (the group's `scenario`-th) into lane `l`, in the state the
+    /// scalar stepper starts from: the car in equilibrium on the rigid ramp, the structure
+    /// at rest (its acceleration from the wheel loads), the contact forces static.
+    pub fn fill<S: ShapeEval, const DAMPED: bool>(
+        &mut self,
+        model: &LaneModel<S>,
+        l: usize,
+        scenario: usize,
+        input: &ScenarioInput,
+        profile: Option<ProfileTable>,
+    ) {
+        let nb = model.newmark();
+        let n = model.n;
+        let car = &input.car;
+        self.scenario[l] = scenario;
+        self.live[l] = true;
+        self.step[l] = 0;
+        self.steps[l] = input.steps;
+        self.time[l] = 0.0;
+        self.speed[l] = input.speed;
+        for k in 0..MAX_DOFS {
+            self.mass[k][l] = car.mass[k];
+            self.gravity_load[k][l] = car.gravity_load[k];
+            self.car_diag[k][l] = if k < car.dofs {
+                nb.a0 * car.mass[k]
+            } else {
+                1.0
+            };
+        }
+        for c in 0..MAX_CONTACTS {
+            self.offset[c][l] = car.offset[c];
+            self.lever[c]
+                .iter_mut()
+                .zip(&car.lever[c])
+                .for_each(|(a, b)| a[l] = *b);
+            self.stiffness[c][l] = car.stiffness[c];
+            self.damping[c][l] = car.damping[c];
+            self.g[c][l] = car.stiffness[c] + nb.a1 * car.damping[c];
+            self.wheels[c][l] = car.wheels[c];
+            self.prescribed_force[c][l] = car.prescribed_force[c];
+        }
+        self.profile[l] = profile;
+        for (i, w) in model.omega.iter().enumerate() {
+            self.cmodal[i][l] = 2.0 * input.damping_ratio * w;
+            self.dinv[i][l] = 1.0 / (w * w + nb.a0 + nb.a1 * self.cmodal[i][l]);
+        }
+        let y = if car.dofs > 0 {
+            car.rigid_ground_equilibrium()
+        } else {
+            [0.0; MAX_DOFS]
+        };
+        for k in 0..MAX_DOFS {
+            self.y[k][l] = y[k];
+            self.yd[k][l] = 0.0;
+            self.ydd[k][l] = 0.0;
+        }
+        self.y_start[l] = y[0];
+        for i in 0..n {
+            self.q[i][l] = 0.0;
+            self.qd[i][l] = 0.0;
+            self.qdd[i][l] = 0.0;
+            self.q1[i][l] = 0.0;
+        }
+        for c in 0..car.contacts {
+            self.xc[c][l] = -car.offset[c];
+            let f = if car.dofs > 0 {
+                car.stiffness[c] * crate::stepper::lever_dot(&car.lever[c], &y)
+            } else {
+                car.prescribed_force[c]
+            };
+            self.force[c][l] = f;
+            self.force_old[c][l] = f;
+            self.force_old2[c][l] = f;
+            self.active[c][l] = true;
+            model.shapes.eval::<DAMPED>(
+                self.xc[c][l],
+                car.rail[c],
+                &mut self.start_phi,
+                &mut self.start_slope,
+            );
+            for (a, p) in self.qdd.iter_mut().zip(&self.start_phi) {
+                a[l] += p * f;
+            }
+        }
+    }
+}

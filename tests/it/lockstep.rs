@@ -1,0 +1,184 @@
+//! The lockstep CPU engine (eight scenarios per vector lane group, `stepper::lockstep`)
+//! against the scalar engine, the reference it reproduces, across the feature matrix:
+//! both couplings, both contact laws, the FE beam's Hermite shapes and the simply
+//! supported beam's sines, the plate's two rail lines with the rolling car, contact
+//! dampers, a rough track, the force model and the oscillator, flagged scenarios; sweeps
+//! whose crossings differ in length, so that lanes are refilled mid-run. The contract: the
+//! same flags, iteration counts and steps, and every number within 1e-10 relative for the
+//! coupled step, within 10× the iteration tolerance for the iterative one.
+
+use crate::common::*;
+use vbisweep::backend::{CpuEngine, Executor, run_sweep_on};
+use vbisweep::metrics::ScenarioResult;
+
+fn on(engine: CpuEngine, text: &str) -> Vec<ScenarioResult> {
+    let exec = Executor::Cpu { threads: 0, engine };
+    run_sweep_on(&sweep(text), &exec).expect("run").results
+}
+
+/// Equal, both non-finite alike, or within `tol` relative to the larger magnitude
+/// (`scale` for numbers that may pass through zero).
+fn close(a: f64, b: f64, tol: f64, scale: f64) -> bool {
+    a == b || (a.is_nan() && b.is_nan()) || (a - b).abs() <= tol * a.abs().max(b.abs()).max(scale)
+}
+
+/// Runs `text` on both engines and checks the contract; returns how many scenarios came
+/// out bit for bit the same and how many ran.
+fn assert_engines_agree(label: &str, text: &str, tol: f64) -> (usize, usize) {
+    let scalar = on(CpuEngine::Scalar, text);
+    let lanes = on(CpuEngine::Lockstep, text);
+    assert_eq!(scalar.len(), lanes.len(), "{label}");
+    let mut identical = 0;
+    for (k, (a, b)) in scalar.iter().zip(&lanes).enumerate() {
+        let (x, y) = (&a.metrics, &b.metrics);
+        let at = format!("{label}, scenario {k}");
+        assert_eq!(x.status(), y.status(), "{at}");
+        assert_eq!(x.steps, y.steps, "{at}");
+        assert_eq!(x.total_iterations, y.total_iterations, "{at}");
+        assert_eq!(x.max_iterations, y.max_iterations, "{at}");
+        assert_eq!(x.unconverged_steps, y.unconverged_steps, "{at}");
+        assert_eq!(x.nonfinite_time, y.nonfinite_time, "{at}");
+        assert_eq!(x.loss.map(|l| l.contact), y.loss.map(|l| l.contact), "{at}");
+        assert_eq!(x.loss.map(|l| l.time), y.loss.map(|l| l.time), "{at}");
+        let w = x.static_wheel_load.abs().max(1e-300);
+        let pairs = [
+            (x.min_contact_force, y.min_contact_force, w),
+            (x.airborne_time, y.airborne_time, 1e-300),
+            (x.max_car_accel, y.max_car_accel, 1e-300),
+            (x.max_car_disp_change, y.max_car_disp_change, 1e-300),
+            (
+                x.loss.map_or(0.0, |l| l.position),
+                y.loss.map_or(0.0, |l| l.position),
+                1e-300,
+            ),
+        ];
+        let lists = [
+            (&x.max_down, &y.max_down),
+            (&x.max_deck_accel, &y.max_deck_accel),
+            (&x.max_moment, &y.max_moment),
+            (&a.static_down, &b.static_down),
+            (&a.static_moment, &b.static_moment),
+        ];
+        for (i, (p, q, s)) in pairs.into_iter().enumerate() {
+            assert!(close(p, q, tol, s), "{at}: scalar field {i}: {p} vs {q}");
+        }
+        for (i, (p, q)) in lists.into_iter().enumerate() {
+            assert_eq!(p.len(), q.len(), "{at}: list {i}");
+            for (u, v) in p.iter().zip(q.iter()) {
+                assert!(close(*u, *v, tol, 1e-300), "{at}: list {i}: {u} vs {v}");
+            }
+        }
+        identical += (a == b) as usize;
+    }
+    (identical, scalar.len())
+}
+
+const ITERATIVE_TOL: f64 = 10.0 * 1e-8;
+const COUPLED_TOL: f64 = 1e-10;
+
+fn tol(method: &str) -> f64 {
+    if method == "coupled" {
+        COUPLED_TOL
+    } else {
+        ITERATIVE_TOL
+    }
+}
+
+/// A car on `structure` (a `[structure]` section), its solver and law ("" for none), `[sweep]`.
+fn car_on(structure: &str, car: &str, method: &str, law: &str, sweep: &str, extra: &str) -> String {
+    let law = if law.is_empty() {
+        String::new()
+    } else {
+        format!("contact = \"{law}\"\n")
+    };
+    format!(
+        "{structure}\n{car}{law}[motion]\nspeed = 1.05\n[solver]\nmethod = \"{method}\"\ndt = 5e-4\ntolerance = 1e-8\n[sweep]\n{sweep}\n[output]\nmonitor = [0.3, 2.0]\n{extra}"
+    )
+}
+
+#[test]
+fn the_fe_beam_with_both_couplings_and_both_laws_matches_the_scalar_engine() {
+    // 3 speeds (three window lengths: lanes refill mid-run) × 3 masses × 2 stiffnesses;
+    // the soft fast ones lose contact.
+    let axes =
+        "speed = [1.5, 4.0, 6.0]\nmass_ratio = [0.2, 0.6, 1.0]\ncontact_stiffness = [2e4, 1e5]";
+    let beam = structure_from("four-span-beam.toml");
+    let mut identical = (0, 0);
+    for method in ["iterative", "coupled"] {
+        for law in ["bilateral", "unilateral"] {
+            let text = car_on(&beam, PAPER_CAR, method, law, axes, "");
+            let (same, all) = assert_engines_agree(&format!("{method} {law}"), &text, tol(method));
+            identical = (identical.0 + same, identical.1 + all);
+        }
+    }
+    eprintln!("bit for bit the same: {} of {}", identical.0, identical.1);
+}
+
+#[test]
+fn the_plate_with_the_rolling_car_matches_the_scalar_engine() {
+    // Two rail lines, four contacts, three car DOFs; an off-centre car.
+    let plate = structure_from("plate-coarse.toml");
+    let car = format!("{PAPER_CAR}roll_inertia = 0.004\n");
+    let axes =
+        "speed = [1.5, 3.0, 5.0]\nlateral_offset = [0.0, 0.01]\ncontact_stiffness = [3e4, 1e5]";
+    for (method, law) in [("iterative", "bilateral"), ("coupled", "unilateral")] {
+        let text = car_on(&plate, &car, method, law, axes, "");
+        assert_engines_agree(&format!("plate {method} {law}"), &text, tol(method));
+    }
+}
+
+#[test]
+fn dampers_on_a_rough_track_over_sine_modes_match_the_scalar_engine() {
+    // The simply supported beam's analytic shapes, contact dampers (the slope terms) and
+    // ISO 8608 class C: each lane its own seed's table.
+    for method in ["iterative", "coupled"] {
+        let text = format!(
+            "{}[track]\nroughness = \"ISO-C\"\n",
+            paper_car(
+                method,
+                "damping = 20.0",
+                "",
+                "speed = [1.0, 2.5, 4.0]\nirregularity_seed = [1, 2, 3, 4, 5]"
+            )
+        );
+        assert_engines_agree(&format!("rough {method}"), &text, tol(method));
+    }
+}
+
+#[test]
+fn the_force_model_and_the_oscillator_match_the_scalar_engine() {
+    let beam = structure_from("four-span-beam.toml");
+    let force = "[car]\nmodel = \"force\"\nmass = 4.335\naxle_spacing = 0.126\n";
+    let oscillator = "[car]\nmodel = \"oscillator\"\nmass = 4.335\ncontact_stiffness = 3e4\n";
+    let axes = "speed = [0.7, 1.9, 3.3, 5.1, 6.0]\nmass_ratio = [0.3, 0.9]";
+    for (label, car, law) in [
+        ("force", force, ""),
+        ("oscillator", oscillator, "bilateral"),
+    ] {
+        let text = car_on(&beam, car, "iterative", law, axes, "");
+        assert_engines_agree(label, &text, ITERATIVE_TOL);
+    }
+}
+
+#[test]
+fn flagged_scenarios_are_flagged_alike_and_leave_their_lane_neighbours_alone() {
+    // η = 1 at a very stiff contact does not converge; k = 1e300 blows up (its lane is
+    // refilled at once). Each beside ordinary ones in the same lane group.
+    let beam = structure_from("four-span-beam.toml");
+    for (method, stiffness, flag) in [
+        ("iterative", "[1e5, 1e8, 2e5]", "unconverged"),
+        ("coupled", "[1e5, 1e300, 2e5]", "nonfinite"),
+    ] {
+        let axes = format!("contact_stiffness = {stiffness}\nspeed = [2.0, 4.0, 6.0]");
+        let text = car_on(&beam, PAPER_CAR, method, "bilateral", &axes, "");
+        assert_engines_agree(flag, &text, tol(method));
+        let lanes = on(CpuEngine::Lockstep, &text);
+        let flags: Vec<&str> = lanes.iter().map(|r| r.metrics.status().as_str()).collect();
+        // Axes expand in file order: stiffness outer, speed inner.
+        assert_eq!(flags[3..6], [flag; 3], "{flags:?}");
+        assert!(
+            flags[..3].iter().chain(&flags[6..]).all(|f| *f == "ok"),
+            "{flags:?}"
+        );
+    }
+}
