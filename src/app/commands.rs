@@ -348,11 +348,8 @@ pub fn bench(
             used = Some(n);
         }
     }
-    if let Executor::Cpu {
-        engine: CpuEngine::Lockstep,
-        ..
-    } = exec
-    {
+    // The baseline where the lockstep engine ran (`instruction_set` says it did).
+    if b.instruction_set.is_some() {
         crate::app::bench::scalar_baseline(&mut b, used, threads)?;
     }
     if json {

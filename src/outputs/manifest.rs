@@ -1,5 +1,11 @@
 //! `manifest.json`: what a streaming run is (sweep fingerprint, version, backend, shard,
 //! format, chunking) and which chunks are done; the resume and merge checks read it.
+//!
+//! A chunk done mid-run is recorded by appending one line to `journal.jsonl` beside the
+//! manifest (constant work per chunk: rewriting the manifest's growing list each time
+//! would make a run of C chunks write O(C²) bytes). [`read_manifest`] gives the manifest
+//! with the journal's records folded in; the manifest is rewritten whole only at the
+//! run's start, when a resume drops damaged chunks, and at its end (then the journal goes).
 
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -130,20 +136,74 @@ pub fn chunk_path(dir: &Path, k: usize) -> PathBuf {
     dir.join("chunks").join(format!("chunk-{k:08}.csv"))
 }
 
-/// Writes `dir/manifest.json` atomically.
-pub fn write_manifest(dir: &Path, m: &Manifest) -> Result<()> {
-    let text = serde_json::to_string_pretty(m).map_err(|e| Error::Run(e.to_string()))?;
-    write_atomic(&dir.join("manifest.json"), (text + "\n").as_bytes())
+/// The journal of chunks completed since the manifest was last written.
+pub fn journal_path(dir: &Path) -> PathBuf {
+    dir.join("journal.jsonl")
 }
 
-/// Reads a run's manifest.
+/// Writes `dir/manifest.json` atomically, with every record it holds; the journal's
+/// records are then in the manifest, so the journal is removed.
+pub fn write_manifest(dir: &Path, m: &Manifest) -> Result<()> {
+    let text = serde_json::to_string_pretty(m).map_err(|e| Error::Run(e.to_string()))?;
+    write_atomic(&dir.join("manifest.json"), (text + "\n").as_bytes())?;
+    match std::fs::remove_file(journal_path(dir)) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(Error::io(&journal_path(dir), e)),
+        _ => Ok(()),
+    }
+}
+
+/// Records one completed chunk: a line appended to the journal and synced to disk before
+/// the chunk counts as done.
+pub fn append_journal(dir: &Path, record: &ChunkRecord) -> Result<()> {
+    use std::io::Write;
+    let path = journal_path(dir);
+    let line = serde_json::to_string(record).map_err(|e| Error::Run(e.to_string()))? + "\n";
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .map_err(|e| Error::io(&path, e))?;
+    f.write_all(line.as_bytes())
+        .and_then(|_| f.sync_data())
+        .map_err(|e| Error::io(&path, e))
+}
+
+/// Reads a run's manifest, with the journal's records folded into `completed` (a later
+/// record of a chunk replaces an earlier one; a torn last line, from a run killed while
+/// appending it, is ignored: that chunk is redone).
 pub fn read_manifest(dir: &Path) -> Result<Manifest> {
     let path = dir.join("manifest.json");
     let text = crate::error::read_input(&path, "run manifest (manifest.json)")?;
-    serde_json::from_str(&text).map_err(|e| Error::Parse {
+    let mut m: Manifest = serde_json::from_str(&text).map_err(|e| Error::Parse {
         file: path.display().to_string(),
         message: e.to_string(),
-    })
+    })?;
+    let journal = journal_path(dir);
+    let lines = match std::fs::read_to_string(&journal) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(m),
+        Err(e) => return Err(Error::io(&journal, e)),
+    };
+    let mut by_chunk: std::collections::BTreeMap<usize, ChunkRecord> =
+        m.completed.drain(..).map(|c| (c.chunk, c)).collect();
+    let count = lines.lines().count();
+    for (i, line) in lines.lines().enumerate() {
+        match serde_json::from_str::<ChunkRecord>(line) {
+            Ok(c) => {
+                by_chunk.insert(c.chunk, c);
+            }
+            // Only the last line can be torn; anything else is a damaged journal.
+            Err(_) if i + 1 == count && !lines.ends_with('\n') => {}
+            Err(e) => {
+                return Err(Error::Parse {
+                    file: format!("{}, line {}", journal.display(), i + 1),
+                    message: e.to_string(),
+                });
+            }
+        }
+    }
+    m.completed = by_chunk.into_values().collect();
+    Ok(m)
 }
 
 /// A refusal to resume or merge, naming the manifest key.
@@ -184,5 +244,75 @@ impl Manifest {
             batches: None,
         }
         .with(&stats, steps)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(chunk: usize, rows: usize) -> ChunkRecord {
+        ChunkRecord {
+            chunk,
+            rows,
+            scenario_steps: 10,
+            seconds: 0.5,
+            gpu: Default::default(),
+            sha256: "ab".into(),
+        }
+    }
+
+    fn manifest(completed: Vec<ChunkRecord>) -> Manifest {
+        Manifest {
+            vbisweep_version: "0".into(),
+            sweep_file: "s.toml".into(),
+            sweep_hash: "h".into(),
+            backend: "cpu".into(),
+            adapter: None,
+            precision: "f64".into(),
+            threads: 1,
+            format: Format::Csv,
+            shard: None,
+            ids: 0..40,
+            chunk_size: 4,
+            chunks: 10,
+            completed,
+            complete: false,
+            histories: None,
+        }
+    }
+
+    #[test]
+    fn the_journal_folds_into_the_manifest_and_a_torn_last_line_is_ignored() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        write_manifest(d, &manifest(vec![record(0, 4)])).unwrap();
+        let size = std::fs::metadata(d.join("manifest.json")).unwrap().len();
+        for k in [2, 1, 2] {
+            append_journal(d, &record(k, k)).unwrap();
+        }
+        // The manifest itself does not grow with the chunks done.
+        assert_eq!(
+            std::fs::metadata(d.join("manifest.json")).unwrap().len(),
+            size
+        );
+        // A run killed while appending leaves a line without its end: that chunk is undone.
+        use std::io::Write;
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(journal_path(d))
+            .unwrap();
+        f.write_all(b"{\"chunk\": 7, \"rows\"").unwrap();
+        let m = read_manifest(d).unwrap();
+        let got: Vec<(usize, usize)> = m.completed.iter().map(|c| (c.chunk, c.rows)).collect();
+        assert_eq!(got, [(0, 4), (1, 1), (2, 2)]);
+        // Writing the manifest whole takes the journal's records in and removes it.
+        write_manifest(d, &m).unwrap();
+        assert!(!journal_path(d).exists());
+        assert_eq!(read_manifest(d).unwrap().completed.len(), 3);
+        // A damaged line that is not the last is an error naming the journal's line.
+        std::fs::write(journal_path(d), "{\"chunk\": 7\n{}\n").unwrap();
+        let e = read_manifest(d).unwrap_err().to_string();
+        assert!(e.contains("journal.jsonl, line 1"), "{e}");
     }
 }

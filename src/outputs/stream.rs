@@ -16,7 +16,8 @@ use std::time::Instant;
 
 use super::atomic::write_atomic;
 use super::manifest::{
-    ChunkRecord, Manifest, chunk_path, read_manifest, refuse, sweep_hash, write_manifest,
+    ChunkRecord, Manifest, append_journal, chunk_path, read_manifest, refuse, sweep_hash,
+    write_manifest,
 };
 pub use super::manifest::{Format, Shard};
 use super::summary::{Health, Summary};
@@ -309,9 +310,10 @@ fn announce(sweep: &Sweep, manifest: &Manifest, threads: usize) -> String {
     )
 }
 
-/// The CPU's rate per thread for the paper's car (measured on a 2-core Xeon, f64): only an
-/// order of magnitude for the up-front estimate; the progress lines give the real one.
-const NOMINAL_CPU_RATE: f64 = 1.5e6;
+/// The CPU's rate per thread for the paper's car on the lockstep engine (measured on a
+/// 2-core Xeon, f64): only an order of magnitude for the up-front estimate; the progress
+/// lines give the real one.
+const NOMINAL_CPU_RATE: f64 = 2.5e6;
 
 /// A fresh run's directory: refused when it holds the outputs of another sweep file (unless
 /// `force`; a run of the same file, edited or not, may replace its own); the earlier run's
@@ -427,9 +429,9 @@ fn run_chunks(
             gpu,
             sha256: super::manifest::sha256_hex(&bytes),
         });
-        manifest.completed.sort_by_key(|c| c.chunk);
-        write_manifest(out, manifest)?;
+        append_journal(out, manifest.completed.last().expect("just pushed"))?;
     }
+    manifest.completed.sort_by_key(|c| c.chunk);
     pb.finish();
     Ok(())
 }

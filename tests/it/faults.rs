@@ -69,10 +69,9 @@ fn faulted(d: &Path, sweep: &Path) -> std::path::PathBuf {
         stderr.contains("scenarios.csv") && stderr.contains("too large"),
         "{stderr}"
     );
-    // The manifest is valid JSON and every completed chunk is a whole, parseable table.
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap())
-            .expect("a valid manifest");
+    // The manifest (with its journal) is valid and every completed chunk is a whole,
+    // parseable table.
+    let m = manifest_of(&out);
     assert_eq!(m["complete"], false);
     let completed = m["completed"].as_array().unwrap();
     assert_eq!(
@@ -218,7 +217,7 @@ fn a_model_or_modes_file_changed_before_the_resume_is_refused() {
 
 #[test]
 fn a_write_failure_between_chunks_keeps_the_completed_ones_and_resumes() {
-    // Chunks of 2 scenarios (about 1.4 KiB each) under a 2 KiB limit: the manifest, which
+    // Chunks of 2 scenarios (about 1.4 KiB each) under a 2 KiB limit: the journal, which
     // grows by one record per chunk, outgrows the limit after a few chunks, mid-run.
     let d = temp_dir("fault-mid");
     let sweep = sweep_file(&d);
@@ -229,12 +228,10 @@ fn a_write_failure_between_chunks_keeps_the_completed_ones_and_resumes() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(
-        stderr.contains("manifest.json") && stderr.contains("too large"),
+        stderr.contains("journal.jsonl") && stderr.contains("too large"),
         "{stderr}"
     );
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap())
-            .expect("the last manifest written is whole");
+    let m = manifest_of(&out);
     let done = m["completed"].as_array().unwrap().len();
     assert!(done > 0 && done < 300, "{done} chunks recorded");
     let o = try_run_cli(&sweep, &out, &["--chunk", "2", "--resume"]);
@@ -244,4 +241,10 @@ fn a_write_failure_between_chunks_keeps_the_completed_ones_and_resumes() {
             == std::fs::read(reference.join("scenarios.csv")).unwrap(),
         "the resumed table differs from the unfaulted one"
     );
+}
+
+/// The run's manifest with its journal's records folded in, as JSON.
+fn manifest_of(out: &Path) -> serde_json::Value {
+    let m = vbisweep::outputs::manifest::read_manifest(out).expect("a valid manifest and journal");
+    serde_json::to_value(m).unwrap()
 }

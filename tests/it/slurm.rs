@@ -184,9 +184,12 @@ fn a_sweep_as_a_slurm_job_array_merges_to_the_single_run_even_after_a_killed_sha
         .nth(2)
         .expect("array job id")
         .to_string();
-    let manifest = out.join("shard-1/manifest.json");
+    // A chunk done is a record in the journal (or, once the shard is done, the manifest).
+    let records = ["journal.jsonl", "manifest.json"].map(|f| out.join("shard-1").join(f));
     wait("shard 1's first chunk", Duration::from_secs(60), || {
-        std::fs::read_to_string(&manifest).is_ok_and(|m| m.contains("\"rows\""))
+        records
+            .iter()
+            .any(|f| std::fs::read_to_string(f).is_ok_and(|m| m.contains("\"rows\"")))
     });
     ok(sh(&conf, &format!("scancel {array}_1")), "scancel");
     // The merge job depended on every shard: it must be removed, not left pending.

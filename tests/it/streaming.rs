@@ -32,7 +32,12 @@ const SPEEDS: &str = "{ from = 0.5, to = 40.0, steps = 30 }";
 fn summary_results(dir: &Path) -> String {
     let mut v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    for k in ["wall_seconds", "scenario_steps_per_s", "threads"] {
+    for k in [
+        "wall_seconds",
+        "scenario_steps_per_s",
+        "threads",
+        "lockstep_efficiency",
+    ] {
         v.as_object_mut().unwrap().remove(k).expect(k);
     }
     serde_json::to_string_pretty(&v).unwrap()
@@ -193,10 +198,15 @@ fn shards_merged_equal_a_single_run_and_bad_merges_are_refused() {
     refused(&[s(3, 0), s(3, 1), unfinished], &["complete", "--resume"]);
 }
 
+/// The completed chunks' records: the manifest's with its journal's folded in.
 fn completed_chunks(dir: &Path) -> Option<Vec<serde_json::Value>> {
-    let text = std::fs::read_to_string(dir.join("manifest.json")).ok()?;
-    let m: serde_json::Value = serde_json::from_str(&text).expect("the manifest is never torn");
-    Some(m["completed"].as_array()?.clone())
+    dir.join("manifest.json").exists().then_some(())?;
+    let m = vbisweep::outputs::manifest::read_manifest(dir).expect("the manifest is never torn");
+    Some(
+        serde_json::to_value(m).unwrap()["completed"]
+            .as_array()?
+            .clone(),
+    )
 }
 
 /// Starts a run with one-scenario chunks on one thread (stderr kept for the caller).
@@ -261,6 +271,14 @@ fn killed_runs_resume_to_identical_outputs_without_redoing_chunks() {
                 "killed mid-run: {} chunks",
                 before.len()
             );
+            // Mid-run the manifest is as written at the start (it does not grow with the
+            // chunks done): the records are lines of the journal.
+            let raw: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap())
+                    .unwrap();
+            assert_eq!(raw["completed"], serde_json::json!([]));
+            let journal = std::fs::read_to_string(out.join("journal.jsonl")).unwrap();
+            assert!(journal.lines().count() >= before.len(), "{journal}");
         }
         let resumed = if out.join("manifest.json").exists() {
             run(&f, &out, &["--resume"])

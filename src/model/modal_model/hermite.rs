@@ -245,18 +245,58 @@ impl ShapeEval for HermiteShapes {
         }
         let v = &self.value[rail];
         let t = &self.slope[rail];
-        for i in 0..n {
-            let (mut p, mut d) = ([0.0; W], [0.0; W]);
-            for l in 0..W {
-                let (a, b) = (elem[l] * n + i, (elem[l] + 1) * n + i);
-                p[l] = w[0][l] * v[a] + w[1][l] * t[a] + w[2][l] * v[b] + w[3][l] * t[b];
-                if SLOPES {
-                    d[l] = w[4][l] * v[a] + w[5][l] * t[a] + w[6][l] * v[b] + w[7][l] * t[b];
+        // Blocks of 8 modes: each lane's 8 values from its element's rows (contiguous,
+        // one vector expression), then the 8 × 8 block turned to lane-minor order.
+        let combine = |rows: &[&[f64]; 4], wl: &[f64], out: &mut [f64]| {
+            for (k, o) in out.iter_mut().enumerate() {
+                *o = wl[0] * rows[0][k]
+                    + wl[1] * rows[1][k]
+                    + wl[2] * rows[2][k]
+                    + wl[3] * rows[3][k];
+            }
+        };
+        let mut block = [[0.0; 8]; W];
+        for start in (0..n).step_by(8) {
+            let len = (n - start).min(8);
+            for pass in 0..1 + SLOPES as usize {
+                for l in 0..W {
+                    let a = elem[l] * n + start;
+                    let b = a + n;
+                    let rows = [
+                        &v[a..a + len],
+                        &t[a..a + len],
+                        &v[b..b + len],
+                        &t[b..b + len],
+                    ];
+                    let wl: [f64; 4] = std::array::from_fn(|k| w[4 * pass + k][l]);
+                    if len == 8 {
+                        // A fixed-size block: the compiler's vector form.
+                        let r: [&[f64; 8]; 4] =
+                            std::array::from_fn(|k| rows[k].try_into().unwrap());
+                        for (k, o) in block[l].iter_mut().enumerate() {
+                            *o = wl[0] * r[0][k]
+                                + wl[1] * r[1][k]
+                                + wl[2] * r[2][k]
+                                + wl[3] * r[3][k];
+                        }
+                    } else {
+                        combine(&rows, &wl, &mut block[l][..len]);
+                    }
+                }
+                let out = if pass == 0 { &mut *phi } else { &mut *dphi };
+                for (k, o) in out[start..start + len].iter_mut().enumerate() {
+                    for l in 0..W {
+                        o[l] = block[l][k];
+                    }
                 }
             }
-            phi[i] = inside_or_zero(&inside, p);
-            if SLOPES {
-                dphi[i] = inside_or_zero(&inside, d);
+        }
+        for p in &mut phi[..n] {
+            *p = inside_or_zero(&inside, *p);
+        }
+        if SLOPES {
+            for d in &mut dphi[..n] {
+                *d = inside_or_zero(&inside, *d);
             }
         }
         // Off the line every residual is 0; on it only the influence lines' are written.

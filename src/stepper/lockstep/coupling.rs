@@ -7,7 +7,7 @@
 use nalgebra::Matrix4;
 
 use super::data::{LaneData, LaneModel};
-use super::{L, W};
+use super::lanes::{L, Mask, W, dot, lever_dot};
 use crate::model::modal_model::ShapeEval;
 use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
 
@@ -22,8 +22,8 @@ pub(crate) struct LaneSolution {
 impl LaneSolution {
     pub fn new() -> LaneSolution {
         LaneSolution {
-            y: [[0.0; W]; MAX_DOFS],
-            force: [[0.0; W]; MAX_CONTACTS],
+            y: [L::ZERO; MAX_DOFS],
+            force: [L::ZERO; MAX_CONTACTS],
             iterations: [0; W],
             converged: [false; W],
         }
@@ -43,40 +43,16 @@ pub(crate) trait LaneCoupling: Sync {
     );
 }
 
-/// Σ_i a_i b_i in lane l, in `stepper::dot`'s order (`Sum` starts from −0).
-#[inline(always)]
-fn dot_lanes(a: &[L], b: &[L]) -> L {
-    let mut s = [-0.0; W];
-    for (x, y) in a.iter().zip(b) {
-        for l in 0..W {
-            s[l] += x[l] * y[l];
-        }
-    }
-    s
-}
-
-#[inline(always)]
-fn lever_dot_lanes(lever: &[L; MAX_DOFS], y: &[L; MAX_DOFS]) -> L {
-    let mut out = [0.0; W];
-    for l in 0..W {
-        out[l] = lever[0][l] * y[0][l] + lever[1][l] * y[1][l] + lever[2][l] * y[2][l];
-    }
-    out
-}
-
 /// u = D⁻¹ rq and dphi_c = D⁻¹ φ_c (`stepper::prepare_modal`).
 #[inline(always)]
 fn prepare_modal(n: usize, nc: usize, d: &mut LaneData) {
-    for i in 0..n {
-        for l in 0..W {
-            d.u[i][l] = d.dinv[i][l] * d.rq[i][l];
-        }
+    for ((u, dinv), rq) in d.u.iter_mut().zip(&d.dinv).zip(&d.rq) {
+        *u = *dinv * *rq;
     }
     for c in 0..nc {
-        for i in 0..n {
-            for l in 0..W {
-                d.dphi[c * n + i][l] = d.dinv[i][l] * d.phi[c * n + i][l];
-            }
+        let phi = &d.phi[c * n..(c + 1) * n];
+        for ((dp, dinv), p) in d.dphi[c * n..(c + 1) * n].iter_mut().zip(&d.dinv).zip(phi) {
+            *dp = *dinv * *p;
         }
     }
 }
@@ -84,34 +60,29 @@ fn prepare_modal(n: usize, nc: usize, d: &mut LaneData) {
 /// The car's 2- or 3-DOF system by Cramer's rule, lane by lane (`solve_car_dofs`).
 #[inline(always)]
 fn solve_car_lanes(dofs: usize, a: &[[L; MAX_DOFS]; MAX_DOFS], b: &[L; MAX_DOFS]) -> [L; MAX_DOFS] {
-    let mut y = [[0.0; W]; MAX_DOFS];
     if dofs == 3 {
-        for l in 0..W {
-            let c00 = a[1][1][l] * a[2][2][l] - a[1][2][l] * a[2][1][l];
-            let c01 = a[1][2][l] * a[2][0][l] - a[1][0][l] * a[2][2][l];
-            let c02 = a[1][0][l] * a[2][1][l] - a[1][1][l] * a[2][0][l];
-            let inv_det = 1.0 / (a[0][0][l] * c00 + a[0][1][l] * c01 + a[0][2][l] * c02);
-            let x0 = b[0][l] * c00
-                + a[0][1][l] * (b[2][l] * a[1][2][l] - b[1][l] * a[2][2][l])
-                + a[0][2][l] * (b[1][l] * a[2][1][l] - b[2][l] * a[1][1][l]);
-            let x1 = a[0][0][l] * (b[1][l] * a[2][2][l] - b[2][l] * a[1][2][l])
-                + b[0][l] * c01
-                + a[0][2][l] * (b[2][l] * a[1][0][l] - b[1][l] * a[2][0][l]);
-            let x2 = a[0][0][l] * (b[2][l] * a[1][1][l] - b[1][l] * a[2][1][l])
-                + a[0][1][l] * (b[1][l] * a[2][0][l] - b[2][l] * a[1][0][l])
-                + b[0][l] * c02;
-            y[0][l] = x0 * inv_det;
-            y[1][l] = x1 * inv_det;
-            y[2][l] = x2 * inv_det;
-        }
+        let c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
+        let c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
+        let c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
+        let inv_det = 1.0 / (a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02);
+        let x0 = b[0] * c00
+            + a[0][1] * (b[2] * a[1][2] - b[1] * a[2][2])
+            + a[0][2] * (b[1] * a[2][1] - b[2] * a[1][1]);
+        let x1 = a[0][0] * (b[1] * a[2][2] - b[2] * a[1][2])
+            + b[0] * c01
+            + a[0][2] * (b[2] * a[1][0] - b[1] * a[2][0]);
+        let x2 = a[0][0] * (b[2] * a[1][1] - b[1] * a[2][1])
+            + a[0][1] * (b[1] * a[2][0] - b[2] * a[1][0])
+            + b[0] * c02;
+        [x0 * inv_det, x1 * inv_det, x2 * inv_det]
     } else {
-        for l in 0..W {
-            let det = a[0][0][l] * a[1][1][l] - a[0][1][l] * a[1][0][l];
-            y[0][l] = (b[0][l] * a[1][1][l] - a[0][1][l] * b[1][l]) / det;
-            y[1][l] = (a[0][0][l] * b[1][l] - a[1][0][l] * b[0][l]) / det;
-        }
+        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+        [
+            (b[0] * a[1][1] - a[0][1] * b[1]) / det,
+            (a[0][0] * b[1] - a[1][0] * b[0]) / det,
+            L::ZERO,
+        ]
     }
-    y
 }
 
 /// The paper's iterative coupling over lanes (`iterative::Iterative`).
@@ -131,87 +102,70 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
         let s = &self.0;
         prepare_modal(n, nc, d);
         // Predictor: the forces extrapolated quadratically from the last three steps.
-        let mut guess = [[0.0; W]; MAX_CONTACTS];
+        let mut guess = [L::ZERO; MAX_CONTACTS];
         for c in 0..nc {
-            for l in 0..W {
-                guess[c][l] = 3.0 * d.force[c][l] - 3.0 * d.force_old[c][l] + d.force_old2[c][l];
+            guess[c] = 3.0 * d.force[c] - 3.0 * d.force_old[c] + d.force_old2[c];
+        }
+        d.q_k.copy_from_slice(&d.u);
+        for c in 0..nc {
+            for (q, dp) in d.q_k.iter_mut().zip(&d.dphi[c * n..(c + 1) * n]) {
+                *q += *dp * guess[c];
             }
         }
-        for i in 0..n {
-            d.q_k[i] = d.u[i];
-        }
-        for c in 0..nc {
-            for i in 0..n {
-                for l in 0..W {
-                    d.q_k[i][l] += d.dphi[c * n + i][l] * guess[c][l];
-                }
-            }
-        }
-        let mut rail = [[0.0; W]; MAX_CONTACTS];
+        let mut rail = [L::ZERO; MAX_CONTACTS];
         for (c, rc) in rail.iter_mut().enumerate().take(nc) {
-            *rc = dot_lanes(&d.psi[c * n..(c + 1) * n], &d.q_k[..n]);
+            *rc = dot(&d.psi[c * n..(c + 1) * n], &d.q_k);
         }
         let mut running = d.live;
         let mut iterations = 0;
         loop {
             iterations += 1;
             let (y, force, car_ok) = car_solve::<UNILATERAL, S>(m, d, r, car_rhs, &rail, &running);
-            let (mut diff2, mut step2, mut norm2) = ([0.0; W], [0.0; W], [0.0; W]);
-            let mut next_rail = [[0.0; W]; MAX_CONTACTS];
-            // The lane loop innermost everywhere: one vector operation per line.
+            // One pass over the modes: q′, the convergence norms, the relaxed next iterate
+            // and its rail terms.
+            let (mut diff2, mut step2, mut norm2) = (L::ZERO, L::ZERO, L::ZERO);
+            let mut next_rail = [L::ZERO; MAX_CONTACTS];
             for i in 0..n {
                 let mut qp = d.u[i];
                 for c in 0..nc {
-                    let dp = &d.dphi[c * n + i];
-                    for l in 0..W {
-                        qp[l] += dp[l] * force[c][l];
-                    }
+                    qp += d.dphi[c * n + i] * force[c];
                 }
                 d.q_prime[i] = qp;
-                let mut qn = [0.0; W];
-                for l in 0..W {
-                    let dq = qp[l] - d.q_k[i][l];
-                    let e = qp[l] - d.q[i][l];
-                    diff2[l] += dq * dq;
-                    step2[l] += e * e;
-                    norm2[l] += qp[l] * qp[l];
-                    qn[l] = d.q_k[i][l] + s.relaxation * dq;
-                }
+                let dq = qp - d.q_k[i];
+                let e = qp - d.q[i];
+                diff2 += dq * dq;
+                step2 += e * e;
+                norm2 += qp * qp;
+                let qn = d.q_k[i] + s.relaxation * dq;
                 d.q_k[i] = qn;
                 for c in 0..nc {
-                    let ps = &d.psi[c * n + i];
-                    for l in 0..W {
-                        next_rail[c][l] += ps[l] * qn[l];
-                    }
+                    next_rail[c] += d.psi[c * n + i] * qn;
                 }
             }
+            // NaN compares false: a blown-up iteration never counts as converged.
+            let test = diff2
+                .sqrt()
+                .le(s.tolerance * (step2.sqrt() + s.floor * norm2.sqrt()));
             let mut finishing = [false; W];
+            let mut any_finishing = false;
             for l in 0..W {
-                // NaN compares false: a blown-up iteration never counts as converged.
-                let converged = car_ok[l]
-                    && diff2[l].sqrt()
-                        <= s.tolerance * (step2[l].sqrt() + s.floor * norm2[l].sqrt());
+                let converged = car_ok[l] && test[l];
                 finishing[l] = running[l] && (converged || iterations >= s.max_iterations);
+                any_finishing |= finishing[l];
                 if finishing[l] {
                     out.iterations[l] = iterations;
                     out.converged[l] = converged;
-                    for k in 0..MAX_DOFS {
-                        out.y[k][l] = y[k][l];
-                    }
-                    for c in 0..MAX_CONTACTS {
-                        out.force[c][l] = force[c][l];
-                    }
                 }
             }
-            if finishing.iter().any(|&f| f) {
-                for i in 0..n {
-                    for l in 0..W {
-                        d.q1[i][l] = if finishing[l] {
-                            d.q_prime[i][l]
-                        } else {
-                            d.q1[i][l]
-                        };
-                    }
+            if any_finishing {
+                for k in 0..MAX_DOFS {
+                    out.y[k] = L::select(&finishing, y[k], out.y[k]);
+                }
+                for c in 0..MAX_CONTACTS {
+                    out.force[c] = L::select(&finishing, force[c], out.force[c]);
+                }
+                for (q1, qp) in d.q1.iter_mut().zip(&d.q_prime) {
+                    *q1 = L::select(&finishing, *qp, *q1);
                 }
             }
             let mut any = false;
@@ -236,75 +190,71 @@ fn car_solve<const UNILATERAL: bool, S: ShapeEval>(
     r: &[L; MAX_CONTACTS],
     car_rhs: &[L; MAX_DOFS],
     rail: &[L; MAX_CONTACTS],
-    mask: &[bool; W],
-) -> ([L; MAX_DOFS], [L; MAX_CONTACTS], [bool; W]) {
+    mask: &Mask,
+) -> ([L; MAX_DOFS], [L; MAX_CONTACTS], Mask) {
     let (nc, dofs) = (m.nc, m.dofs);
     let trials = if UNILATERAL { 2 * nc + 2 } else { 1 };
-    let mut y = [[0.0; W]; MAX_DOFS];
-    let mut force = [[0.0; W]; MAX_CONTACTS];
-    let mut done = [false; W];
-    for l in 0..W {
-        done[l] = !mask[l];
-    }
+    let mut y = [L::ZERO; MAX_DOFS];
+    let mut force = [L::ZERO; MAX_CONTACTS];
+    let mut done = mask.map(|on| !on);
     let mut ok = [false; W];
     for _ in 0..trials {
-        let mut a = [[[0.0; W]; MAX_DOFS]; MAX_DOFS];
+        let mut a = [[L::ZERO; MAX_DOFS]; MAX_DOFS];
         for (k, row) in a.iter_mut().enumerate() {
             row[k] = d.car_diag[k];
         }
         let mut b = *car_rhs;
         for c in 0..nc {
-            let (lev, g, act) = (&d.lever[c], &d.g[c], &d.active[c]);
+            let (lev, g) = (&d.lever[c], d.g[c]);
+            let load = r[c] - rail[c];
             for p in 0..dofs {
                 for q in 0..dofs {
-                    for l in 0..W {
-                        let sum = a[p][q][l] + g[l] * lev[p][l] * lev[q][l];
-                        a[p][q][l] = if !UNILATERAL || act[l] {
-                            sum
-                        } else {
-                            a[p][q][l]
-                        };
-                    }
+                    let sum = a[p][q] + g * lev[p] * lev[q];
+                    a[p][q] = if UNILATERAL {
+                        L::select(&d.active[c], sum, a[p][q])
+                    } else {
+                        sum
+                    };
                 }
-                for l in 0..W {
-                    let sum = b[p][l] - lev[p][l] * (r[c][l] - rail[c][l]);
-                    b[p][l] = if !UNILATERAL || act[l] { sum } else { b[p][l] };
-                }
+                let sum = b[p] - lev[p] * load;
+                b[p] = if UNILATERAL {
+                    L::select(&d.active[c], sum, b[p])
+                } else {
+                    sum
+                };
             }
         }
         let y_trial = solve_car_lanes(dofs, &a, &b);
         let mut settled = [true; W];
-        let mut f_trial = [[0.0; W]; MAX_CONTACTS];
+        let mut f_trial = [L::ZERO; MAX_CONTACTS];
         for c in 0..nc {
-            let ld = lever_dot_lanes(&d.lever[c], &y_trial);
-            for l in 0..W {
-                let f = d.g[c][l] * ld[l] - rail[c][l] + r[c][l];
-                if UNILATERAL {
-                    // Compression is F ≤ 0 (the spring pushes the rail down).
-                    let now_active = f <= 0.0;
-                    settled[l] &= now_active == d.active[c][l];
+            let f = d.g[c] * lever_dot(&d.lever[c], &y_trial) - rail[c] + r[c];
+            if UNILATERAL {
+                // Compression is F ≤ 0 (the spring pushes the rail down).
+                let now_active = f.le(L::ZERO);
+                for l in 0..W {
+                    settled[l] &= now_active[l] == d.active[c][l];
                     if !done[l] {
-                        d.active[c][l] = now_active;
+                        d.active[c][l] = now_active[l];
                     }
-                    f_trial[c][l] = if now_active { f } else { 0.0 };
-                } else {
-                    f_trial[c][l] = f;
                 }
+                f_trial[c] = L::select(&now_active, f, L::ZERO);
+            } else {
+                f_trial[c] = f;
             }
+        }
+        let open = done.map(|x| !x);
+        for k in 0..MAX_DOFS {
+            y[k] = L::select(&open, y_trial[k], y[k]);
+        }
+        for c in 0..MAX_CONTACTS {
+            force[c] = L::select(&open, f_trial[c], force[c]);
         }
         let mut all = true;
         for l in 0..W {
-            if !done[l] {
-                for k in 0..MAX_DOFS {
-                    y[k][l] = y_trial[k][l];
-                }
-                for c in 0..MAX_CONTACTS {
-                    force[c][l] = f_trial[c][l];
-                }
-                if settled[l] {
-                    done[l] = true;
-                    ok[l] = true;
-                }
+            if !done[l] && settled[l] {
+                done[l] = true;
+                ok[l] = true;
             }
             all &= done[l];
         }
@@ -332,17 +282,14 @@ impl<const UNILATERAL: bool> LaneCoupling for Coupled<UNILATERAL> {
     ) {
         let (n, nc, dofs) = (m.n, m.nc, m.dofs);
         prepare_modal(n, nc, d);
-        let mut coupling = [[[0.0; W]; MAX_CONTACTS]; MAX_CONTACTS];
-        let mut h = [[0.0; W]; MAX_CONTACTS];
+        let mut coupling = [[L::ZERO; MAX_CONTACTS]; MAX_CONTACTS];
+        let mut h = [L::ZERO; MAX_CONTACTS];
         for c in 0..nc {
             let psi = &d.psi[c * n..(c + 1) * n];
             for (k, ck) in coupling[c].iter_mut().enumerate().take(nc) {
-                *ck = dot_lanes(psi, &d.dphi[k * n..(k + 1) * n]);
+                *ck = dot(psi, &d.dphi[k * n..(k + 1) * n]);
             }
-            let pu = dot_lanes(psi, &d.u[..n]);
-            for l in 0..W {
-                h[c][l] = r[c][l] - pu[l];
-            }
+            h[c] = r[c] - dot(psi, &d.u);
         }
         for l in (0..W).filter(|&l| d.live[l]) {
             let lever = |c: usize| -> [f64; MAX_DOFS] { std::array::from_fn(|k| d.lever[c][k][l]) };
@@ -453,22 +400,17 @@ impl LaneCoupling for Prescribed {
         out: &mut LaneSolution,
     ) {
         let (n, nc) = (m.n, m.nc);
-        for i in 0..n {
-            d.q1[i] = d.rq[i];
-        }
+        d.q1.copy_from_slice(&d.rq);
         for c in 0..nc {
-            for i in 0..n {
-                for l in 0..W {
-                    d.q1[i][l] += d.phi[c * n + i][l] * d.prescribed_force[c][l];
-                }
+            let f = d.prescribed_force[c];
+            for (q, p) in d.q1.iter_mut().zip(&d.phi[c * n..(c + 1) * n]) {
+                *q += *p * f;
             }
         }
-        for i in 0..n {
-            for l in 0..W {
-                d.q1[i][l] *= d.dinv[i][l];
-            }
+        for (q, dinv) in d.q1.iter_mut().zip(&d.dinv) {
+            *q *= *dinv;
         }
-        out.y = [[0.0; W]; MAX_DOFS];
+        out.y = [L::ZERO; MAX_DOFS];
         out.force = d.prescribed_force;
         out.iterations = [1; W];
         out.converged = [true; W];

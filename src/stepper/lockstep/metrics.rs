@@ -2,7 +2,7 @@
 //! the per-point maxima in structure-of-arrays form so that a step records all lanes in a
 //! few vector operations. Each lane's result is what the scalar accumulator gives.
 
-use super::{L, W};
+use super::lanes::{L, Mask, W};
 use crate::metrics::{LossOfContact, ScenarioMetrics};
 use crate::model::vehicle::ContactLaw;
 
@@ -32,14 +32,14 @@ impl LaneMetrics {
             law,
             points,
             accel_points,
-            max_down: vec![[f64::NEG_INFINITY; W]; points],
-            max_deck_accel: vec![[0.0; W]; accel_points],
-            min_contact_force: [f64::INFINITY; W],
-            static_wheel_load: [0.0; W],
+            max_down: vec![L::splat(f64::NEG_INFINITY); points],
+            max_deck_accel: vec![L::ZERO; accel_points],
+            min_contact_force: L::splat(f64::INFINITY),
+            static_wheel_load: L::ZERO,
             loss: [None; W],
-            airborne_time: [0.0; W],
-            max_car_accel: [0.0; W],
-            max_car_disp_change: [0.0; W],
+            airborne_time: L::ZERO,
+            max_car_accel: L::ZERO,
+            max_car_disp_change: L::ZERO,
             steps: [0; W],
             total_iterations: [0; W],
             max_iterations: [0; W],
@@ -71,20 +71,16 @@ impl LaneMetrics {
 
     /// Deflections (upward positive) at the tracked points, of the lanes in `mask`.
     #[inline(always)]
-    pub(crate) fn record_points(&mut self, mask: &[bool; W], w: &[L]) {
+    pub(crate) fn record_points(&mut self, mask: &Mask, w: &[L]) {
         for (m, wp) in self.max_down.iter_mut().zip(w) {
-            for l in 0..W {
-                m[l] = if mask[l] { m[l].max(-wp[l]) } else { m[l] };
-            }
+            *m = L::select(mask, m.max(-*wp), *m);
         }
     }
 
     #[inline(always)]
-    pub(crate) fn record_point_accels(&mut self, mask: &[bool; W], a: &[L]) {
+    pub(crate) fn record_point_accels(&mut self, mask: &Mask, a: &[L]) {
         for (m, ap) in self.max_deck_accel.iter_mut().zip(a) {
-            for l in 0..W {
-                m[l] = if mask[l] { m[l].max(ap[l].abs()) } else { m[l] };
-            }
+            *m = L::select(mask, m.max(ap.abs()), *m);
         }
     }
 
@@ -93,33 +89,37 @@ impl LaneMetrics {
     #[inline(always)]
     pub(crate) fn record_contacts(
         &mut self,
-        mask: &[bool; W],
+        mask: &Mask,
         time: &L,
         dt: f64,
         force: &[L],
         wheels: &[L],
-        active: &[[bool; W]],
+        active: &[Mask],
         x: &[L],
     ) {
         let mut airborne = [false; W];
         for c in 0..force.len() {
+            // + 0.0 turns the −0.0 of a lifted wheel into 0.
+            let compression = -force[c] / wheels[c] + 0.0;
+            self.min_contact_force = L::select(
+                mask,
+                self.min_contact_force.min(compression),
+                self.min_contact_force,
+            );
+            let lost = match self.law {
+                ContactLaw::Bilateral => compression.lt(L::ZERO),
+                ContactLaw::Unilateral => active[c].map(|a| !a),
+            };
             for l in 0..W {
-                // + 0.0 turns the −0.0 of a lifted wheel into 0.
-                let compression = -force[c][l] / wheels[c][l] + 0.0;
-                if mask[l] {
-                    self.min_contact_force[l] = self.min_contact_force[l].min(compression);
-                }
-                let lost = match self.law {
-                    ContactLaw::Bilateral => compression < 0.0,
-                    ContactLaw::Unilateral => !active[c][l],
-                };
-                airborne[l] |= lost && mask[l];
-                if lost && mask[l] && self.loss[l].is_none() {
-                    self.loss[l] = Some(LossOfContact {
-                        time: time[l],
-                        contact: c,
-                        position: x[c][l],
-                    });
+                if lost[l] && mask[l] {
+                    airborne[l] = true;
+                    if self.loss[l].is_none() {
+                        self.loss[l] = Some(LossOfContact {
+                            time: time[l],
+                            contact: c,
+                            position: x[c][l],
+                        });
+                    }
                 }
             }
         }
@@ -133,19 +133,19 @@ impl LaneMetrics {
     }
 
     #[inline(always)]
-    pub(crate) fn record_car(&mut self, mask: &[bool; W], accel: &L, disp_change: &L) {
-        for l in 0..W {
-            if mask[l] {
-                self.max_car_accel[l] = self.max_car_accel[l].max(accel[l]);
-                self.max_car_disp_change[l] = self.max_car_disp_change[l].max(disp_change[l]);
-            }
-        }
+    pub(crate) fn record_car(&mut self, mask: &Mask, accel: &L, disp_change: &L) {
+        self.max_car_accel = L::select(mask, self.max_car_accel.max(*accel), self.max_car_accel);
+        self.max_car_disp_change = L::select(
+            mask,
+            self.max_car_disp_change.max(*disp_change),
+            self.max_car_disp_change,
+        );
     }
 
     #[inline(always)]
     pub(crate) fn record_solver(
         &mut self,
-        mask: &[bool; W],
+        mask: &Mask,
         iterations: &[u32; W],
         converged: &[bool; W],
     ) {

@@ -23,8 +23,12 @@
 
 mod coupling;
 mod data;
+mod lanes;
 mod metrics;
 mod step;
+
+pub(crate) use lanes::L;
+pub use lanes::W;
 
 use crate::batch::ScenarioInput;
 use crate::config::{Method, SolverSettings};
@@ -37,12 +41,6 @@ use coupling::{Coupled, Iterative, LaneCoupling, LaneSolution, Prescribed};
 use data::{LaneData, LaneModel};
 use metrics::LaneMetrics;
 use step::{LaneProfile, SmoothLanes, TableLanes};
-
-/// Scenarios per lane group (f64 lanes of one AVX-512 register, two AVX2 ones).
-pub const W: usize = 8;
-
-/// One quantity of every lane.
-pub(crate) type L = [f64; W];
 
 /// What the scenarios of one lockstep group have in common.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -279,7 +277,7 @@ fn refill<S: ShapeEval, P: LaneProfile, const DAMPED: bool>(
         let nc = m.nc;
         acc.record_contacts(
             &lane,
-            &[0.0; W],
+            &L::ZERO,
             0.0,
             &d.force[..nc],
             &d.wheels[..nc],

@@ -1,11 +1,12 @@
 //! One time step of every lane, as a plain list of calls in the scalar stepper's order
 //! (`stepper::simulate`): history terms, contact terms, the coupling solve, the Newmark
-//! update, the tracked points, the metrics.
+//! update, the tracked points, the metrics. Each line is a whole-lane expression whose
+//! lanes are the scalar expression, operation for operation.
 
 use super::coupling::{LaneCoupling, LaneSolution};
 use super::data::{LaneData, LaneModel};
+use super::lanes::{L, Mask, W, dot, dot_shared, lever_dot};
 use super::metrics::LaneMetrics;
-use super::{L, W};
 use crate::model::modal_model::ShapeEval;
 use crate::model::profile::{Elevation, ProfileTable};
 use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS};
@@ -23,7 +24,7 @@ impl LaneProfile for SmoothLanes {
     const TABLES: bool = false;
     #[inline(always)]
     fn at(_: &[Option<ProfileTable>; W], _: &L, _: usize) -> (L, L) {
-        ([0.0; W], [0.0; W])
+        (L::ZERO, L::ZERO)
     }
 }
 
@@ -33,7 +34,7 @@ impl LaneProfile for TableLanes {
     const TABLES: bool = true;
     #[inline(always)]
     fn at(tables: &[Option<ProfileTable>; W], x: &L, line: usize) -> (L, L) {
-        let (mut r, mut s) = ([0.0; W], [0.0; W]);
+        let (mut r, mut s) = (L::ZERO, L::ZERO);
         for l in 0..W {
             if let Some(t) = &tables[l] {
                 (r[l], s[l]) = t.at(x[l], line);
@@ -41,18 +42,6 @@ impl LaneProfile for TableLanes {
         }
         (r, s)
     }
-}
-
-/// Σ_i a_i b_i per lane, in `stepper::dot`'s order.
-#[inline(always)]
-fn dot_lanes(a: &[f64], b: &[L]) -> L {
-    let mut s = [-0.0; W];
-    for (x, y) in a.iter().zip(b) {
-        for l in 0..W {
-            s[l] += x * y[l];
-        }
-    }
-    s
 }
 
 /// Advances every live lane one step; returns which lanes' states are finite.
@@ -63,7 +52,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: 
     d: &mut LaneData,
     acc: &mut LaneMetrics,
     sol: &mut LaneSolution,
-) -> [bool; W] {
+) -> Mask {
     let nb = *m.newmark();
     let (n, nc, dofs) = (m.n, m.nc, m.dofs);
     for l in 0..W {
@@ -71,92 +60,88 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: 
         d.time[l] = d.step[l] as f64 * nb.dt;
     }
     // History terms of the structure (vq, rq) and of the car (vy, car_rhs).
-    for i in 0..n {
-        for l in 0..W {
-            let (q, qd, qdd) = (d.q[i][l], d.qd[i][l], d.qdd[i][l]);
-            d.vq[i][l] = nb.velocity_history(q, qd, qdd);
-            d.rq[i][l] = nb.inertia_history(q, qd, qdd) + d.cmodal[i][l] * d.vq[i][l];
-        }
+    for (((vq, rq), (q, qd)), (qdd, cm)) in
+        d.vq.iter_mut()
+            .zip(d.rq.iter_mut())
+            .zip(d.q.iter().zip(&d.qd))
+            .zip(d.qdd.iter().zip(&d.cmodal))
+    {
+        let v = nb.a1 * *q + nb.a4 * *qd + nb.a5 * *qdd;
+        *vq = v;
+        *rq = nb.a0 * *q + nb.a2 * *qd + nb.a3 * *qdd + *cm * v;
     }
-    let mut vy = [[0.0; W]; MAX_DOFS];
-    let mut car_rhs = [[0.0; W]; MAX_DOFS];
+    let mut vy = [L::ZERO; MAX_DOFS];
+    let mut car_rhs = [L::ZERO; MAX_DOFS];
     for k in 0..dofs {
-        for l in 0..W {
-            let (y, yd, ydd) = (d.y[k][l], d.yd[k][l], d.ydd[k][l]);
-            vy[k][l] = nb.velocity_history(y, yd, ydd);
-            car_rhs[k][l] = d.mass[k][l] * nb.inertia_history(y, yd, ydd) + d.gravity_load[k][l];
-        }
+        let (y, yd, ydd) = (d.y[k], d.yd[k], d.ydd[k]);
+        vy[k] = nb.a1 * y + nb.a4 * yd + nb.a5 * ydd;
+        car_rhs[k] = d.mass[k] * (nb.a0 * y + nb.a2 * yd + nb.a3 * ydd) + d.gravity_load[k];
     }
     // Contact positions, shapes and the terms of F_c = g_c l_c·y − ψ_c·q + r_c.
     let mm = m.points.moments;
-    let mut r = [[0.0; W]; MAX_CONTACTS];
+    let mut r = [L::ZERO; MAX_CONTACTS];
     for c in 0..nc {
-        for l in 0..W {
-            d.xc[c][l] = d.speed[l] * d.time[l] - d.offset[c][l];
-        }
+        let xc = d.speed * d.time - d.offset[c];
+        d.xc[c] = xc;
         m.shapes.eval_residual_lanes::<DAMPED, W>(
-            &d.xc[c],
+            &xc.0,
             m.rail[c],
-            &mut d.phi[c * n..(c + 1) * n],
-            &mut d.slope[c * n..(c + 1) * n],
-            &mut d.residual[c * mm..(c + 1) * mm],
+            bytemuck::cast_slice_mut(&mut d.phi[c * n..(c + 1) * n]),
+            bytemuck::cast_slice_mut(&mut d.slope[c * n..(c + 1) * n]),
+            bytemuck::cast_slice_mut(&mut d.residual[c * mm..(c + 1) * mm]),
         );
+        let g = d.g[c];
+        let phi = &d.phi[c * n..(c + 1) * n];
+        let psi = &mut d.psi[c * n..(c + 1) * n];
         if DAMPED {
-            let mut pv = [-0.0; W];
-            for i in 0..n {
-                for l in 0..W {
-                    let cv = d.damping[c][l] * d.speed[l];
-                    let (p, s) = (d.phi[c * n + i][l], d.slope[c * n + i][l]);
-                    d.psi[c * n + i][l] = d.g[c][l] * p + cv * s;
-                    pv[l] += p * d.vq[i][l];
-                }
+            let cv = d.damping[c] * d.speed;
+            let slope = &d.slope[c * n..(c + 1) * n];
+            for ((s, p), ds) in psi.iter_mut().zip(phi).zip(slope) {
+                *s = g * *p + cv * *ds;
             }
-            let lev = &d.lever[c];
-            for l in 0..W {
-                let ly = lev[0][l] * vy[0][l] + lev[1][l] * vy[1][l] + lev[2][l] * vy[2][l];
-                r[c][l] = d.damping[c][l] * (pv[l] - ly);
-            }
+            r[c] = d.damping[c] * (dot(phi, &d.vq) - lever_dot(&d.lever[c], &vy));
         } else {
-            for i in 0..n {
-                for l in 0..W {
-                    d.psi[c * n + i][l] = d.g[c][l] * d.phi[c * n + i][l];
-                }
+            for (s, p) in psi.iter_mut().zip(phi) {
+                *s = g * *p;
             }
         }
         // The profile: e = l·y − w − r, ė with ṙ = v r′.
-        let (elev, slope) = P::at(&d.profile, &d.xc[c], m.rail[c]);
-        for l in 0..W {
-            r[c][l] -= d.stiffness[c][l] * elev[l] + d.damping[c][l] * d.speed[l] * slope[l];
-        }
+        let (elev, slope) = P::at(&d.profile, &xc, m.rail[c]);
+        r[c] -= d.stiffness[c] * elev + d.damping[c] * d.speed * slope;
     }
     coupling.solve(m, d, &r, &car_rhs, sol);
-    // Newmark update; a lane is finite while its state is.
-    let mut finite = [false; W];
-    let mut sum_q = [-0.0; W];
-    for i in 0..n {
-        for l in 0..W {
-            let (vel, a) = nb.update(d.q[i][l], d.qd[i][l], d.qdd[i][l], d.q1[i][l]);
-            d.q[i][l] = d.q1[i][l];
-            d.qd[i][l] = vel;
-            d.qdd[i][l] = a;
-            sum_q[l] += d.q[i][l];
-        }
+    // Newmark update (`Newmark::update`); a lane is finite while its state is.
+    let (dt, gamma) = (nb.dt, nb.gamma);
+    let mut sum_q = L::NEG_ZERO;
+    for (((q, qd), qdd), q1) in
+        d.q.iter_mut()
+            .zip(d.qd.iter_mut())
+            .zip(d.qdd.iter_mut())
+            .zip(&d.q1)
+    {
+        let a = nb.a0 * (*q1 - *q) - nb.a2 * *qd - nb.a3 * *qdd;
+        *qd += dt * ((1.0 - gamma) * *qdd + gamma * a);
+        *qdd = a;
+        *q = *q1;
+        sum_q += *q1;
     }
     for k in 0..dofs {
-        for l in 0..W {
-            let (vel, a) = nb.update(d.y[k][l], d.yd[k][l], d.ydd[k][l], sol.y[k][l]);
-            d.y[k][l] = sol.y[k][l];
-            d.yd[k][l] = vel;
-            d.ydd[k][l] = a;
-        }
+        let y1 = sol.y[k];
+        let a = nb.a0 * (y1 - d.y[k]) - nb.a2 * d.yd[k] - nb.a3 * d.ydd[k];
+        d.yd[k] += dt * ((1.0 - gamma) * d.ydd[k] + gamma * a);
+        d.ydd[k] = a;
+        d.y[k] = y1;
     }
+    let mut sy = L::NEG_ZERO;
+    let mut syd = L::NEG_ZERO;
+    for k in 0..MAX_DOFS {
+        sy += d.y[k];
+        syd += d.yd[k];
+    }
+    let total = sum_q + sy + syd;
+    let mut finite = [false; W];
     for l in 0..W {
-        let (mut sy, mut syd) = (-0.0, -0.0);
-        for k in 0..MAX_DOFS {
-            sy += d.y[k][l];
-            syd += d.yd[k][l];
-        }
-        finite[l] = (sum_q[l] + sy + syd).is_finite();
+        finite[l] = total[l].is_finite();
     }
     d.force_old2 = d.force_old;
     d.force_old = d.force;
@@ -165,31 +150,24 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: 
     // accelerations at the deflection points.
     let points = m.points;
     for (p, w) in d.wpoint.iter_mut().enumerate() {
-        *w = dot_lanes(&points.phi[p * n..(p + 1) * n], &d.q);
+        *w = dot_shared(&points.phi[p * n..(p + 1) * n], &d.q);
     }
     let first = d.wpoint.len() - mm;
     for j in 0..mm {
-        let mut sum = [-0.0; W];
+        let mut sum = L::NEG_ZERO;
         for c in 0..nc {
-            for l in 0..W {
-                sum[l] += d.force[c][l] * d.residual[c * mm + j][l];
-            }
+            sum += d.force[c] * d.residual[c * mm + j];
         }
-        for l in 0..W {
-            d.wpoint[first + j][l] += sum[l];
-        }
+        d.wpoint[first + j] += sum;
     }
     for (p, a) in d.apoint.iter_mut().enumerate() {
-        *a = dot_lanes(&points.phi[p * n..(p + 1) * n], &d.qdd);
+        *a = dot_shared(&points.phi[p * n..(p + 1) * n], &d.qdd);
     }
     // The metrics: the solver's counts always, the response while finite.
     acc.record_solver(&d.live, &sol.iterations, &sol.converged);
     let mut on = [false; W];
-    let (mut car_accel, mut car_disp) = ([0.0; W], [0.0; W]);
     for l in 0..W {
         on[l] = d.live[l] && finite[l];
-        car_accel[l] = d.ydd[0][l].abs();
-        car_disp[l] = (d.y[0][l] - d.y_start[l]).abs();
     }
     acc.record_points(&on, &d.wpoint);
     acc.record_point_accels(&on, &d.apoint);
@@ -202,7 +180,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: 
         &d.active[..nc],
         &d.xc[..nc],
     );
-    acc.record_car(&on, &car_accel, &car_disp);
+    acc.record_car(&on, &d.ydd[0].abs(), &(d.y[0] - d.y_start).abs());
     finite
 }
 
@@ -210,6 +188,6 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: 
 pub(crate) fn point_deflections<S: ShapeEval>(m: &LaneModel<S>, d: &mut LaneData) {
     let n = m.n;
     for (p, w) in d.wpoint.iter_mut().enumerate() {
-        *w = dot_lanes(&m.points.phi[p * n..(p + 1) * n], &d.q);
+        *w = dot_shared(&m.points.phi[p * n..(p + 1) * n], &d.q);
     }
 }

@@ -1,0 +1,205 @@
+//! `L`: one f64 quantity of every lane, with element-wise arithmetic. Whole-lane
+//! expressions on local values are what the compiler turns into vector instructions (one
+//! AVX-512 register, or two AVX2 ones, per `L`); each lane's result is the scalar
+//! expression's, operation for operation.
+
+use std::ops::{Add, AddAssign, Div, Index, IndexMut, Mul, MulAssign, Neg, Sub, SubAssign};
+
+/// Scenarios per lane group (f64 lanes of one AVX-512 register, two AVX2 ones).
+pub const W: usize = 8;
+
+/// One quantity of every lane.
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(transparent)]
+pub struct L(pub [f64; W]);
+
+/// One flag of every lane.
+pub(crate) type Mask = [bool; W];
+
+impl L {
+    pub const ZERO: L = L([0.0; W]);
+    /// −0: where `Sum` starts, so that lane sums match `Iterator::sum`'s bit for bit.
+    pub const NEG_ZERO: L = L([-0.0; W]);
+
+    #[inline(always)]
+    pub const fn splat(v: f64) -> L {
+        L([v; W])
+    }
+
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> L {
+        let mut out = self;
+        for v in &mut out.0 {
+            *v = f(*v);
+        }
+        out
+    }
+
+    #[inline(always)]
+    fn zip(self, other: L, f: impl Fn(f64, f64) -> f64) -> L {
+        let mut out = self;
+        for (a, b) in out.0.iter_mut().zip(other.0) {
+            *a = f(*a, b);
+        }
+        out
+    }
+
+    #[inline(always)]
+    pub fn abs(self) -> L {
+        self.map(f64::abs)
+    }
+
+    #[inline(always)]
+    pub fn sqrt(self) -> L {
+        let mut out = self;
+        for v in &mut out.0 {
+            *v = v.sqrt();
+        }
+        out
+    }
+
+    /// `f64::max` per lane.
+    #[inline(always)]
+    pub fn max(self, other: L) -> L {
+        self.zip(other, f64::max)
+    }
+
+    /// `f64::min` per lane.
+    #[inline(always)]
+    pub fn min(self, other: L) -> L {
+        self.zip(other, f64::min)
+    }
+
+    /// `a` where `mask`, else `b`.
+    #[inline(always)]
+    pub fn select(mask: &Mask, a: L, b: L) -> L {
+        let mut out = b;
+        for l in 0..W {
+            if mask[l] {
+                out.0[l] = a.0[l];
+            }
+        }
+        out
+    }
+
+    /// The lanes where `self ≤ other`.
+    #[inline(always)]
+    pub fn le(self, other: L) -> Mask {
+        let mut m = [false; W];
+        for l in 0..W {
+            m[l] = self.0[l] <= other.0[l];
+        }
+        m
+    }
+
+    /// The lanes where `self < other`.
+    #[inline(always)]
+    pub fn lt(self, other: L) -> Mask {
+        let mut m = [false; W];
+        for l in 0..W {
+            m[l] = self.0[l] < other.0[l];
+        }
+        m
+    }
+}
+
+impl Index<usize> for L {
+    type Output = f64;
+    #[inline(always)]
+    fn index(&self, l: usize) -> &f64 {
+        &self.0[l]
+    }
+}
+
+impl IndexMut<usize> for L {
+    #[inline(always)]
+    fn index_mut(&mut self, l: usize) -> &mut f64 {
+        &mut self.0[l]
+    }
+}
+
+macro_rules! binary {
+    ($trait:ident, $f:ident, $op:tt) => {
+        impl $trait for L {
+            type Output = L;
+            #[inline(always)]
+            fn $f(self, o: L) -> L {
+                self.zip(o, |a, b| a $op b)
+            }
+        }
+        impl $trait<L> for f64 {
+            type Output = L;
+            #[inline(always)]
+            fn $f(self, o: L) -> L {
+                L::splat(self).zip(o, |a, b| a $op b)
+            }
+        }
+        impl $trait<f64> for L {
+            type Output = L;
+            #[inline(always)]
+            fn $f(self, o: f64) -> L {
+                self.map(|a| a $op o)
+            }
+        }
+    };
+}
+
+binary!(Add, add, +);
+binary!(Sub, sub, -);
+binary!(Mul, mul, *);
+binary!(Div, div, /);
+
+impl AddAssign for L {
+    #[inline(always)]
+    fn add_assign(&mut self, o: L) {
+        *self = *self + o;
+    }
+}
+
+impl SubAssign for L {
+    #[inline(always)]
+    fn sub_assign(&mut self, o: L) {
+        *self = *self - o;
+    }
+}
+
+impl MulAssign for L {
+    #[inline(always)]
+    fn mul_assign(&mut self, o: L) {
+        *self = *self * o;
+    }
+}
+
+impl Neg for L {
+    type Output = L;
+    #[inline(always)]
+    fn neg(self) -> L {
+        self.map(|a| -a)
+    }
+}
+
+/// Σ_i a_i b_i per lane, in `Iterator::sum`'s order (from −0).
+#[inline(always)]
+pub fn dot(a: &[L], b: &[L]) -> L {
+    let mut s = L::NEG_ZERO;
+    for (x, y) in a.iter().zip(b) {
+        s += *x * *y;
+    }
+    s
+}
+
+/// Σ_i a_i b_i per lane with a shared row a (a tracked point's shapes).
+#[inline(always)]
+pub fn dot_shared(a: &[f64], b: &[L]) -> L {
+    let mut s = L::NEG_ZERO;
+    for (x, y) in a.iter().zip(b) {
+        s += *x * *y;
+    }
+    s
+}
+
+/// l · y per lane (`stepper::lever_dot`).
+#[inline(always)]
+pub fn lever_dot(lever: &[L; 3], y: &[L; 3]) -> L {
+    lever[0] * y[0] + lever[1] * y[1] + lever[2] * y[2]
+}
