@@ -364,15 +364,33 @@ impl Car {
     }
 }
 
+/// The arithmetic of the car's solves: `f64`, or a group of lanes of them (the lockstep
+/// engine's), so that both engines run the one formula below, operation for operation.
+pub trait CarScalar:
+    Copy
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+{
+    const ZERO: Self;
+    const ONE: Self;
+}
+
+impl CarScalar for f64 {
+    const ZERO: f64 = 0.0;
+    const ONE: f64 = 1.0;
+}
+
 /// Solves the car's system of `dofs` ≤ 3 DOFs (the padded ones carry identity rows and
 /// zero loads, so they stay 0) by Cramer's rule, at its own size: the 2-DOF car (the
 /// paper's) pays for a 2×2 solve, not a 3×3 one.
 #[inline(always)]
-pub fn solve_car_dofs(
+pub fn solve_car_dofs<T: CarScalar>(
     dofs: usize,
-    a: [[f64; MAX_DOFS]; MAX_DOFS],
-    b: [f64; MAX_DOFS],
-) -> [f64; MAX_DOFS] {
+    a: [[T; MAX_DOFS]; MAX_DOFS],
+    b: [T; MAX_DOFS],
+) -> [T; MAX_DOFS] {
     if dofs == 3 {
         return solve_car(a, b);
     }
@@ -380,18 +398,18 @@ pub fn solve_car_dofs(
     [
         (b[0] * a[1][1] - a[0][1] * b[1]) / det,
         (a[0][0] * b[1] - a[1][0] * b[0]) / det,
-        0.0,
+        T::ZERO,
     ]
 }
 
 /// Solves the car's 3×3 system (padded DOFs carry identity rows) by Cramer's rule:
 /// branch-free and exact enough for the well-conditioned car blocks.
 #[inline(always)]
-pub fn solve_car(a: [[f64; MAX_DOFS]; MAX_DOFS], b: [f64; MAX_DOFS]) -> [f64; MAX_DOFS] {
+pub fn solve_car<T: CarScalar>(a: [[T; MAX_DOFS]; MAX_DOFS], b: [T; MAX_DOFS]) -> [T; MAX_DOFS] {
     let c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
     let c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
     let c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
-    let inv_det = 1.0 / (a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02);
+    let inv_det = T::ONE / (a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02);
     let x0 = b[0] * c00
         + a[0][1] * (b[2] * a[1][2] - b[1] * a[2][2])
         + a[0][2] * (b[1] * a[2][1] - b[2] * a[1][1]);

@@ -57,34 +57,6 @@ fn prepare_modal(n: usize, nc: usize, d: &mut LaneData) {
     }
 }
 
-/// The car's 2- or 3-DOF system by Cramer's rule, lane by lane (`solve_car_dofs`).
-#[inline(always)]
-fn solve_car_lanes(dofs: usize, a: &[[L; MAX_DOFS]; MAX_DOFS], b: &[L; MAX_DOFS]) -> [L; MAX_DOFS] {
-    if dofs == 3 {
-        let c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
-        let c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
-        let c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
-        let inv_det = 1.0 / (a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02);
-        let x0 = b[0] * c00
-            + a[0][1] * (b[2] * a[1][2] - b[1] * a[2][2])
-            + a[0][2] * (b[1] * a[2][1] - b[2] * a[1][1]);
-        let x1 = a[0][0] * (b[1] * a[2][2] - b[2] * a[1][2])
-            + b[0] * c01
-            + a[0][2] * (b[2] * a[1][0] - b[1] * a[2][0]);
-        let x2 = a[0][0] * (b[2] * a[1][1] - b[1] * a[2][1])
-            + a[0][1] * (b[1] * a[2][0] - b[2] * a[1][0])
-            + b[0] * c02;
-        [x0 * inv_det, x1 * inv_det, x2 * inv_det]
-    } else {
-        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-        [
-            (b[0] * a[1][1] - a[0][1] * b[1]) / det,
-            (a[0][0] * b[1] - a[1][0] * b[0]) / det,
-            L::ZERO,
-        ]
-    }
-}
-
 /// The paper's iterative coupling over lanes (`iterative::Iterative`).
 pub(crate) struct Iterative<const UNILATERAL: bool>(pub crate::stepper::IterativeSettings);
 
@@ -224,7 +196,7 @@ fn car_solve<const UNILATERAL: bool, S: ShapeEval>(
                 };
             }
         }
-        let y_trial = solve_car_lanes(dofs, &a, &b);
+        let y_trial = solve_car_dofs(dofs, a, b);
         let mut settled = [true; W];
         let mut f_trial = [L::ZERO; MAX_CONTACTS];
         for c in 0..nc {

@@ -24,6 +24,8 @@ pub(crate) struct LaneModel<'a, S: ShapeEval> {
     pub dofs: usize,
     pub nc: usize,
     pub rail: [usize; MAX_CONTACTS],
+    /// Contact dampers present (the slope terms enter).
+    pub damped: bool,
 }
 
 impl<S: ShapeEval> LaneModel<'_, S> {
@@ -152,7 +154,7 @@ impl LaneData {
     /// Puts scenario `input` (the group's `scenario`-th) into lane `l`, in the state the
     /// scalar stepper starts from: the car in equilibrium on the rigid ramp, the structure
     /// at rest (its acceleration from the wheel loads), the contact forces static.
-    pub fn fill<S: ShapeEval, const DAMPED: bool>(
+    pub fn fill<S: ShapeEval>(
         &mut self,
         model: &LaneModel<S>,
         l: usize,
@@ -223,7 +225,8 @@ impl LaneData {
             self.force_old[c][l] = f;
             self.force_old2[c][l] = f;
             self.active[c][l] = true;
-            model.shapes.eval::<DAMPED>(
+            // The shapes only (the slopes do not enter the start).
+            model.shapes.eval::<false>(
                 self.xc[c][l],
                 car.rail[c],
                 &mut self.start_phi,

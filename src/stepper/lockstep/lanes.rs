@@ -203,3 +203,8 @@ pub fn dot_shared(a: &[f64], b: &[L]) -> L {
 pub fn lever_dot(lever: &[L; 3], y: &[L; 3]) -> L {
     lever[0] * y[0] + lever[1] * y[1] + lever[2] * y[2]
 }
+
+impl crate::model::vehicle::CarScalar for L {
+    const ZERO: L = L::ZERO;
+    const ONE: L = L::splat(1.0);
+}

@@ -34,13 +34,11 @@ use crate::batch::ScenarioInput;
 use crate::config::{Method, SolverSettings};
 use crate::metrics::ScenarioMetrics;
 use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
-use crate::model::profile::Track;
 use crate::model::vehicle::{ContactLaw, MAX_CONTACTS};
 use crate::stepper::TrackedPoints;
 use coupling::{Coupled, Iterative, LaneCoupling, LaneSolution, Prescribed};
 use data::{LaneData, LaneModel};
 use metrics::LaneMetrics;
-use step::{LaneProfile, SmoothLanes, TableLanes};
 
 /// What the scenarios of one lockstep group have in common.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -133,8 +131,8 @@ impl ShapeVisitor for Group<'_> {
             dofs: self.layout.dofs,
             nc: self.layout.contacts,
             rail: self.layout.rail,
+            damped: self.layout.damped,
         };
-        let smooth = matches!(self.inputs[self.order[0]].track, Track::Smooth);
         let iterative = crate::stepper::IterativeSettings {
             tolerance: s.tolerance,
             floor: s.tolerance_floor,
@@ -143,28 +141,17 @@ impl ShapeVisitor for Group<'_> {
         };
         let unilateral = s.contact == ContactLaw::Unilateral;
         let g = &self;
-        // Coupling, dampers and profile as type parameters: decided here, once per group.
-        macro_rules! on_profile {
-            ($c:expr, $damped:literal) => {
-                if smooth {
-                    dispatch::<S, _, SmoothLanes, $damped>(g, &lanes, &$c)
-                } else {
-                    dispatch::<S, _, TableLanes, $damped>(g, &lanes, &$c)
-                }
-            };
-        }
+        // The coupling as a type parameter: decided here, once per group. (Dampers and the
+        // profile are group-wide flags and per-lane tables, tested once per contact and
+        // step: fewer copies of the time loop keep the build lean.)
         macro_rules! on {
             ($c:expr) => {
-                if self.layout.damped {
-                    on_profile!($c, true)
-                } else {
-                    on_profile!($c, false)
-                }
+                dispatch::<S, _>(g, &lanes, &$c)
             };
         }
         if self.layout.dofs == 0 {
             // The forces are given: neither dampers nor the profile enter.
-            return dispatch::<S, _, SmoothLanes, false>(g, &lanes, &Prescribed);
+            return dispatch::<S, _>(g, &lanes, &Prescribed);
         }
         match (s.method, unilateral) {
             (Method::Iterative, false) => on!(Iterative::<false>(iterative)),
@@ -177,38 +164,30 @@ impl ShapeVisitor for Group<'_> {
 
 /// Runs the group under the best instruction set (`pulp`'s runtime dispatch: the whole
 /// time loop below is inlined into the instruction set's function).
-fn dispatch<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: bool>(
+fn dispatch<S: ShapeEval, C: LaneCoupling>(
     g: &Group,
     lanes: &LaneModel<S>,
     coupling: &C,
 ) -> (Vec<ScenarioMetrics>, u64) {
-    struct Op<'a, 'b, S: ShapeEval, C, P, const DAMPED: bool> {
+    struct Op<'a, 'b, S: ShapeEval, C> {
         g: &'a Group<'b>,
         lanes: &'a LaneModel<'a, S>,
         coupling: &'a C,
-        profile: std::marker::PhantomData<P>,
     }
-    impl<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: bool> pulp::WithSimd
-        for Op<'_, '_, S, C, P, DAMPED>
-    {
+    impl<S: ShapeEval, C: LaneCoupling> pulp::WithSimd for Op<'_, '_, S, C> {
         type Output = (Vec<ScenarioMetrics>, u64);
         #[inline(always)]
         fn with_simd<Simd: pulp::Simd>(self, _: Simd) -> Self::Output {
-            run_group::<S, C, P, DAMPED>(self.g, self.lanes, self.coupling)
+            run_group::<S, C>(self.g, self.lanes, self.coupling)
         }
     }
-    pulp::Arch::new().dispatch(Op::<S, C, P, DAMPED> {
-        g,
-        lanes,
-        coupling,
-        profile: std::marker::PhantomData,
-    })
+    pulp::Arch::new().dispatch(Op::<S, C> { g, lanes, coupling })
 }
 
 /// The time loop of a group: every live lane steps; a lane whose scenario ends is refilled
 /// with the group's next scenario.
 #[inline(always)]
-fn run_group<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: bool>(
+fn run_group<S: ShapeEval, C: LaneCoupling>(
     g: &Group,
     m: &LaneModel<S>,
     coupling: &C,
@@ -221,11 +200,11 @@ fn run_group<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: bool>(
     let mut next = 0;
     let mut executed = 0u64;
     for l in 0..W {
-        refill::<S, P, DAMPED>(g, m, &mut d, &mut acc, &mut out, &mut next, l);
+        refill::<S>(g, m, &mut d, &mut acc, &mut out, &mut next, l);
     }
     while d.live.iter().any(|&live| live) {
         executed += W as u64;
-        let finite = step::step::<S, C, P, DAMPED>(m, coupling, &mut d, &mut acc, &mut sol);
+        let finite = step::step::<S, C>(m, coupling, &mut d, &mut acc, &mut sol);
         for l in 0..W {
             if !d.live[l] || (finite[l] && d.step[l] < d.steps[l]) {
                 continue;
@@ -237,7 +216,7 @@ fn run_group<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: bool>(
             out[d.scenario[l]] = Some(acc.finish(l));
             (g.progress)(1);
             d.live[l] = false;
-            refill::<S, P, DAMPED>(g, m, &mut d, &mut acc, &mut out, &mut next, l);
+            refill::<S>(g, m, &mut d, &mut acc, &mut out, &mut next, l);
         }
     }
     let metrics = out
@@ -250,7 +229,7 @@ fn run_group<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: bool>(
 /// Puts the group's next scenario (if any) into lane `l` and records its start; a
 /// scenario of no steps finishes at once.
 #[allow(clippy::too_many_arguments)]
-fn refill<S: ShapeEval, P: LaneProfile, const DAMPED: bool>(
+fn refill<S: ShapeEval>(
     g: &Group,
     m: &LaneModel<S>,
     d: &mut LaneData,
@@ -263,12 +242,9 @@ fn refill<S: ShapeEval, P: LaneProfile, const DAMPED: bool>(
         let k = *next;
         *next += 1;
         let input = &g.inputs[g.order[k]];
-        let table = if P::TABLES {
-            crate::stepper::profile_table(g.model, input, g.settings)
-        } else {
-            None
-        };
-        d.fill::<S, DAMPED>(m, l, k, input, table);
+        // None on a smooth track (and for the force model, which refuses a profile).
+        let table = crate::stepper::profile_table(g.model, input, g.settings);
+        d.fill(m, l, k, input, table);
         acc.reset(l, input.car.static_wheel_load);
         let mut lane = [false; W];
         lane[l] = true;

@@ -11,42 +11,22 @@ use crate::model::modal_model::ShapeEval;
 use crate::model::profile::{Elevation, ProfileTable};
 use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS};
 
-/// The track profile of a group: smooth (compiled away) or each lane's own table.
-pub(crate) trait LaneProfile: Sync {
-    /// Whether each lane needs its table built.
-    const TABLES: bool;
-    fn at(tables: &[Option<ProfileTable>; W], x: &L, line: usize) -> (L, L);
-}
-
-pub(crate) struct SmoothLanes;
-
-impl LaneProfile for SmoothLanes {
-    const TABLES: bool = false;
-    #[inline(always)]
-    fn at(_: &[Option<ProfileTable>; W], _: &L, _: usize) -> (L, L) {
-        (L::ZERO, L::ZERO)
-    }
-}
-
-pub(crate) struct TableLanes;
-
-impl LaneProfile for TableLanes {
-    const TABLES: bool = true;
-    #[inline(always)]
-    fn at(tables: &[Option<ProfileTable>; W], x: &L, line: usize) -> (L, L) {
-        let (mut r, mut s) = (L::ZERO, L::ZERO);
-        for l in 0..W {
-            if let Some(t) = &tables[l] {
-                (r[l], s[l]) = t.at(x[l], line);
-            }
+/// Each lane's profile r, r′ at its wheel: from its table, 0 where it has none (a smooth
+/// track: the same arithmetic as the scalar stepper's `Smooth`, whose r and r′ are 0).
+#[inline(always)]
+fn profile_at(tables: &[Option<ProfileTable>; W], x: &L, line: usize) -> (L, L) {
+    let (mut r, mut s) = (L::ZERO, L::ZERO);
+    for l in 0..W {
+        if let Some(t) = &tables[l] {
+            (r[l], s[l]) = t.at(x[l], line);
         }
-        (r, s)
     }
+    (r, s)
 }
 
 /// Advances every live lane one step; returns which lanes' states are finite.
 #[inline(always)]
-pub(crate) fn step<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: bool>(
+pub(crate) fn step<S: ShapeEval, C: LaneCoupling>(
     m: &LaneModel<S>,
     coupling: &C,
     d: &mut LaneData,
@@ -83,17 +63,22 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: 
     for c in 0..nc {
         let xc = d.speed * d.time - d.offset[c];
         d.xc[c] = xc;
-        m.shapes.eval_residual_lanes::<DAMPED, W>(
-            &xc.0,
-            m.rail[c],
+        let (phi, slope, residual) = (
             bytemuck::cast_slice_mut(&mut d.phi[c * n..(c + 1) * n]),
             bytemuck::cast_slice_mut(&mut d.slope[c * n..(c + 1) * n]),
             bytemuck::cast_slice_mut(&mut d.residual[c * mm..(c + 1) * mm]),
         );
+        if m.damped {
+            m.shapes
+                .eval_residual_lanes::<true, W>(&xc.0, m.rail[c], phi, slope, residual);
+        } else {
+            m.shapes
+                .eval_residual_lanes::<false, W>(&xc.0, m.rail[c], phi, slope, residual);
+        }
         let g = d.g[c];
         let phi = &d.phi[c * n..(c + 1) * n];
         let psi = &mut d.psi[c * n..(c + 1) * n];
-        if DAMPED {
+        if m.damped {
             let cv = d.damping[c] * d.speed;
             let slope = &d.slope[c * n..(c + 1) * n];
             for ((s, p), ds) in psi.iter_mut().zip(phi).zip(slope) {
@@ -106,7 +91,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, P: LaneProfile, const DAMPED: 
             }
         }
         // The profile: e = l·y − w − r, ė with ṙ = v r′.
-        let (elev, slope) = P::at(&d.profile, &xc, m.rail[c]);
+        let (elev, slope) = profile_at(&d.profile, &xc, m.rail[c]);
         r[c] -= d.stiffness[c] * elev + d.damping[c] * d.speed * slope;
     }
     coupling.solve(m, d, &r, &car_rhs, sol);
