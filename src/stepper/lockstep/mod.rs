@@ -181,7 +181,13 @@ fn dispatch<S: ShapeEval, C: LaneCoupling>(
             run_group::<S, C>(self.g, self.lanes, self.coupling)
         }
     }
-    pulp::Arch::new().dispatch(Op::<S, C> { g, lanes, coupling })
+    // The library's own unit tests do not run the lockstep engine (the integration tests
+    // do, on the normal build): one instruction set there keeps that second build short.
+    let op = Op::<S, C> { g, lanes, coupling };
+    #[cfg(test)]
+    return pulp::Simd::vectorize(pulp::Scalar::new(), op);
+    #[cfg(not(test))]
+    pulp::Arch::new().dispatch(op)
 }
 
 /// The time loop of a group: every live lane steps; a lane whose scenario ends is refilled
