@@ -218,11 +218,12 @@ impl ShapeEval for HermiteShapes {
         let n = self.modes;
         let nodes = &self.x[rail];
         let last = nodes.len() - 1;
-        // Per lane: its element and the Hermite weights there (element 0 off the line,
-        // where the lane's values are zeroed at the end).
+        // Per lane: its element (element 0 off the line, where the lane's values are zeroed
+        // at the end), then the Hermite weights there as whole-lane arithmetic (the lookup's
+        // branches kept out of it, so that the weights vectorise across lanes).
         let mut inside = [false; W];
         let mut elem = [0usize; W];
-        let mut w = [[0.0; W]; 8];
+        let (mut x0, mut h) = ([0.0; W], [1.0; W]);
         for l in 0..W {
             inside[l] = x[l] >= nodes[0] && x[l] <= nodes[last];
             let e = if inside[l] {
@@ -231,8 +232,12 @@ impl ShapeEval for HermiteShapes {
                 0
             };
             elem[l] = e;
-            let h = nodes[e + 1] - nodes[e];
-            let s = (x[l] - nodes[e]) / h;
+            x0[l] = nodes[e];
+            h[l] = nodes[e + 1] - nodes[e];
+        }
+        let mut w = [[0.0; W]; 8];
+        for l in 0..W {
+            let (h, s) = (h[l], (x[l] - x0[l]) / h[l]);
             let (s2, s3) = (s * s, s * s * s);
             w[0][l] = 1.0 - 3.0 * s2 + 2.0 * s3;
             w[1][l] = h * (s - 2.0 * s2 + s3);
@@ -245,50 +250,39 @@ impl ShapeEval for HermiteShapes {
         }
         let v = &self.value[rail];
         let t = &self.slope[rail];
-        // Blocks of 8 modes: each lane's 8 values from its element's rows (contiguous,
-        // one vector expression), then the 8 × 8 block turned to lane-minor order.
-        let combine = |rows: &[&[f64]; 4], wl: &[f64], out: &mut [f64]| {
-            for (k, o) in out.iter_mut().enumerate() {
-                *o = wl[0] * rows[0][k]
-                    + wl[1] * rows[1][k]
-                    + wl[2] * rows[2][k]
-                    + wl[3] * rows[3][k];
-            }
-        };
-        let mut block = [[0.0; 8]; W];
-        for start in (0..n).step_by(8) {
-            let len = (n - start).min(8);
-            for pass in 0..1 + SLOPES as usize {
+        // Mode i at lane l is a combination of four table entries at that lane's element:
+        // a gather per entry. Every lane's element rows lie inside the tables (checked
+        // once here), so the loads go unchecked and the compiler emits vector gathers.
+        let mut row = [0usize; W];
+        for l in 0..W {
+            row[l] = elem[l] * n;
+        }
+        let rows_inside = row
+            .iter()
+            .all(|&a| a + 2 * n <= v.len() && a + 2 * n <= t.len());
+        assert!(
+            rows_inside,
+            "Hermite tables shorter than their nodes × modes"
+        );
+        for pass in 0..1 + SLOPES as usize {
+            let out = if pass == 0 { &mut *phi } else { &mut *dphi };
+            let wk = &w[4 * pass..4 * pass + 4];
+            for (i, o) in out[..n].iter_mut().enumerate() {
+                let mut value = [0.0; W];
                 for l in 0..W {
-                    let a = elem[l] * n + start;
-                    let b = a + n;
-                    let rows = [
-                        &v[a..a + len],
-                        &t[a..a + len],
-                        &v[b..b + len],
-                        &t[b..b + len],
-                    ];
-                    let wl: [f64; 4] = std::array::from_fn(|k| w[4 * pass + k][l]);
-                    if len == 8 {
-                        // A fixed-size block: the compiler's vector form.
-                        let r: [&[f64; 8]; 4] =
-                            std::array::from_fn(|k| rows[k].try_into().unwrap());
-                        for (k, o) in block[l].iter_mut().enumerate() {
-                            *o = wl[0] * r[0][k]
-                                + wl[1] * r[1][k]
-                                + wl[2] * r[2][k]
-                                + wl[3] * r[3][k];
-                        }
-                    } else {
-                        combine(&rows, &wl, &mut block[l][..len]);
-                    }
+                    let (a, b) = (row[l] + i, row[l] + n + i);
+                    // SAFETY: a < b < row[l] + 2n ≤ the tables' lengths (checked above).
+                    let (va, ta, vb, tb) = unsafe {
+                        (
+                            *v.get_unchecked(a),
+                            *t.get_unchecked(a),
+                            *v.get_unchecked(b),
+                            *t.get_unchecked(b),
+                        )
+                    };
+                    value[l] = wk[0][l] * va + wk[1][l] * ta + wk[2][l] * vb + wk[3][l] * tb;
                 }
-                let out = if pass == 0 { &mut *phi } else { &mut *dphi };
-                for (k, o) in out[start..start + len].iter_mut().enumerate() {
-                    for l in 0..W {
-                        o[l] = block[l][k];
-                    }
-                }
+                *o = value;
             }
         }
         for p in &mut phi[..n] {
@@ -306,12 +300,32 @@ impl ShapeEval for HermiteShapes {
         if let (Some(inf), 0) = (&self.influence, rail) {
             let m = inf.sections.len();
             let (sv, st) = (&inf.residual_value, &inf.residual_slope);
+            // As the modes: a gather per table entry, the rows checked once.
+            let mut row = [0usize; W];
+            for l in 0..W {
+                row[l] = elem[l] * m;
+            }
+            let rows_inside = row
+                .iter()
+                .all(|&a| a + 2 * m <= sv.len() && a + 2 * m <= st.len());
+            assert!(
+                rows_inside,
+                "influence tables shorter than their nodes × sections"
+            );
             for (j, (r, &sj)) in residual.iter_mut().zip(&inf.sections).enumerate() {
                 let mut out = [0.0; W];
                 for l in 0..W {
-                    let (a, b) = (elem[l] * m + j, (elem[l] + 1) * m + j);
-                    let smooth =
-                        w[0][l] * sv[a] + w[1][l] * st[a] + w[2][l] * sv[b] + w[3][l] * st[b];
+                    let (a, b) = (row[l] + j, row[l] + m + j);
+                    // SAFETY: a < b < row[l] + 2m ≤ the tables' lengths (checked above).
+                    let (va, ta, vb, tb) = unsafe {
+                        (
+                            *sv.get_unchecked(a),
+                            *st.get_unchecked(a),
+                            *sv.get_unchecked(b),
+                            *st.get_unchecked(b),
+                        )
+                    };
+                    let smooth = w[0][l] * va + w[1][l] * ta + w[2][l] * vb + w[3][l] * tb;
                     out[l] = smooth - 0.5 * (x[l] - sj).abs();
                 }
                 *r = inside_or_zero(&inside, out);

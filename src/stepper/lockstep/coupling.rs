@@ -33,8 +33,9 @@ impl LaneSolution {
 /// A coupling method over lanes: solves the step's structure + car equations.
 pub(crate) trait LaneCoupling: Sync {
     /// `r` and `car_rhs` are the step's contact and car load terms (see `StepTerms`).
-    fn solve<S: ShapeEval>(
+    fn solve<S: ShapeEval, V: pulp::Simd>(
         &self,
+        simd: V,
         m: &LaneModel<S>,
         d: &mut LaneData,
         r: &[L; MAX_CONTACTS],
@@ -62,8 +63,9 @@ pub(crate) struct Iterative<const UNILATERAL: bool>(pub crate::stepper::Iterativ
 
 impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
     #[inline(always)]
-    fn solve<S: ShapeEval>(
+    fn solve<S: ShapeEval, V: pulp::Simd>(
         &self,
+        simd: V,
         m: &LaneModel<S>,
         d: &mut LaneData,
         r: &[L; MAX_CONTACTS],
@@ -116,8 +118,8 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
             }
             // NaN compares false: a blown-up iteration never counts as converged.
             let test = diff2
-                .sqrt()
-                .le(s.tolerance * (step2.sqrt() + s.floor * norm2.sqrt()));
+                .sqrt(simd)
+                .le(s.tolerance * (step2.sqrt(simd) + s.floor * norm2.sqrt(simd)));
             let mut finishing = [false; W];
             let mut any_finishing = false;
             for l in 0..W {
@@ -244,8 +246,9 @@ pub(crate) struct Coupled<const UNILATERAL: bool>;
 
 impl<const UNILATERAL: bool> LaneCoupling for Coupled<UNILATERAL> {
     #[inline(always)]
-    fn solve<S: ShapeEval>(
+    fn solve<S: ShapeEval, V: pulp::Simd>(
         &self,
+        _simd: V,
         m: &LaneModel<S>,
         d: &mut LaneData,
         r: &[L; MAX_CONTACTS],
@@ -363,8 +366,9 @@ pub(crate) struct Prescribed;
 
 impl LaneCoupling for Prescribed {
     #[inline(always)]
-    fn solve<S: ShapeEval>(
+    fn solve<S: ShapeEval, V: pulp::Simd>(
         &self,
+        _simd: V,
         m: &LaneModel<S>,
         d: &mut LaneData,
         _r: &[L; MAX_CONTACTS],

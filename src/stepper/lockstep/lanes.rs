@@ -49,10 +49,17 @@ impl L {
         self.map(f64::abs)
     }
 
+    /// √ per lane through the instruction set's vector square root: left to itself, the
+    /// compiler computed it lane by lane and kept every sum feeding it in scalar registers
+    /// (IEEE square roots are correctly rounded: the same bits either way).
     #[inline(always)]
-    pub fn sqrt(self) -> L {
+    pub fn sqrt<V: pulp::Simd>(self, simd: V) -> L {
         let mut out = self;
-        for v in &mut out.0 {
+        let (head, tail) = V::as_mut_simd_f64s(&mut out.0);
+        for v in head {
+            *v = simd.sqrt_f64s(*v);
+        }
+        for v in tail {
             *v = v.sqrt();
         }
         out

@@ -177,8 +177,8 @@ fn dispatch<S: ShapeEval, C: LaneCoupling>(
     impl<S: ShapeEval, C: LaneCoupling> pulp::WithSimd for Op<'_, '_, S, C> {
         type Output = (Vec<ScenarioMetrics>, u64);
         #[inline(always)]
-        fn with_simd<Simd: pulp::Simd>(self, _: Simd) -> Self::Output {
-            run_group::<S, C>(self.g, self.lanes, self.coupling)
+        fn with_simd<V: pulp::Simd>(self, simd: V) -> Self::Output {
+            run_group::<S, C, V>(simd, self.g, self.lanes, self.coupling)
         }
     }
     // The library's own unit tests do not run the lockstep engine (the integration tests
@@ -193,7 +193,8 @@ fn dispatch<S: ShapeEval, C: LaneCoupling>(
 /// The time loop of a group: every live lane steps; a lane whose scenario ends is refilled
 /// with the group's next scenario.
 #[inline(always)]
-fn run_group<S: ShapeEval, C: LaneCoupling>(
+fn run_group<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
+    simd: V,
     g: &Group,
     m: &LaneModel<S>,
     coupling: &C,
@@ -210,7 +211,7 @@ fn run_group<S: ShapeEval, C: LaneCoupling>(
     }
     while d.live.iter().any(|&live| live) {
         executed += W as u64;
-        let finite = step::step::<S, C>(m, coupling, &mut d, &mut acc, &mut sol);
+        let finite = step::step::<S, C, V>(simd, m, coupling, &mut d, &mut acc, &mut sol);
         for l in 0..W {
             if !d.live[l] || (finite[l] && d.step[l] < d.steps[l]) {
                 continue;

@@ -26,7 +26,8 @@ fn profile_at(tables: &[Option<ProfileTable>; W], x: &L, line: usize) -> (L, L) 
 
 /// Advances every live lane one step; returns which lanes' states are finite.
 #[inline(always)]
-pub(crate) fn step<S: ShapeEval, C: LaneCoupling>(
+pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
+    simd: V,
     m: &LaneModel<S>,
     coupling: &C,
     d: &mut LaneData,
@@ -94,7 +95,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling>(
         let (elev, slope) = profile_at(&d.profile, &xc, m.rail[c]);
         r[c] -= d.stiffness[c] * elev + d.damping[c] * d.speed * slope;
     }
-    coupling.solve(m, d, &r, &car_rhs, sol);
+    coupling.solve(simd, m, d, &r, &car_rhs, sol);
     // Newmark update (`Newmark::update`); a lane is finite while its state is.
     let (dt, gamma) = (nb.dt, nb.gamma);
     let mut sum_q = L::NEG_ZERO;
