@@ -391,35 +391,78 @@ pub fn solve_car_dofs<T: CarScalar>(
     a: [[T; MAX_DOFS]; MAX_DOFS],
     b: [T; MAX_DOFS],
 ) -> [T; MAX_DOFS] {
-    if dofs == 3 {
-        return solve_car(a, b);
-    }
-    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-    [
-        (b[0] * a[1][1] - a[0][1] * b[1]) / det,
-        (a[0][0] * b[1] - a[1][0] * b[0]) / det,
-        T::ZERO,
-    ]
+    CarSolver::new(dofs, a).solve(b)
 }
 
 /// Solves the car's 3×3 system (padded DOFs carry identity rows) by Cramer's rule:
 /// branch-free and exact enough for the well-conditioned car blocks.
 #[inline(always)]
 pub fn solve_car<T: CarScalar>(a: [[T; MAX_DOFS]; MAX_DOFS], b: [T; MAX_DOFS]) -> [T; MAX_DOFS] {
-    let c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
-    let c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
-    let c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
-    let inv_det = T::ONE / (a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02);
-    let x0 = b[0] * c00
-        + a[0][1] * (b[2] * a[1][2] - b[1] * a[2][2])
-        + a[0][2] * (b[1] * a[2][1] - b[2] * a[1][1]);
-    let x1 = a[0][0] * (b[1] * a[2][2] - b[2] * a[1][2])
-        + b[0] * c01
-        + a[0][2] * (b[2] * a[1][0] - b[1] * a[2][0]);
-    let x2 = a[0][0] * (b[2] * a[1][1] - b[1] * a[2][1])
-        + a[0][1] * (b[1] * a[2][0] - b[2] * a[1][0])
-        + b[0] * c02;
-    [x0 * inv_det, x1 * inv_det, x2 * inv_det]
+    CarSolver::new(3, a).solve(b)
+}
+
+/// Cramer's rule for the car's matrix split into what depends on the matrix only (the
+/// cofactors and determinant, once) and what depends on the load (per solve): an
+/// iteration that changes only the load reuses the first part. The operations and their
+/// order are those of one whole solve, so a reused factor gives the same bits.
+#[derive(Debug, Clone, Copy)]
+pub struct CarSolver<T> {
+    dofs: usize,
+    a: [[T; MAX_DOFS]; MAX_DOFS],
+    /// 3 DOFs: the first row's cofactors.
+    c0: [T; MAX_DOFS],
+    /// 3 DOFs: 1/det (it multiplies); 2 DOFs: det (it divides), as one whole solve has it.
+    scale: T,
+}
+
+impl<T: CarScalar> CarSolver<T> {
+    #[inline(always)]
+    pub fn new(dofs: usize, a: [[T; MAX_DOFS]; MAX_DOFS]) -> CarSolver<T> {
+        if dofs == 3 {
+            let c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
+            let c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
+            let c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
+            let inv_det = T::ONE / (a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02);
+            return CarSolver {
+                dofs,
+                a,
+                c0: [c00, c01, c02],
+                scale: inv_det,
+            };
+        }
+        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+        CarSolver {
+            dofs,
+            a,
+            c0: [T::ZERO; MAX_DOFS],
+            scale: det,
+        }
+    }
+
+    #[inline(always)]
+    pub fn solve(&self, b: [T; MAX_DOFS]) -> [T; MAX_DOFS] {
+        let a = &self.a;
+        if self.dofs == 3 {
+            let [c00, c01, c02] = self.c0;
+            let x0 = b[0] * c00
+                + a[0][1] * (b[2] * a[1][2] - b[1] * a[2][2])
+                + a[0][2] * (b[1] * a[2][1] - b[2] * a[1][1]);
+            let x1 = a[0][0] * (b[1] * a[2][2] - b[2] * a[1][2])
+                + b[0] * c01
+                + a[0][2] * (b[2] * a[1][0] - b[1] * a[2][0]);
+            let x2 = a[0][0] * (b[2] * a[1][1] - b[1] * a[2][1])
+                + a[0][1] * (b[1] * a[2][0] - b[2] * a[1][0])
+                + b[0] * c02;
+            let inv_det = self.scale;
+            return [x0 * inv_det, x1 * inv_det, x2 * inv_det];
+        }
+        let det = self.scale;
+        [
+            (b[0] * a[1][1] - a[0][1] * b[1]) / det,
+            (a[0][0] * b[1] - a[1][0] * b[0]) / det,
+            T::ZERO,
+        ]
+    }
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@ use nalgebra::Matrix4;
 use super::data::{LaneData, LaneModel};
 use super::lanes::{L, Mask, W, dot, lever_dot};
 use crate::model::modal_model::ShapeEval;
-use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
+use crate::model::vehicle::{CarSolver, MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
 
 /// One step's solution for every lane (q1 is written into `LaneData::q1`).
 pub(crate) struct LaneSolution {
@@ -90,11 +90,15 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
         for (c, rc) in rail.iter_mut().enumerate().take(nc) {
             *rc = dot(&d.psi[c * n..(c + 1) * n], &d.q_k);
         }
+        // Bilateral contacts: the car's matrix is the same in every iteration of the step
+        // (only the rail terms in the load change), so it is factored once here.
+        let factor = (!UNILATERAL).then(|| CarSolver::new(m.dofs, car_matrix(m, d, None)));
         let mut running = d.live;
         let mut iterations = 0;
         loop {
             iterations += 1;
-            let (y, force, car_ok) = car_solve::<UNILATERAL, S>(m, d, r, car_rhs, &rail, &running);
+            let (y, force, car_ok) =
+                car_solve::<UNILATERAL, S>(m, d, r, car_rhs, &rail, &running, factor.as_ref());
             // One pass over the modes: q′, the convergence norms, the relaxed next iterate
             // and its rail terms.
             let (mut diff2, mut step2, mut norm2) = (L::ZERO, L::ZERO, L::ZERO);
@@ -155,8 +159,36 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
     }
 }
 
+/// The car's matrix a0 M + Σ_c g_c l_c l_cᵀ over the contacts in contact (all of them
+/// where `active` is None), summed in `iterative::car_solve`'s order.
+#[inline(always)]
+fn car_matrix<S: ShapeEval>(
+    m: &LaneModel<S>,
+    d: &LaneData,
+    active: Option<&[Mask; MAX_CONTACTS]>,
+) -> [[L; MAX_DOFS]; MAX_DOFS] {
+    let mut a = [[L::ZERO; MAX_DOFS]; MAX_DOFS];
+    for (k, row) in a.iter_mut().enumerate() {
+        row[k] = d.car_diag[k];
+    }
+    for c in 0..m.nc {
+        let (lev, g) = (&d.lever[c], d.g[c]);
+        for p in 0..m.dofs {
+            for q in 0..m.dofs {
+                let sum = a[p][q] + g * lev[p] * lev[q];
+                a[p][q] = match active {
+                    Some(active) => L::select(&active[c], sum, a[p][q]),
+                    None => sum,
+                };
+            }
+        }
+    }
+    a
+}
+
 /// The car's equation with the rail terms held (`iterative::car_solve`), for the lanes of
-/// `mask`; the other lanes' contact states are left alone.
+/// `mask`; the other lanes' contact states are left alone. `factor`: the car's matrix
+/// already factored (bilateral contacts).
 #[inline(always)]
 fn car_solve<const UNILATERAL: bool, S: ShapeEval>(
     m: &LaneModel<S>,
@@ -165,6 +197,7 @@ fn car_solve<const UNILATERAL: bool, S: ShapeEval>(
     car_rhs: &[L; MAX_DOFS],
     rail: &[L; MAX_CONTACTS],
     mask: &Mask,
+    factor: Option<&CarSolver<L>>,
 ) -> ([L; MAX_DOFS], [L; MAX_CONTACTS], Mask) {
     let (nc, dofs) = (m.nc, m.dofs);
     let trials = if UNILATERAL { 2 * nc + 2 } else { 1 };
@@ -173,24 +206,11 @@ fn car_solve<const UNILATERAL: bool, S: ShapeEval>(
     let mut done = mask.map(|on| !on);
     let mut ok = [false; W];
     for _ in 0..trials {
-        let mut a = [[L::ZERO; MAX_DOFS]; MAX_DOFS];
-        for (k, row) in a.iter_mut().enumerate() {
-            row[k] = d.car_diag[k];
-        }
         let mut b = *car_rhs;
         for c in 0..nc {
-            let (lev, g) = (&d.lever[c], d.g[c]);
             let load = r[c] - rail[c];
             for p in 0..dofs {
-                for q in 0..dofs {
-                    let sum = a[p][q] + g * lev[p] * lev[q];
-                    a[p][q] = if UNILATERAL {
-                        L::select(&d.active[c], sum, a[p][q])
-                    } else {
-                        sum
-                    };
-                }
-                let sum = b[p] - lev[p] * load;
+                let sum = b[p] - d.lever[c][p] * load;
                 b[p] = if UNILATERAL {
                     L::select(&d.active[c], sum, b[p])
                 } else {
@@ -198,7 +218,10 @@ fn car_solve<const UNILATERAL: bool, S: ShapeEval>(
                 };
             }
         }
-        let y_trial = solve_car_dofs(dofs, a, b);
+        let y_trial = match factor {
+            Some(factor) => factor.solve(b),
+            None => solve_car_dofs(dofs, car_matrix(m, d, Some(&d.active)), b),
+        };
         let mut settled = [true; W];
         let mut f_trial = [L::ZERO; MAX_CONTACTS];
         for c in 0..nc {
