@@ -115,6 +115,23 @@ fn the_fe_beam_with_both_couplings_and_both_laws_matches_the_scalar_engine() {
 }
 
 #[test]
+fn dampers_on_the_fe_beam_match_the_scalar_engine() {
+    // The Hermite shapes with their slopes (contact dampers) and the moments' influence
+    // lines at the wheels, each lane its own element; both couplings, both laws.
+    let beam = structure_from("four-span-beam.toml");
+    let car = format!("{PAPER_CAR}damping = 20.0\n");
+    let axes = "speed = [1.5, 4.0, 6.0]\ncontact_stiffness = [2e4, 1e5]";
+    let mut identical = (0, 0);
+    for (method, law) in [("iterative", "bilateral"), ("coupled", "unilateral")] {
+        let text = car_on(&beam, &car, method, law, axes, "");
+        let (same, all) =
+            assert_engines_agree(&format!("damped beam {method} {law}"), &text, tol(method));
+        identical = (identical.0 + same, identical.1 + all);
+    }
+    eprintln!("bit for bit the same: {} of {}", identical.0, identical.1);
+}
+
+#[test]
 fn the_plate_with_the_rolling_car_matches_the_scalar_engine() {
     // Two rail lines, four contacts, three car DOFs; an off-centre car.
     let plate = structure_from("plate-coarse.toml");
