@@ -120,6 +120,7 @@ impl PreparedCpu {
                                 model,
                                 points,
                                 &sweep.settings,
+                                &trains,
                                 &inputs,
                                 order,
                                 progress,

@@ -2,10 +2,11 @@
 //! against the scalar engine, the reference it reproduces, across the feature matrix:
 //! both couplings, both contact laws, the FE beam's Hermite shapes and the simply
 //! supported beam's sines, the plate's two rail lines with the rolling car, contact
-//! dampers, a rough track, the force model and the oscillator, flagged scenarios; sweeps
-//! whose crossings differ in length, so that lanes are refilled mid-run. The contract: the
-//! same flags, iteration counts and steps, and every number within 1e-10 relative for the
-//! coupled step, within 10× the iteration tolerance for the iterative one.
+//! dampers, a rough track, the force model and the oscillator, trains of axle loads,
+//! flagged scenarios; sweeps whose crossings differ in length, so that lanes are refilled
+//! mid-run. The contract: the same flags, iteration counts and steps, and every number
+//! within 1e-10 relative for the coupled step (and the trains' given forces), within 10×
+//! the iteration tolerance for the iterative one.
 
 use crate::common::*;
 use vbisweep::backend::{CpuEngine, Executor, run_sweep_on};
@@ -126,6 +127,36 @@ fn dampers_on_the_fe_beam_match_the_scalar_engine() {
         let text = car_on(&beam, &car, method, law, axes, "");
         let (same, all) =
             assert_engines_agree(&format!("damped beam {method} {law}"), &text, tol(method));
+        identical = (identical.0 + same, identical.1 + all);
+    }
+    eprintln!("bit for bit the same: {} of {}", identical.0, identical.1);
+}
+
+#[test]
+fn trains_of_axle_loads_match_the_scalar_engine() {
+    // HSLM trains, each lane its own train and window of axles on the structure: over a
+    // two-span FE beam (a monitor point beside the mid-spans and their moments) and over
+    // the plate's two rail lines; speeds whose crossings differ in length (lane refill).
+    let beam = "[structure]\nkind = \"beam\"\nspans = [20.0, 20.0]\nelements_per_span = 10\nsection = { EI = 1.5e10, mass_per_length = 15000.0 }\nmodes = { up_to_hz = 30 }\ndamping_ratio = 0.01\n";
+    let cases = [
+        (
+            "beam",
+            beam.to_string(),
+            "train = [\"HSLM-A1\", \"HSLM-A6\", \"HSLM-A10\"]\nspeed_kmh = [150, 250, 330, 400]\n[output]\nmonitor = [7.5]",
+        ),
+        (
+            "plate",
+            structure_from("plate-coarse.toml"),
+            "train = [\"HSLM-A1\", \"HSLM-A4\"]\nspeed_kmh = [100, 300]",
+        ),
+    ];
+    let mut identical = (0, 0);
+    for (label, structure, axes) in cases {
+        let text = format!(
+            "{structure}[car]\nmodel = \"train\"\n[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 2e-3\n[sweep]\n{axes}\n"
+        );
+        let (same, all) =
+            assert_engines_agree(&format!("trains on the {label}"), &text, COUPLED_TOL);
         identical = (identical.0 + same, identical.1 + all);
     }
     eprintln!("bit for bit the same: {} of {}", identical.0, identical.1);

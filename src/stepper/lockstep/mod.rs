@@ -16,9 +16,10 @@
 //!   slices on the thread pool.
 //!
 //! The engine serves the paper's car, the oscillator, the rigid car with roll and the
-//! force model, on every structure and track, with both couplings and both contact laws:
-//! the single-vehicle stepper's whole domain. Trains of axle loads and sprung vehicles
-//! (`needs_sprung_stepper`) stay on their scalar steppers; `history` (one scenario, every
+//! force model, on every structure and track, with both couplings and both contact laws
+//! (the single-vehicle stepper's whole domain), and trains of moving axle loads
+//! (`train.rs`: the train stepper's). Sprung vehicles and trains of them
+//! (`needs_sprung_stepper`) stay on their scalar stepper; `history` (one scenario, every
 //! step observed) stays scalar too.
 
 mod coupling;
@@ -26,6 +27,7 @@ mod data;
 mod lanes;
 mod metrics;
 mod step;
+mod train;
 
 pub(crate) use lanes::L;
 pub use lanes::W;
@@ -34,15 +36,19 @@ use crate::batch::ScenarioInput;
 use crate::config::{Method, SolverSettings};
 use crate::metrics::ScenarioMetrics;
 use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
+use crate::model::train::TrainLoads;
 use crate::model::vehicle::{ContactLaw, MAX_CONTACTS};
 use crate::stepper::TrackedPoints;
 use coupling::{Coupled, Iterative, LaneCoupling, LaneSolution, Prescribed};
 use data::{LaneData, LaneModel};
 use metrics::LaneMetrics;
+use train::{TrainGroup, run_train_group};
 
-/// What the scenarios of one lockstep group have in common.
+/// What the scenarios of one lockstep group have in common: a train of axle loads (each
+/// lane its own train), or a single vehicle's layout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Layout {
+    pub train: bool,
     pub dofs: usize,
     pub contacts: usize,
     pub rail: [usize; MAX_CONTACTS],
@@ -50,16 +56,27 @@ pub struct Layout {
 }
 
 impl Layout {
-    /// The scenario's layout, or None where the lockstep engine does not run it (trains,
-    /// sprung vehicles: their own scalar steppers).
+    /// The scenario's layout, or None where the lockstep engine does not run it (sprung
+    /// vehicles and trains of them: their own scalar stepper).
     pub fn of(input: &ScenarioInput) -> Option<Layout> {
-        if input.train.is_some() || input.vehicle.needs_sprung_stepper() {
+        if input.train.is_some() {
+            // As `run_vehicle`, which sends a train of axle loads to its stepper first.
+            return Some(Layout {
+                train: true,
+                dofs: 0,
+                contacts: 0,
+                rail: [0; MAX_CONTACTS],
+                damped: false,
+            });
+        }
+        if input.vehicle.needs_sprung_stepper() {
             return None;
         }
         let car = &input.car;
         let mut rail = [0; MAX_CONTACTS];
         rail[..car.contacts].copy_from_slice(&car.rail[..car.contacts]);
         Some(Layout {
+            train: false,
             dofs: car.dofs,
             contacts: car.contacts,
             rail,
@@ -82,11 +99,14 @@ pub fn instruction_set() -> &'static str {
 
 /// Runs the scenarios `inputs[order[k]]` (all of one [`Layout`]) in lockstep; returns
 /// their metrics in `order`'s order and the lane-steps executed (W per group step: the
-/// useful scenario-steps over it is the lane occupancy). `progress(1)` per scenario done.
+/// useful scenario-steps over it is the lane occupancy). `trains`: the sweep's train
+/// loads (`ScenarioInput::train` indexes them). `progress(1)` per scenario done.
+#[allow(clippy::too_many_arguments)]
 pub fn run_lockstep(
     model: &ModalModel,
     points: &TrackedPoints,
     settings: &SolverSettings,
+    trains: &[TrainLoads],
     inputs: &[ScenarioInput],
     order: &[usize],
     progress: &(dyn Fn(usize) + Sync),
@@ -94,6 +114,18 @@ pub fn run_lockstep(
     let Some(layout) = order.first().and_then(|&j| Layout::of(&inputs[j])) else {
         return (Vec::new(), 0);
     };
+    if layout.train {
+        let group = TrainGroup {
+            model,
+            points,
+            settings,
+            trains,
+            inputs,
+            order,
+            progress,
+        };
+        return with_shapes(model, TrainVisit(group));
+    }
     let group = Group {
         model,
         points,
@@ -159,6 +191,32 @@ impl ShapeVisitor for Group<'_> {
             (Method::Coupled, false) => on!(Coupled::<false>),
             (Method::Coupled, true) => on!(Coupled::<true>),
         }
+    }
+}
+
+/// A train slice's run, before the shape type is known.
+struct TrainVisit<'a>(TrainGroup<'a>);
+
+impl ShapeVisitor for TrainVisit<'_> {
+    type Output = (Vec<ScenarioMetrics>, u64);
+
+    fn visit<S: ShapeEval>(self, shapes: &S) -> Self::Output {
+        struct Op<'a, 'b, S> {
+            g: &'a TrainGroup<'b>,
+            shapes: &'a S,
+        }
+        impl<S: ShapeEval> pulp::WithSimd for Op<'_, '_, S> {
+            type Output = (Vec<ScenarioMetrics>, u64);
+            #[inline(always)]
+            fn with_simd<V: pulp::Simd>(self, _: V) -> Self::Output {
+                run_train_group(self.g, self.shapes)
+            }
+        }
+        let op = Op { g: &self.0, shapes };
+        #[cfg(test)]
+        return pulp::Simd::vectorize(pulp::Scalar::new(), op);
+        #[cfg(not(test))]
+        pulp::Arch::new().dispatch(op)
     }
 }
 

@@ -1,0 +1,315 @@
+//! Trains of moving axle loads in lockstep: `stepper::train::simulate_train`, one train
+//! scenario per lane, each lane with its own train, speed and window of axles on the
+//! structure. The forces are given (no coupling): a step is the modal history terms, the
+//! axles' loads and the moments' static correction summed over each lane's window, one
+//! diagonal solve and the Newmark update. Every lane does the scalar stepper's operations
+//! in its order; a lane whose window is shorter than its neighbours' is masked (its sums
+//! are left alone, not added zeros), so the two agree bit for bit.
+
+use super::lanes::{L, Mask, W, dot_shared};
+use super::metrics::LaneMetrics;
+use crate::batch::ScenarioInput;
+use crate::config::SolverSettings;
+use crate::metrics::ScenarioMetrics;
+use crate::model::modal_model::{ModalModel, ShapeEval};
+use crate::model::train::TrainLoads;
+use crate::stepper::TrackedPoints;
+
+/// One slice of train scenarios (`inputs[order[k]]`, every one with `input.train`).
+pub(crate) struct TrainGroup<'a> {
+    pub model: &'a ModalModel,
+    pub points: &'a TrackedPoints,
+    pub settings: &'a SolverSettings,
+    pub trains: &'a [TrainLoads],
+    pub inputs: &'a [ScenarioInput],
+    pub order: &'a [usize],
+    pub progress: &'a (dyn Fn(usize) + Sync),
+}
+
+/// The state of W train scenarios (mode-sized arrays allocated once per group).
+struct TrainLanes<'a> {
+    scenario: [usize; W],
+    live: Mask,
+    step: [usize; W],
+    steps: [usize; W],
+    time: L,
+    speed: L,
+    loads: [Option<&'a TrainLoads>; W],
+    /// Each lane's window [lo, hi) of axles on the structure (front first).
+    lo: [usize; W],
+    hi: [usize; W],
+    cmodal: Vec<L>,
+    dinv: Vec<L>,
+    q: Vec<L>,
+    qd: Vec<L>,
+    qdd: Vec<L>,
+    load: Vec<L>,
+    phi: Vec<L>,
+    slope: Vec<L>,
+    residual: Vec<L>,
+    correction: Vec<L>,
+    wpoint: Vec<L>,
+    apoint: Vec<L>,
+}
+
+impl<'a> TrainLanes<'a> {
+    fn new(n: usize, points: &TrackedPoints) -> TrainLanes<'a> {
+        let modes = || vec![L::ZERO; n];
+        TrainLanes {
+            scenario: [usize::MAX; W],
+            live: [false; W],
+            step: [0; W],
+            steps: [0; W],
+            time: L::ZERO,
+            speed: L::ZERO,
+            loads: [None; W],
+            lo: [0; W],
+            hi: [0; W],
+            cmodal: modes(),
+            // A lane never filled keeps a regular (finite) structure: dinv = 1.
+            dinv: vec![L::splat(1.0); n],
+            q: modes(),
+            qd: modes(),
+            qdd: modes(),
+            load: modes(),
+            phi: modes(),
+            slope: modes(),
+            residual: vec![L::ZERO; points.moments],
+            correction: vec![L::ZERO; points.moments],
+            wpoint: vec![L::ZERO; points.x.len()],
+            apoint: vec![L::ZERO; points.deflection_points()],
+        }
+    }
+
+    /// Puts scenario `input` (the slice's `scenario`-th) with its train into lane `l`: the
+    /// structure at rest, no axle on it.
+    fn fill(
+        &mut self,
+        g: &TrainGroup,
+        l: usize,
+        scenario: usize,
+        input: &ScenarioInput,
+        loads: &'a TrainLoads,
+    ) {
+        let nb = &g.settings.newmark;
+        self.scenario[l] = scenario;
+        self.live[l] = true;
+        self.step[l] = 0;
+        self.steps[l] = input.steps;
+        self.time[l] = 0.0;
+        self.speed[l] = input.speed;
+        self.loads[l] = Some(loads);
+        self.lo[l] = 0;
+        self.hi[l] = 0;
+        // As `stepper::modal_diagonal`.
+        for (i, w) in g.model.omega.iter().enumerate() {
+            self.cmodal[i][l] = 2.0 * input.damping_ratio * w;
+            self.dinv[i][l] = 1.0 / (w * w + nb.a0 + nb.a1 * self.cmodal[i][l]);
+            self.q[i][l] = 0.0;
+            self.qd[i][l] = 0.0;
+            self.qdd[i][l] = 0.0;
+        }
+        for w in &mut self.wpoint {
+            w[l] = 0.0;
+        }
+    }
+}
+
+/// Advances every live lane one step; returns which lanes' states are finite.
+#[inline(always)]
+fn step<S: ShapeEval>(
+    g: &TrainGroup,
+    shapes: &S,
+    d: &mut TrainLanes,
+    acc: &mut LaneMetrics,
+) -> Mask {
+    let nb = &g.settings.newmark;
+    let n = g.model.modes();
+    let length = g.model.length;
+    let lines = g.model.rails.len();
+    for l in 0..W {
+        d.step[l] += d.live[l] as usize;
+        d.time[l] = d.step[l] as f64 * nb.dt;
+    }
+    let front = d.speed * d.time;
+    // Each lane's window: offset ≤ v t and offset ≥ v t − L; the widest sets the passes.
+    let mut widest = 0;
+    for l in 0..W {
+        let Some(t) = d.loads[l] else { continue };
+        while d.hi[l] < t.contacts() && t.offset[d.hi[l]] <= front[l] {
+            d.hi[l] += 1;
+        }
+        while d.lo[l] < d.hi[l] && t.offset[d.lo[l]] < front[l] - length {
+            d.lo[l] += 1;
+        }
+        if d.live[l] {
+            widest = widest.max(d.hi[l] - d.lo[l]);
+        }
+    }
+    for (load, ((q, qd), (qdd, cm))) in d
+        .load
+        .iter_mut()
+        .zip(d.q.iter().zip(&d.qd).zip(d.qdd.iter().zip(&d.cmodal)))
+    {
+        let vq = nb.a1 * *q + nb.a4 * *qd + nb.a5 * *qdd;
+        *load = nb.a0 * *q + nb.a2 * *qd + nb.a3 * *qdd + *cm * vq;
+    }
+    d.correction.fill(L::ZERO);
+    // The k-th axle of every lane's window, one rail line at a time (a lane's axle is on
+    // one line; the lanes off it, or past their window, are masked).
+    for k in 0..widest {
+        for line in 0..lines {
+            let mut on = [false; W];
+            let mut x = [f64::NAN; W];
+            let mut force = L::ZERO;
+            for l in 0..W {
+                let (true, Some(t)) = (d.live[l], d.loads[l]) else {
+                    continue;
+                };
+                let c = d.lo[l] + k;
+                if c < d.hi[l] && t.rail[c] == line {
+                    on[l] = true;
+                    x[l] = front[l] - t.offset[c];
+                    force[l] = t.force[c];
+                }
+            }
+            if !on.contains(&true) {
+                continue;
+            }
+            shapes.eval_residual_lanes::<false, W>(
+                &x,
+                line,
+                bytemuck::cast_slice_mut(&mut d.phi),
+                bytemuck::cast_slice_mut(&mut d.slope),
+                bytemuck::cast_slice_mut(&mut d.residual),
+            );
+            for (load, p) in d.load.iter_mut().zip(&d.phi) {
+                *load = L::select(&on, *load + *p * force, *load);
+            }
+            for (e, r) in d.correction.iter_mut().zip(&d.residual) {
+                *e = L::select(&on, *e + force * *r, *e);
+            }
+        }
+    }
+    // The diagonal solve and the Newmark update; a lane is finite while its state is.
+    let (dt, gamma) = (nb.dt, nb.gamma);
+    let mut finite_sum = L::ZERO;
+    for (((q, qd), qdd), (dinv, load)) in
+        d.q.iter_mut()
+            .zip(d.qd.iter_mut())
+            .zip(d.qdd.iter_mut())
+            .zip(d.dinv.iter().zip(&d.load))
+    {
+        let q1 = *dinv * *load;
+        let a = nb.a0 * (q1 - *q) - nb.a2 * *qd - nb.a3 * *qdd;
+        *qd += dt * ((1.0 - gamma) * *qdd + gamma * a);
+        *qdd = a;
+        *q = q1;
+        finite_sum += q1;
+    }
+    acc.record_solver(&d.live, &[1; W], &[true; W]);
+    let mut finite = [false; W];
+    let mut on = [false; W];
+    for l in 0..W {
+        finite[l] = finite_sum[l].is_finite();
+        on[l] = d.live[l] && finite[l];
+    }
+    let points = g.points;
+    for (p, w) in d.wpoint.iter_mut().enumerate() {
+        *w = dot_shared(&points.phi[p * n..(p + 1) * n], &d.q);
+    }
+    let first = d.wpoint.len() - points.moments;
+    for (w, e) in d.wpoint[first..].iter_mut().zip(&d.correction) {
+        *w += *e;
+    }
+    for (p, a) in d.apoint.iter_mut().enumerate() {
+        *a = dot_shared(&points.phi[p * n..(p + 1) * n], &d.qdd);
+    }
+    acc.record_points(&on, &d.wpoint);
+    acc.record_point_accels(&on, &d.apoint);
+    finite
+}
+
+/// The time loop of a slice: every live lane steps; a lane whose scenario ends takes the
+/// slice's next one. Returns the metrics in `order`'s order and the lane-steps executed.
+#[inline(always)]
+pub(crate) fn run_train_group<S: ShapeEval>(
+    g: &TrainGroup,
+    shapes: &S,
+) -> (Vec<ScenarioMetrics>, u64) {
+    let np = g.points.x.len();
+    let mut d = TrainLanes::new(g.model.modes(), g.points);
+    let mut acc = LaneMetrics::new(np, g.points.deflection_points(), g.settings.contact);
+    let mut out: Vec<Option<ScenarioMetrics>> = vec![None; g.order.len()];
+    let mut next = 0;
+    let mut executed = 0u64;
+    for l in 0..W {
+        refill(g, &mut d, &mut acc, &mut out, &mut next, l);
+    }
+    while d.live.contains(&true) {
+        executed += W as u64;
+        let finite = step(g, shapes, &mut d, &mut acc);
+        for l in 0..W {
+            if !d.live[l] || (finite[l] && d.step[l] < d.steps[l]) {
+                continue;
+            }
+            if !finite[l] {
+                // A blown-up scenario stops here; what it computed so far is kept and flagged.
+                acc.mark_nonfinite(l, d.time[l]);
+            }
+            out[d.scenario[l]] = Some(acc.finish(l));
+            (g.progress)(1);
+            d.live[l] = false;
+            d.loads[l] = None;
+            refill(g, &mut d, &mut acc, &mut out, &mut next, l);
+        }
+    }
+    let metrics = out
+        .into_iter()
+        .map(|m| m.expect("every scenario of a slice runs to its end"))
+        .collect();
+    (metrics, executed)
+}
+
+/// Puts the slice's next scenario (if any) into lane `l` and records its start as the
+/// scalar stepper does (the structure at rest, the axle loads once as the contact
+/// forces); a scenario of no steps finishes at once.
+fn refill<'a>(
+    g: &TrainGroup<'a>,
+    d: &mut TrainLanes<'a>,
+    acc: &mut LaneMetrics,
+    out: &mut [Option<ScenarioMetrics>],
+    next: &mut usize,
+    l: usize,
+) {
+    while *next < g.order.len() {
+        let k = *next;
+        *next += 1;
+        let input = &g.inputs[g.order[k]];
+        let index = input.train.expect("a train slice holds train scenarios");
+        let loads = &g.trains[index];
+        d.fill(g, l, k, input, loads);
+        acc.reset(l, loads.mean_wheel_load());
+        let mut lane = [false; W];
+        lane[l] = true;
+        acc.record_points(&lane, &d.wpoint);
+        // The axle loads are constant: the contact columns take them once, at the start.
+        let lane_of = |v: f64| {
+            let mut x = L::ZERO;
+            x[l] = v;
+            x
+        };
+        let force: Vec<L> = loads.force.iter().map(|&f| lane_of(f)).collect();
+        let wheels = vec![L::splat(1.0); loads.contacts()];
+        let active = vec![[true; W]; loads.contacts()];
+        let x: Vec<L> = loads.offset.iter().map(|&o| lane_of(-o)).collect();
+        acc.record_contacts(&lane, &L::ZERO, 0.0, &force, &wheels, &active, &x);
+        if input.steps > 0 {
+            return;
+        }
+        out[k] = Some(acc.finish(l));
+        (g.progress)(1);
+        d.live[l] = false;
+        d.loads[l] = None;
+    }
+}
