@@ -250,39 +250,12 @@ impl ShapeEval for HermiteShapes {
         }
         let v = &self.value[rail];
         let t = &self.slope[rail];
-        // Mode i at lane l is a combination of four table entries at that lane's element:
-        // a gather per entry. Every lane's element rows lie inside the tables (checked
-        // once here), so the loads go unchecked and the compiler emits vector gathers.
-        let mut row = [0usize; W];
-        for l in 0..W {
-            row[l] = elem[l] * n;
-        }
-        let rows_inside = row
-            .iter()
-            .all(|&a| a + 2 * n <= v.len() && a + 2 * n <= t.len());
-        assert!(
-            rows_inside,
-            "Hermite tables shorter than their nodes × modes"
-        );
+        let rows = LaneRows::new(&elem, n, v, t);
         for pass in 0..1 + SLOPES as usize {
             let out = if pass == 0 { &mut *phi } else { &mut *dphi };
             let wk = &w[4 * pass..4 * pass + 4];
             for (i, o) in out[..n].iter_mut().enumerate() {
-                let mut value = [0.0; W];
-                for l in 0..W {
-                    let (a, b) = (row[l] + i, row[l] + n + i);
-                    // SAFETY: a < b < row[l] + 2n ≤ the tables' lengths (checked above).
-                    let (va, ta, vb, tb) = unsafe {
-                        (
-                            *v.get_unchecked(a),
-                            *t.get_unchecked(a),
-                            *v.get_unchecked(b),
-                            *t.get_unchecked(b),
-                        )
-                    };
-                    value[l] = wk[0][l] * va + wk[1][l] * ta + wk[2][l] * vb + wk[3][l] * tb;
-                }
-                *o = value;
+                *o = rows.combine(i, wk);
             }
         }
         for p in &mut phi[..n] {
@@ -300,37 +273,69 @@ impl ShapeEval for HermiteShapes {
         if let (Some(inf), 0) = (&self.influence, rail) {
             let m = inf.sections.len();
             let (sv, st) = (&inf.residual_value, &inf.residual_slope);
-            // As the modes: a gather per table entry, the rows checked once.
-            let mut row = [0usize; W];
-            for l in 0..W {
-                row[l] = elem[l] * m;
-            }
-            let rows_inside = row
-                .iter()
-                .all(|&a| a + 2 * m <= sv.len() && a + 2 * m <= st.len());
-            assert!(
-                rows_inside,
-                "influence tables shorter than their nodes × sections"
-            );
+            // As the modes: a gather per table entry.
+            let rows = LaneRows::new(&elem, m, sv, st);
             for (j, (r, &sj)) in residual.iter_mut().zip(&inf.sections).enumerate() {
-                let mut out = [0.0; W];
+                let mut out = rows.combine(j, &w[..4]);
                 for l in 0..W {
-                    let (a, b) = (row[l] + j, row[l] + m + j);
-                    // SAFETY: a < b < row[l] + 2m ≤ the tables' lengths (checked above).
-                    let (va, ta, vb, tb) = unsafe {
-                        (
-                            *sv.get_unchecked(a),
-                            *st.get_unchecked(a),
-                            *sv.get_unchecked(b),
-                            *st.get_unchecked(b),
-                        )
-                    };
-                    let smooth = w[0][l] * va + w[1][l] * ta + w[2][l] * vb + w[3][l] * tb;
-                    out[l] = smooth - 0.5 * (x[l] - sj).abs();
+                    out[l] -= 0.5 * (x[l] - sj).abs();
                 }
                 *r = inside_or_zero(&inside, out);
             }
         }
+    }
+}
+
+/// Each lane's element rows in a node-major table of `stride` columns (modes, or
+/// sections), checked once against the tables so that the per-entry loads go unchecked:
+/// the compiler then emits a vector gather per table entry (with a bounds check per load it
+/// computed every lane in scalar instructions).
+struct LaneRows<'a, const W: usize> {
+    value: &'a [f64],
+    slope: &'a [f64],
+    /// First entry of each lane's element's first node.
+    row: [usize; W],
+    stride: usize,
+}
+
+impl<'a, const W: usize> LaneRows<'a, W> {
+    #[inline(always)]
+    fn new(elem: &[usize; W], stride: usize, value: &'a [f64], slope: &'a [f64]) -> Self {
+        let row = elem.map(|e| e * stride);
+        let inside = row
+            .iter()
+            .all(|&a| a + 2 * stride <= value.len() && a + 2 * stride <= slope.len());
+        assert!(inside, "Hermite tables shorter than their nodes × columns");
+        LaneRows {
+            value,
+            slope,
+            row,
+            stride,
+        }
+    }
+
+    /// Column i at every lane: w0 v_a + w1 t_a + w2 v_b + w3 t_b with a, b the lane's
+    /// element's two nodes (the scalar `eval_residual`'s expression and order).
+    #[inline(always)]
+    fn combine(&self, i: usize, w: &[[f64; W]]) -> [f64; W] {
+        assert!(i < self.stride);
+        let (value, slope) = (self.value, self.slope);
+        let mut out = [0.0; W];
+        for l in 0..W {
+            let (a, b) = (self.row[l] + i, self.row[l] + self.stride + i);
+            // SAFETY: i < stride, so a < b < row[l] + 2 stride ≤ both tables' lengths
+            // (checked in `new`).
+            let (va, ta, vb, tb) = unsafe {
+                (
+                    *value.get_unchecked(a),
+                    *slope.get_unchecked(a),
+                    *value.get_unchecked(b),
+                    *slope.get_unchecked(b),
+                )
+            };
+            out[l] = w[0][l] * va + w[1][l] * ta + w[2][l] * vb + w[3][l] * tb;
+        }
+        out
     }
 }
 
