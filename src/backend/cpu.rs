@@ -91,7 +91,7 @@ impl PreparedCpu {
             let mut groups: Vec<(Layout, Vec<usize>)> = Vec::new();
             let mut rest = Vec::new();
             for (j, input) in inputs.iter().enumerate() {
-                match Layout::of(input) {
+                match Layout::of(input, &model.rails) {
                     Some(layout) => match groups.iter_mut().find(|(l, _)| *l == layout) {
                         Some((_, js)) => js.push(j),
                         None => groups.push((layout, vec![j])),

@@ -22,7 +22,7 @@ use crate::model::train::TrainLoads;
 use crate::model::vehicle::{Car, VehicleKind, VehicleParams};
 
 /// One vehicle of a [`SprungTrain`]: its DOFs and wheels.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct VehicleBlock {
     /// First DOF of the vehicle in the train's y.
     pub first_dof: usize,

@@ -12,7 +12,9 @@ mod coupled;
 mod iterative;
 pub mod lockstep;
 mod sprung;
-pub(crate) use sprung::{VehicleTerms, contact_g, vehicle_of, vehicle_terms};
+pub(crate) use sprung::{
+    MAX_VEHICLE_DOFS, VehicleTerms, contact_g, solve_coupled_system, vehicle_of, vehicle_terms,
+};
 pub mod static_solve;
 mod train;
 

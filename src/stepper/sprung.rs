@@ -30,7 +30,7 @@ use crate::model::profile::Elevation;
 use crate::model::sprung::SprungTrain;
 
 /// The most DOFs of one vehicle (the rail vehicle has 10): its load vector lives on the stack.
-const MAX_VEHICLE_DOFS: usize = 16;
+pub(crate) const MAX_VEHICLE_DOFS: usize = 16;
 
 /// What the scenario's set-up derives once from its vehicles (the GPU kernel receives the
 /// same numbers).
@@ -516,6 +516,50 @@ pub(crate) fn vehicle_of(train: &SprungTrain, c: usize) -> usize {
         .unwrap_or(0)
 }
 
+/// The coupled method's system over the m wheels [lo, lo + m) on the structure, solved
+/// into `zb`: (I + P − P H) z = Ψᵀu + P f0, with `pmat` = P (m × m, filled), `psi_u(i)` =
+/// ψ·u of the i-th of them, `f0(c)` and `h(d, k)` = H between wheel d and the k-th wheel
+/// of its vehicle, whose wheels are `vehicle(d)` = (first, count). False if singular. Both
+/// engines call it (the lockstep one lane by lane), so that they keep the same bits.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn solve_coupled_system(
+    m: usize,
+    lo: usize,
+    pmat: &[f64],
+    psi_u: impl Fn(usize) -> f64,
+    f0: impl Fn(usize) -> f64,
+    vehicle: impl Fn(usize) -> (usize, usize),
+    h: impl Fn(usize, usize) -> f64,
+    sys: &mut [f64],
+    zb: &mut [f64],
+) -> bool {
+    let hi = lo + m;
+    for i in 0..m {
+        let mut b = psi_u(i);
+        for j in 0..m {
+            b += pmat[i * m + j] * f0(lo + j);
+            sys[i * m + j] = pmat[i * m + j] + if i == j { 1.0 } else { 0.0 };
+        }
+        zb[i] = b;
+    }
+    // − P H: H couples the wheels of one vehicle only.
+    for d in lo..hi {
+        let (first, count) = vehicle(d);
+        for k in 0..count {
+            let e = first + k;
+            if !(lo..hi).contains(&e) {
+                continue;
+            }
+            let hde = h(d, k);
+            for i in 0..m {
+                sys[i * m + (e - lo)] -= pmat[i * m + (d - lo)] * hde;
+            }
+        }
+    }
+    solve_in_place(&mut sys[..m * m], m, &mut zb[..m])
+}
+
 /// The coupled method: z over the wheels [lo, hi) from (I + P − P H) z = Ψᵀu + P f0.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -545,28 +589,20 @@ fn coupled_rail_terms(
             pmat[(c - lo) * m + (d - lo)] = dot(pc, &dphi[d * n..(d + 1) * n]);
         }
     }
-    for i in 0..m {
-        let mut b = dot(&psi[(lo + i) * n..(lo + i + 1) * n], &u[..n]);
-        for j in 0..m {
-            b += pmat[i * m + j] * f0[lo + j];
-            sys[i * m + j] = pmat[i * m + j] + if i == j { 1.0 } else { 0.0 };
-        }
-        zb[i] = b;
-    }
-    // − P H: H couples the wheels of one vehicle only.
-    for d in lo..hi {
-        let bd = &train.vehicles[owner[d]];
-        for (k, hde) in vt.h[d].iter().enumerate() {
-            let e = bd.first_contact + k;
-            if !(lo..hi).contains(&e) {
-                continue;
-            }
-            for i in 0..m {
-                sys[i * m + (e - lo)] -= pmat[i * m + (d - lo)] * hde;
-            }
-        }
-    }
-    let ok = solve_in_place(&mut sys[..m * m], m, &mut zb[..m]);
+    let ok = solve_coupled_system(
+        m,
+        lo,
+        pmat,
+        |i| dot(&psi[(lo + i) * n..(lo + i + 1) * n], &u[..n]),
+        |c| f0[c],
+        |d| {
+            let b = &train.vehicles[owner[d]];
+            (b.first_contact, b.contacts)
+        },
+        |d, k| vt.h[d][k],
+        sys,
+        zb,
+    );
     z[lo..hi].copy_from_slice(&zb[..m]);
     (1, ok)
 }

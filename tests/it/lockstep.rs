@@ -3,18 +3,34 @@
 //! both couplings, both contact laws, the FE beam's Hermite shapes and the simply
 //! supported beam's sines, the plate's two rail lines with the rolling car, contact
 //! dampers, a rough track, the force model and the oscillator, trains of axle loads,
-//! flagged scenarios; sweeps whose crossings differ in length, so that lanes are refilled
+//! sprung vehicles and trains and consists of them, flagged scenarios; sweeps whose crossings differ in length, so that lanes are refilled
 //! mid-run. The contract: the same flags, iteration counts and steps, and every number
 //! within 1e-10 relative for the coupled step (and the trains' given forces), within 10×
 //! the iteration tolerance for the iterative one.
 
 use crate::common::*;
 use vbisweep::backend::{CpuEngine, Executor, run_sweep_on};
+use vbisweep::config::Sweep;
 use vbisweep::metrics::ScenarioResult;
 
+/// One thread: the driver cuts a group into about two slices per thread, so a sweep of
+/// more than 16 scenarios has a slice of more than 8, and lanes are refilled mid-run.
+fn on_sweep(engine: CpuEngine, s: &Sweep) -> Vec<ScenarioResult> {
+    let exec = Executor::Cpu { threads: 1, engine };
+    let out = run_sweep_on(s, &exec).expect("run");
+    // The lockstep engine reports its lanes' occupancy: none would mean that it left the
+    // sweep to the scalar steppers, and the comparison below would be empty.
+    let lanes_ran = out.backend.lockstep_efficiency.is_some();
+    assert_eq!(
+        lanes_ran,
+        engine == CpuEngine::Lockstep,
+        "{engine:?} ran lanes: {lanes_ran}"
+    );
+    out.results
+}
+
 fn on(engine: CpuEngine, text: &str) -> Vec<ScenarioResult> {
-    let exec = Executor::Cpu { threads: 0, engine };
-    run_sweep_on(&sweep(text), &exec).expect("run").results
+    on_sweep(engine, &sweep(text))
 }
 
 /// Equal, both non-finite alike, or within `tol` relative to the larger magnitude
@@ -26,8 +42,12 @@ fn close(a: f64, b: f64, tol: f64, scale: f64) -> bool {
 /// Runs `text` on both engines and checks the contract; returns how many scenarios came
 /// out bit for bit the same and how many ran.
 fn assert_engines_agree(label: &str, text: &str, tol: f64) -> (usize, usize) {
-    let scalar = on(CpuEngine::Scalar, text);
-    let lanes = on(CpuEngine::Lockstep, text);
+    assert_engines_agree_on(label, &sweep(text), tol)
+}
+
+fn assert_engines_agree_on(label: &str, s: &Sweep, tol: f64) -> (usize, usize) {
+    let scalar = on_sweep(CpuEngine::Scalar, s);
+    let lanes = on_sweep(CpuEngine::Lockstep, s);
     assert_eq!(scalar.len(), lanes.len(), "{label}");
     let mut identical = 0;
     for (k, (a, b)) in scalar.iter().zip(&lanes).enumerate() {
@@ -228,5 +248,98 @@ fn flagged_scenarios_are_flagged_alike_and_leave_their_lane_neighbours_alone() {
             flags[..3].iter().chain(&flags[6..]).all(|f| *f == "ok"),
             "{flags:?}"
         );
+    }
+}
+
+const TWO_SPANS: &str = "[structure]\nkind = \"beam\"\nmodes = { up_to_hz = 30 }\nspans = [20.0, 20.0]\nelements_per_span = 10\nsection = { EI = 5.0e10, mass_per_length = 15000.0 }\ndamping_ratio = 0.01\n";
+
+/// A rail vehicle's keys (as a `[car]` or a consist's `[[vehicle]]`: `table`).
+fn rail_vehicle(table: &str, head: &str) -> String {
+    let name = table.trim_start_matches('[').trim_end_matches(']');
+    format!(
+        "[{table}]\n{head}\nmodel = \"rail_vehicle\"\nmass = 40000.0\npitch_inertia = 2.0e6\naxle_spacing = 2.5\ncontact_stiffness = 1.4e9\n[{name}.suspension]\nunsprung_mass = 1800.0\nstiffness = 2.4e6\ndamping = 2.0e4\nbogie_mass = 3000.0\nbogie_pitch_inertia = 3900.0\nbogie_spacing = 17.5\nsecondary_stiffness = 1.0e6\nsecondary_damping = 1.5e5\n"
+    )
+}
+
+#[test]
+fn trains_of_rail_vehicles_match_the_scalar_engine_with_both_methods() {
+    // Three 10-DOF vehicles, twelve wheelsets, each lane its own mass, speed and window of
+    // wheels on the structure (the coupled system's size changes step by step and lane by
+    // lane); a monitor point and the mid-span moments' static correction.
+    let axes = "speed_kmh = [120, 160, 200, 250, 300, 350]\ncar_mass = [30000.0, 40000.0, 52000.0]";
+    let mut identical = (0, 0);
+    for method in ["coupled", "iterative"] {
+        let text = format!(
+            "{TWO_SPANS}{}[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 2e-3\nmethod = \"{method}\"\ntolerance = 1e-8\n[sweep]\n{axes}\n[output]\nmonitor = [10.0]\n",
+            rail_vehicle("car", "vehicles = 3\nvehicle_spacing = 25.0"),
+        );
+        let (same, all) =
+            assert_engines_agree(&format!("rail vehicles {method}"), &text, tol(method));
+        identical = (identical.0 + same, identical.1 + all);
+    }
+    eprintln!("bit for bit the same: {} of {}", identical.0, identical.1);
+}
+
+#[test]
+fn damped_quarter_cars_over_a_bump_and_a_rough_track_match_the_scalar_engine() {
+    // Contact dampers (the slope terms), suspension damping, the bump's table and ISO 8608
+    // class C (each lane its own seed's table) over the Hermite shapes and the sines.
+    let beam = "[structure]\nkind = \"beam\"\nspans = [10.0]\nelements_per_span = 10\nsection = { EI = 1.0e9, mass_per_length = 1000.0 }\nmodes = 4\ndamping_ratio = 0.02\n";
+    let sines = "[structure]\nkind = \"simply_supported\"\nlength = 20.0\nEI = 1.0e9\nmass_per_length = 1000.0\nmodes = 4\n";
+    let car = "[car]\nmodel = \"quarter_car\"\nmass = 400.0\ncontact_stiffness = 2e5\ndamping = 300.0\n[car.suspension]\nunsprung_mass = 40.0\nstiffness = 2e4\ndamping = 1500.0\n";
+    let mut identical = (0, 0);
+    for method in ["coupled", "iterative"] {
+        for (structure, track, axes) in [
+            (
+                beam,
+                "bump = { start = 4.0, length = 1.0, height = 0.01 }",
+                "speed = [5.0, 9.0, 12.0, 18.0, 25.0, 31.0]\ncontact_stiffness = [2e5, 5e5, 1e6]",
+            ),
+            (
+                sines,
+                "roughness = \"ISO-C\"",
+                "speed = [10.0, 20.0, 30.0]\nirregularity_seed = [1, 2, 3, 4, 5, 6]",
+            ),
+        ] {
+            let text = format!(
+                "{structure}{car}[track]\n{track}\n[motion]\nspeed = 10\n[solver]\ndt = 2e-4\nmethod = \"{method}\"\ntolerance = 1e-8\n[sweep]\n{axes}\n"
+            );
+            let (same, all) =
+                assert_engines_agree(&format!("quarter car {method} {track}"), &text, tol(method));
+            identical = (identical.0 + same, identical.1 + all);
+        }
+    }
+    eprintln!("bit for bit the same: {} of {}", identical.0, identical.1);
+}
+
+#[test]
+fn a_consist_and_a_train_of_rolling_cars_on_the_plate_match_the_scalar_engine() {
+    // A consist of a rail vehicle (10 DOFs) and a half car (4 DOFs): blocks of two sizes in
+    // one lane. Then two of the paper's cars with roll on the plate's two rail lines (eight
+    // wheels on two lines; the car with roll through the sprung stepper).
+    let dir = temp_dir("lockstep-consist");
+    let consist = format!(
+        "{}[[vehicle]]\nfront = 24.0\nmodel = \"half_car\"\nmass = 12000.0\npitch_inertia = 15000.0\naxle_spacing = 4.0\ncontact_stiffness = 1.0e9\n[vehicle.suspension]\nunsprung_mass = 1200.0\nstiffness = 1.0e6\ndamping = 2.0e4\n",
+        rail_vehicle("[vehicle]", "front = 0")
+    );
+    std::fs::write(dir.join("consist.toml"), consist).unwrap();
+    for method in ["coupled", "iterative"] {
+        let path = dir.join(format!("sweep-{method}.toml"));
+        std::fs::write(
+            &path,
+            format!("{TWO_SPANS}[car]\nmodel = \"consist\"\nconsist = \"consist.toml\"\n[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 2e-3\nmethod = \"{method}\"\ntolerance = 1e-8\n[sweep]\nspeed_kmh = [100, 120, 150, 180, 210, 250, 280, 300, 350]\ndamping_ratio = [0.01, 0.02]\n"),
+        )
+        .unwrap();
+        let s = Sweep::from_file(&path).unwrap();
+        let (same, all) = assert_engines_agree_on(&format!("consist {method}"), &s, tol(method));
+        eprintln!("consist {method}: bit for bit the same: {same} of {all}");
+    }
+    let plate = structure_from("plate-coarse.toml");
+    let car = format!("{PAPER_CAR}roll_inertia = 0.004\nvehicles = 2\nvehicle_spacing = 0.4\n");
+    let axes = "speed = [1.5, 2.0, 3.0, 4.0, 5.0, 6.0]\nlateral_offset = [0.0, 0.01]\ncontact_stiffness = [3e4, 1e5]";
+    for method in ["iterative", "coupled"] {
+        let text = car_on(&plate, &car, method, "bilateral", axes, "");
+        let (same, all) = assert_engines_agree(&format!("plate cars {method}"), &text, tol(method));
+        eprintln!("plate cars {method}: bit for bit the same: {same} of {all}");
     }
 }

@@ -93,7 +93,7 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
         // Bilateral contacts: the car's matrix is the same in every iteration of the step
         // (only the rail terms in the load change), so it is factored once here.
         let factor = (!UNILATERAL).then(|| CarSolver::new(m.dofs, car_matrix(m, d, None)));
-        let mut running = d.live;
+        let mut running = d.clock.live;
         let mut iterations = 0;
         loop {
             iterations += 1;
@@ -289,7 +289,7 @@ impl<const UNILATERAL: bool> LaneCoupling for Coupled<UNILATERAL> {
             }
             h[c] = r[c] - dot(psi, &d.u);
         }
-        for l in (0..W).filter(|&l| d.live[l]) {
+        for l in (0..W).filter(|&l| d.clock.live[l]) {
             let lever = |c: usize| -> [f64; MAX_DOFS] { std::array::from_fn(|k| d.lever[c][k][l]) };
             let trials = if UNILATERAL { 2 * nc + 2 } else { 1 };
             let mut y = [0.0; MAX_DOFS];

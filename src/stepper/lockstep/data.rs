@@ -3,6 +3,7 @@
 //! kernel holds its scenarios. A lane is filled from one `ScenarioInput` exactly as the
 //! scalar stepper sets up its scenario, so that the two agree bit for bit.
 
+use super::driver::Clock;
 use super::{L, W};
 use crate::batch::ScenarioInput;
 use crate::config::{Newmark, SolverSettings};
@@ -37,12 +38,8 @@ impl<S: ShapeEval> LaneModel<'_, S> {
 /// The state of W scenarios, one per lane. Mode-sized arrays are `Vec<L>` (one entry per
 /// mode, contact-major for the per-contact ones), allocated once per group.
 pub(crate) struct LaneData {
-    /// Which scenario of the group each lane runs; `live` lanes are stepping.
-    pub scenario: [usize; W],
-    pub live: [bool; W],
-    pub step: [usize; W],
-    pub steps: [usize; W],
-    pub time: L,
+    /// Which scenario of the slice each lane runs, and its step.
+    pub clock: Clock,
     pub speed: L,
     // --- the car, per lane ---
     pub mass: [L; MAX_DOFS],
@@ -101,11 +98,7 @@ impl LaneData {
         let per_contact = || vec![L::ZERO; n * MAX_CONTACTS];
         let np = model.points.x.len();
         LaneData {
-            scenario: [usize::MAX; W],
-            live: [false; W],
-            step: [0; W],
-            steps: [0; W],
-            time: L::ZERO,
+            clock: Clock::new(),
             speed: L::ZERO,
             mass: [L::splat(1.0); MAX_DOFS],
             gravity_load: [L::ZERO; MAX_DOFS],
@@ -165,11 +158,7 @@ impl LaneData {
         let nb = model.newmark();
         let n = model.n;
         let car = &input.car;
-        self.scenario[l] = scenario;
-        self.live[l] = true;
-        self.step[l] = 0;
-        self.steps[l] = input.steps;
-        self.time[l] = 0.0;
+        self.clock.start(l, scenario, input.steps);
         self.speed[l] = input.speed;
         for k in 0..MAX_DOFS {
             self.mass[k][l] = car.mass[k];

@@ -10,22 +10,25 @@
 //!   keeps its own solution (a per-lane mask).
 //! - **Lane refill:** when a lane's scenario ends (its window, or a blow-up), the next
 //!   scenario of the group takes the lane at once, so crossings of different lengths never
-//!   leave lanes idle except at the group's very end.
+//!   leave lanes idle except at the group's very end (`driver.rs`: the one time loop every
+//!   kind of lanes shares).
 //! - A group is scenarios of one layout (car DOFs, contacts, their rail lines, dampers or
-//!   not): `Layout`. The driver (`backend::cpu`) groups a batch and runs each group's
-//!   slices on the thread pool.
+//!   not; a train of axle loads; or a sprung train's shape): `Layout`. The driver
+//!   (`backend::cpu`) groups a batch and runs each group's slices on the thread pool.
 //!
 //! The engine serves the paper's car, the oscillator, the rigid car with roll and the
 //! force model, on every structure and track, with both couplings and both contact laws
-//! (the single-vehicle stepper's whole domain), and trains of moving axle loads
-//! (`train.rs`: the train stepper's). Sprung vehicles and trains of them
-//! (`needs_sprung_stepper`) stay on their scalar stepper; `history` (one scenario, every
-//! step observed) stays scalar too.
+//! (the single-vehicle stepper's whole domain); trains of moving axle loads (`train.rs`:
+//! the train stepper's); and sprung vehicles, trains and consists of them (`sprung.rs`: the
+//! sprung stepper's). `history` (one scenario, every step observed) stays on the scalar
+//! steppers, as does a sprung vehicle of over 16 DOFs (which that stepper flags).
 
 mod coupling;
 mod data;
+mod driver;
 mod lanes;
 mod metrics;
+mod sprung;
 mod step;
 mod train;
 
@@ -36,19 +39,26 @@ use crate::batch::ScenarioInput;
 use crate::config::{Method, SolverSettings};
 use crate::metrics::ScenarioMetrics;
 use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
+use crate::model::sprung::SprungTrain;
 use crate::model::train::TrainLoads;
 use crate::model::vehicle::{ContactLaw, MAX_CONTACTS};
 use crate::stepper::TrackedPoints;
 use coupling::{Coupled, Iterative, LaneCoupling, LaneSolution, Prescribed};
 use data::{LaneData, LaneModel};
+use driver::{Clock, LaneSet, drive};
+use lanes::Mask;
 use metrics::LaneMetrics;
+pub use sprung::SprungShape;
+use sprung::{SprungGroup, run_sprung_group};
 use train::{TrainGroup, run_train_group};
 
 /// What the scenarios of one lockstep group have in common: a train of axle loads (each
 /// lane its own train), or a single vehicle's layout.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Layout {
     pub train: bool,
+    /// Sprung vehicles or a train of them (`needs_sprung_stepper`): their shape.
+    pub sprung: Option<SprungShape>,
     pub dofs: usize,
     pub contacts: usize,
     pub rail: [usize; MAX_CONTACTS],
@@ -56,27 +66,39 @@ pub struct Layout {
 }
 
 impl Layout {
-    /// The scenario's layout, or None where the lockstep engine does not run it (sprung
-    /// vehicles and trains of them: their own scalar stepper).
-    pub fn of(input: &ScenarioInput) -> Option<Layout> {
+    /// The scenario's layout on a structure with rail lines at `rails`, or None where the
+    /// lockstep engine does not run it (a sprung vehicle of over 16 DOFs: the scalar
+    /// stepper flags it).
+    pub fn of(input: &ScenarioInput, rails: &[f64]) -> Option<Layout> {
+        let none = Layout {
+            train: false,
+            sprung: None,
+            dofs: 0,
+            contacts: 0,
+            rail: [0; MAX_CONTACTS],
+            damped: false,
+        };
         if input.train.is_some() {
             // As `run_vehicle`, which sends a train of axle loads to its stepper first.
             return Some(Layout {
                 train: true,
-                dofs: 0,
-                contacts: 0,
-                rail: [0; MAX_CONTACTS],
-                damped: false,
+                ..none
             });
         }
         if input.vehicle.needs_sprung_stepper() {
-            return None;
+            let train = SprungTrain::new(&input.vehicle, rails);
+            let shape = SprungShape::of(&train)?;
+            return Some(Layout {
+                sprung: Some(shape),
+                ..none
+            });
         }
         let car = &input.car;
         let mut rail = [0; MAX_CONTACTS];
         rail[..car.contacts].copy_from_slice(&car.rail[..car.contacts]);
         Some(Layout {
             train: false,
+            sprung: None,
             dofs: car.dofs,
             contacts: car.contacts,
             rail,
@@ -111,9 +133,24 @@ pub fn run_lockstep(
     order: &[usize],
     progress: &(dyn Fn(usize) + Sync),
 ) -> (Vec<ScenarioMetrics>, u64) {
-    let Some(layout) = order.first().and_then(|&j| Layout::of(&inputs[j])) else {
+    let Some(layout) = order
+        .first()
+        .and_then(|&j| Layout::of(&inputs[j], &model.rails))
+    else {
         return (Vec::new(), 0);
     };
+    if let Some(shape) = &layout.sprung {
+        let group = SprungGroup {
+            model,
+            points,
+            settings,
+            inputs,
+            order,
+            shape,
+            progress,
+        };
+        return with_shapes(model, SprungVisit(group));
+    }
     if layout.train {
         let group = TrainGroup {
             model,
@@ -220,6 +257,32 @@ impl ShapeVisitor for TrainVisit<'_> {
     }
 }
 
+/// A sprung slice's run, before the shape type is known.
+struct SprungVisit<'a>(SprungGroup<'a>);
+
+impl ShapeVisitor for SprungVisit<'_> {
+    type Output = (Vec<ScenarioMetrics>, u64);
+
+    fn visit<S: ShapeEval>(self, shapes: &S) -> Self::Output {
+        struct Op<'a, 'b, S> {
+            g: &'a SprungGroup<'b>,
+            shapes: &'a S,
+        }
+        impl<S: ShapeEval> pulp::WithSimd for Op<'_, '_, S> {
+            type Output = (Vec<ScenarioMetrics>, u64);
+            #[inline(always)]
+            fn with_simd<V: pulp::Simd>(self, simd: V) -> Self::Output {
+                run_sprung_group(simd, self.g, self.shapes)
+            }
+        }
+        let op = Op { g: &self.0, shapes };
+        #[cfg(test)]
+        return pulp::Simd::vectorize(pulp::Scalar::new(), op);
+        #[cfg(not(test))]
+        pulp::Arch::new().dispatch(op)
+    }
+}
+
 /// Runs the group under the best instruction set (`pulp`'s runtime dispatch: the whole
 /// time loop below is inlined into the instruction set's function).
 fn dispatch<S: ShapeEval, C: LaneCoupling>(
@@ -248,8 +311,7 @@ fn dispatch<S: ShapeEval, C: LaneCoupling>(
     pulp::Arch::new().dispatch(op)
 }
 
-/// The time loop of a group: every live lane steps; a lane whose scenario ends is refilled
-/// with the group's next scenario.
+/// The time loop of a group (`driver::drive`) over the car lanes.
 #[inline(always)]
 fn run_group<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     simd: V,
@@ -257,55 +319,37 @@ fn run_group<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     m: &LaneModel<S>,
     coupling: &C,
 ) -> (Vec<ScenarioMetrics>, u64) {
-    let mut d = LaneData::new(m);
     let np = m.points.x.len();
     let mut acc = LaneMetrics::new(np, m.points.deflection_points(), m.settings.contact);
-    let mut sol = LaneSolution::new();
-    let mut out: Vec<Option<ScenarioMetrics>> = vec![None; g.order.len()];
-    let mut next = 0;
-    let mut executed = 0u64;
-    for l in 0..W {
-        refill::<S>(g, m, &mut d, &mut acc, &mut out, &mut next, l);
-    }
-    while d.live.iter().any(|&live| live) {
-        executed += W as u64;
-        let finite = step::step::<S, C, V>(simd, m, coupling, &mut d, &mut acc, &mut sol);
-        for l in 0..W {
-            if !d.live[l] || (finite[l] && d.step[l] < d.steps[l]) {
-                continue;
-            }
-            if !finite[l] {
-                // A blown-up scenario stops here; what it computed so far is kept and flagged.
-                acc.mark_nonfinite(l, d.time[l]);
-            }
-            out[d.scenario[l]] = Some(acc.finish(l));
-            (g.progress)(1);
-            d.live[l] = false;
-            refill::<S>(g, m, &mut d, &mut acc, &mut out, &mut next, l);
-        }
-    }
-    let metrics = out
-        .into_iter()
-        .map(|m| m.expect("every scenario of a group runs to its end"))
-        .collect();
-    (metrics, executed)
+    let mut lanes = CarLanes {
+        simd,
+        g,
+        m,
+        coupling,
+        d: LaneData::new(m),
+        sol: LaneSolution::new(),
+    };
+    drive(&mut lanes, &mut acc, g.order.len(), g.progress)
 }
 
-/// Puts the group's next scenario (if any) into lane `l` and records its start; a
-/// scenario of no steps finishes at once.
-#[allow(clippy::too_many_arguments)]
-fn refill<S: ShapeEval>(
-    g: &Group,
-    m: &LaneModel<S>,
-    d: &mut LaneData,
-    acc: &mut LaneMetrics,
-    out: &mut [Option<ScenarioMetrics>],
-    next: &mut usize,
-    l: usize,
-) {
-    while *next < g.order.len() {
-        let k = *next;
-        *next += 1;
+/// W single-vehicle scenarios: the group, its shared model and the lanes' data.
+struct CarLanes<'a, 'b, S: ShapeEval, C, V> {
+    simd: V,
+    g: &'a Group<'b>,
+    m: &'a LaneModel<'a, S>,
+    coupling: &'a C,
+    d: LaneData,
+    sol: LaneSolution,
+}
+
+impl<S: ShapeEval, C: LaneCoupling, V: pulp::Simd> LaneSet for CarLanes<'_, '_, S, C, V> {
+    fn clock(&self) -> &Clock {
+        &self.d.clock
+    }
+
+    /// The slice's k-th scenario into lane `l`, its start recorded.
+    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics) -> bool {
+        let (g, m, d) = (self.g, self.m, &mut self.d);
         let input = &g.inputs[g.order[k]];
         // None on a smooth track (and for the force model, which refuses a profile).
         let table = crate::stepper::profile_table(g.model, input, g.settings);
@@ -325,11 +369,16 @@ fn refill<S: ShapeEval>(
             &d.active[..nc],
             &d.xc[..nc],
         );
-        if input.steps > 0 {
-            return;
-        }
-        out[k] = Some(acc.finish(l));
-        (g.progress)(1);
-        d.live[l] = false;
+        input.steps > 0
+    }
+
+    #[inline(always)]
+    fn step(&mut self, acc: &mut LaneMetrics) -> Mask {
+        let (simd, m, coupling) = (self.simd, self.m, self.coupling);
+        step::step::<S, C, V>(simd, m, coupling, &mut self.d, acc, &mut self.sol)
+    }
+
+    fn release(&mut self, l: usize) {
+        self.d.clock.live[l] = false;
     }
 }

@@ -14,7 +14,7 @@ use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS};
 /// Each lane's profile r, r′ at its wheel: from its table, 0 where it has none (a smooth
 /// track: the same arithmetic as the scalar stepper's `Smooth`, whose r and r′ are 0).
 #[inline(always)]
-fn profile_at(tables: &[Option<ProfileTable>; W], x: &L, line: usize) -> (L, L) {
+pub(crate) fn profile_at(tables: &[Option<ProfileTable>; W], x: &L, line: usize) -> (L, L) {
     let (mut r, mut s) = (L::ZERO, L::ZERO);
     for l in 0..W {
         if let Some(t) = &tables[l] {
@@ -36,10 +36,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
 ) -> Mask {
     let nb = *m.newmark();
     let (n, nc, dofs) = (m.n, m.nc, m.dofs);
-    for l in 0..W {
-        d.step[l] += d.live[l] as usize;
-        d.time[l] = d.step[l] as f64 * nb.dt;
-    }
+    d.clock.tick(nb.dt);
     // History terms of the structure (vq, rq) and of the car (vy, car_rhs).
     for (((vq, rq), (q, qd)), (qdd, cm)) in
         d.vq.iter_mut()
@@ -62,7 +59,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     let mm = m.points.moments;
     let mut r = [L::ZERO; MAX_CONTACTS];
     for c in 0..nc {
-        let xc = d.speed * d.time - d.offset[c];
+        let xc = d.speed * d.clock.time - d.offset[c];
         d.xc[c] = xc;
         let (phi, slope, residual) = (
             bytemuck::cast_slice_mut(&mut d.phi[c * n..(c + 1) * n]),
@@ -150,16 +147,16 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
         *a = dot_shared(&points.phi[p * n..(p + 1) * n], &d.qdd);
     }
     // The metrics: the solver's counts always, the response while finite.
-    acc.record_solver(&d.live, &sol.iterations, &sol.converged);
+    acc.record_solver(&d.clock.live, &sol.iterations, &sol.converged);
     let mut on = [false; W];
     for l in 0..W {
-        on[l] = d.live[l] && finite[l];
+        on[l] = d.clock.live[l] && finite[l];
     }
     acc.record_points(&on, &d.wpoint);
     acc.record_point_accels(&on, &d.apoint);
     acc.record_contacts(
         &on,
-        &d.time,
+        &d.clock.time,
         nb.dt,
         &d.force[..nc],
         &d.wheels[..nc],

@@ -6,6 +6,7 @@
 //! in its order; a lane whose window is shorter than its neighbours' is masked (its sums
 //! are left alone, not added zeros), so the two agree bit for bit.
 
+use super::driver::{Clock, LaneSet, drive};
 use super::lanes::{L, Mask, W, dot_shared};
 use super::metrics::LaneMetrics;
 use crate::batch::ScenarioInput;
@@ -28,11 +29,7 @@ pub(crate) struct TrainGroup<'a> {
 
 /// The state of W train scenarios (mode-sized arrays allocated once per group).
 struct TrainLanes<'a> {
-    scenario: [usize; W],
-    live: Mask,
-    step: [usize; W],
-    steps: [usize; W],
-    time: L,
+    clock: Clock,
     speed: L,
     loads: [Option<&'a TrainLoads>; W],
     /// Each lane's window [lo, hi) of axles on the structure (front first).
@@ -56,11 +53,7 @@ impl<'a> TrainLanes<'a> {
     fn new(n: usize, points: &TrackedPoints) -> TrainLanes<'a> {
         let modes = || vec![L::ZERO; n];
         TrainLanes {
-            scenario: [usize::MAX; W],
-            live: [false; W],
-            step: [0; W],
-            steps: [0; W],
-            time: L::ZERO,
+            clock: Clock::new(),
             speed: L::ZERO,
             loads: [None; W],
             lo: [0; W],
@@ -92,11 +85,7 @@ impl<'a> TrainLanes<'a> {
         loads: &'a TrainLoads,
     ) {
         let nb = &g.settings.newmark;
-        self.scenario[l] = scenario;
-        self.live[l] = true;
-        self.step[l] = 0;
-        self.steps[l] = input.steps;
-        self.time[l] = 0.0;
+        self.clock.start(l, scenario, input.steps);
         self.speed[l] = input.speed;
         self.loads[l] = Some(loads);
         self.lo[l] = 0;
@@ -127,11 +116,8 @@ fn step<S: ShapeEval>(
     let n = g.model.modes();
     let length = g.model.length;
     let lines = g.model.rails.len();
-    for l in 0..W {
-        d.step[l] += d.live[l] as usize;
-        d.time[l] = d.step[l] as f64 * nb.dt;
-    }
-    let front = d.speed * d.time;
+    d.clock.tick(nb.dt);
+    let front = d.speed * d.clock.time;
     // Each lane's window: offset ≤ v t and offset ≥ v t − L; the widest sets the passes.
     let mut widest = 0;
     for l in 0..W {
@@ -142,7 +128,7 @@ fn step<S: ShapeEval>(
         while d.lo[l] < d.hi[l] && t.offset[d.lo[l]] < front[l] - length {
             d.lo[l] += 1;
         }
-        if d.live[l] {
+        if d.clock.live[l] {
             widest = widest.max(d.hi[l] - d.lo[l]);
         }
     }
@@ -163,7 +149,7 @@ fn step<S: ShapeEval>(
             let mut x = [f64::NAN; W];
             let mut force = L::ZERO;
             for l in 0..W {
-                let (true, Some(t)) = (d.live[l], d.loads[l]) else {
+                let (true, Some(t)) = (d.clock.live[l], d.loads[l]) else {
                     continue;
                 };
                 let c = d.lo[l] + k;
@@ -207,12 +193,12 @@ fn step<S: ShapeEval>(
         *q = q1;
         finite_sum += q1;
     }
-    acc.record_solver(&d.live, &[1; W], &[true; W]);
+    acc.record_solver(&d.clock.live, &[1; W], &[true; W]);
     let mut finite = [false; W];
     let mut on = [false; W];
     for l in 0..W {
         finite[l] = finite_sum[l].is_finite();
-        on[l] = d.live[l] && finite[l];
+        on[l] = d.clock.live[l] && finite[l];
     }
     let points = g.points;
     for (p, w) in d.wpoint.iter_mut().enumerate() {
@@ -230,61 +216,40 @@ fn step<S: ShapeEval>(
     finite
 }
 
-/// The time loop of a slice: every live lane steps; a lane whose scenario ends takes the
-/// slice's next one. Returns the metrics in `order`'s order and the lane-steps executed.
+/// The time loop of a slice (`driver::drive`) over the train lanes.
 #[inline(always)]
 pub(crate) fn run_train_group<S: ShapeEval>(
     g: &TrainGroup,
     shapes: &S,
 ) -> (Vec<ScenarioMetrics>, u64) {
     let np = g.points.x.len();
-    let mut d = TrainLanes::new(g.model.modes(), g.points);
     let mut acc = LaneMetrics::new(np, g.points.deflection_points(), g.settings.contact);
-    let mut out: Vec<Option<ScenarioMetrics>> = vec![None; g.order.len()];
-    let mut next = 0;
-    let mut executed = 0u64;
-    for l in 0..W {
-        refill(g, &mut d, &mut acc, &mut out, &mut next, l);
-    }
-    while d.live.contains(&true) {
-        executed += W as u64;
-        let finite = step(g, shapes, &mut d, &mut acc);
-        for l in 0..W {
-            if !d.live[l] || (finite[l] && d.step[l] < d.steps[l]) {
-                continue;
-            }
-            if !finite[l] {
-                // A blown-up scenario stops here; what it computed so far is kept and flagged.
-                acc.mark_nonfinite(l, d.time[l]);
-            }
-            out[d.scenario[l]] = Some(acc.finish(l));
-            (g.progress)(1);
-            d.live[l] = false;
-            d.loads[l] = None;
-            refill(g, &mut d, &mut acc, &mut out, &mut next, l);
-        }
-    }
-    let metrics = out
-        .into_iter()
-        .map(|m| m.expect("every scenario of a slice runs to its end"))
-        .collect();
-    (metrics, executed)
+    let mut lanes = Trains {
+        g,
+        shapes,
+        d: TrainLanes::new(g.model.modes(), g.points),
+    };
+    drive(&mut lanes, &mut acc, g.order.len(), g.progress)
 }
 
-/// Puts the slice's next scenario (if any) into lane `l` and records its start as the
-/// scalar stepper does (the structure at rest, the axle loads once as the contact
-/// forces); a scenario of no steps finishes at once.
-fn refill<'a>(
-    g: &TrainGroup<'a>,
-    d: &mut TrainLanes<'a>,
-    acc: &mut LaneMetrics,
-    out: &mut [Option<ScenarioMetrics>],
-    next: &mut usize,
-    l: usize,
-) {
-    while *next < g.order.len() {
-        let k = *next;
-        *next += 1;
+/// The slice, its shapes and its lanes.
+struct Trains<'a, 'b, S> {
+    g: &'a TrainGroup<'b>,
+    shapes: &'a S,
+    d: TrainLanes<'b>,
+}
+
+impl<'b, S: ShapeEval> LaneSet for Trains<'_, 'b, S> {
+    fn clock(&self) -> &Clock {
+        &self.d.clock
+    }
+
+    /// The slice's k-th scenario and its train into lane `l`, its start recorded as the
+    /// scalar stepper does (the structure at rest, the axle loads once as the contact
+    /// forces).
+    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics) -> bool {
+        let g: &TrainGroup<'b> = self.g;
+        let d = &mut self.d;
         let input = &g.inputs[g.order[k]];
         let index = input.train.expect("a train slice holds train scenarios");
         let loads = &g.trains[index];
@@ -304,12 +269,16 @@ fn refill<'a>(
         let active = vec![[true; W]; loads.contacts()];
         let x: Vec<L> = loads.offset.iter().map(|&o| lane_of(-o)).collect();
         acc.record_contacts(&lane, &L::ZERO, 0.0, &force, &wheels, &active, &x);
-        if input.steps > 0 {
-            return;
-        }
-        out[k] = Some(acc.finish(l));
-        (g.progress)(1);
-        d.live[l] = false;
-        d.loads[l] = None;
+        input.steps > 0
+    }
+
+    #[inline(always)]
+    fn step(&mut self, acc: &mut LaneMetrics) -> Mask {
+        step(self.g, self.shapes, &mut self.d, acc)
+    }
+
+    fn release(&mut self, l: usize) {
+        self.d.clock.live[l] = false;
+        self.d.loads[l] = None;
     }
 }

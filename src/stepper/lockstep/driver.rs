@@ -1,0 +1,123 @@
+//! The time loop every kind of lane group shares: step every live lane; when a lane's
+//! scenario ends (its window, or a blow-up), record its metrics and refill the lane with the
+//! slice's next scenario at once, so that crossings of different lengths never leave lanes
+//! idle except at the slice's very end.
+
+use super::lanes::{L, Mask, W};
+use super::metrics::LaneMetrics;
+use crate::metrics::ScenarioMetrics;
+
+/// Which scenario each lane runs and how far it has got.
+pub(crate) struct Clock {
+    /// The scenario's index in the slice (`usize::MAX`: never filled).
+    pub scenario: [usize; W],
+    /// The lanes stepping.
+    pub live: Mask,
+    pub step: [usize; W],
+    pub steps: [usize; W],
+    pub time: L,
+}
+
+impl Clock {
+    pub fn new() -> Clock {
+        Clock {
+            scenario: [usize::MAX; W],
+            live: [false; W],
+            step: [0; W],
+            steps: [0; W],
+            time: L::ZERO,
+        }
+    }
+
+    /// Lane `l` starts the slice's `scenario`-th scenario, of `steps` steps, at t = 0.
+    pub fn start(&mut self, l: usize, scenario: usize, steps: usize) {
+        self.scenario[l] = scenario;
+        self.live[l] = true;
+        self.step[l] = 0;
+        self.steps[l] = steps;
+        self.time[l] = 0.0;
+    }
+
+    /// Every live lane on to its next step (time = step · dt, as the scalar steppers count).
+    #[inline(always)]
+    pub fn tick(&mut self, dt: f64) {
+        for l in 0..W {
+            self.step[l] += self.live[l] as usize;
+            self.time[l] = self.step[l] as f64 * dt;
+        }
+    }
+}
+
+/// A lane group's state as the time loop drives it.
+pub(crate) trait LaneSet {
+    fn clock(&self) -> &Clock;
+    /// Lane `l` takes the slice's `k`-th scenario: its state at t = 0, recorded into `acc`
+    /// (after `acc.reset`). False if it has no step to take (its metrics are final).
+    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics) -> bool;
+    /// One step of every live lane; returns the lanes whose state is finite.
+    fn step(&mut self, acc: &mut LaneMetrics) -> Mask;
+    /// Lane `l` has ended: it stops stepping (and lets go of its scenario's tables).
+    fn release(&mut self, l: usize);
+}
+
+/// Runs the `scenarios` of a slice through `lanes`; returns their metrics in the slice's
+/// order and the lane-steps executed (W per group step). `progress(1)` per scenario done.
+#[inline(always)]
+pub(crate) fn drive<T: LaneSet>(
+    lanes: &mut T,
+    acc: &mut LaneMetrics,
+    scenarios: usize,
+    progress: &(dyn Fn(usize) + Sync),
+) -> (Vec<ScenarioMetrics>, u64) {
+    let mut out: Vec<Option<ScenarioMetrics>> = vec![None; scenarios];
+    let mut next = 0;
+    let mut executed = 0u64;
+    for l in 0..W {
+        refill(lanes, acc, &mut out, &mut next, l, progress);
+    }
+    while lanes.clock().live.contains(&true) {
+        executed += W as u64;
+        let finite = lanes.step(acc);
+        for l in 0..W {
+            let c = lanes.clock();
+            if !c.live[l] || (finite[l] && c.step[l] < c.steps[l]) {
+                continue;
+            }
+            if !finite[l] {
+                // A blown-up scenario stops here; what it computed so far is kept and flagged.
+                acc.mark_nonfinite(l, c.time[l]);
+            }
+            out[c.scenario[l]] = Some(acc.finish(l));
+            progress(1);
+            lanes.release(l);
+            refill(lanes, acc, &mut out, &mut next, l, progress);
+        }
+    }
+    let metrics = out
+        .into_iter()
+        .map(|m| m.expect("every scenario of a slice runs to its end"))
+        .collect();
+    (metrics, executed)
+}
+
+/// Puts the slice's next scenario (if any) into lane `l`; a scenario with no step to take
+/// finishes at once and the next one is tried.
+fn refill<T: LaneSet>(
+    lanes: &mut T,
+    acc: &mut LaneMetrics,
+    out: &mut [Option<ScenarioMetrics>],
+    next: &mut usize,
+    l: usize,
+    progress: &(dyn Fn(usize) + Sync),
+) {
+    while *next < out.len() {
+        let k = *next;
+        *next += 1;
+        if lanes.fill(l, k, acc) {
+            return;
+        }
+        out[k] = Some(acc.finish(l));
+        progress(1);
+        lanes.release(l);
+    }
+}

@@ -1,0 +1,807 @@
+//! Sprung vehicles and trains of them in lockstep: `stepper::sprung::simulate_sprung`, one
+//! scenario per lane. The lanes of a slice share the train's shape ([`SprungShape`]: its
+//! vehicles' DOFs and wheels, the wheels' rail lines, dampers or not); each lane has its
+//! own vehicles' parameters (and so its own Â⁻¹, a_c and H), speed, track and window of
+//! wheels on the structure.
+//!
+//! Every lane does the scalar stepper's operations in its order. A wheel off that lane's
+//! structure, or a vehicle that has not reached it yet, is masked: its sums are left alone
+//! (not added zeros) and its state kept, so that the two engines agree bit for bit. The
+//! coupled method's small system over the wheels on the structure is filled with whole-lane
+//! products and then solved lane by lane by the scalar stepper's own elimination
+//! (`stepper::solve_coupled_system`): each lane's pivots are its own.
+
+use super::driver::{Clock, LaneSet, drive};
+use super::lanes::{L, Mask, W, dot, dot_shared};
+use super::metrics::LaneMetrics;
+use super::step::profile_at;
+use crate::batch::ScenarioInput;
+use crate::config::{Method, SolverSettings};
+use crate::metrics::ScenarioMetrics;
+use crate::model::modal_model::{ModalModel, ShapeEval};
+use crate::model::profile::ProfileTable;
+use crate::model::sprung::{SprungTrain, VehicleBlock};
+use crate::stepper::{
+    MAX_VEHICLE_DOFS, TrackedPoints, contact_g, solve_coupled_system, vehicle_of, vehicle_terms,
+};
+
+/// What the scenarios of one sprung slice have in common.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct SprungShape {
+    pub vehicles: Vec<VehicleBlock>,
+    /// Each wheel's rail line.
+    pub rail: Vec<usize>,
+    /// Contact dampers present (the scalar stepper's `DAMPED`).
+    pub damped: bool,
+}
+
+impl SprungShape {
+    /// The train's shape, or None where the lockstep engine leaves it to the scalar stepper
+    /// (a vehicle of more DOFs than a step's load vector holds: that stepper flags it).
+    pub(crate) fn of(train: &SprungTrain) -> Option<SprungShape> {
+        if train.vehicles.iter().any(|b| b.dofs > MAX_VEHICLE_DOFS) {
+            return None;
+        }
+        Some(SprungShape {
+            vehicles: train.vehicles.clone(),
+            rail: train.rail.clone(),
+            damped: train.contact_damping.iter().any(|&c| c != 0.0),
+        })
+    }
+
+    fn wheels(&self) -> usize {
+        self.rail.len()
+    }
+
+    fn dofs(&self) -> usize {
+        self.vehicles.last().map_or(0, |b| b.first_dof + b.dofs)
+    }
+}
+
+/// One slice of sprung scenarios (`inputs[order[k]]`, all of `shape`).
+pub(crate) struct SprungGroup<'a> {
+    pub model: &'a ModalModel,
+    pub points: &'a TrackedPoints,
+    pub settings: &'a SolverSettings,
+    pub inputs: &'a [ScenarioInput],
+    pub order: &'a [usize],
+    pub shape: &'a SprungShape,
+    pub progress: &'a (dyn Fn(usize) + Sync),
+}
+
+/// Where each wheel's and vehicle's numbers start in the lanes' flat arrays.
+struct Index {
+    /// The vehicle of each wheel.
+    owner: Vec<usize>,
+    /// Per wheel, its lever row (and a_c) among the rows of its vehicle's DOFs.
+    lever_at: Vec<usize>,
+    /// Per wheel, its row of H (over its vehicle's wheels).
+    h_at: Vec<usize>,
+    /// Per vehicle, its Â⁻¹ and C blocks (dofs × dofs).
+    block_at: Vec<usize>,
+}
+
+impl Index {
+    fn new(shape: &SprungShape) -> Index {
+        let mut ix = Index {
+            owner: Vec::new(),
+            lever_at: Vec::new(),
+            h_at: Vec::new(),
+            block_at: Vec::new(),
+        };
+        let (mut lever, mut h, mut block) = (0, 0, 0);
+        for (v, b) in shape.vehicles.iter().enumerate() {
+            ix.block_at.push(block);
+            block += b.dofs * b.dofs;
+            for _ in 0..b.contacts {
+                ix.owner.push(v);
+                ix.lever_at.push(lever);
+                ix.h_at.push(h);
+                lever += b.dofs;
+                h += b.contacts;
+            }
+        }
+        ix
+    }
+
+    fn lever_len(&self, shape: &SprungShape) -> usize {
+        (self.owner.iter()).map(|&v| shape.vehicles[v].dofs).sum()
+    }
+
+    fn h_len(&self, shape: &SprungShape) -> usize {
+        (self.owner.iter())
+            .map(|&v| shape.vehicles[v].contacts)
+            .sum()
+    }
+}
+
+/// The state of W sprung scenarios, every array allocated once per slice: per DOF, per
+/// vehicle block, per wheel, per mode, per wheel and mode (wheel-major).
+struct SprungLanes {
+    clock: Clock,
+    speed: L,
+    profile: [Option<ProfileTable>; W],
+    // --- per DOF ---
+    mass: Vec<L>,
+    y: Vec<L>,
+    yd: Vec<L>,
+    ydd: Vec<L>,
+    y0: Vec<L>,
+    vy: Vec<L>,
+    rhs: Vec<L>,
+    // --- per vehicle: Â⁻¹ and C blocks; which lanes it has reached the structure in ---
+    inverse: Vec<L>,
+    damping: Vec<L>,
+    entered: Vec<Mask>,
+    // --- per wheel ---
+    offset: Vec<L>,
+    g: Vec<L>,
+    stiffness: Vec<L>,
+    contact_damping: Vec<L>,
+    wheels: Vec<L>,
+    static_force: Vec<L>,
+    force: Vec<L>,
+    force_old: Vec<L>,
+    force_old2: Vec<L>,
+    xc: Vec<L>,
+    r: Vec<L>,
+    f0: Vec<L>,
+    z: Vec<L>,
+    lever: Vec<L>,
+    a: Vec<L>,
+    h: Vec<L>,
+    /// The lanes the wheel is on the structure in (the scalar stepper's window [lo, hi)).
+    on: Vec<Mask>,
+    active: Vec<Mask>,
+    // --- modal ---
+    cmodal: Vec<L>,
+    dinv: Vec<L>,
+    q: Vec<L>,
+    qd: Vec<L>,
+    qdd: Vec<L>,
+    q1: Vec<L>,
+    vq: Vec<L>,
+    u: Vec<L>,
+    q_k: Vec<L>,
+    phi: Vec<L>,
+    slope: Vec<L>,
+    psi: Vec<L>,
+    dphi: Vec<L>,
+    residual: Vec<L>,
+    wpoint: Vec<L>,
+    apoint: Vec<L>,
+    // --- the coupled system: P and ψ·u over the wheels on in any lane, then one lane's ---
+    pmat: Vec<L>,
+    psi_u: Vec<L>,
+    pm: Vec<f64>,
+    sys: Vec<f64>,
+    zb: Vec<f64>,
+    start_phi: Vec<f64>,
+    start_slope: Vec<f64>,
+}
+
+impl SprungLanes {
+    fn new(g: &SprungGroup, ix: &Index) -> SprungLanes {
+        let (n, nc, nd) = (g.model.modes(), g.shape.wheels(), g.shape.dofs());
+        let blocks: usize = g.shape.vehicles.iter().map(|b| b.dofs * b.dofs).sum();
+        let z = |len: usize| vec![L::ZERO; len];
+        let mm = g.points.moments;
+        SprungLanes {
+            clock: Clock::new(),
+            speed: L::ZERO,
+            profile: std::array::from_fn(|_| None),
+            mass: vec![L::splat(1.0); nd],
+            y: z(nd),
+            yd: z(nd),
+            ydd: z(nd),
+            y0: z(nd),
+            vy: z(nd),
+            rhs: z(nd),
+            inverse: z(blocks),
+            damping: z(blocks),
+            entered: vec![[false; W]; g.shape.vehicles.len()],
+            offset: z(nc),
+            g: z(nc),
+            stiffness: z(nc),
+            contact_damping: z(nc),
+            wheels: vec![L::splat(1.0); nc],
+            static_force: z(nc),
+            force: z(nc),
+            force_old: z(nc),
+            force_old2: z(nc),
+            xc: z(nc),
+            r: z(nc),
+            f0: z(nc),
+            z: z(nc),
+            lever: z(ix.lever_len(g.shape)),
+            a: z(ix.lever_len(g.shape)),
+            h: z(ix.h_len(g.shape)),
+            on: vec![[false; W]; nc],
+            active: vec![[true; W]; nc],
+            cmodal: z(n),
+            // A lane never filled keeps a regular (finite) structure: dinv = 1.
+            dinv: vec![L::splat(1.0); n],
+            q: z(n),
+            qd: z(n),
+            qdd: z(n),
+            q1: z(n),
+            vq: z(n),
+            u: z(n),
+            q_k: z(n),
+            phi: z(nc * n),
+            slope: z(nc * n),
+            psi: z(nc * n),
+            dphi: z(nc * n),
+            residual: z(nc * mm),
+            wpoint: z(g.points.x.len()),
+            apoint: z(g.points.deflection_points()),
+            pmat: z(nc * nc),
+            psi_u: z(nc),
+            pm: vec![0.0; nc * nc],
+            sys: vec![0.0; nc * nc],
+            zb: vec![0.0; nc],
+            start_phi: vec![0.0; n],
+            start_slope: vec![0.0; n],
+        }
+    }
+}
+
+/// The slice, its shapes and index, and its lanes; `DAMPED` and `COUPLED` as in the scalar
+/// stepper (decided once per slice).
+struct Sprung<'a, 'b, S, V, const DAMPED: bool, const COUPLED: bool> {
+    simd: V,
+    g: &'a SprungGroup<'b>,
+    shapes: &'a S,
+    ix: Index,
+    d: SprungLanes,
+}
+
+/// The time loop of a sprung slice (`driver::drive`).
+#[inline(always)]
+pub(crate) fn run_sprung_group<S: ShapeEval, V: pulp::Simd>(
+    simd: V,
+    g: &SprungGroup,
+    shapes: &S,
+) -> (Vec<ScenarioMetrics>, u64) {
+    let np = g.points.x.len();
+    let mut acc = LaneMetrics::new(np, g.points.deflection_points(), g.settings.contact);
+    let ix = Index::new(g.shape);
+    let d = SprungLanes::new(g, &ix);
+    let (scenarios, progress) = (g.order.len(), g.progress);
+    macro_rules! on {
+        ($damped:literal, $coupled:literal) => {{
+            let mut lanes = Sprung::<S, V, $damped, $coupled> {
+                simd,
+                g,
+                shapes,
+                ix,
+                d,
+            };
+            drive(&mut lanes, &mut acc, scenarios, progress)
+        }};
+    }
+    match (g.shape.damped, g.settings.method == Method::Coupled) {
+        (false, false) => on!(false, false),
+        (false, true) => on!(false, true),
+        (true, false) => on!(true, false),
+        (true, true) => on!(true, true),
+    }
+}
+
+impl<S: ShapeEval, V: pulp::Simd, const DAMPED: bool, const COUPLED: bool> LaneSet
+    for Sprung<'_, '_, S, V, DAMPED, COUPLED>
+{
+    fn clock(&self) -> &Clock {
+        &self.d.clock
+    }
+
+    /// The slice's k-th scenario into lane `l`, in the state the scalar stepper starts
+    /// from: the vehicles in equilibrium on rigid ground (y measured from it), the
+    /// structure at rest with the static loads of the wheels at x ≤ 0.
+    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics) -> bool {
+        let (g, shapes, ix, d) = (self.g, self.shapes, &self.ix, &mut self.d);
+        let nb = &g.settings.newmark;
+        let input = &g.inputs[g.order[k]];
+        let train = SprungTrain::new(&input.vehicle, &g.model.rails);
+        let gc = contact_g(&train, nb);
+        acc.reset(l, train.mean_wheel_load());
+        d.clock.start(l, k, input.steps);
+        let (Some(vt), Some(y_eq)) = (
+            vehicle_terms(&train, nb, &gc),
+            train.rigid_ground_equilibrium(),
+        ) else {
+            // A vehicle that is a mechanism has no step: flagged, nothing stepped.
+            acc.mark_nonfinite(l, 0.0);
+            return false;
+        };
+        d.speed[l] = input.speed;
+        d.profile[l] = crate::stepper::profile_table(g.model, input, g.settings);
+        for (i, w) in g.model.omega.iter().enumerate() {
+            // As `stepper::modal_diagonal`.
+            d.cmodal[i][l] = 2.0 * input.damping_ratio * w;
+            d.dinv[i][l] = 1.0 / (w * w + nb.a0 + nb.a1 * d.cmodal[i][l]);
+            d.q[i][l] = 0.0;
+            d.qd[i][l] = 0.0;
+            d.qdd[i][l] = 0.0;
+            d.q1[i][l] = 0.0;
+        }
+        for k in 0..train.dofs() {
+            d.mass[k][l] = train.mass[k];
+            d.y[k][l] = 0.0;
+            d.yd[k][l] = 0.0;
+            d.ydd[k][l] = 0.0;
+            d.y0[k][l] = 0.0;
+        }
+        for (v, b) in train.vehicles.iter().enumerate() {
+            let (at, len) = (ix.block_at[v], b.dofs * b.dofs);
+            let inverse = &vt.inverse[vt.block[v]..vt.block[v] + len];
+            let damping = &train.damping[vt.block[v]..vt.block[v] + len];
+            for j in 0..len {
+                d.inverse[at + j][l] = inverse[j];
+                d.damping[at + j][l] = damping[j];
+            }
+        }
+        for c in 0..train.contacts() {
+            let b = &train.vehicles[vehicle_of(&train, c)];
+            let ys = &y_eq[b.first_dof..b.first_dof + b.dofs];
+            let f = train.contact_stiffness[c] * crate::stepper::dot(&train.lever[c], ys);
+            d.offset[c][l] = train.offset[c];
+            d.g[c][l] = gc[c];
+            d.stiffness[c][l] = train.contact_stiffness[c];
+            d.contact_damping[c][l] = train.contact_damping[c];
+            d.wheels[c][l] = train.wheels[c];
+            d.static_force[c][l] = f;
+            d.force[c][l] = f;
+            d.force_old[c][l] = f;
+            d.force_old2[c][l] = f;
+            d.xc[c][l] = -train.offset[c];
+            d.z[c][l] = 0.0;
+            for j in 0..b.dofs {
+                d.lever[ix.lever_at[c] + j][l] = train.lever[c][j];
+                d.a[ix.lever_at[c] + j][l] = vt.a[c][j];
+            }
+            for j in 0..b.contacts {
+                d.h[ix.h_at[c] + j][l] = vt.h[c][j];
+            }
+            // t = 0: the wheels at x ≤ 0 load the structure (shapes only).
+            if train.offset[c] <= 0.0 {
+                let x = d.xc[c][l];
+                shapes.eval::<false>(x, train.rail[c], &mut d.start_phi, &mut d.start_slope);
+                for (a, p) in d.qdd.iter_mut().zip(&d.start_phi) {
+                    a[l] += p * f;
+                }
+            }
+        }
+        let n = g.model.modes();
+        for (p, w) in d.wpoint.iter_mut().enumerate() {
+            *w = dot_shared(&g.points.phi[p * n..(p + 1) * n], &d.q);
+        }
+        let mut lane = [false; W];
+        lane[l] = true;
+        acc.record_points(&lane, &d.wpoint);
+        acc.record_contacts(&lane, &L::ZERO, 0.0, &d.force, &d.wheels, &d.active, &d.xc);
+        input.steps > 0
+    }
+
+    #[inline(always)]
+    fn step(&mut self, acc: &mut LaneMetrics) -> Mask {
+        step::<S, V, DAMPED, COUPLED>(self.simd, self.g, self.shapes, &self.ix, &mut self.d, acc)
+    }
+
+    fn release(&mut self, l: usize) {
+        self.d.clock.live[l] = false;
+        self.d.profile[l] = None;
+    }
+}
+
+/// Wheel c's force from the rail terms z of the wheels on the structure, per lane
+/// (`stepper::sprung::wheel_force`): F_c = f0_c + Σ_{d∈v} H_cd z_d − z_c.
+#[inline(always)]
+fn wheel_force(shape: &SprungShape, ix: &Index, d: &SprungLanes, c: usize) -> L {
+    let b = &shape.vehicles[ix.owner[c]];
+    let mut f = d.f0[c];
+    for k in 0..b.contacts {
+        let e = b.first_contact + k;
+        f = L::select(&d.on[e], f + d.h[ix.h_at[c] + k] * d.z[e], f);
+    }
+    L::select(&d.on[c], f - d.z[c], f)
+}
+
+/// Lanes in both masks.
+#[inline(always)]
+fn both(a: &Mask, b: &Mask) -> Mask {
+    std::array::from_fn(|l| a[l] && b[l])
+}
+
+/// Advances every live lane one step, in the scalar stepper's order; returns which lanes'
+/// states are finite.
+#[inline(always)]
+fn step<S: ShapeEval, V: pulp::Simd, const DAMPED: bool, const COUPLED: bool>(
+    simd: V,
+    g: &SprungGroup,
+    shapes: &S,
+    ix: &Index,
+    d: &mut SprungLanes,
+    acc: &mut LaneMetrics,
+) -> Mask {
+    let nb = &g.settings.newmark;
+    let n = g.model.modes();
+    let length = g.model.length;
+    let shape = g.shape;
+    let nc = shape.wheels();
+    let mm = g.points.moments;
+    d.clock.tick(nb.dt);
+    let live = d.clock.live;
+    let front = d.speed * d.clock.time;
+    // The vehicles that have reached the structure (the scalar `entered`: a prefix, the
+    // wheels being sorted front first), and each lane's window [lo, hi) of wheels on it.
+    let mut vehicles = 0;
+    for (v, b) in shape.vehicles.iter().enumerate() {
+        let reached = d.offset[b.first_contact].le(front);
+        d.entered[v] = both(&reached, &live);
+        if d.entered[v].contains(&true) {
+            vehicles = v + 1;
+        }
+    }
+    let stepped = shape.vehicles[..vehicles]
+        .last()
+        .map_or(0, |b| b.first_contact + b.contacts);
+    let (mut lo, mut hi) = ([nc; W], [0; W]);
+    let (mut ulo, mut uhi) = (nc, 0);
+    for c in 0..nc {
+        let o = d.offset[c];
+        let mut on = [false; W];
+        for l in 0..W {
+            // Off the far end once offset < v t − L (the scalar test, negated).
+            on[l] = live[l] && o[l] <= front[l] && o[l] >= front[l] - length;
+            if on[l] {
+                lo[l] = lo[l].min(c);
+                hi[l] = c + 1;
+            }
+        }
+        d.on[c] = on;
+        if on.contains(&true) {
+            ulo = ulo.min(c);
+            uhi = c + 1;
+        }
+    }
+    let wide = ulo..uhi.max(ulo);
+    let empty: Mask = std::array::from_fn(|l| hi[l] <= lo[l]);
+    // History terms of the structure and of the vehicles.
+    for i in 0..n {
+        let (q, qd, qdd) = (d.q[i], d.qd[i], d.qdd[i]);
+        let vq = nb.a1 * q + nb.a4 * qd + nb.a5 * qdd;
+        d.vq[i] = vq;
+        let rq = nb.a0 * q + nb.a2 * qd + nb.a3 * qdd + d.cmodal[i] * vq;
+        d.u[i] = d.dinv[i] * rq;
+    }
+    for (v, b) in shape.vehicles[..vehicles].iter().enumerate() {
+        let (o, nd) = (b.first_dof, b.dofs);
+        for k in o..o + nd {
+            d.vy[k] = nb.a1 * d.y[k] + nb.a4 * d.yd[k] + nb.a5 * d.ydd[k];
+        }
+        let c_block = &d.damping[ix.block_at[v]..ix.block_at[v] + nd * nd];
+        for i in 0..nd {
+            let cv = dot(&c_block[i * nd..(i + 1) * nd], &d.vy[o..o + nd]);
+            let k = o + i;
+            d.rhs[k] = d.mass[k] * (nb.a0 * d.y[k] + nb.a2 * d.yd[k] + nb.a3 * d.ydd[k]) + cv;
+        }
+    }
+    for c in 0..nc {
+        d.xc[c] = front - d.offset[c];
+    }
+    // Each stepped wheel's constant term r_c (damper history, profile), then the shapes of
+    // those on the structure in some lane.
+    for c in 0..stepped {
+        let (elev, elev_slope) = profile_at(&d.profile, &d.xc[c], shape.rail[c]);
+        let (kc, cc) = (d.stiffness[c], d.contact_damping[c]);
+        let mut r = -kc * elev - cc * d.speed * elev_slope;
+        if DAMPED {
+            let b = &shape.vehicles[ix.owner[c]];
+            let lever = &d.lever[ix.lever_at[c]..ix.lever_at[c] + b.dofs];
+            r -= cc * dot(lever, &d.vy[b.first_dof..b.first_dof + b.dofs]);
+        }
+        d.r[c] = r;
+    }
+    for c in wide.clone() {
+        let (phi, slope, residual) = (
+            bytemuck::cast_slice_mut(&mut d.phi[c * n..(c + 1) * n]),
+            bytemuck::cast_slice_mut(&mut d.slope[c * n..(c + 1) * n]),
+            bytemuck::cast_slice_mut(&mut d.residual[c * mm..(c + 1) * mm]),
+        );
+        shapes.eval_residual_lanes::<DAMPED, W>(&d.xc[c].0, shape.rail[c], phi, slope, residual);
+        let (gc, cv) = (d.g[c], d.contact_damping[c] * d.speed);
+        for i in 0..n {
+            let p = d.phi[c * n + i];
+            d.psi[c * n + i] = if DAMPED {
+                gc * p + cv * d.slope[c * n + i]
+            } else {
+                gc * p + 0.0
+            };
+            d.dphi[c * n + i] = d.dinv[i] * p;
+        }
+        if DAMPED {
+            let on = d.on[c];
+            let damper = d.contact_damping[c] * dot(&d.phi[c * n..(c + 1) * n], &d.vq);
+            d.r[c] = L::select(&on, d.r[c] + damper, d.r[c]);
+        }
+    }
+    // y0_v = Â⁻¹ (rhs − Σ_c l_c r_c); f0_c = g_c l_c·y0 + r_c + F_static,c.
+    for (v, b) in shape.vehicles[..vehicles].iter().enumerate() {
+        let (o, nd) = (b.first_dof, b.dofs);
+        let mut load = [L::ZERO; MAX_VEHICLE_DOFS];
+        let load = &mut load[..nd];
+        load.copy_from_slice(&d.rhs[o..o + nd]);
+        let wheels = b.first_contact..b.first_contact + b.contacts;
+        for c in wheels.clone() {
+            let lever = &d.lever[ix.lever_at[c]..ix.lever_at[c] + nd];
+            for (lk, lv) in load.iter_mut().zip(lever) {
+                *lk -= *lv * d.r[c];
+            }
+        }
+        let inverse = &d.inverse[ix.block_at[v]..ix.block_at[v] + nd * nd];
+        for i in 0..nd {
+            d.y0[o + i] = dot(&inverse[i * nd..(i + 1) * nd], load);
+        }
+        for c in wheels {
+            let lever = &d.lever[ix.lever_at[c]..ix.lever_at[c] + nd];
+            d.f0[c] = d.g[c] * dot(lever, &d.y0[o..o + nd]) + d.r[c] + d.static_force[c];
+        }
+    }
+    let mut iterations = [1u32; W];
+    let mut converged = [true; W];
+    if COUPLED {
+        coupled_rail_terms(g, ix, d, &lo, &hi, ulo, uhi, &mut converged);
+    } else {
+        iterative_rail_terms(
+            simd,
+            g,
+            ix,
+            d,
+            &empty,
+            ulo,
+            uhi,
+            &mut iterations,
+            &mut converged,
+        );
+    }
+    // Forces, vehicles and structure from the rail terms.
+    d.force_old2.copy_from_slice(&d.force_old);
+    d.force_old.copy_from_slice(&d.force);
+    for c in 0..stepped {
+        let f = wheel_force(shape, ix, d, c);
+        d.force[c] = L::select(&d.entered[ix.owner[c]], f, d.force[c]);
+    }
+    for b in &shape.vehicles[..vehicles] {
+        let o = b.first_dof;
+        for c in b.first_contact..b.first_contact + b.contacts {
+            let on = d.on[c];
+            if !on.contains(&true) {
+                continue;
+            }
+            for k in 0..b.dofs {
+                let a = d.a[ix.lever_at[c] + k];
+                d.y0[o + k] = L::select(&on, d.y0[o + k] + a * d.z[c], d.y0[o + k]);
+            }
+        }
+    }
+    // q1 from the forces where the coupled method ran, or no wheel is on (the iterative
+    // method's q1 is its last iterate).
+    let direct: Mask = if COUPLED { [true; W] } else { empty };
+    for i in 0..n {
+        d.q1[i] = L::select(&direct, d.u[i], d.q1[i]);
+    }
+    for c in wide.clone() {
+        let mask = both(&direct, &d.on[c]);
+        if !mask.contains(&true) {
+            continue;
+        }
+        let force = d.force[c];
+        for i in 0..n {
+            let q1 = d.q1[i] + d.dphi[c * n + i] * force;
+            d.q1[i] = L::select(&mask, q1, d.q1[i]);
+        }
+    }
+    // Newmark updates (`Newmark::update`); a lane is finite while its state is.
+    let (dt, gamma) = (nb.dt, nb.gamma);
+    let mut finite_sum = L::ZERO;
+    for i in 0..n {
+        let (q0, v0, a0, q1) = (d.q[i], d.qd[i], d.qdd[i], d.q1[i]);
+        let a = nb.a0 * (q1 - q0) - nb.a2 * v0 - nb.a3 * a0;
+        d.qd[i] = v0 + dt * ((1.0 - gamma) * a0 + gamma * a);
+        d.qdd[i] = a;
+        d.q[i] = q1;
+        finite_sum += q1;
+    }
+    for (v, b) in shape.vehicles[..vehicles].iter().enumerate() {
+        let e = d.entered[v];
+        for k in b.first_dof..b.first_dof + b.dofs {
+            let (y0, v0, a0, y1) = (d.y[k], d.yd[k], d.ydd[k], d.y0[k]);
+            let a = nb.a0 * (y1 - y0) - nb.a2 * v0 - nb.a3 * a0;
+            let vel = v0 + dt * ((1.0 - gamma) * a0 + gamma * a);
+            d.y[k] = L::select(&e, y1, y0);
+            d.yd[k] = L::select(&e, vel, v0);
+            d.ydd[k] = L::select(&e, a, a0);
+            finite_sum = L::select(&e, finite_sum + (y1 + vel), finite_sum);
+        }
+    }
+    let (mut car_accel, mut car_disp) = (L::ZERO, L::ZERO);
+    for (v, b) in shape.vehicles[..vehicles].iter().enumerate() {
+        let e = d.entered[v];
+        car_accel = L::select(&e, car_accel.max(d.ydd[b.first_dof].abs()), car_accel);
+        car_disp = L::select(&e, car_disp.max(d.y[b.first_dof].abs()), car_disp);
+    }
+    let finite: Mask = std::array::from_fn(|l| finite_sum[l].is_finite());
+    acc.record_solver(&live, &iterations, &converged);
+    // The tracked points (the moments' static correction from the wheels on the structure).
+    let points = g.points;
+    for (p, w) in d.wpoint.iter_mut().enumerate() {
+        *w = dot_shared(&points.phi[p * n..(p + 1) * n], &d.q);
+    }
+    let first = d.wpoint.len() - mm;
+    for j in 0..mm {
+        let mut sum = L::NEG_ZERO;
+        for c in wide.clone() {
+            let term = sum + d.force[c] * d.residual[c * mm + j];
+            sum = L::select(&d.on[c], term, sum);
+        }
+        d.wpoint[first + j] += sum;
+    }
+    for (p, a) in d.apoint.iter_mut().enumerate() {
+        *a = dot_shared(&points.phi[p * n..(p + 1) * n], &d.qdd);
+    }
+    let on = both(&live, &finite);
+    acc.record_points(&on, &d.wpoint);
+    acc.record_point_accels(&on, &d.apoint);
+    acc.record_contacts(
+        &on,
+        &d.clock.time,
+        dt,
+        &d.force,
+        &d.wheels,
+        &d.active,
+        &d.xc,
+    );
+    acc.record_car(&on, &car_accel, &car_disp);
+    finite
+}
+
+/// The coupled method (`stepper::sprung::coupled_rail_terms`): P and Ψᵀu over the wheels
+/// [ulo, uhi) on in some lane as whole-lane products, then each lane's system over its own
+/// window [lo, hi) solved by the scalar elimination. Writes z; a singular lane's
+/// `converged` is false.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn coupled_rail_terms(
+    g: &SprungGroup,
+    ix: &Index,
+    d: &mut SprungLanes,
+    lo: &[usize; W],
+    hi: &[usize; W],
+    ulo: usize,
+    uhi: usize,
+    converged: &mut [bool; W],
+) {
+    if uhi <= ulo {
+        return;
+    }
+    let n = g.model.modes();
+    let wide = uhi - ulo;
+    for c in ulo..uhi {
+        let psi = &d.psi[c * n..(c + 1) * n];
+        for e in ulo..uhi {
+            d.pmat[(c - ulo) * wide + (e - ulo)] = dot(psi, &d.dphi[e * n..(e + 1) * n]);
+        }
+        d.psi_u[c - ulo] = dot(psi, &d.u);
+    }
+    let shape = g.shape;
+    for l in 0..W {
+        if hi[l] <= lo[l] {
+            continue;
+        }
+        let (lo, m) = (lo[l], hi[l] - lo[l]);
+        let at = |c: usize| c - ulo;
+        for i in 0..m {
+            for j in 0..m {
+                d.pm[i * m + j] = d.pmat[at(lo + i) * wide + at(lo + j)][l];
+            }
+        }
+        let ok = solve_coupled_system(
+            m,
+            lo,
+            &d.pm,
+            |i| d.psi_u[at(lo + i)][l],
+            |c| d.f0[c][l],
+            |c| {
+                let b = &shape.vehicles[ix.owner[c]];
+                (b.first_contact, b.contacts)
+            },
+            |c, k| d.h[ix.h_at[c] + k][l],
+            &mut d.sys,
+            &mut d.zb,
+        );
+        for i in 0..m {
+            d.z[lo + i][l] = d.zb[i];
+        }
+        converged[l] = ok;
+    }
+}
+
+/// The iterative method (`stepper::sprung::iterative_rail_terms`) with a per-lane
+/// convergence mask: the lanes with wheels on the structure iterate while any of them has
+/// not converged; one that has keeps the z and q1 of its own last iteration.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn iterative_rail_terms<V: pulp::Simd>(
+    simd: V,
+    g: &SprungGroup,
+    ix: &Index,
+    d: &mut SprungLanes,
+    empty: &Mask,
+    ulo: usize,
+    uhi: usize,
+    iterations: &mut [u32; W],
+    converged: &mut [bool; W],
+) {
+    let n = g.model.modes();
+    let s = g.settings;
+    let mut running: Mask = std::array::from_fn(|l| d.clock.live[l] && !empty[l]);
+    if !running.contains(&true) {
+        return;
+    }
+    d.q_k.copy_from_slice(&d.u);
+    for c in ulo..uhi {
+        let on = d.on[c];
+        let guess = 3.0 * d.force[c] - 3.0 * d.force_old[c] + d.force_old2[c];
+        for i in 0..n {
+            let q = d.q_k[i] + d.dphi[c * n + i] * guess;
+            d.q_k[i] = L::select(&on, q, d.q_k[i]);
+        }
+    }
+    let mut count = 0;
+    loop {
+        count += 1;
+        for c in ulo..uhi {
+            let z = dot(&d.psi[c * n..(c + 1) * n], &d.q_k);
+            d.z[c] = L::select(&running, z, d.z[c]);
+        }
+        // q′ = u + Σ_c D⁻¹φ_c F_c(z).
+        for i in 0..n {
+            d.q1[i] = L::select(&running, d.u[i], d.q1[i]);
+        }
+        for c in ulo..uhi {
+            let mask = both(&running, &d.on[c]);
+            if !mask.contains(&true) {
+                continue;
+            }
+            let f = wheel_force(g.shape, ix, d, c);
+            for i in 0..n {
+                let q1 = d.q1[i] + d.dphi[c * n + i] * f;
+                d.q1[i] = L::select(&mask, q1, d.q1[i]);
+            }
+        }
+        let (mut diff2, mut step2, mut norm2) = (L::ZERO, L::ZERO, L::ZERO);
+        for i in 0..n {
+            let q1 = d.q1[i];
+            let dq = q1 - d.q_k[i];
+            let e = q1 - d.q[i];
+            diff2 += dq * dq;
+            step2 += e * e;
+            norm2 += q1 * q1;
+            d.q_k[i] = L::select(&running, d.q_k[i] + s.relaxation * dq, d.q_k[i]);
+        }
+        let test = diff2
+            .sqrt(simd)
+            .le(s.tolerance * (step2.sqrt(simd) + s.tolerance_floor * norm2.sqrt(simd)));
+        for l in 0..W {
+            if running[l] && (test[l] || count >= s.max_iterations) {
+                iterations[l] = count;
+                converged[l] = test[l];
+                running[l] = false;
+            }
+        }
+        if !running.contains(&true) {
+            return;
+        }
+    }
+}
