@@ -697,11 +697,18 @@ pub(crate) fn modal_diagonal(model: &ModalModel, zeta: f64, nb: &Newmark) -> (Ve
     let n = model.modes();
     let mut cmodal = padded(n);
     let mut dinv = padded(n);
-    for (i, w) in model.omega.iter().enumerate() {
-        cmodal[i] = 2.0 * zeta * w;
-        dinv[i] = 1.0 / (w * w + nb.a0 + nb.a1 * cmodal[i]);
+    for (i, &w) in model.omega.iter().enumerate() {
+        (cmodal[i], dinv[i]) = modal_constants(w, zeta, nb);
     }
     (cmodal, dinv)
+}
+
+/// One mode's damping coefficient 2ζω and 1 / (ω² + a0 + a1 · 2ζω), the diagonal of the
+/// Newmark step's modal matrix inverted (every stepper takes it from here).
+#[inline(always)]
+pub(crate) fn modal_constants(w: f64, zeta: f64, nb: &Newmark) -> (f64, f64) {
+    let c = 2.0 * zeta * w;
+    (c, 1.0 / (w * w + nb.a0 + nb.a1 * c))
 }
 
 /// History terms of the structure (vq, rq) and of the car (returned: vy, car_rhs).

@@ -182,9 +182,9 @@ impl LaneData {
             self.prescribed_force[c][l] = car.prescribed_force[c];
         }
         self.profile[l] = profile;
-        for (i, w) in model.omega.iter().enumerate() {
-            self.cmodal[i][l] = 2.0 * input.damping_ratio * w;
-            self.dinv[i][l] = 1.0 / (w * w + nb.a0 + nb.a1 * self.cmodal[i][l]);
+        for (i, &w) in model.omega.iter().enumerate() {
+            let (c, dinv) = crate::stepper::modal_constants(w, input.damping_ratio, nb);
+            (self.cmodal[i][l], self.dinv[i][l]) = (c, dinv);
         }
         let y = if car.dofs > 0 {
             car.rigid_ground_equilibrium()

@@ -149,7 +149,7 @@ pub fn run_lockstep(
             shape,
             progress,
         };
-        return with_shapes(model, SprungVisit(group));
+        return with_shapes(model, OnShapes(&group));
     }
     if layout.train {
         let group = TrainGroup {
@@ -161,7 +161,7 @@ pub fn run_lockstep(
             order,
             progress,
         };
-        return with_shapes(model, TrainVisit(group));
+        return with_shapes(model, OnShapes(&group));
     }
     let group = Group {
         model,
@@ -231,51 +231,41 @@ impl ShapeVisitor for Group<'_> {
     }
 }
 
-/// A train slice's run, before the shape type is known.
-struct TrainVisit<'a>(TrainGroup<'a>);
+/// A slice of one kind of lanes, run once the shape type and the instruction set are known.
+trait SliceRun {
+    fn run<S: ShapeEval, V: pulp::Simd>(&self, simd: V, shapes: &S) -> (Vec<ScenarioMetrics>, u64);
+}
 
-impl ShapeVisitor for TrainVisit<'_> {
-    type Output = (Vec<ScenarioMetrics>, u64);
-
-    fn visit<S: ShapeEval>(self, shapes: &S) -> Self::Output {
-        struct Op<'a, 'b, S> {
-            g: &'a TrainGroup<'b>,
-            shapes: &'a S,
-        }
-        impl<S: ShapeEval> pulp::WithSimd for Op<'_, '_, S> {
-            type Output = (Vec<ScenarioMetrics>, u64);
-            #[inline(always)]
-            fn with_simd<V: pulp::Simd>(self, _: V) -> Self::Output {
-                run_train_group(self.g, self.shapes)
-            }
-        }
-        let op = Op { g: &self.0, shapes };
-        #[cfg(test)]
-        return pulp::Simd::vectorize(pulp::Scalar::new(), op);
-        #[cfg(not(test))]
-        pulp::Arch::new().dispatch(op)
+impl SliceRun for TrainGroup<'_> {
+    #[inline(always)]
+    fn run<S: ShapeEval, V: pulp::Simd>(&self, _: V, shapes: &S) -> (Vec<ScenarioMetrics>, u64) {
+        run_train_group(self, shapes)
     }
 }
 
-/// A sprung slice's run, before the shape type is known.
-struct SprungVisit<'a>(SprungGroup<'a>);
+impl SliceRun for SprungGroup<'_> {
+    #[inline(always)]
+    fn run<S: ShapeEval, V: pulp::Simd>(&self, simd: V, shapes: &S) -> (Vec<ScenarioMetrics>, u64) {
+        run_sprung_group(simd, self, shapes)
+    }
+}
 
-impl ShapeVisitor for SprungVisit<'_> {
+/// A slice's run before the shape type is known, then under the best instruction set.
+struct OnShapes<'a, G>(&'a G);
+
+impl<G: SliceRun> ShapeVisitor for OnShapes<'_, G> {
     type Output = (Vec<ScenarioMetrics>, u64);
 
     fn visit<S: ShapeEval>(self, shapes: &S) -> Self::Output {
-        struct Op<'a, 'b, S> {
-            g: &'a SprungGroup<'b>,
-            shapes: &'a S,
-        }
-        impl<S: ShapeEval> pulp::WithSimd for Op<'_, '_, S> {
+        struct Op<'a, G, S>(&'a G, &'a S);
+        impl<G: SliceRun, S: ShapeEval> pulp::WithSimd for Op<'_, G, S> {
             type Output = (Vec<ScenarioMetrics>, u64);
             #[inline(always)]
             fn with_simd<V: pulp::Simd>(self, simd: V) -> Self::Output {
-                run_sprung_group(simd, self.g, self.shapes)
+                self.0.run(simd, self.1)
             }
         }
-        let op = Op { g: &self.0, shapes };
+        let op = Op(self.0, shapes);
         #[cfg(test)]
         return pulp::Simd::vectorize(pulp::Scalar::new(), op);
         #[cfg(not(test))]

@@ -22,7 +22,8 @@ use crate::model::modal_model::{ModalModel, ShapeEval};
 use crate::model::profile::ProfileTable;
 use crate::model::sprung::{SprungTrain, VehicleBlock};
 use crate::stepper::{
-    MAX_VEHICLE_DOFS, TrackedPoints, contact_g, solve_coupled_system, vehicle_of, vehicle_terms,
+    MAX_VEHICLE_DOFS, TrackedPoints, contact_g, modal_constants, solve_coupled_system, vehicle_of,
+    vehicle_terms,
 };
 
 /// What the scenarios of one sprung slice have in common.
@@ -246,9 +247,10 @@ impl SprungLanes {
     }
 }
 
-/// The slice, its shapes and index, and its lanes; `DAMPED` and `COUPLED` as in the scalar
-/// stepper (decided once per slice).
-struct Sprung<'a, 'b, S, V, const DAMPED: bool, const COUPLED: bool> {
+/// The slice, its shapes and index, and its lanes; `COUPLED` as in the scalar stepper
+/// (decided once per slice). The dampers are the shape's flag, tested once per wheel and
+/// step: fewer copies of the time loop keep the build lean.
+struct Sprung<'a, 'b, S, V, const COUPLED: bool> {
     simd: V,
     g: &'a SprungGroup<'b>,
     shapes: &'a S,
@@ -269,8 +271,8 @@ pub(crate) fn run_sprung_group<S: ShapeEval, V: pulp::Simd>(
     let d = SprungLanes::new(g, &ix);
     let (scenarios, progress) = (g.order.len(), g.progress);
     macro_rules! on {
-        ($damped:literal, $coupled:literal) => {{
-            let mut lanes = Sprung::<S, V, $damped, $coupled> {
+        ($coupled:literal) => {{
+            let mut lanes = Sprung::<S, V, $coupled> {
                 simd,
                 g,
                 shapes,
@@ -280,17 +282,14 @@ pub(crate) fn run_sprung_group<S: ShapeEval, V: pulp::Simd>(
             drive(&mut lanes, &mut acc, scenarios, progress)
         }};
     }
-    match (g.shape.damped, g.settings.method == Method::Coupled) {
-        (false, false) => on!(false, false),
-        (false, true) => on!(false, true),
-        (true, false) => on!(true, false),
-        (true, true) => on!(true, true),
+    if g.settings.method == Method::Coupled {
+        on!(true)
+    } else {
+        on!(false)
     }
 }
 
-impl<S: ShapeEval, V: pulp::Simd, const DAMPED: bool, const COUPLED: bool> LaneSet
-    for Sprung<'_, '_, S, V, DAMPED, COUPLED>
-{
+impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_, S, V, COUPLED> {
     fn clock(&self) -> &Clock {
         &self.d.clock
     }
@@ -316,10 +315,8 @@ impl<S: ShapeEval, V: pulp::Simd, const DAMPED: bool, const COUPLED: bool> LaneS
         };
         d.speed[l] = input.speed;
         d.profile[l] = crate::stepper::profile_table(g.model, input, g.settings);
-        for (i, w) in g.model.omega.iter().enumerate() {
-            // As `stepper::modal_diagonal`.
-            d.cmodal[i][l] = 2.0 * input.damping_ratio * w;
-            d.dinv[i][l] = 1.0 / (w * w + nb.a0 + nb.a1 * d.cmodal[i][l]);
+        for (i, &w) in g.model.omega.iter().enumerate() {
+            (d.cmodal[i][l], d.dinv[i][l]) = modal_constants(w, input.damping_ratio, nb);
             d.q[i][l] = 0.0;
             d.qd[i][l] = 0.0;
             d.qdd[i][l] = 0.0;
@@ -385,7 +382,7 @@ impl<S: ShapeEval, V: pulp::Simd, const DAMPED: bool, const COUPLED: bool> LaneS
 
     #[inline(always)]
     fn step(&mut self, acc: &mut LaneMetrics) -> Mask {
-        step::<S, V, DAMPED, COUPLED>(self.simd, self.g, self.shapes, &self.ix, &mut self.d, acc)
+        step::<S, V, COUPLED>(self.simd, self.g, self.shapes, &self.ix, &mut self.d, acc)
     }
 
     fn release(&mut self, l: usize) {
@@ -416,7 +413,7 @@ fn both(a: &Mask, b: &Mask) -> Mask {
 /// Advances every live lane one step, in the scalar stepper's order; returns which lanes'
 /// states are finite.
 #[inline(always)]
-fn step<S: ShapeEval, V: pulp::Simd, const DAMPED: bool, const COUPLED: bool>(
+fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     simd: V,
     g: &SprungGroup,
     shapes: &S,
@@ -430,6 +427,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const DAMPED: bool, const COUPLED: bool>(
     let shape = g.shape;
     let nc = shape.wheels();
     let mm = g.points.moments;
+    let damped = shape.damped;
     d.clock.tick(nb.dt);
     let live = d.clock.live;
     let front = d.speed * d.clock.time;
@@ -496,7 +494,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const DAMPED: bool, const COUPLED: bool>(
         let (elev, elev_slope) = profile_at(&d.profile, &d.xc[c], shape.rail[c]);
         let (kc, cc) = (d.stiffness[c], d.contact_damping[c]);
         let mut r = -kc * elev - cc * d.speed * elev_slope;
-        if DAMPED {
+        if damped {
             let b = &shape.vehicles[ix.owner[c]];
             let lever = &d.lever[ix.lever_at[c]..ix.lever_at[c] + b.dofs];
             r -= cc * dot(lever, &d.vy[b.first_dof..b.first_dof + b.dofs]);
@@ -509,20 +507,34 @@ fn step<S: ShapeEval, V: pulp::Simd, const DAMPED: bool, const COUPLED: bool>(
             bytemuck::cast_slice_mut(&mut d.slope[c * n..(c + 1) * n]),
             bytemuck::cast_slice_mut(&mut d.residual[c * mm..(c + 1) * mm]),
         );
-        shapes.eval_residual_lanes::<DAMPED, W>(&d.xc[c].0, shape.rail[c], phi, slope, residual);
-        let (gc, cv) = (d.g[c], d.contact_damping[c] * d.speed);
-        for i in 0..n {
-            let p = d.phi[c * n + i];
-            d.psi[c * n + i] = if DAMPED {
-                gc * p + cv * d.slope[c * n + i]
-            } else {
-                gc * p + 0.0
-            };
-            d.dphi[c * n + i] = d.dinv[i] * p;
+        let x = &d.xc[c].0;
+        if damped {
+            shapes.eval_residual_lanes::<true, W>(x, shape.rail[c], phi, slope, residual);
+        } else {
+            shapes.eval_residual_lanes::<false, W>(x, shape.rail[c], phi, slope, residual);
         }
-        if DAMPED {
+        let (gc, cv) = (d.g[c], d.contact_damping[c] * d.speed);
+        let (phi, slope) = (&d.phi[c * n..(c + 1) * n], &d.slope[c * n..(c + 1) * n]);
+        let (psi, dphi) = (
+            &mut d.psi[c * n..(c + 1) * n],
+            &mut d.dphi[c * n..(c + 1) * n],
+        );
+        if damped {
+            for (ps, (p, sl)) in psi.iter_mut().zip(phi.iter().zip(slope)) {
+                *ps = gc * *p + cv * *sl;
+            }
+        } else {
+            // The scalar stepper's `+ 0.0` where there is no damper term.
+            for (ps, p) in psi.iter_mut().zip(phi) {
+                *ps = gc * *p + 0.0;
+            }
+        }
+        for ((dp, p), dinv) in dphi.iter_mut().zip(phi).zip(&d.dinv) {
+            *dp = *dinv * *p;
+        }
+        if damped {
             let on = d.on[c];
-            let damper = d.contact_damping[c] * dot(&d.phi[c * n..(c + 1) * n], &d.vq);
+            let damper = d.contact_damping[c] * dot(phi, &d.vq);
             d.r[c] = L::select(&on, d.r[c] + damper, d.r[c]);
         }
     }

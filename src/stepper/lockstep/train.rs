@@ -90,10 +90,9 @@ impl<'a> TrainLanes<'a> {
         self.loads[l] = Some(loads);
         self.lo[l] = 0;
         self.hi[l] = 0;
-        // As `stepper::modal_diagonal`.
-        for (i, w) in g.model.omega.iter().enumerate() {
-            self.cmodal[i][l] = 2.0 * input.damping_ratio * w;
-            self.dinv[i][l] = 1.0 / (w * w + nb.a0 + nb.a1 * self.cmodal[i][l]);
+        for (i, &w) in g.model.omega.iter().enumerate() {
+            let (c, dinv) = crate::stepper::modal_constants(w, input.damping_ratio, nb);
+            (self.cmodal[i][l], self.dinv[i][l]) = (c, dinv);
             self.q[i][l] = 0.0;
             self.qd[i][l] = 0.0;
             self.qdd[i][l] = 0.0;
