@@ -343,3 +343,34 @@ fn a_consist_and_a_train_of_rolling_cars_on_the_plate_match_the_scalar_engine() 
         eprintln!("plate cars {method}: bit for bit the same: {same} of {all}");
     }
 }
+
+#[test]
+fn flagged_sprung_scenarios_are_flagged_alike_beside_ordinary_ones() {
+    // A quarter car of body mass 1.7e308 kg (its weight overflows: the coupled system is
+    // singular in the first step and the state non-finite, reported as unconverged, the root
+    // cause, with the blow-up's time), and with at most two iterations a step, one on a
+    // contact spring of 1e13 N/m (which needs three: unconverged); each beside ordinary ones
+    // in the same lanes, which must come out as the scalar engine's.
+    let beam = "[structure]\nkind = \"beam\"\nspans = [10.0]\nelements_per_span = 10\nsection = { EI = 1.0e9, mass_per_length = 1000.0 }\nmodes = 4\ndamping_ratio = 0.02\n";
+    let car = "[car]\nmodel = \"quarter_car\"\nmass = 400.0\ncontact_stiffness = 2e5\n[car.suspension]\nunsprung_mass = 40.0\nstiffness = 2e4\ndamping = 1500.0\n";
+    for (method, axis, blows_up) in [
+        ("coupled", "car_mass = [400.0, 1.7e308, 500.0]", true),
+        ("iterative", "contact_stiffness = [2e5, 1e13, 5e5]", false),
+    ] {
+        let text = format!(
+            "{beam}{car}[motion]\nspeed = 10\n[solver]\ndt = 2e-4\nmethod = \"{method}\"\ntolerance = 1e-8\nmax_iterations = 2\n[sweep]\n{axis}\nspeed = [5.0, 9.0, 12.0, 18.0, 25.0, 31.0]\n"
+        );
+        assert_engines_agree(&format!("sprung {axis}"), &text, tol(method));
+        let lanes = on(CpuEngine::Lockstep, &text);
+        let flags: Vec<&str> = lanes.iter().map(|r| r.metrics.status().as_str()).collect();
+        // Axes expand in file order: the flagged axis outer, speed inner.
+        assert_eq!(flags[6..12], ["unconverged"; 6], "{flags:?}");
+        for r in &lanes[6..12] {
+            assert_eq!(r.metrics.nonfinite_time.is_some(), blows_up, "{axis}");
+        }
+        assert!(
+            flags[..6].iter().chain(&flags[12..]).all(|f| *f == "ok"),
+            "{flags:?}"
+        );
+    }
+}
