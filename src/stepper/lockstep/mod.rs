@@ -53,7 +53,8 @@ use sprung::{SprungGroup, run_sprung_group};
 use train::{TrainGroup, run_train_group};
 
 /// What the scenarios of one lockstep group have in common: a train of axle loads (each
-/// lane its own train), or a single vehicle's layout.
+/// lane its own train), a sprung train's shape (each lane its own vehicles' parameters),
+/// or a single vehicle's layout.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Layout {
     pub train: bool,

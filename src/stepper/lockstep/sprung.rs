@@ -84,25 +84,28 @@ struct Index {
 
 impl Index {
     fn new(shape: &SprungShape) -> Index {
-        let mut ix = Index {
-            owner: Vec::new(),
-            lever_at: Vec::new(),
-            h_at: Vec::new(),
-            block_at: Vec::new(),
-        };
-        let (mut lever, mut h, mut block) = (0, 0, 0);
+        let mut owner = vec![0; shape.wheels()];
+        let mut block_at = Vec::new();
+        let mut block = 0;
         for (v, b) in shape.vehicles.iter().enumerate() {
-            ix.block_at.push(block);
+            owner[b.first_contact..b.first_contact + b.contacts].fill(v);
+            block_at.push(block);
             block += b.dofs * b.dofs;
-            for _ in 0..b.contacts {
-                ix.owner.push(v);
-                ix.lever_at.push(lever);
-                ix.h_at.push(h);
-                lever += b.dofs;
-                h += b.contacts;
-            }
         }
-        ix
+        let (mut lever_at, mut h_at) = (Vec::new(), Vec::new());
+        let (mut lever, mut h) = (0, 0);
+        for &v in &owner {
+            lever_at.push(lever);
+            h_at.push(h);
+            lever += shape.vehicles[v].dofs;
+            h += shape.vehicles[v].contacts;
+        }
+        Index {
+            owner,
+            lever_at,
+            h_at,
+            block_at,
+        }
     }
 
     fn lever_len(&self, shape: &SprungShape) -> usize {
