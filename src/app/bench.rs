@@ -130,7 +130,7 @@ pub fn bench(case: BenchCase, scenarios: Option<usize>, exec: &Executor) -> Resu
         adapter: b.adapter.clone(),
         precision: b.precision.into(),
         engine,
-        // Only where lanes ran (sprung vehicles take their scalar stepper).
+        // Only where lanes ran (a sweep the engine leaves to the scalar steppers: none).
         instruction_set: (engine == Some(CpuEngine::Lockstep) && b.lockstep_efficiency.is_some())
             .then(|| crate::stepper::lockstep::instruction_set().to_string()),
         method: sweep.settings.method,
