@@ -325,12 +325,12 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
             d.qdd[i][l] = 0.0;
             d.q1[i][l] = 0.0;
         }
-        for k in 0..train.dofs() {
-            d.mass[k][l] = train.mass[k];
-            d.y[k][l] = 0.0;
-            d.yd[k][l] = 0.0;
-            d.ydd[k][l] = 0.0;
-            d.y0[k][l] = 0.0;
+        for j in 0..train.dofs() {
+            d.mass[j][l] = train.mass[j];
+            d.y[j][l] = 0.0;
+            d.yd[j][l] = 0.0;
+            d.ydd[j][l] = 0.0;
+            d.y0[j][l] = 0.0;
         }
         for (v, b) in train.vehicles.iter().enumerate() {
             let (at, len) = (ix.block_at[v], b.dofs * b.dofs);
