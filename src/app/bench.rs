@@ -66,6 +66,9 @@ pub struct BenchReport {
     pub instruction_set: Option<String>,
     pub method: Method,
     pub threads: usize,
+    /// How many times the sweep ran: a fixed sweep (hslm, rail) is repeated until the run
+    /// lasts `--min-seconds`. `scenarios`, `scenario_steps` and `seconds` are the totals.
+    pub repeats: usize,
     pub scenarios: usize,
     pub scenario_steps: u64,
     pub seconds: f64,
@@ -97,11 +100,22 @@ impl BenchReport {
     }
 }
 
-/// The bench sweep with its speed axis resampled to `scenarios` speeds, run on `exec`.
-pub fn bench(case: BenchCase, scenarios: Option<usize>, exec: &Executor) -> Result<BenchReport> {
+/// The bench sweep with its speed axis resampled to `scenarios` speeds, run on `exec`
+/// `repeats` times (once for `rough`, whose smooth twin is timed against one run).
+pub fn bench(
+    case: BenchCase,
+    scenarios: Option<usize>,
+    exec: &Executor,
+    repeats: usize,
+) -> Result<BenchReport> {
+    let repeats = if case == BenchCase::Rough {
+        1
+    } else {
+        repeats.max(1)
+    };
     let sweep = bench_sweep(case, scenarios)?;
     let outcome = run_sweep_on(&sweep, exec)?;
-    let t = outcome.timing;
+    let t = repeated(outcome.timing, repeats, &sweep, exec)?;
     let iterations: u64 = outcome
         .results
         .iter()
@@ -135,7 +149,8 @@ pub fn bench(case: BenchCase, scenarios: Option<usize>, exec: &Executor) -> Resu
             .then(|| crate::stepper::lockstep::instruction_set().to_string()),
         method: sweep.settings.method,
         threads: t.threads,
-        scenarios: outcome.results.len(),
+        repeats,
+        scenarios: outcome.results.len() * repeats,
         scenario_steps: t.scenario_steps,
         seconds: t.wall_seconds,
         scenario_steps_per_s: t.scenario_steps as f64 / t.wall_seconds.max(1e-12),
@@ -166,11 +181,28 @@ pub fn scalar_baseline(
         engine: CpuEngine::Scalar,
     };
     let sweep = bench_sweep(report.case, scenarios)?;
-    let t = run_sweep_on(&sweep, &scalar)?.timing;
+    let first = run_sweep_on(&sweep, &scalar)?.timing;
+    let t = repeated(first, report.repeats, &sweep, &scalar)?;
     let rate = t.scenario_steps as f64 / t.wall_seconds.max(1e-12);
     report.scalar_scenario_steps_per_s = Some(rate);
     report.lockstep_speedup = Some(report.scenario_steps_per_s / rate.max(1e-300));
     Ok(())
+}
+
+/// `first`'s timing with the sweep's further `repeats − 1` runs added to it.
+fn repeated(
+    first: crate::backend::RunTiming,
+    repeats: usize,
+    sweep: &Sweep,
+    exec: &Executor,
+) -> Result<crate::backend::RunTiming> {
+    let mut t = first;
+    for _ in 1..repeats {
+        let more = run_sweep_on(sweep, exec)?.timing;
+        t.wall_seconds += more.wall_seconds;
+        t.scenario_steps += more.scenario_steps;
+    }
+    Ok(t)
 }
 
 /// The bench sweep of `case`, its speed axis (its seed axis for `rough`) resampled to

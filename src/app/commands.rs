@@ -336,17 +336,25 @@ pub fn bench(
     cpu_engine: CpuEngine,
 ) -> Result<()> {
     let exec = Executor::new(backend, precision, threads)?.with_cpu_engine(cpu_engine);
-    let mut b = crate::app::bench::bench(case, scenarios, &exec)?;
+    use crate::app::bench::BenchCase;
+    let mut b = crate::app::bench::bench(case, scenarios, &exec, 1)?;
     let mut used = scenarios;
-    // The railway cases are fixed workloads (the whole sweep of passages is the figure).
+    // The railway cases are fixed workloads (the whole sweep of passages is the figure):
+    // they are repeated instead, until the run lasts long enough to be stable.
     if scenarios.is_none() && !case.is_fixed() {
         while b.seconds < min_seconds && b.scenarios < 1 << 24 {
             // Aim 20 % past the minimum, growing at most 16× per try.
             let grow = (1.2 * min_seconds / b.seconds.max(1e-3)).clamp(1.5, 16.0);
             let n = (b.scenarios as f64 * grow).ceil() as usize;
-            b = crate::app::bench::bench(case, Some(n), &exec)?;
+            b = crate::app::bench::bench(case, Some(n), &exec, 1)?;
             used = Some(n);
         }
+    } else if scenarios.is_none()
+        && matches!(case, BenchCase::Hslm | BenchCase::Rail)
+        && b.seconds < min_seconds
+    {
+        let repeats = (1.2 * min_seconds / b.seconds.max(1e-3)).ceil() as usize;
+        b = crate::app::bench::bench(case, None, &exec, repeats.clamp(2, 1000))?;
     }
     // The baseline where the lockstep engine ran (`instruction_set` says it did).
     if b.instruction_set.is_some() {
@@ -360,8 +368,13 @@ pub fn bench(
         (None, 1) => "1 thread".to_string(),
         (None, t) => format!("{t} threads"),
     };
+    let repeats = if b.repeats > 1 {
+        format!(" (the sweep {} times)", b.repeats)
+    } else {
+        String::new()
+    };
     say(&format!(
-        "bench {} ({} {}, {on}): {} scenarios ({:.0} passages/s), {} scenario-steps in {:.3} s = {:.3e} scenario-steps/s, {:.3} iterations/step{}\n",
+        "bench {} ({} {}, {on}): {} scenarios{repeats} ({:.0} passages/s), {} scenario-steps in {:.3} s = {:.3e} scenario-steps/s, {:.3} iterations/step{}\n",
         b.case.as_str(),
         b.backend,
         b.precision,

@@ -198,4 +198,14 @@ fn the_bench_names_its_threads_and_runs_long_enough() {
         (Some("plate"), Some(4))
     );
     assert_eq!(b["unconverged"], 0);
+    // A fixed sweep (101 passages of rail vehicles) is repeated until the run lasts
+    // --min-seconds; the totals count every repeat.
+    let o = vbisweep()
+        .args(["bench", "--case", "rail", "--min-seconds", "1.0", "--json"])
+        .output()
+        .unwrap();
+    let b: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let repeats = b["repeats"].as_u64().unwrap();
+    assert!(b["seconds"].as_f64().unwrap() >= 1.0, "{b}");
+    assert_eq!(b["scenarios"].as_u64(), Some(101 * repeats), "{b}");
 }
