@@ -266,16 +266,23 @@ impl<G: SliceRun> ShapeVisitor for OnShapes<'_, G> {
                 self.0.run(simd, self.1)
             }
         }
-        let op = Op(self.0, shapes);
-        #[cfg(test)]
-        return pulp::Simd::vectorize(pulp::Scalar::new(), op);
-        #[cfg(not(test))]
-        pulp::Arch::new().dispatch(op)
+        on_best_simd(Op(self.0, shapes))
     }
 }
 
-/// Runs the group under the best instruction set (`pulp`'s runtime dispatch: the whole
-/// time loop below is inlined into the instruction set's function).
+/// Runs `op` under the best instruction set the CPU has (`pulp`'s runtime dispatch: the
+/// whole time loop is inlined into the instruction set's function). The library's own unit
+/// tests do not run the lockstep engine (the integration tests do, on the normal build):
+/// one instruction set there keeps that second build short.
+#[inline(always)]
+fn on_best_simd<Op: pulp::WithSimd>(op: Op) -> Op::Output {
+    #[cfg(test)]
+    return pulp::Simd::vectorize(pulp::Scalar::new(), op);
+    #[cfg(not(test))]
+    pulp::Arch::new().dispatch(op)
+}
+
+/// Runs the group under the best instruction set (`on_best_simd`).
 fn dispatch<S: ShapeEval, C: LaneCoupling>(
     g: &Group,
     lanes: &LaneModel<S>,
@@ -293,13 +300,7 @@ fn dispatch<S: ShapeEval, C: LaneCoupling>(
             run_group::<S, C, V>(simd, self.g, self.lanes, self.coupling)
         }
     }
-    // The library's own unit tests do not run the lockstep engine (the integration tests
-    // do, on the normal build): one instruction set there keeps that second build short.
-    let op = Op::<S, C> { g, lanes, coupling };
-    #[cfg(test)]
-    return pulp::Simd::vectorize(pulp::Scalar::new(), op);
-    #[cfg(not(test))]
-    pulp::Arch::new().dispatch(op)
+    on_best_simd(Op::<S, C> { g, lanes, coupling })
 }
 
 /// The time loop of a group (`driver::drive`) over the car lanes.

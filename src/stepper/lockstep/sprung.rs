@@ -22,7 +22,7 @@ use crate::model::modal_model::{ModalModel, ShapeEval};
 use crate::model::profile::ProfileTable;
 use crate::model::sprung::{SprungTrain, VehicleBlock};
 use crate::stepper::{
-    MAX_VEHICLE_DOFS, TrackedPoints, contact_g, modal_constants, solve_coupled_system, vehicle_of,
+    MAX_VEHICLE_DOFS, TrackedPoints, contact_g, modal_constants, solve_coupled_system,
     vehicle_terms,
 };
 
@@ -80,6 +80,10 @@ struct Index {
     h_at: Vec<usize>,
     /// Per vehicle, its Â⁻¹ and C blocks (dofs × dofs).
     block_at: Vec<usize>,
+    /// The lanes' arrays' lengths: every lever row (and a_c), every H row, every block.
+    levers: usize,
+    h_rows: usize,
+    blocks: usize,
 }
 
 impl Index {
@@ -105,17 +109,10 @@ impl Index {
             lever_at,
             h_at,
             block_at,
+            levers: lever,
+            h_rows: h,
+            blocks: block,
         }
-    }
-
-    fn lever_len(&self, shape: &SprungShape) -> usize {
-        (self.owner.iter()).map(|&v| shape.vehicles[v].dofs).sum()
-    }
-
-    fn h_len(&self, shape: &SprungShape) -> usize {
-        (self.owner.iter())
-            .map(|&v| shape.vehicles[v].contacts)
-            .sum()
     }
 }
 
@@ -187,7 +184,6 @@ struct SprungLanes {
 impl SprungLanes {
     fn new(g: &SprungGroup, ix: &Index) -> SprungLanes {
         let (n, nc, nd) = (g.model.modes(), g.shape.wheels(), g.shape.dofs());
-        let blocks: usize = g.shape.vehicles.iter().map(|b| b.dofs * b.dofs).sum();
         let z = |len: usize| vec![L::ZERO; len];
         let mm = g.points.moments;
         SprungLanes {
@@ -201,8 +197,8 @@ impl SprungLanes {
             y0: z(nd),
             vy: z(nd),
             rhs: z(nd),
-            inverse: z(blocks),
-            damping: z(blocks),
+            inverse: z(ix.blocks),
+            damping: z(ix.blocks),
             entered: vec![[false; W]; g.shape.vehicles.len()],
             offset: z(nc),
             g: z(nc),
@@ -217,9 +213,9 @@ impl SprungLanes {
             r: z(nc),
             f0: z(nc),
             z: z(nc),
-            lever: z(ix.lever_len(g.shape)),
-            a: z(ix.lever_len(g.shape)),
-            h: z(ix.h_len(g.shape)),
+            lever: z(ix.levers),
+            a: z(ix.levers),
+            h: z(ix.h_rows),
             on: vec![[false; W]; nc],
             active: vec![[true; W]; nc],
             cmodal: z(n),
@@ -342,7 +338,7 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
             }
         }
         for c in 0..train.contacts() {
-            let b = &train.vehicles[vehicle_of(&train, c)];
+            let b = &train.vehicles[ix.owner[c]];
             let ys = &y_eq[b.first_dof..b.first_dof + b.dofs];
             let f = train.contact_stiffness[c] * crate::stepper::dot(&train.lever[c], ys);
             d.offset[c][l] = train.offset[c];
