@@ -215,12 +215,70 @@ impl ShapeEval for HermiteShapes {
         dphi: &mut [[f64; W]],
         residual: &mut [[f64; W]],
     ) {
+        let (inside, elem, w) = self.lane_weights(x, rail);
+        let modes = LaneRows::new(&elem, self.modes, &self.value[rail], &self.slope[rail]);
+        let lines = match (&self.influence, rail) {
+            // As the modes: a gather per table entry.
+            (Some(inf), 0) => Some((
+                inf,
+                LaneRows::new(
+                    &elem,
+                    inf.sections.len(),
+                    &inf.residual_value,
+                    &inf.residual_slope,
+                ),
+            )),
+            _ => None,
+        };
+        self.fill_lanes::<SLOPES, W, _>(x, &inside, &w, &modes, lines, phi, dphi, residual);
+    }
+
+    #[inline(always)]
+    fn eval_residual_lanes_cached<const SLOPES: bool, const W: usize>(
+        &self,
+        x: &[f64; W],
+        rail: usize,
+        cache: &mut LaneElements<W>,
+        phi: &mut [[f64; W]],
+        dphi: &mut [[f64; W]],
+        residual: &mut [[f64; W]],
+    ) {
         let n = self.modes;
+        let (inside, elem, w) = self.lane_weights(x, rail);
+        let influence = self.influence.as_ref().filter(|_| rail == 0);
+        let sections = influence.map_or(0, |inf| inf.sections.len());
+        cache.follow(rail, n + sections);
+        // A lane's rows change only when its point enters another element (every few
+        // steps): they are copied into its lane then, instead of gathered every step.
+        for l in 0..W {
+            if cache.elem[l] != elem[l] {
+                cache.load(l, elem[l], 0, n, &self.value[rail], &self.slope[rail]);
+                if let Some(inf) = influence {
+                    let (sv, st) = (&inf.residual_value, &inf.residual_slope);
+                    cache.load(l, elem[l], n, sections, sv, st);
+                }
+                cache.elem[l] = elem[l];
+            }
+        }
+        let modes = CachedRows { cache, first: 0 };
+        let lines = influence.map(|inf| (inf, CachedRows { cache, first: n }));
+        self.fill_lanes::<SLOPES, W, _>(x, &inside, &w, &modes, lines, phi, dphi, residual);
+    }
+}
+
+impl HermiteShapes {
+    /// Each lane's element (element 0 off the line, where the lane's values are zeroed at
+    /// the end) and its Hermite weights (w[0..4] the values', w[4..8] the slopes'), as
+    /// whole-lane arithmetic: the lookup's branches kept out of it, so that the weights
+    /// vectorise across lanes.
+    #[inline(always)]
+    fn lane_weights<const W: usize>(
+        &self,
+        x: &[f64; W],
+        rail: usize,
+    ) -> ([bool; W], [usize; W], [[f64; W]; 8]) {
         let nodes = &self.x[rail];
         let last = nodes.len() - 1;
-        // Per lane: its element (element 0 off the line, where the lane's values are zeroed
-        // at the end), then the Hermite weights there as whole-lane arithmetic (the lookup's
-        // branches kept out of it, so that the weights vectorise across lanes).
         let mut inside = [false; W];
         let mut elem = [0usize; W];
         let (mut x0, mut h) = ([0.0; W], [1.0; W]);
@@ -248,41 +306,130 @@ impl ShapeEval for HermiteShapes {
             w[6][l] = (6.0 * s - 6.0 * s2) / h;
             w[7][l] = 3.0 * s2 - 2.0 * s;
         }
-        let v = &self.value[rail];
-        let t = &self.slope[rail];
-        let rows = LaneRows::new(&elem, n, v, t);
+        (inside, elem, w)
+    }
+
+    /// The shapes (and slopes) and the influence lines' residuals of every lane from its
+    /// element's rows (`modes`; `lines` the influence lines' on line 0).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn fill_lanes<const SLOPES: bool, const W: usize, R: ElementRows<W>>(
+        &self,
+        x: &[f64; W],
+        inside: &[bool; W],
+        w: &[[f64; W]; 8],
+        modes: &R,
+        lines: Option<(&InfluenceColumns, R)>,
+        phi: &mut [[f64; W]],
+        dphi: &mut [[f64; W]],
+        residual: &mut [[f64; W]],
+    ) {
+        let n = self.modes;
         for pass in 0..1 + SLOPES as usize {
             let out = if pass == 0 { &mut *phi } else { &mut *dphi };
             let wk = &w[4 * pass..4 * pass + 4];
             for (i, o) in out[..n].iter_mut().enumerate() {
-                *o = rows.combine(i, wk);
-            }
-        }
-        for p in &mut phi[..n] {
-            *p = inside_or_zero(&inside, *p);
-        }
-        if SLOPES {
-            for d in &mut dphi[..n] {
-                *d = inside_or_zero(&inside, *d);
+                *o = inside_or_zero(inside, modes.combine(i, wk));
             }
         }
         // Off the line every residual is 0; on it only the influence lines' are written.
         for r in residual.iter_mut() {
-            *r = inside_or_zero(&inside, *r);
+            *r = inside_or_zero(inside, *r);
         }
-        if let (Some(inf), 0) = (&self.influence, rail) {
-            let m = inf.sections.len();
-            let (sv, st) = (&inf.residual_value, &inf.residual_slope);
-            // As the modes: a gather per table entry.
-            let rows = LaneRows::new(&elem, m, sv, st);
+        if let Some((inf, rows)) = lines {
             for (j, (r, &sj)) in residual.iter_mut().zip(&inf.sections).enumerate() {
                 let mut out = rows.combine(j, &w[..4]);
                 for l in 0..W {
                     out[l] -= 0.5 * (x[l] - sj).abs();
                 }
-                *r = inside_or_zero(&inside, out);
+                *r = inside_or_zero(inside, out);
             }
         }
+    }
+}
+
+/// Column i's Hermite combination at every lane, from wherever the lanes' rows are.
+trait ElementRows<const W: usize> {
+    /// w0 v_a + w1 t_a + w2 v_b + w3 t_b with a, b the lane's element's two nodes (the
+    /// scalar `eval_residual`'s expression and order).
+    fn combine(&self, i: usize, w: &[[f64; W]]) -> [f64; W];
+}
+
+/// Each lane's element and the rows of its two nodes in structure-of-arrays form (for each
+/// column: v_a, t_a, v_b, t_b of every lane): the lockstep engine keeps one per contact, so
+/// that a lane's rows are copied in when its point changes element, not gathered from the
+/// node-major tables every step.
+#[derive(Debug, Clone)]
+pub struct LaneElements<const W: usize> {
+    rail: usize,
+    elem: [usize; W],
+    rows: Vec<[f64; W]>,
+}
+
+impl<const W: usize> LaneElements<W> {
+    /// Room for `columns` (modes + influence lines); nothing loaded yet.
+    pub fn new(columns: usize) -> LaneElements<W> {
+        LaneElements {
+            rail: 0,
+            elem: [usize::MAX; W],
+            rows: vec![[0.0; W]; 4 * columns],
+        }
+    }
+
+    /// The lanes' rows are of `rail` (forgets them if they were of another line).
+    #[inline(always)]
+    fn follow(&mut self, rail: usize, columns: usize) {
+        assert!(
+            4 * columns <= self.rows.len(),
+            "lane element rows sized for fewer columns"
+        );
+        if rail != self.rail {
+            self.rail = rail;
+            self.elem = [usize::MAX; W];
+        }
+    }
+
+    /// Lane `l`'s rows of element `e` for the `count` columns of a node-major table,
+    /// stored from column `first` on.
+    #[inline(always)]
+    fn load(
+        &mut self,
+        l: usize,
+        e: usize,
+        first: usize,
+        count: usize,
+        value: &[f64],
+        slope: &[f64],
+    ) {
+        let (a, b) = (e * count, (e + 1) * count);
+        for i in 0..count {
+            let row = &mut self.rows[4 * (first + i)..4 * (first + i) + 4];
+            row[0][l] = value[a + i];
+            row[1][l] = slope[a + i];
+            row[2][l] = value[b + i];
+            row[3][l] = slope[b + i];
+        }
+    }
+}
+
+/// The cached rows from column `first` on.
+struct CachedRows<'a, const W: usize> {
+    cache: &'a LaneElements<W>,
+    first: usize,
+}
+
+impl<const W: usize> ElementRows<W> for CachedRows<'_, W> {
+    #[inline(always)]
+    fn combine(&self, i: usize, w: &[[f64; W]]) -> [f64; W] {
+        let row = &self.cache.rows[4 * (self.first + i)..4 * (self.first + i) + 4];
+        let mut out = [0.0; W];
+        for l in 0..W {
+            out[l] = w[0][l] * row[0][l]
+                + w[1][l] * row[1][l]
+                + w[2][l] * row[2][l]
+                + w[3][l] * row[3][l];
+        }
+        out
     }
 }
 
@@ -313,9 +460,9 @@ impl<'a, const W: usize> LaneRows<'a, W> {
             stride,
         }
     }
+}
 
-    /// Column i at every lane: w0 v_a + w1 t_a + w2 v_b + w3 t_b with a, b the lane's
-    /// element's two nodes (the scalar `eval_residual`'s expression and order).
+impl<const W: usize> ElementRows<W> for LaneRows<'_, W> {
     #[inline(always)]
     fn combine(&self, i: usize, w: &[[f64; W]]) -> [f64; W] {
         assert!(i < self.stride);
@@ -420,6 +567,92 @@ mod tests {
         // Off the line, the rigid ramp: zero.
         h.eval::<true>(2.0001, 0, &mut p, &mut d);
         assert_eq!((p[0], d[0]), (0.0, 0.0));
+    }
+
+    #[test]
+    fn the_cached_lane_evaluation_is_the_scalar_one_bit_for_bit() {
+        // Two rail lines on different nodes, three modes, two influence lines on line 0;
+        // arbitrary tables. Eight lanes walk their points forwards, backwards, across
+        // elements, off both ends and onto nodes exactly, and one cache serves calls that
+        // alternate between the lines: every lane must get `eval_residual`'s bits, as the
+        // uncached lane evaluation does.
+        let mut seed = 1u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let lines = [
+            vec![0.0, 0.3, 0.35, 1.2, 2.0],
+            vec![0.1, 0.5, 0.9, 1.4, 1.9, 2.1],
+        ];
+        let (modes, sections) = (3, 2);
+        let mut table = |nodes: &Vec<f64>, cols: usize| -> Vec<f64> {
+            (0..nodes.len() * cols).map(|_| next()).collect()
+        };
+        let value: Vec<Vec<f64>> = lines.iter().map(|x| table(x, modes)).collect();
+        let slope: Vec<Vec<f64>> = lines.iter().map(|x| table(x, modes)).collect();
+        let (rv, rs) = (table(&lines[0], sections), table(&lines[0], sections));
+        let mut h = HermiteShapes::new(modes, lines.to_vec(), value, slope);
+        h.influence = Some(InfluenceColumns {
+            sections: vec![0.3, 1.2],
+            value: rv.clone(),
+            slope: rs.clone(),
+            residual_value: rv,
+            residual_slope: rs,
+        });
+        const W: usize = 8;
+        let mut cache = LaneElements::<W>::new(modes + sections);
+        let mut x: [f64; W] = std::array::from_fn(|l| -0.1 + 0.3 * l as f64);
+        for step in 0..400 {
+            for l in 0..W {
+                x[l] += match (step + l) % 7 {
+                    0 => -0.05,
+                    3 => 0.4 * next(),
+                    _ => 0.013 * (l + 1) as f64,
+                };
+                if x[l] > 2.3 {
+                    x[l] = -0.2;
+                }
+            }
+            x[step % W] = lines[0][step % lines[0].len()];
+            for rail in [step % 2, 0] {
+                let (mut phi, mut dphi) = ([[0.0; W]; 3], [[0.0; W]; 3]);
+                let mut residual = [[7.0; W]; 2];
+                h.eval_residual_lanes_cached::<true, W>(
+                    &x,
+                    rail,
+                    &mut cache,
+                    &mut phi,
+                    &mut dphi,
+                    &mut residual,
+                );
+                for l in 0..W {
+                    let (mut p, mut d, mut r) = ([0.0; 3], [0.0; 3], [7.0; 2]);
+                    h.eval_residual::<true>(x[l], rail, &mut p, &mut d, &mut r);
+                    for i in 0..modes {
+                        assert_eq!(phi[i][l].to_bits(), p[i].to_bits(), "x = {}", x[l]);
+                        assert_eq!(dphi[i][l].to_bits(), d[i].to_bits(), "x = {}", x[l]);
+                    }
+                    if rail == 0 {
+                        for j in 0..sections {
+                            assert_eq!(residual[j][l].to_bits(), r[j].to_bits(), "x = {}", x[l]);
+                        }
+                    }
+                }
+                // The uncached evaluation (a gather per entry) gives the same bits.
+                let (mut gphi, mut gdphi) = ([[0.0; W]; 3], [[0.0; W]; 3]);
+                let mut gresidual = [[7.0; W]; 2];
+                h.eval_residual_lanes::<true, W>(&x, rail, &mut gphi, &mut gdphi, &mut gresidual);
+                let bits = |a: &[[f64; W]]| -> Vec<u64> {
+                    a.iter().flatten().map(|v| v.to_bits()).collect()
+                };
+                assert_eq!(bits(&gphi), bits(&phi));
+                assert_eq!(bits(&gdphi), bits(&dphi));
+                assert_eq!(bits(&gresidual), bits(&residual));
+            }
+        }
     }
 
     #[test]

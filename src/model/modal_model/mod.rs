@@ -15,7 +15,7 @@ pub mod simply_supported;
 
 pub use fe_beam::{FeBeam, FeError, Restraint, Support};
 pub use fe_plate::{FePlate, Longitudinal, PlateSection, RailSection};
-pub use hermite::{HermiteShapes, InfluenceColumns};
+pub use hermite::{HermiteShapes, InfluenceColumns, LaneElements};
 pub use simply_supported::SimplySupportedBeam;
 
 /// Evaluates every mode shape (and its slope dφ/dx) at one point of one rail line.
@@ -54,14 +54,42 @@ pub trait ShapeEval: Sync {
         dphi: &mut [[f64; W]],
         residual: &mut [[f64; W]],
     );
+
+    /// `eval_residual_lanes` for a point that moves little from step to step (a contact):
+    /// `cache` keeps each lane's element and its table rows from the last call, so that
+    /// tabulated shapes load a lane's rows only when its point changes element. The same
+    /// values as `eval_residual_lanes`, bit for bit; analytic shapes ignore the cache.
+    #[inline(always)]
+    fn eval_residual_lanes_cached<const SLOPES: bool, const W: usize>(
+        &self,
+        x: &[f64; W],
+        rail: usize,
+        cache: &mut LaneElements<W>,
+        phi: &mut [[f64; W]],
+        dphi: &mut [[f64; W]],
+        residual: &mut [[f64; W]],
+    ) {
+        let _ = cache;
+        self.eval_residual_lanes::<SLOPES, W>(x, rail, phi, dphi, residual);
+    }
 }
 
 /// Lane l of `value` where `inside[l]`, else 0 (a point off the structure).
 #[inline(always)]
 pub(crate) fn inside_or_zero<const W: usize>(inside: &[bool; W], value: [f64; W]) -> [f64; W] {
+    blend(inside, value, [0.0; W])
+}
+
+/// Lane l of `a` where `mask[l]`, else of `b`, as bitwise arithmetic on the lanes' bits
+/// (all ones where the mask is set): the compiler turns it into a few vector instructions,
+/// where a per-lane choice between two values had it split the lanes into scalar and
+/// part-width pieces around branches. The bits are moved, not computed: the same values.
+#[inline(always)]
+pub fn blend<const W: usize>(mask: &[bool; W], a: [f64; W], b: [f64; W]) -> [f64; W] {
     let mut out = [0.0; W];
     for l in 0..W {
-        out[l] = if inside[l] { value[l] } else { 0.0 };
+        let m = (mask[l] as u64).wrapping_neg();
+        out[l] = f64::from_bits((a[l].to_bits() & m) | (b[l].to_bits() & !m));
     }
     out
 }

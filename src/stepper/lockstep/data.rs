@@ -7,7 +7,7 @@ use super::driver::Clock;
 use super::{L, W};
 use crate::batch::ScenarioInput;
 use crate::config::{Newmark, SolverSettings};
-use crate::model::modal_model::ShapeEval;
+use crate::model::modal_model::{LaneElements, ShapeEval};
 use crate::model::profile::ProfileTable;
 use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS};
 use crate::stepper::TrackedPoints;
@@ -86,6 +86,8 @@ pub(crate) struct LaneData {
     pub dphi: Vec<L>,
     pub q_k: Vec<L>,
     pub q_prime: Vec<L>,
+    /// Each contact's lanes' elements of the shape table (`eval_residual_lanes_cached`).
+    pub elements: Vec<LaneElements<W>>,
     /// One scalar scenario's shapes (a lane's start).
     start_phi: Vec<f64>,
     start_slope: Vec<f64>,
@@ -139,6 +141,7 @@ impl LaneData {
             dphi: per_contact(),
             q_k: modes(),
             q_prime: modes(),
+            elements: vec![LaneElements::new(n + model.points.moments); MAX_CONTACTS],
             start_phi: vec![0.0; n],
             start_slope: vec![0.0; n],
         }

@@ -80,13 +80,7 @@ impl L {
     /// `a` where `mask`, else `b`.
     #[inline(always)]
     pub fn select(mask: &Mask, a: L, b: L) -> L {
-        let mut out = b;
-        for l in 0..W {
-            if mask[l] {
-                out.0[l] = a.0[l];
-            }
-        }
-        out
+        L(crate::model::modal_model::blend(mask, a.0, b.0))
     }
 
     /// The lanes where `self ≤ other`.

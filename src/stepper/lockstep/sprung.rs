@@ -18,7 +18,7 @@ use super::step::profile_at;
 use crate::batch::ScenarioInput;
 use crate::config::{Method, SolverSettings};
 use crate::metrics::ScenarioMetrics;
-use crate::model::modal_model::{ModalModel, ShapeEval};
+use crate::model::modal_model::{LaneElements, ModalModel, ShapeEval};
 use crate::model::profile::ProfileTable;
 use crate::model::sprung::{SprungTrain, VehicleBlock};
 use crate::stepper::{
@@ -171,6 +171,8 @@ struct SprungLanes {
     residual: Vec<L>,
     wpoint: Vec<L>,
     apoint: Vec<L>,
+    /// Each wheel's lanes' elements of the shape table (`eval_residual_lanes_cached`).
+    elements: Vec<LaneElements<W>>,
     // --- the coupled system: P and ψ·u over the wheels on in any lane, then one lane's ---
     pmat: Vec<L>,
     psi_u: Vec<L>,
@@ -235,6 +237,7 @@ impl SprungLanes {
             residual: z(nc * mm),
             wpoint: z(g.points.x.len()),
             apoint: z(g.points.deflection_points()),
+            elements: vec![LaneElements::new(n + mm); nc],
             pmat: z(nc * nc),
             psi_u: z(nc),
             pm: vec![0.0; nc * nc],
@@ -489,10 +492,17 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     }
     // Each stepped wheel's constant term r_c (damper history, profile), then the shapes of
     // those on the structure in some lane.
+    let rough = d.profile.iter().any(Option::is_some);
     for c in 0..stepped {
-        let (elev, elev_slope) = profile_at(&d.profile, &d.xc[c], shape.rail[c]);
         let (kc, cc) = (d.stiffness[c], d.contact_damping[c]);
-        let mut r = -kc * elev - cc * d.speed * elev_slope;
+        // On a smooth track −k·0 − c v·0 is −0 (k, c ≥ 0): the table skipped where no lane
+        // has one.
+        let mut r = if rough {
+            let (elev, elev_slope) = profile_at(&d.profile, &d.xc[c], shape.rail[c]);
+            -kc * elev - cc * d.speed * elev_slope
+        } else {
+            L::NEG_ZERO
+        };
         if damped {
             let b = &shape.vehicles[ix.owner[c]];
             let lever = &d.lever[ix.lever_at[c]..ix.lever_at[c] + b.dofs];
@@ -507,10 +517,25 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
             bytemuck::cast_slice_mut(&mut d.residual[c * mm..(c + 1) * mm]),
         );
         let x = &d.xc[c].0;
+        let cache = &mut d.elements[c];
         if damped {
-            shapes.eval_residual_lanes::<true, W>(x, shape.rail[c], phi, slope, residual);
+            shapes.eval_residual_lanes_cached::<true, W>(
+                x,
+                shape.rail[c],
+                cache,
+                phi,
+                slope,
+                residual,
+            );
         } else {
-            shapes.eval_residual_lanes::<false, W>(x, shape.rail[c], phi, slope, residual);
+            shapes.eval_residual_lanes_cached::<false, W>(
+                x,
+                shape.rail[c],
+                cache,
+                phi,
+                slope,
+                residual,
+            );
         }
         let (gc, cv) = (d.g[c], d.contact_damping[c] * d.speed);
         let (phi, slope) = (&d.phi[c * n..(c + 1) * n], &d.slope[c * n..(c + 1) * n]);

@@ -58,6 +58,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     // Contact positions, shapes and the terms of F_c = g_c l_c·y − ψ_c·q + r_c.
     let mm = m.points.moments;
     let mut r = [L::ZERO; MAX_CONTACTS];
+    let rough = d.profile.iter().any(Option::is_some);
     for c in 0..nc {
         let xc = d.speed * d.clock.time - d.offset[c];
         d.xc[c] = xc;
@@ -66,12 +67,15 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
             bytemuck::cast_slice_mut(&mut d.slope[c * n..(c + 1) * n]),
             bytemuck::cast_slice_mut(&mut d.residual[c * mm..(c + 1) * mm]),
         );
+        let cache = &mut d.elements[c];
         if m.damped {
-            m.shapes
-                .eval_residual_lanes::<true, W>(&xc.0, m.rail[c], phi, slope, residual);
+            m.shapes.eval_residual_lanes_cached::<true, W>(
+                &xc.0, m.rail[c], cache, phi, slope, residual,
+            );
         } else {
-            m.shapes
-                .eval_residual_lanes::<false, W>(&xc.0, m.rail[c], phi, slope, residual);
+            m.shapes.eval_residual_lanes_cached::<false, W>(
+                &xc.0, m.rail[c], cache, phi, slope, residual,
+            );
         }
         let g = d.g[c];
         let phi = &d.phi[c * n..(c + 1) * n];
@@ -88,9 +92,12 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
                 *s = g * *p;
             }
         }
-        // The profile: e = l·y − w − r, ė with ṙ = v r′.
-        let (elev, slope) = profile_at(&d.profile, &xc, m.rail[c]);
-        r[c] -= d.stiffness[c] * elev + d.damping[c] * d.speed * slope;
+        // The profile: e = l·y − w − r, ė with ṙ = v r′ (on a smooth track that term is
+        // +0, and r − 0 is r: skipped where no lane has a table).
+        if rough {
+            let (elev, slope) = profile_at(&d.profile, &xc, m.rail[c]);
+            r[c] -= d.stiffness[c] * elev + d.damping[c] * d.speed * slope;
+        }
     }
     coupling.solve(simd, m, d, &r, &car_rhs, sol);
     // Newmark update (`Newmark::update`); a lane is finite while its state is.
