@@ -363,8 +363,14 @@ trait ElementRows<const W: usize> {
 pub struct LaneElements<const W: usize> {
     rail: usize,
     elem: [usize; W],
-    rows: Vec<[f64; W]>,
+    rows: Vec<LaneRow<W>>,
 }
+
+/// One table entry of every lane, aligned to a cache line (so that a whole-lane load is
+/// not split across two).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct LaneRow<const W: usize>([f64; W]);
 
 impl<const W: usize> LaneElements<W> {
     /// Room for `columns` (modes + influence lines); nothing loaded yet.
@@ -372,7 +378,7 @@ impl<const W: usize> LaneElements<W> {
         LaneElements {
             rail: 0,
             elem: [usize::MAX; W],
-            rows: vec![[0.0; W]; 4 * columns],
+            rows: vec![LaneRow([0.0; W]); 4 * columns],
         }
     }
 
@@ -404,10 +410,10 @@ impl<const W: usize> LaneElements<W> {
         let (a, b) = (e * count, (e + 1) * count);
         for i in 0..count {
             let row = &mut self.rows[4 * (first + i)..4 * (first + i) + 4];
-            row[0][l] = value[a + i];
-            row[1][l] = slope[a + i];
-            row[2][l] = value[b + i];
-            row[3][l] = slope[b + i];
+            row[0].0[l] = value[a + i];
+            row[1].0[l] = slope[a + i];
+            row[2].0[l] = value[b + i];
+            row[3].0[l] = slope[b + i];
         }
     }
 }
@@ -424,10 +430,10 @@ impl<const W: usize> ElementRows<W> for CachedRows<'_, W> {
         let row = &self.cache.rows[4 * (self.first + i)..4 * (self.first + i) + 4];
         let mut out = [0.0; W];
         for l in 0..W {
-            out[l] = w[0][l] * row[0][l]
-                + w[1][l] * row[1][l]
-                + w[2][l] * row[2][l]
-                + w[3][l] * row[3][l];
+            out[l] = w[0][l] * row[0].0[l]
+                + w[1][l] * row[1].0[l]
+                + w[2][l] * row[2].0[l]
+                + w[3][l] * row[3].0[l];
         }
         out
     }

@@ -8,9 +8,11 @@ use std::ops::{Add, AddAssign, Div, Index, IndexMut, Mul, MulAssign, Neg, Sub, S
 /// Scenarios per lane group (f64 lanes of one AVX-512 register, two AVX2 ones).
 pub const W: usize = 8;
 
-/// One quantity of every lane.
+/// One quantity of every lane, aligned to its 64 bytes (a cache line): with f64's own
+/// alignment, a `Vec<L>`'s entries straddled cache lines, and every whole-lane load and
+/// store was split in two.
 #[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-#[repr(transparent)]
+#[repr(C, align(64))]
 pub struct L(pub [f64; W]);
 
 /// One flag of every lane.
