@@ -74,21 +74,29 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
     ) {
         let (n, nc) = (m.n, m.nc);
         let s = &self.0;
-        prepare_modal(n, nc, d);
         // Predictor: the forces extrapolated quadratically from the last three steps.
         let mut guess = [L::ZERO; MAX_CONTACTS];
         for c in 0..nc {
             guess[c] = 3.0 * d.force[c] - 3.0 * d.force_old[c] + d.force_old2[c];
         }
-        d.q_k.copy_from_slice(&d.u);
-        for c in 0..nc {
-            for (q, dp) in d.q_k.iter_mut().zip(&d.dphi[c * n..(c + 1) * n]) {
-                *q += *dp * guess[c];
+        // One pass over the modes (as the iterations' pass, the shape the compiler does
+        // best): u = D⁻¹ rq and D⁻¹φ_c (`prepare_modal`), the predicted modal state and its
+        // rail terms, each sum in the scalar solver's order.
+        let mut rail = [L::NEG_ZERO; MAX_CONTACTS];
+        for i in 0..n {
+            let dinv = d.dinv[i];
+            let u = dinv * d.rq[i];
+            d.u[i] = u;
+            let mut qk = u;
+            for c in 0..nc {
+                let dp = dinv * d.phi[c * n + i];
+                d.dphi[c * n + i] = dp;
+                qk += dp * guess[c];
             }
-        }
-        let mut rail = [L::ZERO; MAX_CONTACTS];
-        for (c, rc) in rail.iter_mut().enumerate().take(nc) {
-            *rc = dot(&d.psi[c * n..(c + 1) * n], &d.q_k);
+            d.q_k[i] = qk;
+            for c in 0..nc {
+                rail[c] += d.psi[c * n + i] * qk;
+            }
         }
         // Bilateral contacts: the car's matrix is the same in every iteration of the step
         // (only the rail terms in the load change), so it is factored once here.
