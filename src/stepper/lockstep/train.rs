@@ -12,7 +12,7 @@ use super::metrics::LaneMetrics;
 use crate::batch::ScenarioInput;
 use crate::config::SolverSettings;
 use crate::metrics::ScenarioMetrics;
-use crate::model::modal_model::{ModalModel, ShapeEval};
+use crate::model::modal_model::{LaneElements, ModalModel, ShapeEval};
 use crate::model::train::TrainLoads;
 use crate::stepper::TrackedPoints;
 
@@ -47,10 +47,15 @@ struct TrainLanes<'a> {
     correction: Vec<L>,
     wpoint: Vec<L>,
     apoint: Vec<L>,
+    /// The lanes' elements of the shape table for the k-th axle of their windows on each
+    /// rail line (entry k · lines + line; `eval_residual_lanes_cached`): an axle moves on
+    /// by little each step, and a slot takes the next axle only when one leaves.
+    elements: Vec<LaneElements<W>>,
 }
 
 impl<'a> TrainLanes<'a> {
-    fn new(n: usize, points: &TrackedPoints) -> TrainLanes<'a> {
+    /// Room for trains of up to `axles` axles on `lines` rail lines.
+    fn new(n: usize, points: &TrackedPoints, axles: usize, lines: usize) -> TrainLanes<'a> {
         let modes = || vec![L::ZERO; n];
         TrainLanes {
             clock: Clock::new(),
@@ -71,6 +76,7 @@ impl<'a> TrainLanes<'a> {
             correction: vec![L::ZERO; points.moments],
             wpoint: vec![L::ZERO; points.x.len()],
             apoint: vec![L::ZERO; points.deflection_points()],
+            elements: vec![LaneElements::new(n + points.moments); axles * lines],
         }
     }
 
@@ -161,9 +167,10 @@ fn step<S: ShapeEval>(
             if !on.contains(&true) {
                 continue;
             }
-            shapes.eval_residual_lanes::<false, W>(
+            shapes.eval_residual_lanes_cached::<false, W>(
                 &x,
                 line,
+                &mut d.elements[k * lines + line],
                 bytemuck::cast_slice_mut(&mut d.phi),
                 bytemuck::cast_slice_mut(&mut d.slope),
                 bytemuck::cast_slice_mut(&mut d.residual),
@@ -223,10 +230,19 @@ pub(crate) fn run_train_group<S: ShapeEval>(
 ) -> (Vec<ScenarioMetrics>, u64) {
     let np = g.points.x.len();
     let mut acc = LaneMetrics::new(np, g.points.deflection_points(), g.settings.contact);
+    // Every lane's window is part of its train: the longest train bounds the slots.
+    let axles = g
+        .order
+        .iter()
+        .filter_map(|&j| g.inputs[j].train)
+        .map(|t| g.trains[t].contacts())
+        .max()
+        .unwrap_or(0);
+    let lines = g.model.rails.len();
     let mut lanes = Trains {
         g,
         shapes,
-        d: TrainLanes::new(g.model.modes(), g.points),
+        d: TrainLanes::new(g.model.modes(), g.points, axles, lines),
     };
     drive(&mut lanes, &mut acc, g.order.len(), g.progress)
 }
