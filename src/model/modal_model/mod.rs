@@ -85,7 +85,7 @@ pub(crate) fn inside_or_zero<const W: usize>(inside: &[bool; W], value: [f64; W]
 /// where a per-lane choice between two values had it split the lanes into scalar and
 /// part-width pieces around branches. The bits are moved, not computed: the same values.
 #[inline(always)]
-pub fn blend<const W: usize>(mask: &[bool; W], a: [f64; W], b: [f64; W]) -> [f64; W] {
+pub(crate) fn blend<const W: usize>(mask: &[bool; W], a: [f64; W], b: [f64; W]) -> [f64; W] {
     let mut out = [0.0; W];
     for l in 0..W {
         let m = (mask[l] as u64).wrapping_neg();

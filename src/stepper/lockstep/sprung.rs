@@ -495,8 +495,8 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     let rough = d.profile.iter().any(Option::is_some);
     for c in 0..stepped {
         let (kc, cc) = (d.stiffness[c], d.contact_damping[c]);
-        // On a smooth track −k·0 − c v·0 is −0 (k, c ≥ 0): the table skipped where no lane
-        // has one.
+        // On a smooth track −k·0 − c v·0 is −0 (k, c finite and ≥ 0, v > 0: validated):
+        // the table skipped where no lane has one.
         let mut r = if rough {
             let (elev, elev_slope) = profile_at(&d.profile, &d.xc[c], shape.rail[c]);
             -kc * elev - cc * d.speed * elev_slope

@@ -92,8 +92,9 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
                 *s = g * *p;
             }
         }
-        // The profile: e = l·y − w − r, ė with ṙ = v r′ (on a smooth track that term is
-        // +0, and r − 0 is r: skipped where no lane has a table).
+        // The profile: e = l·y − w − r, ė with ṙ = v r′. On a smooth track that term is
+        // +0 (k, c finite and ≥ 0, v > 0: validated), and r − 0 is r: skipped where no
+        // lane has a table.
         if rough {
             let (elev, slope) = profile_at(&d.profile, &xc, m.rail[c]);
             r[c] -= d.stiffness[c] * elev + d.damping[c] * d.speed * slope;
