@@ -248,12 +248,19 @@ fn car_solve<const UNILATERAL: bool, S: ShapeEval>(
                 f_trial[c] = f;
             }
         }
-        let open = done.map(|x| !x);
-        for k in 0..MAX_DOFS {
-            y[k] = L::select(&open, y_trial[k], y[k]);
-        }
-        for c in 0..MAX_CONTACTS {
-            force[c] = L::select(&open, f_trial[c], force[c]);
+        if UNILATERAL {
+            let open = done.map(|x| !x);
+            for k in 0..MAX_DOFS {
+                y[k] = L::select(&open, y_trial[k], y[k]);
+            }
+            for c in 0..MAX_CONTACTS {
+                force[c] = L::select(&open, f_trial[c], force[c]);
+            }
+        } else {
+            // One trial: the lanes outside `mask` take it too, and nothing reads theirs
+            // (the caller keeps only the lanes that finish, all of them in `mask`).
+            y = y_trial;
+            force = f_trial;
         }
         let mut all = true;
         for l in 0..W {
