@@ -211,33 +211,6 @@ impl ShapeEval for HermiteShapes {
         &self,
         x: &[f64; W],
         rail: usize,
-        phi: &mut [[f64; W]],
-        dphi: &mut [[f64; W]],
-        residual: &mut [[f64; W]],
-    ) {
-        let (inside, elem, w) = self.lane_weights(x, rail);
-        let modes = LaneRows::new(&elem, self.modes, &self.value[rail], &self.slope[rail]);
-        let lines = match (&self.influence, rail) {
-            // As the modes: a gather per table entry.
-            (Some(inf), 0) => Some((
-                inf,
-                LaneRows::new(
-                    &elem,
-                    inf.sections.len(),
-                    &inf.residual_value,
-                    &inf.residual_slope,
-                ),
-            )),
-            _ => None,
-        };
-        self.fill_lanes::<SLOPES, W, _>(x, &inside, &w, &modes, lines, phi, dphi, residual);
-    }
-
-    #[inline(always)]
-    fn eval_residual_lanes_cached<const SLOPES: bool, const W: usize>(
-        &self,
-        x: &[f64; W],
-        rail: usize,
         cache: &mut LaneElements<W>,
         phi: &mut [[f64; W]],
         dphi: &mut [[f64; W]],
@@ -262,7 +235,7 @@ impl ShapeEval for HermiteShapes {
         }
         let modes = CachedRows { cache, first: 0 };
         let lines = influence.map(|inf| (inf, CachedRows { cache, first: n }));
-        self.fill_lanes::<SLOPES, W, _>(x, &inside, &w, &modes, lines, phi, dphi, residual);
+        self.fill_lanes::<SLOPES, W>(x, &inside, &w, &modes, lines, phi, dphi, residual);
     }
 }
 
@@ -313,13 +286,13 @@ impl HermiteShapes {
     /// element's rows (`modes`; `lines` the influence lines' on line 0).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn fill_lanes<const SLOPES: bool, const W: usize, R: ElementRows<W>>(
+    fn fill_lanes<const SLOPES: bool, const W: usize>(
         &self,
         x: &[f64; W],
         inside: &[bool; W],
         w: &[[f64; W]; 8],
-        modes: &R,
-        lines: Option<(&InfluenceColumns, R)>,
+        modes: &CachedRows<W>,
+        lines: Option<(&InfluenceColumns, CachedRows<W>)>,
         phi: &mut [[f64; W]],
         dphi: &mut [[f64; W]],
         residual: &mut [[f64; W]],
@@ -346,13 +319,6 @@ impl HermiteShapes {
             }
         }
     }
-}
-
-/// Column i's Hermite combination at every lane, from wherever the lanes' rows are.
-trait ElementRows<const W: usize> {
-    /// w0 v_a + w1 t_a + w2 v_b + w3 t_b with a, b the lane's element's two nodes (the
-    /// scalar `eval_residual`'s expression and order).
-    fn combine(&self, i: usize, w: &[[f64; W]]) -> [f64; W];
 }
 
 /// Each lane's element and the rows of its two nodes in structure-of-arrays form (for each
@@ -424,7 +390,9 @@ struct CachedRows<'a, const W: usize> {
     first: usize,
 }
 
-impl<const W: usize> ElementRows<W> for CachedRows<'_, W> {
+impl<const W: usize> CachedRows<'_, W> {
+    /// Column i at every lane: w0 v_a + w1 t_a + w2 v_b + w3 t_b with a, b the lane's
+    /// element's two nodes (the scalar `eval_residual`'s expression and order).
     #[inline(always)]
     fn combine(&self, i: usize, w: &[[f64; W]]) -> [f64; W] {
         let row = &self.cache.rows[4 * (self.first + i)..4 * (self.first + i) + 4];
@@ -434,59 +402,6 @@ impl<const W: usize> ElementRows<W> for CachedRows<'_, W> {
                 + w[1][l] * row[1].0[l]
                 + w[2][l] * row[2].0[l]
                 + w[3][l] * row[3].0[l];
-        }
-        out
-    }
-}
-
-/// Each lane's element rows in a node-major table of `stride` columns (modes, or
-/// sections), checked once against the tables so that the per-entry loads go unchecked:
-/// the compiler then emits a vector gather per table entry (with a bounds check per load it
-/// computed every lane in scalar instructions).
-struct LaneRows<'a, const W: usize> {
-    value: &'a [f64],
-    slope: &'a [f64],
-    /// First entry of each lane's element's first node.
-    row: [usize; W],
-    stride: usize,
-}
-
-impl<'a, const W: usize> LaneRows<'a, W> {
-    #[inline(always)]
-    fn new(elem: &[usize; W], stride: usize, value: &'a [f64], slope: &'a [f64]) -> Self {
-        let row = elem.map(|e| e * stride);
-        let inside = row
-            .iter()
-            .all(|&a| a + 2 * stride <= value.len() && a + 2 * stride <= slope.len());
-        assert!(inside, "Hermite tables shorter than their nodes × columns");
-        LaneRows {
-            value,
-            slope,
-            row,
-            stride,
-        }
-    }
-}
-
-impl<const W: usize> ElementRows<W> for LaneRows<'_, W> {
-    #[inline(always)]
-    fn combine(&self, i: usize, w: &[[f64; W]]) -> [f64; W] {
-        assert!(i < self.stride);
-        let (value, slope) = (self.value, self.slope);
-        let mut out = [0.0; W];
-        for l in 0..W {
-            let (a, b) = (self.row[l] + i, self.row[l] + self.stride + i);
-            // SAFETY: i < stride, so a < b < row[l] + 2 stride ≤ both tables' lengths
-            // (checked in `new`).
-            let (va, ta, vb, tb) = unsafe {
-                (
-                    *value.get_unchecked(a),
-                    *slope.get_unchecked(a),
-                    *value.get_unchecked(b),
-                    *slope.get_unchecked(b),
-                )
-            };
-            out[l] = w[0][l] * va + w[1][l] * ta + w[2][l] * vb + w[3][l] * tb;
         }
         out
     }
@@ -576,12 +491,11 @@ mod tests {
     }
 
     #[test]
-    fn the_cached_lane_evaluation_is_the_scalar_one_bit_for_bit() {
+    fn the_lane_evaluation_with_its_cache_is_the_scalar_one_bit_for_bit() {
         // Two rail lines on different nodes, three modes, two influence lines on line 0;
         // arbitrary tables. Eight lanes walk their points forwards, backwards, across
         // elements, off both ends and onto nodes exactly, and one cache serves calls that
-        // alternate between the lines: every lane must get `eval_residual`'s bits, as the
-        // uncached lane evaluation does.
+        // alternate between the lines: every lane must get `eval_residual`'s bits.
         let mut seed = 1u64;
         let mut next = || {
             seed = seed
@@ -626,7 +540,7 @@ mod tests {
             for rail in [step % 2, 0] {
                 let (mut phi, mut dphi) = ([[0.0; W]; 3], [[0.0; W]; 3]);
                 let mut residual = [[7.0; W]; 2];
-                h.eval_residual_lanes_cached::<true, W>(
+                h.eval_residual_lanes::<true, W>(
                     &x,
                     rail,
                     &mut cache,
@@ -647,16 +561,6 @@ mod tests {
                         }
                     }
                 }
-                // The uncached evaluation (a gather per entry) gives the same bits.
-                let (mut gphi, mut gdphi) = ([[0.0; W]; 3], [[0.0; W]; 3]);
-                let mut gresidual = [[7.0; W]; 2];
-                h.eval_residual_lanes::<true, W>(&x, rail, &mut gphi, &mut gdphi, &mut gresidual);
-                let bits = |a: &[[f64; W]]| -> Vec<u64> {
-                    a.iter().flatten().map(|v| v.to_bits()).collect()
-                };
-                assert_eq!(bits(&gphi), bits(&phi));
-                assert_eq!(bits(&gdphi), bits(&dphi));
-                assert_eq!(bits(&gresidual), bits(&residual));
             }
         }
     }

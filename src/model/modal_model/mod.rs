@@ -45,22 +45,11 @@ pub trait ShapeEval: Sync {
     /// `eval_residual` at W points at once (one per lane of the lockstep engine), in
     /// structure-of-arrays form: `phi[i][l]` is mode i at lane l's `x[l]`, and likewise
     /// `dphi` and `residual`. Each lane gets exactly what `eval_residual` gives at its x (the
-    /// same operations in the same order), so that the two engines agree bit for bit.
+    /// same operations in the same order), so that the two engines agree bit for bit. The
+    /// points move little from call to call (a contact, an axle slot): `cache` keeps each
+    /// lane's element and its table rows from the last call, so that tabulated shapes load
+    /// a lane's rows only when its point changes element; analytic shapes ignore it.
     fn eval_residual_lanes<const SLOPES: bool, const W: usize>(
-        &self,
-        x: &[f64; W],
-        rail: usize,
-        phi: &mut [[f64; W]],
-        dphi: &mut [[f64; W]],
-        residual: &mut [[f64; W]],
-    );
-
-    /// `eval_residual_lanes` for a point that moves little from step to step (a contact):
-    /// `cache` keeps each lane's element and its table rows from the last call, so that
-    /// tabulated shapes load a lane's rows only when its point changes element. The same
-    /// values as `eval_residual_lanes`, bit for bit; analytic shapes ignore the cache.
-    #[inline(always)]
-    fn eval_residual_lanes_cached<const SLOPES: bool, const W: usize>(
         &self,
         x: &[f64; W],
         rail: usize,
@@ -68,10 +57,7 @@ pub trait ShapeEval: Sync {
         phi: &mut [[f64; W]],
         dphi: &mut [[f64; W]],
         residual: &mut [[f64; W]],
-    ) {
-        let _ = cache;
-        self.eval_residual_lanes::<SLOPES, W>(x, rail, phi, dphi, residual);
-    }
+    );
 }
 
 /// Lane l of `value` where `inside[l]`, else 0 (a point off the structure).
@@ -176,6 +162,7 @@ impl ShapeEval for SineShapes {
         &self,
         x: &[f64; W],
         _rail: usize,
+        _cache: &mut LaneElements<W>,
         phi: &mut [[f64; W]],
         dphi: &mut [[f64; W]],
         residual: &mut [[f64; W]],

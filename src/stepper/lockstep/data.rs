@@ -86,7 +86,7 @@ pub(crate) struct LaneData {
     pub dphi: Vec<L>,
     pub q_k: Vec<L>,
     pub q_prime: Vec<L>,
-    /// Each contact's lanes' elements of the shape table (`eval_residual_lanes_cached`).
+    /// Each contact's lanes' elements of the shape table (`eval_residual_lanes`).
     pub elements: Vec<LaneElements<W>>,
     /// One scalar scenario's shapes (a lane's start).
     start_phi: Vec<f64>,

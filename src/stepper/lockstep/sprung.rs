@@ -171,7 +171,7 @@ struct SprungLanes {
     residual: Vec<L>,
     wpoint: Vec<L>,
     apoint: Vec<L>,
-    /// Each wheel's lanes' elements of the shape table (`eval_residual_lanes_cached`).
+    /// Each wheel's lanes' elements of the shape table (`eval_residual_lanes`).
     elements: Vec<LaneElements<W>>,
     // --- the coupled system: P and ψ·u over the wheels on in any lane, then one lane's ---
     pmat: Vec<L>,
@@ -519,23 +519,9 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
         let x = &d.xc[c].0;
         let cache = &mut d.elements[c];
         if damped {
-            shapes.eval_residual_lanes_cached::<true, W>(
-                x,
-                shape.rail[c],
-                cache,
-                phi,
-                slope,
-                residual,
-            );
+            shapes.eval_residual_lanes::<true, W>(x, shape.rail[c], cache, phi, slope, residual);
         } else {
-            shapes.eval_residual_lanes_cached::<false, W>(
-                x,
-                shape.rail[c],
-                cache,
-                phi,
-                slope,
-                residual,
-            );
+            shapes.eval_residual_lanes::<false, W>(x, shape.rail[c], cache, phi, slope, residual);
         }
         let (gc, cv) = (d.g[c], d.contact_damping[c] * d.speed);
         let (phi, slope) = (&d.phi[c * n..(c + 1) * n], &d.slope[c * n..(c + 1) * n]);

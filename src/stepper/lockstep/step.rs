@@ -69,13 +69,11 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
         );
         let cache = &mut d.elements[c];
         if m.damped {
-            m.shapes.eval_residual_lanes_cached::<true, W>(
-                &xc.0, m.rail[c], cache, phi, slope, residual,
-            );
+            m.shapes
+                .eval_residual_lanes::<true, W>(&xc.0, m.rail[c], cache, phi, slope, residual);
         } else {
-            m.shapes.eval_residual_lanes_cached::<false, W>(
-                &xc.0, m.rail[c], cache, phi, slope, residual,
-            );
+            m.shapes
+                .eval_residual_lanes::<false, W>(&xc.0, m.rail[c], cache, phi, slope, residual);
         }
         let g = d.g[c];
         let phi = &d.phi[c * n..(c + 1) * n];

@@ -48,7 +48,7 @@ struct TrainLanes<'a> {
     wpoint: Vec<L>,
     apoint: Vec<L>,
     /// The lanes' elements of the shape table for the k-th axle of their windows on each
-    /// rail line (entry k · lines + line; `eval_residual_lanes_cached`): an axle moves on
+    /// rail line (entry k · lines + line; `eval_residual_lanes`): an axle moves on
     /// by little each step, and a slot takes the next axle only when one leaves.
     elements: Vec<LaneElements<W>>,
 }
@@ -167,7 +167,7 @@ fn step<S: ShapeEval>(
             if !on.contains(&true) {
                 continue;
             }
-            shapes.eval_residual_lanes_cached::<false, W>(
+            shapes.eval_residual_lanes::<false, W>(
                 &x,
                 line,
                 &mut d.elements[k * lines + line],
