@@ -6,7 +6,7 @@
 
 use nalgebra::Matrix4;
 
-use super::data::{LaneData, LaneModel};
+use super::data::{LaneData, LaneModel, ModeRow};
 use super::lanes::{L, Mask, W, dot, lever_dot};
 use crate::model::modal_model::ShapeEval;
 use crate::model::vehicle::{CarSolver, MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
@@ -79,25 +79,15 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
         for c in 0..nc {
             guess[c] = 3.0 * d.force[c] - 3.0 * d.force_old[c] + d.force_old2[c];
         }
-        // One pass over the modes (as the iterations' pass, the shape the compiler does
-        // best): u = D⁻¹ rq and D⁻¹φ_c (`prepare_modal`), the predicted modal state and its
-        // rail terms, each sum in the scalar solver's order.
-        let mut rail = [L::NEG_ZERO; MAX_CONTACTS];
-        for i in 0..n {
-            let dinv = d.dinv[i];
-            let u = dinv * d.rq[i];
-            d.u[i] = u;
-            let mut qk = u;
-            for c in 0..nc {
-                let dp = dinv * d.phi[c * n + i];
-                d.dphi[c * n + i] = dp;
-                qk += dp * guess[c];
-            }
-            d.q_k[i] = qk;
-            for c in 0..nc {
-                rail[c] += d.psi[c * n + i] * qk;
-            }
-        }
+        // One pass over the modes: u = D⁻¹ rq and D⁻¹φ_c (`prepare_modal`), the predicted
+        // modal state and its rail terms, each sum in the scalar solver's order.
+        let mut rail = match nc {
+            0 => predict::<0>(n, d, &guess),
+            1 => predict::<1>(n, d, &guess),
+            2 => predict::<2>(n, d, &guess),
+            3 => predict::<3>(n, d, &guess),
+            _ => predict::<MAX_CONTACTS>(n, d, &guess),
+        };
         // Bilateral contacts: the car's matrix is the same in every iteration of the step
         // (only the rail terms in the load change), so it is factored once here.
         let factor = (!UNILATERAL).then(|| CarSolver::new(m.dofs, car_matrix(m, d, None)));
@@ -108,26 +98,15 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
             let (y, force, car_ok) =
                 car_solve::<UNILATERAL, S>(m, d, r, car_rhs, &rail, &running, factor.as_ref());
             // One pass over the modes: q′, the convergence norms, the relaxed next iterate
-            // and its rail terms.
-            let (mut diff2, mut step2, mut norm2) = (L::ZERO, L::ZERO, L::ZERO);
-            let mut next_rail = [L::ZERO; MAX_CONTACTS];
-            for i in 0..n {
-                let mut qp = d.u[i];
-                for c in 0..nc {
-                    qp += d.dphi[c * n + i] * force[c];
-                }
-                d.q_prime[i] = qp;
-                let dq = qp - d.q_k[i];
-                let e = qp - d.q[i];
-                diff2 += dq * dq;
-                step2 += e * e;
-                norm2 += qp * qp;
-                let qn = d.q_k[i] + s.relaxation * dq;
-                d.q_k[i] = qn;
-                for c in 0..nc {
-                    next_rail[c] += d.psi[c * n + i] * qn;
-                }
-            }
+            // and its rail terms (the contact count a constant: unrolled, in registers).
+            let w = s.relaxation;
+            let (diff2, step2, norm2, next_rail) = match nc {
+                0 => iterate::<0>(&mut d.rows, &force, w),
+                1 => iterate::<1>(&mut d.rows, &force, w),
+                2 => iterate::<2>(&mut d.rows, &force, w),
+                3 => iterate::<3>(&mut d.rows, &force, w),
+                _ => iterate::<MAX_CONTACTS>(&mut d.rows, &force, w),
+            };
             // NaN compares false: a blown-up iteration never counts as converged.
             let test = diff2
                 .sqrt(simd)
@@ -150,8 +129,8 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
                 for c in 0..MAX_CONTACTS {
                     out.force[c] = L::select(&finishing, force[c], out.force[c]);
                 }
-                for (q1, qp) in d.q1.iter_mut().zip(&d.q_prime) {
-                    *q1 = L::select(&finishing, *qp, *q1);
+                for (q1, row) in d.q1.iter_mut().zip(&d.rows) {
+                    *q1 = L::select(&finishing, row.q_prime, *q1);
                 }
             }
             let mut any = false;
@@ -165,6 +144,73 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
             rail = next_rail;
         }
     }
+}
+
+/// The iterative coupling's set-up over the modes with `NC` contacts: each mode's row (u,
+/// D⁻¹φ_c, ψ_c, q, the predicted q_k = u + Σ_c D⁻¹φ_c guess_c); returns the rail terms
+/// ψ_c · q_k.
+#[inline(always)]
+fn predict<const NC: usize>(
+    n: usize,
+    d: &mut LaneData,
+    guess: &[L; MAX_CONTACTS],
+) -> [L; MAX_CONTACTS] {
+    let mut rail = [L::NEG_ZERO; MAX_CONTACTS];
+    let (phi, psi) = (&d.phi[..NC * n], &d.psi[..NC * n]);
+    for (i, (row, ((q, rq), dinv))) in d
+        .rows
+        .iter_mut()
+        .zip(d.q.iter().zip(&d.rq).zip(&d.dinv))
+        .enumerate()
+    {
+        let dinv = *dinv;
+        let u = dinv * *rq;
+        row.u = u;
+        row.q = *q;
+        let mut qk = u;
+        for c in 0..NC {
+            let dp = dinv * phi[c * n + i];
+            row.dphi[c] = dp;
+            row.psi[c] = psi[c * n + i];
+            qk += dp * guess[c];
+        }
+        row.q_k = qk;
+        for c in 0..NC {
+            rail[c] += row.psi[c] * qk;
+        }
+    }
+    rail
+}
+
+/// One iteration's pass over the modes with `NC` contacts: q′ = u + Σ_c D⁻¹φ_c F_c, the
+/// convergence norms |q′ − q_k|², |q′ − q|², |q′|², the relaxed next iterate and its rail
+/// terms.
+#[inline(always)]
+fn iterate<const NC: usize>(
+    rows: &mut [ModeRow],
+    force: &[L; MAX_CONTACTS],
+    relaxation: f64,
+) -> (L, L, L, [L; MAX_CONTACTS]) {
+    let (mut diff2, mut step2, mut norm2) = (L::ZERO, L::ZERO, L::ZERO);
+    let mut next_rail = [L::ZERO; MAX_CONTACTS];
+    for row in rows.iter_mut() {
+        let mut qp = row.u;
+        for c in 0..NC {
+            qp += row.dphi[c] * force[c];
+        }
+        row.q_prime = qp;
+        let dq = qp - row.q_k;
+        let e = qp - row.q;
+        diff2 += dq * dq;
+        step2 += e * e;
+        norm2 += qp * qp;
+        let qn = row.q_k + relaxation * dq;
+        row.q_k = qn;
+        for c in 0..NC {
+            next_rail[c] += row.psi[c] * qn;
+        }
+    }
+    (diff2, step2, norm2, next_rail)
 }
 
 /// The car's matrix a0 M + Σ_c g_c l_c l_cᵀ over the contacts in contact (all of them

@@ -35,6 +35,24 @@ impl<S: ShapeEval> LaneModel<'_, S> {
     }
 }
 
+/// One mode's terms of the iterative coupling side by side: the iteration's pass over the
+/// modes reads and writes nothing else, through one pointer at fixed offsets (contact-major
+/// `Vec`s cost a bounds check and a reloaded pointer per term).
+#[derive(Clone, Copy)]
+#[repr(C)]
+pub(crate) struct ModeRow {
+    /// u = D⁻¹ rq.
+    pub u: L,
+    /// The step's start q.
+    pub q: L,
+    /// The iterate q_k and the last q′.
+    pub q_k: L,
+    pub q_prime: L,
+    /// D⁻¹ φ_c and ψ_c of each contact.
+    pub dphi: [L; MAX_CONTACTS],
+    pub psi: [L; MAX_CONTACTS],
+}
+
 /// The state of W scenarios, one per lane. Mode-sized arrays are `Vec<L>` (one entry per
 /// mode, contact-major for the per-contact ones), allocated once per group.
 pub(crate) struct LaneData {
@@ -84,8 +102,8 @@ pub(crate) struct LaneData {
     pub apoint: Vec<L>,
     pub u: Vec<L>,
     pub dphi: Vec<L>,
-    pub q_k: Vec<L>,
-    pub q_prime: Vec<L>,
+    /// The iterative coupling's terms, one row per mode.
+    pub rows: Vec<ModeRow>,
     /// Each contact's lanes' elements of the shape table (`eval_residual_lanes`).
     pub elements: Vec<LaneElements<W>>,
     /// One scalar scenario's shapes (a lane's start).
@@ -139,8 +157,17 @@ impl LaneData {
             apoint: vec![L::ZERO; model.points.deflection_points()],
             u: modes(),
             dphi: per_contact(),
-            q_k: modes(),
-            q_prime: modes(),
+            rows: vec![
+                ModeRow {
+                    u: L::ZERO,
+                    q: L::ZERO,
+                    q_k: L::ZERO,
+                    q_prime: L::ZERO,
+                    dphi: [L::ZERO; MAX_CONTACTS],
+                    psi: [L::ZERO; MAX_CONTACTS],
+                };
+                n
+            ],
             elements: vec![LaneElements::new(n + model.points.moments); MAX_CONTACTS],
             start_phi: vec![0.0; n],
             start_slope: vec![0.0; n],
