@@ -4,7 +4,7 @@
 //! FE beam's modes are evaluated between nodes exactly as the FE model defines them; and
 //! it is the form imported modes are brought into (slopes given, or from a cubic spline).
 
-use super::{ShapeEval, inside_or_zero};
+use super::{ShapeEval, inside_or_zero, lanewise};
 
 /// Nodal values and slopes of every mode along each rail line.
 #[derive(Debug, Clone, PartialEq)]
@@ -207,8 +207,9 @@ impl ShapeEval for HermiteShapes {
     }
 
     #[inline(always)]
-    fn eval_residual_lanes<const SLOPES: bool, const W: usize>(
+    fn eval_residual_lanes<const SLOPES: bool, const W: usize, V: pulp::Simd>(
         &self,
+        simd: V,
         x: &[f64; W],
         rail: usize,
         cache: &mut LaneElements<W>,
@@ -235,7 +236,7 @@ impl ShapeEval for HermiteShapes {
         }
         let modes = CachedRows { cache, first: 0 };
         let lines = influence.map(|inf| (inf, CachedRows { cache, first: n }));
-        self.fill_lanes::<SLOPES, W>(x, &inside, &w, &modes, lines, phi, dphi, residual);
+        self.fill_lanes::<SLOPES, W, V>(simd, x, &inside, &w, &modes, lines, phi, dphi, residual);
     }
 }
 
@@ -286,8 +287,9 @@ impl HermiteShapes {
     /// element's rows (`modes`; `lines` the influence lines' on line 0).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn fill_lanes<const SLOPES: bool, const W: usize>(
+    fn fill_lanes<const SLOPES: bool, const W: usize, V: pulp::Simd>(
         &self,
+        simd: V,
         x: &[f64; W],
         inside: &[bool; W],
         w: &[[f64; W]; 8],
@@ -302,16 +304,18 @@ impl HermiteShapes {
             let out = if pass == 0 { &mut *phi } else { &mut *dphi };
             let wk = &w[4 * pass..4 * pass + 4];
             for (i, o) in out[..n].iter_mut().enumerate() {
-                *o = inside_or_zero(inside, modes.combine(i, wk));
+                *o = inside_or_zero(inside, modes.combine(simd, i, wk));
             }
         }
-        // Off the line every residual is 0; on it only the influence lines' are written.
-        for r in residual.iter_mut() {
+        // Off the line every residual is 0; on it only the influence lines' are written
+        // (over the ones they cover: those are not read before).
+        let covered = lines.as_ref().map_or(0, |(inf, _)| inf.sections.len());
+        for r in residual.iter_mut().skip(covered) {
             *r = inside_or_zero(inside, *r);
         }
         if let Some((inf, rows)) = lines {
             for (j, (r, &sj)) in residual.iter_mut().zip(&inf.sections).enumerate() {
-                let mut out = rows.combine(j, &w[..4]);
+                let mut out = rows.combine(simd, j, &w[..4]);
                 for l in 0..W {
                     out[l] -= 0.5 * (x[l] - sj).abs();
                 }
@@ -393,17 +397,17 @@ struct CachedRows<'a, const W: usize> {
 impl<const W: usize> CachedRows<'_, W> {
     /// Column i at every lane: w0 v_a + w1 t_a + w2 v_b + w3 t_b with a, b the lane's
     /// element's two nodes (the scalar `eval_residual`'s expression and order).
+    /// (On the instruction set's registers: see `lanewise`.)
     #[inline(always)]
-    fn combine(&self, i: usize, w: &[[f64; W]]) -> [f64; W] {
+    fn combine<V: pulp::Simd>(&self, simd: V, i: usize, w: &[[f64; W]]) -> [f64; W] {
         let row = &self.cache.rows[4 * (self.first + i)..4 * (self.first + i) + 4];
-        let mut out = [0.0; W];
-        for l in 0..W {
-            out[l] = w[0][l] * row[0].0[l]
-                + w[1][l] * row[1].0[l]
-                + w[2][l] * row[2].0[l]
-                + w[3][l] * row[3].0[l];
-        }
-        out
+        let (add, mul) = (|a, b| simd.add_f64s(a, b), |a, b| simd.mul_f64s(a, b));
+        let x = [
+            &w[0], &row[0].0, &w[1], &row[1].0, &w[2], &row[2].0, &w[3], &row[3].0,
+        ];
+        lanewise::<V, W, 8>(x, |[w0, r0, w1, r1, w2, r2, w3, r3]| {
+            add(add(add(mul(w0, r0), mul(w1, r1)), mul(w2, r2)), mul(w3, r3))
+        })
     }
 }
 
@@ -540,7 +544,8 @@ mod tests {
             for rail in [step % 2, 0] {
                 let (mut phi, mut dphi) = ([[0.0; W]; 3], [[0.0; W]; 3]);
                 let mut residual = [[7.0; W]; 2];
-                h.eval_residual_lanes::<true, W>(
+                h.eval_residual_lanes::<true, W, _>(
+                    pulp::Scalar::new(),
                     &x,
                     rail,
                     &mut cache,

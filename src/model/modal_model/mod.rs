@@ -49,8 +49,11 @@ pub trait ShapeEval: Sync {
     /// points move little from call to call (a contact, an axle slot): `cache` keeps each
     /// lane's element and its table rows from the last call, so that tabulated shapes load
     /// a lane's rows only when its point changes element; analytic shapes ignore it.
-    fn eval_residual_lanes<const SLOPES: bool, const W: usize>(
+    /// `simd`: the instruction set the caller runs under (see `lanewise`).
+    #[allow(clippy::too_many_arguments)]
+    fn eval_residual_lanes<const SLOPES: bool, const W: usize, V: pulp::Simd>(
         &self,
+        simd: V,
         x: &[f64; W],
         rail: usize,
         cache: &mut LaneElements<W>,
@@ -58,6 +61,26 @@ pub trait ShapeEval: Sync {
         dphi: &mut [[f64; W]],
         residual: &mut [[f64; W]],
     );
+}
+
+/// `f` on each of the instruction set's registers that hold the lanes of `x` (one AVX-512
+/// register or two AVX2 ones for 8 lanes; single f64 on the scalar set): vector
+/// instructions as written. Left to itself, the loop vectorizer turned some loops over the
+/// modes of whole-lane expressions into loops over the modes of one lane, gathering it
+/// from every entry (found in the disassembly). The same IEEE operations: the same bits.
+#[inline(always)]
+pub(crate) fn lanewise<V: pulp::Simd, const W: usize, const N: usize>(
+    x: [&[f64; W]; N],
+    f: impl Fn([V::f64s; N]) -> V::f64s,
+) -> [f64; W] {
+    let mut out = [0.0; W];
+    let (head, tail) = V::as_mut_simd_f64s(&mut out);
+    // The lockstep engine's W = 8 is a whole number of registers at every level pulp has.
+    assert!(tail.is_empty(), "lanes a whole number of registers");
+    for (j, o) in head.iter_mut().enumerate() {
+        *o = f(std::array::from_fn(|m| V::as_simd_f64s(x[m]).0[j]));
+    }
+    out
 }
 
 /// Lane l of `value` where `inside[l]`, else 0 (a point off the structure).
@@ -158,8 +181,9 @@ impl ShapeEval for SineShapes {
     }
 
     #[inline(always)]
-    fn eval_residual_lanes<const SLOPES: bool, const W: usize>(
+    fn eval_residual_lanes<const SLOPES: bool, const W: usize, V: pulp::Simd>(
         &self,
+        _simd: V,
         x: &[f64; W],
         _rail: usize,
         _cache: &mut LaneElements<W>,

@@ -67,6 +67,20 @@ impl L {
         out
     }
 
+    /// `f` on each of the instruction set's registers that hold the lanes of `x`
+    /// (`modal_model::lanewise`: vector instructions as written, where the loop vectorizer
+    /// had turned some loops over the modes into gathers of one lane across modes).
+    #[inline(always)]
+    pub fn lanewise<V: pulp::Simd, const N: usize>(
+        x: [&L; N],
+        f: impl Fn([V::f64s; N]) -> V::f64s,
+    ) -> L {
+        L(crate::model::modal_model::lanewise::<V, W, N>(
+            x.map(|v| &v.0),
+            f,
+        ))
+    }
+
     /// `f64::max` per lane.
     #[inline(always)]
     pub fn max(self, other: L) -> L {

@@ -239,8 +239,8 @@ trait SliceRun {
 
 impl SliceRun for TrainGroup<'_> {
     #[inline(always)]
-    fn run<S: ShapeEval, V: pulp::Simd>(&self, _: V, shapes: &S) -> (Vec<ScenarioMetrics>, u64) {
-        run_train_group(self, shapes)
+    fn run<S: ShapeEval, V: pulp::Simd>(&self, simd: V, shapes: &S) -> (Vec<ScenarioMetrics>, u64) {
+        run_train_group(simd, self, shapes)
     }
 }
 

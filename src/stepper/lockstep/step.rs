@@ -38,15 +38,23 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     let (n, nc, dofs) = (m.n, m.nc, m.dofs);
     d.clock.tick(nb.dt);
     // History terms of the structure (vq, rq) and of the car (vy, car_rhs).
+    // (Written on the instruction set's registers: see `L::lanewise`.)
+    let [a0, a1, a2, a3, a4, a5] =
+        [nb.a0, nb.a1, nb.a2, nb.a3, nb.a4, nb.a5].map(|a| simd.splat_f64s(a));
+    let (add, mul) = (|a, b| simd.add_f64s(a, b), |a, b| simd.mul_f64s(a, b));
     for (((vq, rq), (q, qd)), (qdd, cm)) in
         d.vq.iter_mut()
             .zip(d.rq.iter_mut())
             .zip(d.q.iter().zip(&d.qd))
             .zip(d.qdd.iter().zip(&d.cmodal))
     {
-        let v = nb.a1 * *q + nb.a4 * *qd + nb.a5 * *qdd;
+        let v = L::lanewise::<V, 3>([q, qd, qdd], |[q, qd, qdd]| {
+            add(add(mul(a1, q), mul(a4, qd)), mul(a5, qdd))
+        });
         *vq = v;
-        *rq = nb.a0 * *q + nb.a2 * *qd + nb.a3 * *qdd + *cm * v;
+        *rq = L::lanewise::<V, 5>([q, qd, qdd, cm, &v], |[q, qd, qdd, cm, v]| {
+            add(add(add(mul(a0, q), mul(a2, qd)), mul(a3, qdd)), mul(cm, v))
+        });
     }
     let mut vy = [L::ZERO; MAX_DOFS];
     let mut car_rhs = [L::ZERO; MAX_DOFS];
@@ -69,11 +77,13 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
         );
         let cache = &mut d.elements[c];
         if m.damped {
-            m.shapes
-                .eval_residual_lanes::<true, W>(&xc.0, m.rail[c], cache, phi, slope, residual);
+            m.shapes.eval_residual_lanes::<true, W, V>(
+                simd, &xc.0, m.rail[c], cache, phi, slope, residual,
+            );
         } else {
-            m.shapes
-                .eval_residual_lanes::<false, W>(&xc.0, m.rail[c], cache, phi, slope, residual);
+            m.shapes.eval_residual_lanes::<false, W, V>(
+                simd, &xc.0, m.rail[c], cache, phi, slope, residual,
+            );
         }
         let g = d.g[c];
         let phi = &d.phi[c * n..(c + 1) * n];
@@ -82,12 +92,14 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
             let cv = d.damping[c] * d.speed;
             let slope = &d.slope[c * n..(c + 1) * n];
             for ((s, p), ds) in psi.iter_mut().zip(phi).zip(slope) {
-                *s = g * *p + cv * *ds;
+                *s = L::lanewise::<V, 4>([&g, p, &cv, ds], |[g, p, cv, ds]| {
+                    add(mul(g, p), mul(cv, ds))
+                });
             }
             r[c] = d.damping[c] * (dot(phi, &d.vq) - lever_dot(&d.lever[c], &vy));
         } else {
             for (s, p) in psi.iter_mut().zip(phi) {
-                *s = g * *p;
+                *s = L::lanewise::<V, 2>([&g, p], |[g, p]| mul(g, p));
             }
         }
         // The profile: e = l·y − w − r, ė with ṙ = v r′. On a smooth track that term is

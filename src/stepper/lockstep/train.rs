@@ -111,7 +111,8 @@ impl<'a> TrainLanes<'a> {
 
 /// Advances every live lane one step; returns which lanes' states are finite.
 #[inline(always)]
-fn step<S: ShapeEval>(
+fn step<S: ShapeEval, V: pulp::Simd>(
+    simd: V,
     g: &TrainGroup,
     shapes: &S,
     d: &mut TrainLanes,
@@ -137,13 +138,21 @@ fn step<S: ShapeEval>(
             widest = widest.max(d.hi[l] - d.lo[l]);
         }
     }
+    let [a0, a1, a2, a3, a4, a5] =
+        [nb.a0, nb.a1, nb.a2, nb.a3, nb.a4, nb.a5].map(|a| simd.splat_f64s(a));
+    let (add, mul) = (|a, b| simd.add_f64s(a, b), |a, b| simd.mul_f64s(a, b));
     for (load, ((q, qd), (qdd, cm))) in d
         .load
         .iter_mut()
         .zip(d.q.iter().zip(&d.qd).zip(d.qdd.iter().zip(&d.cmodal)))
     {
-        let vq = nb.a1 * *q + nb.a4 * *qd + nb.a5 * *qdd;
-        *load = nb.a0 * *q + nb.a2 * *qd + nb.a3 * *qdd + *cm * vq;
+        // (On the instruction set's registers: see `L::lanewise`.)
+        let vq = L::lanewise::<V, 3>([q, qd, qdd], |[q, qd, qdd]| {
+            add(add(mul(a1, q), mul(a4, qd)), mul(a5, qdd))
+        });
+        *load = L::lanewise::<V, 5>([q, qd, qdd, cm, &vq], |[q, qd, qdd, cm, v]| {
+            add(add(add(mul(a0, q), mul(a2, qd)), mul(a3, qdd)), mul(cm, v))
+        });
     }
     d.correction.fill(L::ZERO);
     // The k-th axle of every lane's window, one rail line at a time (a lane's axle is on
@@ -167,7 +176,8 @@ fn step<S: ShapeEval>(
             if !on.contains(&true) {
                 continue;
             }
-            shapes.eval_residual_lanes::<false, W>(
+            shapes.eval_residual_lanes::<false, W, V>(
+                simd,
                 &x,
                 line,
                 &mut d.elements[k * lines + line],
@@ -224,7 +234,8 @@ fn step<S: ShapeEval>(
 
 /// The time loop of a slice (`driver::drive`) over the train lanes.
 #[inline(always)]
-pub(crate) fn run_train_group<S: ShapeEval>(
+pub(crate) fn run_train_group<S: ShapeEval, V: pulp::Simd>(
+    simd: V,
     g: &TrainGroup,
     shapes: &S,
 ) -> (Vec<ScenarioMetrics>, u64) {
@@ -240,6 +251,7 @@ pub(crate) fn run_train_group<S: ShapeEval>(
         .unwrap_or(0);
     let lines = g.model.rails.len();
     let mut lanes = Trains {
+        simd,
         g,
         shapes,
         d: TrainLanes::new(g.model.modes(), g.points, axles, lines),
@@ -248,13 +260,14 @@ pub(crate) fn run_train_group<S: ShapeEval>(
 }
 
 /// The slice, its shapes and its lanes.
-struct Trains<'a, 'b, S> {
+struct Trains<'a, 'b, S, V> {
+    simd: V,
     g: &'a TrainGroup<'b>,
     shapes: &'a S,
     d: TrainLanes<'b>,
 }
 
-impl<'b, S: ShapeEval> LaneSet for Trains<'_, 'b, S> {
+impl<'b, S: ShapeEval, V: pulp::Simd> LaneSet for Trains<'_, 'b, S, V> {
     fn clock(&self) -> &Clock {
         &self.d.clock
     }
@@ -289,7 +302,7 @@ impl<'b, S: ShapeEval> LaneSet for Trains<'_, 'b, S> {
 
     #[inline(always)]
     fn step(&mut self, acc: &mut LaneMetrics) -> Mask {
-        step(self.g, self.shapes, &mut self.d, acc)
+        step(self.simd, self.g, self.shapes, &mut self.d, acc)
     }
 
     fn release(&mut self, l: usize) {
