@@ -467,18 +467,28 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     }
     let wide = ulo..uhi.max(ulo);
     let empty: Mask = std::array::from_fn(|l| hi[l] <= lo[l]);
-    // History terms of the structure and of the vehicles.
+    // History terms of the structure and of the vehicles (on the instruction set's
+    // registers: see `L::lanewise`).
+    let [a0, a1, a2, a3, a4, a5] =
+        [nb.a0, nb.a1, nb.a2, nb.a3, nb.a4, nb.a5].map(|a| simd.splat_f64s(a));
+    let (add, mul) = (|a, b| simd.add_f64s(a, b), |a, b| simd.mul_f64s(a, b));
+    let history = |[q, qd, qdd]: [V::f64s; 3]| add(add(mul(a1, q), mul(a4, qd)), mul(a5, qdd));
     for i in 0..n {
-        let (q, qd, qdd) = (d.q[i], d.qd[i], d.qdd[i]);
-        let vq = nb.a1 * q + nb.a4 * qd + nb.a5 * qdd;
+        let (q, qd, qdd) = (&d.q[i], &d.qd[i], &d.qdd[i]);
+        let vq = L::lanewise::<V, 3>([q, qd, qdd], history);
         d.vq[i] = vq;
-        let rq = nb.a0 * q + nb.a2 * qd + nb.a3 * qdd + d.cmodal[i] * vq;
-        d.u[i] = d.dinv[i] * rq;
+        d.u[i] = L::lanewise::<V, 6>([q, qd, qdd, &d.cmodal[i], &vq, &d.dinv[i]], |x| {
+            let [q, qd, qdd, cm, vq, dinv] = x;
+            mul(
+                dinv,
+                add(add(add(mul(a0, q), mul(a2, qd)), mul(a3, qdd)), mul(cm, vq)),
+            )
+        });
     }
     for (v, b) in shape.vehicles[..vehicles].iter().enumerate() {
         let (o, nd) = (b.first_dof, b.dofs);
         for k in o..o + nd {
-            d.vy[k] = nb.a1 * d.y[k] + nb.a4 * d.yd[k] + nb.a5 * d.ydd[k];
+            d.vy[k] = L::lanewise::<V, 3>([&d.y[k], &d.yd[k], &d.ydd[k]], history);
         }
         let c_block = &d.damping[ix.block_at[v]..ix.block_at[v] + nd * nd];
         for i in 0..nd {
@@ -519,9 +529,25 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
         let x = &d.xc[c].0;
         let cache = &mut d.elements[c];
         if damped {
-            shapes.eval_residual_lanes::<true, W>(x, shape.rail[c], cache, phi, slope, residual);
+            shapes.eval_residual_lanes::<true, W, V>(
+                simd,
+                x,
+                shape.rail[c],
+                cache,
+                phi,
+                slope,
+                residual,
+            );
         } else {
-            shapes.eval_residual_lanes::<false, W>(x, shape.rail[c], cache, phi, slope, residual);
+            shapes.eval_residual_lanes::<false, W, V>(
+                simd,
+                x,
+                shape.rail[c],
+                cache,
+                phi,
+                slope,
+                residual,
+            );
         }
         let (gc, cv) = (d.g[c], d.contact_damping[c] * d.speed);
         let (phi, slope) = (&d.phi[c * n..(c + 1) * n], &d.slope[c * n..(c + 1) * n]);
@@ -531,16 +557,19 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
         );
         if damped {
             for (ps, (p, sl)) in psi.iter_mut().zip(phi.iter().zip(slope)) {
-                *ps = gc * *p + cv * *sl;
+                *ps = L::lanewise::<V, 4>([&gc, p, &cv, sl], |[gc, p, cv, sl]| {
+                    add(mul(gc, p), mul(cv, sl))
+                });
             }
         } else {
             // The scalar stepper's `+ 0.0` where there is no damper term.
+            let zero = simd.splat_f64s(0.0);
             for (ps, p) in psi.iter_mut().zip(phi) {
-                *ps = gc * *p + 0.0;
+                *ps = L::lanewise::<V, 2>([&gc, p], |[gc, p]| add(mul(gc, p), zero));
             }
         }
         for ((dp, p), dinv) in dphi.iter_mut().zip(phi).zip(&d.dinv) {
-            *dp = *dinv * *p;
+            *dp = L::lanewise::<V, 2>([dinv, p], |[dinv, p]| mul(dinv, p));
         }
         if damped {
             let on = d.on[c];
