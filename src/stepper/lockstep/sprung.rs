@@ -526,28 +526,11 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
             bytemuck::cast_slice_mut(&mut d.slope[c * n..(c + 1) * n]),
             bytemuck::cast_slice_mut(&mut d.residual[c * mm..(c + 1) * mm]),
         );
-        let x = &d.xc[c].0;
-        let cache = &mut d.elements[c];
+        let (x, rail, cache) = (&d.xc[c].0, shape.rail[c], &mut d.elements[c]);
         if damped {
-            shapes.eval_residual_lanes::<true, W, V>(
-                simd,
-                x,
-                shape.rail[c],
-                cache,
-                phi,
-                slope,
-                residual,
-            );
+            shapes.eval_residual_lanes::<true, W, V>(simd, x, rail, cache, phi, slope, residual);
         } else {
-            shapes.eval_residual_lanes::<false, W, V>(
-                simd,
-                x,
-                shape.rail[c],
-                cache,
-                phi,
-                slope,
-                residual,
-            );
+            shapes.eval_residual_lanes::<false, W, V>(simd, x, rail, cache, phi, slope, residual);
         }
         let (gc, cv) = (d.g[c], d.contact_damping[c] * d.speed);
         let (phi, slope) = (&d.phi[c * n..(c + 1) * n], &d.slope[c * n..(c + 1) * n]);
