@@ -69,18 +69,23 @@ impl LaneMetrics {
         self.nonfinite_time[l] = None;
     }
 
-    /// Deflections (upward positive) at the tracked points, of the lanes in `mask`.
+    /// Deflections (upward positive) at the tracked points, of the lanes in `mask`. (The
+    /// sign flip on the instruction set's registers keeps the loop one point at a time,
+    /// all lanes in registers: see `L::lanewise`; the maxima stay `f64::max`.)
     #[inline(always)]
-    pub(crate) fn record_points(&mut self, mask: &Mask, w: &[L]) {
+    pub(crate) fn record_points<V: pulp::Simd>(&mut self, simd: V, mask: &Mask, w: &[L]) {
         for (m, wp) in self.max_down.iter_mut().zip(w) {
-            *m = L::select(mask, m.max(-*wp), *m);
+            let down = L::lanewise::<V, 1>([wp], |[w]| simd.neg_f64s(w));
+            *m = L::select(mask, m.max(down), *m);
         }
     }
 
+    /// |accelerations| at the deflection points (the same way: `record_points`).
     #[inline(always)]
-    pub(crate) fn record_point_accels(&mut self, mask: &Mask, a: &[L]) {
+    pub(crate) fn record_point_accels<V: pulp::Simd>(&mut self, simd: V, mask: &Mask, a: &[L]) {
         for (m, ap) in self.max_deck_accel.iter_mut().zip(a) {
-            *m = L::select(mask, m.max(ap.abs()), *m);
+            let size = L::lanewise::<V, 1>([ap], |[a]| simd.abs_f64s(a));
+            *m = L::select(mask, m.max(size), *m);
         }
     }
 

@@ -350,7 +350,7 @@ impl<S: ShapeEval, C: LaneCoupling, V: pulp::Simd> LaneSet for CarLanes<'_, '_, 
         let mut lane = [false; W];
         lane[l] = true;
         step::point_deflections(m, d);
-        acc.record_points(&lane, &d.wpoint);
+        acc.record_points(self.simd, &lane, &d.wpoint);
         let nc = m.nc;
         acc.record_contacts(
             &lane,

@@ -377,7 +377,7 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
         }
         let mut lane = [false; W];
         lane[l] = true;
-        acc.record_points(&lane, &d.wpoint);
+        acc.record_points(self.simd, &lane, &d.wpoint);
         acc.record_contacts(&lane, &L::ZERO, 0.0, &d.force, &d.wheels, &d.active, &d.xc);
         input.steps > 0
     }
@@ -685,8 +685,8 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
         *a = dot_shared(&points.phi[p * n..(p + 1) * n], &d.qdd);
     }
     let on = both(&live, &finite);
-    acc.record_points(&on, &d.wpoint);
-    acc.record_point_accels(&on, &d.apoint);
+    acc.record_points(simd, &on, &d.wpoint);
+    acc.record_point_accels(simd, &on, &d.apoint);
     acc.record_contacts(
         &on,
         &d.clock.time,

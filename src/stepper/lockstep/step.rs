@@ -170,8 +170,8 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     for l in 0..W {
         on[l] = d.clock.live[l] && finite[l];
     }
-    acc.record_points(&on, &d.wpoint);
-    acc.record_point_accels(&on, &d.apoint);
+    acc.record_points(simd, &on, &d.wpoint);
+    acc.record_point_accels(simd, &on, &d.apoint);
     acc.record_contacts(
         &on,
         &d.clock.time,

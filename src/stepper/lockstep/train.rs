@@ -227,8 +227,8 @@ fn step<S: ShapeEval, V: pulp::Simd>(
     for (p, a) in d.apoint.iter_mut().enumerate() {
         *a = dot_shared(&points.phi[p * n..(p + 1) * n], &d.qdd);
     }
-    acc.record_points(&on, &d.wpoint);
-    acc.record_point_accels(&on, &d.apoint);
+    acc.record_points(simd, &on, &d.wpoint);
+    acc.record_point_accels(simd, &on, &d.apoint);
     finite
 }
 
@@ -285,7 +285,7 @@ impl<'b, S: ShapeEval, V: pulp::Simd> LaneSet for Trains<'_, 'b, S, V> {
         acc.reset(l, loads.mean_wheel_load());
         let mut lane = [false; W];
         lane[l] = true;
-        acc.record_points(&lane, &d.wpoint);
+        acc.record_points(self.simd, &lane, &d.wpoint);
         // The axle loads are constant: the contact columns take them once, at the start.
         let lane_of = |v: f64| {
             let mut x = L::ZERO;
