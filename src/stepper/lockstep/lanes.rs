@@ -215,6 +215,47 @@ pub fn dot_shared(a: &[f64], b: &[L]) -> L {
     s
 }
 
+/// The Newmark history terms over lanes as the scalar steppers form them, with a0 … a5
+/// splat once (per step), on the instruction set's registers (`L::lanewise`: the loops
+/// over the modes that call these stay one mode at a time, all lanes in registers).
+pub(crate) struct History<V: pulp::Simd> {
+    simd: V,
+    a: [V::f64s; 6],
+}
+
+impl<V: pulp::Simd> History<V> {
+    #[inline(always)]
+    pub fn new(simd: V, nb: &crate::config::Newmark) -> History<V> {
+        let a = [nb.a0, nb.a1, nb.a2, nb.a3, nb.a4, nb.a5].map(|a| simd.splat_f64s(a));
+        History { simd, a }
+    }
+
+    /// v = a1 q + a4 q̇ + a5 q̈.
+    #[inline(always)]
+    pub fn velocity(&self, q: &L, qd: &L, qdd: &L) -> L {
+        let (s, [_, a1, _, _, a4, a5]) = (self.simd, self.a);
+        L::lanewise::<V, 3>([q, qd, qdd], |[q, qd, qdd]| {
+            s.add_f64s(
+                s.add_f64s(s.mul_f64s(a1, q), s.mul_f64s(a4, qd)),
+                s.mul_f64s(a5, qdd),
+            )
+        })
+    }
+
+    /// a0 q + a2 q̇ + a3 q̈ + c v.
+    #[inline(always)]
+    pub fn load(&self, q: &L, qd: &L, qdd: &L, c: &L, v: &L) -> L {
+        let (s, [a0, _, a2, a3, _, _]) = (self.simd, self.a);
+        L::lanewise::<V, 5>([q, qd, qdd, c, v], |[q, qd, qdd, c, v]| {
+            let sum = s.add_f64s(
+                s.add_f64s(s.mul_f64s(a0, q), s.mul_f64s(a2, qd)),
+                s.mul_f64s(a3, qdd),
+            );
+            s.add_f64s(sum, s.mul_f64s(c, v))
+        })
+    }
+}
+
 /// l · y per lane (`stepper::lever_dot`).
 #[inline(always)]
 pub fn lever_dot(lever: &[L; 3], y: &[L; 3]) -> L {

@@ -12,7 +12,7 @@
 //! (`stepper::solve_coupled_system`): each lane's pivots are its own.
 
 use super::driver::{Clock, LaneSet, drive};
-use super::lanes::{L, Mask, W, dot, dot_shared};
+use super::lanes::{History, L, Mask, W, dot, dot_shared};
 use super::metrics::LaneMetrics;
 use super::step::profile_at;
 use crate::batch::ScenarioInput;
@@ -467,28 +467,18 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     }
     let wide = ulo..uhi.max(ulo);
     let empty: Mask = std::array::from_fn(|l| hi[l] <= lo[l]);
-    // History terms of the structure and of the vehicles (on the instruction set's
-    // registers: see `L::lanewise`).
-    let [a0, a1, a2, a3, a4, a5] =
-        [nb.a0, nb.a1, nb.a2, nb.a3, nb.a4, nb.a5].map(|a| simd.splat_f64s(a));
-    let (add, mul) = (|a, b| simd.add_f64s(a, b), |a, b| simd.mul_f64s(a, b));
-    let history = |[q, qd, qdd]: [V::f64s; 3]| add(add(mul(a1, q), mul(a4, qd)), mul(a5, qdd));
+    // History terms of the structure and of the vehicles.
+    let history = History::new(simd, nb);
     for i in 0..n {
         let (q, qd, qdd) = (&d.q[i], &d.qd[i], &d.qdd[i]);
-        let vq = L::lanewise::<V, 3>([q, qd, qdd], history);
+        let vq = history.velocity(q, qd, qdd);
         d.vq[i] = vq;
-        d.u[i] = L::lanewise::<V, 6>([q, qd, qdd, &d.cmodal[i], &vq, &d.dinv[i]], |x| {
-            let [q, qd, qdd, cm, vq, dinv] = x;
-            mul(
-                dinv,
-                add(add(add(mul(a0, q), mul(a2, qd)), mul(a3, qdd)), mul(cm, vq)),
-            )
-        });
+        d.u[i] = d.dinv[i] * history.load(q, qd, qdd, &d.cmodal[i], &vq);
     }
     for (v, b) in shape.vehicles[..vehicles].iter().enumerate() {
         let (o, nd) = (b.first_dof, b.dofs);
         for k in o..o + nd {
-            d.vy[k] = L::lanewise::<V, 3>([&d.y[k], &d.yd[k], &d.ydd[k]], history);
+            d.vy[k] = history.velocity(&d.y[k], &d.yd[k], &d.ydd[k]);
         }
         let c_block = &d.damping[ix.block_at[v]..ix.block_at[v] + nd * nd];
         for i in 0..nd {
@@ -520,6 +510,8 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
         }
         d.r[c] = r;
     }
+    // ψ and D⁻¹φ on the instruction set's registers (`L::lanewise`).
+    let (add, mul) = (|a, b| simd.add_f64s(a, b), |a, b| simd.mul_f64s(a, b));
     for c in wide.clone() {
         let (phi, slope, residual) = (
             bytemuck::cast_slice_mut(&mut d.phi[c * n..(c + 1) * n]),

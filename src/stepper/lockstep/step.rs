@@ -5,7 +5,7 @@
 
 use super::coupling::{LaneCoupling, LaneSolution};
 use super::data::{LaneData, LaneModel};
-use super::lanes::{L, Mask, W, dot, dot_shared, lever_dot};
+use super::lanes::{History, L, Mask, W, dot, dot_shared, lever_dot};
 use super::metrics::LaneMetrics;
 use crate::model::modal_model::ShapeEval;
 use crate::model::profile::{Elevation, ProfileTable};
@@ -38,23 +38,16 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     let (n, nc, dofs) = (m.n, m.nc, m.dofs);
     d.clock.tick(nb.dt);
     // History terms of the structure (vq, rq) and of the car (vy, car_rhs).
-    // (Written on the instruction set's registers: see `L::lanewise`.)
-    let [a0, a1, a2, a3, a4, a5] =
-        [nb.a0, nb.a1, nb.a2, nb.a3, nb.a4, nb.a5].map(|a| simd.splat_f64s(a));
-    let (add, mul) = (|a, b| simd.add_f64s(a, b), |a, b| simd.mul_f64s(a, b));
+    let history = History::new(simd, &nb);
     for (((vq, rq), (q, qd)), (qdd, cm)) in
         d.vq.iter_mut()
             .zip(d.rq.iter_mut())
             .zip(d.q.iter().zip(&d.qd))
             .zip(d.qdd.iter().zip(&d.cmodal))
     {
-        let v = L::lanewise::<V, 3>([q, qd, qdd], |[q, qd, qdd]| {
-            add(add(mul(a1, q), mul(a4, qd)), mul(a5, qdd))
-        });
+        let v = history.velocity(q, qd, qdd);
         *vq = v;
-        *rq = L::lanewise::<V, 5>([q, qd, qdd, cm, &v], |[q, qd, qdd, cm, v]| {
-            add(add(add(mul(a0, q), mul(a2, qd)), mul(a3, qdd)), mul(cm, v))
-        });
+        *rq = history.load(q, qd, qdd, cm, &v);
     }
     let mut vy = [L::ZERO; MAX_DOFS];
     let mut car_rhs = [L::ZERO; MAX_DOFS];
@@ -63,7 +56,9 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
         vy[k] = nb.a1 * y + nb.a4 * yd + nb.a5 * ydd;
         car_rhs[k] = d.mass[k] * (nb.a0 * y + nb.a2 * yd + nb.a3 * ydd) + d.gravity_load[k];
     }
-    // Contact positions, shapes and the terms of F_c = g_c l_c·y − ψ_c·q + r_c.
+    // Contact positions, shapes and the terms of F_c = g_c l_c·y − ψ_c·q + r_c (ψ on the
+    // instruction set's registers: `L::lanewise`).
+    let (add, mul) = (|a, b| simd.add_f64s(a, b), |a, b| simd.mul_f64s(a, b));
     let mm = m.points.moments;
     let mut r = [L::ZERO; MAX_CONTACTS];
     let rough = d.profile.iter().any(Option::is_some);

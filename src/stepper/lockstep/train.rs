@@ -7,7 +7,7 @@
 //! are left alone, not added zeros), so the two agree bit for bit.
 
 use super::driver::{Clock, LaneSet, drive};
-use super::lanes::{L, Mask, W, dot_shared};
+use super::lanes::{History, L, Mask, W, dot_shared};
 use super::metrics::LaneMetrics;
 use crate::batch::ScenarioInput;
 use crate::config::SolverSettings;
@@ -138,21 +138,14 @@ fn step<S: ShapeEval, V: pulp::Simd>(
             widest = widest.max(d.hi[l] - d.lo[l]);
         }
     }
-    let [a0, a1, a2, a3, a4, a5] =
-        [nb.a0, nb.a1, nb.a2, nb.a3, nb.a4, nb.a5].map(|a| simd.splat_f64s(a));
-    let (add, mul) = (|a, b| simd.add_f64s(a, b), |a, b| simd.mul_f64s(a, b));
+    let history = History::new(simd, nb);
     for (load, ((q, qd), (qdd, cm))) in d
         .load
         .iter_mut()
         .zip(d.q.iter().zip(&d.qd).zip(d.qdd.iter().zip(&d.cmodal)))
     {
-        // (On the instruction set's registers: see `L::lanewise`.)
-        let vq = L::lanewise::<V, 3>([q, qd, qdd], |[q, qd, qdd]| {
-            add(add(mul(a1, q), mul(a4, qd)), mul(a5, qdd))
-        });
-        *load = L::lanewise::<V, 5>([q, qd, qdd, cm, &vq], |[q, qd, qdd, cm, v]| {
-            add(add(add(mul(a0, q), mul(a2, qd)), mul(a3, qdd)), mul(cm, v))
-        });
+        let vq = history.velocity(q, qd, qdd);
+        *load = history.load(q, qd, qdd, cm, &vq);
     }
     d.correction.fill(L::ZERO);
     // The k-th axle of every lane's window, one rail line at a time (a lane's axle is on
