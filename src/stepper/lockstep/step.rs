@@ -105,7 +105,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
             r[c] -= d.stiffness[c] * elev + d.damping[c] * d.speed * slope;
         }
     }
-    coupling.solve(simd, m, d, &r, &car_rhs, sol);
+    solve_apart(simd, m, coupling, d, &r, &car_rhs, sol);
     // Newmark update (`Newmark::update`); a lane is finite while its state is.
     let (dt, gamma) = (nb.dt, nb.gamma);
     let mut sum_q = L::NEG_ZERO;
@@ -186,4 +186,43 @@ pub(crate) fn point_deflections<S: ShapeEval>(m: &LaneModel<S>, d: &mut LaneData
     for (p, w) in d.wpoint.iter_mut().enumerate() {
         *w = dot_shared(&m.points.phi[p * n..(p + 1) * n], &d.q);
     }
+}
+
+/// The coupling solve as a function of its own: `#[inline(never)]` and without target
+/// features itself, so that `pulp`'s entry inside it (with the instruction set's features)
+/// cannot be inlined back into the step and is compiled apart from it.
+#[inline(never)]
+fn solve_apart<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
+    simd: V,
+    m: &LaneModel<S>,
+    coupling: &C,
+    d: &mut LaneData,
+    r: &[L; MAX_CONTACTS],
+    car_rhs: &[L; MAX_DOFS],
+    sol: &mut LaneSolution,
+) {
+    struct Op<'a, 'b, S: ShapeEval, C> {
+        m: &'a LaneModel<'b, S>,
+        coupling: &'a C,
+        d: &'a mut LaneData,
+        r: &'a [L; MAX_CONTACTS],
+        car_rhs: &'a [L; MAX_DOFS],
+        sol: &'a mut LaneSolution,
+    }
+    impl<S: ShapeEval, C: LaneCoupling> pulp::WithSimd for Op<'_, '_, S, C> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<V: pulp::Simd>(self, simd: V) {
+            self.coupling
+                .solve(simd, self.m, self.d, self.r, self.car_rhs, self.sol)
+        }
+    }
+    simd.vectorize(Op {
+        m,
+        coupling,
+        d,
+        r,
+        car_rhs,
+        sol,
+    });
 }
