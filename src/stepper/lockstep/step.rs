@@ -53,7 +53,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     let mut car_rhs = [L::ZERO; MAX_DOFS];
     for k in 0..dofs {
         let (y, yd, ydd) = (d.y[k], d.yd[k], d.ydd[k]);
-        vy[k] = nb.a1 * y + nb.a4 * yd + nb.a5 * ydd;
+        vy[k] = history.velocity(&y, &yd, &ydd);
         car_rhs[k] = d.mass[k] * (nb.a0 * y + nb.a2 * yd + nb.a3 * ydd) + d.gravity_load[k];
     }
     // Contact positions, shapes and the terms of F_c = g_c l_c·y − ψ_c·q + r_c (ψ on the
