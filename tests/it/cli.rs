@@ -170,6 +170,53 @@ fn inputs_are_checked_before_anything_runs() {
 }
 
 #[test]
+fn the_ab_script_alternates_two_builds_and_names_bad_arguments() {
+    // sweeps/bench/ab.sh times two builds against each other; here the same build under
+    // two names (a link), one round each, at a small size.
+    let d = temp_dir("ab-script");
+    let b = d.join("other-vbisweep");
+    let _ = std::fs::remove_file(&b);
+    std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_vbisweep"), &b).unwrap();
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/bench/ab.sh");
+    let o = std::process::Command::new("bash")
+        .arg(script)
+        .args(["2", env!("CARGO_BIN_EXE_vbisweep"), b.to_str().unwrap()])
+        .args(["--scenarios", "8", "--threads", "1"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 2, "{text}");
+    for (line, name) in lines
+        .iter()
+        .zip([env!("CARGO_BIN_EXE_vbisweep"), b.to_str().unwrap()])
+    {
+        assert!(line.starts_with(&format!("{name}: best ")), "{line}");
+        assert!(
+            line.contains("over 2 calls") && line.contains("x the scalar engine"),
+            "{line}"
+        );
+        let cells: Vec<&str> = line.split_whitespace().collect();
+        let best: f64 = cells[2].trim_end_matches(',').parse().unwrap();
+        let median: f64 = cells[4].parse().unwrap();
+        assert!(best >= median && median > 0.0, "{line}");
+    }
+    // A round count that is not a number: exit 2, named.
+    let o = std::process::Command::new("bash")
+        .arg(script)
+        .args(["two", env!("CARGO_BIN_EXE_vbisweep"), b.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not 'two'"));
+}
+
+#[test]
 fn the_bench_names_its_threads_and_runs_long_enough() {
     let o = vbisweep()
         .args(["bench", "--scenarios", "8", "--threads", "1"])

@@ -1,0 +1,159 @@
+#!/usr/bin/env bash
+# A cost model of the CPU lockstep engine that does not drift with the machine: on a
+# shared 2-core machine without hardware counters, timings of one binary wander by ±25 %
+# within minutes, so a change of a few per cent cannot be timed; these counts can be
+# compared exactly between two builds.
+#
+#   sweeps/bench/cost-model.sh [BINARY] [extra bench arguments]
+#
+# Runs `BINARY bench --threads 1 --scenarios 64` (SCENARIOS sets the 64; default BINARY
+# target/release/vbisweep)
+# under Valgrind (callgrind, per instruction, with its cache model), then, for the
+# lockstep engine's code (the functions `pulp` compiles per instruction set), prints:
+#   - instructions per lane-step and per group step (W lanes);
+#   - the hot code's size in 64-byte lines (executed at least once per two group steps)
+#     and the most of them that share one set of a 32 KB, 8-way instruction cache (over
+#     8: those lines evict each other every step);
+#   - Valgrind's first-level instruction and data misses per group step;
+#   - llvm-mca's estimate of the cycles per group step on the core given by MCPU
+#     (default znver3): each executed basic block's steady-state cycles, weighted by how
+#     often it ran. The back end only (no front end, caches or mispredictions), and a
+#     block's cycles as if it looped on itself; a comparison between builds, not a time;
+#   - the blocks that cost most.
+# Needs valgrind, objdump, python3 and llvm-mca (Debian: valgrind, binutils, python3,
+# llvm-14). Not part of the tests.
+set -euo pipefail
+
+bin=${1:-target/release/vbisweep}
+shift || true
+mcpu=${MCPU:-znver3}
+mca=$(command -v llvm-mca || command -v llvm-mca-14 || true)
+for tool in valgrind objdump python3; do
+    command -v "$tool" >/dev/null || { echo "cost-model: $tool not found" >&2; exit 2; }
+done
+[ -n "$mca" ] || { echo "cost-model: llvm-mca not found (Debian: llvm-14)" >&2; exit 2; }
+[ -x "$bin" ] || { echo "cost-model: $bin is not an executable (build it: cargo build --release)" >&2; exit 2; }
+
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+valgrind --tool=callgrind --dump-instr=yes --cache-sim=yes \
+    --callgrind-out-file="$tmp/callgrind" \
+    "$bin" bench --threads 1 --scenarios "${SCENARIOS:-64}" --json "$@" >"$tmp/bench" 2>"$tmp/valgrind" || {
+    cat "$tmp/valgrind" >&2
+    exit 2
+}
+
+python3 - "$tmp" "$bin" "$mca" "$mcpu" <<'PY'
+import collections, json, re, subprocess, sys
+
+tmp, binary, mca, mcpu = sys.argv[1:5]
+bench = json.loads(open(f"{tmp}/bench").read())
+lanes = 8  # lockstep::W, on every instruction set
+group_steps = bench["scenario_steps"] / bench["lockstep_efficiency"] / lanes
+print(f"bench {bench['case']}: {bench['scenarios']} scenarios, {bench['scenario_steps']} "
+      f"scenario-steps, {bench['instruction_set']}, "
+      f"{bench['mean_iterations_per_step']:.3f} iterations/step, "
+      f"lockstep efficiency {bench['lockstep_efficiency']:.3f}")
+
+# Per-instruction event counts of the functions pulp compiles per instruction set.
+events, counts, names = [], collections.defaultdict(lambda: None), {}
+current, address, after_call = "", 0, False
+for line in open(f"{tmp}/callgrind"):
+    line = line.rstrip("\n")
+    if line.startswith("events:"):
+        events = line.split()[1:]
+        continue
+    m = re.match(r"^(c?fn)=\((\d+)\)(?: (.*))?$", line)
+    if m:
+        kind, key, name = m.groups()
+        if name:
+            names[key] = name
+        if kind == "fn":
+            current = names.get(key, "")
+        continue
+    if line.startswith("calls="):
+        after_call = True
+        continue
+    if not line or line[0] not in "0123456789+-*":
+        continue
+    fields = line.split()
+    a = fields[0]
+    if a.startswith("0x"):
+        address = int(a, 16)
+    elif a.startswith("+"):
+        address += int(a[1:])
+    elif a.startswith("-"):
+        address -= int(a[1:])
+    if after_call:  # the inclusive cost of a call, not this instruction's own
+        after_call = False
+        continue
+    if "pulp::x86" in current and "imp_fastcall" in current:
+        values = [int(v) for v in fields[2:]] + [0] * len(events)
+        old = counts[address] or [0] * len(events)
+        counts[address] = [o + v for o, v in zip(old, values)]
+counts = {a: c for a, c in counts.items() if c is not None}
+if not counts:
+    sys.exit("cost-model: no lockstep code ran (the bench's CPU engine is lockstep?)")
+ev = {e: i for i, e in enumerate(events)}
+total = {e: sum(c[i] for c in counts.values()) for e, i in ev.items()}
+print(f"\nlockstep code: {total['Ir'] / group_steps / lanes:.0f} instructions per lane-step, "
+      f"{total['Ir'] / group_steps:.0f} per group step of {lanes} lanes")
+
+# Hot code and its instruction-cache sets (32 KB, 8 ways, 64-byte lines: 64 sets).
+line_runs = collections.Counter()
+for a, c in counts.items():
+    line_runs[a >> 6] = max(line_runs[a >> 6], c[ev["Ir"]])
+hot = [l for l, n in line_runs.items() if n >= 0.5 * group_steps]
+per_set = collections.Counter(l % 64 for l in hot)
+over = sum(1 for v in per_set.values() if v > 8)
+print(f"hot code: {len(hot)} lines of 64 B ({len(hot) * 64 / 1024:.1f} KB); "
+      f"most in one set of a 32 KB 8-way cache: {max(per_set.values())} "
+      f"({over} sets over 8 ways)")
+for e, label in (("I1mr", "instruction"), ("D1mr", "data read"), ("D1mw", "data write")):
+    if e in ev:
+        print(f"Valgrind's first-level {label} misses: {total[e] / group_steps:.1f} per group step")
+
+# Basic blocks of the executed instructions, each through llvm-mca.
+lo, hi = min(counts), max(counts)
+dis = subprocess.run(["objdump", "-d", "--no-show-raw-insn", f"--start-address={lo}",
+                      f"--stop-address={hi + 16}", binary],
+                     capture_output=True, text=True, check=True).stdout
+blocks, block = [], []
+for line in dis.splitlines():
+    m = re.match(r"\s*([0-9a-f]+):\s+(\S+)\s*(.*)", line)
+    if not m:
+        continue
+    a, op, args = int(m.group(1), 16), m.group(2), m.group(3)
+    if a not in counts:
+        if block:
+            blocks.append(block)
+            block = []
+        continue
+    if block and counts[block[-1][0]][ev["Ir"]] != counts[a][ev["Ir"]]:
+        blocks.append(block)
+        block = []
+    block.append((a, op, re.sub(r"<[^>]*>", "", args.split("#")[0]).strip()))
+    if op.startswith(("j", "call", "ret")):
+        blocks.append(block)
+        block = []
+if block:
+    blocks.append(block)
+cycles, costly = 0.0, []
+for b in blocks:
+    runs = counts[b[0][0]][ev["Ir"]] / group_steps
+    body = [f"{op} {args}" for _, op, args in b if not op.startswith(("j", "call"))]
+    if runs < 0.3 or not body:
+        continue
+    out = subprocess.run([mca, f"-mcpu={mcpu}", "-iterations=100", "-"],
+                         input="\n".join(body), capture_output=True, text=True).stdout
+    m = re.search(r"Total Cycles:\s+(\d+)", out)
+    if not m:
+        continue
+    per_run = int(m.group(1)) / 100
+    cycles += per_run * runs
+    costly.append((per_run * runs, b[0][0], len(b), runs, per_run))
+print(f"llvm-mca ({mcpu}): {cycles:.0f} cycles per group step (back end only)")
+print("costliest blocks (cycles per group step, address, instructions, runs per group step, cycles per run):")
+for c, a, n, runs, per in sorted(costly, reverse=True)[:10]:
+    print(f"  {c:7.0f}  {a:#x}  {n:4d}  {runs:6.1f}  {per:6.1f}")
+PY
