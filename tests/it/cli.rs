@@ -177,25 +177,24 @@ fn the_ab_script_alternates_two_builds_and_names_bad_arguments() {
     let b = d.join("other-vbisweep");
     let _ = std::fs::remove_file(&b);
     std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_vbisweep"), &b).unwrap();
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/bench/ab.sh");
-    let o = std::process::Command::new("bash")
-        .arg(script)
-        .args(["2", env!("CARGO_BIN_EXE_vbisweep"), b.to_str().unwrap()])
-        .args(["--scenarios", "8", "--threads", "1"])
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{text}\n{}",
-        String::from_utf8_lossy(&o.stderr)
+    let exe = env!("CARGO_BIN_EXE_vbisweep");
+    let args = [
+        exe,
+        b.to_str().unwrap(),
+        "--scenarios",
+        "8",
+        "--threads",
+        "1",
+    ];
+    let text = run_script(
+        "bash",
+        "sweeps/bench/ab.sh",
+        &[&["2"], &args[..]].concat(),
+        &[],
     );
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 2, "{text}");
-    for (line, name) in lines
-        .iter()
-        .zip([env!("CARGO_BIN_EXE_vbisweep"), b.to_str().unwrap()])
-    {
+    for (line, name) in lines.iter().zip([exe, b.to_str().unwrap()]) {
         assert!(line.starts_with(&format!("{name}: best ")), "{line}");
         assert!(
             line.contains("over 2 calls") && line.contains("x the scalar engine"),
@@ -208,8 +207,8 @@ fn the_ab_script_alternates_two_builds_and_names_bad_arguments() {
     }
     // A round count that is not a number: exit 2, named.
     let o = std::process::Command::new("bash")
-        .arg(script)
-        .args(["two", env!("CARGO_BIN_EXE_vbisweep"), b.to_str().unwrap()])
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/bench/ab.sh"))
+        .args(["two", exe, b.to_str().unwrap()])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));

@@ -444,21 +444,16 @@ fn the_gpu_bench_script_prints_its_table_on_any_adapter() {
     // adapter the tests use (lavapipe in CI), at small sizes, with this build's binary.
     let Some(g) = open() else { return };
     let out = temp_dir("gpu-script");
-    let o = std::process::Command::new("sh")
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/bench/gpu.sh"))
-        .arg(env!("CARGO_BIN_EXE_vbisweep"))
-        .env("VBISWEEP_GPU_SCENARIOS", "48")
-        .env("VBISWEEP_GPU_SAMPLE", "3")
-        .env("VBISWEEP_GPU_MAP", "sweeps/paper/fig10-speed.toml")
-        .env("VBISWEEP_GPU_OUT", &out)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{text}\n{}",
-        String::from_utf8_lossy(&o.stderr)
+    let text = run_script(
+        "sh",
+        "sweeps/bench/gpu.sh",
+        &[env!("CARGO_BIN_EXE_vbisweep")],
+        &[
+            ("VBISWEEP_GPU_SCENARIOS", "48"),
+            ("VBISWEEP_GPU_SAMPLE", "3"),
+            ("VBISWEEP_GPU_MAP", "sweeps/paper/fig10-speed.toml"),
+            ("VBISWEEP_GPU_OUT", out.to_str().unwrap()),
+        ],
     );
     let lines: Vec<&str> = text.lines().collect();
     assert!(lines[0].starts_with("adapter") && lines[0].contains("max CPU/GPU"));

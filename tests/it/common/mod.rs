@@ -94,6 +94,26 @@ pub fn vbisweep() -> std::process::Command {
     c
 }
 
+/// One of the project's scripts (`sweeps/…`, by its path from the repository root) run by
+/// `shell` with `args`, stdin closed; it must succeed (both its streams shown if not).
+/// Returns its standard output.
+pub fn run_script(shell: &str, script: &str, args: &[&str], env: &[(&str, &str)]) -> String {
+    let o = std::process::Command::new(shell)
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join(script))
+        .args(args)
+        .envs(env.iter().copied())
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        o.status.success(),
+        "{script}: {text}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    text
+}
+
 /// `vbisweep run SWEEP --out OUT --backend cpu EXTRA…`, its outcome unchecked.
 pub fn try_run_cli(sweep: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     vbisweep()
