@@ -6,19 +6,22 @@
 #
 #   sweeps/bench/cost-model.sh [BINARY] [extra bench arguments]
 #
-# Runs `BINARY bench --threads 1 --scenarios 64` (SCENARIOS sets the 64; default BINARY
-# target/release/vbisweep)
-# under Valgrind (callgrind, per instruction, with its cache model), then, for the
-# lockstep engine's code (the functions `pulp` compiles per instruction set), prints:
+# Runs `BINARY bench --threads 1 --scenarios 64` (default BINARY target/release/vbisweep;
+# SCENARIOS sets the 64, TOP the number of costliest blocks listed, MCPU the core) under
+# Valgrind (callgrind, per instruction, with its cache model, which takes this machine's
+# cache sizes), then, for the lockstep engine's code (the functions `pulp` compiles per
+# instruction set), prints:
 #   - instructions per lane-step and per group step (W lanes);
 #   - the hot code's size in 64-byte lines (executed at least once per two group steps)
-#     and the most of them that share one set of a 32 KB, 8-way instruction cache (over
-#     8: those lines evict each other every step);
+#     and the most of them that share one set of a 32 KB, 8-way instruction cache (Zen 3's
+#     and most x86 cores'; over 8: those lines evict each other every step);
 #   - Valgrind's first-level instruction and data misses per group step;
 #   - llvm-mca's estimate of the cycles per group step on the core given by MCPU
 #     (default znver3): each executed basic block's steady-state cycles, weighted by how
 #     often it ran. The back end only (no front end, caches or mispredictions), and a
-#     block's cycles as if it looped on itself; a comparison between builds, not a time;
+#     block's cycles as if it looped on itself (a short block whose result feeds itself
+#     counts its whole latency); beside it the ports' bound alone (each block's
+#     throughput without its dependencies). Comparisons between builds, not times;
 #   - the blocks that cost most.
 # Needs valgrind, objdump, python3 and llvm-mca (Debian: valgrind, binutils, python3,
 # llvm-14). Not part of the tests.
@@ -138,7 +141,7 @@ for line in dis.splitlines():
         block = []
 if block:
     blocks.append(block)
-cycles, costly = 0.0, []
+cycles, resources, costly = 0.0, 0.0, []
 for b in blocks:
     runs = counts[b[0][0]][ev["Ir"]] / group_steps
     body = [f"{op} {args}" for _, op, args in b if not op.startswith(("j", "call"))]
@@ -147,13 +150,16 @@ for b in blocks:
     out = subprocess.run([mca, f"-mcpu={mcpu}", "-iterations=100", "-"],
                          input="\n".join(body), capture_output=True, text=True).stdout
     m = re.search(r"Total Cycles:\s+(\d+)", out)
-    if not m:
+    r = re.search(r"Block RThroughput:\s+([0-9.]+)", out)
+    if not m or not r:
         continue
     per_run = int(m.group(1)) / 100
     cycles += per_run * runs
+    resources += float(r.group(1)) * runs
     costly.append((per_run * runs, b[0][0], len(b), runs, per_run))
-print(f"llvm-mca ({mcpu}): {cycles:.0f} cycles per group step (back end only)")
+print(f"llvm-mca ({mcpu}): {cycles:.0f} cycles per group step (back end only); "
+      f"{resources:.0f} by the execution ports' throughput alone")
 print("costliest blocks (cycles per group step, address, instructions, runs per group step, cycles per run):")
-for c, a, n, runs, per in sorted(costly, reverse=True)[:10]:
+for c, a, n, runs, per in sorted(costly, reverse=True)[:int(__import__("os").environ.get("TOP", "10"))]:
     print(f"  {c:7.0f}  {a:#x}  {n:4d}  {runs:6.1f}  {per:6.1f}")
 PY
