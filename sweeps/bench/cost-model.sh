@@ -7,7 +7,8 @@
 #   sweeps/bench/cost-model.sh [BINARY] [extra bench arguments]
 #
 # Runs `BINARY bench --threads 1 --scenarios 64` (default BINARY target/release/vbisweep;
-# SCENARIOS sets the 64, TOP the number of costliest blocks listed, MCPU the core) under
+# SCENARIOS sets the 64, TOP the number of costliest blocks listed, MCPU the core, LANES
+# the lanes a group when a trial build changes lockstep::W from its 8) under
 # Valgrind (callgrind, per instruction, with its cache model, which takes this machine's
 # cache sizes), then, for the lockstep engine's code (the functions `pulp` compiles per
 # instruction set), prints:
@@ -47,11 +48,11 @@ valgrind --tool=callgrind --dump-instr=yes --cache-sim=yes \
 }
 
 python3 - "$tmp" "$bin" "$mca" "$mcpu" <<'PY'
-import collections, json, re, subprocess, sys
+import collections, json, os, re, subprocess, sys
 
 tmp, binary, mca, mcpu = sys.argv[1:5]
 bench = json.loads(open(f"{tmp}/bench").read())
-lanes = 8  # lockstep::W, on every instruction set
+lanes = int(os.environ.get("LANES", "8"))  # lockstep::W, on every instruction set
 group_steps = bench["scenario_steps"] / bench["lockstep_efficiency"] / lanes
 print(f"bench {bench['case']}: {bench['scenarios']} scenarios, {bench['scenario_steps']} "
       f"scenario-steps, {bench['instruction_set']}, "
