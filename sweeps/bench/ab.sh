@@ -6,7 +6,7 @@
 #   sweeps/bench/ab.sh N BINARY_A BINARY_B [bench arguments]
 #
 # e.g. sweeps/bench/ab.sh 5 /tmp/before target/release/vbisweep --threads 1 --scenarios 2048
-# Needs python3 (to read `bench --json`). Not part of the tests.
+# Needs python3 (to read `bench --json`). Tested in tests/it/cli.rs.
 set -euo pipefail
 
 if [ $# -lt 3 ]; then
@@ -23,23 +23,25 @@ command -v python3 >/dev/null || { echo "ab: python3 not found" >&2; exit 2; }
 
 out=$(mktemp)
 trap 'rm -f "$out"' EXIT
+# Each call's line is keyed by the build's place (A or B), so that one binary given twice
+# still reads as two builds.
 for _ in $(seq "$rounds"); do
-    for bin in "$a" "$b"; do
-        printf '%s ' "$bin" >>"$out"
-        "$bin" bench --json "$@" >>"$out"
-    done
+    printf 'A ' >>"$out"
+    "$a" bench --json "$@" >>"$out"
+    printf 'B ' >>"$out"
+    "$b" bench --json "$@" >>"$out"
 done
 python3 - "$out" "$a" "$b" <<'PY'
 import json, statistics, sys
 
 path, a, b = sys.argv[1:4]
-runs = {a: [], b: []}
+runs = {"A": [], "B": []}
 for line in open(path):
-    name, _, doc = line.partition(" ")
-    runs[name].append(json.loads(doc))
-for name in (a, b):
-    rates = [r["scenario_steps_per_s"] for r in runs[name]]
-    ratios = [r["lockstep_speedup"] for r in runs[name] if r.get("lockstep_speedup")]
+    key, _, doc = line.partition(" ")
+    runs[key].append(json.loads(doc))
+for key, name in (("A", a), ("B", b)):
+    rates = [r["scenario_steps_per_s"] for r in runs[key]]
+    ratios = [r["lockstep_speedup"] for r in runs[key] if r.get("lockstep_speedup")]
     best_ratio = f", best {max(ratios):.2f}x the scalar engine" if ratios else ""
     print(f"{name}: best {max(rates):.3e}, median {statistics.median(rates):.3e} "
           f"scenario-steps/s over {len(rates)} calls{best_ratio}")

@@ -60,7 +60,7 @@ print(f"bench {bench['case']}: {bench['scenarios']} scenarios, {bench['scenario_
       f"lockstep efficiency {bench['lockstep_efficiency']:.3f}")
 
 # Per-instruction event counts of the functions pulp compiles per instruction set.
-events, counts, names = [], collections.defaultdict(lambda: None), {}
+events, counts, names = [], {}, {}
 current, address, after_call = "", 0, False
 for line in open(f"{tmp}/callgrind"):
     line = line.rstrip("\n")
@@ -93,9 +93,8 @@ for line in open(f"{tmp}/callgrind"):
         continue
     if "pulp::x86" in current and "imp_fastcall" in current:
         values = [int(v) for v in fields[2:]] + [0] * len(events)
-        old = counts[address] or [0] * len(events)
+        old = counts.get(address, [0] * len(events))
         counts[address] = [o + v for o, v in zip(old, values)]
-counts = {a: c for a, c in counts.items() if c is not None}
 if not counts:
     sys.exit("cost-model: no lockstep code ran (the bench's CPU engine is lockstep?)")
 ev = {e: i for i, e in enumerate(events)}

@@ -172,29 +172,18 @@ fn inputs_are_checked_before_anything_runs() {
 #[test]
 fn the_ab_script_alternates_two_builds_and_names_bad_arguments() {
     // sweeps/bench/ab.sh times two builds against each other; here the same build under
-    // two names (a link), one round each, at a small size.
+    // two names (a link), two rounds, at a small size.
     let d = temp_dir("ab-script");
     let b = d.join("other-vbisweep");
     let _ = std::fs::remove_file(&b);
     std::os::unix::fs::symlink(env!("CARGO_BIN_EXE_vbisweep"), &b).unwrap();
     let exe = env!("CARGO_BIN_EXE_vbisweep");
-    let args = [
-        exe,
-        b.to_str().unwrap(),
-        "--scenarios",
-        "8",
-        "--threads",
-        "1",
-    ];
-    let text = run_script(
-        "bash",
-        "sweeps/bench/ab.sh",
-        &[&["2"], &args[..]].concat(),
-        &[],
-    );
+    let other = b.to_str().unwrap();
+    let args = ["2", exe, other, "--scenarios", "8", "--threads", "1"];
+    let text = run_script("bash", "sweeps/bench/ab.sh", &args, &[]);
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 2, "{text}");
-    for (line, name) in lines.iter().zip([exe, b.to_str().unwrap()]) {
+    for (line, name) in lines.iter().zip([exe, other]) {
         assert!(line.starts_with(&format!("{name}: best ")), "{line}");
         assert!(
             line.contains("over 2 calls") && line.contains("x the scalar engine"),
@@ -208,7 +197,7 @@ fn the_ab_script_alternates_two_builds_and_names_bad_arguments() {
     // A round count that is not a number: exit 2, named.
     let o = std::process::Command::new("bash")
         .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/bench/ab.sh"))
-        .args(["two", exe, b.to_str().unwrap()])
+        .args(["two", exe, other])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
