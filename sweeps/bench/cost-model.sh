@@ -11,7 +11,7 @@
 # the lanes a group when a trial build changes lockstep::W from its 8) under
 # Valgrind (callgrind, per instruction, with its cache model, which takes this machine's
 # cache sizes), then, for the lockstep engine's code (the functions `pulp` compiles per
-# instruction set), prints:
+# instruction set, and the out-of-line slow path of its shape lookup), prints:
 #   - instructions per lane-step and per group step (W lanes);
 #   - the hot code's size in 64-byte lines (executed at least once per two group steps)
 #     and the most of them that share one set of a 32 KB, 8-way instruction cache (Zen 3's
@@ -59,7 +59,8 @@ print(f"bench {bench['case']}: {bench['scenarios']} scenarios, {bench['scenario_
       f"{bench['mean_iterations_per_step']:.3f} iterations/step, "
       f"lockstep efficiency {bench['lockstep_efficiency']:.3f}")
 
-# Per-instruction event counts of the functions pulp compiles per instruction set.
+# Per-instruction event counts of the functions pulp compiles per instruction set, and of
+# the shape lookup's slow path (`HermiteShapes::relocate`, kept out of line on purpose).
 events, counts, names = [], {}, {}
 current, address, after_call = "", 0, False
 for line in open(f"{tmp}/callgrind"):
@@ -91,7 +92,7 @@ for line in open(f"{tmp}/callgrind"):
     if after_call:  # the inclusive cost of a call, not this instruction's own
         after_call = False
         continue
-    if "pulp::x86" in current and "imp_fastcall" in current:
+    if ("pulp::x86" in current and "imp_fastcall" in current) or "HermiteShapes::relocate" in current:
         values = [int(v) for v in fields[2:]] + [0] * len(events)
         old = counts.get(address, [0] * len(events))
         counts[address] = [o + v for o, v in zip(old, values)]

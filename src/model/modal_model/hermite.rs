@@ -50,6 +50,9 @@ pub struct ElementIndex {
     pub(crate) x0: f64,
     pub(crate) inv_width: f64,
     pub(crate) first: Vec<u32>,
+    /// Per element e: the bin coordinate below which the lookup finds e for the x inside
+    /// (nodes[e], nodes[e + 1]) (`LaneElements::held`).
+    pub(crate) bin_limit: Vec<f64>,
 }
 
 impl ElementIndex {
@@ -63,11 +66,21 @@ impl ElementIndex {
                 let xb = x0 + b as f64 * width;
                 (nodes.partition_point(|&xn| xn <= xb).saturating_sub(1)).min(elements - 1) as u32
             })
+            .collect::<Vec<u32>>();
+        // `element(x)` is e for every x with nodes[e] < x ≤ nodes[e + 1] whose bin b starts
+        // its scan at an element ≤ e (the scan then stops at e): b ≤ the last bin whose
+        // first element is ≤ e, i.e. t = (x − x₀)/width < that bin + 1.
+        let bin_limit = (0..elements)
+            .map(|e| match first.partition_point(|&f| f as usize <= e) {
+                b if b == bins => f64::INFINITY,
+                b => b as f64,
+            })
             .collect();
         ElementIndex {
             x0,
             inv_width: 1.0 / width,
             first,
+            bin_limit,
         }
     }
 
@@ -218,22 +231,18 @@ impl ShapeEval for HermiteShapes {
         residual: &mut [[f64; W]],
     ) {
         let n = self.modes;
-        let (inside, elem, w) = self.lane_weights(x, rail);
         let influence = self.influence.as_ref().filter(|_| rail == 0);
         let sections = influence.map_or(0, |inf| inf.sections.len());
         cache.follow(rail, n + sections);
-        // A lane's rows change only when its point enters another element (every few
-        // steps): they are copied into its lane then, instead of gathered every step.
-        for l in 0..W {
-            if cache.elem[l] != elem[l] {
-                cache.load(l, elem[l], 0, n, &self.value[rail], &self.slope[rail]);
-                if let Some(inf) = influence {
-                    let (sv, st) = (&inf.residual_value, &inf.residual_slope);
-                    cache.load(l, elem[l], n, sections, sv, st);
-                }
-                cache.elem[l] = elem[l];
-            }
+        // Most steps every lane's point is where the element lookup found it last step:
+        // a few whole-lane comparisons say so, and the per-lane lookup (scalar, with a
+        // data-dependent scan) runs only on the steps where some lane's answer changes.
+        let held = cache.held(x, &self.index[rail]);
+        if !held.iter().all(|&h| h) {
+            self.relocate(x, rail, &held, cache, influence, n, sections);
         }
+        let w = hermite_weights(x, &cache.x0, &cache.h);
+        let inside = cache.inside;
         let modes = CachedRows { cache, first: 0 };
         let lines = influence.map(|inf| (inf, CachedRows { cache, first: n }));
         self.fill_lanes::<SLOPES, W, V>(simd, x, &inside, &w, &modes, lines, phi, dphi, residual);
@@ -241,46 +250,55 @@ impl ShapeEval for HermiteShapes {
 }
 
 impl HermiteShapes {
-    /// Each lane's element (element 0 off the line, where the lane's values are zeroed at
-    /// the end) and its Hermite weights (w[0..4] the values', w[4..8] the slopes'), as
-    /// whole-lane arithmetic: the lookup's branches kept out of it, so that the weights
-    /// vectorise across lanes.
-    #[inline(always)]
-    fn lane_weights<const W: usize>(
+    /// The element of each lane not `held` by the scalar lookup (element 0 off the line,
+    /// where the lane's values are zeroed at the end), its rows copied into `cache` where
+    /// it changed, and the bounds within which `LaneElements::held` keeps it.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(never)]
+    fn relocate<const W: usize>(
         &self,
         x: &[f64; W],
         rail: usize,
-    ) -> ([bool; W], [usize; W], [[f64; W]; 8]) {
+        held: &[bool; W],
+        cache: &mut LaneElements<W>,
+        influence: Option<&InfluenceColumns>,
+        n: usize,
+        sections: usize,
+    ) {
         let nodes = &self.x[rail];
+        let index = &self.index[rail];
         let last = nodes.len() - 1;
-        let mut inside = [false; W];
-        let mut elem = [0usize; W];
-        let (mut x0, mut h) = ([0.0; W], [1.0; W]);
-        for l in 0..W {
-            inside[l] = x[l] >= nodes[0] && x[l] <= nodes[last];
-            let e = if inside[l] {
-                self.index[rail].element(nodes, x[l])
+        for l in (0..W).filter(|&l| !held[l]) {
+            let inside = x[l] >= nodes[0] && x[l] <= nodes[last];
+            let e = if inside {
+                index.element(nodes, x[l])
             } else {
                 0
             };
-            elem[l] = e;
-            x0[l] = nodes[e];
-            h[l] = nodes[e + 1] - nodes[e];
+            if cache.elem[l] != e {
+                cache.load(l, e, 0, n, &self.value[rail], &self.slope[rail]);
+                if let Some(inf) = influence {
+                    let (sv, st) = (&inf.residual_value, &inf.residual_slope);
+                    cache.load(l, e, n, sections, sv, st);
+                }
+                cache.elem[l] = e;
+            }
+            cache.inside[l] = inside;
+            cache.x0[l] = nodes[e];
+            cache.h[l] = nodes[e + 1] - nodes[e];
+            // Held while in the open-closed element with its bin limit (`ElementIndex`), or
+            // off the line on the same side.
+            (cache.lo[l], cache.hi[l], cache.tmax[l]) = if inside {
+                (nodes[e], nodes[e + 1], index.bin_limit[e])
+            } else if x[l] < nodes[0] {
+                (f64::NEG_INFINITY, nodes[0].next_down(), f64::INFINITY)
+            } else if x[l] > nodes[last] {
+                (nodes[last], f64::INFINITY, f64::INFINITY)
+            } else {
+                // NaN: looked up again every step.
+                (f64::NAN, f64::NAN, f64::NAN)
+            };
         }
-        let mut w = [[0.0; W]; 8];
-        for l in 0..W {
-            let (h, s) = (h[l], (x[l] - x0[l]) / h[l]);
-            let (s2, s3) = (s * s, s * s * s);
-            w[0][l] = 1.0 - 3.0 * s2 + 2.0 * s3;
-            w[1][l] = h * (s - 2.0 * s2 + s3);
-            w[2][l] = 3.0 * s2 - 2.0 * s3;
-            w[3][l] = h * (s3 - s2);
-            w[4][l] = (6.0 * s2 - 6.0 * s) / h;
-            w[5][l] = 1.0 - 4.0 * s + 3.0 * s2;
-            w[6][l] = (6.0 * s - 6.0 * s2) / h;
-            w[7][l] = 3.0 * s2 - 2.0 * s;
-        }
-        (inside, elem, w)
     }
 
     /// The shapes (and slopes) and the influence lines' residuals of every lane from its
@@ -303,8 +321,8 @@ impl HermiteShapes {
         for pass in 0..1 + SLOPES as usize {
             let out = if pass == 0 { &mut *phi } else { &mut *dphi };
             let wk = &w[4 * pass..4 * pass + 4];
-            for (i, o) in out[..n].iter_mut().enumerate() {
-                *o = inside_or_zero(inside, modes.combine(simd, i, wk));
+            for (o, row) in out[..n].iter_mut().zip(modes.columns()) {
+                *o = inside_or_zero(inside, combine(simd, row, wk));
             }
         }
         // Off the line every residual is 0; on it only the influence lines' are written
@@ -314,8 +332,8 @@ impl HermiteShapes {
             *r = inside_or_zero(inside, *r);
         }
         if let Some((inf, rows)) = lines {
-            for (j, (r, &sj)) in residual.iter_mut().zip(&inf.sections).enumerate() {
-                let mut out = rows.combine(simd, j, &w[..4]);
+            for ((r, &sj), row) in residual.iter_mut().zip(&inf.sections).zip(rows.columns()) {
+                let mut out = combine(simd, row, &w[..4]);
                 for l in 0..W {
                     out[l] -= 0.5 * (x[l] - sj).abs();
                 }
@@ -323,6 +341,26 @@ impl HermiteShapes {
             }
         }
     }
+}
+
+/// The Hermite weights of every lane at x in its element [x0, x0 + h] (w[0..4] the
+/// values', w[4..8] the slopes'): `eval_residual`'s expressions, as whole-lane arithmetic.
+#[inline(always)]
+fn hermite_weights<const W: usize>(x: &[f64; W], x0: &[f64; W], h: &[f64; W]) -> [[f64; W]; 8] {
+    let mut w = [[0.0; W]; 8];
+    for l in 0..W {
+        let (h, s) = (h[l], (x[l] - x0[l]) / h[l]);
+        let (s2, s3) = (s * s, s * s * s);
+        w[0][l] = 1.0 - 3.0 * s2 + 2.0 * s3;
+        w[1][l] = h * (s - 2.0 * s2 + s3);
+        w[2][l] = 3.0 * s2 - 2.0 * s3;
+        w[3][l] = h * (s3 - s2);
+        w[4][l] = (6.0 * s2 - 6.0 * s) / h;
+        w[5][l] = 1.0 - 4.0 * s + 3.0 * s2;
+        w[6][l] = (6.0 * s - 6.0 * s2) / h;
+        w[7][l] = 3.0 * s2 - 2.0 * s;
+    }
+    w
 }
 
 /// Each lane's element and the rows of its two nodes in structure-of-arrays form (for each
@@ -333,6 +371,15 @@ impl HermiteShapes {
 pub struct LaneElements<const W: usize> {
     rail: usize,
     elem: [usize; W],
+    /// Each lane on the line, and its element's first node and length.
+    inside: [bool; W],
+    x0: [f64; W],
+    h: [f64; W],
+    /// The lookup gives each lane the same answer while lo < x ≤ hi and the bin
+    /// coordinate (x − x₀)/width < tmax (`HermiteShapes::relocate`); NaN: nothing held.
+    lo: [f64; W],
+    hi: [f64; W],
+    tmax: [f64; W],
     rows: Vec<LaneRow<W>>,
 }
 
@@ -348,6 +395,12 @@ impl<const W: usize> LaneElements<W> {
         LaneElements {
             rail: 0,
             elem: [usize::MAX; W],
+            inside: [false; W],
+            x0: [0.0; W],
+            h: [1.0; W],
+            lo: [f64::NAN; W],
+            hi: [f64::NAN; W],
+            tmax: [f64::NAN; W],
             rows: vec![LaneRow([0.0; W]); 4 * columns],
         }
     }
@@ -362,7 +415,20 @@ impl<const W: usize> LaneElements<W> {
         if rail != self.rail {
             self.rail = rail;
             self.elem = [usize::MAX; W];
+            self.lo = [f64::NAN; W];
         }
+    }
+
+    /// The lanes whose lookup would give their cached answer (whole-lane comparisons, `&`
+    /// not `&&`, so that they stay vector instructions).
+    #[inline(always)]
+    fn held(&self, x: &[f64; W], index: &ElementIndex) -> [bool; W] {
+        let mut held = [false; W];
+        for l in 0..W {
+            let t = (x[l] - index.x0) * index.inv_width;
+            held[l] = (x[l] > self.lo[l]) & (x[l] <= self.hi[l]) & (t < self.tmax[l]);
+        }
+        held
     }
 
     /// Lane `l`'s rows of element `e` for the `count` columns of a node-major table,
@@ -395,20 +461,26 @@ struct CachedRows<'a, const W: usize> {
 }
 
 impl<const W: usize> CachedRows<'_, W> {
-    /// Column i at every lane: w0 v_a + w1 t_a + w2 v_b + w3 t_b with a, b the lane's
-    /// element's two nodes (the scalar `eval_residual`'s expression and order).
-    /// (On the instruction set's registers: see `lanewise`.)
+    /// The columns from `first` on, each its four rows (by `chunks_exact`: an index range
+    /// per column cost its bounds checks every step).
     #[inline(always)]
-    fn combine<V: pulp::Simd>(&self, simd: V, i: usize, w: &[[f64; W]]) -> [f64; W] {
-        let row = &self.cache.rows[4 * (self.first + i)..4 * (self.first + i) + 4];
-        let (add, mul) = (|a, b| simd.add_f64s(a, b), |a, b| simd.mul_f64s(a, b));
-        let x = [
-            &w[0], &row[0].0, &w[1], &row[1].0, &w[2], &row[2].0, &w[3], &row[3].0,
-        ];
-        lanewise::<V, W, 8>(x, |[w0, r0, w1, r1, w2, r2, w3, r3]| {
-            add(add(add(mul(w0, r0), mul(w1, r1)), mul(w2, r2)), mul(w3, r3))
-        })
+    fn columns(&self) -> std::slice::ChunksExact<'_, LaneRow<W>> {
+        self.cache.rows[4 * self.first..].chunks_exact(4)
     }
+}
+
+/// One column at every lane: w0 v_a + w1 t_a + w2 v_b + w3 t_b with a, b the lane's
+/// element's two nodes (the scalar `eval_residual`'s expression and order).
+/// (On the instruction set's registers: see `lanewise`.)
+#[inline(always)]
+fn combine<V: pulp::Simd, const W: usize>(simd: V, row: &[LaneRow<W>], w: &[[f64; W]]) -> [f64; W] {
+    let (add, mul) = (|a, b| simd.add_f64s(a, b), |a, b| simd.mul_f64s(a, b));
+    let x = [
+        &w[0], &row[0].0, &w[1], &row[1].0, &w[2], &row[2].0, &w[3], &row[3].0,
+    ];
+    lanewise::<V, W, 8>(x, |[w0, r0, w1, r1, w2, r2, w3, r3]| {
+        add(add(add(mul(w0, r0), mul(w1, r1)), mul(w2, r2)), mul(w3, r3))
+    })
 }
 
 /// Slopes of the natural cubic spline through (x, y): the C² interpolant used when
@@ -568,6 +640,59 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_lanes_held_in_their_elements_get_the_scalar_lookup_bit_for_bit() {
+        // Steps far shorter than the elements, so that most steps every lane stays where
+        // it was (`held`: the per-lane lookup skipped): on nodes spaced 0.1 (not exact in
+        // binary, so bins and nodes meet within rounding), with steps that land on nodes
+        // exactly, walk off both ends and back, and one lane that goes backwards.
+        let nodes: Vec<f64> = (0..=20).map(|k| k as f64 * 0.1).collect();
+        let value: Vec<f64> = nodes.iter().map(|x| (3.0 * x).sin()).collect();
+        let slope: Vec<f64> = nodes.iter().map(|x| 3.0 * (3.0 * x).cos()).collect();
+        let h = HermiteShapes::new(1, vec![nodes.clone()], vec![value], vec![slope]);
+        const W: usize = 8;
+        let mut cache = LaneElements::<W>::new(1);
+        let mut x: [f64; W] = std::array::from_fn(|l| -0.05 + 0.29 * l as f64);
+        let (mut held, mut steps) = (0, 0);
+        for step in 0..6000 {
+            for l in 0..W {
+                x[l] += if l == 3 {
+                    -7.3e-4
+                } else {
+                    1e-3 * (1.0 + l as f64 / 8.0)
+                };
+                if x[l] > 2.1 {
+                    x[l] = -0.1;
+                } else if x[l] < -0.1 {
+                    x[l] = 2.05;
+                }
+            }
+            if step % 97 == 0 {
+                x[step % W] = nodes[step % nodes.len()];
+            }
+            held += cache.held(&x, &h.index[0]).iter().all(|&h| h) as usize;
+            steps += 1;
+            let (mut phi, mut dphi) = ([[0.0; W]; 1], [[0.0; W]; 1]);
+            h.eval_residual_lanes::<true, W, _>(
+                pulp::Scalar::new(),
+                &x,
+                0,
+                &mut cache,
+                &mut phi,
+                &mut dphi,
+                &mut [],
+            );
+            for l in 0..W {
+                let (mut p, mut d) = ([0.0; 1], [0.0; 1]);
+                h.eval::<true>(x[l], 0, &mut p, &mut d);
+                assert_eq!(phi[0][l].to_bits(), p[0].to_bits(), "x = {}", x[l]);
+                assert_eq!(dphi[0][l].to_bits(), d[0].to_bits(), "x = {}", x[l]);
+            }
+        }
+        // The shortcut is taken on most steps (else this test would not test it).
+        assert!(held > steps / 2, "held on {held} of {steps} steps");
     }
 
     #[test]

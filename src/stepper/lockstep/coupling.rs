@@ -101,11 +101,11 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
             // and its rail terms (the contact count a constant: unrolled, in registers).
             let w = s.relaxation;
             let (diff2, step2, norm2, next_rail) = match nc {
-                0 => iterate::<0>(&mut d.rows, &force, w),
-                1 => iterate::<1>(&mut d.rows, &force, w),
-                2 => iterate::<2>(&mut d.rows, &force, w),
-                3 => iterate::<3>(&mut d.rows, &force, w),
-                _ => iterate::<MAX_CONTACTS>(&mut d.rows, &force, w),
+                0 => iterate::<V, 0>(simd, &mut d.rows, &force, w),
+                1 => iterate::<V, 1>(simd, &mut d.rows, &force, w),
+                2 => iterate::<V, 2>(simd, &mut d.rows, &force, w),
+                3 => iterate::<V, 3>(simd, &mut d.rows, &force, w),
+                _ => iterate::<V, MAX_CONTACTS>(simd, &mut d.rows, &force, w),
             };
             // NaN compares false: a blown-up iteration never counts as converged.
             let test = diff2
@@ -129,9 +129,6 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
                 for c in 0..MAX_CONTACTS {
                     out.force[c] = L::select(&finishing, force[c], out.force[c]);
                 }
-                for (q1, row) in d.q1.iter_mut().zip(&d.rows) {
-                    *q1 = L::select(&finishing, row.q_prime, *q1);
-                }
             }
             let mut any = false;
             for l in 0..W {
@@ -139,6 +136,15 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
                 any |= running[l];
             }
             if !any {
+                // q1 = u + Σ_c D⁻¹φ_c F_c at each lane's final forces: its last q′, the same
+                // operations in the same order (kept per iteration, it was a masked store).
+                match nc {
+                    0 => modal_state::<V, 0>(simd, &d.rows, &out.force, &mut d.q1),
+                    1 => modal_state::<V, 1>(simd, &d.rows, &out.force, &mut d.q1),
+                    2 => modal_state::<V, 2>(simd, &d.rows, &out.force, &mut d.q1),
+                    3 => modal_state::<V, 3>(simd, &d.rows, &out.force, &mut d.q1),
+                    _ => modal_state::<V, MAX_CONTACTS>(simd, &d.rows, &out.force, &mut d.q1),
+                }
                 return;
             }
             rail = next_rail;
@@ -184,33 +190,78 @@ fn predict<const NC: usize>(
 
 /// One iteration's pass over the modes with `NC` contacts: q′ = u + Σ_c D⁻¹φ_c F_c, the
 /// convergence norms |q′ − q_k|², |q′ − q|², |q′|², the relaxed next iterate and its rail
-/// terms.
+/// terms. One pass per register of lanes (two on AVX2, one on AVX-512), so that the sums
+/// and the forces stay in registers through the modes: the whole group at once spilled
+/// them and was bound by its loads and stores. Each lane's operations are the same, in the
+/// same order.
 #[inline(always)]
-fn iterate<const NC: usize>(
+fn iterate<V: pulp::Simd, const NC: usize>(
+    simd: V,
     rows: &mut [ModeRow],
     force: &[L; MAX_CONTACTS],
     relaxation: f64,
 ) -> (L, L, L, [L; MAX_CONTACTS]) {
+    let (add, sub, mul) = (
+        |a, b| simd.add_f64s(a, b),
+        |a, b| simd.sub_f64s(a, b),
+        |a, b| simd.mul_f64s(a, b),
+    );
+    let reg = |x: &L, j: usize| V::as_simd_f64s(&x.0).0[j];
     let (mut diff2, mut step2, mut norm2) = (L::ZERO, L::ZERO, L::ZERO);
     let mut next_rail = [L::ZERO; MAX_CONTACTS];
-    for row in rows.iter_mut() {
-        let mut qp = row.u;
-        for c in 0..NC {
-            qp += row.dphi[c] * force[c];
+    let registers = V::as_simd_f64s(&L::ZERO.0).0.len();
+    let (w, zero) = (simd.splat_f64s(relaxation), simd.splat_f64s(0.0));
+    for j in 0..registers {
+        let f: [V::f64s; NC] = std::array::from_fn(|c| reg(&force[c], j));
+        let (mut d2, mut s2, mut n2) = (zero, zero, zero);
+        let mut rail = [zero; NC];
+        for row in rows.iter_mut() {
+            let mut qp = reg(&row.u, j);
+            for c in 0..NC {
+                qp = add(qp, mul(reg(&row.dphi[c], j), f[c]));
+            }
+            let qk = reg(&row.q_k, j);
+            let dq = sub(qp, qk);
+            let e = sub(qp, reg(&row.q, j));
+            d2 = add(d2, mul(dq, dq));
+            s2 = add(s2, mul(e, e));
+            n2 = add(n2, mul(qp, qp));
+            let qn = add(qk, mul(w, dq));
+            V::as_mut_simd_f64s(&mut row.q_k.0).0[j] = qn;
+            for c in 0..NC {
+                rail[c] = add(rail[c], mul(reg(&row.psi[c], j), qn));
+            }
         }
-        row.q_prime = qp;
-        let dq = qp - row.q_k;
-        let e = qp - row.q;
-        diff2 += dq * dq;
-        step2 += e * e;
-        norm2 += qp * qp;
-        let qn = row.q_k + relaxation * dq;
-        row.q_k = qn;
+        V::as_mut_simd_f64s(&mut diff2.0).0[j] = d2;
+        V::as_mut_simd_f64s(&mut step2.0).0[j] = s2;
+        V::as_mut_simd_f64s(&mut norm2.0).0[j] = n2;
         for c in 0..NC {
-            next_rail[c] += row.psi[c] * qn;
+            V::as_mut_simd_f64s(&mut next_rail[c].0).0[j] = rail[c];
         }
     }
     (diff2, step2, norm2, next_rail)
+}
+
+/// q = u + Σ_c D⁻¹φ_c F_c over the modes (`iterate`'s q′, register by register).
+#[inline(always)]
+fn modal_state<V: pulp::Simd, const NC: usize>(
+    simd: V,
+    rows: &[ModeRow],
+    force: &[L; MAX_CONTACTS],
+    q: &mut [L],
+) {
+    let reg = |x: &L, j: usize| V::as_simd_f64s(&x.0).0[j];
+    let registers = V::as_simd_f64s(&L::ZERO.0).0.len();
+    for j in 0..registers {
+        let f: [V::f64s; NC] = std::array::from_fn(|c| reg(&force[c], j));
+        for (q, row) in q.iter_mut().zip(rows) {
+            let mut qp = reg(&row.u, j);
+            for c in 0..NC {
+                qp = simd.add_f64s(qp, simd.mul_f64s(reg(&row.dphi[c], j), f[c]));
+            }
+            V::as_mut_simd_f64s(&mut q.0).0[j] = qp;
+        }
+    }
 }
 
 /// The car's matrix a0 M + Σ_c g_c l_c l_cᵀ over the contacts in contact (all of them

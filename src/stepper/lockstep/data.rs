@@ -45,9 +45,8 @@ pub(crate) struct ModeRow {
     pub u: L,
     /// The step's start q.
     pub q: L,
-    /// The iterate q_k and the last q′.
+    /// The iterate q_k.
     pub q_k: L,
-    pub q_prime: L,
     /// D⁻¹ φ_c and ψ_c of each contact.
     pub dphi: [L; MAX_CONTACTS],
     pub psi: [L; MAX_CONTACTS],
@@ -162,7 +161,6 @@ impl LaneData {
                     u: L::ZERO,
                     q: L::ZERO,
                     q_k: L::ZERO,
-                    q_prime: L::ZERO,
                     dphi: [L::ZERO; MAX_CONTACTS],
                     psi: [L::ZERO; MAX_CONTACTS],
                 };

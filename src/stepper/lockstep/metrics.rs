@@ -6,6 +6,16 @@ use super::lanes::{L, Mask, W};
 use crate::metrics::{LossOfContact, ScenarioMetrics};
 use crate::model::vehicle::ContactLaw;
 
+/// `value` in the lanes of `mask`, `neutral` (±∞, which max or min leaves alone) in the
+/// others: a running maximum then takes every lane as it is, where "the new maximum in
+/// the lanes of `mask`, else the old one" was compiled as a masked store into the
+/// accumulator, which the next step's load of it waited for (no forwarding from a masked
+/// store). The same values: max(m, −∞) is m.
+#[inline(always)]
+fn off_as(mask: &Mask, value: L, neutral: f64) -> L {
+    L::select(mask, value, L::splat(neutral))
+}
+
 pub(crate) struct LaneMetrics {
     law: ContactLaw,
     points: usize,
@@ -76,7 +86,7 @@ impl LaneMetrics {
     pub(crate) fn record_points<V: pulp::Simd>(&mut self, simd: V, mask: &Mask, w: &[L]) {
         for (m, wp) in self.max_down.iter_mut().zip(w) {
             let down = L::lanewise::<V, 1>([wp], |[w]| simd.neg_f64s(w));
-            *m = L::select(mask, m.max(down), *m);
+            *m = m.max(off_as(mask, down, f64::NEG_INFINITY));
         }
     }
 
@@ -85,7 +95,7 @@ impl LaneMetrics {
     pub(crate) fn record_point_accels<V: pulp::Simd>(&mut self, simd: V, mask: &Mask, a: &[L]) {
         for (m, ap) in self.max_deck_accel.iter_mut().zip(a) {
             let size = L::lanewise::<V, 1>([ap], |[a]| simd.abs_f64s(a));
-            *m = L::select(mask, m.max(size), *m);
+            *m = m.max(off_as(mask, size, f64::NEG_INFINITY));
         }
     }
 
@@ -106,11 +116,9 @@ impl LaneMetrics {
         for c in 0..force.len() {
             // + 0.0 turns the −0.0 of a lifted wheel into 0.
             let compression = -force[c] / wheels[c] + 0.0;
-            self.min_contact_force = L::select(
-                mask,
-                self.min_contact_force.min(compression),
-                self.min_contact_force,
-            );
+            self.min_contact_force =
+                self.min_contact_force
+                    .min(off_as(mask, compression, f64::INFINITY));
             let lost = match self.law {
                 ContactLaw::Bilateral => compression.lt(L::ZERO),
                 ContactLaw::Unilateral => active[c].map(|a| !a),
@@ -139,12 +147,11 @@ impl LaneMetrics {
 
     #[inline(always)]
     pub(crate) fn record_car(&mut self, mask: &Mask, accel: &L, disp_change: &L) {
-        self.max_car_accel = L::select(mask, self.max_car_accel.max(*accel), self.max_car_accel);
-        self.max_car_disp_change = L::select(
-            mask,
-            self.max_car_disp_change.max(*disp_change),
-            self.max_car_disp_change,
-        );
+        let off = f64::NEG_INFINITY;
+        self.max_car_accel = self.max_car_accel.max(off_as(mask, *accel, off));
+        self.max_car_disp_change = self
+            .max_car_disp_change
+            .max(off_as(mask, *disp_change, off));
     }
 
     #[inline(always)]

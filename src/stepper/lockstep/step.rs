@@ -144,9 +144,12 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     d.force = sol.force;
     // The tracked points: deflections (with the moments' static correction) and the
     // accelerations at the deflection points.
-    let points = m.points;
-    for (p, w) in d.wpoint.iter_mut().enumerate() {
-        *w = dot_shared(&points.phi[p * n..(p + 1) * n], &d.q);
+    // (Rows by `chunks_exact`, not index ranges: a range's bounds checks and set-up cost as
+    // much as an 8-mode sum's arithmetic. A model has at least one mode: validated.)
+    let rows = || m.points.phi.chunks_exact(n.max(1));
+    let q = &d.q[..n];
+    for (w, row) in d.wpoint.iter_mut().zip(rows()) {
+        *w = dot_shared(row, q);
     }
     let first = d.wpoint.len() - mm;
     for j in 0..mm {
@@ -156,8 +159,9 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
         }
         d.wpoint[first + j] += sum;
     }
-    for (p, a) in d.apoint.iter_mut().enumerate() {
-        *a = dot_shared(&points.phi[p * n..(p + 1) * n], &d.qdd);
+    let qdd = &d.qdd[..n];
+    for (a, row) in d.apoint.iter_mut().zip(rows()) {
+        *a = dot_shared(row, qdd);
     }
     // The metrics: the solver's counts always, the response while finite.
     acc.record_solver(&d.clock.live, &sol.iterations, &sol.converged);
@@ -183,8 +187,8 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
 /// The tracked points' deflections of every lane (a lane's start).
 pub(crate) fn point_deflections<S: ShapeEval>(m: &LaneModel<S>, d: &mut LaneData) {
     let n = m.n;
-    for (p, w) in d.wpoint.iter_mut().enumerate() {
-        *w = dot_shared(&m.points.phi[p * n..(p + 1) * n], &d.q);
+    for (w, row) in d.wpoint.iter_mut().zip(m.points.phi.chunks_exact(n.max(1))) {
+        *w = dot_shared(row, &d.q[..n]);
     }
 }
 
