@@ -23,6 +23,7 @@
 #     block's cycles as if it looped on itself (a short block whose result feeds itself
 #     counts its whole latency); beside it the ports' bound alone (each block's
 #     throughput without its dependencies). Comparisons between builds, not times;
+#   - the masked stores executed (which neither model charges: see below);
 #   - the blocks that cost most.
 # Needs valgrind, objdump, python3 and llvm-mca (Debian: valgrind, binutils, python3,
 # llvm-14). Not part of the tests.
@@ -122,12 +123,14 @@ lo, hi = min(counts), max(counts)
 dis = subprocess.run(["objdump", "-d", "--no-show-raw-insn", f"--start-address={lo}",
                       f"--stop-address={hi + 16}", binary],
                      capture_output=True, text=True, check=True).stdout
-blocks, block = [], []
+blocks, block, masked = [], [], 0
 for line in dis.splitlines():
     m = re.match(r"\s*([0-9a-f]+):\s+(\S+)\s*(.*)", line)
     if not m:
         continue
     a, op, args = int(m.group(1), 16), m.group(2), m.group(3)
+    if a in counts and "maskmov" in op and args.split("#")[0].strip().endswith(")"):
+        masked += counts[a][ev["Ir"]]
     if a not in counts:
         if block:
             blocks.append(block)
@@ -160,6 +163,10 @@ for b in blocks:
     costly.append((per_run * runs, b[0][0], len(b), runs, per_run))
 print(f"llvm-mca ({mcpu}): {cycles:.0f} cycles per group step (back end only); "
       f"{resources:.0f} by the execution ports' throughput alone")
+# Neither model charges what a masked store costs on this core: a build with 53 per group
+# step (selects on memory, "new value in these lanes, else the old") ran 20-26 % slower
+# than one without at about the same modelled cycles (sixteenth session): ~15 cycles each.
+print(f"masked stores (vmaskmov, vpmaskmov): {masked / group_steps:.1f} per group step")
 print("costliest blocks (cycles per group step, address, instructions, runs per group step, cycles per run):")
 for c, a, n, runs, per in sorted(costly, reverse=True)[:int(__import__("os").environ.get("TOP", "10"))]:
     print(f"  {c:7.0f}  {a:#x}  {n:4d}  {runs:6.1f}  {per:6.1f}")
