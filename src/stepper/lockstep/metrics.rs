@@ -9,8 +9,8 @@ use crate::model::vehicle::ContactLaw;
 /// `value` in the lanes of `mask`, `neutral` (±∞, which max or min leaves alone) in the
 /// others: a running maximum then takes every lane as it is, where "the new maximum in
 /// the lanes of `mask`, else the old one" was compiled as a masked store into the
-/// accumulator, which the next step's load of it waited for (no forwarding from a masked
-/// store). The same values: max(m, −∞) is m.
+/// accumulator, slow on the cores measured (README, Speed). The same values: max(m, −∞)
+/// is m.
 #[inline(always)]
 fn off_as(mask: &Mask, value: L, neutral: f64) -> L {
     L::select(mask, value, L::splat(neutral))

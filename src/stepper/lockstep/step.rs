@@ -145,7 +145,8 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     // The tracked points: deflections (with the moments' static correction) and the
     // accelerations at the deflection points.
     // (Rows by `chunks_exact`, not index ranges: a range's bounds checks and set-up cost as
-    // much as an 8-mode sum's arithmetic. A model has at least one mode: validated.)
+    // much as an 8-mode sum's arithmetic. A model has at least one mode, validated; the
+    // max(1) only keeps `chunks_exact` from panicking.)
     let rows = || m.points.phi.chunks_exact(n.max(1));
     let q = &d.q[..n];
     for (w, row) in d.wpoint.iter_mut().zip(rows()) {
