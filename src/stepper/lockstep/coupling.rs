@@ -188,7 +188,23 @@ fn predict<const NC: usize>(
     rail
 }
 
-/// One iteration's pass over the modes with `NC` contacts: q′ = u + Σ_c D⁻¹φ_c F_c, the
+/// q′ = u + Σ_c D⁻¹φ_c F_c of one mode on register `j` of lanes (`f`: that register of
+/// each contact's force): `iterate`'s and `modal_state`'s one sum.
+#[inline(always)]
+fn q_prime<V: pulp::Simd, const NC: usize>(
+    simd: V,
+    row: &ModeRow,
+    f: &[V::f64s; NC],
+    j: usize,
+) -> V::f64s {
+    let mut qp = row.u.reg::<V>(j);
+    for c in 0..NC {
+        qp = simd.add_f64s(qp, simd.mul_f64s(row.dphi[c].reg::<V>(j), f[c]));
+    }
+    qp
+}
+
+/// One iteration's pass over the modes with `NC` contacts: q′ (`q_prime`), the
 /// convergence norms |q′ − q_k|², |q′ − q|², |q′|², the relaxed next iterate and its rail
 /// terms. One pass per register of lanes (two on AVX2, one on AVX-512), so that the sums
 /// and the forces stay in registers through the modes: the whole group at once spilled
@@ -206,43 +222,38 @@ fn iterate<V: pulp::Simd, const NC: usize>(
         |a, b| simd.sub_f64s(a, b),
         |a, b| simd.mul_f64s(a, b),
     );
-    let reg = |x: &L, j: usize| V::as_simd_f64s(&x.0).0[j];
     let (mut diff2, mut step2, mut norm2) = (L::ZERO, L::ZERO, L::ZERO);
     let mut next_rail = [L::ZERO; MAX_CONTACTS];
-    let registers = V::as_simd_f64s(&L::ZERO.0).0.len();
     let (w, zero) = (simd.splat_f64s(relaxation), simd.splat_f64s(0.0));
-    for j in 0..registers {
-        let f: [V::f64s; NC] = std::array::from_fn(|c| reg(&force[c], j));
+    for j in 0..L::registers::<V>() {
+        let f: [V::f64s; NC] = std::array::from_fn(|c| force[c].reg::<V>(j));
         let (mut d2, mut s2, mut n2) = (zero, zero, zero);
         let mut rail = [zero; NC];
         for row in rows.iter_mut() {
-            let mut qp = reg(&row.u, j);
-            for c in 0..NC {
-                qp = add(qp, mul(reg(&row.dphi[c], j), f[c]));
-            }
-            let qk = reg(&row.q_k, j);
+            let qp = q_prime::<V, NC>(simd, row, &f, j);
+            let qk = row.q_k.reg::<V>(j);
             let dq = sub(qp, qk);
-            let e = sub(qp, reg(&row.q, j));
+            let e = sub(qp, row.q.reg::<V>(j));
             d2 = add(d2, mul(dq, dq));
             s2 = add(s2, mul(e, e));
             n2 = add(n2, mul(qp, qp));
             let qn = add(qk, mul(w, dq));
-            V::as_mut_simd_f64s(&mut row.q_k.0).0[j] = qn;
+            row.q_k.set_reg::<V>(j, qn);
             for c in 0..NC {
-                rail[c] = add(rail[c], mul(reg(&row.psi[c], j), qn));
+                rail[c] = add(rail[c], mul(row.psi[c].reg::<V>(j), qn));
             }
         }
-        V::as_mut_simd_f64s(&mut diff2.0).0[j] = d2;
-        V::as_mut_simd_f64s(&mut step2.0).0[j] = s2;
-        V::as_mut_simd_f64s(&mut norm2.0).0[j] = n2;
+        diff2.set_reg::<V>(j, d2);
+        step2.set_reg::<V>(j, s2);
+        norm2.set_reg::<V>(j, n2);
         for c in 0..NC {
-            V::as_mut_simd_f64s(&mut next_rail[c].0).0[j] = rail[c];
+            next_rail[c].set_reg::<V>(j, rail[c]);
         }
     }
     (diff2, step2, norm2, next_rail)
 }
 
-/// q = u + Σ_c D⁻¹φ_c F_c over the modes (`iterate`'s q′, register by register).
+/// q = q′ over the modes at the forces given (`q_prime`, register by register).
 #[inline(always)]
 fn modal_state<V: pulp::Simd, const NC: usize>(
     simd: V,
@@ -250,16 +261,10 @@ fn modal_state<V: pulp::Simd, const NC: usize>(
     force: &[L; MAX_CONTACTS],
     q: &mut [L],
 ) {
-    let reg = |x: &L, j: usize| V::as_simd_f64s(&x.0).0[j];
-    let registers = V::as_simd_f64s(&L::ZERO.0).0.len();
-    for j in 0..registers {
-        let f: [V::f64s; NC] = std::array::from_fn(|c| reg(&force[c], j));
+    for j in 0..L::registers::<V>() {
+        let f: [V::f64s; NC] = std::array::from_fn(|c| force[c].reg::<V>(j));
         for (q, row) in q.iter_mut().zip(rows) {
-            let mut qp = reg(&row.u, j);
-            for c in 0..NC {
-                qp = simd.add_f64s(qp, simd.mul_f64s(reg(&row.dphi[c], j), f[c]));
-            }
-            V::as_mut_simd_f64s(&mut q.0).0[j] = qp;
+            q.set_reg::<V>(j, q_prime::<V, NC>(simd, row, &f, j));
         }
     }
 }

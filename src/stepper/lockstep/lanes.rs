@@ -67,6 +67,25 @@ impl L {
         out
     }
 
+    /// How many of the instruction set's registers hold one `L` (two on AVX2, one on
+    /// AVX-512).
+    #[inline(always)]
+    pub fn registers<V: pulp::Simd>() -> usize {
+        V::as_simd_f64s(&L::ZERO.0).0.len()
+    }
+
+    /// The `j`-th register of lanes.
+    #[inline(always)]
+    pub fn reg<V: pulp::Simd>(&self, j: usize) -> V::f64s {
+        V::as_simd_f64s(&self.0).0[j]
+    }
+
+    /// Sets the `j`-th register of lanes.
+    #[inline(always)]
+    pub fn set_reg<V: pulp::Simd>(&mut self, j: usize, v: V::f64s) {
+        V::as_mut_simd_f64s(&mut self.0).0[j] = v;
+    }
+
     /// `f` on each of the instruction set's registers that hold the lanes of `x`
     /// (`modal_model::lanewise`: vector instructions as written, where the loop vectorizer
     /// had turned some loops over the modes into gathers of one lane across modes).
@@ -213,6 +232,17 @@ pub fn dot_shared(a: &[f64], b: &[L]) -> L {
         s += *x * *y;
     }
     s
+}
+
+/// Each tracked row · q per lane, `rows` row-major with `n` columns (the scalar steppers'
+/// `point_deflections`). Rows by `chunks_exact`, not index ranges: a range's bounds checks
+/// and set-up cost as much as an 8-mode sum's arithmetic. (A model has at least one mode,
+/// validated; the max(1) only keeps `chunks_exact` from panicking.)
+#[inline(always)]
+pub fn point_sums(rows: &[f64], n: usize, q: &[L], out: &mut [L]) {
+    for (o, row) in out.iter_mut().zip(rows.chunks_exact(n.max(1))) {
+        *o = dot_shared(row, q);
+    }
 }
 
 /// The Newmark history terms over lanes as the scalar steppers form them, with a0 … a5

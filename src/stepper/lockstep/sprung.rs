@@ -12,7 +12,7 @@
 //! (`stepper::solve_coupled_system`): each lane's pivots are its own.
 
 use super::driver::{Clock, LaneSet, drive};
-use super::lanes::{History, L, Mask, W, dot, dot_shared};
+use super::lanes::{History, L, Mask, W, dot, point_sums};
 use super::metrics::LaneMetrics;
 use super::step::profile_at;
 use crate::batch::ScenarioInput;
@@ -372,9 +372,7 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
             }
         }
         let n = g.model.modes();
-        for (p, w) in d.wpoint.iter_mut().enumerate() {
-            *w = dot_shared(&g.points.phi[p * n..(p + 1) * n], &d.q);
-        }
+        point_sums(&g.points.phi, n, &d.q, &mut d.wpoint);
         let mut lane = [false; W];
         lane[l] = true;
         acc.record_points(self.simd, &lane, &d.wpoint);
@@ -661,9 +659,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     acc.record_solver(&live, &iterations, &converged);
     // The tracked points (the moments' static correction from the wheels on the structure).
     let points = g.points;
-    for (p, w) in d.wpoint.iter_mut().enumerate() {
-        *w = dot_shared(&points.phi[p * n..(p + 1) * n], &d.q);
-    }
+    point_sums(&points.phi, n, &d.q, &mut d.wpoint);
     let first = d.wpoint.len() - mm;
     for j in 0..mm {
         let mut sum = L::NEG_ZERO;
@@ -673,9 +669,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
         }
         d.wpoint[first + j] += sum;
     }
-    for (p, a) in d.apoint.iter_mut().enumerate() {
-        *a = dot_shared(&points.phi[p * n..(p + 1) * n], &d.qdd);
-    }
+    point_sums(&points.phi, n, &d.qdd, &mut d.apoint);
     let on = both(&live, &finite);
     acc.record_points(simd, &on, &d.wpoint);
     acc.record_point_accels(simd, &on, &d.apoint);

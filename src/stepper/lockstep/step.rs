@@ -5,7 +5,7 @@
 
 use super::coupling::{LaneCoupling, LaneSolution};
 use super::data::{LaneData, LaneModel};
-use super::lanes::{History, L, Mask, W, dot, dot_shared, lever_dot};
+use super::lanes::{History, L, Mask, W, dot, lever_dot, point_sums};
 use super::metrics::LaneMetrics;
 use crate::model::modal_model::ShapeEval;
 use crate::model::profile::{Elevation, ProfileTable};
@@ -144,14 +144,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     d.force = sol.force;
     // The tracked points: deflections (with the moments' static correction) and the
     // accelerations at the deflection points.
-    // (Rows by `chunks_exact`, not index ranges: a range's bounds checks and set-up cost as
-    // much as an 8-mode sum's arithmetic. A model has at least one mode, validated; the
-    // max(1) only keeps `chunks_exact` from panicking.)
-    let rows = || m.points.phi.chunks_exact(n.max(1));
-    let q = &d.q[..n];
-    for (w, row) in d.wpoint.iter_mut().zip(rows()) {
-        *w = dot_shared(row, q);
-    }
+    point_sums(&m.points.phi, n, &d.q, &mut d.wpoint);
     let first = d.wpoint.len() - mm;
     for j in 0..mm {
         let mut sum = L::NEG_ZERO;
@@ -160,10 +153,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
         }
         d.wpoint[first + j] += sum;
     }
-    let qdd = &d.qdd[..n];
-    for (a, row) in d.apoint.iter_mut().zip(rows()) {
-        *a = dot_shared(row, qdd);
-    }
+    point_sums(&m.points.phi, n, &d.qdd, &mut d.apoint);
     // The metrics: the solver's counts always, the response while finite.
     acc.record_solver(&d.clock.live, &sol.iterations, &sol.converged);
     let mut on = [false; W];
@@ -187,10 +177,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
 
 /// The tracked points' deflections of every lane (a lane's start).
 pub(crate) fn point_deflections<S: ShapeEval>(m: &LaneModel<S>, d: &mut LaneData) {
-    let n = m.n;
-    for (w, row) in d.wpoint.iter_mut().zip(m.points.phi.chunks_exact(n.max(1))) {
-        *w = dot_shared(row, &d.q[..n]);
-    }
+    point_sums(&m.points.phi, m.n, &d.q, &mut d.wpoint);
 }
 
 /// The coupling solve as a function of its own: `#[inline(never)]` and without target

@@ -7,7 +7,7 @@
 //! are left alone, not added zeros), so the two agree bit for bit.
 
 use super::driver::{Clock, LaneSet, drive};
-use super::lanes::{History, L, Mask, W, dot_shared};
+use super::lanes::{History, L, Mask, W, point_sums};
 use super::metrics::LaneMetrics;
 use crate::batch::ScenarioInput;
 use crate::config::SolverSettings;
@@ -210,16 +210,12 @@ fn step<S: ShapeEval, V: pulp::Simd>(
         on[l] = d.clock.live[l] && finite[l];
     }
     let points = g.points;
-    for (p, w) in d.wpoint.iter_mut().enumerate() {
-        *w = dot_shared(&points.phi[p * n..(p + 1) * n], &d.q);
-    }
+    point_sums(&points.phi, n, &d.q, &mut d.wpoint);
     let first = d.wpoint.len() - points.moments;
     for (w, e) in d.wpoint[first..].iter_mut().zip(&d.correction) {
         *w += *e;
     }
-    for (p, a) in d.apoint.iter_mut().enumerate() {
-        *a = dot_shared(&points.phi[p * n..(p + 1) * n], &d.qdd);
-    }
+    point_sums(&points.phi, n, &d.qdd, &mut d.apoint);
     acc.record_points(simd, &on, &d.wpoint);
     acc.record_point_accels(simd, &on, &d.apoint);
     finite
