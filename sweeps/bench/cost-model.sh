@@ -160,14 +160,64 @@ for b in blocks:
     per_run = int(m.group(1)) / 100
     cycles += per_run * runs
     resources += float(r.group(1)) * runs
-    costly.append((per_run * runs, b[0][0], len(b), runs, per_run))
+    costly.append((per_run * runs, b[0][0], len(b), runs, per_run, float(r.group(1))))
 print(f"llvm-mca ({mcpu}): {cycles:.0f} cycles per group step (back end only); "
       f"{resources:.0f} by the execution ports' throughput alone")
 # Neither model charges what a masked store costs on this core: a build with 53 per group
 # step (selects on memory, "new value in these lanes, else the old") ran 20-26 % slower
 # than one without at about the same modelled cycles (sixteenth session): ~15 cycles each.
 print(f"masked stores (vmaskmov, vpmaskmov): {masked / group_steps:.1f} per group step")
-print("costliest blocks (cycles per group step, address, instructions, runs per group step, cycles per run):")
-for c, a, n, runs, per in sorted(costly, reverse=True)[:int(__import__("os").environ.get("TOP", "10"))]:
-    print(f"  {c:7.0f}  {a:#x}  {n:4d}  {runs:6.1f}  {per:6.1f}")
+print("costliest blocks (cycles per group step, address, instructions, runs per group step, "
+      "cycles per run, ports' bound per run: far below the cycles, a dependency chain):")
+for c, a, n, runs, per, rt in sorted(costly, reverse=True)[:int(os.environ.get("TOP", "10"))]:
+    print(f"  {c:7.0f}  {a:#x}  {n:4d}  {runs:6.1f}  {per:6.1f}  {rt:6.1f}")
+
+# With SOURCE=1 and a binary built with line tables (CARGO_PROFILE_RELEASE_DEBUG=
+# line-tables-only), the modelled cycles and the instructions executed per group step by
+# the project's source line that they were inlined from: the innermost frame in src/
+# (SOURCE=outer: the outermost), passing over the frames of files matching SKIP (default
+# the whole-lane operators' lockstep/lanes.rs; SKIP= keeps them), and, with AT, those of
+# files not matching AT (AT=step.rs: by the step's own lines, i.e. its stages).
+if os.environ.get("SOURCE"):
+    outer = os.environ["SOURCE"] == "outer"
+    skip = os.environ.get("SKIP", "lockstep/lanes.rs")  # frames passed over (the whole-lane operators')
+    at = os.environ.get("AT")  # only frames of files matching AT (AT=step.rs: by the step's lines)
+    share = {}
+    for c, a, n, runs, per, _ in costly:
+        for b in blocks:
+            if b[0][0] == a:
+                for ia, _, _ in b:
+                    share[ia] = c / len(b)
+    addrs = sorted(counts)
+    # -a: each address, then its frames, innermost first.
+    out = subprocess.run(["addr2line", "-a", "-i", "-e", binary] + [f"{a:#x}" for a in addrs],
+                         capture_output=True, text=True).stdout
+    frames, cur = {}, None
+    for line in out.splitlines():
+        if line.startswith("0x"):
+            cur = int(line, 16)
+            frames[cur] = []
+        elif cur is not None:
+            frames[cur].append(line.split(" (discriminator")[0])
+    by_line = collections.defaultdict(lambda: [0.0, 0.0])
+    for a in addrs:
+        ours = [f for f in frames.get(a, []) if "/src/" in f and "/.cargo/" not in f
+                and "/rustc/" not in f and not (skip and re.search(skip, f))
+                and not (at and not re.search(at, f))]
+        key = (ours[-1] if outer else ours[0]) if ours else "(other)"
+        key = key[key.find("/src/") + 1:] if "/src/" in key else key
+        by_line[key][0] += share.get(a, 0.0)
+        by_line[key][1] += counts[a][ev["Ir"]] / group_steps
+    # SHOW=file:line lists that line's executed instructions (runs per group step).
+    if os.environ.get("SHOW"):
+        text = {ia: f"{op} {args}" for b in blocks for ia, op, args in b}
+        for a in addrs:
+            ours = [f for f in frames.get(a, []) if "/src/" in f and "/.cargo/" not in f
+                    and "/rustc/" not in f and not (skip and re.search(skip, f))]
+            key = (ours[-1] if outer else ours[0]) if ours else "(other)"
+            if key.endswith(os.environ["SHOW"]):
+                print(f"  {a:#x} {counts[a][ev['Ir']] / group_steps:6.1f}  {text.get(a, '?')}")
+    print("by source line (modelled cycles, instructions, per group step):")
+    for k, (c, i) in sorted(by_line.items(), key=lambda kv: -kv[1][0])[:int(os.environ.get("TOP", "10"))]:
+        print(f"  {c:7.0f}  {i:7.0f}  {k}")
 PY

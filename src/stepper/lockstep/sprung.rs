@@ -11,6 +11,7 @@
 //! products and then solved lane by lane by the scalar stepper's own elimination
 //! (`stepper::solve_coupled_system`): each lane's pivots are its own.
 
+use super::coupling::Convergence;
 use super::driver::{Clock, LaneSet, drive};
 use super::lanes::{History, L, Mask, W, dot, point_sums};
 use super::metrics::LaneMetrics;
@@ -778,6 +779,7 @@ fn iterative_rail_terms<V: pulp::Simd>(
             d.q_k[i] = L::select(&on, q, d.q_k[i]);
         }
     }
+    let convergence = Convergence::new(s.tolerance, s.tolerance_floor);
     let mut count = 0;
     loop {
         count += 1;
@@ -810,9 +812,7 @@ fn iterative_rail_terms<V: pulp::Simd>(
             norm2 += q1 * q1;
             d.q_k[i] = L::select(&running, d.q_k[i] + s.relaxation * dq, d.q_k[i]);
         }
-        let test = diff2
-            .sqrt(simd)
-            .le(s.tolerance * (step2.sqrt(simd) + s.tolerance_floor * norm2.sqrt(simd)));
+        let test = convergence.test(simd, &running, diff2, step2, norm2);
         for l in 0..W {
             if running[l] && (test[l] || count >= s.max_iterations) {
                 iterations[l] = count;
