@@ -626,3 +626,97 @@ impl LaneCoupling for Prescribed {
         out.converged = [true; W];
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scalar solvers' test, as written there.
+    fn scalar_test(diff2: f64, step2: f64, norm2: f64, tol: f64, floor: f64) -> bool {
+        diff2.sqrt() <= tol * (step2.sqrt() + floor * norm2.sqrt())
+    }
+
+    fn lanes_test(c: &Convergence, running: &Mask, diff2: L, step2: L, norm2: L) -> Mask {
+        struct Op<'a>(&'a Convergence, &'a Mask, L, L, L);
+        impl pulp::WithSimd for Op<'_> {
+            type Output = Mask;
+            fn with_simd<V: pulp::Simd>(self, simd: V) -> Mask {
+                self.0.test(simd, self.1, self.2, self.3, self.4)
+            }
+        }
+        pulp::Arch::new().dispatch(Op(c, running, diff2, step2, norm2))
+    }
+
+    #[test]
+    fn the_convergence_test_by_squares_answers_as_the_roots_do() {
+        // Values across f64's range, and diff2 placed on and next to the right side's
+        // square (computed as the scalar test computes it), where the squares cannot
+        // decide and the roots must: every running lane must get the scalar answer.
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let specials = [
+            0.0,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::INFINITY,
+            f64::NAN,
+            f64::MAX,
+        ];
+        let settings = [
+            (1e-8, 1e-6),
+            (1e-8, 0.0),
+            (1e-3, 0.5),
+            (1e-150, 1e-6),
+            (0.9, 1e-200),
+        ];
+        let mut passed = 0;
+        for &(tol, floor) in &settings {
+            let c = Convergence::new(tol, floor);
+            for round in 0..4000 {
+                let (mut diff2, mut step2, mut norm2) = (L::ZERO, L::ZERO, L::ZERO);
+                let mut running = [true; W];
+                for l in 0..W {
+                    let wide = |u: f64| 10f64.powf(600.0 * u - 300.0);
+                    step2[l] = wide(next());
+                    norm2[l] = step2[l] * 10f64.powf(8.0 * next() - 2.0);
+                    let edge = tol * (step2[l].sqrt() + floor * norm2[l].sqrt());
+                    diff2[l] = match round % 4 {
+                        0 => wide(next()),
+                        // On the edge, a few ulps either side.
+                        1 => edge * edge * (1.0 + (next() - 0.5) * 1e-14),
+                        // Anywhere in the band the squares leave open.
+                        2 => edge * edge * (0.4 + 0.7 * next()),
+                        _ => step2[l] * tol * tol * 10f64.powf(4.0 * next() - 2.0),
+                    };
+                    if next() < 0.05 {
+                        let s =
+                            specials[(next() * specials.len() as f64) as usize % specials.len()];
+                        match (next() * 3.0) as usize {
+                            0 => diff2[l] = s,
+                            1 => step2[l] = s,
+                            _ => norm2[l] = s,
+                        }
+                    }
+                    running[l] = next() < 0.9;
+                }
+                let got = lanes_test(&c, &running, diff2, step2, norm2);
+                for l in (0..W).filter(|&l| running[l]) {
+                    let want = scalar_test(diff2[l], step2[l], norm2[l], tol, floor);
+                    assert_eq!(
+                        got[l], want,
+                        "tol {tol}, floor {floor}: diff2 {:e}, step2 {:e}, norm2 {:e}",
+                        diff2[l], step2[l], norm2[l]
+                    );
+                    passed += want as usize;
+                }
+            }
+        }
+        // Both answers occur (the rounds are not all of one kind).
+        assert!(passed > 1000, "{passed} lanes passed");
+    }
+}
