@@ -377,7 +377,16 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
         let mut lane = [false; W];
         lane[l] = true;
         acc.record_points(self.simd, &lane, &d.wpoint);
-        acc.record_contacts(&lane, &L::ZERO, 0.0, &d.force, &d.wheels, &d.active, &d.xc);
+        acc.record_contacts(
+            self.simd,
+            &lane,
+            &L::ZERO,
+            0.0,
+            &d.force,
+            &d.wheels,
+            &d.active,
+            &d.xc,
+        );
         input.steps > 0
     }
 
@@ -675,6 +684,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     acc.record_points(simd, &on, &d.wpoint);
     acc.record_point_accels(simd, &on, &d.apoint);
     acc.record_contacts(
+        simd,
         &on,
         &d.clock.time,
         dt,
@@ -683,7 +693,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
         &d.active,
         &d.xc,
     );
-    acc.record_car(&on, &car_accel, &car_disp);
+    acc.record_car(simd, &on, &car_accel, &car_disp);
     finite
 }
 
