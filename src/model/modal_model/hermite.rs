@@ -237,8 +237,8 @@ impl ShapeEval for HermiteShapes {
         // Most steps every lane's point is where the element lookup found it last step:
         // a few whole-lane comparisons say so, and the per-lane lookup (scalar, with a
         // data-dependent scan) runs only on the steps where some lane's answer changes.
-        if !cache.all_held(simd, x, &self.index[rail]) {
-            let held = cache.held(x, &self.index[rail]);
+        let held = cache.held(x, &self.index[rail]);
+        if !held.iter().all(|&h| h) {
             self.relocate(x, rail, &held, cache, influence, n, sections);
         }
         let w = hermite_weights(x, &cache.x0, &cache.h);
@@ -322,28 +322,22 @@ impl HermiteShapes {
             let out = if pass == 0 { &mut *phi } else { &mut *dphi };
             let wk = &w[4 * pass..4 * pass + 4];
             for (o, row) in out[..n].iter_mut().zip(modes.columns()) {
-                *o = combine(simd, row, wk);
+                *o = inside_or_zero(inside, combine(simd, row, wk));
             }
         }
-        // On the line only the influence lines' residuals are written (over the ones they
-        // cover: those are not read before).
+        // Off the line every residual is 0; on it only the influence lines' are written
+        // (over the ones they cover: those are not read before).
+        let covered = lines.as_ref().map_or(0, |(inf, _)| inf.sections.len());
+        for r in residual.iter_mut().skip(covered) {
+            *r = inside_or_zero(inside, *r);
+        }
         if let Some((inf, rows)) = lines {
             for ((r, &sj), row) in residual.iter_mut().zip(&inf.sections).zip(rows.columns()) {
                 let mut out = combine(simd, row, &w[..4]);
                 for l in 0..W {
                     out[l] -= 0.5 * (x[l] - sj).abs();
                 }
-                *r = out;
-            }
-        }
-        // Off the line every value is 0: a pass of its own, on the steps with a lane off
-        // it only (zeroing column by column cost a tenth of the shapes' time).
-        if !inside.iter().all(|&i| i) {
-            let outs = phi[..n]
-                .iter_mut()
-                .chain(if SLOPES { &mut dphi[..n] } else { &mut [] });
-            for o in outs.chain(residual.iter_mut()) {
-                *o = inside_or_zero(inside, *o);
+                *r = inside_or_zero(inside, out);
             }
         }
     }
@@ -435,37 +429,6 @@ impl<const W: usize> LaneElements<W> {
             held[l] = (x[l] > self.lo[l]) & (x[l] <= self.hi[l]) & (t < self.tmax[l]);
         }
         held
-    }
-
-    /// Every lane `held`, on the instruction set's registers and masks (the test of every
-    /// step; `held`'s `[bool; W]` form was compiled partly lane by lane, at half the cost
-    /// of the shapes' sums).
-    #[inline(always)]
-    fn all_held<V: pulp::Simd>(&self, simd: V, x: &[f64; W], index: &ElementIndex) -> bool {
-        let (x0, inv_width) = (simd.splat_f64s(index.x0), simd.splat_f64s(index.inv_width));
-        let (ones, zeros) = (simd.splat_u64s(u64::MAX), simd.splat_u64s(0));
-        let (xs, tail) = V::as_simd_f64s(x);
-        let (lo, hi, tmax) = (
-            V::as_simd_f64s(&self.lo).0,
-            V::as_simd_f64s(&self.hi).0,
-            V::as_simd_f64s(&self.tmax).0,
-        );
-        let mut missed = zeros;
-        for (j, &xj) in xs.iter().enumerate() {
-            let t = simd.mul_f64s(simd.sub_f64s(xj, x0), inv_width);
-            let held = simd.and_m64s(
-                simd.and_m64s(
-                    simd.less_than_f64s(lo[j], xj),
-                    simd.less_than_or_equal_f64s(xj, hi[j]),
-                ),
-                simd.less_than_f64s(t, tmax[j]),
-            );
-            missed = simd.or_u64s(missed, simd.select_u64s(held, zeros, ones));
-        }
-        tail.is_empty()
-            && bytemuck::cast_slice::<V::u64s, u64>(std::slice::from_ref(&missed))
-                .iter()
-                .all(|&m| m == 0)
     }
 
     /// Lane `l`'s rows of element `e` for the `count` columns of a node-major table,

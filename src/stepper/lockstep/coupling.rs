@@ -91,7 +91,6 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
         // Bilateral contacts: the car's matrix is the same in every iteration of the step
         // (only the rail terms in the load change), so it is factored once here.
         let factor = (!UNILATERAL).then(|| CarSolver::new(m.dofs, car_matrix(m, d, None)));
-        let convergence = Convergence::new(s.tolerance, s.floor);
         let mut running = d.clock.live;
         let mut iterations = 0;
         loop {
@@ -108,7 +107,10 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
                 3 => iterate::<V, 3>(simd, &mut d.rows, &force, w),
                 _ => iterate::<V, MAX_CONTACTS>(simd, &mut d.rows, &force, w),
             };
-            let test = convergence.test(simd, &running, diff2, step2, norm2);
+            // NaN compares false: a blown-up iteration never counts as converged.
+            let test = diff2
+                .sqrt(simd)
+                .le(s.tolerance * (step2.sqrt(simd) + s.floor * norm2.sqrt(simd)));
             let mut finishing = [false; W];
             let mut any_finishing = false;
             for l in 0..W {
@@ -150,101 +152,6 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
     }
 }
 
-/// The iterations' convergence test √|q′−q_k|² ≤ tol (√|q′−q|² + floor √|q′|²) per lane,
-/// with the scalar solvers' answers. Its three vector square roots cost more than the rest
-/// of an iteration's bookkeeping (a ~9-cycle throughput each on the cores measured), and
-/// the squares almost always decide it alone. With a = |q′−q|², b = |q′|² and
-/// R = tol² (a + f² b), the right side squared, tol² (√a + f√b)², is at least R and at most
-/// U = min(2R, tol² ((1 + f) a + (f + f²) b)) (2√(ab) ≤ a + b); so |q′−q_k|² below R
-/// converges and above U does not, by margins (1e-9) far beyond the roundings on either
-/// side (a few 1e-16). The second bound keeps the band narrow where f² b ≪ a, as is usual
-/// (f = 1e-6). Only an iteration with a running lane in between, or outside the
-/// range where those relative bounds hold, or NaN (which compares false: a blown-up
-/// iteration never counts as converged), computes the roots.
-pub(crate) struct Convergence {
-    tolerance: f64,
-    floor: f64,
-    tolerance2: f64,
-    floor2: f64,
-    /// The squares may decide: tol and floor well inside f64's range (else always roots).
-    squares: bool,
-}
-
-impl Convergence {
-    const MARGIN: f64 = 1e-9;
-    /// R well inside f64's normal range: the bounds' relative errors hold.
-    const RANGE: (f64, f64) = (1e-280, 1e280);
-
-    pub fn new(tolerance: f64, floor: f64) -> Convergence {
-        let moderate = |v: f64| (1e-100..=1e100).contains(&v);
-        Convergence {
-            tolerance,
-            floor,
-            tolerance2: tolerance * tolerance,
-            floor2: floor * floor,
-            squares: moderate(tolerance) && (floor == 0.0 || moderate(floor)),
-        }
-    }
-
-    /// The lanes that pass (only those of `running` are answered).
-    #[inline(always)]
-    pub fn test<V: pulp::Simd>(
-        &self,
-        simd: V,
-        running: &Mask,
-        diff2: L,
-        step2: L,
-        norm2: L,
-    ) -> Mask {
-        if self.squares {
-            // On the instruction set's registers and its masks: the same comparisons on
-            // `[bool; W]`s were compiled lane by lane, at a cost near the roots'.
-            let splat = |v: f64| simd.splat_f64s(v);
-            let (t2, f, f2) = (
-                splat(self.tolerance2),
-                splat(self.floor),
-                splat(self.floor2),
-            );
-            let (one, two) = (splat(1.0), splat(2.0));
-            let (below, above) = (splat(1.0 - Self::MARGIN), splat(1.0 + Self::MARGIN));
-            let (low, high) = (splat(Self::RANGE.0), splat(Self::RANGE.1));
-            let run: [u64; W] = running.map(|r| (r as u64).wrapping_neg());
-            let (ones, zeros) = (simd.splat_u64s(u64::MAX), simd.splat_u64s(0));
-            let bits = |m: V::m64s| simd.select_u64s(m, ones, zeros);
-            let mut yes = [0u64; W];
-            let mut undecided = zeros;
-            for j in 0..L::registers::<V>() {
-                let (d, a, b) = (diff2.reg::<V>(j), step2.reg::<V>(j), norm2.reg::<V>(j));
-                let r = simd.mul_f64s(t2, simd.add_f64s(a, simd.mul_f64s(f2, b)));
-                let second = simd.add_f64s(
-                    simd.mul_f64s(simd.add_f64s(one, f), a),
-                    simd.mul_f64s(simd.add_f64s(f, f2), b),
-                );
-                let upper = simd.min_f64s(simd.mul_f64s(two, r), simd.mul_f64s(t2, second));
-                let pass = simd.less_than_or_equal_f64s(d, simd.mul_f64s(r, below));
-                let fail = simd.less_than_f64s(simd.mul_f64s(upper, above), d);
-                let in_range = simd.and_m64s(
-                    simd.less_than_or_equal_f64s(low, r),
-                    simd.less_than_or_equal_f64s(r, high),
-                );
-                let decided = bits(simd.and_m64s(in_range, simd.or_m64s(pass, fail)));
-                let running = V::as_simd_u64s(&run).0[j];
-                undecided = simd.or_u64s(undecided, simd.and_u64s(running, simd.not_u64s(decided)));
-                V::as_mut_simd_u64s(&mut yes).0[j] = bits(pass);
-            }
-            if bytemuck::cast_slice::<V::u64s, u64>(std::slice::from_ref(&undecided))
-                .iter()
-                .all(|&u| u == 0)
-            {
-                return yes.map(|y| y != 0);
-            }
-        }
-        diff2
-            .sqrt(simd)
-            .le(self.tolerance * (step2.sqrt(simd) + self.floor * norm2.sqrt(simd)))
-    }
-}
-
 /// The iterative coupling's set-up over the modes with `NC` contacts: each mode's row (u,
 /// D⁻¹φ_c, ψ_c, q, the predicted q_k = u + Σ_c D⁻¹φ_c guess_c); returns the rail terms
 /// ψ_c · q_k.
@@ -255,10 +162,9 @@ fn predict<const NC: usize>(
     guess: &[L; MAX_CONTACTS],
 ) -> [L; MAX_CONTACTS] {
     let mut rail = [L::NEG_ZERO; MAX_CONTACTS];
-    // Each contact's columns sliced to the modes once: no bounds check per term.
-    let phi: [&[L]; NC] = std::array::from_fn(|c| &d.phi[c * n..(c + 1) * n]);
-    let psi: [&[L]; NC] = std::array::from_fn(|c| &d.psi[c * n..(c + 1) * n]);
-    for (i, (row, ((q, rq), dinv))) in d.rows[..n]
+    let (phi, psi) = (&d.phi[..NC * n], &d.psi[..NC * n]);
+    for (i, (row, ((q, rq), dinv))) in d
+        .rows
         .iter_mut()
         .zip(d.q.iter().zip(&d.rq).zip(&d.dinv))
         .enumerate()
@@ -269,9 +175,9 @@ fn predict<const NC: usize>(
         row.q = *q;
         let mut qk = u;
         for c in 0..NC {
-            let dp = dinv * phi[c][i];
+            let dp = dinv * phi[c * n + i];
             row.dphi[c] = dp;
-            row.psi[c] = psi[c][i];
+            row.psi[c] = psi[c * n + i];
             qk += dp * guess[c];
         }
         row.q_k = qk;
@@ -624,99 +530,5 @@ impl LaneCoupling for Prescribed {
         out.force = d.prescribed_force;
         out.iterations = [1; W];
         out.converged = [true; W];
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The scalar solvers' test, as written there.
-    fn scalar_test(diff2: f64, step2: f64, norm2: f64, tol: f64, floor: f64) -> bool {
-        diff2.sqrt() <= tol * (step2.sqrt() + floor * norm2.sqrt())
-    }
-
-    fn lanes_test(c: &Convergence, running: &Mask, diff2: L, step2: L, norm2: L) -> Mask {
-        struct Op<'a>(&'a Convergence, &'a Mask, L, L, L);
-        impl pulp::WithSimd for Op<'_> {
-            type Output = Mask;
-            fn with_simd<V: pulp::Simd>(self, simd: V) -> Mask {
-                self.0.test(simd, self.1, self.2, self.3, self.4)
-            }
-        }
-        pulp::Arch::new().dispatch(Op(c, running, diff2, step2, norm2))
-    }
-
-    #[test]
-    fn the_convergence_test_by_squares_answers_as_the_roots_do() {
-        // Values across f64's range, and diff2 placed on and next to the right side's
-        // square (computed as the scalar test computes it), where the squares cannot
-        // decide and the roots must: every running lane must get the scalar answer.
-        let mut seed = 7u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let specials = [
-            0.0,
-            f64::MIN_POSITIVE,
-            5e-324,
-            f64::INFINITY,
-            f64::NAN,
-            f64::MAX,
-        ];
-        let settings = [
-            (1e-8, 1e-6),
-            (1e-8, 0.0),
-            (1e-3, 0.5),
-            (1e-150, 1e-6),
-            (0.9, 1e-200),
-        ];
-        let mut passed = 0;
-        for &(tol, floor) in &settings {
-            let c = Convergence::new(tol, floor);
-            for round in 0..4000 {
-                let (mut diff2, mut step2, mut norm2) = (L::ZERO, L::ZERO, L::ZERO);
-                let mut running = [true; W];
-                for l in 0..W {
-                    let wide = |u: f64| 10f64.powf(600.0 * u - 300.0);
-                    step2[l] = wide(next());
-                    norm2[l] = step2[l] * 10f64.powf(8.0 * next() - 2.0);
-                    let edge = tol * (step2[l].sqrt() + floor * norm2[l].sqrt());
-                    diff2[l] = match round % 4 {
-                        0 => wide(next()),
-                        // On the edge, a few ulps either side.
-                        1 => edge * edge * (1.0 + (next() - 0.5) * 1e-14),
-                        // Anywhere in the band the squares leave open.
-                        2 => edge * edge * (0.4 + 0.7 * next()),
-                        _ => step2[l] * tol * tol * 10f64.powf(4.0 * next() - 2.0),
-                    };
-                    if next() < 0.05 {
-                        let s =
-                            specials[(next() * specials.len() as f64) as usize % specials.len()];
-                        match (next() * 3.0) as usize {
-                            0 => diff2[l] = s,
-                            1 => step2[l] = s,
-                            _ => norm2[l] = s,
-                        }
-                    }
-                    running[l] = next() < 0.9;
-                }
-                let got = lanes_test(&c, &running, diff2, step2, norm2);
-                for l in (0..W).filter(|&l| running[l]) {
-                    let want = scalar_test(diff2[l], step2[l], norm2[l], tol, floor);
-                    assert_eq!(
-                        got[l], want,
-                        "tol {tol}, floor {floor}: diff2 {:e}, step2 {:e}, norm2 {:e}",
-                        diff2[l], step2[l], norm2[l]
-                    );
-                    passed += want as usize;
-                }
-            }
-        }
-        // Both answers occur (the rounds are not all of one kind).
-        assert!(passed > 1000, "{passed} lanes passed");
     }
 }

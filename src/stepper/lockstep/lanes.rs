@@ -234,30 +234,14 @@ pub fn dot_shared(a: &[f64], b: &[L]) -> L {
     s
 }
 
-/// Each tracked row · q per lane, `rows` row-major with `n` columns, for the first
-/// `out.len()` rows (the scalar steppers' `point_deflections`). Four rows at a time, the
-/// modes outermost: each row's sum is one chain of additions in the modes' order (as
-/// `dot_shared`'s), and one row alone waited on each addition's latency; four chains side
-/// by side keep the adders busy. Rows by offsets, each sliced once: `chunks_exact`'s
-/// set-up divides (twice per call, a cost near the sums'), and a range per term is a
-/// bounds check per term.
+/// Each tracked row · q per lane, `rows` row-major with `n` columns (the scalar steppers'
+/// `point_deflections`). Rows by `chunks_exact`, not index ranges: a range's bounds checks
+/// and set-up cost as much as an 8-mode sum's arithmetic. (A model has at least one mode,
+/// validated; the max(1) only keeps `chunks_exact` from panicking.)
 #[inline(always)]
 pub fn point_sums(rows: &[f64], n: usize, q: &[L], out: &mut [L]) {
-    const R: usize = 4;
-    let (q, count) = (&q[..n], out.len());
-    let full = count / R * R;
-    for b in (0..full).step_by(R) {
-        let row: [&[f64]; R] = std::array::from_fn(|r| &rows[(b + r) * n..(b + r + 1) * n]);
-        let mut s = [L::NEG_ZERO; R];
-        for (i, qi) in q.iter().enumerate() {
-            for r in 0..R {
-                s[r] += row[r][i] * *qi;
-            }
-        }
-        out[b..b + R].copy_from_slice(&s);
-    }
-    for k in full..count {
-        out[k] = dot_shared(&rows[k * n..(k + 1) * n], q);
+    for (o, row) in out.iter_mut().zip(rows.chunks_exact(n.max(1))) {
+        *o = dot_shared(row, q);
     }
 }
 

@@ -16,26 +16,6 @@ fn off_as(mask: &Mask, value: L, neutral: f64) -> L {
     L::select(mask, value, L::splat(neutral))
 }
 
-/// max(value, m) per lane as the instruction set's max (x86: the second operand where
-/// either is NaN), the same bits as `f64::max(m, value)` for an accumulator m that is never
-/// NaN (each starts at ±∞ or 0 and only takes such maxima): `f64::max`'s own NaN fix-up
-/// per register is then dead weight. (`min` likewise.)
-#[inline(always)]
-fn running_max<V: pulp::Simd>(simd: V, m: &L, value: &L) -> L {
-    L::lanewise::<V, 2>([value, m], |[v, m]| simd.max_f64s(v, m))
-}
-
-#[inline(always)]
-fn running_min<V: pulp::Simd>(simd: V, m: &L, value: &L) -> L {
-    L::lanewise::<V, 2>([value, m], |[v, m]| simd.min_f64s(v, m))
-}
-
-/// Every lane of `mask` set (bitwise: whole-lane operations).
-#[inline(always)]
-fn all(mask: &Mask) -> bool {
-    mask.iter().fold(true, |a, &m| a & m)
-}
-
 pub(crate) struct LaneMetrics {
     law: ContactLaw,
     points: usize,
@@ -104,35 +84,26 @@ impl LaneMetrics {
     /// all lanes in registers: see `L::lanewise`; the maxima stay `f64::max`.)
     #[inline(always)]
     pub(crate) fn record_points<V: pulp::Simd>(&mut self, simd: V, mask: &Mask, w: &[L]) {
-        let every = all(mask);
         for (m, wp) in self.max_down.iter_mut().zip(w) {
-            let mut down = L::lanewise::<V, 1>([wp], |[w]| simd.neg_f64s(w));
-            if !every {
-                down = off_as(mask, down, f64::NEG_INFINITY);
-            }
-            *m = running_max(simd, m, &down);
+            let down = L::lanewise::<V, 1>([wp], |[w]| simd.neg_f64s(w));
+            *m = m.max(off_as(mask, down, f64::NEG_INFINITY));
         }
     }
 
     /// |accelerations| at the deflection points (the same way: `record_points`).
     #[inline(always)]
     pub(crate) fn record_point_accels<V: pulp::Simd>(&mut self, simd: V, mask: &Mask, a: &[L]) {
-        let every = all(mask);
         for (m, ap) in self.max_deck_accel.iter_mut().zip(a) {
-            let mut size = L::lanewise::<V, 1>([ap], |[a]| simd.abs_f64s(a));
-            if !every {
-                size = off_as(mask, size, f64::NEG_INFINITY);
-            }
-            *m = running_max(simd, m, &size);
+            let size = L::lanewise::<V, 1>([ap], |[a]| simd.abs_f64s(a));
+            *m = m.max(off_as(mask, size, f64::NEG_INFINITY));
         }
     }
 
     /// Contact forces on the structure (upward positive) at each lane's `time`.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    pub(crate) fn record_contacts<V: pulp::Simd>(
+    pub(crate) fn record_contacts(
         &mut self,
-        simd: V,
         mask: &Mask,
         time: &L,
         dt: f64,
@@ -141,27 +112,17 @@ impl LaneMetrics {
         active: &[Mask],
         x: &[L],
     ) {
-        let every = all(mask);
         let mut airborne = [false; W];
         for c in 0..force.len() {
             // + 0.0 turns the −0.0 of a lifted wheel into 0.
-            let mut compression = -force[c] / wheels[c] + 0.0;
-            if !every {
-                compression = off_as(mask, compression, f64::INFINITY);
-            }
-            self.min_contact_force = running_min(simd, &self.min_contact_force, &compression);
+            let compression = -force[c] / wheels[c] + 0.0;
+            self.min_contact_force =
+                self.min_contact_force
+                    .min(off_as(mask, compression, f64::INFINITY));
             let lost = match self.law {
                 ContactLaw::Bilateral => compression.lt(L::ZERO),
                 ContactLaw::Unilateral => active[c].map(|a| !a),
             };
-            // Per lane only on the steps where a lane of `mask` is off the rail.
-            let mut any = false;
-            for l in 0..W {
-                any |= lost[l] & mask[l];
-            }
-            if !any {
-                continue;
-            }
             for l in 0..W {
                 if lost[l] && mask[l] {
                     airborne[l] = true;
@@ -185,20 +146,12 @@ impl LaneMetrics {
     }
 
     #[inline(always)]
-    pub(crate) fn record_car<V: pulp::Simd>(
-        &mut self,
-        simd: V,
-        mask: &Mask,
-        accel: &L,
-        disp_change: &L,
-    ) {
-        let (mut accel, mut disp_change) = (*accel, *disp_change);
-        if !all(mask) {
-            accel = off_as(mask, accel, f64::NEG_INFINITY);
-            disp_change = off_as(mask, disp_change, f64::NEG_INFINITY);
-        }
-        self.max_car_accel = running_max(simd, &self.max_car_accel, &accel);
-        self.max_car_disp_change = running_max(simd, &self.max_car_disp_change, &disp_change);
+    pub(crate) fn record_car(&mut self, mask: &Mask, accel: &L, disp_change: &L) {
+        let off = f64::NEG_INFINITY;
+        self.max_car_accel = self.max_car_accel.max(off_as(mask, *accel, off));
+        self.max_car_disp_change = self
+            .max_car_disp_change
+            .max(off_as(mask, *disp_change, off));
     }
 
     #[inline(always)]

@@ -353,7 +353,6 @@ impl<S: ShapeEval, C: LaneCoupling, V: pulp::Simd> LaneSet for CarLanes<'_, '_, 
         acc.record_points(self.simd, &lane, &d.wpoint);
         let nc = m.nc;
         acc.record_contacts(
-            self.simd,
             &lane,
             &L::ZERO,
             0.0,

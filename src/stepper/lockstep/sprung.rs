@@ -11,7 +11,6 @@
 //! products and then solved lane by lane by the scalar stepper's own elimination
 //! (`stepper::solve_coupled_system`): each lane's pivots are its own.
 
-use super::coupling::Convergence;
 use super::driver::{Clock, LaneSet, drive};
 use super::lanes::{History, L, Mask, W, dot, point_sums};
 use super::metrics::LaneMetrics;
@@ -377,16 +376,7 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
         let mut lane = [false; W];
         lane[l] = true;
         acc.record_points(self.simd, &lane, &d.wpoint);
-        acc.record_contacts(
-            self.simd,
-            &lane,
-            &L::ZERO,
-            0.0,
-            &d.force,
-            &d.wheels,
-            &d.active,
-            &d.xc,
-        );
+        acc.record_contacts(&lane, &L::ZERO, 0.0, &d.force, &d.wheels, &d.active, &d.xc);
         input.steps > 0
     }
 
@@ -684,7 +674,6 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     acc.record_points(simd, &on, &d.wpoint);
     acc.record_point_accels(simd, &on, &d.apoint);
     acc.record_contacts(
-        simd,
         &on,
         &d.clock.time,
         dt,
@@ -693,7 +682,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
         &d.active,
         &d.xc,
     );
-    acc.record_car(simd, &on, &car_accel, &car_disp);
+    acc.record_car(&on, &car_accel, &car_disp);
     finite
 }
 
@@ -789,7 +778,6 @@ fn iterative_rail_terms<V: pulp::Simd>(
             d.q_k[i] = L::select(&on, q, d.q_k[i]);
         }
     }
-    let convergence = Convergence::new(s.tolerance, s.tolerance_floor);
     let mut count = 0;
     loop {
         count += 1;
@@ -822,7 +810,9 @@ fn iterative_rail_terms<V: pulp::Simd>(
             norm2 += q1 * q1;
             d.q_k[i] = L::select(&running, d.q_k[i] + s.relaxation * dq, d.q_k[i]);
         }
-        let test = convergence.test(simd, &running, diff2, step2, norm2);
+        let test = diff2
+            .sqrt(simd)
+            .le(s.tolerance * (step2.sqrt(simd) + s.tolerance_floor * norm2.sqrt(simd)));
         for l in 0..W {
             if running[l] && (test[l] || count >= s.max_iterations) {
                 iterations[l] = count;

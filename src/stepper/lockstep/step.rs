@@ -163,7 +163,6 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     acc.record_points(simd, &on, &d.wpoint);
     acc.record_point_accels(simd, &on, &d.apoint);
     acc.record_contacts(
-        simd,
         &on,
         &d.clock.time,
         nb.dt,
@@ -172,7 +171,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
         &d.active[..nc],
         &d.xc[..nc],
     );
-    acc.record_car(simd, &on, &d.ydd[0].abs(), &(d.y[0] - d.y_start).abs());
+    acc.record_car(&on, &d.ydd[0].abs(), &(d.y[0] - d.y_start).abs());
     finite
 }
 

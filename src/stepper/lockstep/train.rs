@@ -285,16 +285,7 @@ impl<'b, S: ShapeEval, V: pulp::Simd> LaneSet for Trains<'_, 'b, S, V> {
         let wheels = vec![L::splat(1.0); loads.contacts()];
         let active = vec![[true; W]; loads.contacts()];
         let x: Vec<L> = loads.offset.iter().map(|&o| lane_of(-o)).collect();
-        acc.record_contacts(
-            self.simd,
-            &lane,
-            &L::ZERO,
-            0.0,
-            &force,
-            &wheels,
-            &active,
-            &x,
-        );
+        acc.record_contacts(&lane, &L::ZERO, 0.0, &force, &wheels, &active, &x);
         input.steps > 0
     }
 
