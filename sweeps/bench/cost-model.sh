@@ -24,7 +24,13 @@
 #     counts its whole latency); beside it the ports' bound alone (each block's
 #     throughput without its dependencies). Comparisons between builds, not times;
 #   - the masked stores executed (which neither model charges: see below);
-#   - the blocks that cost most.
+#   - the blocks that cost most, each with its ports' bound (far below its cycles: a
+#     dependency chain);
+#   - with SOURCE=1 and a build with line tables, the cycles and instructions by source
+#     line (see SOURCE below).
+# Both models missed what timing showed in the seventeenth session: changes that cut their
+# cycles by 9 % and instructions by 3.5 % ran 2-3 % slower (README, Speed). Time a change
+# with ab.sh before keeping it.
 # Needs valgrind, objdump, python3 and llvm-mca (Debian: valgrind, binutils, python3,
 # llvm-14). Not part of the tests.
 set -euo pipefail
@@ -182,12 +188,9 @@ if os.environ.get("SOURCE"):
     outer = os.environ["SOURCE"] == "outer"
     skip = os.environ.get("SKIP", "lockstep/lanes.rs")  # frames passed over (the whole-lane operators')
     at = os.environ.get("AT")  # only frames of files matching AT (AT=step.rs: by the step's lines)
-    share = {}
-    for c, a, n, runs, per, _ in costly:
-        for b in blocks:
-            if b[0][0] == a:
-                for ia, _, _ in b:
-                    share[ia] = c / len(b)
+    # Each block's modelled cycles shared evenly among its instructions.
+    block_at = {b[0][0]: b for b in blocks}
+    share = {ia: c / len(block_at[a]) for c, a, *_ in costly for ia, _, _ in block_at[a]}
     addrs = sorted(counts)
     # -a: each address, then its frames, innermost first.
     out = subprocess.run(["addr2line", "-a", "-i", "-e", binary] + [f"{a:#x}" for a in addrs],
@@ -199,23 +202,24 @@ if os.environ.get("SOURCE"):
             frames[cur] = []
         elif cur is not None:
             frames[cur].append(line.split(" (discriminator")[0])
-    by_line = collections.defaultdict(lambda: [0.0, 0.0])
-    for a in addrs:
+
+    def source_line(a):
         ours = [f for f in frames.get(a, []) if "/src/" in f and "/.cargo/" not in f
                 and "/rustc/" not in f and not (skip and re.search(skip, f))
                 and not (at and not re.search(at, f))]
         key = (ours[-1] if outer else ours[0]) if ours else "(other)"
-        key = key[key.find("/src/") + 1:] if "/src/" in key else key
+        return key[key.find("/src/") + 1:] if "/src/" in key else key
+
+    by_line = collections.defaultdict(lambda: [0.0, 0.0])
+    for a in addrs:
+        key = source_line(a)
         by_line[key][0] += share.get(a, 0.0)
         by_line[key][1] += counts[a][ev["Ir"]] / group_steps
     # SHOW=file:line lists that line's executed instructions (runs per group step).
     if os.environ.get("SHOW"):
         text = {ia: f"{op} {args}" for b in blocks for ia, op, args in b}
         for a in addrs:
-            ours = [f for f in frames.get(a, []) if "/src/" in f and "/.cargo/" not in f
-                    and "/rustc/" not in f and not (skip and re.search(skip, f))]
-            key = (ours[-1] if outer else ours[0]) if ours else "(other)"
-            if key.endswith(os.environ["SHOW"]):
+            if source_line(a).endswith(os.environ["SHOW"]):
                 print(f"  {a:#x} {counts[a][ev['Ir']] / group_steps:6.1f}  {text.get(a, '?')}")
     print("by source line (modelled cycles, instructions, per group step):")
     for k, (c, i) in sorted(by_line.items(), key=lambda kv: -kv[1][0])[:int(os.environ.get("TOP", "10"))]:
