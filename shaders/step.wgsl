@@ -372,48 +372,81 @@ fn car_solve(s: u32, rail: array<real, MAX_CONTACTS>) -> Solution {
     return Solution(y[0], y[1], y[2], 1u, false);
 }
 
-// The paper's iterative coupling, from the forces extrapolated from the last three steps.
+// A sum of squares rounded below zero is zero (NaN is kept: never converged).
+fn non_negative(x: real) -> real { return select(x, real(0.0), x < real(0.0)); }
+
+// The paper's iterative coupling in contact space (src/stepper/iterative.rs, ContactTerms),
+// from the forces extrapolated from the last three steps. Every iterate of the structure is
+// u + Σ_c D⁻¹φ_c g_c and every answer q′ = u + Σ_c D⁻¹φ_c F_c, so the rail terms and the
+// convergence norms are combinations of sums over the modes formed once a step. Norms of
+// a = q′'s step part and b = its total without the contact forces: u − q0 and u in f64, u and
+// q0 + u in f32 (increments).
 fn iterative_solve(s: u32, prev: array<real, MAX_CONTACTS>) -> Solution {
-    var guess: array<real, MAX_CONTACTS>;
-    for (var c = 0u; c < NC; c++) { guess[c] = real(3.0) * prev[c] - real(3.0) * f_old[c] + f_old2[c]; }
+    var g: array<real, MAX_CONTACTS>;
+    for (var c = 0u; c < NC; c++) { g[c] = real(3.0) * prev[c] - real(3.0) * f_old[c] + f_old2[c]; }
+    var psi_u: array<real, MAX_CONTACTS>;
+    var psi_dph: array<real, MAX_CONTACTS * MAX_CONTACTS>;
+    var gram: array<real, MAX_CONTACTS * MAX_CONTACTS>;
+    var dph_a: array<real, MAX_CONTACTS>;
+    var dph_b: array<real, MAX_CONTACTS>;
+    var aa = real(0.0); var bb = real(0.0);
     for (var i = 0u; i < N; i++) {
-        var acc = u[i];
-        for (var c = 0u; c < NC; c++) { acc += dph[c * N + i] * guess[c]; }
-        qk[i] = acc;
+        var a = u[i] - q[i];
+        var b = u[i];
+        if (INCREMENTS) { a = u[i]; b = q[i] + u[i]; }
+        aa += a * a; bb += b * b;
+        for (var c = 0u; c < NC; c++) {
+            let p = psi[c * N + i];
+            let dc = dph[c * N + i];
+            psi_u[c] += p * u[i];
+            dph_a[c] += dc * a;
+            dph_b[c] += dc * b;
+            for (var k = 0u; k < NC; k++) {
+                psi_dph[c * MAX_CONTACTS + k] += p * dph[k * N + i];
+                gram[c * MAX_CONTACTS + k] += dc * dph[k * N + i];
+            }
+        }
     }
     var rail: array<real, MAX_CONTACTS>;
     for (var c = 0u; c < NC; c++) {
-        var acc = real(0.0);
-        for (var i = 0u; i < N; i++) { acc += psi[c * N + i] * qk[i]; }
+        var acc = psi_u[c];
+        for (var k = 0u; k < NC; k++) { acc += psi_dph[c * MAX_CONTACTS + k] * g[k]; }
         rail[c] = acc;
     }
     var iterations = 0u;
     loop {
         iterations++;
         let car = car_solve(s, rail);
-        // One pass over the modes: q′, the norms of the convergence test, the relaxed next
-        // iterate and its rail terms.
-        var diff2 = real(0.0); var step2 = real(0.0); var norm2 = real(0.0);
-        var next: array<real, MAX_CONTACTS>;
-        for (var i = 0u; i < N; i++) {
-            var qp = u[i];
-            for (var c = 0u; c < NC; c++) { qp += dph[c * N + i] * force[c]; }
-            q1[i] = qp;
-            let d = qp - qk[i];
-            var e = qp - q[i];
-            var total = qp;
-            if (INCREMENTS) { e = qp; total = q[i] + qp; }
-            diff2 += d * d; step2 += e * e; norm2 += total * total;
-            let qn = qk[i] + TOL_RELAX * d;
-            qk[i] = qn;
-            for (var c = 0u; c < NC; c++) { next[c] += psi[c * N + i] * qn; }
+        // ‖q′ − q⁽ᵏ⁾‖² = δᵀHδ (δ = F − g), ‖q′ − q0‖² and ‖q′‖² from the sums.
+        var dhd = real(0.0); var fhf = real(0.0); var fa = real(0.0); var fb = real(0.0);
+        for (var c = 0u; c < NC; c++) {
+            var hd = real(0.0); var hf = real(0.0);
+            for (var k = 0u; k < NC; k++) {
+                let h = gram[c * MAX_CONTACTS + k];
+                hd += h * (force[k] - g[k]);
+                hf += h * force[k];
+            }
+            dhd += (force[c] - g[c]) * hd;
+            fhf += force[c] * hf;
+            fa += force[c] * dph_a[c];
+            fb += force[c] * dph_b[c];
         }
+        let diff2 = non_negative(dhd);
+        let step2 = non_negative(aa + real(2.0) * fa + fhf);
+        let norm2 = non_negative(bb + real(2.0) * fb + fhf);
         // NaN compares false: a blown-up iteration never counts as converged.
         let converged = car.converged && sqrt(diff2) <= TOL_EPS * (sqrt(step2) + TOL_FLOOR * sqrt(norm2));
         if (converged || iterations >= MAX_IT) {
+            modal_response();
             return Solution(car.y0, car.y1, car.y2, iterations, converged);
         }
-        rail = next;
+        // The relaxed next iterate: g + w (F − g), and its rail terms.
+        for (var c = 0u; c < NC; c++) { g[c] += TOL_RELAX * (force[c] - g[c]); }
+        for (var c = 0u; c < NC; c++) {
+            var acc = psi_u[c];
+            for (var k = 0u; k < NC; k++) { acc += psi_dph[c * MAX_CONTACTS + k] * g[k]; }
+            rail[c] = acc;
+        }
     }
     // Not reached: the loop returns.
     return Solution(real(0.0), real(0.0), real(0.0), iterations, false);

@@ -30,60 +30,37 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
         scratch: &mut Scratch,
         q1: &mut [f64],
     ) -> StepSolution {
-        let n = t.n;
+        let (n, nc) = (t.n, t.nc);
         let s = &self.0;
         // Predictor: the structure's answer, at the new positions, to the contact forces
         // extrapolated from the last three steps. The fixed point is the same; the start is
         // much closer than q0.
         prepare_modal(t, scratch);
-        // Contact forces extrapolated quadratically in time.
-        let mut force_guess = [0.0; MAX_CONTACTS];
-        for c in 0..t.nc {
-            force_guess[c] = 3.0 * history.now[c] - 3.0 * history.old[c] + history.old2[c];
+        // Contact forces extrapolated quadratically in time: the first iterate's
+        // generalized forces g (q⁽⁰⁾ = u + Σ_c D⁻¹φ_c g_c).
+        let mut g = [0.0; MAX_CONTACTS];
+        for c in 0..nc {
+            g[c] = 3.0 * history.now[c] - 3.0 * history.old[c] + history.old2[c];
         }
-        let Scratch {
-            q_k,
-            q_prime,
-            u,
-            dphi,
-        } = scratch;
-        let nc = t.nc;
-        modal_response(n, nc, u, dphi, &force_guess, q_k);
-        // Rail terms ψ_c · q⁽ᵏ⁾ (the rail displacement, plus its rate with a damper).
-        let mut rail = [0.0; MAX_CONTACTS];
-        for (c, rc) in rail.iter_mut().enumerate().take(nc) {
-            *rc = dot(&t.psi[c * n..(c + 1) * n], &q_k[..n]);
-        }
+        let Scratch { u, dphi, .. } = scratch;
+        let terms = ContactTerms::new(t, u, dphi, q0);
+        let mut rail = terms.rail(nc, &g);
         let mut iterations = 0;
         loop {
             iterations += 1;
             let (y, force, car_ok) = car_solve::<UNILATERAL>(t, &rail, active);
-            // One pass over the modes: q′ = u + Σ_c D⁻¹φ_c F_c, the norms of the convergence
-            // test, the relaxed next iterate and its rail terms.
-            let (mut diff2, mut step2, mut norm2) = (0.0, 0.0, 0.0);
-            let mut next_rail = [0.0; MAX_CONTACTS];
-            for i in 0..n {
-                let mut qp = u[i];
-                for c in 0..nc {
-                    qp += dphi[c * n + i] * force[c];
-                }
-                q_prime[i] = qp;
-                let d = qp - q_k[i];
-                let e = qp - q0[i];
-                diff2 += d * d;
-                step2 += e * e;
-                norm2 += qp * qp;
-                let qn = q_k[i] + s.relaxation * d;
-                q_k[i] = qn;
-                for c in 0..nc {
-                    next_rail[c] += t.psi[c * n + i] * qn;
-                }
+            // The convergence norms from the contact-space sums (q′ − q⁽ᵏ⁾ = Σ_c D⁻¹φ_c δ_c).
+            let mut delta = [0.0; MAX_CONTACTS];
+            for c in 0..nc {
+                delta[c] = force[c] - g[c];
             }
+            let (diff2, step2, norm2) = terms.norms(nc, &force, &delta);
             // NaN compares false: a blown-up iteration never counts as converged.
             let converged =
                 car_ok && diff2.sqrt() <= s.tolerance * (step2.sqrt() + s.floor * norm2.sqrt());
             if converged || iterations >= s.max_iterations {
-                q1[..n].copy_from_slice(&q_prime[..n]);
+                // q1 = q′ = u + Σ_c D⁻¹φ_c F_c.
+                modal_response(n, nc, u, dphi, &force, q1);
                 return StepSolution {
                     y,
                     force,
@@ -91,9 +68,121 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
                     converged,
                 };
             }
-            rail = next_rail;
+            // The relaxed next iterate q⁽ᵏ⁺¹⁾ = q⁽ᵏ⁾ + w (q′ − q⁽ᵏ⁾): g + w δ.
+            for c in 0..nc {
+                g[c] += s.relaxation * delta[c];
+            }
+            rail = terms.rail(nc, &g);
         }
     }
+}
+
+/// The iterative coupling in contact space. With u = D⁻¹ rq and e = u − q0, every iterate
+/// of the structure is q⁽ᵏ⁾ = u + Σ_c D⁻¹φ_c g_c and every answer q′ = u + Σ_c D⁻¹φ_c F_c,
+/// so the rail terms ψ_c · q⁽ᵏ⁾ and the convergence norms ‖q′ − q⁽ᵏ⁾‖, ‖q′ − q0‖, ‖q′‖
+/// are combinations of these sums over the modes, formed once a step: an iteration costs
+/// O(contacts²), not O(modes × contacts). The same iterates as the pass over the modes, in
+/// exact arithmetic; rounded, they differ by about the machine epsilon (the lockstep engine
+/// forms the same sums in the same order: `lockstep::coupling::contact_terms`).
+pub(crate) struct ContactTerms {
+    /// ψ_c · u.
+    pub psi_u: [f64; MAX_CONTACTS],
+    /// ψ_c · D⁻¹φ_k.
+    pub psi_dphi: [[f64; MAX_CONTACTS]; MAX_CONTACTS],
+    /// D⁻¹φ_c · D⁻¹φ_k, for k ≥ c (symmetric).
+    pub gram: [[f64; MAX_CONTACTS]; MAX_CONTACTS],
+    /// D⁻¹φ_c · u and D⁻¹φ_c · e.
+    pub dphi_u: [f64; MAX_CONTACTS],
+    pub dphi_e: [f64; MAX_CONTACTS],
+    /// u · u and e · e.
+    pub uu: f64,
+    pub ee: f64,
+}
+
+impl ContactTerms {
+    /// The sums over the modes, each in mode order from −0 (as `Iterator::sum`).
+    pub fn new(t: &StepTerms, u: &[f64], dphi: &[f64], q0: &[f64]) -> ContactTerms {
+        let (n, nc) = (t.n, t.nc);
+        let mut terms = ContactTerms {
+            psi_u: [0.0; MAX_CONTACTS],
+            psi_dphi: [[0.0; MAX_CONTACTS]; MAX_CONTACTS],
+            gram: [[0.0; MAX_CONTACTS]; MAX_CONTACTS],
+            dphi_u: [0.0; MAX_CONTACTS],
+            dphi_e: [0.0; MAX_CONTACTS],
+            uu: dot(&u[..n], &u[..n]),
+            ee: (0..n).map(|i| (u[i] - q0[i]) * (u[i] - q0[i])).sum(),
+        };
+        let column = |c: usize| &dphi[c * n..(c + 1) * n];
+        for c in 0..nc {
+            let psi = &t.psi[c * n..(c + 1) * n];
+            terms.psi_u[c] = dot(psi, &u[..n]);
+            for k in 0..nc {
+                terms.psi_dphi[c][k] = dot(psi, column(k));
+            }
+            for k in c..nc {
+                terms.gram[c][k] = dot(column(c), column(k));
+            }
+            terms.dphi_u[c] = dot(column(c), &u[..n]);
+            terms.dphi_e[c] = (0..n).map(|i| column(c)[i] * (u[i] - q0[i])).sum();
+        }
+        terms
+    }
+
+    /// The rail terms ψ_c · (u + Σ_k D⁻¹φ_k g_k).
+    #[inline(always)]
+    pub fn rail(&self, nc: usize, g: &[f64; MAX_CONTACTS]) -> [f64; MAX_CONTACTS] {
+        let mut rail = [0.0; MAX_CONTACTS];
+        for c in 0..nc {
+            let mut sum = self.psi_u[c];
+            for k in 0..nc {
+                sum += self.psi_dphi[c][k] * g[k];
+            }
+            rail[c] = sum;
+        }
+        rail
+    }
+
+    /// ‖q′ − q⁽ᵏ⁾‖², ‖q′ − q0‖², ‖q′‖² at the forces F, with δ = F − g.
+    #[inline(always)]
+    pub fn norms(
+        &self,
+        nc: usize,
+        force: &[f64; MAX_CONTACTS],
+        delta: &[f64; MAX_CONTACTS],
+    ) -> (f64, f64, f64) {
+        let fhf = self.quadratic(nc, force);
+        let (mut fe, mut fu) = (-0.0, -0.0);
+        for c in 0..nc {
+            fe += force[c] * self.dphi_e[c];
+            fu += force[c] * self.dphi_u[c];
+        }
+        (
+            non_negative(self.quadratic(nc, delta)),
+            non_negative(self.ee + 2.0 * fe + fhf),
+            non_negative(self.uu + 2.0 * fu + fhf),
+        )
+    }
+
+    /// xᵀ H x with H the Gram matrix of the D⁻¹φ_c.
+    #[inline(always)]
+    fn quadratic(&self, nc: usize, x: &[f64; MAX_CONTACTS]) -> f64 {
+        let mut sum = -0.0;
+        for c in 0..nc {
+            let mut row = -0.0;
+            for k in 0..nc {
+                let h = if k >= c { self.gram[c][k] } else { self.gram[k][c] };
+                row += h * x[k];
+            }
+            sum += x[c] * row;
+        }
+        sum
+    }
+}
+
+/// A sum of squares rounded below zero is zero (NaN is kept: never converged).
+#[inline(always)]
+fn non_negative(x: f64) -> f64 {
+    if x < 0.0 { 0.0 } else { x }
 }
 
 /// The car's Newmark equation with the rail terms held fixed:

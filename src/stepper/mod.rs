@@ -144,8 +144,6 @@ pub(crate) struct StepTerms<'a> {
 
 /// Scratch vectors of a coupling solver, allocated once per scenario.
 pub(crate) struct Scratch {
-    pub q_k: Vec<f64>,
-    pub q_prime: Vec<f64>,
     pub u: Vec<f64>,
     /// dinv ⊙ φ_c, contact-major.
     pub dphi: Vec<f64>,
@@ -154,8 +152,6 @@ pub(crate) struct Scratch {
 impl Scratch {
     pub(crate) fn new(n: usize) -> Scratch {
         Scratch {
-            q_k: padded(n),
-            q_prime: padded(n),
             u: padded(n),
             dphi: padded(n * MAX_CONTACTS),
         }

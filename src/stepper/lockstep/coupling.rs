@@ -72,124 +72,238 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
         car_rhs: &[L; MAX_DOFS],
         out: &mut LaneSolution,
     ) {
-        let (n, nc) = (m.n, m.nc);
-        let s = &self.0;
-        // Predictor: the forces extrapolated quadratically from the last three steps.
-        let mut guess = [L::ZERO; MAX_CONTACTS];
-        for c in 0..nc {
-            guess[c] = 3.0 * d.force[c] - 3.0 * d.force_old[c] + d.force_old2[c];
-        }
-        // One pass over the modes: u = D⁻¹ rq and D⁻¹φ_c (`prepare_modal`), the predicted
-        // modal state and its rail terms, each sum in the scalar solver's order.
-        let mut rail = match nc {
-            0 => predict::<0>(n, d, &guess),
-            1 => predict::<1>(n, d, &guess),
-            2 => predict::<2>(n, d, &guess),
-            3 => predict::<3>(n, d, &guess),
-            _ => predict::<MAX_CONTACTS>(n, d, &guess),
-        };
-        // Bilateral contacts: the car's matrix is the same in every iteration of the step
-        // (only the rail terms in the load change), so it is factored once here.
-        let factor = (!UNILATERAL).then(|| CarSolver::new(m.dofs, car_matrix(m, d, None)));
-        let mut running = d.clock.live;
-        let mut iterations = 0;
-        loop {
-            iterations += 1;
-            let (y, force, car_ok) =
-                car_solve::<UNILATERAL, S>(m, d, r, car_rhs, &rail, &running, factor.as_ref());
-            // One pass over the modes: q′, the convergence norms, the relaxed next iterate
-            // and its rail terms (the contact count a constant: unrolled, in registers).
-            let w = s.relaxation;
-            let (diff2, step2, norm2, next_rail) = match nc {
-                0 => iterate::<V, 0>(simd, &mut d.rows, &force, w),
-                1 => iterate::<V, 1>(simd, &mut d.rows, &force, w),
-                2 => iterate::<V, 2>(simd, &mut d.rows, &force, w),
-                3 => iterate::<V, 3>(simd, &mut d.rows, &force, w),
-                _ => iterate::<V, MAX_CONTACTS>(simd, &mut d.rows, &force, w),
-            };
-            // NaN compares false: a blown-up iteration never counts as converged.
-            let test = diff2
-                .sqrt(simd)
-                .le(s.tolerance * (step2.sqrt(simd) + s.floor * norm2.sqrt(simd)));
-            let mut finishing = [false; W];
-            let mut any_finishing = false;
-            for l in 0..W {
-                let converged = car_ok[l] && test[l];
-                finishing[l] = running[l] && (converged || iterations >= s.max_iterations);
-                any_finishing |= finishing[l];
-                if finishing[l] {
-                    out.iterations[l] = iterations;
-                    out.converged[l] = converged;
-                }
-            }
-            if any_finishing {
-                for k in 0..MAX_DOFS {
-                    out.y[k] = L::select(&finishing, y[k], out.y[k]);
-                }
-                for c in 0..MAX_CONTACTS {
-                    out.force[c] = L::select(&finishing, force[c], out.force[c]);
-                }
-            }
-            let mut any = false;
-            for l in 0..W {
-                running[l] &= !finishing[l];
-                any |= running[l];
-            }
-            if !any {
-                // q1 = u + Σ_c D⁻¹φ_c F_c at each lane's final forces: its last q′, the same
-                // operations in the same order (kept per iteration, it was a masked store).
-                match nc {
-                    0 => modal_state::<V, 0>(simd, &d.rows, &out.force, &mut d.q1),
-                    1 => modal_state::<V, 1>(simd, &d.rows, &out.force, &mut d.q1),
-                    2 => modal_state::<V, 2>(simd, &d.rows, &out.force, &mut d.q1),
-                    3 => modal_state::<V, 3>(simd, &d.rows, &out.force, &mut d.q1),
-                    _ => modal_state::<V, MAX_CONTACTS>(simd, &d.rows, &out.force, &mut d.q1),
-                }
-                return;
-            }
-            rail = next_rail;
+        match m.nc {
+            0 => iterative_solve::<UNILATERAL, 0, S, V>(&self.0, simd, m, d, r, car_rhs, out),
+            1 => iterative_solve::<UNILATERAL, 1, S, V>(&self.0, simd, m, d, r, car_rhs, out),
+            2 => iterative_solve::<UNILATERAL, 2, S, V>(&self.0, simd, m, d, r, car_rhs, out),
+            3 => iterative_solve::<UNILATERAL, 3, S, V>(&self.0, simd, m, d, r, car_rhs, out),
+            _ => iterative_solve::<UNILATERAL, MAX_CONTACTS, S, V>(
+                &self.0, simd, m, d, r, car_rhs, out,
+            ),
         }
     }
 }
 
-/// The iterative coupling's set-up over the modes with `NC` contacts: each mode's row (u,
-/// D⁻¹φ_c, ψ_c, q, the predicted q_k = u + Σ_c D⁻¹φ_c guess_c); returns the rail terms
-/// ψ_c · q_k.
-#[inline(always)]
-fn predict<const NC: usize>(
-    n: usize,
-    d: &mut LaneData,
-    guess: &[L; MAX_CONTACTS],
-) -> [L; MAX_CONTACTS] {
-    let mut rail = [L::NEG_ZERO; MAX_CONTACTS];
-    let (phi, psi) = (&d.phi[..NC * n], &d.psi[..NC * n]);
-    for (i, (row, ((q, rq), dinv))) in d
-        .rows
-        .iter_mut()
-        .zip(d.q.iter().zip(&d.rq).zip(&d.dinv))
-        .enumerate()
-    {
-        let dinv = *dinv;
-        let u = dinv * *rq;
-        row.u = u;
-        row.q = *q;
-        let mut qk = u;
-        for c in 0..NC {
-            let dp = dinv * phi[c * n + i];
-            row.dphi[c] = dp;
-            row.psi[c] = psi[c * n + i];
-            qk += dp * guess[c];
+/// The iterative coupling in contact space over lanes (`iterative::ContactTerms`): the
+/// same sums over the modes, each lane's in the scalar solver's order.
+struct ContactTerms<const NC: usize> {
+    /// ψ_c · u.
+    psi_u: [L; NC],
+    /// ψ_c · D⁻¹φ_k.
+    psi_dphi: [[L; NC]; NC],
+    /// D⁻¹φ_c · D⁻¹φ_k, for k ≥ c (symmetric).
+    gram: [[L; NC]; NC],
+    /// D⁻¹φ_c · u and D⁻¹φ_c · e (e = u − q0).
+    dphi_u: [L; NC],
+    dphi_e: [L; NC],
+    /// u · u and e · e.
+    uu: L,
+    ee: L,
+}
+
+impl<const NC: usize> ContactTerms<NC> {
+    /// u = D⁻¹ rq and D⁻¹φ_c into the rows (for `modal_state`), and the sums over the
+    /// modes: two passes per register of lanes, so that each pass keeps its sums in
+    /// registers (all fifteen at once spill on AVX2's sixteen).
+    #[inline(always)]
+    fn new<V: pulp::Simd>(simd: V, n: usize, d: &mut LaneData) -> ContactTerms<NC> {
+        let (add, sub, mul) = (
+            |a, b| simd.add_f64s(a, b),
+            |a, b| simd.sub_f64s(a, b),
+            |a, b| simd.mul_f64s(a, b),
+        );
+        let zero = simd.splat_f64s(-0.0);
+        let mut t = ContactTerms::<NC> {
+            psi_u: [L::ZERO; NC],
+            psi_dphi: [[L::ZERO; NC]; NC],
+            gram: [[L::ZERO; NC]; NC],
+            dphi_u: [L::ZERO; NC],
+            dphi_e: [L::ZERO; NC],
+            uu: L::ZERO,
+            ee: L::ZERO,
+        };
+        let (phi, psi) = (&d.phi[..NC * n], &d.psi[..NC * n]);
+        for j in 0..L::registers::<V>() {
+            let mut pu = [zero; NC];
+            let mut pd = [[zero; NC]; NC];
+            let rows = d.rows.iter_mut().zip(d.rq.iter().zip(&d.dinv));
+            for (i, (row, (rq, dinv))) in rows.enumerate() {
+                let dinv = dinv.reg::<V>(j);
+                let u = mul(dinv, rq.reg::<V>(j));
+                row.u.set_reg::<V>(j, u);
+                let dp: [V::f64s; NC] =
+                    std::array::from_fn(|c| mul(dinv, phi[c * n + i].reg::<V>(j)));
+                for c in 0..NC {
+                    row.dphi[c].set_reg::<V>(j, dp[c]);
+                    let ps = psi[c * n + i].reg::<V>(j);
+                    pu[c] = add(pu[c], mul(ps, u));
+                    for k in 0..NC {
+                        pd[c][k] = add(pd[c][k], mul(ps, dp[k]));
+                    }
+                }
+            }
+            for c in 0..NC {
+                t.psi_u[c].set_reg::<V>(j, pu[c]);
+                for k in 0..NC {
+                    t.psi_dphi[c][k].set_reg::<V>(j, pd[c][k]);
+                }
+            }
+            let mut gram = [[zero; NC]; NC];
+            let (mut du, mut de) = ([zero; NC], [zero; NC]);
+            let (mut uu, mut ee) = (zero, zero);
+            for (row, q) in d.rows.iter().zip(&d.q) {
+                let u = row.u.reg::<V>(j);
+                let e = sub(u, q.reg::<V>(j));
+                let dp: [V::f64s; NC] = std::array::from_fn(|c| row.dphi[c].reg::<V>(j));
+                for c in 0..NC {
+                    for k in c..NC {
+                        gram[c][k] = add(gram[c][k], mul(dp[c], dp[k]));
+                    }
+                    du[c] = add(du[c], mul(dp[c], u));
+                    de[c] = add(de[c], mul(dp[c], e));
+                }
+                uu = add(uu, mul(u, u));
+                ee = add(ee, mul(e, e));
+            }
+            for c in 0..NC {
+                for k in c..NC {
+                    t.gram[c][k].set_reg::<V>(j, gram[c][k]);
+                }
+                t.dphi_u[c].set_reg::<V>(j, du[c]);
+                t.dphi_e[c].set_reg::<V>(j, de[c]);
+            }
+            t.uu.set_reg::<V>(j, uu);
+            t.ee.set_reg::<V>(j, ee);
         }
-        row.q_k = qk;
-        for c in 0..NC {
-            rail[c] += row.psi[c] * qk;
-        }
+        t
     }
-    rail
+
+    /// The rail terms ψ_c · (u + Σ_k D⁻¹φ_k g_k).
+    #[inline(always)]
+    fn rail(&self, g: &[L; NC]) -> [L; MAX_CONTACTS] {
+        let mut rail = [L::ZERO; MAX_CONTACTS];
+        for c in 0..NC {
+            let mut sum = self.psi_u[c];
+            for k in 0..NC {
+                sum += self.psi_dphi[c][k] * g[k];
+            }
+            rail[c] = sum;
+        }
+        rail
+    }
+
+    /// ‖q′ − q⁽ᵏ⁾‖², ‖q′ − q0‖², ‖q′‖² at the forces F, with δ = F − g.
+    #[inline(always)]
+    fn norms(&self, force: &[L; NC], delta: &[L; NC]) -> (L, L, L) {
+        let fhf = self.quadratic(force);
+        let (mut fe, mut fu) = (L::NEG_ZERO, L::NEG_ZERO);
+        for c in 0..NC {
+            fe += force[c] * self.dphi_e[c];
+            fu += force[c] * self.dphi_u[c];
+        }
+        (
+            non_negative(self.quadratic(delta)),
+            non_negative(self.ee + 2.0 * fe + fhf),
+            non_negative(self.uu + 2.0 * fu + fhf),
+        )
+    }
+
+    /// xᵀ H x with H the Gram matrix of the D⁻¹φ_c.
+    #[inline(always)]
+    fn quadratic(&self, x: &[L; NC]) -> L {
+        let mut sum = L::NEG_ZERO;
+        for c in 0..NC {
+            let mut row = L::NEG_ZERO;
+            for k in 0..NC {
+                let h = if k >= c { self.gram[c][k] } else { self.gram[k][c] };
+                row += h * x[k];
+            }
+            sum += x[c] * row;
+        }
+        sum
+    }
+}
+
+/// A sum of squares rounded below zero is zero (NaN is kept: never converged).
+#[inline(always)]
+fn non_negative(x: L) -> L {
+    L::select(&x.lt(L::ZERO), L::ZERO, x)
+}
+
+/// The iterative coupling with `NC` contacts (`iterative::Iterative::solve`, lane by lane).
+#[inline(always)]
+fn iterative_solve<const UNILATERAL: bool, const NC: usize, S: ShapeEval, V: pulp::Simd>(
+    s: &crate::stepper::IterativeSettings,
+    simd: V,
+    m: &LaneModel<S>,
+    d: &mut LaneData,
+    r: &[L; MAX_CONTACTS],
+    car_rhs: &[L; MAX_DOFS],
+    out: &mut LaneSolution,
+) {
+    // Predictor: the forces extrapolated quadratically from the last three steps, the
+    // first iterate's generalized forces g.
+    let mut g = [L::ZERO; NC];
+    for c in 0..NC {
+        g[c] = 3.0 * d.force[c] - 3.0 * d.force_old[c] + d.force_old2[c];
+    }
+    let terms = ContactTerms::<NC>::new(simd, m.n, d);
+    let mut rail = terms.rail(&g);
+    // Bilateral contacts: the car's matrix is the same in every iteration of the step
+    // (only the rail terms in the load change), so it is factored once here.
+    let factor = (!UNILATERAL).then(|| CarSolver::new(m.dofs, car_matrix(m, d, None)));
+    let mut running = d.clock.live;
+    let mut iterations = 0;
+    loop {
+        iterations += 1;
+        let (y, force, car_ok) =
+            car_solve::<UNILATERAL, S>(m, d, r, car_rhs, &rail, &running, factor.as_ref());
+        let f: [L; NC] = std::array::from_fn(|c| force[c]);
+        let delta: [L; NC] = std::array::from_fn(|c| f[c] - g[c]);
+        let (diff2, step2, norm2) = terms.norms(&f, &delta);
+        // NaN compares false: a blown-up iteration never counts as converged.
+        let test = diff2
+            .sqrt(simd)
+            .le(s.tolerance * (step2.sqrt(simd) + s.floor * norm2.sqrt(simd)));
+        let mut finishing = [false; W];
+        let mut any_finishing = false;
+        for l in 0..W {
+            let converged = car_ok[l] && test[l];
+            finishing[l] = running[l] && (converged || iterations >= s.max_iterations);
+            any_finishing |= finishing[l];
+            if finishing[l] {
+                out.iterations[l] = iterations;
+                out.converged[l] = converged;
+            }
+        }
+        if any_finishing {
+            for k in 0..MAX_DOFS {
+                out.y[k] = L::select(&finishing, y[k], out.y[k]);
+            }
+            for c in 0..MAX_CONTACTS {
+                out.force[c] = L::select(&finishing, force[c], out.force[c]);
+            }
+        }
+        let mut any = false;
+        for l in 0..W {
+            running[l] &= !finishing[l];
+            any |= running[l];
+        }
+        if !any {
+            // q1 = q′ = u + Σ_c D⁻¹φ_c F_c at each lane's final forces.
+            modal_state::<V, NC>(simd, &d.rows, &out.force, &mut d.q1);
+            return;
+        }
+        // The relaxed next iterate: g + w δ (a finished lane's is no longer read).
+        for c in 0..NC {
+            g[c] += s.relaxation * delta[c];
+        }
+        rail = terms.rail(&g);
+    }
 }
 
 /// q′ = u + Σ_c D⁻¹φ_c F_c of one mode on register `j` of lanes (`f`: that register of
-/// each contact's force): `iterate`'s and `modal_state`'s one sum.
+/// each contact's force).
 #[inline(always)]
 fn q_prime<V: pulp::Simd, const NC: usize>(
     simd: V,
@@ -202,55 +316,6 @@ fn q_prime<V: pulp::Simd, const NC: usize>(
         qp = simd.add_f64s(qp, simd.mul_f64s(row.dphi[c].reg::<V>(j), f[c]));
     }
     qp
-}
-
-/// One iteration's pass over the modes with `NC` contacts: q′ (`q_prime`), the
-/// convergence norms |q′ − q_k|², |q′ − q|², |q′|², the relaxed next iterate and its rail
-/// terms. One pass per register of lanes (two on AVX2, one on AVX-512), so that the sums
-/// and the forces stay in registers through the modes: the whole group at once spilled
-/// them and was bound by its loads and stores. Each lane's operations are the same, in the
-/// same order.
-#[inline(always)]
-fn iterate<V: pulp::Simd, const NC: usize>(
-    simd: V,
-    rows: &mut [ModeRow],
-    force: &[L; MAX_CONTACTS],
-    relaxation: f64,
-) -> (L, L, L, [L; MAX_CONTACTS]) {
-    let (add, sub, mul) = (
-        |a, b| simd.add_f64s(a, b),
-        |a, b| simd.sub_f64s(a, b),
-        |a, b| simd.mul_f64s(a, b),
-    );
-    let (mut diff2, mut step2, mut norm2) = (L::ZERO, L::ZERO, L::ZERO);
-    let mut next_rail = [L::ZERO; MAX_CONTACTS];
-    let (w, zero) = (simd.splat_f64s(relaxation), simd.splat_f64s(0.0));
-    for j in 0..L::registers::<V>() {
-        let f: [V::f64s; NC] = std::array::from_fn(|c| force[c].reg::<V>(j));
-        let (mut d2, mut s2, mut n2) = (zero, zero, zero);
-        let mut rail = [zero; NC];
-        for row in rows.iter_mut() {
-            let qp = q_prime::<V, NC>(simd, row, &f, j);
-            let qk = row.q_k.reg::<V>(j);
-            let dq = sub(qp, qk);
-            let e = sub(qp, row.q.reg::<V>(j));
-            d2 = add(d2, mul(dq, dq));
-            s2 = add(s2, mul(e, e));
-            n2 = add(n2, mul(qp, qp));
-            let qn = add(qk, mul(w, dq));
-            row.q_k.set_reg::<V>(j, qn);
-            for c in 0..NC {
-                rail[c] = add(rail[c], mul(row.psi[c].reg::<V>(j), qn));
-            }
-        }
-        diff2.set_reg::<V>(j, d2);
-        step2.set_reg::<V>(j, s2);
-        norm2.set_reg::<V>(j, n2);
-        for c in 0..NC {
-            next_rail[c].set_reg::<V>(j, rail[c]);
-        }
-    }
-    (diff2, step2, norm2, next_rail)
 }
 
 /// q = q′ over the modes at the forces given (`q_prime`, register by register).

@@ -35,21 +35,16 @@ impl<S: ShapeEval> LaneModel<'_, S> {
     }
 }
 
-/// One mode's terms of the iterative coupling side by side: the iteration's pass over the
-/// modes reads and writes nothing else, through one pointer at fixed offsets (contact-major
+/// One mode's terms of the iterative coupling side by side (u and each contact's D⁻¹φ_c,
+/// from which q1 is formed), read through one pointer at fixed offsets (contact-major
 /// `Vec`s cost a bounds check and a reloaded pointer per term).
 #[derive(Clone, Copy)]
 #[repr(C)]
 pub(crate) struct ModeRow {
     /// u = D⁻¹ rq.
     pub u: L,
-    /// The step's start q.
-    pub q: L,
-    /// The iterate q_k.
-    pub q_k: L,
-    /// D⁻¹ φ_c and ψ_c of each contact.
+    /// D⁻¹ φ_c of each contact.
     pub dphi: [L; MAX_CONTACTS],
-    pub psi: [L; MAX_CONTACTS],
 }
 
 /// The state of W scenarios, one per lane. Mode-sized arrays are `Vec<L>` (one entry per
@@ -159,10 +154,7 @@ impl LaneData {
             rows: vec![
                 ModeRow {
                     u: L::ZERO,
-                    q: L::ZERO,
-                    q_k: L::ZERO,
                     dphi: [L::ZERO; MAX_CONTACTS],
-                    psi: [L::ZERO; MAX_CONTACTS],
                 };
                 n
             ],
