@@ -43,7 +43,7 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
             g[c] = 3.0 * history.now[c] - 3.0 * history.old[c] + history.old2[c];
         }
         let Scratch { u, dphi, .. } = scratch;
-        let terms = ContactTerms::new(t, u, dphi, q0);
+        let terms = ContactTerms::new(n, nc, &t.psi, u, dphi, q0);
         let mut rail = terms.rail(nc, &g);
         let mut iterations = 0;
         loop {
@@ -100,9 +100,16 @@ pub(crate) struct ContactTerms {
 }
 
 impl ContactTerms {
-    /// The sums over the modes, each in mode order from −0 (as `Iterator::sum`).
-    pub fn new(t: &StepTerms, u: &[f64], dphi: &[f64], q0: &[f64]) -> ContactTerms {
-        let (n, nc) = (t.n, t.nc);
+    /// The sums over the modes (`psi` and `dphi` contact-major, n per contact), each in
+    /// mode order from −0 (as `Iterator::sum`).
+    pub fn new(
+        n: usize,
+        nc: usize,
+        psi: &[f64],
+        u: &[f64],
+        dphi: &[f64],
+        q0: &[f64],
+    ) -> ContactTerms {
         let mut terms = ContactTerms {
             psi_u: [0.0; MAX_CONTACTS],
             psi_dphi: [[0.0; MAX_CONTACTS]; MAX_CONTACTS],
@@ -114,7 +121,7 @@ impl ContactTerms {
         };
         let column = |c: usize| &dphi[c * n..(c + 1) * n];
         for c in 0..nc {
-            let psi = &t.psi[c * n..(c + 1) * n];
+            let psi = &psi[c * n..(c + 1) * n];
             terms.psi_u[c] = dot(psi, &u[..n]);
             for k in 0..nc {
                 terms.psi_dphi[c][k] = dot(psi, column(k));
@@ -170,7 +177,11 @@ impl ContactTerms {
         for c in 0..nc {
             let mut row = -0.0;
             for k in 0..nc {
-                let h = if k >= c { self.gram[c][k] } else { self.gram[k][c] };
+                let h = if k >= c {
+                    self.gram[c][k]
+                } else {
+                    self.gram[k][c]
+                };
                 row += h * x[k];
             }
             sum += x[c] * row;
@@ -235,4 +246,150 @@ fn car_solve<const UNILATERAL: bool>(
         }
     }
     (y, force, false)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A reproducible spread of values over several decades, both signs.
+    fn values(seed: &mut u64, len: usize) -> Vec<f64> {
+        (0..len)
+            .map(|_| {
+                *seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let unit = (*seed >> 11) as f64 / (1u64 << 53) as f64;
+                (unit - 0.5) * 10f64.powi((*seed % 5) as i32 - 2)
+            })
+            .collect()
+    }
+
+    /// The rail terms and the three norms formed over the modes, as the iteration defines
+    /// them: q⁽ᵏ⁾ = u + Σ D⁻¹φ_c g_c, q′ = u + Σ D⁻¹φ_c F_c.
+    fn over_the_modes(
+        n: usize,
+        nc: usize,
+        psi: &[f64],
+        u: &[f64],
+        dphi: &[f64],
+        q0: &[f64],
+        g: &[f64; MAX_CONTACTS],
+        f: &[f64; MAX_CONTACTS],
+    ) -> ([f64; MAX_CONTACTS], f64, f64, f64) {
+        let combine = |x: &[f64; MAX_CONTACTS]| -> Vec<f64> {
+            (0..n)
+                .map(|i| u[i] + (0..nc).map(|c| dphi[c * n + i] * x[c]).sum::<f64>())
+                .collect()
+        };
+        let (qk, qp) = (combine(g), combine(f));
+        let mut rail = [0.0; MAX_CONTACTS];
+        for c in 0..nc {
+            rail[c] = (0..n).map(|i| psi[c * n + i] * qk[i]).sum();
+        }
+        let sq = |v: &mut dyn Iterator<Item = f64>| v.map(|x| x * x).sum::<f64>();
+        (
+            rail,
+            sq(&mut (0..n).map(|i| qp[i] - qk[i])),
+            sq(&mut (0..n).map(|i| qp[i] - q0[i])),
+            sq(&mut qp.iter().copied()),
+        )
+    }
+
+    #[test]
+    fn contact_space_sums_give_the_rail_terms_and_norms_of_the_pass_over_the_modes() {
+        let mut seed = 7;
+        for nc in 1..=MAX_CONTACTS {
+            for n in [1, 3, 8, 20] {
+                let psi = values(&mut seed, nc * n);
+                let dphi = values(&mut seed, nc * n);
+                let u = values(&mut seed, n);
+                // The step's start near u, as in a time step (and once far from it).
+                let q0: Vec<f64> = u
+                    .iter()
+                    .zip(values(&mut seed, n))
+                    .map(|(a, b)| a + 1e-3 * b)
+                    .collect();
+                let gf = values(&mut seed, 2 * MAX_CONTACTS);
+                let g: [f64; MAX_CONTACTS] = std::array::from_fn(|c| gf[c]);
+                let f: [f64; MAX_CONTACTS] =
+                    std::array::from_fn(|c| gf[c] * (1.0 + 1e-4 * gf[MAX_CONTACTS + c]));
+                let terms = ContactTerms::new(n, nc, &psi, &u, &dphi, &q0);
+                let mut delta = [0.0; MAX_CONTACTS];
+                for c in 0..nc {
+                    delta[c] = f[c] - g[c];
+                }
+                let rail = terms.rail(nc, &g);
+                let norms = terms.norms(nc, &f, &delta);
+                let (rail_ref, d2, s2, n2) = over_the_modes(n, nc, &psi, &u, &dphi, &q0, &g, &f);
+                // Each rail term to the rounding of its terms' sizes.
+                for c in 0..nc {
+                    let scale: f64 = (0..n)
+                        .map(|i| {
+                            psi[c * n + i].abs()
+                                * (u[i].abs()
+                                    + (0..nc).map(|k| (dphi[k * n + i] * g[k]).abs()).sum::<f64>())
+                        })
+                        .sum();
+                    assert!(
+                        (rail[c] - rail_ref[c]).abs() <= 1e-13 * scale,
+                        "nc {nc} n {n} rail {c}: {} vs {}",
+                        rail[c],
+                        rail_ref[c]
+                    );
+                }
+                // Each norm to the rounding of the sums it is combined from.
+                let big = terms.uu + terms.ee + terms.quadratic(nc, &f).abs() + 1e-300;
+                for (got, want, what) in [
+                    (norms.0, d2, "diff"),
+                    (norms.1, s2, "step"),
+                    (norms.2, n2, "norm"),
+                ] {
+                    assert!(got >= 0.0);
+                    assert!(
+                        (got - want).abs() <= 1e-12 * (want + big),
+                        "nc {nc} n {n} {what}: {got} vs {want}"
+                    );
+                }
+                // The difference norm carries no cancellation (the pass over the modes
+                // loses u's digits in q′ − q⁽ᵏ⁾): relative to itself, against the modes'
+                // sum of (Σ_c D⁻¹φ_c δ_c)².
+                let direct: f64 = (0..n)
+                    .map(|i| {
+                        (0..nc)
+                            .map(|c| dphi[c * n + i] * delta[c])
+                            .sum::<f64>()
+                            .powi(2)
+                    })
+                    .sum();
+                assert!(
+                    (norms.0 - direct).abs() <= 1e-13 * direct,
+                    "nc {nc} n {n}: {} vs {direct}",
+                    norms.0
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn contact_space_norms_are_never_negative_and_keep_nan() {
+        // q0 = q′ exactly: the step norm is a cancellation to about zero, never below it.
+        let (n, nc) = (5, 2);
+        let mut seed = 11;
+        let psi = values(&mut seed, nc * n);
+        let dphi = values(&mut seed, nc * n);
+        let u = values(&mut seed, n);
+        let f = [0.3, -0.7, 0.0, 0.0];
+        let q0: Vec<f64> = (0..n)
+            .map(|i| u[i] + dphi[i] * f[0] + dphi[n + i] * f[1])
+            .collect();
+        let terms = ContactTerms::new(n, nc, &psi, &u, &dphi, &q0);
+        let (d2, s2, n2) = terms.norms(nc, &f, &[0.0; MAX_CONTACTS]);
+        assert_eq!(d2, 0.0);
+        assert!(s2 >= 0.0 && s2 <= 1e-12 * n2, "{s2} against {n2}");
+        // A blown-up force gives NaN norms, which the convergence test never passes.
+        let bad = [f64::NAN, 0.0, 0.0, 0.0];
+        let (d2, s2, n2) = terms.norms(nc, &bad, &bad);
+        assert!(d2.is_nan() && s2.is_nan() && n2.is_nan());
+    }
 }

@@ -215,7 +215,11 @@ impl<const NC: usize> ContactTerms<NC> {
         for c in 0..NC {
             let mut row = L::NEG_ZERO;
             for k in 0..NC {
-                let h = if k >= c { self.gram[c][k] } else { self.gram[k][c] };
+                let h = if k >= c {
+                    self.gram[c][k]
+                } else {
+                    self.gram[k][c]
+                };
                 row += h * x[k];
             }
             sum += x[c] * row;
