@@ -6,7 +6,7 @@ use super::{
     Coupling, ForceHistory, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response,
     prepare_modal,
 };
-use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
+use crate::model::vehicle::{CarScalar, MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
 
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Settings {
@@ -84,22 +84,41 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
 /// O(contacts²), not O(modes × contacts). The same iterates as the pass over the modes, in
 /// exact arithmetic; rounded, they differ by about the machine epsilon (the lockstep engine
 /// forms the same sums in the same order: `lockstep::coupling::contact_terms`).
-pub(crate) struct ContactTerms {
+pub(crate) struct ContactTerms<T = f64> {
     /// ψ_c · u.
-    pub psi_u: [f64; MAX_CONTACTS],
+    pub psi_u: [T; MAX_CONTACTS],
     /// ψ_c · D⁻¹φ_k.
-    pub psi_dphi: [[f64; MAX_CONTACTS]; MAX_CONTACTS],
+    pub psi_dphi: [[T; MAX_CONTACTS]; MAX_CONTACTS],
     /// D⁻¹φ_c · D⁻¹φ_k, for k ≥ c (symmetric).
-    pub gram: [[f64; MAX_CONTACTS]; MAX_CONTACTS],
+    pub gram: [[T; MAX_CONTACTS]; MAX_CONTACTS],
     /// D⁻¹φ_c · u and D⁻¹φ_c · e.
-    pub dphi_u: [f64; MAX_CONTACTS],
-    pub dphi_e: [f64; MAX_CONTACTS],
+    pub dphi_u: [T; MAX_CONTACTS],
+    pub dphi_e: [T; MAX_CONTACTS],
     /// u · u and e · e.
-    pub uu: f64,
-    pub ee: f64,
+    pub uu: T,
+    pub ee: T,
 }
 
-impl ContactTerms {
+/// What the contact-space combinations ask of a number: f64 here, every lane's at once in
+/// the lockstep engine (`lockstep::L`), so that both engines combine the sums with one
+/// piece of code.
+pub(crate) trait ContactScalar: CarScalar + std::ops::AddAssign {
+    /// −0, where a sum starts (as `Iterator::sum`).
+    const NEG_ZERO: Self;
+    /// Zero where a rounded sum of squares came out below zero (NaN is kept: never
+    /// converged).
+    fn non_negative(self) -> Self;
+}
+
+impl ContactScalar for f64 {
+    const NEG_ZERO: f64 = -0.0;
+    #[inline(always)]
+    fn non_negative(self) -> f64 {
+        if self < 0.0 { 0.0 } else { self }
+    }
+}
+
+impl ContactTerms<f64> {
     /// The sums over the modes (`psi` and `dphi` contact-major, n per contact), each in
     /// mode order from −0 (as `Iterator::sum`).
     pub fn new(
@@ -110,15 +129,9 @@ impl ContactTerms {
         dphi: &[f64],
         q0: &[f64],
     ) -> ContactTerms {
-        let mut terms = ContactTerms {
-            psi_u: [0.0; MAX_CONTACTS],
-            psi_dphi: [[0.0; MAX_CONTACTS]; MAX_CONTACTS],
-            gram: [[0.0; MAX_CONTACTS]; MAX_CONTACTS],
-            dphi_u: [0.0; MAX_CONTACTS],
-            dphi_e: [0.0; MAX_CONTACTS],
-            uu: dot(&u[..n], &u[..n]),
-            ee: (0..n).map(|i| (u[i] - q0[i]) * (u[i] - q0[i])).sum(),
-        };
+        let mut terms = ContactTerms::zero();
+        terms.uu = dot(&u[..n], &u[..n]);
+        terms.ee = (0..n).map(|i| (u[i] - q0[i]) * (u[i] - q0[i])).sum();
         let column = |c: usize| &dphi[c * n..(c + 1) * n];
         for c in 0..nc {
             let psi = &psi[c * n..(c + 1) * n];
@@ -134,11 +147,27 @@ impl ContactTerms {
         }
         terms
     }
+}
+
+impl<T: ContactScalar> ContactTerms<T> {
+    /// Every sum 0 (to be filled).
+    #[inline(always)]
+    pub fn zero() -> ContactTerms<T> {
+        ContactTerms {
+            psi_u: [T::ZERO; MAX_CONTACTS],
+            psi_dphi: [[T::ZERO; MAX_CONTACTS]; MAX_CONTACTS],
+            gram: [[T::ZERO; MAX_CONTACTS]; MAX_CONTACTS],
+            dphi_u: [T::ZERO; MAX_CONTACTS],
+            dphi_e: [T::ZERO; MAX_CONTACTS],
+            uu: T::ZERO,
+            ee: T::ZERO,
+        }
+    }
 
     /// The rail terms ψ_c · (u + Σ_k D⁻¹φ_k g_k).
     #[inline(always)]
-    pub fn rail(&self, nc: usize, g: &[f64; MAX_CONTACTS]) -> [f64; MAX_CONTACTS] {
-        let mut rail = [0.0; MAX_CONTACTS];
+    pub fn rail(&self, nc: usize, g: &[T; MAX_CONTACTS]) -> [T; MAX_CONTACTS] {
+        let mut rail = [T::ZERO; MAX_CONTACTS];
         for c in 0..nc {
             let mut sum = self.psi_u[c];
             for k in 0..nc {
@@ -154,28 +183,29 @@ impl ContactTerms {
     pub fn norms(
         &self,
         nc: usize,
-        force: &[f64; MAX_CONTACTS],
-        delta: &[f64; MAX_CONTACTS],
-    ) -> (f64, f64, f64) {
+        force: &[T; MAX_CONTACTS],
+        delta: &[T; MAX_CONTACTS],
+    ) -> (T, T, T) {
         let fhf = self.quadratic(nc, force);
-        let (mut fe, mut fu) = (-0.0, -0.0);
+        let (mut fe, mut fu) = (T::NEG_ZERO, T::NEG_ZERO);
         for c in 0..nc {
             fe += force[c] * self.dphi_e[c];
             fu += force[c] * self.dphi_u[c];
         }
+        let two = T::ONE + T::ONE;
         (
-            non_negative(self.quadratic(nc, delta)),
-            non_negative(self.ee + 2.0 * fe + fhf),
-            non_negative(self.uu + 2.0 * fu + fhf),
+            self.quadratic(nc, delta).non_negative(),
+            (self.ee + two * fe + fhf).non_negative(),
+            (self.uu + two * fu + fhf).non_negative(),
         )
     }
 
     /// xᵀ H x with H the Gram matrix of the D⁻¹φ_c.
     #[inline(always)]
-    fn quadratic(&self, nc: usize, x: &[f64; MAX_CONTACTS]) -> f64 {
-        let mut sum = -0.0;
+    fn quadratic(&self, nc: usize, x: &[T; MAX_CONTACTS]) -> T {
+        let mut sum = T::NEG_ZERO;
         for c in 0..nc {
-            let mut row = -0.0;
+            let mut row = T::NEG_ZERO;
             for k in 0..nc {
                 let h = if k >= c {
                     self.gram[c][k]
@@ -188,12 +218,6 @@ impl ContactTerms {
         }
         sum
     }
-}
-
-/// A sum of squares rounded below zero is zero (NaN is kept: never converged).
-#[inline(always)]
-fn non_negative(x: f64) -> f64 {
-    if x < 0.0 { 0.0 } else { x }
 }
 
 /// The car's Newmark equation with the rail terms held fixed:

@@ -20,6 +20,7 @@ mod train;
 
 pub(crate) use coupled::coupled_solve;
 pub(crate) use iterative::Settings as IterativeSettings;
+pub(crate) use iterative::{ContactScalar, ContactTerms};
 
 use crate::alloc::padded;
 use crate::batch::ScenarioInput;

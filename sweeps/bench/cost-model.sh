@@ -30,7 +30,7 @@
 #     line (see SOURCE below).
 # Both models missed what timing showed in the seventeenth session: changes that cut the
 # modelled cycles by up to 9 %, or the instructions by 3.5 %, ran 0.5-3.5 % slower
-# (README, Speed). Time a change with ab.sh before keeping it.
+# (docs/speed.md). Time a change with ab.sh before keeping it.
 # Needs valgrind, objdump, python3 and llvm-mca (Debian: valgrind, binutils, python3,
 # llvm-14), and addr2line (binutils) for SOURCE. Not part of the tests.
 set -euo pipefail

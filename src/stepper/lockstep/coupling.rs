@@ -10,6 +10,7 @@ use super::data::{LaneData, LaneModel, ModeRow};
 use super::lanes::{L, Mask, W, dot, lever_dot};
 use crate::model::modal_model::ShapeEval;
 use crate::model::vehicle::{CarSolver, MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
+use crate::stepper::ContactTerms;
 
 /// One step's solution for every lane (q1 is written into `LaneData::q1`).
 pub(crate) struct LaneSolution {
@@ -84,154 +85,76 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
     }
 }
 
-/// The iterative coupling in contact space over lanes (`iterative::ContactTerms`): the
-/// same sums over the modes, each lane's in the scalar solver's order.
-struct ContactTerms<const NC: usize> {
-    /// ψ_c · u.
-    psi_u: [L; NC],
-    /// ψ_c · D⁻¹φ_k.
-    psi_dphi: [[L; NC]; NC],
-    /// D⁻¹φ_c · D⁻¹φ_k, for k ≥ c (symmetric).
-    gram: [[L; NC]; NC],
-    /// D⁻¹φ_c · u and D⁻¹φ_c · e (e = u − q0).
-    dphi_u: [L; NC],
-    dphi_e: [L; NC],
-    /// u · u and e · e.
-    uu: L,
-    ee: L,
-}
-
-impl<const NC: usize> ContactTerms<NC> {
-    /// u = D⁻¹ rq and D⁻¹φ_c into the rows (for `modal_state`), and the sums over the
-    /// modes: two passes per register of lanes, so that each pass keeps its sums in
-    /// registers (all fifteen at once spill on AVX2's sixteen).
-    #[inline(always)]
-    fn new<V: pulp::Simd>(simd: V, n: usize, d: &mut LaneData) -> ContactTerms<NC> {
-        let (add, sub, mul) = (
-            |a, b| simd.add_f64s(a, b),
-            |a, b| simd.sub_f64s(a, b),
-            |a, b| simd.mul_f64s(a, b),
-        );
-        let zero = simd.splat_f64s(-0.0);
-        let mut t = ContactTerms::<NC> {
-            psi_u: [L::ZERO; NC],
-            psi_dphi: [[L::ZERO; NC]; NC],
-            gram: [[L::ZERO; NC]; NC],
-            dphi_u: [L::ZERO; NC],
-            dphi_e: [L::ZERO; NC],
-            uu: L::ZERO,
-            ee: L::ZERO,
-        };
-        let (phi, psi) = (&d.phi[..NC * n], &d.psi[..NC * n]);
-        for j in 0..L::registers::<V>() {
-            let mut pu = [zero; NC];
-            let mut pd = [[zero; NC]; NC];
-            let rows = d.rows.iter_mut().zip(d.rq.iter().zip(&d.dinv));
-            for (i, (row, (rq, dinv))) in rows.enumerate() {
-                let dinv = dinv.reg::<V>(j);
-                let u = mul(dinv, rq.reg::<V>(j));
-                row.u.set_reg::<V>(j, u);
-                let dp: [V::f64s; NC] =
-                    std::array::from_fn(|c| mul(dinv, phi[c * n + i].reg::<V>(j)));
-                for c in 0..NC {
-                    row.dphi[c].set_reg::<V>(j, dp[c]);
-                    let ps = psi[c * n + i].reg::<V>(j);
-                    pu[c] = add(pu[c], mul(ps, u));
-                    for k in 0..NC {
-                        pd[c][k] = add(pd[c][k], mul(ps, dp[k]));
-                    }
-                }
-            }
+/// The contact-space sums of the iterative coupling over lanes (`iterative::ContactTerms`,
+/// each lane's in the scalar engine's order), and u = D⁻¹ rq and D⁻¹φ_c into the rows (for
+/// `modal_state`): two passes per register of lanes, so that each pass keeps its sums in
+/// registers (the fifteen of two contacts at once spill on AVX2's sixteen).
+#[inline(always)]
+fn contact_terms<V: pulp::Simd, const NC: usize>(
+    simd: V,
+    n: usize,
+    d: &mut LaneData,
+) -> ContactTerms<L> {
+    let (add, sub, mul) = (
+        |a, b| simd.add_f64s(a, b),
+        |a, b| simd.sub_f64s(a, b),
+        |a, b| simd.mul_f64s(a, b),
+    );
+    let zero = simd.splat_f64s(-0.0);
+    let mut t = ContactTerms::<L>::zero();
+    let (phi, psi) = (&d.phi[..NC * n], &d.psi[..NC * n]);
+    for j in 0..L::registers::<V>() {
+        let mut pu = [zero; NC];
+        let mut pd = [[zero; NC]; NC];
+        let rows = d.rows.iter_mut().zip(d.rq.iter().zip(&d.dinv));
+        for (i, (row, (rq, dinv))) in rows.enumerate() {
+            let dinv = dinv.reg::<V>(j);
+            let u = mul(dinv, rq.reg::<V>(j));
+            row.u.set_reg::<V>(j, u);
+            let dp: [V::f64s; NC] = std::array::from_fn(|c| mul(dinv, phi[c * n + i].reg::<V>(j)));
             for c in 0..NC {
-                t.psi_u[c].set_reg::<V>(j, pu[c]);
+                row.dphi[c].set_reg::<V>(j, dp[c]);
+                let ps = psi[c * n + i].reg::<V>(j);
+                pu[c] = add(pu[c], mul(ps, u));
                 for k in 0..NC {
-                    t.psi_dphi[c][k].set_reg::<V>(j, pd[c][k]);
+                    pd[c][k] = add(pd[c][k], mul(ps, dp[k]));
                 }
             }
-            let mut gram = [[zero; NC]; NC];
-            let (mut du, mut de) = ([zero; NC], [zero; NC]);
-            let (mut uu, mut ee) = (zero, zero);
-            for (row, q) in d.rows.iter().zip(&d.q) {
-                let u = row.u.reg::<V>(j);
-                let e = sub(u, q.reg::<V>(j));
-                let dp: [V::f64s; NC] = std::array::from_fn(|c| row.dphi[c].reg::<V>(j));
-                for c in 0..NC {
-                    for k in c..NC {
-                        gram[c][k] = add(gram[c][k], mul(dp[c], dp[k]));
-                    }
-                    du[c] = add(du[c], mul(dp[c], u));
-                    de[c] = add(de[c], mul(dp[c], e));
-                }
-                uu = add(uu, mul(u, u));
-                ee = add(ee, mul(e, e));
+        }
+        for c in 0..NC {
+            t.psi_u[c].set_reg::<V>(j, pu[c]);
+            for k in 0..NC {
+                t.psi_dphi[c][k].set_reg::<V>(j, pd[c][k]);
             }
+        }
+        let mut gram = [[zero; NC]; NC];
+        let (mut du, mut de) = ([zero; NC], [zero; NC]);
+        let (mut uu, mut ee) = (zero, zero);
+        for (row, q) in d.rows.iter().zip(&d.q) {
+            let u = row.u.reg::<V>(j);
+            let e = sub(u, q.reg::<V>(j));
+            let dp: [V::f64s; NC] = std::array::from_fn(|c| row.dphi[c].reg::<V>(j));
             for c in 0..NC {
                 for k in c..NC {
-                    t.gram[c][k].set_reg::<V>(j, gram[c][k]);
+                    gram[c][k] = add(gram[c][k], mul(dp[c], dp[k]));
                 }
-                t.dphi_u[c].set_reg::<V>(j, du[c]);
-                t.dphi_e[c].set_reg::<V>(j, de[c]);
+                du[c] = add(du[c], mul(dp[c], u));
+                de[c] = add(de[c], mul(dp[c], e));
             }
-            t.uu.set_reg::<V>(j, uu);
-            t.ee.set_reg::<V>(j, ee);
+            uu = add(uu, mul(u, u));
+            ee = add(ee, mul(e, e));
         }
-        t
-    }
-
-    /// The rail terms ψ_c · (u + Σ_k D⁻¹φ_k g_k).
-    #[inline(always)]
-    fn rail(&self, g: &[L; NC]) -> [L; MAX_CONTACTS] {
-        let mut rail = [L::ZERO; MAX_CONTACTS];
         for c in 0..NC {
-            let mut sum = self.psi_u[c];
-            for k in 0..NC {
-                sum += self.psi_dphi[c][k] * g[k];
+            for k in c..NC {
+                t.gram[c][k].set_reg::<V>(j, gram[c][k]);
             }
-            rail[c] = sum;
+            t.dphi_u[c].set_reg::<V>(j, du[c]);
+            t.dphi_e[c].set_reg::<V>(j, de[c]);
         }
-        rail
+        t.uu.set_reg::<V>(j, uu);
+        t.ee.set_reg::<V>(j, ee);
     }
-
-    /// ‖q′ − q⁽ᵏ⁾‖², ‖q′ − q0‖², ‖q′‖² at the forces F, with δ = F − g.
-    #[inline(always)]
-    fn norms(&self, force: &[L; NC], delta: &[L; NC]) -> (L, L, L) {
-        let fhf = self.quadratic(force);
-        let (mut fe, mut fu) = (L::NEG_ZERO, L::NEG_ZERO);
-        for c in 0..NC {
-            fe += force[c] * self.dphi_e[c];
-            fu += force[c] * self.dphi_u[c];
-        }
-        (
-            non_negative(self.quadratic(delta)),
-            non_negative(self.ee + 2.0 * fe + fhf),
-            non_negative(self.uu + 2.0 * fu + fhf),
-        )
-    }
-
-    /// xᵀ H x with H the Gram matrix of the D⁻¹φ_c.
-    #[inline(always)]
-    fn quadratic(&self, x: &[L; NC]) -> L {
-        let mut sum = L::NEG_ZERO;
-        for c in 0..NC {
-            let mut row = L::NEG_ZERO;
-            for k in 0..NC {
-                let h = if k >= c {
-                    self.gram[c][k]
-                } else {
-                    self.gram[k][c]
-                };
-                row += h * x[k];
-            }
-            sum += x[c] * row;
-        }
-        sum
-    }
-}
-
-/// A sum of squares rounded below zero is zero (NaN is kept: never converged).
-#[inline(always)]
-fn non_negative(x: L) -> L {
-    L::select(&x.lt(L::ZERO), L::ZERO, x)
+    t
 }
 
 /// The iterative coupling with `NC` contacts (`iterative::Iterative::solve`, lane by lane).
@@ -247,12 +170,12 @@ fn iterative_solve<const UNILATERAL: bool, const NC: usize, S: ShapeEval, V: pul
 ) {
     // Predictor: the forces extrapolated quadratically from the last three steps, the
     // first iterate's generalized forces g.
-    let mut g = [L::ZERO; NC];
+    let mut g = [L::ZERO; MAX_CONTACTS];
     for c in 0..NC {
         g[c] = 3.0 * d.force[c] - 3.0 * d.force_old[c] + d.force_old2[c];
     }
-    let terms = ContactTerms::<NC>::new(simd, m.n, d);
-    let mut rail = terms.rail(&g);
+    let terms = contact_terms::<V, NC>(simd, m.n, d);
+    let mut rail = terms.rail(NC, &g);
     // Bilateral contacts: the car's matrix is the same in every iteration of the step
     // (only the rail terms in the load change), so it is factored once here.
     let factor = (!UNILATERAL).then(|| CarSolver::new(m.dofs, car_matrix(m, d, None)));
@@ -262,9 +185,11 @@ fn iterative_solve<const UNILATERAL: bool, const NC: usize, S: ShapeEval, V: pul
         iterations += 1;
         let (y, force, car_ok) =
             car_solve::<UNILATERAL, S>(m, d, r, car_rhs, &rail, &running, factor.as_ref());
-        let f: [L; NC] = std::array::from_fn(|c| force[c]);
-        let delta: [L; NC] = std::array::from_fn(|c| f[c] - g[c]);
-        let (diff2, step2, norm2) = terms.norms(&f, &delta);
+        let mut delta = [L::ZERO; MAX_CONTACTS];
+        for c in 0..NC {
+            delta[c] = force[c] - g[c];
+        }
+        let (diff2, step2, norm2) = terms.norms(NC, &force, &delta);
         // NaN compares false: a blown-up iteration never counts as converged.
         let test = diff2
             .sqrt(simd)
@@ -302,7 +227,7 @@ fn iterative_solve<const UNILATERAL: bool, const NC: usize, S: ShapeEval, V: pul
         for c in 0..NC {
             g[c] += s.relaxation * delta[c];
         }
-        rail = terms.rail(&g);
+        rail = terms.rail(NC, &g);
     }
 }
 

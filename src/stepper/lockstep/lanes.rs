@@ -296,3 +296,11 @@ impl crate::model::vehicle::CarScalar for L {
     const ZERO: L = L::ZERO;
     const ONE: L = L::splat(1.0);
 }
+
+impl crate::stepper::ContactScalar for L {
+    const NEG_ZERO: L = L::NEG_ZERO;
+    #[inline(always)]
+    fn non_negative(self) -> L {
+        L::select(&self.lt(L::ZERO), L::ZERO, self)
+    }
+}

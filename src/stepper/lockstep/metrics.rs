@@ -9,7 +9,7 @@ use crate::model::vehicle::ContactLaw;
 /// `value` in the lanes of `mask`, `neutral` (±∞, which max or min leaves alone) in the
 /// others: a running maximum then takes every lane as it is, where "the new maximum in
 /// the lanes of `mask`, else the old one" was compiled as a masked store into the
-/// accumulator, slow on the cores measured (README, Speed). The same values: max(m, −∞)
+/// accumulator, slow on the cores measured (docs/speed.md). The same values: max(m, −∞)
 /// is m.
 #[inline(always)]
 fn off_as(mask: &Mask, value: L, neutral: f64) -> L {
