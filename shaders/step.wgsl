@@ -375,13 +375,22 @@ fn car_solve(s: u32, rail: array<real, MAX_CONTACTS>) -> Solution {
 // A sum of squares rounded below zero is zero (NaN is kept: never converged).
 fn non_negative(x: real) -> real { return select(x, real(0.0), x < real(0.0)); }
 
+// As the CPU (src/stepper/iterative.rs): in contact space up to two contacts, where it
+// pays; over the modes with more.
+const CONTACT_SPACE_CONTACTS: u32 = 2u;
+
+fn iterative_solve(s: u32, prev: array<real, MAX_CONTACTS>) -> Solution {
+    if (NC <= CONTACT_SPACE_CONTACTS) { return iterative_solve_contacts(s, prev); }
+    return iterative_solve_modes(s, prev);
+}
+
 // The paper's iterative coupling in contact space (src/stepper/iterative.rs, ContactTerms),
 // from the forces extrapolated from the last three steps. Every iterate of the structure is
 // u + Σ_c D⁻¹φ_c g_c and every answer q′ = u + Σ_c D⁻¹φ_c F_c, so the rail terms and the
 // convergence norms are combinations of sums over the modes formed once a step. Norms of
 // a = q′'s step part and b = its total without the contact forces: u − q0 and u in f64, u and
 // q0 + u in f32 (increments).
-fn iterative_solve(s: u32, prev: array<real, MAX_CONTACTS>) -> Solution {
+fn iterative_solve_contacts(s: u32, prev: array<real, MAX_CONTACTS>) -> Solution {
     var g: array<real, MAX_CONTACTS>;
     for (var c = 0u; c < NC; c++) { g[c] = real(3.0) * prev[c] - real(3.0) * f_old[c] + f_old2[c]; }
     var psi_u: array<real, MAX_CONTACTS>;
@@ -447,6 +456,54 @@ fn iterative_solve(s: u32, prev: array<real, MAX_CONTACTS>) -> Solution {
             for (var k = 0u; k < NC; k++) { acc += psi_dph[c * MAX_CONTACTS + k] * g[k]; }
             rail[c] = acc;
         }
+    }
+    // Not reached: the loop returns.
+    return Solution(real(0.0), real(0.0), real(0.0), iterations, false);
+}
+
+// The paper's iterative coupling over the modes (more contacts than CONTACT_SPACE_CONTACTS),
+// from the forces extrapolated from the last three steps.
+fn iterative_solve_modes(s: u32, prev: array<real, MAX_CONTACTS>) -> Solution {
+    var guess: array<real, MAX_CONTACTS>;
+    for (var c = 0u; c < NC; c++) { guess[c] = real(3.0) * prev[c] - real(3.0) * f_old[c] + f_old2[c]; }
+    for (var i = 0u; i < N; i++) {
+        var acc = u[i];
+        for (var c = 0u; c < NC; c++) { acc += dph[c * N + i] * guess[c]; }
+        qk[i] = acc;
+    }
+    var rail: array<real, MAX_CONTACTS>;
+    for (var c = 0u; c < NC; c++) {
+        var acc = real(0.0);
+        for (var i = 0u; i < N; i++) { acc += psi[c * N + i] * qk[i]; }
+        rail[c] = acc;
+    }
+    var iterations = 0u;
+    loop {
+        iterations++;
+        let car = car_solve(s, rail);
+        // One pass over the modes: q′, the norms of the convergence test, the relaxed next
+        // iterate and its rail terms.
+        var diff2 = real(0.0); var step2 = real(0.0); var norm2 = real(0.0);
+        var next: array<real, MAX_CONTACTS>;
+        for (var i = 0u; i < N; i++) {
+            var qp = u[i];
+            for (var c = 0u; c < NC; c++) { qp += dph[c * N + i] * force[c]; }
+            q1[i] = qp;
+            let d = qp - qk[i];
+            var e = qp - q[i];
+            var total = qp;
+            if (INCREMENTS) { e = qp; total = q[i] + qp; }
+            diff2 += d * d; step2 += e * e; norm2 += total * total;
+            let qn = qk[i] + TOL_RELAX * d;
+            qk[i] = qn;
+            for (var c = 0u; c < NC; c++) { next[c] += psi[c * N + i] * qn; }
+        }
+        // NaN compares false: a blown-up iteration never counts as converged.
+        let converged = car.converged && sqrt(diff2) <= TOL_EPS * (sqrt(step2) + TOL_FLOOR * sqrt(norm2));
+        if (converged || iterations >= MAX_IT) {
+            return Solution(car.y0, car.y1, car.y2, iterations, converged);
+        }
+        rail = next;
     }
     // Not reached: the loop returns.
     return Solution(real(0.0), real(0.0), real(0.0), iterations, false);

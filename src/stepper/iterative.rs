@@ -19,6 +19,11 @@ pub(crate) struct Settings {
 /// Iterative coupling; `UNILATERAL` selects the contact law at compile time.
 pub(crate) struct Iterative<const UNILATERAL: bool>(pub Settings);
 
+/// The most contacts for which the iteration runs in contact space ([`ContactTerms`]); with
+/// more, its set-up (about 2 nc² sums over the modes) costs as much as the passes over the
+/// modes it saves, and it spills registers: the plate's four contacts ran 25 % slower.
+pub(crate) const CONTACT_SPACE_CONTACTS: usize = 2;
+
 impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
     #[inline]
     fn solve(
@@ -31,53 +36,176 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
         q1: &mut [f64],
     ) -> StepSolution {
         let (n, nc) = (t.n, t.nc);
-        let s = &self.0;
         // Predictor: the structure's answer, at the new positions, to the contact forces
         // extrapolated from the last three steps. The fixed point is the same; the start is
         // much closer than q0.
         prepare_modal(t, scratch);
         // Contact forces extrapolated quadratically in time: the first iterate's
         // generalized forces g (q⁽⁰⁾ = u + Σ_c D⁻¹φ_c g_c).
-        let mut g = [0.0; MAX_CONTACTS];
+        let mut guess = [0.0; MAX_CONTACTS];
         for c in 0..nc {
-            g[c] = 3.0 * history.now[c] - 3.0 * history.old[c] + history.old2[c];
+            guess[c] = 3.0 * history.now[c] - 3.0 * history.old[c] + history.old2[c];
         }
-        let Scratch { u, dphi, .. } = scratch;
-        let terms = ContactTerms::new(n, nc, &t.psi, u, dphi, q0);
-        let mut rail = terms.rail(nc, &g);
-        let mut iterations = 0;
-        loop {
-            iterations += 1;
-            let (y, force, car_ok) = car_solve::<UNILATERAL>(t, &rail, active);
-            // The convergence norms from the contact-space sums (q′ − q⁽ᵏ⁾ = Σ_c D⁻¹φ_c δ_c).
-            let mut delta = [0.0; MAX_CONTACTS];
-            for c in 0..nc {
-                delta[c] = force[c] - g[c];
+        let w = self.0.relaxation;
+        let Scratch {
+            q_k,
+            q_prime,
+            u,
+            dphi,
+        } = scratch;
+        if nc <= CONTACT_SPACE_CONTACTS {
+            let terms = ContactTerms::new(n, nc, &t.psi, u, dphi, q0);
+            let rail = terms.rail(nc, &guess);
+            let mut it = InContactSpace {
+                terms,
+                g: guess,
+                rail,
+                nc,
+                w,
+            };
+            let sol = converge::<UNILATERAL, _>(&self.0, t, active, &mut it);
+            // q1 = q′ = u + Σ_c D⁻¹φ_c F_c.
+            modal_response(n, nc, u, dphi, &sol.force, q1);
+            sol
+        } else {
+            modal_response(n, nc, u, dphi, &guess, q_k);
+            // Rail terms ψ_c · q⁽ᵏ⁾ (the rail displacement, plus its rate with a damper).
+            let mut rail = [0.0; MAX_CONTACTS];
+            for (c, rc) in rail.iter_mut().enumerate().take(nc) {
+                *rc = dot(&t.psi[c * n..(c + 1) * n], &q_k[..n]);
             }
-            let (diff2, step2, norm2) = terms.norms(nc, &force, &delta);
-            // NaN compares false: a blown-up iteration never counts as converged.
-            let converged =
-                car_ok && diff2.sqrt() <= s.tolerance * (step2.sqrt() + s.floor * norm2.sqrt());
-            if converged || iterations >= s.max_iterations {
-                // q1 = q′ = u + Σ_c D⁻¹φ_c F_c.
-                modal_response(n, nc, u, dphi, &force, q1);
-                return StepSolution {
-                    y,
-                    force,
-                    iterations,
-                    converged,
-                };
-            }
-            // The relaxed next iterate q⁽ᵏ⁺¹⁾ = q⁽ᵏ⁾ + w (q′ − q⁽ᵏ⁾): g + w δ.
-            for c in 0..nc {
-                g[c] += s.relaxation * delta[c];
-            }
-            rail = terms.rail(nc, &g);
+            let mut it = OverTheModes {
+                t,
+                q0,
+                u,
+                dphi,
+                q_k,
+                q_prime,
+                rail,
+                w,
+            };
+            let sol = converge::<UNILATERAL, _>(&self.0, t, active, &mut it);
+            q1[..n].copy_from_slice(&it.q_prime[..n]);
+            sol
         }
     }
 }
 
-/// The iterative coupling in contact space. With u = D⁻¹ rq and e = u − q0, every iterate
+/// The structure's side of an iteration: the rail terms of the iterate, and at the car's
+/// forces F the convergence norms ‖q′ − q⁽ᵏ⁾‖², ‖q′ − q0‖², ‖q′‖² with the relaxed next
+/// iterate q⁽ᵏ⁺¹⁾ = q⁽ᵏ⁾ + w (q′ − q⁽ᵏ⁾).
+trait Iterates {
+    fn rail(&self) -> [f64; MAX_CONTACTS];
+    fn relax(&mut self, force: &[f64; MAX_CONTACTS]) -> (f64, f64, f64);
+}
+
+/// Iterates until the test passes or `max_iterations`.
+#[inline(always)]
+fn converge<const UNILATERAL: bool, I: Iterates>(
+    s: &Settings,
+    t: &StepTerms,
+    active: &mut [bool; MAX_CONTACTS],
+    it: &mut I,
+) -> StepSolution {
+    let mut iterations = 0;
+    loop {
+        iterations += 1;
+        let (y, force, car_ok) = car_solve::<UNILATERAL>(t, &it.rail(), active);
+        let (diff2, step2, norm2) = it.relax(&force);
+        // NaN compares false: a blown-up iteration never counts as converged.
+        let converged =
+            car_ok && diff2.sqrt() <= s.tolerance * (step2.sqrt() + s.floor * norm2.sqrt());
+        if converged || iterations >= s.max_iterations {
+            return StepSolution {
+                y,
+                force,
+                iterations,
+                converged,
+            };
+        }
+    }
+}
+
+/// The iterate as its generalized forces g (q⁽ᵏ⁾ = u + Σ_c D⁻¹φ_c g_c).
+struct InContactSpace {
+    terms: ContactTerms,
+    g: [f64; MAX_CONTACTS],
+    rail: [f64; MAX_CONTACTS],
+    nc: usize,
+    w: f64,
+}
+
+impl Iterates for InContactSpace {
+    #[inline(always)]
+    fn rail(&self) -> [f64; MAX_CONTACTS] {
+        self.rail
+    }
+
+    #[inline(always)]
+    fn relax(&mut self, force: &[f64; MAX_CONTACTS]) -> (f64, f64, f64) {
+        // q′ − q⁽ᵏ⁾ = Σ_c D⁻¹φ_c δ_c.
+        let mut delta = [0.0; MAX_CONTACTS];
+        for c in 0..self.nc {
+            delta[c] = force[c] - self.g[c];
+        }
+        let norms = self.terms.norms(self.nc, force, &delta);
+        for c in 0..self.nc {
+            self.g[c] += self.w * delta[c];
+        }
+        self.rail = self.terms.rail(self.nc, &self.g);
+        norms
+    }
+}
+
+/// The iterate over the modes, one pass an iteration (more contacts than
+/// [`CONTACT_SPACE_CONTACTS`]).
+struct OverTheModes<'a> {
+    t: &'a StepTerms<'a>,
+    q0: &'a [f64],
+    u: &'a [f64],
+    dphi: &'a [f64],
+    q_k: &'a mut [f64],
+    q_prime: &'a mut [f64],
+    rail: [f64; MAX_CONTACTS],
+    w: f64,
+}
+
+impl Iterates for OverTheModes<'_> {
+    #[inline(always)]
+    fn rail(&self) -> [f64; MAX_CONTACTS] {
+        self.rail
+    }
+
+    /// One pass over the modes: q′ = u + Σ_c D⁻¹φ_c F_c, the norms, the relaxed next
+    /// iterate and its rail terms.
+    #[inline(always)]
+    fn relax(&mut self, force: &[f64; MAX_CONTACTS]) -> (f64, f64, f64) {
+        let (n, nc) = (self.t.n, self.t.nc);
+        let (mut diff2, mut step2, mut norm2) = (0.0, 0.0, 0.0);
+        let mut next_rail = [0.0; MAX_CONTACTS];
+        for i in 0..n {
+            let mut qp = self.u[i];
+            for c in 0..nc {
+                qp += self.dphi[c * n + i] * force[c];
+            }
+            self.q_prime[i] = qp;
+            let d = qp - self.q_k[i];
+            let e = qp - self.q0[i];
+            diff2 += d * d;
+            step2 += e * e;
+            norm2 += qp * qp;
+            let qn = self.q_k[i] + self.w * d;
+            self.q_k[i] = qn;
+            for c in 0..nc {
+                next_rail[c] += self.t.psi[c * n + i] * qn;
+            }
+        }
+        self.rail = next_rail;
+        (diff2, step2, norm2)
+    }
+}
+
+/// The iterative coupling in contact space (up to [`CONTACT_SPACE_CONTACTS`]). With u = D⁻¹ rq and e = u − q0, every iterate
 /// of the structure is q⁽ᵏ⁾ = u + Σ_c D⁻¹φ_c g_c and every answer q′ = u + Σ_c D⁻¹φ_c F_c,
 /// so the rail terms ψ_c · q⁽ᵏ⁾ and the convergence norms ‖q′ − q⁽ᵏ⁾‖, ‖q′ − q0‖, ‖q′‖
 /// are combinations of these sums over the modes, formed once a step: an iteration costs

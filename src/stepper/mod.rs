@@ -20,7 +20,7 @@ mod train;
 
 pub(crate) use coupled::coupled_solve;
 pub(crate) use iterative::Settings as IterativeSettings;
-pub(crate) use iterative::{ContactScalar, ContactTerms};
+pub(crate) use iterative::{CONTACT_SPACE_CONTACTS, ContactScalar, ContactTerms};
 
 use crate::alloc::padded;
 use crate::batch::ScenarioInput;
@@ -145,6 +145,8 @@ pub(crate) struct StepTerms<'a> {
 
 /// Scratch vectors of a coupling solver, allocated once per scenario.
 pub(crate) struct Scratch {
+    pub q_k: Vec<f64>,
+    pub q_prime: Vec<f64>,
     pub u: Vec<f64>,
     /// dinv ⊙ φ_c, contact-major.
     pub dphi: Vec<f64>,
@@ -153,6 +155,8 @@ pub(crate) struct Scratch {
 impl Scratch {
     pub(crate) fn new(n: usize) -> Scratch {
         Scratch {
+            q_k: padded(n),
+            q_prime: padded(n),
             u: padded(n),
             dphi: padded(n * MAX_CONTACTS),
         }

@@ -10,7 +10,7 @@ use super::data::{LaneData, LaneModel, ModeRow};
 use super::lanes::{L, Mask, W, dot, lever_dot};
 use crate::model::modal_model::ShapeEval;
 use crate::model::vehicle::{CarSolver, MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
-use crate::stepper::ContactTerms;
+use crate::stepper::{CONTACT_SPACE_CONTACTS, ContactTerms};
 
 /// One step's solution for every lane (q1 is written into `LaneData::q1`).
 pub(crate) struct LaneSolution {
@@ -157,7 +157,9 @@ fn contact_terms<V: pulp::Simd, const NC: usize>(
     t
 }
 
-/// The iterative coupling with `NC` contacts (`iterative::Iterative::solve`, lane by lane).
+/// The iterative coupling with `NC` contacts (`iterative::Iterative::solve`, lane by lane):
+/// in contact space up to `CONTACT_SPACE_CONTACTS`, else one pass over the modes an
+/// iteration, as the scalar engine chooses.
 #[inline(always)]
 fn iterative_solve<const UNILATERAL: bool, const NC: usize, S: ShapeEval, V: pulp::Simd>(
     s: &crate::stepper::IterativeSettings,
@@ -170,12 +172,56 @@ fn iterative_solve<const UNILATERAL: bool, const NC: usize, S: ShapeEval, V: pul
 ) {
     // Predictor: the forces extrapolated quadratically from the last three steps, the
     // first iterate's generalized forces g.
-    let mut g = [L::ZERO; MAX_CONTACTS];
+    let mut guess = [L::ZERO; MAX_CONTACTS];
     for c in 0..NC {
-        g[c] = 3.0 * d.force[c] - 3.0 * d.force_old[c] + d.force_old2[c];
+        guess[c] = 3.0 * d.force[c] - 3.0 * d.force_old[c] + d.force_old2[c];
     }
-    let terms = contact_terms::<V, NC>(simd, m.n, d);
-    let mut rail = terms.rail(NC, &g);
+    let w = s.relaxation;
+    if NC <= CONTACT_SPACE_CONTACTS {
+        let terms = contact_terms::<V, NC>(simd, m.n, d);
+        let rail = terms.rail(NC, &guess);
+        let mut it = InContactSpace::<NC> {
+            terms,
+            g: guess,
+            rail,
+            w,
+        };
+        converge::<UNILATERAL, NC, S, V, _>(s, simd, m, d, r, car_rhs, out, &mut it);
+    } else {
+        let rail = predict::<NC>(m.n, d, &guess);
+        let mut it = OverTheModes::<NC> { rail, w };
+        converge::<UNILATERAL, NC, S, V, _>(s, simd, m, d, r, car_rhs, out, &mut it);
+    }
+    // q1 = q′ = u + Σ_c D⁻¹φ_c F_c at each lane's final forces.
+    modal_state::<V, NC>(simd, &d.rows, &out.force, &mut d.q1);
+}
+
+/// The structure's side of an iteration over lanes (`iterative::Iterates`): the iterate's
+/// rail terms, and at the car's forces the three norms with the relaxed next iterate.
+trait Iterates {
+    fn rail(&self) -> [L; MAX_CONTACTS];
+    fn relax<V: pulp::Simd>(
+        &mut self,
+        simd: V,
+        d: &mut LaneData,
+        force: &[L; MAX_CONTACTS],
+    ) -> (L, L, L);
+}
+
+/// Iterates while any lane has not converged (nor reached `max_iterations`); each lane's
+/// y, forces, iteration count and flag are those of the iteration it finished on.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn converge<const UNILATERAL: bool, const NC: usize, S: ShapeEval, V: pulp::Simd, I: Iterates>(
+    s: &crate::stepper::IterativeSettings,
+    simd: V,
+    m: &LaneModel<S>,
+    d: &mut LaneData,
+    r: &[L; MAX_CONTACTS],
+    car_rhs: &[L; MAX_DOFS],
+    out: &mut LaneSolution,
+    it: &mut I,
+) {
     // Bilateral contacts: the car's matrix is the same in every iteration of the step
     // (only the rail terms in the load change), so it is factored once here.
     let factor = (!UNILATERAL).then(|| CarSolver::new(m.dofs, car_matrix(m, d, None)));
@@ -183,13 +229,10 @@ fn iterative_solve<const UNILATERAL: bool, const NC: usize, S: ShapeEval, V: pul
     let mut iterations = 0;
     loop {
         iterations += 1;
+        let rail = it.rail();
         let (y, force, car_ok) =
             car_solve::<UNILATERAL, S>(m, d, r, car_rhs, &rail, &running, factor.as_ref());
-        let mut delta = [L::ZERO; MAX_CONTACTS];
-        for c in 0..NC {
-            delta[c] = force[c] - g[c];
-        }
-        let (diff2, step2, norm2) = terms.norms(NC, &force, &delta);
+        let (diff2, step2, norm2) = it.relax(simd, d, &force);
         // NaN compares false: a blown-up iteration never counts as converged.
         let test = diff2
             .sqrt(simd)
@@ -219,16 +262,106 @@ fn iterative_solve<const UNILATERAL: bool, const NC: usize, S: ShapeEval, V: pul
             any |= running[l];
         }
         if !any {
-            // q1 = q′ = u + Σ_c D⁻¹φ_c F_c at each lane's final forces.
-            modal_state::<V, NC>(simd, &d.rows, &out.force, &mut d.q1);
             return;
         }
-        // The relaxed next iterate: g + w δ (a finished lane's is no longer read).
-        for c in 0..NC {
-            g[c] += s.relaxation * delta[c];
-        }
-        rail = terms.rail(NC, &g);
     }
+}
+
+/// The iterate as its generalized forces g (q⁽ᵏ⁾ = u + Σ_c D⁻¹φ_c g_c).
+struct InContactSpace<const NC: usize> {
+    terms: ContactTerms<L>,
+    g: [L; MAX_CONTACTS],
+    rail: [L; MAX_CONTACTS],
+    w: f64,
+}
+
+impl<const NC: usize> Iterates for InContactSpace<NC> {
+    #[inline(always)]
+    fn rail(&self) -> [L; MAX_CONTACTS] {
+        self.rail
+    }
+
+    #[inline(always)]
+    fn relax<V: pulp::Simd>(
+        &mut self,
+        _simd: V,
+        _d: &mut LaneData,
+        force: &[L; MAX_CONTACTS],
+    ) -> (L, L, L) {
+        let nc = NC;
+        let mut delta = [L::ZERO; MAX_CONTACTS];
+        for c in 0..nc {
+            delta[c] = force[c] - self.g[c];
+        }
+        let norms = self.terms.norms(nc, force, &delta);
+        // A finished lane's g goes on changing, and is not read again.
+        for c in 0..nc {
+            self.g[c] += self.w * delta[c];
+        }
+        self.rail = self.terms.rail(nc, &self.g);
+        norms
+    }
+}
+
+/// The iterate over the modes, in the rows (more contacts than `CONTACT_SPACE_CONTACTS`).
+struct OverTheModes<const NC: usize> {
+    rail: [L; MAX_CONTACTS],
+    w: f64,
+}
+
+impl<const NC: usize> Iterates for OverTheModes<NC> {
+    #[inline(always)]
+    fn rail(&self) -> [L; MAX_CONTACTS] {
+        self.rail
+    }
+
+    #[inline(always)]
+    fn relax<V: pulp::Simd>(
+        &mut self,
+        simd: V,
+        d: &mut LaneData,
+        force: &[L; MAX_CONTACTS],
+    ) -> (L, L, L) {
+        let (diff2, step2, norm2, next_rail) = iterate::<V, NC>(simd, &mut d.rows, force, self.w);
+        self.rail = next_rail;
+        (diff2, step2, norm2)
+    }
+}
+
+/// The iterative coupling's set-up over the modes with `NC` contacts: each mode's row (u,
+/// D⁻¹φ_c, ψ_c, q, the predicted q_k = u + Σ_c D⁻¹φ_c guess_c); returns the rail terms
+/// ψ_c · q_k.
+#[inline(always)]
+fn predict<const NC: usize>(
+    n: usize,
+    d: &mut LaneData,
+    guess: &[L; MAX_CONTACTS],
+) -> [L; MAX_CONTACTS] {
+    let mut rail = [L::NEG_ZERO; MAX_CONTACTS];
+    let (phi, psi) = (&d.phi[..NC * n], &d.psi[..NC * n]);
+    for (i, (row, ((q, rq), dinv))) in d
+        .rows
+        .iter_mut()
+        .zip(d.q.iter().zip(&d.rq).zip(&d.dinv))
+        .enumerate()
+    {
+        let dinv = *dinv;
+        let u = dinv * *rq;
+        row.u = u;
+        row.q = *q;
+        let mut qk = u;
+        for c in 0..NC {
+            let dp = dinv * phi[c * n + i];
+            row.dphi[c] = dp;
+            row.psi[c] = psi[c * n + i];
+            qk += dp * guess[c];
+        }
+        row.q_k = qk;
+        for c in 0..NC {
+            rail[c] += row.psi[c] * qk;
+        }
+    }
+    rail
 }
 
 /// q′ = u + Σ_c D⁻¹φ_c F_c of one mode on register `j` of lanes (`f`: that register of
@@ -245,6 +378,55 @@ fn q_prime<V: pulp::Simd, const NC: usize>(
         qp = simd.add_f64s(qp, simd.mul_f64s(row.dphi[c].reg::<V>(j), f[c]));
     }
     qp
+}
+
+/// One iteration's pass over the modes with `NC` contacts: q′ (`q_prime`), the
+/// convergence norms |q′ − q_k|², |q′ − q|², |q′|², the relaxed next iterate and its rail
+/// terms. One pass per register of lanes (two on AVX2, one on AVX-512), so that the sums
+/// and the forces stay in registers through the modes: the whole group at once spilled
+/// them and was bound by its loads and stores. Each lane's operations are the same, in the
+/// same order.
+#[inline(always)]
+fn iterate<V: pulp::Simd, const NC: usize>(
+    simd: V,
+    rows: &mut [ModeRow],
+    force: &[L; MAX_CONTACTS],
+    relaxation: f64,
+) -> (L, L, L, [L; MAX_CONTACTS]) {
+    let (add, sub, mul) = (
+        |a, b| simd.add_f64s(a, b),
+        |a, b| simd.sub_f64s(a, b),
+        |a, b| simd.mul_f64s(a, b),
+    );
+    let (mut diff2, mut step2, mut norm2) = (L::ZERO, L::ZERO, L::ZERO);
+    let mut next_rail = [L::ZERO; MAX_CONTACTS];
+    let (w, zero) = (simd.splat_f64s(relaxation), simd.splat_f64s(0.0));
+    for j in 0..L::registers::<V>() {
+        let f: [V::f64s; NC] = std::array::from_fn(|c| force[c].reg::<V>(j));
+        let (mut d2, mut s2, mut n2) = (zero, zero, zero);
+        let mut rail = [zero; NC];
+        for row in rows.iter_mut() {
+            let qp = q_prime::<V, NC>(simd, row, &f, j);
+            let qk = row.q_k.reg::<V>(j);
+            let dq = sub(qp, qk);
+            let e = sub(qp, row.q.reg::<V>(j));
+            d2 = add(d2, mul(dq, dq));
+            s2 = add(s2, mul(e, e));
+            n2 = add(n2, mul(qp, qp));
+            let qn = add(qk, mul(w, dq));
+            row.q_k.set_reg::<V>(j, qn);
+            for c in 0..NC {
+                rail[c] = add(rail[c], mul(row.psi[c].reg::<V>(j), qn));
+            }
+        }
+        diff2.set_reg::<V>(j, d2);
+        step2.set_reg::<V>(j, s2);
+        norm2.set_reg::<V>(j, n2);
+        for c in 0..NC {
+            next_rail[c].set_reg::<V>(j, rail[c]);
+        }
+    }
+    (diff2, step2, norm2, next_rail)
 }
 
 /// q = q′ over the modes at the forces given (`q_prime`, register by register).

@@ -35,16 +35,22 @@ impl<S: ShapeEval> LaneModel<'_, S> {
     }
 }
 
-/// One mode's terms of the iterative coupling side by side (u and each contact's D⁻¹φ_c,
-/// from which q1 is formed), read through one pointer at fixed offsets (contact-major
-/// `Vec`s cost a bounds check and a reloaded pointer per term).
+/// One mode's terms of the iterative coupling side by side: the iteration reads and writes
+/// nothing else of the modes, through one pointer at fixed offsets (contact-major `Vec`s
+/// cost a bounds check and a reloaded pointer per term). In contact space only u and the
+/// D⁻¹φ_c are written (q1 is formed from them).
 #[derive(Clone, Copy)]
 #[repr(C)]
 pub(crate) struct ModeRow {
     /// u = D⁻¹ rq.
     pub u: L,
-    /// D⁻¹ φ_c of each contact.
+    /// The step's start q (the pass over the modes).
+    pub q: L,
+    /// The iterate q_k (the pass over the modes).
+    pub q_k: L,
+    /// D⁻¹ φ_c and ψ_c of each contact (ψ_c: the pass over the modes).
     pub dphi: [L; MAX_CONTACTS],
+    pub psi: [L; MAX_CONTACTS],
 }
 
 /// The state of W scenarios, one per lane. Mode-sized arrays are `Vec<L>` (one entry per
@@ -154,7 +160,10 @@ impl LaneData {
             rows: vec![
                 ModeRow {
                     u: L::ZERO,
+                    q: L::ZERO,
+                    q_k: L::ZERO,
                     dphi: [L::ZERO; MAX_CONTACTS],
+                    psi: [L::ZERO; MAX_CONTACTS],
                 };
                 n
             ],
