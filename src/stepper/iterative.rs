@@ -143,16 +143,8 @@ impl Iterates for InContactSpace {
 
     #[inline(always)]
     fn relax(&mut self, force: &[f64; MAX_CONTACTS]) -> (f64, f64, f64) {
-        // q′ − q⁽ᵏ⁾ = Σ_c D⁻¹φ_c δ_c.
-        let mut delta = [0.0; MAX_CONTACTS];
-        for c in 0..self.nc {
-            delta[c] = force[c] - self.g[c];
-        }
-        let norms = self.terms.norms(self.nc, force, &delta);
-        for c in 0..self.nc {
-            self.g[c] += self.w * delta[c];
-        }
-        self.rail = self.terms.rail(self.nc, &self.g);
+        let norms;
+        (norms, self.rail) = self.terms.relax(self.nc, &mut self.g, force, self.w);
         norms
     }
 }
@@ -230,7 +222,9 @@ pub(crate) struct ContactTerms<T = f64> {
 /// What the contact-space combinations ask of a number: f64 here, every lane's at once in
 /// the lockstep engine (`lockstep::L`), so that both engines combine the sums with one
 /// piece of code.
-pub(crate) trait ContactScalar: CarScalar + std::ops::AddAssign {
+pub(crate) trait ContactScalar:
+    CarScalar + std::ops::AddAssign + std::ops::Mul<f64, Output = Self>
+{
     /// −0, where a sum starts (as `Iterator::sum`).
     const NEG_ZERO: Self;
     /// Zero where a rounded sum of squares came out below zero (NaN is kept: never
@@ -304,6 +298,28 @@ impl<T: ContactScalar> ContactTerms<T> {
             rail[c] = sum;
         }
         rail
+    }
+
+    /// One iteration at the car's forces F: the three norms (`norms`), then g relaxed to
+    /// g + w (F − g) and its rail terms.
+    #[inline(always)]
+    pub fn relax(
+        &self,
+        nc: usize,
+        g: &mut [T; MAX_CONTACTS],
+        force: &[T; MAX_CONTACTS],
+        w: f64,
+    ) -> ((T, T, T), [T; MAX_CONTACTS]) {
+        // q′ − q⁽ᵏ⁾ = Σ_c D⁻¹φ_c δ_c.
+        let mut delta = [T::ZERO; MAX_CONTACTS];
+        for c in 0..nc {
+            delta[c] = force[c] - g[c];
+        }
+        let norms = self.norms(nc, force, &delta);
+        for c in 0..nc {
+            g[c] += delta[c] * w;
+        }
+        (norms, self.rail(nc, g))
     }
 
     /// ‖q′ − q⁽ᵏ⁾‖², ‖q′ − q0‖², ‖q′‖² at the forces F, with δ = F − g.

@@ -288,17 +288,9 @@ impl<const NC: usize> Iterates for InContactSpace<NC> {
         _d: &mut LaneData,
         force: &[L; MAX_CONTACTS],
     ) -> (L, L, L) {
-        let nc = NC;
-        let mut delta = [L::ZERO; MAX_CONTACTS];
-        for c in 0..nc {
-            delta[c] = force[c] - self.g[c];
-        }
-        let norms = self.terms.norms(nc, force, &delta);
         // A finished lane's g goes on changing, and is not read again.
-        for c in 0..nc {
-            self.g[c] += self.w * delta[c];
-        }
-        self.rail = self.terms.rail(nc, &self.g);
+        let norms;
+        (norms, self.rail) = self.terms.relax(NC, &mut self.g, force, self.w);
         norms
     }
 }
