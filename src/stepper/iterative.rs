@@ -54,7 +54,7 @@ impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
             dphi,
         } = scratch;
         if nc <= CONTACT_SPACE_CONTACTS {
-            let terms = ContactTerms::new(n, nc, &t.psi, u, dphi, q0);
+            let terms = ContactTerms::new(n, nc, t.psi, u, dphi, q0);
             let rail = terms.rail(nc, &guess);
             let mut it = InContactSpace {
                 terms,
@@ -435,6 +435,7 @@ mod tests {
 
     /// The rail terms and the three norms formed over the modes, as the iteration defines
     /// them: q⁽ᵏ⁾ = u + Σ D⁻¹φ_c g_c, q′ = u + Σ D⁻¹φ_c F_c.
+    #[allow(clippy::too_many_arguments)]
     fn over_the_modes(
         n: usize,
         nc: usize,

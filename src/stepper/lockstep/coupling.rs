@@ -186,11 +186,11 @@ fn iterative_solve<const UNILATERAL: bool, const NC: usize, S: ShapeEval, V: pul
             rail,
             w,
         };
-        converge::<UNILATERAL, NC, S, V, _>(s, simd, m, d, r, car_rhs, out, &mut it);
+        converge::<UNILATERAL, S, V, _>(s, simd, m, d, r, car_rhs, out, &mut it);
     } else {
         let rail = predict::<NC>(m.n, d, &guess);
         let mut it = OverTheModes::<NC> { rail, w };
-        converge::<UNILATERAL, NC, S, V, _>(s, simd, m, d, r, car_rhs, out, &mut it);
+        converge::<UNILATERAL, S, V, _>(s, simd, m, d, r, car_rhs, out, &mut it);
     }
     // q1 = q′ = u + Σ_c D⁻¹φ_c F_c at each lane's final forces.
     modal_state::<V, NC>(simd, &d.rows, &out.force, &mut d.q1);
@@ -212,7 +212,7 @@ trait Iterates {
 /// y, forces, iteration count and flag are those of the iteration it finished on.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn converge<const UNILATERAL: bool, const NC: usize, S: ShapeEval, V: pulp::Simd, I: Iterates>(
+fn converge<const UNILATERAL: bool, S: ShapeEval, V: pulp::Simd, I: Iterates>(
     s: &crate::stepper::IterativeSettings,
     simd: V,
     m: &LaneModel<S>,
