@@ -1,6 +1,8 @@
 //! The paper's iterative coupling (after Yang & Fonder): alternate between the
 //! car's Newmark equation (given the rail displacements) and the diagonal modal Newmark
-//! equation (given the contact forces) until the modal coordinates stop changing.
+//! equation (given the contact forces) until the modal coordinates stop changing. With one
+//! or two contacts each iteration works in contact space ([`ContactTerms`]), with more it is
+//! one pass over the modes ([`OverTheModes`]): the same iterates, to rounding.
 
 use super::{
     Coupling, ForceHistory, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response,
@@ -197,9 +199,9 @@ impl Iterates for OverTheModes<'_> {
     }
 }
 
-/// The iterative coupling in contact space (up to [`CONTACT_SPACE_CONTACTS`]). With u = D⁻¹ rq and e = u − q0, every iterate
-/// of the structure is q⁽ᵏ⁾ = u + Σ_c D⁻¹φ_c g_c and every answer q′ = u + Σ_c D⁻¹φ_c F_c,
-/// so the rail terms ψ_c · q⁽ᵏ⁾ and the convergence norms ‖q′ − q⁽ᵏ⁾‖, ‖q′ − q0‖, ‖q′‖
+/// The iterative coupling in contact space (up to [`CONTACT_SPACE_CONTACTS`]). With
+/// u = D⁻¹ rq and e = u − q0, every iterate of the structure is q⁽ᵏ⁾ = u + Σ_c D⁻¹φ_c g_c
+/// and every answer q′ = u + Σ_c D⁻¹φ_c F_c, so the rail terms ψ_c · q⁽ᵏ⁾ and the convergence norms ‖q′ − q⁽ᵏ⁾‖, ‖q′ − q0‖, ‖q′‖
 /// are combinations of these sums over the modes, formed once a step: an iteration costs
 /// O(contacts²), not O(modes × contacts). The same iterates as the pass over the modes, in
 /// exact arithmetic; rounded, they differ by about the machine epsilon (the lockstep engine
