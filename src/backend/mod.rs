@@ -34,8 +34,8 @@ pub enum Backend {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CpuEngine {
-    /// Eight scenarios per vector lane group (`stepper::lockstep`), the scalar stepper for
-    /// sprung vehicles and trains of them.
+    /// Eight scenarios per vector lane group (`stepper::lockstep`), every vehicle and
+    /// train included; the scalar stepper only for a sprung vehicle of over 16 DOFs.
     #[default]
     Lockstep,
     /// One scenario at a time (the reference the lockstep engine is tested against).
