@@ -416,15 +416,16 @@ fn iterative_solve_contacts(s: u32, prev: array<real, MAX_CONTACTS>) -> Solution
             }
         }
     }
-    var rail: array<real, MAX_CONTACTS>;
-    for (var c = 0u; c < NC; c++) {
-        var acc = psi_u[c];
-        for (var k = 0u; k < NC; k++) { acc += psi_dph[c * MAX_CONTACTS + k] * g[k]; }
-        rail[c] = acc;
-    }
     var iterations = 0u;
     loop {
         iterations++;
+        // The iterate's rail terms ψ_c · q⁽ᵏ⁾ = ψ_c·u + Σ_k ψ_c·D⁻¹φ_k g_k.
+        var rail: array<real, MAX_CONTACTS>;
+        for (var c = 0u; c < NC; c++) {
+            var acc = psi_u[c];
+            for (var k = 0u; k < NC; k++) { acc += psi_dph[c * MAX_CONTACTS + k] * g[k]; }
+            rail[c] = acc;
+        }
         let car = car_solve(s, rail);
         // ‖q′ − q⁽ᵏ⁾‖² = δᵀHδ (δ = F − g), ‖q′ − q0‖² and ‖q′‖² from the sums.
         var dhd = real(0.0); var fhf = real(0.0); var fa = real(0.0); var fb = real(0.0);
@@ -449,13 +450,8 @@ fn iterative_solve_contacts(s: u32, prev: array<real, MAX_CONTACTS>) -> Solution
             modal_response();
             return Solution(car.y0, car.y1, car.y2, iterations, converged);
         }
-        // The relaxed next iterate: g + w (F − g), and its rail terms.
+        // The relaxed next iterate: g + w (F − g).
         for (var c = 0u; c < NC; c++) { g[c] += TOL_RELAX * (force[c] - g[c]); }
-        for (var c = 0u; c < NC; c++) {
-            var acc = psi_u[c];
-            for (var k = 0u; k < NC; k++) { acc += psi_dph[c * MAX_CONTACTS + k] * g[k]; }
-            rail[c] = acc;
-        }
     }
     // Not reached: the loop returns.
     return Solution(real(0.0), real(0.0), real(0.0), iterations, false);
