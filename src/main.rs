@@ -128,9 +128,17 @@ enum Command {
         /// Factor on the steepest observed slope of the margin that gives the slope bound.
         #[arg(long, default_value_t = 2.0)]
         safety: f64,
-        /// How often dt may be halved to converge each boundary (0: no dt check).
-        #[arg(long, default_value_t = 4)]
+        /// How often dt may be halved to decide a near miss: the floor is dt / 2^this (0: no
+        /// dt check, every point at the sweep's dt only).
+        #[arg(long, default_value_t = 6)]
         max_dt_halvings: usize,
+        /// κ: a margin decides its point only beyond κ × its dt error estimate.
+        #[arg(long, default_value_t = 3.0)]
+        error_multiple: f64,
+        /// Margins (÷ wheel load) under this beside an unproven interval at the resolution
+        /// make a near miss, bisected on to the resolution / 32.
+        #[arg(long, default_value_t = 0.05)]
+        near_miss: f64,
         /// Over an irregularity_seed axis: probability levels of loss of contact whose
         /// speeds probability.csv gives (comma-separated, each in (0, 1)).
         #[arg(long, value_delimiter = ',', default_value = "0.05")]
@@ -465,6 +473,8 @@ fn execute(command: Command) -> Result<()> {
             resolution,
             safety,
             max_dt_halvings,
+            error_multiple,
+            near_miss,
             p_loss,
             on,
         } => {
@@ -482,6 +492,8 @@ fn execute(command: Command) -> Result<()> {
                 search: SearchParams {
                     resolution,
                     safety,
+                    error_multiple,
+                    near_miss,
                     ..Default::default()
                 },
                 max_dt_halvings,

@@ -34,7 +34,14 @@ fn header(rows: &[BoundaryRow], columns: &[&str]) -> Vec<String> {
 }
 
 /// The columns of `margin.csv` after the other axes.
-const MARGIN_COLUMNS: [&str; 4] = ["speed_ratio", "min_contact_ratio", "loss_of_contact", "dt"];
+const MARGIN_COLUMNS: [&str; 6] = [
+    "speed_ratio",
+    "min_contact_ratio",
+    "loss_of_contact",
+    "dt",
+    "error",
+    "decided",
+];
 
 /// Writes `boundary.csv`: one row per combination of the other axes.
 pub fn write_csv(path: &Path, rows: &[BoundaryRow]) -> Result<()> {
@@ -69,6 +76,11 @@ pub fn write_csv(path: &Path, rows: &[BoundaryRow]) -> Result<()> {
                 String::new()
             },
             num(r.boundary_at_sweep_dt),
+            r.undecided.to_string(),
+            num(r.first_undecided.map_or(f64::NAN, |u| u.0)),
+            num(r.first_undecided.map_or(f64::NAN, |u| u.1)),
+            num(r.first_undecided.map_or(f64::NAN, |u| u.2)),
+            r.near_misses.to_string(),
         ]);
         w.write_record(&rec).map_err(&err)?;
     }
@@ -76,7 +88,7 @@ pub fn write_csv(path: &Path, rows: &[BoundaryRow]) -> Result<()> {
 }
 
 /// The columns of `boundary.csv` after the other axes.
-pub const BOUNDARY_COLUMNS: [&str; 18] = [
+pub const BOUNDARY_COLUMNS: [&str; 23] = [
     "outcome",
     "speed_ratio_lower",
     "speed_ratio_upper",
@@ -95,9 +107,15 @@ pub const BOUNDARY_COLUMNS: [&str; 18] = [
     "dt_needed",
     "dt_converged",
     "boundary_at_sweep_dt",
+    "undecided_below_boundary",
+    "undecided_speed_ratio",
+    "undecided_margin",
+    "undecided_error",
+    "near_misses",
 ];
 
-/// Writes `margin.csv`: every sample of every combination at its reported dt.
+/// Writes `margin.csv`: every sample of every combination at the step its decision needed,
+/// with the margin's error estimate there and whether the decision is certain.
 pub fn write_margin_csv(path: &Path, rows: &[BoundaryRow]) -> Result<()> {
     let err = csv_error(path);
     let mut w = csv::Writer::from_path(path).map_err(&err)?;
@@ -110,7 +128,9 @@ pub fn write_margin_csv(path: &Path, rows: &[BoundaryRow]) -> Result<()> {
                 num(s.v),
                 num(s.margin),
                 (s.lost as u8).to_string(),
-                num(r.dt),
+                num(s.dt),
+                num(s.error),
+                (s.decided as u8).to_string(),
             ]);
             w.write_record(&rec).map_err(&err)?;
         }
@@ -310,15 +330,15 @@ pub fn summary_table(sweep: &Sweep, rows: &[BoundaryRow]) -> String {
     } else if not_enough == 0 {
         let _ = writeln!(
             t,
-            "dt = {dt0:e} s is enough: every boundary moved less than the resolution at dt/2."
+            "dt = {dt0:e} s is enough: every decision at or below each boundary is certain there (its margin beyond κ × its dt error, checked at dt/2)."
         );
     } else {
         let _ = writeln!(
             t,
-            "the sweep's dt = {dt0:e} s was NOT enough for {not_enough} of {} combinations: their boundaries are reported at the dt they needed{}",
+            "the sweep's dt = {dt0:e} s was NOT enough for {not_enough} of {} combinations: their boundaries are reported at the finest dt a decision below them needed{}",
             rows.len(),
             if unconverged > 0 {
-                format!("; {unconverged} did not converge within the allowed halvings (marked !)")
+                format!("; {unconverged} keep an undecided near miss at the floor of dt (marked !; undecided_* in boundary.csv)")
             } else {
                 String::new()
             }

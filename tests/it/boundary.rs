@@ -186,3 +186,75 @@ fn outcomes_and_the_non_monotone_flag() {
     let rows = on_cpu(&s, &options(1e-3, 0));
     assert!(rows.iter().all(|r| r.outcome == Outcome::BelowRange));
 }
+
+#[test]
+fn a_near_miss_is_decided_at_the_dt_it_needs() {
+    // Mass ratio 0.712 on the paper's structure: at dt ≥ 1.25e-4 the margin dips to about
+    // +1 % near speed ratio 0.0896, well inside its own dt error; at finer steps it crosses
+    // zero in a window about 2e-4 wide, far below where those steps first lose contact.
+    let mut s = fixture_sweep("paper-car-boundary.toml");
+    s.axes[0].values = vec![0.712121212121].into();
+    let dt0 = s.settings.newmark.dt;
+    let resolution = 1e-3;
+    // The search without error estimates (fixed dt, no near-miss rule), at dt0/2 and dt0/4:
+    // the two boundaries agree, the check those two steps made called it converged, and it
+    // is wrong.
+    let plain = |dt: f64| {
+        let mut o = options(resolution, 0);
+        o.search.near_miss = 0.0;
+        on_cpu(&s.with_dt(dt), &o)[0].boundary()
+    };
+    let (b2, b4) = (plain(dt0 / 2.0), plain(dt0 / 4.0));
+    assert!((b2 - b4).abs() < resolution, "{b2} vs {b4}");
+    let r = &on_cpu(&s, &options(resolution, 4))[0];
+    assert_eq!(r.outcome, Outcome::Found);
+    assert!(r.dt_converged() && r.undecided == 0, "{r:?}");
+    assert!(r.near_misses > 0 && r.dt < dt0 / 4.0, "dt {}", r.dt);
+    // Independent evidence: the monolithic coupled solve at dt = 2.5e-5 (not the iterative
+    // coupling the search ran, and finer than any step it used) over a dense scan.
+    let mut coupled = s.with_dt(2.5e-5);
+    coupled.settings.method = vbisweep::config::Method::Coupled;
+    let dense: Vec<f64> = (0..=24).map(|k| 0.0890 + 5e-5 * k as f64).collect();
+    let (first, _) = first_loss_of_scan(&coupled, dense);
+    let first = first.expect("the fine coupled scan loses contact near 0.0896");
+    assert!(
+        (r.boundary() - first).abs() <= resolution,
+        "search {} vs coupled dense scan {first}",
+        r.boundary()
+    );
+    assert!(
+        b2 - first > 2.0 * resolution,
+        "the plain search ({b2}) was expected to miss the window at {first}"
+    );
+}
+
+#[test]
+fn the_unilateral_law_loses_contact_where_the_bilateral_does() {
+    // Up to the first separation both laws give the same motion, so the first loss is the
+    // same; off the rail the unilateral margin is 0 at every step, and such a loss is decided
+    // by its flags (dt cannot refine a zero).
+    let bilateral = sweep(&text("speed_ratio = { from = 0.05, to = 0.4, steps = 8 }"));
+    let unilateral = sweep(
+        &text("speed_ratio = { from = 0.05, to = 0.4, steps = 8 }")
+            .replace("[solver]", "contact = \"unilateral\"\n[solver]"),
+    );
+    let opts = options(1e-3, 4);
+    let b = on_cpu(&bilateral, &opts);
+    let u = on_cpu(&unilateral, &opts);
+    let dt0 = bilateral.settings.newmark.dt;
+    for (b, u) in b.iter().zip(&u) {
+        assert_eq!((b.outcome, u.outcome), (Outcome::Found, Outcome::Found));
+        assert!(b.dt_converged() && u.dt_converged(), "{u:?}");
+        assert!(
+            (b.boundary() - u.boundary()).abs() <= opts.search.resolution,
+            "bilateral {} vs unilateral {}",
+            b.boundary(),
+            u.boundary()
+        );
+        // Losses off the rail stop at dt/2 unless their flag changed.
+        let lost: Vec<_> = u.curve.samples.iter().filter(|s| s.lost).collect();
+        assert!(lost.iter().all(|s| s.margin == 0.0));
+        let deeper = lost.iter().filter(|s| s.dt < dt0 / 2.0).count();
+        assert!(deeper * 4 <= lost.len(), "{deeper} of {} losses ran finer", lost.len());
+    }
+}

@@ -433,7 +433,7 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
             resolution,
             ..Default::default()
         },
-        max_dt_halvings: if opts.quick { 1 } else { 4 },
+        max_dt_halvings: if opts.quick { 1 } else { 6 },
         ..Default::default()
     };
     let t2_resolution = if opts.quick { 0.01 } else { 1e-4 };
@@ -617,10 +617,11 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
          largest DAF of the four spans in each cell (at the sweep's dt = {dt0:e} s), \
          loss-of-contact cells hatched; the red curve is the Table 2 boundary traced for every \
          mass ratio of the map by `vbisweep boundary` on the same file, as Table 2's: the \
-         certified search to {map_resolution} and the dt check ({map_scenarios} scenarios). It \
-         was found for {found} of {} mass ratios; {non_monotone} are not monotone (contact \
-         regained above the first loss); {finer} needed a dt finer than the sweep's and \
-         {unconverged} did not converge within the halvings. `scenarios.csv` of this run is \
+         certified search to {map_resolution}, every point decided at the dt it needs \
+         ({map_scenarios} scenarios). It was found for {found} of {} mass ratios; \
+         {non_monotone} are not monotone (contact regained above the first loss); {finer} \
+         needed a dt finer than the sweep's and {unconverged} keep a decision undecided at \
+         the floor of dt. `scenarios.csv` of this run is \
          not committed (5 MB); `vbisweep reproduce` rewrites it.\n\n\
          ![map](beyond-map/map-daf_max-speed_ratio-mass_ratio.png) \
          ([SVG](beyond-map/map-daf_max-speed_ratio-mass_ratio.svg), \
@@ -683,9 +684,11 @@ fn table2_section(
          minimum contact ratio m(v) (minimum wheel force ÷ static wheel load) is scanned at \
          the sweep's {} speed ratios {}–{}, and every interval that the samples do not prove \
          free of loss (a slope bound estimated from the samples; the method and its limits are \
-         in vbisweep's docs/trustworthy-answers.md) is refined to {resolution}; the boundary found is then \
-         recomputed at dt/2, dt/4, … until it moves less than the resolution \
-         ([boundary.csv](table2/boundary.csv), every sample in [margin.csv](table2/margin.csv)). \
+         in vbisweep's docs/trustworthy-answers.md) is refined to {resolution}, near misses \
+         (margins under 0.05 there) to {resolution} ÷ 32. Every point is decided at the step \
+         it needs: run at dt and dt/2, and again at dt/4, dt/8, … while its margin is within \
+         3× its own dt error (Richardson); \"dt needed\" is the finest step a decision at or \
+         below the boundary took ([boundary.csv](table2/boundary.csv), every sample in [margin.csv](table2/margin.csv)). \
          v_cr = 2 l₁ f₁ = {:.3} m/s of our model (the paper: 38.236 m/s). The pitch inertia \
          scales with the car mass.\n\n\
          | mass ratio | paper | ours, dt = {dt0:e} s | ours, converged | dt needed (s) | loss windows | share of the range above lost | smallest margin below | difference from the paper |\n\
@@ -722,7 +725,7 @@ fn table2_section(
             r.boundary_at_sweep_dt,
             match r.dt_needed {
                 Some(d) => format!("{d:e}"),
-                None => format!("not converged at {:e}", r.dt),
+                None => format!("{} undecided at {:e}", r.undecided, r.dt),
             },
             r.curve.windows().len(),
             r.curve.loss_fraction(),

@@ -153,6 +153,11 @@ pub(super) fn plate_section(p: &PlateInputs, beam_updated: &[f64]) -> Result<Str
     let rows =
         crate::app::boundary::run_to_dir(&t2, &p.boundary, p.exec, &p.out.join("table2-plate"))?;
     let beam_vcr = p.beam_critical_speed;
+    let show = |r: &BoundaryRow| match r.outcome {
+        Outcome::Found => format!("{:.4}", r.boundary()),
+        Outcome::BelowRange => format!("below {}", r.upper),
+        Outcome::NoneInRange => "none in range".into(),
+    };
     let _ = writeln!(
         doc,
         "### Table 2 on the plate model\n\n`sweeps/paper/table2-boundary-plate.toml` by the \
@@ -172,11 +177,6 @@ pub(super) fn plate_section(p: &PlateInputs, beam_updated: &[f64]) -> Result<Str
             .beam_table2
             .iter()
             .find(|b| b.others.first().is_some_and(|o| (o.1 - m).abs() < 1e-9));
-        let show = |r: &BoundaryRow| match r.outcome {
-            Outcome::Found => format!("{:.4}", r.boundary()),
-            Outcome::BelowRange => format!("below {}", r.upper),
-            Outcome::NoneInRange => "none in range".into(),
-        };
         let speed_diff = match beam {
             Some(b) if b.outcome == Outcome::Found && r.outcome == Outcome::Found => format!(
                 "{:+.3}",
@@ -188,6 +188,46 @@ pub(super) fn plate_section(p: &PlateInputs, beam_updated: &[f64]) -> Result<Str
             doc,
             "| {m} | {paper} | {} | {} | {speed_diff} |",
             beam.map(show).unwrap_or_default(),
+            show(r)
+        );
+    }
+
+    // Table 2 on the nominal models (the paper's parameters, before the update).
+    let nominal = |file: &str, dir: &str| -> Result<Vec<BoundaryRow>> {
+        let s = super::maybe_reduced_if(p.quick, (p.load)(file)?);
+        crate::app::boundary::run_to_dir(&s, &p.boundary, p.exec, &p.out.join(dir))
+    };
+    let beam_nominal = nominal("table2-boundary-nominal.toml", "table2-nominal")?;
+    let plate_nominal = nominal("table2-boundary-plate-nominal.toml", "table2-plate-nominal")?;
+    let _ = writeln!(
+        doc,
+        "\n### Table 2 on the nominal models\n\nThe same search on the models with the \
+         paper's parameters, before the update to the measured frequencies \
+         (`table2-boundary-nominal.toml`, `table2-boundary-plate-nominal.toml` → \
+         [table2-nominal/](table2-nominal/), [table2-plate-nominal/](table2-plate-nominal/)); \
+         each speed ratio is of its own model's v_cr.\n\n\
+         | mass ratio | paper | beam, nominal | beam, updated | plate, nominal | plate, updated |\n\
+         |---|---|---|---|---|---|"
+    );
+    let find = |rows: &[BoundaryRow], m: f64| {
+        rows.iter()
+            .find(|b| b.others.first().is_some_and(|o| (o.1 - m).abs() < 1e-9))
+            .map(show)
+            .unwrap_or_default()
+    };
+    for r in &rows {
+        let m = r.others.first().map(|o| o.1).unwrap_or(f64::NAN);
+        let paper = TABLE2_PAPER
+            .iter()
+            .find(|q| (q.0 - m).abs() < 1e-9)
+            .map(|q| q.1.to_string())
+            .unwrap_or_default();
+        let _ = writeln!(
+            doc,
+            "| {m} | {paper} | {} | {} | {} | {} |",
+            find(&beam_nominal, m),
+            find(p.beam_table2, m),
+            find(&plate_nominal, m),
             show(r)
         );
     }
