@@ -338,7 +338,9 @@ pub fn summary_table(sweep: &Sweep, rows: &[BoundaryRow]) -> String {
             "the sweep's dt = {dt0:e} s was NOT enough for {not_enough} of {} combinations: their boundaries are reported at the finest dt a decision below them needed{}",
             rows.len(),
             if unconverged > 0 {
-                format!("; {unconverged} keep an undecided near miss at the floor of dt (marked !; undecided_* in boundary.csv)")
+                format!(
+                    "; {unconverged} keep an undecided near miss at the floor of dt (marked !; undecided_* in boundary.csv)"
+                )
             } else {
                 String::new()
             }

@@ -255,6 +255,10 @@ fn the_unilateral_law_loses_contact_where_the_bilateral_does() {
         let lost: Vec<_> = u.curve.samples.iter().filter(|s| s.lost).collect();
         assert!(lost.iter().all(|s| s.margin == 0.0));
         let deeper = lost.iter().filter(|s| s.dt < dt0 / 2.0).count();
-        assert!(deeper * 4 <= lost.len(), "{deeper} of {} losses ran finer", lost.len());
+        assert!(
+            deeper * 4 <= lost.len(),
+            "{deeper} of {} losses ran finer",
+            lost.len()
+        );
     }
 }

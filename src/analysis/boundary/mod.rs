@@ -178,7 +178,10 @@ fn layout(sweep: &Sweep, opts: &BoundaryOptions) -> Result<Layout> {
             )));
         }
     }
-    for (key, v) in [("--error-multiple", p.error_multiple), ("--near-miss", p.near_miss)] {
+    for (key, v) in [
+        ("--error-multiple", p.error_multiple),
+        ("--near-miss", p.near_miss),
+    ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(Error::Input(InputError::new(
                 "(command line)",
@@ -309,7 +312,11 @@ fn search_all(
 ) -> Result<Vec<Searched>> {
     let params = &opts.search;
     let dt0 = sweep.settings.newmark.dt;
-    let levels = if opts.max_dt_halvings == 0 { 1 } else { opts.max_dt_halvings + 1 };
+    let levels = if opts.max_dt_halvings == 0 {
+        1
+    } else {
+        opts.max_dt_halvings + 1
+    };
     let sweeps: Vec<Sweep> = (0..levels)
         .map(|k| sweep.with_dt(dt0 / (1u64 << k) as f64))
         .collect();
@@ -332,46 +339,49 @@ fn search_all(
     let (kappa, near_miss) = (params.error_multiple, params.near_miss);
     // Runs (curve, speed ratio) points at step level `k`, in one batch; margins an f32 run
     // cannot resolve are run again in f64.
-    let at_level =
-        |k: usize, points: &[(usize, f64)], run_count: &mut [usize], reruns: &mut [usize]| -> Result<Vec<Evaluation>> {
-            let s = &sweeps[k];
-            let mut batch = ScenarioBatch::default();
-            for &(c, v) in points {
-                let id = lay.combos[which[c]].0;
-                let mut one = ScenarioBatch::from_sweep(s, id..id + 1);
-                one.set_speed(s, 0, v * s.critical_speed);
-                batch.append(&one);
-                run_count[c] += 1;
-            }
-            let mut res = run[k].run(&batch)?;
-            if let Some((exact, bound)) = &exact[k] {
-                let close: Vec<usize> = (0..res.len())
-                    .filter(|&j| res[j].metrics.min_contact_ratio().abs() <= *bound)
-                    .collect();
-                if !close.is_empty() {
-                    let mut again = ScenarioBatch::default();
-                    for &j in &close {
-                        again.append(&batch.subset(j));
-                        reruns[points[j].0] += 1;
-                    }
-                    for (j, r) in close.iter().zip(exact.run(&again)?) {
-                        res[*j] = r;
-                    }
+    let at_level = |k: usize,
+                    points: &[(usize, f64)],
+                    run_count: &mut [usize],
+                    reruns: &mut [usize]|
+     -> Result<Vec<Evaluation>> {
+        let s = &sweeps[k];
+        let mut batch = ScenarioBatch::default();
+        for &(c, v) in points {
+            let id = lay.combos[which[c]].0;
+            let mut one = ScenarioBatch::from_sweep(s, id..id + 1);
+            one.set_speed(s, 0, v * s.critical_speed);
+            batch.append(&one);
+            run_count[c] += 1;
+        }
+        let mut res = run[k].run(&batch)?;
+        if let Some((exact, bound)) = &exact[k] {
+            let close: Vec<usize> = (0..res.len())
+                .filter(|&j| res[j].metrics.min_contact_ratio().abs() <= *bound)
+                .collect();
+            if !close.is_empty() {
+                let mut again = ScenarioBatch::default();
+                for &j in &close {
+                    again.append(&batch.subset(j));
+                    reruns[points[j].0] += 1;
+                }
+                for (j, r) in close.iter().zip(exact.run(&again)?) {
+                    res[*j] = r;
                 }
             }
-            Ok(res
-                .iter()
-                .map(|r| {
-                    let m = &r.metrics;
-                    let margin = m.min_contact_ratio();
-                    Evaluation {
-                        margin,
-                        lost: m.loss.is_some() || margin.is_nan(),
-                        flagged: m.status() != crate::metrics::Status::Ok || !margin.is_finite(),
-                    }
-                })
-                .collect())
-        };
+        }
+        Ok(res
+            .iter()
+            .map(|r| {
+                let m = &r.metrics;
+                let margin = m.min_contact_ratio();
+                Evaluation {
+                    margin,
+                    lost: m.loss.is_some() || margin.is_nan(),
+                    flagged: m.status() != crate::metrics::Status::Ok || !margin.is_finite(),
+                }
+            })
+            .collect())
+    };
     let mut eval = |points: &[(usize, f64)]| -> Result<Vec<Sample>> {
         // Every point at dt, then at dt/2, …, each as far as its decision needs.
         let mut history: Vec<Vec<Evaluation>> = vec![Vec::new(); points.len()];
@@ -471,39 +481,58 @@ pub fn boundary(
     Ok(searched
         .into_iter()
         .enumerate()
-        .map(|(c, Searched { curve, flagged, scenarios, reruns, near_misses })| {
-            let (outcome, lower, upper, non_monotone) = bracket_by(&curve, |s| s.lost);
-            let (o0, lo0, hi0, _) = bracket_by(&curve, |s| s.lost_at_sweep_dt);
-            let at_sweep_dt = match o0 {
-                Outcome::Found => 0.5 * (lo0 + hi0),
-                Outcome::BelowRange => hi0,
-                Outcome::NoneInRange => f64::NAN,
-            };
-            // The decisions the boundary rests on: every sample up to its first loss.
-            let top = if outcome == Outcome::NoneInRange { f64::INFINITY } else { upper };
-            let deciding: Vec<&Sample> = curve.samples.iter().filter(|s| s.v <= top).collect();
-            let dt = deciding.iter().map(|s| s.dt).filter(|d| d.is_finite()).fold(dt0, f64::min);
-            let undecided: Vec<&&Sample> = deciding.iter().filter(|s| !s.decided).collect();
-            let checked = opts.max_dt_halvings > 0;
-            BoundaryRow {
-                others: lay.combos[c].1.clone(),
-                outcome,
-                lower,
-                upper,
-                non_monotone,
-                flagged_samples: flagged,
-                scenarios_run: scenarios,
-                f64_reruns: reruns,
-                dt,
-                dt_needed: (checked && undecided.is_empty()).then_some(dt),
-                dt_checked: checked,
-                undecided: undecided.len(),
-                first_undecided: undecided.first().map(|s| (s.v, s.margin, s.error)),
-                near_misses,
-                boundary_at_sweep_dt: at_sweep_dt,
-                curve,
-            }
-        })
+        .map(
+            |(
+                c,
+                Searched {
+                    curve,
+                    flagged,
+                    scenarios,
+                    reruns,
+                    near_misses,
+                },
+            )| {
+                let (outcome, lower, upper, non_monotone) = bracket_by(&curve, |s| s.lost);
+                let (o0, lo0, hi0, _) = bracket_by(&curve, |s| s.lost_at_sweep_dt);
+                let at_sweep_dt = match o0 {
+                    Outcome::Found => 0.5 * (lo0 + hi0),
+                    Outcome::BelowRange => hi0,
+                    Outcome::NoneInRange => f64::NAN,
+                };
+                // The decisions the boundary rests on: every sample up to its first loss.
+                let top = if outcome == Outcome::NoneInRange {
+                    f64::INFINITY
+                } else {
+                    upper
+                };
+                let deciding: Vec<&Sample> = curve.samples.iter().filter(|s| s.v <= top).collect();
+                let dt = deciding
+                    .iter()
+                    .map(|s| s.dt)
+                    .filter(|d| d.is_finite())
+                    .fold(dt0, f64::min);
+                let undecided: Vec<&&Sample> = deciding.iter().filter(|s| !s.decided).collect();
+                let checked = opts.max_dt_halvings > 0;
+                BoundaryRow {
+                    others: lay.combos[c].1.clone(),
+                    outcome,
+                    lower,
+                    upper,
+                    non_monotone,
+                    flagged_samples: flagged,
+                    scenarios_run: scenarios,
+                    f64_reruns: reruns,
+                    dt,
+                    dt_needed: (checked && undecided.is_empty()).then_some(dt),
+                    dt_checked: checked,
+                    undecided: undecided.len(),
+                    first_undecided: undecided.first().map(|s| (s.v, s.margin, s.error)),
+                    near_misses,
+                    boundary_at_sweep_dt: at_sweep_dt,
+                    curve,
+                }
+            },
+        )
         .collect())
 }
 
@@ -525,14 +554,19 @@ mod tests {
                 .collect();
             let exact = 0.8 * (1e-3 / 4.0f64).powf(p);
             let e = error_estimate(&m);
-            assert!((e - exact).abs() < 1e-9 * exact.max(1.0), "p {p}: {e} vs {exact}");
+            assert!(
+                (e - exact).abs() < 1e-9 * exact.max(1.0),
+                "p {p}: {e} vs {exact}"
+            );
         }
         // Two steps: first order.
         let e = error_estimate(&[0.3 + 0.8e-3, 0.3 + 0.4e-3]);
         assert!((e - 0.4e-3).abs() < 1e-15);
         // Faster than first order is not trusted: the estimate stays first order, and the
         // larger of the two differences' predictions.
-        let m: Vec<f64> = (0..3).map(|k| 0.3 + (1e-3 / f64::powi(2.0, k)).powi(2)).collect();
+        let m: Vec<f64> = (0..3)
+            .map(|k| 0.3 + (1e-3 / f64::powi(2.0, k)).powi(2))
+            .collect();
         let first_order = (m[1] - m[2]).max(0.5 * (m[0] - m[1]));
         assert!((error_estimate(&m) - first_order).abs() < 1e-15);
         // Two margins that agree by chance: the difference before them still counts.

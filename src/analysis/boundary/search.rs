@@ -455,7 +455,10 @@ mod tests {
             hi
         };
         let (enter, leave) = (edge(0.3099, 0.31002), edge(0.3102, 0.31002));
-        assert!(leave - enter > 2e-5 && leave - enter < 1e-4, "{enter} … {leave}");
+        assert!(
+            leave - enter > 2e-5 && leave - enter < 1e-4,
+            "{enter} … {leave}"
+        );
         // Without the near-miss rule the search stops at the resolution and misses it; the
         // interval it hides in is reported unproven.
         let off = SearchParams {
@@ -488,7 +491,10 @@ mod tests {
             resolution: 1e-3,
             ..Default::default()
         };
-        let exact = [Sample::exact(0.0, 0.05, false), Sample::exact(0.01, 0.05, false)];
+        let exact = [
+            Sample::exact(0.0, 0.05, false),
+            Sample::exact(0.01, 0.05, false),
+        ];
         assert_eq!(open_intervals(&exact, bounds, &p), (vec![], vec![]));
         let uncertain = exact.map(|s| Sample { error: 0.02, ..s });
         assert_eq!(open_intervals(&uncertain, bounds, &p), (vec![0], vec![]));
