@@ -54,6 +54,10 @@ enum Command {
         /// Replace the outputs of another sweep found in DIR (its table, summary, chunks, plots).
         #[arg(long)]
         force: bool,
+        /// Run even when the up-front estimate exceeds 48 h on this machine (for a shard:
+        /// its own share).
+        #[arg(long)]
+        allow_long: bool,
         /// Also write these columns of every scenario's time history (as `vbisweep history`
         /// names them, comma-separated) to DIR/histories/part-*.parquet, sampled at
         /// --sample-rate (needs the `parquet` cargo feature).
@@ -65,6 +69,7 @@ enum Command {
     },
     /// Join shard outputs (`run --shard I/N`) into the outputs of a single run; or, with
     /// --check, list which shards of a folder are missing or unfinished.
+    #[command(override_usage = "vbisweep merge --out <OUT> <DIRS>...\n       vbisweep merge --check <DIR>")]
     Merge {
         /// The shard output folders, in any order (with --check: the one folder holding
         /// shard-0 … shard-(N−1), as sweeps/cluster/submit.sh writes them).
@@ -83,8 +88,8 @@ enum Command {
         /// The sweep file.
         sweep: PathBuf,
         /// The scenario's id: its row in the sweep's scenarios.csv (ids start at 0).
-        #[arg(long)]
-        scenario: usize,
+        #[arg(long, allow_negative_numbers = true)]
+        scenario: i64,
         /// The CSV file to write.
         #[arg(long)]
         out: PathBuf,
@@ -234,10 +239,11 @@ enum Command {
     },
     /// Throughput on the fixed bench sweep (the paper's car on the paper's structure).
     Bench {
-        /// The workload: the paper's car on the beam model or on the plate model, the
-        /// HSLM-A trains over a 2 × 20 m beam (a fixed 1010-passage sweep; there
-        /// --scenarios sets the speeds per train), or eight sprung rail vehicles over the
-        /// same beam (a fixed 101-passage sweep).
+        /// The workload: paper (the paper's car on the beam model), plate (on the plate
+        /// model), hslm (the HSLM-A trains over a 2 × 20 m beam, a fixed 1010-passage
+        /// sweep; there --scenarios sets the speeds per train), rail (eight sprung rail
+        /// vehicles over the same beam, a fixed 101-passage sweep) or rough (the paper's
+        /// car over ISO 8608 class C, beside the same scenarios on the smooth track).
         #[arg(long, value_enum, default_value = "paper")]
         case: vbisweep::app::bench::BenchCase,
         /// Where to run it.
@@ -287,9 +293,33 @@ struct On {
 
 impl On {
     fn executor(&self) -> Result<Executor> {
-        Ok(Executor::new(self.backend, self.precision, self.threads)?
-            .with_cpu_engine(self.cpu_engine))
+        Ok(
+            Executor::new(self.backend, self.precision, checked_threads(self.threads)?)?
+                .with_cpu_engine(self.cpu_engine),
+        )
     }
+}
+
+/// The most worker threads `--threads` may ask for, per core of this machine: more only
+/// oversubscribe the cores (and thousands of threads can stall a shared node).
+const THREADS_PER_CORE: usize = 4;
+
+/// `--threads`: 0 (one per core) or at most [`THREADS_PER_CORE`] × the cores.
+fn checked_threads(n: usize) -> Result<usize> {
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    if n <= THREADS_PER_CORE * cores {
+        return Ok(n);
+    }
+    Err(vbisweep::error::InputError::new(
+        "(command line)",
+        "--threads",
+        n,
+        format!(
+            "0 (one per core) or at most {} ({THREADS_PER_CORE} × the {cores} cores here)",
+            THREADS_PER_CORE * cores
+        ),
+    )
+    .into())
 }
 
 #[derive(Subcommand)]
@@ -401,6 +431,7 @@ fn execute(command: Command) -> Result<()> {
             force,
             histories,
             sample_rate,
+            allow_long,
         } => commands::run(
             &sweep,
             &out,
@@ -416,6 +447,7 @@ fn execute(command: Command) -> Result<()> {
                     columns: histories,
                     sample_rate: r,
                 }),
+                allow_long,
             },
         ),
         Command::Merge { dirs, out, check } => commands::merge(&dirs, out.as_deref(), check),
@@ -424,7 +456,17 @@ fn execute(command: Command) -> Result<()> {
             scenario,
             out,
             plot,
-        } => commands::history(&sweep, scenario, &out, &plot),
+        } => {
+            let scenario = usize::try_from(scenario).map_err(|_| {
+                vbisweep::error::InputError::new(
+                    "(command line)",
+                    "--scenario",
+                    scenario,
+                    "a scenario id, 0 or more (its row in scenarios.csv)",
+                )
+            })?;
+            commands::history(&sweep, scenario, &out, &plot)
+        }
         Command::Modes {
             file,
             json,
@@ -507,7 +549,7 @@ fn execute(command: Command) -> Result<()> {
             sample,
             tolerance,
             threads,
-        } => commands::converge(&sweep, &out, sample, tolerance, threads),
+        } => commands::converge(&sweep, &out, sample, tolerance, checked_threads(threads)?),
         Command::Check {
             sweep,
             sample,
@@ -537,7 +579,7 @@ fn execute(command: Command) -> Result<()> {
             precision,
             scenarios,
             json,
-            threads,
+            checked_threads(threads)?,
             min_seconds,
             cpu_engine,
         ),

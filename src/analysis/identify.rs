@@ -20,10 +20,15 @@ use crate::error::{Error, InputError, Result, parse_toml, read_input};
 /// End conditions of a beam specimen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
+#[value(rename_all = "snake_case")]
 pub enum Boundary {
+    #[value(alias = "simply-supported")]
     SimplySupported,
+    #[value(alias = "clamped-free")]
     ClampedFree,
+    #[value(alias = "clamped-clamped")]
     ClampedClamped,
+    #[value(alias = "free-free")]
     FreeFree,
 }
 

@@ -5,7 +5,7 @@ use std::path::Path;
 use crate::analysis::boundary::{Backends, BoundaryOptions, BoundaryRow, boundary};
 use crate::backend::Executor;
 use crate::config::Sweep;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::outputs::boundary::{write_csv, write_margin_csv, write_margin_plot, write_plot};
 
 /// Finds the boundary on `exec` (its f32 margins near zero re-run on the CPU in f64) and
@@ -16,9 +16,10 @@ pub fn run_to_dir(
     exec: &Executor,
     out: &Path,
 ) -> Result<Vec<BoundaryRow>> {
+    // Claimed before the search, so that a bad or busy --out fails before the work.
+    let _lock = crate::outputs::folder::claim(out)?;
     let cpu = Executor::cpu(0);
     let rows = boundary(sweep, opts, &Backends::for_executor(exec, &cpu))?;
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     write_csv(&out.join("boundary.csv"), &rows)?;
     write_margin_csv(&out.join("margin.csv"), &rows)?;
     write_plot(&out.join("boundary"), &rows)?;

@@ -105,12 +105,11 @@ pub fn trains(names: &[String], out: Option<&Path>) -> Result<()> {
             .collect::<Vec<_>>()
             .join("\n")),
         Some(path) if trains.len() == 1 => {
-            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-            }
+            crate::outputs::folder::prepare_file(path, "--out")?;
             crate::outputs::atomic::write_atomic(path, trains[0].to_csv().as_bytes())
         }
         Some(dir) => {
+            crate::outputs::folder::check_out(dir)?;
             std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
             for t in &trains {
                 let file: String = t
@@ -180,6 +179,7 @@ pub fn history(sweep: &Path, scenario: usize, out: &Path, plot: &[String]) -> Re
             .into());
         }
     }
+    crate::outputs::folder::prepare_file(out, "--out")?;
     let (history, metrics) = crate::analysis::history::scenario_history(&sweep, scenario)?;
     crate::outputs::history::write_csv(&history, out)?;
     for column in plot {
@@ -187,8 +187,19 @@ pub fn history(sweep: &Path, scenario: usize, out: &Path, plot: &[String]) -> Re
             note(&p.display().to_string());
         }
     }
+    // Contact lost is what `run` flags too (loss_of_contact), whatever the status.
+    let contact = match &metrics.loss {
+        Some(l) => format!(
+            ", contact lost (first at contact {}, t = {:.6} s, x = {:.4} m; smallest contact force {:.4} × the static wheel load)",
+            l.contact + 1,
+            l.time,
+            l.position,
+            metrics.min_contact_ratio()
+        ),
+        None => String::new(),
+    };
     note(&format!(
-        "scenario {scenario}: {} steps, status {} → {}",
+        "scenario {scenario}: {} steps, status {}{contact} → {}",
         metrics.steps,
         metrics.status().as_str(),
         out.display()
@@ -201,11 +212,13 @@ pub fn modes(file: &Path, json: bool, out: Option<&Path>, export: Option<&Path>)
     let structure = structure_from_file(file)?;
     let m = &structure.modal_model;
     if let Some(path) = export {
+        crate::outputs::folder::prepare_file(path, "--export")?;
         crate::model::modal_model::modes_file::write(m, path, 401)
             .map_err(|e| Error::io(path, e))?;
         note(&format!("modes written to {}", path.display()));
     }
     if let Some(dir) = out {
+        crate::outputs::folder::check_out(dir)?;
         crate::outputs::report::write_mode_shapes(m, dir)?;
         note(&format!("mode shapes written to {}", dir.display()));
     }
@@ -281,10 +294,10 @@ pub fn converge(
 ) -> Result<()> {
     let sweep = Sweep::from_file(sweep)?;
     check_tolerance(tolerance)?;
+    let _lock = crate::outputs::folder::claim(out)?;
     let exec = Executor::cpu(threads);
     let opts = crate::analysis::converge::ConvergeOptions { sample, tolerance };
     let report = crate::analysis::converge::converge(&sweep, &opts, &exec)?;
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     crate::outputs::convergence::write_csv(&out.join("convergence.csv"), &report)?;
     say(&crate::outputs::convergence::table(&sweep, &report))?;
     note(&format!(
@@ -312,6 +325,7 @@ pub fn en1991(
     if let Some(t) = track {
         opts.keys.track = t;
     }
+    let _lock = crate::outputs::folder::claim(out)?;
     let start = Instant::now();
     let report = crate::analysis::en1991::check(&sweep, &opts, exec)?;
     let files = crate::outputs::en1991::write(out, &sweep, &report)?;
@@ -628,8 +642,10 @@ pub fn identify_update(
         .join(", ");
     doc += "\n";
     doc += &toml::to_string(&outcome.updated).map_err(|e| Error::Run(e.to_string()))?;
+    crate::outputs::folder::prepare_file(out, "--out")?;
     std::fs::write(out, doc).map_err(|e| Error::io(out, e))?;
     if let Some(t) = table {
+        crate::outputs::folder::prepare_file(t, "--table")?;
         std::fs::write(t, &comparison).map_err(|e| Error::io(t, e))?;
     }
     say(&text)?;

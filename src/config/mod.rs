@@ -215,7 +215,7 @@ pub struct Disk;
 
 impl Files for Disk {
     fn read(&self, path: &Path) -> std::io::Result<String> {
-        std::fs::read_to_string(path)
+        crate::error::read_text(path)
     }
 }
 
@@ -1315,11 +1315,13 @@ fn build_motion(
         "2·l1·f1"
     };
     if !(critical_speed.is_finite() && critical_speed > 0.0) {
+        // Not given, so it came from the structure: blame what it came from.
+        let (l1, f1) = (modal_model.spans()[0], modal_model.first_frequency_hz());
         return Err(InputError::new(
             file,
-            "motion.critical_speed",
-            critical_speed,
-            "a critical speed: give motion.critical_speed",
+            "structure (v_cr = 2·l1·f1)",
+            format!("l1 = {l1:e} m, f1 = {f1:e} Hz, v_cr = {critical_speed:e} m/s"),
+            "a structure whose first span and first frequency give a positive, finite critical speed (check its length or spans, EI and mass_per_length), or motion.critical_speed",
         ));
     }
     let given: Vec<(&str, f64)> = [
@@ -1551,6 +1553,16 @@ fn build_output(
         let key = format!("output.plots[{i}]");
         crate::config::plot_spec::validate(p, &columns, file, &key)?;
         crate::config::plot_spec::validate_axes(p, axis_list, file, &key)?;
+        if let Some(j) = plots[..i].iter().position(|q| q.stem() == p.stem()) {
+            return Err(InputError::new(
+                file,
+                format!("{key}.name"),
+                format!("{:?}", p.stem()),
+                format!(
+                    "a file name of its own: output.plots[{j}] is written to the same one (set `name` on one of them)"
+                ),
+            ));
+        }
     }
 
     Ok((monitor, plots))

@@ -52,6 +52,27 @@ impl PlotSpec {
     }
 }
 
+/// A name for a file inside an output folder (a plot's stem): one plain path component,
+/// printable, not hidden. `Err` says what is wrong with it.
+pub fn plain_name(name: &str) -> std::result::Result<(), &'static str> {
+    if name.is_empty() {
+        return Err("a non-empty file name");
+    }
+    if name.len() > 200 {
+        return Err("a file name of at most 200 bytes");
+    }
+    if name.chars().any(|c| c.is_control()) {
+        return Err("a file name without control characters");
+    }
+    if name.contains('/') || name.contains('\\') {
+        return Err("a file name without a folder (no / or \\): files stay inside --out");
+    }
+    if name.starts_with('.') {
+        return Err("a file name that does not start with '.' (no .., no hidden files)");
+    }
+    Ok(())
+}
+
 /// The per-span column families (`daf_1` … `daf_S`).
 pub const FAMILIES: [&str; 4] = ["daf", "max_down", "static_down", "max_deck_accel"];
 
@@ -90,6 +111,14 @@ pub fn validate(
     file: &str,
     key: &str,
 ) -> std::result::Result<(), InputError> {
+    if let Err(expected) = plain_name(&spec.stem()) {
+        return Err(InputError::new(
+            file,
+            format!("{key}.name"),
+            format!("{:?}", spec.stem()),
+            expected,
+        ));
+    }
     let has = |c: &str| columns.iter().any(|h| h == c);
     let metric = |field: &str, name: &str| match Metric::find(name, columns) {
         Some(_) => Ok(()),
@@ -200,7 +229,19 @@ pub fn validate_axes(
     }
     for (name, &v) in spec.filter.iter().flatten() {
         used.extend(quantity(name));
-        if let Some(axis) = axes.iter().find(|a| a.name.as_str() == name) {
+        let Some(axis) = axes.iter().find(|a| a.name.as_str() == name) else {
+            let names: Vec<&str> = axes.iter().map(|a| a.name.as_str()).collect();
+            return Err(InputError::new(
+                file,
+                format!("{key}.where.{name}"),
+                v,
+                format!(
+                    "an axis of the sweep to fix ({}): `where` selects the rows of one axis value",
+                    names.join(", ")
+                ),
+            ));
+        };
+        {
             let takes = axis
                 .values
                 .iter()

@@ -15,6 +15,7 @@ use crate::metrics::Status;
 /// `vbisweep merge`: joins complete shard outputs into `out`, the outputs a single run of
 /// the sweep writes; refuses overlapping, missing or mismatched shards.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Summary, Health)> {
+    let _lock = super::folder::claim(out)?;
     let refuse_merge = |dir: &Path, key: &str, found: String, expected: String| {
         Err(refuse(dir, key, found, expected))
     };
@@ -130,7 +131,6 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(Summary, Health)> {
         expect = m.ids.end;
     }
     // The joined table, header once.
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let mut readers = Vec::new();
     for (d, _) in &shards {
         let path = d.join("scenarios.csv");

@@ -6,6 +6,7 @@ pub mod atomic;
 pub mod boundary;
 pub mod convergence;
 pub mod en1991;
+pub mod folder;
 #[cfg(feature = "parquet")]
 pub mod histories;
 pub mod history;

@@ -43,7 +43,13 @@ pub struct RunOptions {
     pub force: bool,
     /// `--histories COLS --sample-rate HZ`: the sampled time series of every scenario.
     pub histories: Option<crate::analysis::history::HistorySpec>,
+    /// Run even when the estimate exceeds [`MAX_HOURS_UNASKED`] on this machine.
+    pub allow_long: bool,
 }
+
+/// A run (or a shard's share) estimated to take longer than this many hours needs
+/// `--allow-long`: a sweep of 10¹² scenarios is far more often a typo than a plan.
+pub const MAX_HOURS_UNASKED: f64 = 48.0;
 
 impl Default for RunOptions {
     fn default() -> Self {
@@ -55,6 +61,7 @@ impl Default for RunOptions {
             progress: true,
             force: false,
             histories: None,
+            allow_long: false,
         }
     }
 }
@@ -102,21 +109,52 @@ pub fn shard_range(sweep: &Sweep, shard: Shard) -> Range<usize> {
 static STOP: AtomicBool = AtomicBool::new(false);
 static PRESSES: AtomicUsize = AtomicUsize::new(0);
 
+/// The command that continues the run in flight (what a stop prints).
+static RESUME: std::sync::Mutex<String> = std::sync::Mutex::new(String::new());
+
+/// Ctrl-C, SIGTERM (what SLURM sends at the time limit) and SIGHUP: the first stops the run
+/// after the chunk in progress, the second at once; both say how to resume.
 fn install_ctrl_c() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let _ = ctrlc::set_handler(|| {
             STOP.store(true, Ordering::SeqCst);
+            let resume = RESUME.lock().map(|r| r.clone()).unwrap_or_default();
             if PRESSES.fetch_add(1, Ordering::SeqCst) == 0 {
                 eprintln!(
-                    "\nstopping after the current chunk (Ctrl-C again to stop now; completed chunks are kept)"
+                    "\nstopping after the current chunk (a second Ctrl-C or signal stops now); completed chunks are kept; resume with: {resume}"
                 );
             } else {
                 // Every completed chunk is already durable; the one in flight is redone.
+                eprintln!("\nstopped; completed chunks are kept; resume with: {resume}");
+                super::folder::release_all();
                 std::process::exit(130);
             }
         });
     });
+}
+
+/// `vbisweep run … --resume` with every option the resume must repeat.
+fn resume_command(sweep: &Sweep, out: &Path, manifest: &Manifest) -> String {
+    let mut c = format!(
+        "vbisweep run {} --out {} --resume --backend {}",
+        sweep.file.display(),
+        out.display(),
+        manifest.backend
+    );
+    if manifest.backend == "gpu" {
+        c += &format!(" --precision {}", manifest.precision);
+    }
+    if let Some(s) = manifest.shard {
+        c += &format!(" --shard {}/{}", s.index, s.count);
+    }
+    if manifest.format == Format::Parquet {
+        c += " --format parquet";
+    }
+    if let Some(h) = &manifest.histories {
+        c += &format!(" --histories {} --sample-rate {}", h.columns.join(","), h.sample_rate);
+    }
+    c
 }
 
 /// `vbisweep run`: runs the sweep (or its shard) chunk by chunk into `out`; returns the
@@ -146,8 +184,21 @@ pub fn run_to_dir(
             "at least 1 scenario per chunk",
         )));
     }
-    let info = exec.info();
     let threads = exec.threads();
+    if !opts.allow_long {
+        check_duration(sweep, exec, opts.shard, threads)?;
+    }
+    if opts.resume && !out.join("manifest.json").is_file() {
+        return Err(refuse(
+            out,
+            "(file)",
+            "(missing)",
+            "the manifest of a run started into this folder (--resume continues one; without it a run starts afresh)",
+        ));
+    }
+    // Held until the run returns: no second run writes into this folder meanwhile.
+    let _lock = super::folder::claim(out)?;
+    let info = exec.info();
     let ids = match opts.shard {
         Some(s) => shard_range(sweep, s),
         None => 0..sweep.scenario_count(),
@@ -280,18 +331,50 @@ pub fn run_to_dir(
     finish(sweep, out, &manifest)
 }
 
-/// The line a run starts with: how many scenarios, and about how long.
-fn announce(sweep: &Sweep, manifest: &Manifest, threads: usize) -> String {
-    let ids = manifest.ids.clone();
-    // The time steps of 256 scenarios spread over the ids, scaled to all of them.
+/// The scenario-steps of `ids`: the time steps of 256 scenarios spread over them, scaled.
+fn estimated_steps(sweep: &Sweep, ids: Range<usize>) -> f64 {
     let take = ids.len().min(256);
     let sample: u64 = (0..take)
         .map(|k| {
-            let id = ids.start + k * ids.len() / take.max(1);
+            let id = ids.start + ((k as u128 * ids.len() as u128) / take.max(1) as u128) as usize;
             ScenarioBatch::from_sweep(sweep, id..id + 1).steps[0] as u64
         })
         .sum();
-    let steps = sample as f64 * ids.len() as f64 / take.max(1) as f64;
+    sample as f64 * ids.len() as f64 / take.max(1) as f64
+}
+
+/// Refuses a run (or a shard's share of it) estimated over [`MAX_HOURS_UNASKED`] at the
+/// nominal rates, before anything is written. The GPU's nominal rate is deliberately high,
+/// so that only a run that is surely too long is stopped.
+fn check_duration(sweep: &Sweep, exec: &Executor, shard: Option<Shard>, threads: usize) -> Result<()> {
+    let n = sweep.scenario_count();
+    let share = shard.map_or(1.0, |s| 1.0 / s.count as f64);
+    let steps = estimated_steps(sweep, 0..n) * share;
+    let rate = match exec {
+        Executor::Cpu { .. } => NOMINAL_CPU_RATE * threads.max(1) as f64,
+        Executor::Gpu { .. } => NOMINAL_GPU_RATE,
+    };
+    let hours = steps / rate / 3600.0;
+    if hours <= MAX_HOURS_UNASKED {
+        return Ok(());
+    }
+    Err(Error::Input(InputError::new(
+        sweep.file.display().to_string(),
+        "[sweep]",
+        format!(
+            "{n} scenarios{}, about {steps:.2e} scenario-steps",
+            shard.map_or(String::new(), |s| format!(" (this shard: 1/{} of them)", s.count))
+        ),
+        format!(
+            "a run estimated at most {MAX_HOURS_UNASKED} h here: this one is about {} at {rate:.1e} scenario-steps/s; check the axes' steps, split it with --shard I/N, or pass --allow-long to run it anyway",
+            super::progress::human_seconds(hours * 3600.0)
+        ),
+    )))
+}
+
+/// The line a run starts with: how many scenarios, and about how long.
+fn announce(sweep: &Sweep, manifest: &Manifest, threads: usize) -> String {
+    let steps = estimated_steps(sweep, manifest.ids.clone());
     let estimate = if manifest.backend == "cpu" {
         format!(
             ", roughly {} at {:.1e} scenario-steps/s per thread",
@@ -304,7 +387,7 @@ fn announce(sweep: &Sweep, manifest: &Manifest, threads: usize) -> String {
     format!(
         "{}: {} scenarios, about {steps:.2e} scenario-steps in {} chunk{}{estimate}",
         sweep.name,
-        ids.len(),
+        manifest.ids.len(),
         manifest.chunks,
         if manifest.chunks == 1 { "" } else { "s" }
     )
@@ -314,6 +397,10 @@ fn announce(sweep: &Sweep, manifest: &Manifest, threads: usize) -> String {
 /// 2-core Xeon, f64): only an order of magnitude for the up-front estimate; the progress
 /// lines give the real one.
 const NOMINAL_CPU_RATE: f64 = 2.5e6;
+
+/// An optimistic GPU rate (scenario-steps/s), above what any card measured with `bench`,
+/// for the guard against runs that cannot finish.
+const NOMINAL_GPU_RATE: f64 = 1e9;
 
 /// A fresh run's directory: refused when it holds the outputs of another sweep file (unless
 /// `force`; a run of the same file, edited or not, may replace its own); the earlier run's
@@ -347,7 +434,8 @@ fn claim_dir(out: &Path, sweep: &Sweep, force: bool) -> Result<()> {
     }
     let mut files: Vec<std::path::PathBuf> = ours.iter().map(|f| out.join(f)).collect();
     if let Ok(s) = Summary::read(out) {
-        for p in &s.plots {
+        // Only plain names inside `out`: a summary edited by hand cannot aim elsewhere.
+        for p in s.plots.iter().filter(|p| super::folder::plain_name(&p.stem()).is_ok()) {
             files.push(out.join(format!("{}.svg", p.stem())));
             files.push(out.join(format!("{}.png", p.stem())));
         }
@@ -371,6 +459,9 @@ fn run_chunks(
     opts: &RunOptions,
     manifest: &mut Manifest,
 ) -> Result<()> {
+    if let Ok(mut r) = RESUME.lock() {
+        *r = resume_command(sweep, out, manifest);
+    }
     install_ctrl_c();
     let done: std::collections::BTreeSet<usize> =
         manifest.completed.iter().map(|c| c.chunk).collect();
@@ -387,22 +478,11 @@ fn run_chunks(
         if STOP.load(Ordering::SeqCst) {
             pb.finish();
             return Err(Error::Interrupted(format!(
-                "interrupted: {} of {} chunks done in {}; resume with: vbisweep run {} --out {} --resume --backend {}{}{}",
+                "interrupted: {} of {} chunks done in {}; resume with: {}",
                 manifest.completed.len(),
                 manifest.chunks,
                 out.display(),
-                sweep.file.display(),
-                out.display(),
-                manifest.backend,
-                if manifest.backend == "gpu" {
-                    format!(" --precision {}", manifest.precision)
-                } else {
-                    String::new()
-                },
-                manifest
-                    .shard
-                    .map(|s| format!(" --shard {}/{}", s.index, s.count))
-                    .unwrap_or_default()
+                resume_command(sweep, out, manifest)
             )));
         }
         let a = manifest.ids.start + k * manifest.chunk_size;

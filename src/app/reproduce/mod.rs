@@ -337,7 +337,18 @@ fn run_numbers(dir: &str, t: &crate::outputs::plot::Table) -> String {
 /// Runs everything and writes `out/README.md`; returns its path.
 pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
     let out = &opts.out;
-    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    if let Some(d) = &opts.sweeps
+        && !d.is_dir()
+    {
+        return Err(crate::error::InputError::new(
+            "(command line)",
+            "--sweeps",
+            d.display(),
+            "a folder holding the paper's sweep files (e.g. sweeps/paper)",
+        )
+        .into());
+    }
+    let _lock = crate::outputs::folder::claim(out)?;
     // The built-in copies, read as if they stood in the checkout; or a folder on disk.
     let (files, dir): (&dyn Files, PathBuf) = match &opts.sweeps {
         None => (&Embedded, PathBuf::from("sweeps/paper")),
