@@ -32,6 +32,7 @@ mod plots;
 mod railway;
 mod reproduce;
 mod roughness;
+mod safety;
 mod slurm;
 mod streaming;
 mod sweeps_and_outputs;
