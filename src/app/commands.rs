@@ -367,6 +367,10 @@ pub fn check(sweep: &Path, sample: usize, precision: Precision) -> Result<()> {
         gpu: Box::new(gpu),
         precision,
     };
+    note(&format!(
+        "check: running up to {sample} scenarios of {} on the CPU (f64) and on {adapter}…",
+        sweep.name
+    ));
     let r = crate::analysis::check::check(&sweep, sample, &exec)?;
     let mut t = format!(
         "{}: {} scenarios on the CPU (f64) and {adapter} ({:?}); tolerance {:e}\n{:<22} {:>12}  at id\n",
@@ -601,7 +605,16 @@ pub fn identify_update(
             vec![(label.to_string(), f)]
         }
     };
+    note(&format!(
+        "identify update: fitting {} parameter{} of {} to {} measured frequencies (an eigen-solve per evaluation; tens of seconds for a beam model)…",
+        params.len(),
+        if params.len() == 1 { "" } else { "s" },
+        model.display(),
+        measured.len()
+    ));
+    let start = Instant::now();
     let outcome = id::update(model, &params, measured)?;
+    note(&format!("identify update: fitted in {:.1} s", start.elapsed().as_secs_f64()));
     let mut text = String::new();
     for ((p, a), b) in params
         .iter()

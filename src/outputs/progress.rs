@@ -21,45 +21,59 @@ fn log_every() -> Duration {
         .unwrap_or(LOG_EVERY)
 }
 
-/// The progress of `total` units (scenarios), thread-safe.
+/// The progress of a run, thread-safe. The bar, the rate and the time left are in
+/// scenario-steps (the work: a slow crossing takes more steps than a fast one, so counting
+/// scenarios misjudges the time left); the scenario count is shown beside them.
 pub struct Progress {
     bar: ProgressBar,
     log: Option<Log>,
+    scenarios_total: u64,
+    scenarios_done: AtomicU64,
+    steps_total: u64,
+    steps_done: AtomicU64,
+    /// Done before this process started (a resumed run): not part of the rate.
+    steps_before: u64,
+    start: Instant,
 }
 
 struct Log {
     name: String,
-    total: u64,
-    done: AtomicU64,
-    start: Instant,
     last: Mutex<Instant>,
     every: Duration,
 }
 
+/// What a run is and has done, in scenarios and scenario-steps.
+#[derive(Debug, Clone, Copy)]
+pub struct Work {
+    pub scenarios: u64,
+    pub steps: u64,
+}
+
 impl Progress {
     /// A bar on a terminal, log lines elsewhere; nothing at all when `show` is false.
-    pub fn new(name: &str, total: usize, done: usize, show: bool) -> Progress {
+    pub fn new(name: &str, total: Work, done: Work, show: bool) -> Progress {
         Progress::with_period(name, total, done, show, log_every())
     }
 
     /// As [`Progress::new`], logging every `every` (tests use a short period).
     pub fn with_period(
         name: &str,
-        total: usize,
-        done: usize,
+        total: Work,
+        done: Work,
         show: bool,
         every: Duration,
     ) -> Progress {
         let terminal = std::io::stderr().is_terminal();
         let bar = if show && terminal {
-            let pb = ProgressBar::new(total as u64);
+            let pb = ProgressBar::new(total.steps);
             pb.set_style(
-                ProgressStyle::with_template(
-                    "{bar:40} {pos}/{len} scenarios  {per_sec}  ETA {eta}",
-                )
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+                ProgressStyle::with_template("{bar:40} {percent:>3} %  {msg}  ETA {eta}")
+                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
-            pb.inc(done as u64);
+            pb.set_message(format!("{}/{} scenarios", done.scenarios, total.scenarios));
+            pb.inc(done.steps);
+            // The first seconds' rate says little: indicatif's ETA is a running estimate.
+            pb.reset_eta();
             pb
         } else {
             ProgressBar::hidden()
@@ -67,20 +81,33 @@ impl Progress {
         let now = Instant::now();
         let log = (show && !terminal).then(|| Log {
             name: name.to_string(),
-            total: total as u64,
-            done: AtomicU64::new(done as u64),
-            start: now,
             last: Mutex::new(now),
             every,
         });
-        Progress { bar, log }
+        Progress {
+            bar,
+            log,
+            scenarios_total: total.scenarios,
+            scenarios_done: AtomicU64::new(done.scenarios),
+            steps_total: total.steps.max(1),
+            steps_done: AtomicU64::new(done.steps),
+            steps_before: done.steps,
+            start: now,
+        }
     }
 
-    /// `n` more units done.
-    pub fn inc(&self, n: usize) {
-        self.bar.inc(n as u64);
+    /// `scenarios` more done, `steps` scenario-steps between them.
+    pub fn inc(&self, scenarios: usize, steps: u64) {
+        let done = self
+            .scenarios_done
+            .fetch_add(scenarios as u64, Ordering::Relaxed)
+            + scenarios as u64;
+        let steps_done = self.steps_done.fetch_add(steps, Ordering::Relaxed) + steps;
+        if !self.bar.is_hidden() {
+            self.bar.set_message(format!("{done}/{} scenarios", self.scenarios_total));
+            self.bar.inc(steps);
+        }
         if let Some(l) = &self.log {
-            let done = l.done.fetch_add(n as u64, Ordering::Relaxed) + n as u64;
             let Ok(mut last) = l.last.try_lock() else {
                 return;
             };
@@ -88,14 +115,14 @@ impl Progress {
                 return;
             }
             *last = Instant::now();
-            let t = l.start.elapsed().as_secs_f64();
-            let rate = done as f64 / t.max(1e-9);
-            let left = (l.total.saturating_sub(done)) as f64 / rate.max(1e-9);
+            let t = self.start.elapsed().as_secs_f64();
+            let rate = (steps_done - self.steps_before) as f64 / t.max(1e-9);
+            let left = self.steps_total.saturating_sub(steps_done) as f64 / rate.max(1e-9);
             eprintln!(
-                "{}: {done}/{} scenarios ({:.0} %), {:.3e} scenarios/s, {} left",
+                "{}: {done}/{} scenarios ({:.0} % of the work), {:.3e} scenario-steps/s, {} left",
                 l.name,
-                l.total,
-                100.0 * done as f64 / l.total.max(1) as f64,
+                self.scenarios_total,
+                100.0 * steps_done as f64 / self.steps_total as f64,
                 rate,
                 human_seconds(left)
             );

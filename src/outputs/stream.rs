@@ -372,30 +372,44 @@ fn check_duration(sweep: &Sweep, exec: &Executor, shard: Option<Shard>, threads:
     )))
 }
 
-/// The line a run starts with: how many scenarios, and about how long.
-fn announce(sweep: &Sweep, manifest: &Manifest, threads: usize) -> String {
-    let steps = estimated_steps(sweep, manifest.ids.clone());
-    let estimate = if manifest.backend == "cpu" {
-        format!(
-            ", roughly {} at {:.1e} scenario-steps/s per thread",
-            super::progress::human_seconds(steps / (NOMINAL_CPU_RATE * threads as f64)),
-            NOMINAL_CPU_RATE
-        )
+/// The line a run starts with: how many scenarios, and about how long. On the CPU the time
+/// comes from a probe: 32 of the run's own scenarios per thread, timed on its threads (at
+/// most 2 % of the work; a nominal rate misjudges heavier models by 10×). A run too small
+/// to spare a probe gets no time.
+fn announce(sweep: &Sweep, manifest: &Manifest, prepared: &Prepared, steps: f64) -> String {
+    let ids = manifest.ids.clone();
+    let threads = prepared.threads();
+    let probe = (32 * threads).max(32);
+    let estimate = if manifest.backend == "cpu" && ids.len() >= 50 * probe {
+        // A block from the middle of the run (a rate, so which steps they take matters less).
+        let mid = ids.start + ids.len() / 2;
+        let batch = ScenarioBatch::from_sweep(sweep, mid..mid + probe);
+        let start = Instant::now();
+        match prepared.run(&batch) {
+            Ok(_) => {
+                let rate = batch.scenario_steps() as f64 / start.elapsed().as_secs_f64().max(1e-9);
+                format!(
+                    ", roughly {} at {rate:.1e} scenario-steps/s (timed on {probe} of its scenarios)",
+                    super::progress::human_seconds(steps / rate)
+                )
+            }
+            Err(_) => String::new(),
+        }
     } else {
         String::new()
     };
     format!(
         "{}: {} scenarios, about {steps:.2e} scenario-steps in {} chunk{}{estimate}",
         sweep.name,
-        manifest.ids.len(),
+        ids.len(),
         manifest.chunks,
         if manifest.chunks == 1 { "" } else { "s" }
     )
 }
 
 /// The CPU's rate per thread for the paper's car on the lockstep engine (measured on a
-/// 2-core Xeon, f64): only an order of magnitude for the up-front estimate; the progress
-/// lines give the real one.
+/// 2-core Xeon, f64): only an order of magnitude, for the guard against runs that cannot
+/// finish; the announced time is measured.
 const NOMINAL_CPU_RATE: f64 = 2.5e6;
 
 /// An optimistic GPU rate (scenario-steps/s), above what any card measured with `bench`,
@@ -466,11 +480,23 @@ fn run_chunks(
     let done: std::collections::BTreeSet<usize> =
         manifest.completed.iter().map(|c| c.chunk).collect();
     let rows_done: usize = manifest.completed.iter().map(|c| c.rows).sum();
+    let steps_done: u64 = manifest.completed.iter().map(|c| c.scenario_steps).sum();
+    let steps_total = estimated_steps(sweep, manifest.ids.clone());
     if opts.progress && rows_done == 0 {
-        eprintln!("{}", announce(sweep, manifest, prepared.threads()));
+        eprintln!("{}", announce(sweep, manifest, prepared, steps_total));
     }
-    let pb =
-        super::progress::Progress::new(&sweep.name, manifest.ids.len(), rows_done, opts.progress);
+    // What is left, estimated, on top of what is done exactly.
+    let left = manifest.ids.len() - rows_done;
+    let total = super::progress::Work {
+        scenarios: manifest.ids.len() as u64,
+        steps: steps_done
+            + (steps_total * left as f64 / manifest.ids.len().max(1) as f64) as u64,
+    };
+    let so_far = super::progress::Work {
+        scenarios: rows_done as u64,
+        steps: steps_done,
+    };
+    let pb = super::progress::Progress::new(&sweep.name, total, so_far, opts.progress);
     for k in 0..manifest.chunks {
         if done.contains(&k) {
             continue;
@@ -489,7 +515,10 @@ fn run_chunks(
         let b = (a + manifest.chunk_size).min(manifest.ids.end);
         let batch = ScenarioBatch::from_sweep(sweep, a..b);
         let start = Instant::now();
-        let (results, gpu) = prepared.run_with_progress(&batch, &|n| pb.inc(n))?;
+        // The backends report scenarios done; each counts as the chunk's mean steps.
+        let mean_steps = batch.scenario_steps() as f64 / batch.len().max(1) as f64;
+        let (results, gpu) =
+            prepared.run_with_progress(&batch, &|n| pb.inc(n, (n as f64 * mean_steps) as u64))?;
         let seconds = start.elapsed().as_secs_f64();
         let rows: Vec<ScenarioRow> = results
             .iter()
