@@ -78,6 +78,7 @@ pub fn quantity(column: &str) -> Quantity {
         "max_car_disp_change" => q("largest car displacement change", "|Δz|_max", "mm", 1e3),
         "airborne_time" => q("time with a wheel off its rail", "t_air", "s", 1.0),
         "mean_iterations" => q("coupling iterations per step", "", "", 1.0),
+        "p_loss" => q("probability of loss of contact", "P_loss", "", 1.0),
         // History columns (displacements upward positive).
         "time" => q("time", "t", "s", 1.0),
         "x" => q("contact position", "x", "m", 1.0),
@@ -116,10 +117,24 @@ impl Quantity {
 
     /// A short name for titles: the symbol when it reads well, else the name.
     pub fn short(&self, column: &str) -> String {
-        match (self.symbol, self.name) {
-            ("DAF", _) | ("DAF_max", _) => self.symbol.to_string(),
+        let base = match (self.symbol, self.name) {
+            ("DAF", _) => "DAF".to_string(),
             (_, "") => column.to_string(),
             (_, n) => n.to_string(),
+        };
+        // A per-span or per-monitor column says which: "DAF of span 1".
+        let digits = column.len() - column.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+        if digits == 0 || self.name.is_empty() {
+            return base;
+        }
+        let j = &column[column.len() - digits..];
+        match family(column) {
+            "contact_force" | "rail_w" => format!("{base} at contact {j}"),
+            f if f.ends_with("_m") => format!("{base} at monitor {j}"),
+            "daf" | "max_down" | "static_down" | "max_deck_accel" | "w_mid" => {
+                format!("{base} of span {j}")
+            }
+            _ => format!("{base} {j}"),
         }
     }
 
@@ -187,5 +202,17 @@ mod tests {
         );
         assert_eq!(quantity("w_mid_2").scale, 1e3);
         assert_eq!(power_of_ten(-12), "10⁻¹²");
+    }
+
+    #[test]
+    fn titles_use_words_and_name_the_span() {
+        let short = |c: &str| quantity(c).short(c);
+        assert_eq!(short("daf_1"), "DAF of span 1");
+        assert_eq!(short("daf"), "DAF");
+        assert_eq!(short("daf_max"), "largest DAF of the spans");
+        assert_eq!(short("p_loss"), "probability of loss of contact");
+        assert_eq!(short("max_down_m2"), "largest downward deflection at monitor 2");
+        assert_eq!(short("contact_force_3"), "wheel force (compression) at contact 3");
+        assert_eq!(short("speed_ratio"), "speed ratio");
     }
 }
