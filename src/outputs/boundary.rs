@@ -143,7 +143,7 @@ fn combo_label(r: &BoundaryRow) -> String {
     let parts: Vec<String> = r
         .others
         .iter()
-        .map(|(a, v)| format!("{} = {v}", a.as_str()))
+        .map(|(a, v)| crate::outputs::plot::display::quantity(a.as_str()).value(a.as_str(), *v))
         .collect();
     if parts.is_empty() {
         "the sweep".into()
@@ -240,10 +240,11 @@ pub fn write_margin_plot(
             } else {
                 let b = r.boundary();
                 lines.push(Line::curve("boundary", vec![(b, clip), (b, hi)]));
+                let w = r.curve.windows().len();
                 format!(
-                    "{}: boundary {b:.4}, {} windows (dt {:.3e} s)",
+                    "{}: boundary {b:.4}, {w} window{} (dt {:.3e} s)",
                     combo_label(r),
-                    r.curve.windows().len(),
+                    if w == 1 { "" } else { "s" },
                     r.dt
                 )
             };

@@ -289,6 +289,13 @@ impl Chart {
                 .chain(&band_pts)
         };
         let (x0, x1) = range_of(pts().map(|p| p.0));
+        // Markers at the ends of the range would sit on the frame, half hidden.
+        let (x0, x1) = if self.lines.iter().any(|l| l.markers) && x1 > x0 && !self.log_x {
+            let pad = 0.03 * (x1 - x0);
+            (x0 - pad, x1 + pad)
+        } else {
+            (x0, x1)
+        };
         let (y0, y1) = self.y_range.unwrap_or_else(|| {
             padded(
                 range_of(pts().map(|p| p.1)).0,
@@ -364,10 +371,28 @@ impl Chart {
                 .label(l.label.as_str());
             let (arm, gap, len) = (px(6.0) as i32, px(10.0) as i32, px(20.0) as i32);
             let legend = color.stroke_width(width(2.0));
-            if l.cross {
-                series.legend(move |(x, y)| Cross::new((x + gap, y), arm, legend));
-            } else {
-                series.legend(move |(x, y)| PathElement::new(vec![(x, y), (x + len, y)], legend));
+            // The legend draws each line as the plot does: a cross, a dot, a line, or a
+            // line through a dot.
+            let dot = if l.joined { px(3.0) } else { px(6.0) } as i32;
+            match (l.cross, l.joined, l.markers) {
+                (true, _, _) => {
+                    series.legend(move |(x, y)| Cross::new((x + gap, y), arm, legend));
+                }
+                (false, false, _) => {
+                    series.legend(move |(x, y)| Circle::new((x + gap, y), dot, color.filled()));
+                }
+                (false, true, true) => {
+                    series.legend(move |(x, y)| {
+                        EmptyElement::at((x, y))
+                            + PathElement::new(vec![(0, 0), (len, 0)], legend)
+                            + Circle::new((gap, 0), dot, color.filled())
+                    });
+                }
+                (false, true, false) => {
+                    series.legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + len, y)], legend)
+                    });
+                }
             }
             if l.cross {
                 chart.draw_series(
@@ -419,6 +444,8 @@ impl Figure for Panels {
         DB::ErrorType: 'static,
     {
         root.fill(&WHITE)?;
+        // Room above the title, whose ascenders would otherwise touch the top edge.
+        let root = root.margin((12.0 * scale).round() as u32, 0, 0, 0);
         let body = root.titled(&self.title, ("sans-serif", (26.0 * scale).round() as u32))?;
         let cols = self.columns.max(1);
         let rows = self.charts.len().div_ceil(cols).max(1);
@@ -579,5 +606,61 @@ impl Figure for Map {
             )
         }))?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn svg(chart: &Chart) -> String {
+        register_font();
+        let mut text = String::new();
+        {
+            let root = SVGBackend::with_string(&mut text, chart.size()).into_drawing_area();
+            chart.draw_on(&root, 1.0).unwrap();
+            root.present().unwrap();
+        }
+        text
+    }
+
+    /// The x pixel of every circle's centre.
+    fn circles(svg: &str) -> Vec<f64> {
+        svg.match_indices("<circle")
+            .filter_map(|(k, _)| {
+                let rest = &svg[k..];
+                let cx = rest.find("cx=\"")? + 4;
+                rest[cx..].split('"').next()?.parse().ok()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_dot_only_line_has_a_dot_in_the_legend_and_no_marker_sits_on_the_frame() {
+        let chart = Chart {
+            title: "t".into(),
+            lines: vec![
+                Line::sampled("joined", vec![(0.0, 0.0), (1.0, 1.0)]),
+                Line {
+                    label: "dots".into(),
+                    points: vec![(0.0, 1.0), (1.0, 0.0)],
+                    markers: true,
+                    joined: false,
+                    ..Default::default()
+                },
+            ],
+            ..Default::default()
+        };
+        let text = svg(&chart);
+        let xs = circles(&text);
+        // Four markers, and a dot in each legend entry (the line through its dot, the dot).
+        assert_eq!(xs.len(), 6, "{xs:?}");
+        // The plotting area starts after the y label area (90 px) and the margin (12 px):
+        // no marker may sit on its left edge or on the right one.
+        let (left, right) = (12.0 + 90.0, 1000.0 - 12.0);
+        let markers: Vec<f64> = xs.iter().copied().filter(|&x| x > left - 1.0).collect();
+        let lo = markers.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = markers.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert!(lo > left + 10.0 && hi < right - 10.0, "{lo} … {hi}");
     }
 }
