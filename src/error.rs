@@ -101,7 +101,10 @@ pub fn read_text(path: &std::path::Path) -> std::io::Result<String> {
     String::from_utf8(bytes).map_err(|e| {
         std::io::Error::new(
             std::io::ErrorKind::InvalidData,
-            format!("it is not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+            format!(
+                "it is not UTF-8 text (byte {})",
+                e.utf8_error().valid_up_to()
+            ),
         )
     })
 }
@@ -131,11 +134,20 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Res
 /// program's types (`f64`, `struct RawStructure`, `untagged enum RawModes`).
 pub fn in_users_words(message: &str) -> String {
     const FORMS: [(&str, &str); 5] = [
-        ("RawModes", "a mode count (e.g. 8) or { up_to_hz = 30 } (a frequency, or \"en1991\")"),
+        (
+            "RawModes",
+            "a mode count (e.g. 8) or { up_to_hz = 30 } (a frequency, or \"en1991\")",
+        ),
         ("RawCutoff", "a frequency in Hz or \"en1991\""),
-        ("RawDamping", "a damping ratio (e.g. 0.02) or { en1991 = \"DECK_TYPE\", span = L, additional = true }"),
+        (
+            "RawDamping",
+            "a damping ratio (e.g. 0.02) or { en1991 = \"DECK_TYPE\", span = L, additional = true }",
+        ),
         ("RawDt", "a time in seconds (e.g. 5e-4) or \"auto\""),
-        ("RawRoughness", "a roughness class name (e.g. \"C\") or { gd_n0 = …, waviness = … }"),
+        (
+            "RawRoughness",
+            "a roughness class name (e.g. \"C\") or { gd_n0 = …, waviness = … }",
+        ),
     ];
     let mut m = message.to_string();
     for (name, form) in FORMS {

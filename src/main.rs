@@ -69,7 +69,9 @@ enum Command {
     },
     /// Join shard outputs (`run --shard I/N`) into the outputs of a single run; or, with
     /// --check, list which shards of a folder are missing or unfinished.
-    #[command(override_usage = "vbisweep merge --out <OUT> <DIRS>...\n       vbisweep merge --check <DIR>")]
+    #[command(
+        override_usage = "vbisweep merge --out <OUT> <DIRS>...\n       vbisweep merge --check <DIR>"
+    )]
     Merge {
         /// The shard output folders, in any order (with --check: the one folder holding
         /// shard-0 … shard-(N−1), as sweeps/cluster/submit.sh writes them).

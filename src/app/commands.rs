@@ -614,7 +614,10 @@ pub fn identify_update(
     ));
     let start = Instant::now();
     let outcome = id::update(model, &params, measured)?;
-    note(&format!("identify update: fitted in {:.1} s", start.elapsed().as_secs_f64()));
+    note(&format!(
+        "identify update: fitted in {:.1} s",
+        start.elapsed().as_secs_f64()
+    ));
     let mut text = String::new();
     for ((p, a), b) in params
         .iter()

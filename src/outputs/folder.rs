@@ -113,10 +113,17 @@ pub fn prepare_file(path: &Path, key: &str) -> Result<()> {
         .into_iter()
         .find(|k| absolute.starts_with(k))
     {
-        return Err(bad(format!("a file on a file system for data, not under {kernel}")));
+        return Err(bad(format!(
+            "a file on a file system for data, not under {kernel}"
+        )));
     }
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        check_out(dir).map_err(|_| bad(format!("a path whose folder {} can be a folder", dir.display())))?;
+        check_out(dir).map_err(|_| {
+            bad(format!(
+                "a path whose folder {} can be a folder",
+                dir.display()
+            ))
+        })?;
         std::fs::create_dir_all(dir)
             .map_err(|e| bad(format!("a file in a folder this user can create ({e})")))?;
     }
@@ -272,7 +279,12 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("f");
         std::fs::write(&file, "x").unwrap();
-        for bad in [file.clone(), file.join("sub"), "/proc/vbisweep".into(), "/proc".into()] {
+        for bad in [
+            file.clone(),
+            file.join("sub"),
+            "/proc/vbisweep".into(),
+            "/proc".into(),
+        ] {
             let e = claim(&bad).unwrap_err();
             assert_eq!(e.exit_code(), 2, "{bad:?}: {e}");
         }
@@ -280,7 +292,16 @@ mod tests {
 
     #[test]
     fn names_stay_inside_the_folder() {
-        for bad in ["", "../victim", "/tmp/x", "a/b", ".hidden", "..", "a\nb", "a\\b"] {
+        for bad in [
+            "",
+            "../victim",
+            "/tmp/x",
+            "a/b",
+            ".hidden",
+            "..",
+            "a\nb",
+            "a\\b",
+        ] {
             assert!(plain_name(bad).is_err(), "{bad:?}");
         }
         for good in ["plot-daf-speed_ratio", "fig 10", "daf…"] {

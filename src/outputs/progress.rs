@@ -104,7 +104,8 @@ impl Progress {
             + scenarios as u64;
         let steps_done = self.steps_done.fetch_add(steps, Ordering::Relaxed) + steps;
         if !self.bar.is_hidden() {
-            self.bar.set_message(format!("{done}/{} scenarios", self.scenarios_total));
+            self.bar
+                .set_message(format!("{done}/{} scenarios", self.scenarios_total));
             self.bar.inc(steps);
         }
         if let Some(l) = &self.log {

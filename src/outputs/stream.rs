@@ -152,7 +152,11 @@ fn resume_command(sweep: &Sweep, out: &Path, manifest: &Manifest) -> String {
         c += " --format parquet";
     }
     if let Some(h) = &manifest.histories {
-        c += &format!(" --histories {} --sample-rate {}", h.columns.join(","), h.sample_rate);
+        c += &format!(
+            " --histories {} --sample-rate {}",
+            h.columns.join(","),
+            h.sample_rate
+        );
     }
     c
 }
@@ -346,7 +350,12 @@ fn estimated_steps(sweep: &Sweep, ids: Range<usize>) -> f64 {
 /// Refuses a run (or a shard's share of it) estimated over [`MAX_HOURS_UNASKED`] at the
 /// nominal rates, before anything is written. The GPU's nominal rate is deliberately high,
 /// so that only a run that is surely too long is stopped.
-fn check_duration(sweep: &Sweep, exec: &Executor, shard: Option<Shard>, threads: usize) -> Result<()> {
+fn check_duration(
+    sweep: &Sweep,
+    exec: &Executor,
+    shard: Option<Shard>,
+    threads: usize,
+) -> Result<()> {
     let n = sweep.scenario_count();
     let share = shard.map_or(1.0, |s| 1.0 / s.count as f64);
     let steps = estimated_steps(sweep, 0..n) * share;
@@ -363,7 +372,10 @@ fn check_duration(sweep: &Sweep, exec: &Executor, shard: Option<Shard>, threads:
         "[sweep]",
         format!(
             "{n} scenarios{}, about {steps:.2e} scenario-steps",
-            shard.map_or(String::new(), |s| format!(" (this shard: 1/{} of them)", s.count))
+            shard.map_or(String::new(), |s| format!(
+                " (this shard: 1/{} of them)",
+                s.count
+            ))
         ),
         format!(
             "a run estimated at most {MAX_HOURS_UNASKED} h here: this one is about {} at {rate:.1e} scenario-steps/s; check the axes' steps, split it with --shard I/N, or pass --allow-long to run it anyway",
@@ -449,7 +461,11 @@ fn claim_dir(out: &Path, sweep: &Sweep, force: bool) -> Result<()> {
     let mut files: Vec<std::path::PathBuf> = ours.iter().map(|f| out.join(f)).collect();
     if let Ok(s) = Summary::read(out) {
         // Only plain names inside `out`: a summary edited by hand cannot aim elsewhere.
-        for p in s.plots.iter().filter(|p| super::folder::plain_name(&p.stem()).is_ok()) {
+        for p in s
+            .plots
+            .iter()
+            .filter(|p| super::folder::plain_name(&p.stem()).is_ok())
+        {
             files.push(out.join(format!("{}.svg", p.stem())));
             files.push(out.join(format!("{}.png", p.stem())));
         }
@@ -489,8 +505,7 @@ fn run_chunks(
     let left = manifest.ids.len() - rows_done;
     let total = super::progress::Work {
         scenarios: manifest.ids.len() as u64,
-        steps: steps_done
-            + (steps_total * left as f64 / manifest.ids.len().max(1) as f64) as u64,
+        steps: steps_done + (steps_total * left as f64 / manifest.ids.len().max(1) as f64) as u64,
     };
     let so_far = super::progress::Work {
         scenarios: rows_done as u64,

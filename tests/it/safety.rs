@@ -60,7 +60,10 @@ fn wait_for_chunk(out: &Path) {
         .map(|d| d.count() == 0)
         .unwrap_or(true)
     {
-        assert!(start.elapsed() < Duration::from_secs(60), "no chunk written");
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no chunk written"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -69,7 +72,11 @@ fn wait_for_chunk(out: &Path) {
 fn a_second_run_into_a_busy_folder_is_refused_and_a_dead_run_s_lock_is_taken_over() {
     let d = temp_dir("safety-lock");
     let long = long_sweep(&d);
-    let short = write(&d, "short.toml", &paper_car("coupled", "", "", "speed = [1.0]"));
+    let short = write(
+        &d,
+        "short.toml",
+        &paper_car("coupled", "", "", "speed = [1.0]"),
+    );
     let out = d.join("out");
     let mut first = start_run(&long, &out);
     wait_for_chunk(&out);
@@ -139,7 +146,10 @@ fn plot_names_stay_inside_out_and_force_removes_only_the_runs_own_files() {
         let o = try_run_cli(&f, &out, &[]);
         let msg = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{name}: {msg}");
-        assert!(msg.contains("output.plots[0].name") && msg.contains(why), "{msg}");
+        assert!(
+            msg.contains("output.plots[0].name") && msg.contains(why),
+            "{msg}"
+        );
         assert!(!out.exists(), "{name}");
     }
     // Two plots to one file.
@@ -152,7 +162,11 @@ fn plot_names_stay_inside_out_and_force_removes_only_the_runs_own_files() {
     );
     let o = try_run_cli(&f, &out, &[]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("output.plots[1].name"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("output.plots[1].name"),
+        "{}",
+        stderr(&o)
+    );
     assert!(!out.exists());
     // A `where` on a column that is not an axis: refused before the run.
     let f = write(
@@ -195,7 +209,11 @@ fn plot_names_stay_inside_out_and_force_removes_only_the_runs_own_files() {
 fn resources_are_bounded_and_refusals_leave_nothing() {
     let d = temp_dir("safety-bounds");
     let out = d.join("out");
-    let small = write(&d, "small.toml", &paper_car("coupled", "", "", "speed = [1.0]"));
+    let small = write(
+        &d,
+        "small.toml",
+        &paper_car("coupled", "", "", "speed = [1.0]"),
+    );
     let cases: Vec<(Vec<String>, &str)> = vec![
         (
             vec!["run".into(), s(&small).into(), "--threads".into(), "100000".into()],
@@ -253,9 +271,17 @@ fn resources_are_bounded_and_refusals_leave_nothing() {
 #[test]
 fn bad_output_paths_exit_2_and_file_outputs_create_their_folders() {
     let d = temp_dir("safety-out");
-    let small = write(&d, "small.toml", &paper_car("coupled", "", "", "speed = [1.0]"));
+    let small = write(
+        &d,
+        "small.toml",
+        &paper_car("coupled", "", "", "speed = [1.0]"),
+    );
     let file = write(&d, "a-file", "x");
-    for out in [file.clone(), file.join("below"), "/proc/vbisweep-test".into()] {
+    for out in [
+        file.clone(),
+        file.join("below"),
+        "/proc/vbisweep-test".into(),
+    ] {
         let o = try_run_cli(&small, &out, &[]);
         assert_eq!(o.status.code(), Some(2), "{out:?}: {}", stderr(&o));
         assert!(stderr(&o).contains("--out"), "{}", stderr(&o));
@@ -293,8 +319,14 @@ fn messages_speak_the_sweep_file_s_words() {
     let out = d.join("out");
     let base = paper_car("coupled", "", "", "speed = [1.0]");
     for (text, needle) in [
-        (base.replace("mass = 4.335", "mass = \"heavy\""), "expected a number"),
-        (base.replace("modes = 8", "modes = \"many\""), "a mode count"),
+        (
+            base.replace("mass = 4.335", "mass = \"heavy\""),
+            "expected a number",
+        ),
+        (
+            base.replace("modes = 8", "modes = \"many\""),
+            "a mode count",
+        ),
         (
             base.replace("[structure]\nkind", "structure = 5\n[structurex]\nkind"),
             "a table of keys",
@@ -310,24 +342,50 @@ fn messages_speak_the_sweep_file_s_words() {
         }
     }
     // A structure whose critical speed underflows is blamed, not motion.critical_speed.
-    let f = write(&d, "l.toml", &base.replace("length = 3.6", "length = 1e300"));
+    let f = write(
+        &d,
+        "l.toml",
+        &base.replace("length = 3.6", "length = 1e300"),
+    );
     let o = try_run_cli(&f, &out, &[]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("structure (v_cr"), "{}", stderr(&o));
     // A negative scenario id names the option.
-    let o = cli(&["history", s(&f), "--scenario", "-1", "--out", s(&d.join("h.csv"))]);
+    let o = cli(&[
+        "history",
+        s(&f),
+        "--scenario",
+        "-1",
+        "--out",
+        s(&d.join("h.csv")),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--scenario") && stderr(&o).contains("0 or more"));
     // Underscores as in sweep files, the old hyphens still understood.
     for b in ["simply_supported", "simply-supported", "clamped_free"] {
         let o = cli(&[
-            "identify", "modulus", "--boundary", b, "--length", "1", "--density", "7800",
-            "--area", "1e-4", "--inertia", "1e-9", "--frequency", "10",
+            "identify",
+            "modulus",
+            "--boundary",
+            b,
+            "--length",
+            "1",
+            "--density",
+            "7800",
+            "--area",
+            "1e-4",
+            "--inertia",
+            "1e-9",
+            "--frequency",
+            "10",
         ]);
         assert!(o.status.success(), "{b}: {}", stderr(&o));
     }
     let help = String::from_utf8_lossy(&cli(&["merge", "--help"]).stdout).into_owned();
-    assert!(help.contains("merge --out <OUT> <DIRS>...") && !help.contains("[--out"), "{help}");
+    assert!(
+        help.contains("merge --out <OUT> <DIRS>...") && !help.contains("[--out"),
+        "{help}"
+    );
     let help = String::from_utf8_lossy(&cli(&["bench", "--help"]).stdout).into_owned();
     for case in ["paper", "plate", "hslm", "rail", "rough"] {
         assert!(help.contains(case), "{case}: {help}");
@@ -336,8 +394,12 @@ fn messages_speak_the_sweep_file_s_words() {
     let k = write(
         &d,
         "kmh.toml",
-        &(paper_car("coupled", "", "", "speed_kmh = [3.0, 4.0]\nmass_ratio = [0.2, 0.4]")
-            + "[output]\nplots = [ { y = \"daf_1\", x = \"speed_kmh\", lines = \"mass_ratio\" }, { y = \"daf_1\", x = \"mass_ratio\", where = { speed_kmh = 4.0 } } ]\n"),
+        &(paper_car(
+            "coupled",
+            "",
+            "",
+            "speed_kmh = [3.0, 4.0]\nmass_ratio = [0.2, 0.4]",
+        ) + "[output]\nplots = [ { y = \"daf_1\", x = \"speed_kmh\", lines = \"mass_ratio\" }, { y = \"daf_1\", x = \"mass_ratio\", where = { speed_kmh = 4.0 } } ]\n"),
     );
     run_cli(&k, &d.join("kmh"), &[]);
     assert!(d.join("kmh/plot-daf_1-speed_kmh.svg").exists());
@@ -371,9 +433,18 @@ fn history_says_when_contact_was_lost() {
             s(&d.join("h.csv")),
         ]);
         assert!(o.status.success(), "{}", stderr(&o));
-        assert_eq!(stderr(&o).contains("contact lost"), lost, "{id}: {}", stderr(&o));
+        assert_eq!(
+            stderr(&o).contains("contact lost"),
+            lost,
+            "{id}: {}",
+            stderr(&o)
+        );
     }
-    assert_eq!(seen, [true, true], "both kinds of crossing were meant to occur");
+    assert_eq!(
+        seen,
+        [true, true],
+        "both kinds of crossing were meant to occur"
+    );
 }
 
 /// One random argument vector for a subcommand: its real options with valid and invalid
@@ -413,10 +484,22 @@ fn argv(inputs: PathBuf, out: PathBuf) -> impl Strategy<Value = Vec<String>> {
         Just(vec!["plot".to_string(), out.clone()]),
         Just(vec!["trains".to_string()]),
         Just(vec!["identify".to_string(), "modulus".to_string()]),
-        Just(vec!["identify".to_string(), "update".to_string(), model.clone()]),
+        Just(vec![
+            "identify".to_string(),
+            "update".to_string(),
+            model.clone()
+        ]),
         // Never a full reproduction or a timed bench: each gets an option that is refused.
-        Just(vec!["reproduce".to_string(), "--threads".to_string(), "-3".to_string()]),
-        Just(vec!["bench".to_string(), "--min-seconds".to_string(), "x".to_string()]),
+        Just(vec![
+            "reproduce".to_string(),
+            "--threads".to_string(),
+            "-3".to_string()
+        ]),
+        Just(vec![
+            "bench".to_string(),
+            "--min-seconds".to_string(),
+            "x".to_string()
+        ]),
         Just(vec!["nosuchcommand".to_string()]),
     ];
     let option = prop_oneof![
@@ -463,7 +546,11 @@ fn random_command_lines_exit_0_1_2_or_130_never_panic_and_write_nothing_on_refus
     let d = temp_dir("safety-argv");
     let inputs = d.join("in");
     std::fs::create_dir_all(&inputs).unwrap();
-    write(&inputs, "tiny.toml", &paper_car("coupled", "", "", "speed = [1.0]"));
+    write(
+        &inputs,
+        "tiny.toml",
+        &paper_car("coupled", "", "", "speed = [1.0]"),
+    );
     write(
         &inputs,
         "model.toml",
@@ -512,7 +599,10 @@ fn random_command_lines_exit_0_1_2_or_130_never_panic_and_write_nothing_on_refus
             prop_assert!(!msg.contains("panicked"), "{args:?}: {msg}");
             if code == Some(2) {
                 let left: Vec<_> = std::fs::read_dir(&work).unwrap().collect();
-                prop_assert!(left.is_empty(), "{args:?} wrote {left:?} and exited 2: {msg}");
+                prop_assert!(
+                    left.is_empty(),
+                    "{args:?} wrote {left:?} and exited 2: {msg}"
+                );
             }
             Ok(())
         })

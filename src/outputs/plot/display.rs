@@ -211,8 +211,14 @@ mod tests {
         assert_eq!(short("daf"), "DAF");
         assert_eq!(short("daf_max"), "largest DAF of the spans");
         assert_eq!(short("p_loss"), "probability of loss of contact");
-        assert_eq!(short("max_down_m2"), "largest downward deflection at monitor 2");
-        assert_eq!(short("contact_force_3"), "wheel force (compression) at contact 3");
+        assert_eq!(
+            short("max_down_m2"),
+            "largest downward deflection at monitor 2"
+        );
+        assert_eq!(
+            short("contact_force_3"),
+            "wheel force (compression) at contact 3"
+        );
         assert_eq!(short("speed_ratio"), "speed ratio");
     }
 }

@@ -389,9 +389,8 @@ impl Chart {
                     });
                 }
                 (false, true, false) => {
-                    series.legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + len, y)], legend)
-                    });
+                    series
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + len, y)], legend));
                 }
             }
             if l.cross {
