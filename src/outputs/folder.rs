@@ -258,7 +258,12 @@ mod tests {
         assert!(e.contains(&std::process::id().to_string()), "{e}");
         assert!(e.contains("--out"), "{e}");
         drop(lock);
-        assert!(!out.join(LOCK_FILE).exists());
+        // The claim made the folder, and the run left it empty: it is gone with the lock.
+        assert!(!out.exists());
+        std::fs::create_dir(&out).unwrap();
+        let lock = claim(&out).unwrap();
+        drop(lock);
+        assert!(out.is_dir() && !out.join(LOCK_FILE).exists());
         // A process id that cannot exist (above Linux's pid_max limit of 2^22).
         std::fs::write(out.join(LOCK_FILE), format!("99999999 {}\n", host())).unwrap();
         let lock = claim(&out).unwrap();

@@ -258,6 +258,24 @@ fn range_of(values: impl Iterator<Item = f64>) -> (f64, f64) {
         })
 }
 
+/// `lo..hi` widened to whole steps of a 1, 2 or 5 × 10^k tick spacing (about 5–10 of
+/// them), so that the frame starts and ends at a labelled tick; and the tick count.
+fn to_ticks(lo: f64, hi: f64) -> (f64, f64, usize) {
+    let span = hi - lo;
+    if !(span.is_finite() && span > 0.0) {
+        return (lo, hi, 10);
+    }
+    let raw = span / 8.0;
+    let k = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * k)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * k);
+    let (a, b) = ((lo / step).floor(), (hi / step).ceil());
+    (a * step, b * step, (b - a) as usize + 1)
+}
+
 /// A range with 5 % room, or a symmetric one around a single value.
 fn padded(lo: f64, hi: f64) -> (f64, f64) {
     if !lo.is_finite() {
@@ -296,12 +314,17 @@ impl Chart {
         } else {
             (x0, x1)
         };
-        let (y0, y1) = self.y_range.unwrap_or_else(|| {
-            padded(
-                range_of(pts().map(|p| p.1)).0,
-                range_of(pts().map(|p| p.1)).1,
-            )
-        });
+        // A fitted range ends at labelled ticks, so the lowest and highest are shown.
+        let (y0, y1, y_ticks) = match self.y_range {
+            Some((a, b)) => (a, b, 10),
+            None => {
+                let (a, b) = padded(
+                    range_of(pts().map(|p| p.1)).0,
+                    range_of(pts().map(|p| p.1)).1,
+                );
+                to_ticks(a, b)
+            }
+        };
         let px = |v: f64| (v * scale).round() as u32;
         let mut b = ChartBuilder::on(area);
         b.caption(&self.title, ("sans-serif", px(22.0)))
@@ -315,11 +338,11 @@ impl Chart {
                 (1.0, 10.0)
             };
             let chart = b.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?;
-            self.finish(chart, scale, &|v| log_tick_label(*v), (y0, y1))
+            self.finish(chart, scale, &|v| log_tick_label(*v), (y0, y1, y_ticks))
         } else {
             let (x0, x1) = if x1 > x0 { (x0, x1) } else { padded(x0, x1) };
             let chart = b.build_cartesian_2d(x0..x1, y0..y1)?;
-            self.finish(chart, scale, &|v| tick_label(*v, x0, x1), (y0, y1))
+            self.finish(chart, scale, &|v| tick_label(*v, x0, x1), (y0, y1, y_ticks))
         }
     }
 
@@ -328,7 +351,7 @@ impl Chart {
         mut chart: ChartContext<'a, DB, Cartesian2d<X, RangedCoordf64>>,
         scale: f64,
         x_label: &dyn Fn(&f64) -> String,
-        (y0, y1): (f64, f64),
+        (y0, y1, y_ticks): (f64, f64, usize),
     ) -> DrawResult
     where
         DB::ErrorType: 'static,
@@ -342,6 +365,7 @@ impl Chart {
             .y_desc(&self.y_desc)
             .x_label_formatter(x_label)
             .y_label_formatter(&|v| tick_label(*v, y0, y1))
+            .y_labels(y_ticks.max(2))
             .label_style(("sans-serif", px(15.0)))
             .axis_desc_style(("sans-serif", px(16.0)))
             // Major grid lines only: the fine mesh adds nothing at report size but bytes.
@@ -661,5 +685,21 @@ mod tests {
         let lo = markers.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = markers.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         assert!(lo > left + 10.0 && hi < right - 10.0, "{lo} … {hi}");
+    }
+
+    #[test]
+    fn a_fitted_range_ends_at_labelled_ticks() {
+        let (a, b, n) = to_ticks(0.0656, 0.3402);
+        assert!(
+            (a - 0.05).abs() < 1e-12 && (b - 0.35).abs() < 1e-12 && n == 7,
+            "{a} {b} {n}"
+        );
+        let (a, b, n) = to_ticks(0.99, 1.24);
+        assert!(
+            (a - 0.95).abs() < 1e-12 && (b - 1.25).abs() < 1e-12 && n == 7,
+            "{a} {b} {n}"
+        );
+        // A range of one value is left to the caller's padding.
+        assert_eq!(to_ticks(1.0, 1.0), (1.0, 1.0, 10));
     }
 }
