@@ -67,7 +67,11 @@ fn a_batch_log_gets_a_count_up_front_and_progress_lines() {
         log.contains("s: 4 scenarios, about") && log.contains("scenario-steps"),
         "{log}"
     );
-    assert!(log.contains("scenarios (") && log.contains("left"), "{log}");
+    // Progress is the share of the work (scenario-steps), not of the scenarios.
+    assert!(
+        log.contains("% of the work") && log.contains("scenario-steps/s") && log.contains("left"),
+        "{log}"
+    );
 }
 
 #[test]
