@@ -115,7 +115,7 @@ for p in f64 f32; do
         verdict=FAIL
         failed=1
     fi
-    row "$(sed -n '1s/.* and \(.*\) (F[0-9]*); tolerance.*/\1/p' "$out/check-$p.txt")" "$p" \
+    row "$(sed -n 's/.* and \(.*\) (F[0-9]*); tolerance.*/\1/p' "$out/check-$p.txt")" "$p" \
         "check $(basename "$check_sweep" .toml), $sample: $verdict" "–" "–" "$(check_max "$out/check-$p.txt")"
 done
 

@@ -58,7 +58,7 @@ const CASES: &[(&str, &str, &str, &[&str])] = &[
         "wrong_type",
         "mass = 4.335",
         "mass = \"heavy\"",
-        &["mass", "heavy", "expected f64"],
+        &["mass", "heavy", "expected a number"],
     ),
     (
         "zero_mass",

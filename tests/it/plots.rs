@@ -58,7 +58,7 @@ fn run_draws_the_plots_and_plot_redraws_them() {
     // Labels say what the quantities are, with their units; the text is drawn as glyph
     // outlines (no <text> a viewer could set in another font), its words kept as labels.
     for label in [
-        "DAF against speed ratio",
+        "DAF of span 1 against speed ratio",
         "dynamic amplification factor DAF",
         "speed ratio v / v_cr",
     ] {
