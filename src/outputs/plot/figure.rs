@@ -390,8 +390,17 @@ impl Chart {
             };
             let stroke = color.stroke_width(width(2.0));
             let pts = if l.joined { &l.points[..] } else { &[] };
+            // The bitmap backend fills a wide polyline as one outline polygon, which a dense,
+            // rough curve (m(v) of a boundary search, a long history) folds over itself and
+            // leaves hollow. In a PNG (the only render at a scale above 1) a wide line is
+            // drawn with a square brush instead: 1-px polylines, one per pixel of the brush.
+            let brush = scale > 1.0 && width(2.0) > 1;
+            if brush {
+                brushed_polyline(&chart, pts, width(2.0), color)?;
+            }
+            let stroked: &[(f64, f64)] = if brush { &[] } else { pts };
             let series = chart
-                .draw_series(LineSeries::new(pts.iter().copied(), stroke))?
+                .draw_series(LineSeries::new(stroked.iter().copied(), stroke))?
                 .label(l.label.as_str());
             let (arm, gap, len) = (px(6.0) as i32, px(10.0) as i32, px(20.0) as i32);
             let legend = color.stroke_width(width(2.0));
@@ -477,6 +486,38 @@ impl Figure for Panels {
         }
         Ok(())
     }
+}
+
+/// `points` joined by a line `width` pixels wide, drawn as `width`² one-pixel polylines
+/// offset by each pixel of a square brush (a one-pixel line is never hollow).
+fn brushed_polyline<DB: DrawingBackend, X: Ranged<ValueType = f64>>(
+    chart: &ChartContext<'_, DB, Cartesian2d<X, RangedCoordf64>>,
+    points: &[(f64, f64)],
+    width: u32,
+    color: RGBColor,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let area = chart.plotting_area();
+    let base = area.get_base_pixel();
+    let flat = area.strip_coord_spec();
+    let pix: Vec<(i32, i32)> = points
+        .iter()
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .map(|p| {
+            let (x, y) = area.map_coordinate(p);
+            (x - base.0, y - base.1)
+        })
+        .collect();
+    let w = width as i32;
+    for dx in -(w / 2)..w - w / 2 {
+        for dy in -(w / 2)..w - w / 2 {
+            let shifted: Vec<(i32, i32)> = pix.iter().map(|&(x, y)| (x + dx, y + dy)).collect();
+            flat.draw(&PathElement::new(shifted, color.stroke_width(1)))?;
+        }
+    }
+    Ok(())
 }
 
 /// Cell edges: midpoints between grid values, half a step beyond the ends.
@@ -701,5 +742,54 @@ mod tests {
         );
         // A range of one value is left to the caller's padding.
         assert_eq!(to_ticks(1.0, 1.0), (1.0, 1.0, 10));
+    }
+
+    /// Columns where a dense, rough wide line (thousands of samples, as m(v) of a boundary
+    /// search draws) leaves a gap inside its own colour.
+    fn hollow_columns() -> usize {
+        let n = 4000;
+        let chart = Chart {
+            title: "t".into(),
+            lines: vec![Line::curve(
+                "m(v)",
+                (0..n)
+                    .map(|k| {
+                        let t = k as f64 / n as f64;
+                        let noise = ((k as f64 * 12.9898).sin() * 43758.5453).rem_euclid(1.0);
+                        (t, (6.0 * t).sin() + 0.15 * noise)
+                    })
+                    .collect(),
+            )],
+            y_range: Some((-1.5, 1.5)),
+            ..Default::default()
+        };
+        let (w, h) = chart.size();
+        let (w, h) = ((w as f64 * PNG_SCALE) as u32, (h as f64 * PNG_SCALE) as u32);
+        let mut buf = vec![0u8; (w * h * 3) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+            chart.draw_on(&root, PNG_SCALE).unwrap();
+            root.present().unwrap();
+        }
+        let line = PALETTE[0];
+        let near = |p: &[u8]| {
+            (p[0] as i32 - line.0 as i32).abs() < 60
+                && (p[1] as i32 - line.1 as i32).abs() < 60
+                && (p[2] as i32 - line.2 as i32).abs() < 60
+        };
+        (w / 5..4 * w / 5)
+            .filter(|&x| {
+                let hits: Vec<u32> = (0..h)
+                    .filter(|&y| near(&buf[((y * w + x) * 3) as usize..][..3]))
+                    .collect();
+                !hits.is_empty() && hits.last().unwrap() - hits[0] + 1 != hits.len() as u32
+            })
+            .count()
+    }
+
+    #[test]
+    fn a_dense_rough_wide_line_is_solid_in_the_bitmap() {
+        register_font();
+        assert_eq!(hollow_columns(), 0);
     }
 }
