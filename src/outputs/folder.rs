@@ -217,7 +217,7 @@ fn host() -> String {
     let name = std::fs::read_to_string("/proc/sys/kernel/hostname")
         .or_else(|_| std::fs::read_to_string("/etc/hostname"))
         .unwrap_or_default();
-    let name: String = name.trim().split_whitespace().collect();
+    let name: String = name.split_whitespace().collect();
     if name.is_empty() {
         "localhost".into()
     } else {

@@ -135,7 +135,7 @@ fn install_ctrl_c() {
 }
 
 /// `vbisweep run … --resume` with every option the resume must repeat.
-fn resume_command(sweep: &Sweep, out: &Path, manifest: &Manifest) -> String {
+fn resume_command(sweep: &Sweep, out: &Path, manifest: &Manifest, allow_long: bool) -> String {
     let mut c = format!(
         "vbisweep run {} --out {} --resume --backend {}",
         sweep.file.display(),
@@ -157,6 +157,9 @@ fn resume_command(sweep: &Sweep, out: &Path, manifest: &Manifest) -> String {
             h.columns.join(","),
             h.sample_rate
         );
+    }
+    if allow_long {
+        c += " --allow-long";
     }
     c
 }
@@ -490,7 +493,7 @@ fn run_chunks(
     manifest: &mut Manifest,
 ) -> Result<()> {
     if let Ok(mut r) = RESUME.lock() {
-        *r = resume_command(sweep, out, manifest);
+        *r = resume_command(sweep, out, manifest, opts.allow_long);
     }
     install_ctrl_c();
     let done: std::collections::BTreeSet<usize> =
@@ -523,7 +526,7 @@ fn run_chunks(
                 manifest.completed.len(),
                 manifest.chunks,
                 out.display(),
-                resume_command(sweep, out, manifest)
+                resume_command(sweep, out, manifest, opts.allow_long)
             )));
         }
         let a = manifest.ids.start + k * manifest.chunk_size;

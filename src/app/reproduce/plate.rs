@@ -168,15 +168,8 @@ pub(super) fn plate_section(p: &PlateInputs, beam_updated: &[f64]) -> Result<Str
     );
     for r in &rows {
         let m = r.others.first().map(|o| o.1).unwrap_or(f64::NAN);
-        let paper = TABLE2_PAPER
-            .iter()
-            .find(|q| (q.0 - m).abs() < 1e-9)
-            .map(|q| q.1.to_string())
-            .unwrap_or_default();
-        let beam = p
-            .beam_table2
-            .iter()
-            .find(|b| b.others.first().is_some_and(|o| (o.1 - m).abs() < 1e-9));
+        let paper = paper_table2(m);
+        let beam = row_at(p.beam_table2, m);
         let speed_diff = match beam {
             Some(b) if b.outcome == Outcome::Found && r.outcome == Outcome::Found => format!(
                 "{:+.3}",
@@ -209,19 +202,10 @@ pub(super) fn plate_section(p: &PlateInputs, beam_updated: &[f64]) -> Result<Str
          | mass ratio | paper | beam, nominal | beam, updated | plate, nominal | plate, updated |\n\
          |---|---|---|---|---|---|"
     );
-    let find = |rows: &[BoundaryRow], m: f64| {
-        rows.iter()
-            .find(|b| b.others.first().is_some_and(|o| (o.1 - m).abs() < 1e-9))
-            .map(show)
-            .unwrap_or_default()
-    };
+    let find = |rows: &[BoundaryRow], m: f64| row_at(rows, m).map(show).unwrap_or_default();
     for r in &rows {
         let m = r.others.first().map(|o| o.1).unwrap_or(f64::NAN);
-        let paper = TABLE2_PAPER
-            .iter()
-            .find(|q| (q.0 - m).abs() < 1e-9)
-            .map(|q| q.1.to_string())
-            .unwrap_or_default();
+        let paper = paper_table2(m);
         let _ = writeln!(
             doc,
             "| {m} | {paper} | {} | {} | {} | {} |",
@@ -332,4 +316,19 @@ pub(super) fn plate_section(p: &PlateInputs, beam_updated: &[f64]) -> Result<Str
         100.0 * daf_offset,
     );
     Ok(doc)
+}
+
+/// The paper's Table 2 value at mass ratio `m` (empty where it has none).
+fn paper_table2(m: f64) -> String {
+    TABLE2_PAPER
+        .iter()
+        .find(|q| (q.0 - m).abs() < 1e-9)
+        .map(|q| q.1.to_string())
+        .unwrap_or_default()
+}
+
+/// The boundary row at mass ratio `m`.
+fn row_at(rows: &[BoundaryRow], m: f64) -> Option<&BoundaryRow> {
+    rows.iter()
+        .find(|b| b.others.first().is_some_and(|o| (o.1 - m).abs() < 1e-9))
 }
