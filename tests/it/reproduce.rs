@@ -27,6 +27,11 @@ fn reduced_reproduce_writes_every_figure_and_table() {
         String::from_utf8_lossy(&run.stderr)
     );
     let readme = std::fs::read_to_string(out.join("README.md")).unwrap();
+    // The car's parameters, every one with its symbol and unit.
+    assert!(
+        readme.contains("m = 4.335 kg, I = 0.012045 kg·m², s = 0.126 m, k = 1e5 N/m"),
+        "the car's parameters"
+    );
     for t in [
         "## Table 1",
         "## Table 2",

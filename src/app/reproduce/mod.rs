@@ -371,7 +371,7 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
          `sweeps/paper/` (backend: {}). Every sweep file names what it reproduces; re-run one \
          with `vbisweep run FILE --out DIR` (or `vbisweep boundary`). The structure is the \
          four-span beam model updated to Table 1 (`sweeps/paper-structure.toml`); the car is the \
-         paper's (m = 4.335 kg, I = 0.012045 kg m², s = 0.126 m, k = 1e5 N/m per wheel) unless \
+         paper's (m = 4.335 kg, I = 0.012045 kg·m², s = 0.126 m, k = 1e5 N/m per wheel) unless \
          a sweep varies it. Figures are PNG (click through to the SVG beside each for print).\n",
         out.display(),
         if opts.quick {
@@ -475,9 +475,9 @@ pub fn reproduce(opts: &Options, exec: &Executor) -> Result<PathBuf> {
         );
     }
     doc += "\nThe bounce frequencies follow from m and 4k (√(4k/m)/2π) and match. The pitch \
-            frequencies do not follow from the stated I = 0.012045 kg m² and s = 0.126 m: \
+            frequencies do not follow from the stated I = 0.012045 kg·m² and s = 0.126 m: \
             √(k s²/I)/2π is a constant 1.449 times below the paper's values, as if \
-            I = 0.00574 kg m² (or s = 0.183 m) had been used. We keep the stated I and s.\n\n";
+            I = 0.00574 kg·m² (or s = 0.183 m) had been used. We keep the stated I and s.\n\n";
 
     // Sweep runs with plots.
     doc += "## Figures\n\n";
