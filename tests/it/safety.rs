@@ -447,6 +447,37 @@ fn history_says_when_contact_was_lost() {
     );
 }
 
+#[test]
+fn the_up_front_time_is_measured_on_the_run_s_own_scenarios() {
+    // 1600 scenarios on one thread: enough to spare a probe of 32 of them; a smaller run
+    // states no time at all rather than a nominal guess.
+    let d = temp_dir("safety-probe");
+    let f = write(
+        &d,
+        "p.toml",
+        &paper_car(
+            "coupled",
+            "",
+            "",
+            "speed = { from = 4.0, to = 6.0, steps = 1600 }",
+        ),
+    );
+    let o = run_cli(&f, &d.join("big"), &["--threads", "1"]);
+    let msg = stderr(&o);
+    assert!(msg.contains("timed on 32 of its scenarios"), "{msg}");
+    let g = write(
+        &d,
+        "q.toml",
+        &paper_car("coupled", "", "", "speed = [4.0, 5.0]"),
+    );
+    let o = run_cli(&g, &d.join("small"), &[]);
+    let msg = stderr(&o);
+    assert!(
+        msg.contains("2 scenarios, about") && !msg.contains("roughly"),
+        "{msg}"
+    );
+}
+
 /// One random argument vector for a subcommand: its real options with valid and invalid
 /// values, negative numbers, missing values and repeats.
 fn argv(inputs: PathBuf, out: PathBuf) -> impl Strategy<Value = Vec<String>> {

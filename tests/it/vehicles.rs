@@ -428,6 +428,8 @@ fn check_compares_a_sprung_vehicle_on_both_backends_from_the_command_line() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{text}\n{err}");
     assert!(text.contains("max_car_accel"), "{text}");
+    // It says what it is doing before the work.
+    assert!(err.contains("check: running up to"), "{err}");
 }
 
 /// A rail vehicle as a consist's `[[vehicle]]` table (its front and extra keys first).
