@@ -28,7 +28,7 @@
 #     dependency chain);
 #   - with SOURCE=1 and a build with line tables, the cycles and instructions by source
 #     line (see SOURCE below).
-# Both models missed what timing showed in the seventeenth session: changes that cut the
+# Both models missed what timing showed: changes that cut the
 # modelled cycles by up to 9 %, or the instructions by 3.5 %, ran 0.5-3.5 % slower
 # (docs/speed.md). Time a change with ab.sh before keeping it.
 # Needs valgrind, objdump, python3 and llvm-mca (Debian: valgrind, binutils, python3,
@@ -171,7 +171,7 @@ print(f"llvm-mca ({mcpu}): {cycles:.0f} cycles per group step (back end only); "
       f"{resources:.0f} by the execution ports' throughput alone")
 # Neither model charges what a masked store costs on this core: a build with 53 per group
 # step (selects on memory, "new value in these lanes, else the old") ran 20-26 % slower
-# than one without at about the same modelled cycles (sixteenth session): ~15 cycles each.
+# than one without at about the same modelled cycles (measured): ~15 cycles each.
 print(f"masked stores (vmaskmov, vpmaskmov): {masked / group_steps:.1f} per group step")
 print("costliest blocks (cycles per group step, address, instructions, runs per group step, "
       "cycles per run, ports' bound per run: far below the cycles, a dependency chain):")
