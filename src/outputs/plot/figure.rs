@@ -792,4 +792,29 @@ mod tests {
         register_font();
         assert_eq!(hollow_columns(), 0);
     }
+
+    #[test]
+    fn a_panel_figure_s_title_stands_inside_the_canvas() {
+        let dir = tempfile::tempdir().unwrap();
+        let chart = Chart {
+            title: "panel".into(),
+            lines: vec![Line::curve("l", vec![(0.0, 0.0), (1.0, 1.0)])],
+            ..Default::default()
+        };
+        let fig = Panels {
+            title: "The figure's title".into(),
+            columns: 2,
+            charts: vec![chart.clone(), chart],
+        };
+        save(&fig, &dir.path().join("p")).unwrap();
+        let svg = std::fs::read_to_string(dir.path().join("p.svg")).unwrap();
+        let at = svg
+            .find("aria-label=\"The figure's title\"")
+            .expect("the title");
+        let rest = &svg[at..];
+        let t = rest.find("translate(").unwrap() + "translate(".len();
+        let baseline: f64 = rest[t..].split([' ', ')']).nth(1).unwrap().parse().unwrap();
+        // The glyphs rise at most the font size (26 px) above their baseline.
+        assert!(baseline - 26.0 >= 0.0, "title baseline at {baseline} px");
+    }
 }
