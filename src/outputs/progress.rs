@@ -72,7 +72,7 @@ impl Progress {
             );
             pb.set_message(format!("{}/{} scenarios", done.scenarios, total.scenarios));
             pb.inc(done.steps);
-            // The first seconds' rate says little: indicatif's ETA is a running estimate.
+            // The steps done before a resume are not this process's rate: the ETA starts here.
             pb.reset_eta();
             pb
         } else {
