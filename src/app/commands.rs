@@ -211,6 +211,13 @@ pub fn history(sweep: &Path, scenario: usize, out: &Path, plot: &[String]) -> Re
 pub fn modes(file: &Path, json: bool, out: Option<&Path>, export: Option<&Path>) -> Result<()> {
     let structure = structure_from_file(file)?;
     let m = &structure.modal_model;
+    // Both destinations checked before either is written.
+    if let Some(dir) = out {
+        crate::outputs::folder::check_out(dir)?;
+    }
+    if let Some(path) = export {
+        crate::outputs::folder::check_file(path, "--export")?;
+    }
     if let Some(path) = export {
         crate::outputs::folder::prepare_file(path, "--export")?;
         crate::model::modal_model::modes_file::write(m, path, 401)
@@ -218,7 +225,6 @@ pub fn modes(file: &Path, json: bool, out: Option<&Path>, export: Option<&Path>)
         note(&format!("modes written to {}", path.display()));
     }
     if let Some(dir) = out {
-        crate::outputs::folder::check_out(dir)?;
         crate::outputs::report::write_mode_shapes(m, dir)?;
         note(&format!("mode shapes written to {}", dir.display()));
     }
@@ -658,6 +664,11 @@ pub fn identify_update(
         .join(", ");
     doc += "\n";
     doc += &toml::to_string(&outcome.updated).map_err(|e| Error::Run(e.to_string()))?;
+    // Both destinations checked before either is written.
+    crate::outputs::folder::check_file(out, "--out")?;
+    if let Some(t) = table {
+        crate::outputs::folder::check_file(t, "--table")?;
+    }
     crate::outputs::folder::prepare_file(out, "--out")?;
     std::fs::write(out, doc).map_err(|e| Error::io(out, e))?;
     if let Some(t) = table {

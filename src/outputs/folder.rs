@@ -94,9 +94,26 @@ pub fn check_out(out: &Path) -> Result<()> {
     }
 }
 
-/// Prepares an output file's path (`history --out`, `modes --export`, …): not a folder,
-/// not under /proc, /sys or /dev, and its folder created. `key` is the option that named it.
+/// Prepares an output file's path (`history --out`, `modes --export`, …): checked as
+/// [`check_file`] does, and its folder created.
 pub fn prepare_file(path: &Path, key: &str) -> Result<()> {
+    check_file(path, key)?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            Error::Input(InputError::new(
+                "(command line)",
+                key,
+                path.display(),
+                format!("a file in a folder this user can create ({e})"),
+            ))
+        })?;
+    }
+    Ok(())
+}
+
+/// Checks an output file's path without creating anything: not a folder, not under /proc,
+/// /sys or /dev, in a folder that exists or can be made. `key` is the option that named it.
+pub fn check_file(path: &Path, key: &str) -> Result<()> {
     let bad = |expected: String| {
         Error::Input(InputError::new(
             "(command line)",
@@ -124,8 +141,6 @@ pub fn prepare_file(path: &Path, key: &str) -> Result<()> {
                 dir.display()
             ))
         })?;
-        std::fs::create_dir_all(dir)
-            .map_err(|e| bad(format!("a file in a folder this user can create ({e})")))?;
     }
     Ok(())
 }

@@ -295,6 +295,18 @@ fn bad_output_paths_exit_2_and_file_outputs_create_their_folders() {
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--sweeps") && !d.join("r").exists());
+    // Two destinations: a refused one stops the command before the other is written.
+    let export = d.join("first/x.csv");
+    let o = cli(&[
+        "modes",
+        s(&small),
+        "--export",
+        s(&export),
+        "--out",
+        "/proc/vbisweep-test",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!d.join("first").exists());
     // Folders that do not exist yet are made for files written into them.
     let modes = d.join("m");
     let o = cli(&[
