@@ -51,7 +51,7 @@ fn pitch_frequencies_follow_from_i_and_s_and_differ_from_table_3_by_a_constant_f
         );
         ratios.push(f_paper / ours);
     }
-    // Recorded finding (README): the paper's rotation column is 1.449 × what I = 0.012045
+    // Recorded finding (docs/tests.md): the paper's rotation column is 1.449 × what I = 0.012045
     // kg·m² and s = 0.126 m give, for every k — as if I were 0.00574 kg·m² (I / 2.10).
     for r in &ratios {
         assert!((r - 1.449).abs() < 2e-3, "ratio {r}");

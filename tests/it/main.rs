@@ -1,6 +1,6 @@
 //! The integration tests, one crate (one link) with a module per subject. Each module
 //! checks the engine against something independent of the code under test; see the
-//! README's "What the tests check".
+//! docs/tests.md.
 
 // Checks index several arrays with one index, as the kernels they test do.
 #![allow(clippy::needless_range_loop)]
