@@ -149,7 +149,9 @@ pub fn in_users_words(message: &str) -> String {
             "a roughness class name (e.g. \"C\") or { gd_n0 = …, waviness = … }",
         ),
     ];
-    let mut m = message.to_string();
+    // A line end after the message, so that a type name is matched only as a whole word at
+    // the end of a line; removed again at the end.
+    let mut m = format!("{message}\n");
     for (name, form) in FORMS {
         m = m.replace(
             &format!("data did not match any variant of untagged enum {name}"),
@@ -167,17 +169,7 @@ pub fn in_users_words(message: &str) -> String {
         ("i64", "a whole number"),
         ("i32", "a whole number"),
     ] {
-        for end in ["\n", ""] {
-            let from = format!("expected {ty}{end}");
-            if end.is_empty() {
-                if m.ends_with(&from) {
-                    m.truncate(m.len() - from.len());
-                    m += &format!("expected {words}");
-                }
-            } else {
-                m = m.replace(&from, &format!("expected {words}{end}"));
-            }
-        }
+        m = m.replace(&format!("expected {ty}\n"), &format!("expected {words}\n"));
     }
     // `struct RawX` / `struct X`: a table of keys.
     while let Some(k) = m.find("expected struct ") {
@@ -190,5 +182,6 @@ pub fn in_users_words(message: &str) -> String {
             "expected a table of keys ([section] or { key = value, … })",
         );
     }
+    m.pop();
     m.replace("untagged enum Raw", "the forms of ")
 }

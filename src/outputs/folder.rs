@@ -58,6 +58,13 @@ fn bad_out(out: &Path, expected: impl Into<String>) -> Error {
     ))
 }
 
+/// The kernel's file system an absolute path lies in, if any: no place for outputs.
+fn kernel_file_system(absolute: &Path) -> Option<&'static str> {
+    ["/proc", "/sys", "/dev"]
+        .into_iter()
+        .find(|k| absolute.starts_with(k))
+}
+
 /// Checks `--out` without creating anything: an existing folder, or a path whose nearest
 /// existing ancestor is a folder; never inside /proc, /sys or /dev.
 pub fn check_out(out: &Path) -> Result<()> {
@@ -65,13 +72,11 @@ pub fn check_out(out: &Path) -> Result<()> {
         return Err(bad_out(out, "a folder path"));
     }
     let absolute = std::path::absolute(out).unwrap_or_else(|_| out.to_path_buf());
-    for kernel in ["/proc", "/sys", "/dev"] {
-        if absolute.starts_with(kernel) {
-            return Err(bad_out(
-                out,
-                format!("a folder on a file system for data, not under {kernel}"),
-            ));
-        }
+    if let Some(kernel) = kernel_file_system(&absolute) {
+        return Err(bad_out(
+            out,
+            format!("a folder on a file system for data, not under {kernel}"),
+        ));
     }
     let mut p: &Path = &absolute;
     loop {
@@ -126,10 +131,7 @@ pub fn check_file(path: &Path, key: &str) -> Result<()> {
         return Err(bad("a file path (not a folder)".into()));
     }
     let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
-    if let Some(kernel) = ["/proc", "/sys", "/dev"]
-        .into_iter()
-        .find(|k| absolute.starts_with(k))
-    {
+    if let Some(kernel) = kernel_file_system(&absolute) {
         return Err(bad(format!(
             "a file on a file system for data, not under {kernel}"
         )));
@@ -156,21 +158,31 @@ pub fn claim(out: &Path) -> Result<FolderLock> {
     std::fs::create_dir_all(out)
         .map_err(|e| bad_out(out, format!("a folder this user can create ({e})")))?;
     let file = out.join(LOCK_FILE);
+    if let Err(e) = take_lock(out, &file) {
+        remove_empty(&created);
+        return Err(e);
+    }
+    if let Ok(mut held) = HELD.lock() {
+        held.push(file.clone());
+    }
+    Ok(FolderLock { file, created })
+}
+
+/// Creates `file` exclusively with this process's id and host; a lock left by a process
+/// that no longer runs on this host is taken over once.
+fn take_lock(out: &Path, file: &Path) -> Result<()> {
     for attempt in 0..2 {
         match std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
-            .open(&file)
+            .open(file)
         {
             Ok(mut f) => {
                 let _ = writeln!(f, "{} {}", std::process::id(), host());
-                if let Ok(mut held) = HELD.lock() {
-                    held.push(file.clone());
-                }
-                return Ok(FolderLock { file, created });
+                return Ok(());
             }
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && attempt == 0 => {
-                let text = std::fs::read_to_string(&file).unwrap_or_default();
+                let text = std::fs::read_to_string(file).unwrap_or_default();
                 let mut words = text.split_whitespace();
                 let pid: Option<u32> = words.next().and_then(|w| w.parse().ok());
                 let holder_host = words.next().unwrap_or("").to_string();
@@ -181,7 +193,7 @@ pub fn claim(out: &Path) -> Result<FolderLock> {
                             "note: {} was left by process {pid}, which no longer runs; taking it over",
                             file.display()
                         );
-                        let _ = std::fs::remove_file(&file);
+                        let _ = std::fs::remove_file(file);
                     }
                     // An unreadable or empty lock is being written right now, or is damaged:
                     // either way it is not ours to take.
@@ -191,7 +203,6 @@ pub fn claim(out: &Path) -> Result<FolderLock> {
                             Some(pid) => format!("process {pid} on host {holder_host}"),
                             None => "another run".into(),
                         };
-                        remove_empty(&created);
                         return Err(bad_out(
                             out,
                             format!(
@@ -203,7 +214,6 @@ pub fn claim(out: &Path) -> Result<FolderLock> {
                 }
             }
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                remove_empty(&created);
                 return Err(bad_out(
                     out,
                     format!(
@@ -213,7 +223,6 @@ pub fn claim(out: &Path) -> Result<FolderLock> {
                 ));
             }
             Err(e) => {
-                remove_empty(&created);
                 return Err(bad_out(out, format!("a folder this user can write ({e})")));
             }
         }

@@ -5,12 +5,6 @@
 use crate::common::*;
 use std::process::Stdio;
 
-fn write(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {
-    let f = dir.join(name);
-    std::fs::write(&f, text).unwrap();
-    f
-}
-
 const PLOT: &str = "[output]\nplots = [ { y = \"daf_1\", x = \"speed\" } ]\n";
 
 #[test]

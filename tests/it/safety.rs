@@ -11,10 +11,16 @@ use std::time::{Duration, Instant};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let f = dir.join(name);
-    std::fs::write(&f, text).unwrap();
-    f
+/// `run` of the sweep `text` (written to `d/name`) is refused with exit 2, its message
+/// holding `needle`, before anything is written to `out`; returns the message.
+fn refused_before_running(d: &Path, name: &str, text: &str, out: &Path, needle: &str) -> String {
+    let f = write(d, name, text);
+    let o = try_run_cli(&f, out, &[]);
+    let msg = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{name}: {msg}");
+    assert!(msg.contains(needle), "{name}: {msg}");
+    assert!(!out.exists(), "{name} left {}", out.display());
+    msg
 }
 
 fn stderr(o: &Output) -> String {
@@ -136,50 +142,37 @@ fn plot_names_stay_inside_out_and_force_removes_only_the_runs_own_files() {
         ("a\\u0001b", "control"),
         ("..", "hidden"),
     ] {
-        let f = write(
+        let msg = refused_before_running(
             &d,
             "esc.toml",
             &format!(
                 "{base}[output]\nplots = [ {{ y = \"daf_1\", x = \"speed\", name = \"{name}\" }} ]\n"
             ),
+            &out,
+            "output.plots[0].name",
         );
-        let o = try_run_cli(&f, &out, &[]);
-        let msg = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{name}: {msg}");
-        assert!(
-            msg.contains("output.plots[0].name") && msg.contains(why),
-            "{msg}"
-        );
-        assert!(!out.exists(), "{name}");
+        assert!(msg.contains(why), "{name}: {msg}");
     }
     // Two plots to one file.
-    let f = write(
+    refused_before_running(
         &d,
         "dup.toml",
         &format!(
             "{base}[output]\nplots = [ {{ y = \"daf_1\", x = \"speed\" }}, {{ y = \"max_down_1\", x = \"speed\", name = \"plot-daf_1-speed\" }} ]\n"
         ),
+        &out,
+        "output.plots[1].name",
     );
-    let o = try_run_cli(&f, &out, &[]);
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("output.plots[1].name"),
-        "{}",
-        stderr(&o)
-    );
-    assert!(!out.exists());
     // A `where` on a column that is not an axis: refused before the run.
-    let f = write(
+    refused_before_running(
         &d,
         "where.toml",
         &format!(
             "{base}[output]\nplots = [ {{ y = \"daf_1\", x = \"speed\", where = {{ max_down_1 = 0.0 }} }} ]\n"
         ),
+        &out,
+        "where.max_down_1",
     );
-    let o = try_run_cli(&f, &out, &[]);
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("where.max_down_1"), "{}", stderr(&o));
-    assert!(!out.exists());
     // --force removes the earlier run's files only: a summary edited to aim outside --out
     // (and a file of the user's inside it) are left alone.
     let a = write(

@@ -332,6 +332,19 @@ pub fn search<E>(
 mod tests {
     use super::*;
 
+    /// Where `f` changes sign between `lo` and `hi`, by 60 bisections (the side of `hi`).
+    fn sign_change(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if (f(mid) < 0.0) == (f(hi) < 0.0) {
+                hi = mid
+            } else {
+                lo = mid
+            }
+        }
+        hi
+    }
+
     fn sample(f: &dyn Fn(f64) -> f64, v: f64) -> Sample {
         let m = f(v);
         Sample::exact(v, m, m < 0.0)
@@ -362,17 +375,7 @@ mod tests {
         // The scan alone sees no loss.
         assert!(scan.iter().all(|&v| rough(v) > 0.0));
         // The true window edges, by bisection of the analytic function around 0.37.
-        let edge = |mut lo: f64, mut hi: f64| {
-            for _ in 0..60 {
-                let mid = 0.5 * (lo + hi);
-                if (rough(mid) < 0.0) == (rough(hi) < 0.0) {
-                    hi = mid
-                } else {
-                    lo = mid
-                }
-            }
-            hi
-        };
+        let edge = |lo, hi| sign_change(rough, lo, hi);
         let (enter, leave) = (edge(0.365, 0.37), edge(0.375, 0.37));
         assert!(leave - enter > 1e-3 && leave - enter < 5e-3);
         for refine_minima in [true, false] {
@@ -443,17 +446,7 @@ mod tests {
         let f = &sub_resolution;
         let scan: Vec<f64> = (0..=12).map(|k| 0.05 * k as f64).collect();
         // The window's edges, by bisection of the analytic function.
-        let edge = |mut lo: f64, mut hi: f64| {
-            for _ in 0..60 {
-                let mid = 0.5 * (lo + hi);
-                if (f(mid) < 0.0) == (f(hi) < 0.0) {
-                    hi = mid
-                } else {
-                    lo = mid
-                }
-            }
-            hi
-        };
+        let edge = |lo, hi| sign_change(f, lo, hi);
         let (enter, leave) = (edge(0.3099, 0.31002), edge(0.3102, 0.31002));
         assert!(
             leave - enter > 2e-5 && leave - enter < 1e-4,

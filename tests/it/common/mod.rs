@@ -32,6 +32,13 @@ pub fn history(text: &str, id: usize) -> (History, ScenarioMetrics) {
     scenario_history(&sweep(text), id).expect("history")
 }
 
+/// Writes `text` to `dir/name`; returns the path.
+pub fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    let f = dir.join(name);
+    std::fs::write(&f, text).unwrap();
+    f
+}
+
 /// A fresh folder for one test's files (per process, so parallel test binaries don't collide).
 pub fn temp_dir(tag: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("vbisweep-test-{}-{tag}", std::process::id()));
