@@ -257,8 +257,10 @@ enum Command {
         /// The workload: paper (the paper's car on the beam model), plate (on the plate
         /// model), hslm (the HSLM-A trains over a 2 × 20 m beam, a fixed 1010-passage
         /// sweep; there --scenarios sets the speeds per train), rail (eight sprung rail
-        /// vehicles over the same beam, a fixed 101-passage sweep) or rough (the paper's
-        /// car over ISO 8608 class C, beside the same scenarios on the smooth track).
+        /// vehicles over the same beam, a fixed 101-passage sweep), rough (the paper's
+        /// car over ISO 8608 class C, beside the same scenarios on the smooth track) or
+        /// railway (the HSLM-A trains at the default settings: the exact integrator,
+        /// beside Newmark's path and a dt/4 reference).
         #[arg(long, value_enum, default_value = "paper")]
         case: vbisweep::app::bench::BenchCase,
         /// Where to run it.

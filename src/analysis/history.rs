@@ -186,7 +186,7 @@ fn observe<O: Observer>(
     let points = TrackedPoints::new(model, &sweep.monitor);
     let dofs = contacts_and_dofs(sweep, &input).1.len();
     let mut observer = make(&input, dofs, points.moments);
-    let trains = sweep.train_loads();
+    let trains = crate::stepper::train_loads(sweep, model, &points);
     let metrics = run_vehicle(
         model,
         &points,

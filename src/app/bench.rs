@@ -16,6 +16,9 @@ pub const BENCH_PLATE_SWEEP: &str = include_str!("../../sweeps/bench/bench-plate
 pub const BENCH_HSLM_SWEEP: &str = include_str!("../../sweeps/bench/bench-hslm.toml");
 /// Eight sprung rail vehicles over the same beam (`sweeps/bench/bench-rail.toml`).
 pub const BENCH_RAIL_SWEEP: &str = include_str!("../../sweeps/bench/bench-rail.toml");
+/// The ten HSLM-A trains at the default settings: the exact integrator
+/// (`sweeps/bench/bench-railway.toml`).
+pub const BENCH_RAILWAY_SWEEP: &str = include_str!("../../sweeps/bench/bench-railway.toml");
 /// The paper's car over ISO 8608 class C, 10 000 seeds (`sweeps/bench/bench-rough.toml`).
 pub const BENCH_ROUGH_SWEEP: &str = include_str!("../../sweeps/bench/bench-rough.toml");
 
@@ -34,6 +37,10 @@ pub enum BenchCase {
     /// The paper's car over ISO 8608 class C, 10 000 seeds, beside the same scenarios on
     /// the smooth track.
     Rough,
+    /// The HSLM-A trains × 101 speeds at the default settings (the exact integrator,
+    /// dt = "auto", the free vibration followed), beside Newmark's path and a dt/4
+    /// reference, same call.
+    Railway,
 }
 
 impl BenchCase {
@@ -44,12 +51,16 @@ impl BenchCase {
             BenchCase::Hslm => "hslm",
             BenchCase::Rail => "rail",
             BenchCase::Rough => "rough",
+            BenchCase::Railway => "railway",
         }
     }
 
     /// A fixed workload: the whole sweep is the figure (passages per second).
     pub fn is_fixed(self) -> bool {
-        matches!(self, BenchCase::Hslm | BenchCase::Rail | BenchCase::Rough)
+        matches!(
+            self,
+            BenchCase::Hslm | BenchCase::Rail | BenchCase::Rough | BenchCase::Railway
+        )
     }
 }
 
@@ -90,6 +101,30 @@ pub struct BenchReport {
     pub cosine_sum_ns_per_eval: Option<f64>,
     /// `rough`: building one scenario's table, per scenario-step of its crossing (ns).
     pub table_build_ns_per_step: Option<f64>,
+    /// `railway`: Newmark's path and the accuracy of both, same call.
+    pub railway: Option<RailwayCheck>,
+}
+
+/// `bench --case railway`: the exact integrator against Newmark's path on the same sweep
+/// (each at its own dt = "auto"), both against the exact integrator at a quarter of its
+/// step (the free vibration followed to its end in all three).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RailwayCheck {
+    pub dt: f64,
+    pub newmark_dt: f64,
+    pub reference_dt: f64,
+    /// Newmark's runs: as many as the exact integrator's, timed alike.
+    pub newmark_seconds: f64,
+    pub newmark_scenario_steps: u64,
+    /// Newmark's wall time ÷ the exact integrator's.
+    pub speedup: f64,
+    /// Largest relative error of a train's peak (over its speeds) deflection and deck
+    /// acceleration at the mid-spans, against the reference: exact, then Newmark.
+    pub peak_error: f64,
+    pub newmark_peak_error: f64,
+    /// The same, scenario by scenario (every speed of every train).
+    pub scenario_error: f64,
+    pub newmark_scenario_error: f64,
 }
 
 impl BenchReport {
@@ -134,6 +169,11 @@ pub fn bench(
         rough_cost = Some((t.wall_seconds - s.wall_seconds) / t.scenario_steps.max(1) as f64 * 1e9);
         evals = profile_evaluations(&sweep);
     }
+    let railway = if case == BenchCase::Railway {
+        Some(railway_check(&sweep, scenarios, exec, &outcome, &t, repeats)?)
+    } else {
+        None
+    };
     let engine = match exec {
         Executor::Cpu { engine, .. } => Some(*engine),
         Executor::Gpu { .. } => None,
@@ -165,6 +205,73 @@ pub fn bench(
         table_ns_per_eval: evals.0,
         cosine_sum_ns_per_eval: evals.1,
         table_build_ns_per_step: evals.2,
+        railway,
+    })
+}
+
+/// The railway case's Newmark run (timed as the exact one: `repeats` runs) and the
+/// reference at a quarter of the step.
+fn railway_check(
+    sweep: &Sweep,
+    scenarios: Option<usize>,
+    exec: &Executor,
+    exact: &crate::backend::RunOutcome,
+    exact_timing: &crate::backend::RunTiming,
+    repeats: usize,
+) -> Result<RailwayCheck> {
+    let text = BENCH_RAILWAY_SWEEP.replace(
+        "\n[solver]\n",
+        "\n[solver]\nintegrator = \"newmark\"\n",
+    );
+    let newmark_sweep = resized(
+        Sweep::from_str(&text, Path::new("sweeps/bench/bench-railway.toml"))?,
+        scenarios,
+    )?;
+    let first = run_sweep_on(&newmark_sweep, exec)?;
+    let newmark_timing = repeated(first.timing, repeats, &newmark_sweep, exec)?;
+    let reference_sweep = sweep.with_dt(sweep.settings.newmark.dt / 4.0);
+    let reference = run_sweep_on(&reference_sweep, exec)?;
+    let trains: Vec<usize> = (0..reference.results.len())
+        .map(|j| reference.batch.train_of(sweep, j).unwrap_or(0))
+        .collect();
+    let errors = |run: &crate::backend::RunOutcome| -> (f64, f64) {
+        let peaks = |r: &crate::metrics::ScenarioResult| -> Vec<f64> {
+            let m = &r.metrics;
+            m.max_down.iter().chain(&m.max_deck_accel).copied().collect()
+        };
+        let mut scenario = 0.0f64;
+        let count = trains.iter().max().map_or(0, |t| t + 1);
+        let mut train_peaks: Vec<(Vec<f64>, Vec<f64>)> = vec![(Vec::new(), Vec::new()); count];
+        for ((a, b), &t) in run.results.iter().zip(&reference.results).zip(&trains) {
+            let (pa, pb) = (peaks(a), peaks(b));
+            let (ta, tb) = &mut train_peaks[t];
+            ta.resize(pa.len(), 0.0);
+            tb.resize(pb.len(), 0.0);
+            for (k, (&x, &y)) in pa.iter().zip(&pb).enumerate() {
+                scenario = scenario.max((x - y).abs() / y.abs().max(1e-300));
+                ta[k] = ta[k].max(x);
+                tb[k] = tb[k].max(y);
+            }
+        }
+        let peak = train_peaks
+            .iter()
+            .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs() / y.abs().max(1e-300)))
+            .fold(0.0, f64::max);
+        (peak, scenario)
+    };
+    let (peak_error, scenario_error) = errors(exact);
+    let (newmark_peak_error, newmark_scenario_error) = errors(&first);
+    Ok(RailwayCheck {
+        dt: sweep.settings.newmark.dt,
+        newmark_dt: newmark_sweep.settings.newmark.dt,
+        reference_dt: reference_sweep.settings.newmark.dt,
+        newmark_seconds: newmark_timing.wall_seconds,
+        newmark_scenario_steps: newmark_timing.scenario_steps,
+        speedup: newmark_timing.wall_seconds / exact_timing.wall_seconds.max(1e-12),
+        peak_error,
+        newmark_peak_error,
+        scenario_error,
+        newmark_scenario_error,
     })
 }
 
@@ -214,6 +321,7 @@ fn bench_sweep(case: BenchCase, scenarios: Option<usize>) -> Result<Sweep> {
         BenchCase::Hslm => (BENCH_HSLM_SWEEP, "sweeps/bench/bench-hslm.toml"),
         BenchCase::Rail => (BENCH_RAIL_SWEEP, "sweeps/bench/bench-rail.toml"),
         BenchCase::Rough => (BENCH_ROUGH_SWEEP, "sweeps/bench/bench-rough.toml"),
+        BenchCase::Railway => (BENCH_RAILWAY_SWEEP, "sweeps/bench/bench-railway.toml"),
     };
     let mut sweep = Sweep::from_str(text, Path::new(file))?;
     if case == BenchCase::Rough
@@ -237,6 +345,11 @@ fn bench_sweep(case: BenchCase, scenarios: Option<usize>) -> Result<Sweep> {
     } else {
         scenarios
     };
+    resized(sweep, scenarios)
+}
+
+/// `sweep` with its speed axis resampled to `scenarios` values (None: as it is).
+fn resized(mut sweep: Sweep, scenarios: Option<usize>) -> Result<Sweep> {
     if let Some(n) = scenarios {
         if n == 0 {
             return Err(Error::Input(InputError::new(

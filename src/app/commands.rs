@@ -535,7 +535,7 @@ pub fn bench(
             used = Some(n);
         }
     } else if scenarios.is_none()
-        && matches!(case, BenchCase::Hslm | BenchCase::Rail)
+        && matches!(case, BenchCase::Hslm | BenchCase::Rail | BenchCase::Railway)
         && b.seconds < min_seconds
     {
         let repeats = (1.2 * min_seconds / b.seconds.max(1e-3)).ceil() as usize;
@@ -586,6 +586,21 @@ pub fn bench(
     if let (Some(smooth), Some(cost)) = (b.smooth_scenario_steps_per_s, b.roughness_ns_per_step) {
         say(&format!(
             "  smooth track, same scenarios, same call: {smooth:.3e} scenario-steps/s; roughness costs {cost:.1} ns per scenario-step\n"
+        ))?;
+    }
+    if let Some(r) = &b.railway {
+        say(&format!(
+            "  exact integrator, dt {:.3e} s; Newmark's path (dt {:.3e} s), same sweep, same call: {} scenario-steps in {:.3} s: the exact one {:.2}x faster\n  against dt/4 ({:.3e} s): each train's peak deflection and deck acceleration within {:.3} % (Newmark {:.3} %); every scenario's within {:.3} % (Newmark {:.3} %)\n",
+            r.dt,
+            r.newmark_dt,
+            r.newmark_scenario_steps,
+            r.newmark_seconds,
+            r.speedup,
+            r.reference_dt,
+            100.0 * r.peak_error,
+            100.0 * r.newmark_peak_error,
+            100.0 * r.scenario_error,
+            100.0 * r.newmark_scenario_error,
         ))?;
     }
     if let (Some(t), Some(c), Some(build)) = (

@@ -61,11 +61,11 @@ impl PreparedCpu {
         &self,
         sweep: &Sweep,
         points: &TrackedPoints,
+        trains: &[crate::model::train::TrainLoads],
         batch: &ScenarioBatch,
         progress: &(dyn Fn(usize) + Sync),
     ) -> (BatchMetrics, Option<u64>) {
         let model = &sweep.modal_model;
-        let trains = sweep.train_loads();
         let threads = self.threads();
         self.pool.install(|| {
             let inputs: Vec<ScenarioInput> = (0..batch.len())
@@ -76,7 +76,7 @@ impl PreparedCpu {
                 let m = run_vehicle(
                     model,
                     points,
-                    &trains,
+                    trains,
                     &inputs[j],
                     &sweep.settings,
                     &mut NoObserver,
@@ -120,7 +120,7 @@ impl PreparedCpu {
                                 model,
                                 points,
                                 &sweep.settings,
-                                &trains,
+                                trains,
                                 &inputs,
                                 order,
                                 progress,

@@ -214,6 +214,7 @@ impl Executor {
                 sweep,
                 points: TrackedPoints::new(&sweep.modal_model, &sweep.monitor),
                 kind: PreparedKind::States(states),
+                trains: Vec::new(),
                 train_static: Vec::new(),
             });
         }
@@ -235,16 +236,25 @@ impl Executor {
                 gpu::PreparedGpu::new(gpu, sweep, &points, *precision)?,
             )),
         };
-        // A train's static reference depends on the train only: computed once per run.
-        let train_static = sweep
-            .train_loads()
-            .iter()
-            .map(|l| train_static_envelope(&sweep.modal_model, &points, l))
-            .collect();
+        // The trains' forces (and position tables) and their static references depend on
+        // the train and the structure only: made once per run, a train a thread.
+        let prepare = || {
+            let trains = crate::stepper::train_loads(sweep, &sweep.modal_model, &points);
+            let train_static: Vec<Vec<f64>> = trains
+                .par_iter()
+                .map(|l| train_static_envelope(&sweep.modal_model, &points, l))
+                .collect();
+            (trains, train_static)
+        };
+        let (trains, train_static) = match &kind {
+            PreparedKind::Cpu(c) => c.install(prepare),
+            _ => prepare(),
+        };
         Ok(Prepared {
             sweep,
             points,
             kind,
+            trains,
             train_static,
         })
     }
@@ -262,6 +272,8 @@ pub struct Prepared<'a> {
     sweep: &'a Sweep,
     points: TrackedPoints,
     kind: PreparedKind<'a>,
+    /// The sweep's trains as forces, with their position tables (`stepper::train_loads`).
+    trains: Vec<crate::model::train::TrainLoads>,
     /// Per train of the sweep: its crawl envelope at every tracked point.
     train_static: Vec<Vec<f64>>,
 }
@@ -298,7 +310,7 @@ impl Prepared<'_> {
         let (metrics, stats) = match &self.kind {
             PreparedKind::States(states) => return run_states(states, batch, progress),
             PreparedKind::Cpu(c) => {
-                let (m, lane_steps) = c.run(self.sweep, &self.points, batch, progress);
+                let (m, lane_steps) = c.run(self.sweep, &self.points, &self.trains, batch, progress);
                 (
                     m,
                     BatchStats {

@@ -35,7 +35,7 @@ pub use axes::{Axis, AxisName};
 use crate::error::{Error, InputError, Result};
 use crate::model::modal_model::ModalModel;
 use plot_spec::PlotSpec;
-pub use solver::{Method, Newmark, SolverSettings, WindowEnd};
+pub use solver::{Integrator, Method, Newmark, SolverSettings, WindowEnd};
 
 use crate::model::vehicle::{
     ContactLaw, PitchInertiaScaling, SprungParams, VehicleKind, VehicleParams,
@@ -135,6 +135,7 @@ enum RawDt {
 #[serde(deny_unknown_fields)]
 struct RawSolver {
     method: Option<Method>,
+    integrator: Option<Integrator>,
     dt: RawDt,
     points_per_period: Option<f64>,
     tolerance: Option<f64>,
@@ -176,6 +177,9 @@ pub struct Sweep {
     /// can exceed the recorded envelope (`motion.free_vibration = "auto"`, the default of
     /// trains and moving loads; `stepper::free_vibration`).
     pub free_vibration_auto: bool,
+    /// The sweep's slowest speed (m/s): it sets the node spacing of the trains' position
+    /// tables (`stepper::train_loads`), the same for every batch of the sweep.
+    pub slowest_speed: f64,
     /// Speeds were given in km/h (`motion.speed_kmh` or a `speed_kmh` axis).
     pub speed_kmh: bool,
     pub damping_ratio: f64,
@@ -396,24 +400,6 @@ fn build(
         ));
     }
 
-    let (settings, auto_dt) = build_solver(
-        file,
-        &raw.solver,
-        contact,
-        &vehicle,
-        &axis_list,
-        &modal_model,
-        pitch_inertia_scaling,
-    )?;
-    let speed_kmh =
-        motion.speed.is_some_and(|s| s.1 == "motion.speed_kmh") || has_axis(&[AxisName::SpeedKmh]);
-    let (monitor, plots) = build_output(
-        file,
-        &raw.output,
-        &modal_model,
-        &axis_list,
-        (speed_kmh, motion.free_vibration_auto),
-    )?;
     let mut longest_train = trains.iter().map(|t| t.length()).fold(0.0, f64::max);
     if vehicle.needs_sprung_stepper() {
         let mut longest = vehicle;
@@ -424,6 +410,25 @@ fn build(
             crate::model::sprung::SprungTrain::new(&longest, &modal_model.rails).length();
     }
     let reach = extremes(&modal_model, &vehicle, longest_train, &motion, &axis_list);
+    let (settings, auto_dt) = build_solver(
+        file,
+        &raw.solver,
+        contact,
+        &vehicle,
+        &axis_list,
+        &modal_model,
+        pitch_inertia_scaling,
+        reach.v_max,
+    )?;
+    let speed_kmh =
+        motion.speed.is_some_and(|s| s.1 == "motion.speed_kmh") || has_axis(&[AxisName::SpeedKmh]);
+    let (monitor, plots) = build_output(
+        file,
+        &raw.output,
+        &modal_model,
+        &axis_list,
+        (speed_kmh, motion.free_vibration_auto),
+    )?;
     let dt = settings.newmark.dt;
     check_window(file, &modal_model, &motion, &axis_list, &reach, dt)?;
     let (track, irregularity_seed) = track::build(
@@ -456,6 +461,7 @@ fn build(
         end: motion.end,
         free_vibration: motion.free_vibration,
         free_vibration_auto: motion.free_vibration_auto,
+        slowest_speed: reach.v_min,
         speed_kmh,
         damping_ratio: structure.damping_ratio,
         axes: axis_list,

@@ -73,12 +73,35 @@ pub enum Method {
     Coupled,
 }
 
+/// How the modes are advanced in time under prescribed loads (trains of axle loads).
+/// Interaction (a vehicle with DOFs on its contact springs) always takes Newmark.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Newmark's average acceleration (or `[solver] newmark`'s γ, β).
+    Newmark,
+    /// Each mode's exact step for a load linear between samples (Nigam–Jennings,
+    /// `stepper::recurrence`), the load read from the train's position-domain table.
+    Exact,
+}
+
+impl Integrator {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Integrator::Newmark => "newmark",
+            Integrator::Exact => "exact",
+        }
+    }
+}
+
 /// Solver settings shared by every scenario of a run.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SolverSettings {
     pub method: Method,
     pub contact: ContactLaw,
     pub newmark: Newmark,
+    /// The time integration of trains of axle loads (`newmark.dt` is the step of both).
+    pub integrator: Integrator,
     /// ε of the convergence test ‖q′ − q⁽ᵏ⁾‖ ≤ ε (‖q′ − q₀‖ + floor).
     pub tolerance: f64,
     /// floor = tolerance_floor · ‖q′‖: keeps the test meaningful when the structure barely
@@ -96,6 +119,7 @@ impl SolverSettings {
             method: Method::Iterative,
             contact: ContactLaw::Bilateral,
             newmark: Newmark::average_acceleration(dt),
+            integrator: Integrator::Newmark,
             tolerance: 1e-8,
             tolerance_floor: 1e-6,
             relaxation: 1.0,

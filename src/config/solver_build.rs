@@ -12,7 +12,24 @@ pub(super) fn build_solver(
     axis_list: &[Axis],
     modal_model: &ModalModel,
     pitch_inertia_scaling: PitchInertiaScaling,
+    v_max: f64,
 ) -> std::result::Result<(SolverSettings, Option<crate::config::timestep::AutoDt>), InputError> {
+    // Prescribed loads (trains of axle loads) take the exact step unless told otherwise;
+    // interaction needs Newmark's implicit coupled step.
+    let train = vehicle.kind == VehicleKind::Train;
+    let integrator = match r.integrator {
+        None if train => Integrator::Exact,
+        None => Integrator::Newmark,
+        Some(Integrator::Exact) if !train => {
+            return Err(InputError::new(
+                file,
+                "solver.integrator",
+                "\"exact\"",
+                "\"newmark\": the exact recurrence integrates prescribed loads only (car.model = \"train\"); a vehicle with DOFs is coupled to the structure inside Newmark's step",
+            ));
+        }
+        Some(i) => i,
+    };
     let auto_dt = match &r.dt {
         RawDt::Seconds(dt) => {
             check::positive(file, "solver.dt", *dt)?;
@@ -26,6 +43,9 @@ pub(super) fn build_solver(
         }
         RawDt::Word(w) if w == "auto" => {
             let ppp = match r.points_per_period {
+                None if integrator == Integrator::Exact => {
+                    crate::config::timestep::EXACT_POINTS_PER_PERIOD
+                }
                 None => crate::config::timestep::DEFAULT_POINTS_PER_PERIOD,
                 Some(p) if p.is_finite() && p >= 2.0 => p,
                 Some(p) => {
@@ -38,7 +58,9 @@ pub(super) fn build_solver(
                 }
             };
             let worst = worst_vehicles(vehicle, axis_list, modal_model, pitch_inertia_scaling);
-            Some(if vehicle.needs_sprung_stepper() {
+            Some(if integrator == Integrator::Exact {
+                crate::config::timestep::auto_dt_exact(modal_model, v_max, ppp)
+            } else if vehicle.needs_sprung_stepper() {
                 let trains: Vec<_> = worst
                     .iter()
                     .map(|p| crate::model::sprung::SprungTrain::new(p, &modal_model.rails))
@@ -102,6 +124,7 @@ pub(super) fn build_solver(
         method: r.method.unwrap_or(Method::Iterative),
         contact,
         newmark,
+        integrator,
         tolerance: match r.tolerance {
             None => 1e-8,
             Some(t) => check::positive(file, "solver.tolerance", t)?,

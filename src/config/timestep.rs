@@ -29,6 +29,8 @@ pub enum Governing {
     StructureMode,
     CarOnRigidGround,
     CoupledSystem,
+    /// The exact integrator: a mode's load passing under the fastest axle.
+    LoadPassage,
 }
 
 /// What `dt = "auto"` chose, as summary.json records it.
@@ -150,6 +152,68 @@ pub fn auto_dt_sprung(
                     best = (f, Governing::CarOnRigidGround);
                 }
             }
+        }
+    }
+    AutoDt {
+        dt: 1.0 / (points_per_period * best.0),
+        highest_frequency_hz: best.0,
+        points_per_period,
+        governed_by: best.1,
+    }
+}
+
+/// Points per period of f_max for the exact integrator (`[solver] integrator = "exact"`)
+/// unless `[solver] points_per_period` says otherwise. Its only errors are the sampling of
+/// the load (linear between samples) and of the response's peaks, both ~(π f dt)²/2 for a
+/// component of frequency f: at 20 points per period of the highest one, 1.2 % for that
+/// component alone, and far less for the lower modes that carry the peaks. Measured on the
+/// railway bench (ten HSLM-A trains, 101 speeds, against dt/4): within 1 % in every train's
+/// peak deflection and deck acceleration (docs/speed.md); `vbisweep converge` checks a sweep.
+pub const EXACT_POINTS_PER_PERIOD: f64 = 20.0;
+
+/// Half-waves of each retained mode along the track (the sign changes of its shape on
+/// the first rail line, plus one): mode i's load under an axle at speed v varies at about
+/// v · h_i / (2 L).
+pub fn half_waves(model: &ModalModel) -> Vec<usize> {
+    let n = model.modes();
+    let samples = 2000.max(40 * n);
+    let shapes: Vec<Vec<f64>> = (0..=samples)
+        .map(|k| model.shapes_at(model.length * k as f64 / samples as f64, 0))
+        .collect();
+    (0..n)
+        .map(|i| {
+            let peak = shapes.iter().map(|p| p[i].abs()).fold(0.0, f64::max);
+            // The zeros at supports are not sign changes: only samples clear of zero count.
+            let mut last = 0.0f64;
+            let mut changes = 0;
+            for p in &shapes {
+                let v = p[i];
+                if v.abs() > 1e-6 * peak {
+                    if last != 0.0 && (v > 0.0) != (last > 0.0) {
+                        changes += 1;
+                    }
+                    last = v;
+                }
+            }
+            changes + 1
+        })
+        .collect()
+}
+
+/// dt = "auto" for the exact integrator: dt = 1 / (points_per_period · f_max), f_max the
+/// larger of the highest retained mode and the fastest passage of a mode's load
+/// (v_max · h_i / 2L, `half_waves`). The window (the crossing, then the free vibration
+/// followed analytically until no later peak) needs no step of its own.
+pub fn auto_dt_exact(model: &ModalModel, v_max: f64, points_per_period: f64) -> AutoDt {
+    let mut best = (
+        model.omega.last().copied().unwrap_or(0.0) / (2.0 * std::f64::consts::PI),
+        Governing::StructureMode,
+    );
+    if v_max.is_finite() && model.length > 0.0 {
+        let h = half_waves(model).into_iter().max().unwrap_or(1);
+        let f = v_max * h as f64 / (2.0 * model.length);
+        if f > best.0 {
+            best = (f, Governing::LoadPassage);
         }
     }
     AutoDt {

@@ -283,6 +283,59 @@ pub struct TrainLoads {
     pub rail: Vec<usize>,
     /// Force on the structure, upward positive (N).
     pub force: Vec<f64>,
+    /// The train's modal load as a function of its position, prepared once per sweep for
+    /// the exact integrator (shared by every speed of the train); None under Newmark.
+    pub position_load: Option<std::sync::Arc<PositionLoad>>,
+}
+
+/// A train's loads on the retained modes as a function of the position s of its first
+/// axle: p_i(s) = Σ_a F_a φ_i(s − x_a), and beside them the static correction of every
+/// load effect, Σ_a F_a R_j(s − x_a). Neither depends on the speed, so one table serves
+/// every speed of the train: a scenario reads it at s = v t (`lookup`), linearly between
+/// nodes s_k = k·ds. Past the last node (every axle has left) the load is zero.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PositionLoad {
+    /// Node spacing (m).
+    pub ds: f64,
+    /// Nodes; the last is past the structure's end for every axle (a zero row).
+    pub nodes: usize,
+    /// Values a node: the modes' loads, then the effects' corrections.
+    pub width: usize,
+    /// Node-major: `data[k · width + j]`.
+    pub data: Vec<f64>,
+}
+
+impl PositionLoad {
+    /// The row at position `s` ≥ 0 into `out` (`width` values), linear between nodes.
+    #[inline(always)]
+    pub fn lookup(&self, s: f64, out: &mut [f64]) {
+        let (k, w) = self.node(s);
+        let Some(k) = k else {
+            out[..self.width].fill(0.0);
+            return;
+        };
+        let a = &self.data[k * self.width..(k + 1) * self.width];
+        let b = &self.data[(k + 1) * self.width..(k + 2) * self.width];
+        for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
+            *o = a + w * (b - a);
+        }
+    }
+
+    /// The node k below `s` and the weight of node k + 1 (None past the table: zero load).
+    #[inline(always)]
+    pub fn node(&self, s: f64) -> (Option<usize>, f64) {
+        let u = s / self.ds;
+        let k = u.floor();
+        if !(k >= 0.0 && k + 1.0 < self.nodes as f64) {
+            return (None, 0.0);
+        }
+        (Some(k as usize), u - k)
+    }
+
+    /// Bytes of the table.
+    pub fn bytes(&self) -> usize {
+        self.data.len() * std::mem::size_of::<f64>()
+    }
 }
 
 impl TrainLoads {

@@ -65,6 +65,11 @@ pub fn run_vehicle<O: Observer>(
                 observer,
             } = self;
             if let Some(k) = input.train {
+                if let Some(table) = &trains[k].position_load {
+                    return train::simulate_train_exact(
+                        model, points, &trains[k], table, input, settings, observer,
+                    );
+                }
                 return train::simulate_train(
                     model, shapes, points, &trains[k], input, settings, observer,
                 );

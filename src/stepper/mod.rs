@@ -19,7 +19,9 @@ pub(crate) use sprung::{
     MAX_VEHICLE_DOFS, VehicleTerms, contact_g, solve_coupled_system, vehicle_of, vehicle_terms,
 };
 pub mod static_solve;
+pub mod recurrence;
 mod train;
+pub use train::{node_spacing, position_load, train_loads};
 
 use car::*;
 pub use dispatch::*;

@@ -80,11 +80,20 @@ pub fn static_deflection(
 /// the dynamic run (q_i = Σ_c φ_i(x_c) F_c / ω_i²). The front axle is placed every L/2000
 /// from the start of the structure until the last axle leaves: the sampled maximum is then
 /// within (Δx/L)² ≈ 3·10⁻⁷ of the true one for a smooth influence line.
+///
+/// A train with a position table (the exact integrator) whose nodes are at least as fine
+/// reads the same loads from it, q_i = p_i(s)/ω_i² at every node: the static reference is
+/// then that of the very loads the dynamic run applies.
 pub fn train_static_envelope(
     model: &ModalModel,
     points: &TrackedPoints,
     loads: &crate::model::train::TrainLoads,
 ) -> Vec<f64> {
+    if let Some(table) = &loads.position_load
+        && table.ds <= model.length / 2000.0
+    {
+        return table_static_envelope(model, points, table);
+    }
     let n = model.modes();
     let np = points.x.len();
     let length = model.length;
@@ -117,6 +126,35 @@ pub fn train_static_envelope(
             *wp = crate::stepper::dot(&points.phi[p * n..(p + 1) * n], &q);
         }
         for (wp, e) in w[np - m..].iter_mut().zip(&correction) {
+            *wp += e;
+        }
+        for (e, wp) in envelope.iter_mut().zip(&w) {
+            *e = e.max(-wp);
+        }
+    }
+    envelope
+}
+
+/// [`train_static_envelope`] from a position table: every node's static response.
+fn table_static_envelope(
+    model: &ModalModel,
+    points: &TrackedPoints,
+    table: &crate::model::train::PositionLoad,
+) -> Vec<f64> {
+    let n = model.modes();
+    let np = points.x.len();
+    let m = points.moments;
+    let mut envelope = vec![f64::NEG_INFINITY; np];
+    let mut q = vec![0.0; n];
+    let mut w = vec![0.0; np];
+    for row in table.data.chunks_exact(table.width) {
+        for i in 0..n {
+            q[i] = row[i] / (model.omega[i] * model.omega[i]);
+        }
+        for (p, wp) in w.iter_mut().enumerate() {
+            *wp = crate::stepper::dot(&points.phi[p * n..(p + 1) * n], &q);
+        }
+        for (wp, e) in w[np - m..].iter_mut().zip(&row[n..]) {
             *wp += e;
         }
         for (e, wp) in envelope.iter_mut().zip(&w) {

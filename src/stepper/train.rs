@@ -4,14 +4,238 @@
 //! the contacts on the structure only. The contacts are sorted front first, so those on the
 //! structure at time t (v t − L ≤ offset ≤ v t) are one contiguous window [lo, hi) whose ends
 //! only move forward: contacts before or after the structure cost nothing.
+//!
+//! Under the exact integrator (`simulate_train_exact`) a step reads the train's modal load
+//! and the effects' static correction from its position table at s = v t (the table made
+//! once per sweep by [`train_loads`], shared by every speed) and advances each mode by its
+//! exact recurrence: no shape is evaluated in the time loop.
 
+use super::recurrence::{ModalRecurrence, modal_acceleration};
 use super::{Observer, Snapshot, TrackedPoints, point_deflections};
 use crate::alloc::padded;
 use crate::batch::ScenarioInput;
-use crate::config::SolverSettings;
+use crate::config::{Integrator, SolverSettings, Sweep};
 use crate::metrics::{MetricsAccumulator, ScenarioMetrics};
-use crate::model::modal_model::{ModalModel, ShapeEval};
-use crate::model::train::TrainLoads;
+use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
+use crate::model::train::{PositionLoad, TrainLoads};
+
+/// Position-table nodes per step of the sweep's slowest scenario: the table's own
+/// interpolation error is then 1/16 of the time sampling's, which it adds to.
+pub const NODES_PER_STEP: f64 = 4.0;
+/// The most memory one train's position table takes; past it the nodes are spaced wider
+/// (on a crawl so slow that even then they are far finer than a mode's half-wave).
+pub const MAX_POSITION_LOAD_BYTES: usize = 64 << 20;
+
+/// The sweep's trains as forces on `model` (a state of the sweep may have its own), each
+/// with its position table when the sweep integrates them exactly: made here once per run,
+/// on the node spacing the sweep's slowest speed and time step give, so every batch, engine
+/// and backend of the sweep reads the same table.
+pub fn train_loads(sweep: &Sweep, model: &ModalModel, points: &TrackedPoints) -> Vec<TrainLoads> {
+    use rayon::prelude::*;
+    let mut loads = sweep.train_loads();
+    if sweep.settings.integrator == Integrator::Exact {
+        loads.par_iter_mut().for_each(|t| {
+            let width = model.modes() + points.moments;
+            let ds = node_spacing(
+                sweep.slowest_speed,
+                sweep.settings.newmark.dt,
+                t.length() + model.length,
+                width,
+            );
+            t.position_load = Some(std::sync::Arc::new(position_load(model, points, t, ds)));
+        });
+    }
+    loads
+}
+
+/// The position table's node spacing: `NODES_PER_STEP` nodes per step of the slowest
+/// scenario, widened where the table over `reach` (m) of `width` values a node would
+/// exceed `MAX_POSITION_LOAD_BYTES`.
+pub fn node_spacing(slowest_speed: f64, dt: f64, reach: f64, width: usize) -> f64 {
+    let fine = slowest_speed * dt / NODES_PER_STEP;
+    let most = MAX_POSITION_LOAD_BYTES / (std::mem::size_of::<f64>() * width.max(1));
+    let widest = reach / (most.max(3) - 2) as f64;
+    if fine.is_finite() && fine > widest {
+        fine
+    } else {
+        widest
+    }
+}
+
+/// The table of `loads` on `model` at node spacing `ds`: at s_k = k·ds, the modal loads
+/// Σ F_c φ_i(s_k − x_c) and the effects' corrections Σ F_c R_j(s_k − x_c), summed over the
+/// contacts then on the structure (x_c ≤ s_k ≤ x_c + L) front first, as `simulate_train`
+/// sums them; from the train's front at 0 to past its last contact's leaving.
+pub fn position_load(
+    model: &ModalModel,
+    points: &TrackedPoints,
+    loads: &TrainLoads,
+    ds: f64,
+) -> PositionLoad {
+    struct Build<'a> {
+        model: &'a ModalModel,
+        m: usize,
+        loads: &'a TrainLoads,
+        ds: f64,
+    }
+    impl ShapeVisitor for Build<'_> {
+        type Output = PositionLoad;
+        fn visit<S: ShapeEval>(self, shapes: &S) -> PositionLoad {
+            let Build { model, m, loads, ds } = self;
+            let n = model.modes();
+            let width = n + m;
+            let reach = loads.length() + model.length;
+            // The last node is past `reach`: every contact has left, its row is zero.
+            let nodes = (reach / ds).floor() as usize + 2;
+            let mut data = vec![0.0; nodes * width];
+            let mut phi = padded(n);
+            let mut slopes = padded(n);
+            let mut residual = vec![0.0; m];
+            let nc = loads.contacts();
+            let (mut lo, mut hi) = (0, 0);
+            for (k, row) in data.chunks_exact_mut(width).enumerate() {
+                let front = k as f64 * ds;
+                while hi < nc && loads.offset[hi] <= front {
+                    hi += 1;
+                }
+                while lo < hi && loads.offset[lo] < front - model.length {
+                    lo += 1;
+                }
+                let (load, correction) = row.split_at_mut(n);
+                for c in lo..hi {
+                    shapes.eval_residual::<false>(
+                        front - loads.offset[c],
+                        loads.rail[c],
+                        &mut phi,
+                        &mut slopes,
+                        &mut residual,
+                    );
+                    let f = loads.force[c];
+                    for (l, p) in load.iter_mut().zip(&phi[..n]) {
+                        *l += p * f;
+                    }
+                    for (e, r) in correction.iter_mut().zip(&residual) {
+                        *e += f * r;
+                    }
+                }
+            }
+            PositionLoad {
+                ds,
+                nodes,
+                width,
+                data,
+            }
+        }
+    }
+    with_shapes(
+        model,
+        Build {
+            model,
+            m: points.moments,
+            loads,
+            ds,
+        },
+    )
+}
+
+/// The time loop of one train scenario under the exact integrator (chosen by
+/// `run_vehicle` where the train has its position table): each mode by its recurrence,
+/// the load linear between the steps' samples of the table.
+pub(super) fn simulate_train_exact<O: Observer>(
+    model: &ModalModel,
+    points: &TrackedPoints,
+    loads: &TrainLoads,
+    table: &PositionLoad,
+    input: &ScenarioInput,
+    settings: &SolverSettings,
+    observer: &mut O,
+) -> ScenarioMetrics {
+    let n = model.modes();
+    let dt = settings.newmark.dt;
+    let v = input.speed;
+    let np = points.x.len();
+    let nc = loads.contacts();
+    // --- set-up (allocations happen here, once per scenario) ---
+    let zeta = input.damping_ratio;
+    let recurrence: Vec<ModalRecurrence<f64>> = model
+        .omega
+        .iter()
+        .map(|&w| ModalRecurrence::new(w, zeta, dt))
+        .collect();
+    let damping: Vec<f64> = model.omega.iter().map(|w| 2.0 * zeta * w).collect();
+    let stiffness: Vec<f64> = model.omega.iter().map(|w| w * w).collect();
+    let mut q = padded(n);
+    let mut qd = padded(n);
+    let mut qdd = padded(n);
+    let mut row = padded(table.width);
+    let mut load = padded(n);
+    let mut wpoint = padded(np);
+    let mut apoint = padded(points.deflection_points());
+    let first = np - points.moments;
+    let wheels = vec![1.0; nc];
+    let active = vec![true; nc];
+    let mut acc = MetricsAccumulator::new(np, loads.mean_wheel_load(), settings.contact);
+    // The structure starts at rest, the train's front at the structure's start.
+    acc.record_points(&wpoint);
+    let start_x: Vec<f64> = loads.offset.iter().map(|o| -o).collect();
+    acc.record_contacts(0.0, 0.0, &loads.force, &wheels, &active, &start_x);
+    table.lookup(0.0, &mut row);
+    load.copy_from_slice(&row[..n]);
+    macro_rules! snapshot {
+        ($time:expr, $step:expr) => {
+            observer.record(&Snapshot {
+                time: $time,
+                step: $step,
+                contact_x: &[],
+                elevation: &[],
+                contact_phi: &[],
+                q: &q,
+                qd: &qd,
+                omega: &model.omega,
+                y: &[],
+                ydd: &[],
+                force: &[],
+                wheels: &[],
+                point_deflection: &wpoint,
+                iterations: 1,
+            })
+        };
+    }
+    if O::ACTIVE {
+        snapshot!(0.0, 0);
+    }
+
+    for step in 1..=input.steps {
+        let time = step as f64 * dt;
+        table.lookup(v * time, &mut row);
+        let mut finite_sum = 0.0;
+        for i in 0..n {
+            let p1 = row[i];
+            let (q1, v1) = recurrence[i].advance(q[i], qd[i], load[i], p1);
+            q[i] = q1;
+            qd[i] = v1;
+            qdd[i] = modal_acceleration(p1, v1, q1, damping[i], stiffness[i]);
+            load[i] = p1;
+            finite_sum += q1;
+        }
+        acc.record_solver(1, true);
+        if !finite_sum.is_finite() {
+            acc.mark_nonfinite(time);
+            break;
+        }
+        point_deflections(points, &q, &mut wpoint);
+        for (w, e) in wpoint[first..].iter_mut().zip(&row[n..]) {
+            *w += e;
+        }
+        point_deflections(points, &qdd, &mut apoint);
+        acc.record_points(&wpoint);
+        acc.record_point_accels(&apoint);
+        if O::ACTIVE {
+            snapshot!(time, step);
+        }
+    }
+    acc.finish_with_state(&q[..n], &qd[..n])
+}
 
 /// The time loop of one train scenario (chosen by `run_vehicle`).
 pub(super) fn simulate_train<S: ShapeEval, O: Observer>(

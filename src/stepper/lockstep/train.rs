@@ -5,6 +5,10 @@
 //! diagonal solve and the Newmark update. Every lane does the scalar stepper's operations
 //! in its order; a lane whose window is shorter than its neighbours' is masked (its sums
 //! are left alone, not added zeros), so the two agree bit for bit.
+//!
+//! Under the exact integrator (the trains carry their position tables) the lanes are
+//! `ExactTrainLanes`: `stepper::train::simulate_train_exact` a lane, each lane reading its
+//! own train's table at its own s = v t, then every mode's recurrence on whole lanes.
 
 use super::driver::{Clock, LaneSet, drive};
 use super::lanes::{History, L, Mask, W, point_sums};
@@ -13,8 +17,9 @@ use crate::batch::ScenarioInput;
 use crate::config::SolverSettings;
 use crate::metrics::ScenarioMetrics;
 use crate::model::modal_model::{LaneElements, ModalModel, ShapeEval};
-use crate::model::train::TrainLoads;
+use crate::model::train::{PositionLoad, TrainLoads};
 use crate::stepper::TrackedPoints;
+use crate::stepper::recurrence::{ModalRecurrence, modal_acceleration};
 
 /// One slice of train scenarios (`inputs[order[k]]`, every one with `input.train`).
 pub(crate) struct TrainGroup<'a> {
@@ -227,6 +232,20 @@ pub(crate) fn run_train_group<S: ShapeEval, V: pulp::Simd>(
 ) -> (Vec<ScenarioMetrics>, u64) {
     let np = g.points.x.len();
     let mut acc = LaneMetrics::new(np, g.points.deflection_points(), g.settings.contact);
+    // The sweep's integrator: its trains all have position tables, or none has.
+    let exact = g
+        .order
+        .first()
+        .and_then(|&j| g.inputs[j].train)
+        .is_some_and(|t| g.trains[t].position_load.is_some());
+    if exact {
+        let mut lanes = ExactTrains {
+            simd,
+            g,
+            d: ExactTrainLanes::new(g.model.modes(), g.points),
+        };
+        return drive(&mut lanes, &mut acc, g.order.len(), g.progress);
+    }
     // Every lane's window is part of its train: the longest train bounds the slots.
     let axles = g
         .order
@@ -294,6 +313,202 @@ impl<'b, S: ShapeEval, V: pulp::Simd> LaneSet for Trains<'_, 'b, S, V> {
     fn release(&mut self, l: usize) {
         self.d.clock.live[l] = false;
         self.d.loads[l] = None;
+    }
+
+    fn modal_state(&self, l: usize) -> Vec<f64> {
+        let n = self.g.model.modes();
+        super::driver::lane_state(&self.d.q[..n], &self.d.qd[..n], l)
+    }
+}
+
+/// The state of W train scenarios under the exact integrator.
+struct ExactTrainLanes<'a> {
+    clock: Clock,
+    speed: L,
+    tables: [Option<&'a PositionLoad>; W],
+    recurrence: Vec<ModalRecurrence<L>>,
+    damping: Vec<L>,
+    stiffness: Vec<L>,
+    q: Vec<L>,
+    qd: Vec<L>,
+    qdd: Vec<L>,
+    /// The modes' loads at the start of the step.
+    load: Vec<L>,
+    /// The step's row of the tables: the modes' loads, then the effects' corrections.
+    row: Vec<L>,
+    wpoint: Vec<L>,
+    apoint: Vec<L>,
+}
+
+impl<'a> ExactTrainLanes<'a> {
+    fn new(n: usize, points: &TrackedPoints) -> ExactTrainLanes<'a> {
+        let modes = || vec![L::ZERO; n];
+        // A lane never filled keeps a finite, resting mode: q stays 0.
+        let at_rest = ModalRecurrence {
+            a: L::ZERO,
+            b: L::ZERO,
+            c: L::ZERO,
+            d: L::ZERO,
+            a_v: L::ZERO,
+            b_v: L::ZERO,
+            c_v: L::ZERO,
+            d_v: L::ZERO,
+        };
+        ExactTrainLanes {
+            clock: Clock::new(),
+            speed: L::ZERO,
+            tables: [None; W],
+            recurrence: vec![at_rest; n],
+            damping: modes(),
+            stiffness: modes(),
+            q: modes(),
+            qd: modes(),
+            qdd: modes(),
+            load: modes(),
+            row: vec![L::ZERO; n + points.moments],
+            wpoint: vec![L::ZERO; points.x.len()],
+            apoint: vec![L::ZERO; points.deflection_points()],
+        }
+    }
+
+    /// Lane `l` of the step's row: `table` at `s`, as `PositionLoad::lookup` reads it.
+    #[inline(always)]
+    fn read_row(row: &mut [L], l: usize, table: &PositionLoad, s: f64) {
+        let (k, w) = table.node(s);
+        let width = table.width;
+        match k {
+            None => {
+                for r in row.iter_mut() {
+                    r[l] = 0.0;
+                }
+            }
+            Some(k) => {
+                let a = &table.data[k * width..(k + 1) * width];
+                let b = &table.data[(k + 1) * width..(k + 2) * width];
+                for ((r, &a), &b) in row.iter_mut().zip(a).zip(b) {
+                    r[l] = a + w * (b - a);
+                }
+            }
+        }
+    }
+}
+
+/// Advances every live lane one step; returns which lanes' states are finite.
+#[inline(always)]
+fn step_exact<V: pulp::Simd>(
+    simd: V,
+    g: &TrainGroup,
+    d: &mut ExactTrainLanes,
+    acc: &mut LaneMetrics,
+) -> Mask {
+    let n = g.model.modes();
+    d.clock.tick(g.settings.newmark.dt);
+    let s = d.speed * d.clock.time;
+    for l in 0..W {
+        if let (true, Some(t)) = (d.clock.live[l], d.tables[l]) {
+            ExactTrainLanes::read_row(&mut d.row, l, t, s[l]);
+        }
+    }
+    let mut finite_sum = L::ZERO;
+    for i in 0..n {
+        let p1 = d.row[i];
+        let (q1, v1) = d.recurrence[i].advance(d.q[i], d.qd[i], d.load[i], p1);
+        d.q[i] = q1;
+        d.qd[i] = v1;
+        d.qdd[i] = modal_acceleration(p1, v1, q1, d.damping[i], d.stiffness[i]);
+        d.load[i] = p1;
+        finite_sum += q1;
+    }
+    acc.record_solver(&d.clock.live, &[1; W], &[true; W]);
+    let mut finite = [false; W];
+    let mut on = [false; W];
+    for l in 0..W {
+        finite[l] = finite_sum[l].is_finite();
+        on[l] = d.clock.live[l] && finite[l];
+    }
+    let points = g.points;
+    point_sums(&points.phi, n, &d.q, &mut d.wpoint);
+    let first = d.wpoint.len() - points.moments;
+    for (w, e) in d.wpoint[first..].iter_mut().zip(&d.row[n..]) {
+        *w += *e;
+    }
+    point_sums(&points.phi, n, &d.qdd, &mut d.apoint);
+    acc.record_points(simd, &on, &d.wpoint);
+    acc.record_point_accels(simd, &on, &d.apoint);
+    finite
+}
+
+/// The slice and its exact-integrator lanes.
+struct ExactTrains<'a, 'b, V> {
+    simd: V,
+    g: &'a TrainGroup<'b>,
+    d: ExactTrainLanes<'b>,
+}
+
+impl<'b, V: pulp::Simd> LaneSet for ExactTrains<'_, 'b, V> {
+    fn clock(&self) -> &Clock {
+        &self.d.clock
+    }
+
+    /// The slice's k-th scenario into lane `l`, its start recorded as
+    /// `simulate_train_exact` records it.
+    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics) -> bool {
+        let g: &TrainGroup<'b> = self.g;
+        let d = &mut self.d;
+        let input = &g.inputs[g.order[k]];
+        let index = input.train.expect("a train slice holds train scenarios");
+        let loads: &'b TrainLoads = &g.trains[index];
+        let Some(table) = loads.position_load.as_deref() else {
+            unreachable!("the slice's trains all have position tables")
+        };
+        let dt = g.settings.newmark.dt;
+        d.clock.start(l, k, input.steps);
+        d.speed[l] = input.speed;
+        d.tables[l] = Some(table);
+        let zeta = input.damping_ratio;
+        for (i, &w) in g.model.omega.iter().enumerate() {
+            let r = ModalRecurrence::new(w, zeta, dt);
+            let c = &mut d.recurrence[i];
+            (c.a[l], c.b[l], c.c[l], c.d[l]) = (r.a, r.b, r.c, r.d);
+            (c.a_v[l], c.b_v[l], c.c_v[l], c.d_v[l]) = (r.a_v, r.b_v, r.c_v, r.d_v);
+            d.damping[i][l] = 2.0 * zeta * w;
+            d.stiffness[i][l] = w * w;
+            d.q[i][l] = 0.0;
+            d.qd[i][l] = 0.0;
+            d.qdd[i][l] = 0.0;
+        }
+        ExactTrainLanes::read_row(&mut d.row, l, table, 0.0);
+        for i in 0..g.model.modes() {
+            d.load[i][l] = d.row[i][l];
+        }
+        for w in &mut d.wpoint {
+            w[l] = 0.0;
+        }
+        acc.reset(l, loads.mean_wheel_load());
+        let mut lane = [false; W];
+        lane[l] = true;
+        acc.record_points(self.simd, &lane, &d.wpoint);
+        let lane_of = |v: f64| {
+            let mut x = L::ZERO;
+            x[l] = v;
+            x
+        };
+        let force: Vec<L> = loads.force.iter().map(|&f| lane_of(f)).collect();
+        let wheels = vec![L::splat(1.0); loads.contacts()];
+        let active = vec![[true; W]; loads.contacts()];
+        let x: Vec<L> = loads.offset.iter().map(|&o| lane_of(-o)).collect();
+        acc.record_contacts(&lane, &L::ZERO, 0.0, &force, &wheels, &active, &x);
+        input.steps > 0
+    }
+
+    #[inline(always)]
+    fn step(&mut self, acc: &mut LaneMetrics) -> Mask {
+        step_exact(self.simd, self.g, &mut self.d, acc)
+    }
+
+    fn release(&mut self, l: usize) {
+        self.d.clock.live[l] = false;
+        self.d.tables[l] = None;
     }
 
     fn modal_state(&self, l: usize) -> Vec<f64> {
