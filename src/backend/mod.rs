@@ -227,14 +227,12 @@ impl Executor {
         pool: Option<&cpu::PreparedCpu>,
     ) -> Result<Prepared<'a>> {
         let points = TrackedPoints::new(&sweep.modal_model, &sweep.monitor);
-        let kind = match (self, pool) {
-            (Executor::Cpu { .. }, Some(p)) => PreparedKind::Cpu(p.share()),
+        let cpu = match (self, pool) {
+            (Executor::Cpu { .. }, Some(p)) => Some(p.share()),
             (Executor::Cpu { threads, engine }, None) => {
-                PreparedKind::Cpu(cpu::PreparedCpu::new(*threads, *engine)?)
+                Some(cpu::PreparedCpu::new(*threads, *engine)?)
             }
-            (Executor::Gpu { gpu, precision }, _) => PreparedKind::Gpu(Box::new(
-                gpu::PreparedGpu::new(gpu, sweep, &points, *precision)?,
-            )),
+            (Executor::Gpu { .. }, _) => None,
         };
         // The trains' forces (and position tables) and their static references depend on
         // the train and the structure only: made once per run, a train a thread.
@@ -246,9 +244,16 @@ impl Executor {
                 .collect();
             (trains, train_static)
         };
-        let (trains, train_static) = match &kind {
-            PreparedKind::Cpu(c) => c.install(prepare),
-            _ => prepare(),
+        let (trains, train_static) = match &cpu {
+            Some(c) => c.install(prepare),
+            None => prepare(),
+        };
+        let kind = match (self, cpu) {
+            (_, Some(c)) => PreparedKind::Cpu(c),
+            (Executor::Gpu { gpu, precision }, None) => PreparedKind::Gpu(Box::new(
+                gpu::PreparedGpu::new(gpu, sweep, &points, &trains, *precision)?,
+            )),
+            (Executor::Cpu { .. }, None) => unreachable!("a CPU executor has its pool"),
         };
         Ok(Prepared {
             sweep,

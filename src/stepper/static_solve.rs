@@ -80,20 +80,14 @@ pub fn static_deflection(
 /// the dynamic run (q_i = Σ_c φ_i(x_c) F_c / ω_i²). The front axle is placed every L/2000
 /// from the start of the structure until the last axle leaves: the sampled maximum is then
 /// within (Δx/L)² ≈ 3·10⁻⁷ of the true one for a smooth influence line.
-///
-/// A train with a position table (the exact integrator) whose nodes are at least as fine
-/// reads the same loads from it, q_i = p_i(s)/ω_i² at every node: the static reference is
-/// then that of the very loads the dynamic run applies.
+/// (A moment's or shear's influence line has a kink at its section, where the sampling
+/// errs by the slope times the distance: the mid-spans fall on the positions exactly.)
+/// The contacts on the structure are a window moving forward, as in the train stepper.
 pub fn train_static_envelope(
     model: &ModalModel,
     points: &TrackedPoints,
     loads: &crate::model::train::TrainLoads,
 ) -> Vec<f64> {
-    if let Some(table) = &loads.position_load
-        && table.ds <= model.length / 2000.0
-    {
-        return table_static_envelope(model, points, table);
-    }
     let n = model.modes();
     let np = points.x.len();
     let length = model.length;
@@ -104,11 +98,19 @@ pub fn train_static_envelope(
     let m = points.moments;
     let (mut correction, mut w) = (vec![0.0; m], vec![0.0; np]);
     let (mut phi, mut slope, mut residual) = (vec![0.0; n], vec![0.0; n], vec![0.0; m]);
+    let (mut lo, mut hi) = (0, 0);
+    let nc = loads.contacts();
     for k in 0..=positions {
         let front = k as f64 * dx;
         q.fill(0.0);
         correction.fill(0.0);
-        for c in 0..loads.contacts() {
+        while hi < nc && loads.offset[hi] <= front {
+            hi += 1;
+        }
+        while lo < hi && loads.offset[lo] < front - length {
+            lo += 1;
+        }
+        for c in lo..hi {
             let x = front - loads.offset[c];
             if !(0.0..=length).contains(&x) {
                 continue;
@@ -135,31 +137,3 @@ pub fn train_static_envelope(
     envelope
 }
 
-/// [`train_static_envelope`] from a position table: every node's static response.
-fn table_static_envelope(
-    model: &ModalModel,
-    points: &TrackedPoints,
-    table: &crate::model::train::PositionLoad,
-) -> Vec<f64> {
-    let n = model.modes();
-    let np = points.x.len();
-    let m = points.moments;
-    let mut envelope = vec![f64::NEG_INFINITY; np];
-    let mut q = vec![0.0; n];
-    let mut w = vec![0.0; np];
-    for row in table.data.chunks_exact(table.width) {
-        for i in 0..n {
-            q[i] = row[i] / (model.omega[i] * model.omega[i]);
-        }
-        for (p, wp) in w.iter_mut().enumerate() {
-            *wp = crate::stepper::dot(&points.phi[p * n..(p + 1) * n], &q);
-        }
-        for (wp, e) in w[np - m..].iter_mut().zip(&row[n..]) {
-            *wp += e;
-        }
-        for (e, wp) in envelope.iter_mut().zip(&w) {
-            *e = e.max(-wp);
-        }
-    }
-    envelope
-}

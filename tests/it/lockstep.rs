@@ -181,13 +181,19 @@ fn trains_of_axle_loads_match_the_scalar_engine() {
         ),
     ];
     let mut identical = (0, 0);
-    for (label, structure, axes) in cases {
-        let text = format!(
-            "{structure}[car]\nmodel = \"train\"\n[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 2e-3\n[sweep]\n{axes}\n"
-        );
-        let (same, all) =
-            assert_engines_agree(&format!("trains on the {label}"), &text, COUPLED_TOL);
-        identical = (identical.0 + same, identical.1 + all);
+    // Both integrators: the exact one (the default of trains) and Newmark.
+    for integrator in ["exact", "newmark"] {
+        for (label, structure, axes) in &cases {
+            let text = format!(
+                "{structure}[car]\nmodel = \"train\"\n[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 2e-3\nintegrator = \"{integrator}\"\n[sweep]\n{axes}\n"
+            );
+            let (same, all) = assert_engines_agree(
+                &format!("trains on the {label}, {integrator}"),
+                &text,
+                COUPLED_TOL,
+            );
+            identical = (identical.0 + same, identical.1 + all);
+        }
     }
     eprintln!("bit for bit the same: {} of {}", identical.0, identical.1);
 }

@@ -15,6 +15,7 @@ mod cli;
 mod converge;
 mod coupling;
 mod en1991;
+mod exact;
 mod faults;
 mod fe_beam;
 mod fryba;

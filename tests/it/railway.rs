@@ -190,9 +190,16 @@ fn two_span_beam_modes_and_the_en1991_cutoff() {
 
 #[test]
 fn the_gpu_runs_hslm_trains_as_the_cpu_does() {
+    // Both integrators: the exact one (the default of trains) and Newmark.
+    for integrator in ["exact", "newmark"] {
+        gpu_runs_hslm_trains_as_the_cpu_does(integrator);
+    }
+}
+
+fn gpu_runs_hslm_trains_as_the_cpu_does(integrator: &str) {
     let Some(g) = crate::gpu::open() else { return };
-    let text = "[structure]\nkind = \"beam\"\nspans = [20.0, 20.0]\nelements_per_span = 10\nsection = { EI = 1.5e10, mass_per_length = 15000.0 }\nmodes = { up_to_hz = 30 }\ndamping_ratio = 0.01\n[car]\nmodel = \"train\"\n[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 2e-3\n[sweep]\ntrain = [\"HSLM-A1\", \"HSLM-A6\", \"HSLM-A10\"]\nspeed_kmh = [150, 250, 330, 400]\n[output]\nmonitor = [7.5]\n";
-    let s = sweep(text);
+    let text = format!("[structure]\nkind = \"beam\"\nspans = [20.0, 20.0]\nelements_per_span = 10\nsection = {{ EI = 1.5e10, mass_per_length = 15000.0 }}\nmodes = {{ up_to_hz = 30 }}\ndamping_ratio = 0.01\n[car]\nmodel = \"train\"\n[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 2e-3\nintegrator = \"{integrator}\"\n[sweep]\ntrain = [\"HSLM-A1\", \"HSLM-A6\", \"HSLM-A10\"]\nspeed_kmh = [150, 250, 330, 400]\n[output]\nmonitor = [7.5]\n");
+    let s = sweep(&text);
     let cpu = run_sweep(&s, 0).unwrap().results;
     let mut exec = Executor::Gpu {
         gpu: Box::new(g),

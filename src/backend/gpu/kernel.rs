@@ -18,6 +18,7 @@ pub const KERNEL_SOURCE: &str = concat!(
     include_str!("../../../shaders/step/contact_terms.wgsl"),
     include_str!("../../../shaders/step/coupling.wgsl"),
     include_str!("../../../shaders/step/newmark.wgsl"),
+    include_str!("../../../shaders/step/recurrence.wgsl"),
     include_str!("../../../shaders/step/metrics.wgsl"),
     include_str!("../../../shaders/step/sprung.wgsl"),
     include_str!("../../../shaders/step/main.wgsl"),
@@ -149,6 +150,7 @@ fn hermite_of(model: &ModalModel) -> HermiteShapes {
 pub(super) fn model_buffer(
     sweep: &Sweep,
     points: &TrackedPoints,
+    trains: &[crate::model::train::TrainLoads],
 ) -> (Vec<f64>, Vec<u32>, Vec<(String, usize)>) {
     let m = &sweep.modal_model;
     let h = hermite_of(m);
@@ -266,7 +268,6 @@ pub(super) fn model_buffer(
     consts.push(("LENGTH".into(), data.len()));
     data.push(m.length);
     // Trains: per train [table offset, contacts], then each table: offsets, rails, forces.
-    let trains = sweep.train_loads();
     consts.push(("TRAIN_TABLE".into(), data.len()));
     let head = data.len();
     data.resize(head + 2 * trains.len(), 0.0);
@@ -276,6 +277,19 @@ pub(super) fn model_buffer(
         data.extend(&t.offset);
         data.extend(t.rail.iter().map(|&r| r as f64));
         data.extend(&t.force);
+    }
+    // The exact integrator's position tables (`model::train::PositionLoad`, the CPU's):
+    // per train [table offset, node spacing, nodes], then each table, N + NM values a node.
+    consts.push(("POSITION_TABLE".into(), data.len()));
+    let head = data.len();
+    data.resize(head + 3 * trains.len(), 0.0);
+    for (k, t) in trains.iter().enumerate() {
+        if let Some(p) = &t.position_load {
+            data[head + 3 * k] = data.len() as f64;
+            data[head + 3 * k + 1] = p.ds;
+            data[head + 3 * k + 2] = p.nodes as f64;
+            data.extend(&p.data);
+        }
     }
     (data, bins, consts)
 }
@@ -298,7 +312,7 @@ pub(super) fn shader_source<R: Real>(
         (s.tolerance, s.tolerance_floor)
     };
     let mut c = String::new();
-    for (name, v) in constants(n, points.x.len(), variant, model_consts) {
+    for (name, v) in constants(n, points.x.len(), variant, exact_trains(sweep), model_consts) {
         c.push_str(&format!("const {name}: u32 = {v}u;\n"));
     }
     c.push_str(&format!(
@@ -325,6 +339,7 @@ pub(super) fn shader_source<R: Real>(
             "{{TRAIN}}",
             flag(sweep.vehicle.kind == crate::model::vehicle::VehicleKind::Train),
         )
+        .replace("{{EXACT}}", flag(exact_trains(sweep)))
         .replace("{{SPRUNG}}", flag(variant.is_sprung()))
         .replace("{{ROUGH}}", flag(!sweep.track.is_smooth()))
         .replace("{{CONSTS}}", &c)
@@ -336,15 +351,23 @@ fn constants(
     n: usize,
     np: usize,
     variant: Variant,
+    exact: bool,
     model_consts: &[(String, usize)],
 ) -> Vec<(String, usize)> {
     let mut v: Vec<(String, usize)> = model_consts.to_vec();
     let nm = model_consts.iter().find(|c| c.0 == "NM").map_or(0, |c| c.1);
-    v.extend(Layouts::new(n, np, nm, variant.sprung).constants());
+    v.extend(Layouts::new(n, np, nm, variant.sprung, exact).constants());
     v.push(("NC_N".into(), variant.contacts.max(1) * n));
     v.push(("NC_NM".into(), variant.contacts.max(1) * nm.max(1)));
     v.push(("NM1".into(), nm.max(1)));
     v
+}
+
+/// Trains of axle loads under the exact integrator: the kernel's `EXACT` (the scenarios'
+/// recurrences in their parameters, the loads from the model buffer's position tables).
+pub(super) fn exact_trains(sweep: &Sweep) -> bool {
+    sweep.vehicle.kind == crate::model::vehicle::VehicleKind::Train
+        && sweep.settings.integrator == crate::config::Integrator::Exact
 }
 
 /// The per-dispatch uniform; its layout is checked against `struct Chunk` of the kernel
@@ -368,7 +391,8 @@ pub struct ChunkUniform {
 pub fn kernel_source(sweep: &Sweep, precision: super::Precision) -> (String, Vec<(String, usize)>) {
     let points = TrackedPoints::new(&sweep.modal_model, &sweep.monitor);
     let input = crate::batch::ScenarioBatch::from_sweep(sweep, 0..1).input(sweep, 0);
-    let (_, _, consts) = model_buffer(sweep, &points);
+    let trains = crate::stepper::train_loads(sweep, &sweep.modal_model, &points);
+    let (_, _, consts) = model_buffer(sweep, &points, &trains);
     let m = &sweep.modal_model;
     let variant = if input.vehicle.needs_sprung_stepper() {
         Variant::of_sprung(&SprungTrain::new(&input.vehicle, &m.rails), m.length)
@@ -380,5 +404,6 @@ pub fn kernel_source(sweep: &Sweep, precision: super::Precision) -> (String, Vec
         super::Precision::F32 => shader_source::<f32>(sweep, &points, variant, damped, &consts),
         super::Precision::F64 => shader_source::<f64>(sweep, &points, variant, damped, &consts),
     };
-    (src, constants(m.modes(), points.x.len(), variant, &consts))
+    let exact = exact_trains(sweep);
+    (src, constants(m.modes(), points.x.len(), variant, exact, &consts))
 }

@@ -78,7 +78,7 @@ layout! {
     /// `sw_*` (per wheel, sc = wheels) fields hold a sprung train and what the CPU's
     /// sprung stepper derives from it once per scenario (Â⁻¹, a_c = Â⁻¹ l_c, H), each
     /// vehicle block padded to vd DOFs and vc wheels.
-    ParamLayout(sv, sc, sd, vd, vc) as "P" {
+    ParamLayout(sv, sc, sd, vd, vc, nr) as "P" {
         speed: 1,
         zeta: 1,
         steps: 1,
@@ -97,6 +97,9 @@ layout! {
         prescribed: MAX_CONTACTS,
         /// `model = "train"`: the train's index in the model buffer's train table.
         train: 1,
+        /// The exact integrator: each mode's recurrence (`stepper::recurrence`), a, b, c, d,
+        /// a_v, b_v, c_v, d_v for mode i at recurrence + 8 i (nr = 8 N; 0 under Newmark).
+        recurrence: nr,
         /// Sprung trains: vehicles and wheels of this scenario's train.
         sprung_vehicles: 1,
         sprung_wheels: 1,
@@ -211,9 +214,9 @@ pub struct Layouts {
 }
 
 impl Layouts {
-    /// For `n` modes, `np` tracked points (`nm` of them moments) and a sprung train of
-    /// `sprung`'s sizes.
-    pub fn new(n: usize, np: usize, nm: usize, sprung: SprungDims) -> Layouts {
+    /// For `n` modes, `np` tracked points (`nm` of them moments), a sprung train of
+    /// `sprung`'s sizes, and trains of axle loads under the `exact` integrator or not.
+    pub fn new(n: usize, np: usize, nm: usize, sprung: SprungDims, exact: bool) -> Layouts {
         let d = sprung;
         Layouts {
             params: ParamLayout::new(
@@ -222,6 +225,7 @@ impl Layouts {
                 d.dofs,
                 d.vehicle_dofs,
                 d.vehicle_wheels,
+                if exact { 8 * n } else { 0 },
             ),
             state: StateLayout::new(n, d.dofs, d.wheels, d.on_structure, nm),
             metrics: MetricLayout::new(np),
@@ -255,7 +259,7 @@ mod tests {
         let s = StateLayout::new(8, 0, 0, 0, 0);
         assert_eq!((s.q, s.qd, s.qdd, s.y), (0, 8, 16, 24));
         assert_eq!(s.stride, 24 + 3 * MAX_DOFS + 4 * MAX_CONTACTS);
-        let p = ParamLayout::new(0, 0, 0, 0, 0);
+        let p = ParamLayout::new(0, 0, 0, 0, 0, 0);
         assert_eq!(p.mass, 5);
         assert_eq!(p.lever + MAX_CONTACTS * MAX_DOFS, p.stiff);
         let m = MetricLayout::new(6);

@@ -62,6 +62,7 @@ impl<'a> PreparedGpu<'a> {
         gpu: &'a Gpu,
         sweep: &Sweep,
         points: &TrackedPoints,
+        trains: &[crate::model::train::TrainLoads],
         precision: Precision,
     ) -> Result<PreparedGpu<'a>> {
         if precision == Precision::F64 && !gpu.has_f64 {
@@ -72,7 +73,7 @@ impl<'a> PreparedGpu<'a> {
                 format!("f32: the adapter {} has no SHADER_F64", gpu.adapter_name),
             )));
         }
-        let (model_data, bins, model_consts) = model_buffer(sweep, points);
+        let (model_data, bins, model_consts) = model_buffer(sweep, points, trains);
         let bytes = match precision {
             Precision::F32 => bytemuck::cast_slice(&to_real::<f32>(&model_data)).to_vec(),
             Precision::F64 => bytemuck::cast_slice(&model_data).to_vec(),
@@ -170,7 +171,14 @@ impl<'a> PreparedGpu<'a> {
         let mut stats = GpuStats::default();
         for same in order.chunk_by(|&a, &b| variants[a] == variants[b]) {
             let variant = variants[same[0]];
-            let layouts = Layouts::new(self.modes, points.x.len(), points.moments, variant.sprung);
+            let exact = super::kernel::exact_trains(sweep);
+            let layouts = Layouts::new(
+                self.modes,
+                points.x.len(),
+                points.moments,
+                variant.sprung,
+                exact,
+            );
             let (st, ps, ms) = (
                 layouts.state.stride,
                 layouts.params.stride,
@@ -302,6 +310,19 @@ impl<'a> PreparedGpu<'a> {
             p[pl.steps] = batch.steps[j] as f64;
             p[pl.wheel_load] = scenarios.wheels[j].0;
             p[pl.train] = batch.train_of(sweep, j).unwrap_or(0) as f64;
+            if pl.recurrence < pl.sprung_vehicles {
+                // The exact integrator: each mode's recurrence for the scenario's ζ and dt.
+                let dt = sweep.settings.newmark.dt;
+                for (i, &w) in sweep.modal_model.omega.iter().enumerate() {
+                    let r = crate::stepper::recurrence::ModalRecurrence::new(
+                        w,
+                        batch.damping_ratio[j],
+                        dt,
+                    );
+                    p[pl.recurrence + 8 * i..pl.recurrence + 8 * (i + 1)]
+                        .copy_from_slice(&[r.a, r.b, r.c, r.d, r.a_v, r.b_v, r.c_v, r.d_v]);
+                }
+            }
             m[ml.loss_time] = -1.0;
             m[ml.nonfinite] = -1.0;
             // At t = 0 the structure is at rest: w = 0 at every point (as the CPU records).
