@@ -88,6 +88,14 @@ pub(super) fn build_solver(
         (RawDt::Seconds(dt), None) => *dt,
         (RawDt::Word(_), None) => unreachable!("checked above"),
     };
+    if integrator == Integrator::Exact {
+        not_used(
+            file,
+            "solver.newmark",
+            &r.newmark,
+            "the exact integrator has no γ, β (integrator = \"newmark\" takes them)",
+        )?;
+    }
     let newmark = match &r.newmark {
         None => Newmark::average_acceleration(dt),
         Some(nm) => Newmark::new(

@@ -194,8 +194,21 @@ fn auto_dt_samples_the_highest_mode_twenty_times_a_period() {
 
 #[test]
 fn the_exact_integrator_is_for_prescribed_loads_only() {
-    assert_refused(&[(
-        paper_car("iterative", "", "integrator = \"exact\"\n", "speed = [1.0]"),
-        "solver.integrator",
-    )]);
+    let train = "[structure]\nkind = \"simply_supported\"\nlength = 10\nEI = 1e7\nmass_per_length = 1000\nmodes = 3\n[car]\nmodel = \"train\"\ntrain = \"HSLM-A1\"\n[motion]\nspeed = 50\n[solver]\ndt = 1e-3\n";
+    assert_refused(&[
+        (
+            paper_car("iterative", "", "integrator = \"exact\"\n", "speed = [1.0]"),
+            "solver.integrator",
+        ),
+        // Newmark's γ, β mean nothing to it.
+        (
+            format!("{train}newmark = {{ gamma = 0.5, beta = 0.25 }}\n"),
+            "solver.newmark",
+        ),
+    ]);
+    // With integrator = "newmark" they are taken.
+    let s = sweep(&format!(
+        "{train}integrator = \"newmark\"\nnewmark = {{ gamma = 0.6, beta = 0.3025 }}\n"
+    ));
+    assert_eq!(s.settings.newmark.gamma, 0.6);
 }
