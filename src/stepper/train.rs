@@ -20,8 +20,10 @@ use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes
 use crate::model::train::{PositionLoad, TrainLoads};
 
 /// Position-table nodes per step of the sweep's slowest scenario: the table's own
-/// interpolation error is then 1/16 of the time sampling's, which it adds to.
-pub const NODES_PER_STEP: f64 = 4.0;
+/// interpolation error is then at most a quarter of the time sampling's, which it adds to
+/// (on the railway bench, 4 nodes a step gave 0.307 % in the worst train's peak against
+/// dt/4, 2 gave 0.310 %, 1 gave 0.317 %: half the table's cost for 0.003 %).
+pub const NODES_PER_STEP: f64 = 2.0;
 /// The most memory one train's position table takes; past it the nodes are spaced wider
 /// (on a crawl so slow that even then they are far finer than a mode's half-wave).
 pub const MAX_POSITION_LOAD_BYTES: usize = 64 << 20;
