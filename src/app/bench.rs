@@ -170,7 +170,9 @@ pub fn bench(
         evals = profile_evaluations(&sweep);
     }
     let railway = if case == BenchCase::Railway {
-        Some(railway_check(&sweep, scenarios, exec, &outcome, &t, repeats)?)
+        Some(railway_check(
+            &sweep, scenarios, exec, &outcome, &t, repeats,
+        )?)
     } else {
         None
     };
@@ -219,10 +221,8 @@ fn railway_check(
     exact_timing: &crate::backend::RunTiming,
     repeats: usize,
 ) -> Result<RailwayCheck> {
-    let text = BENCH_RAILWAY_SWEEP.replace(
-        "\n[solver]\n",
-        "\n[solver]\nintegrator = \"newmark\"\n",
-    );
+    let text =
+        BENCH_RAILWAY_SWEEP.replace("\n[solver]\n", "\n[solver]\nintegrator = \"newmark\"\n");
     let newmark_sweep = resized(
         Sweep::from_str(&text, Path::new("sweeps/bench/bench-railway.toml"))?,
         scenarios,
@@ -237,7 +237,11 @@ fn railway_check(
     let errors = |run: &crate::backend::RunOutcome| -> (f64, f64) {
         let peaks = |r: &crate::metrics::ScenarioResult| -> Vec<f64> {
             let m = &r.metrics;
-            m.max_down.iter().chain(&m.max_deck_accel).copied().collect()
+            m.max_down
+                .iter()
+                .chain(&m.max_deck_accel)
+                .copied()
+                .collect()
         };
         let mut scenario = 0.0f64;
         let count = trains.iter().max().map_or(0, |t| t + 1);
@@ -255,7 +259,11 @@ fn railway_check(
         }
         let peak = train_peaks
             .iter()
-            .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs() / y.abs().max(1e-300)))
+            .flat_map(|(a, b)| {
+                a.iter()
+                    .zip(b)
+                    .map(|(x, y)| (x - y).abs() / y.abs().max(1e-300))
+            })
             .fold(0.0, f64::max);
         (peak, scenario)
     };

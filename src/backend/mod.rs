@@ -315,7 +315,8 @@ impl Prepared<'_> {
         let (metrics, stats) = match &self.kind {
             PreparedKind::States(states) => return run_states(states, batch, progress),
             PreparedKind::Cpu(c) => {
-                let (m, lane_steps) = c.run(self.sweep, &self.points, &self.trains, batch, progress);
+                let (m, lane_steps) =
+                    c.run(self.sweep, &self.points, &self.trains, batch, progress);
                 (
                     m,
                     BatchStats {

@@ -18,8 +18,8 @@ mod sprung;
 pub(crate) use sprung::{
     MAX_VEHICLE_DOFS, VehicleTerms, contact_g, solve_coupled_system, vehicle_of, vehicle_terms,
 };
-pub mod static_solve;
 pub mod recurrence;
+pub mod static_solve;
 mod train;
 pub use train::{node_spacing, position_load, train_loads};
 

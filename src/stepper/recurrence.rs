@@ -132,7 +132,12 @@ mod tests {
         ] {
             let c = ModalRecurrence::new(omega, zeta, dt);
             let x = by_exponential(omega, zeta, dt);
-            let scale_q = [1.0, 1.0 / omega, 1.0 / (omega * omega), 1.0 / (omega * omega)];
+            let scale_q = [
+                1.0,
+                1.0 / omega,
+                1.0 / (omega * omega),
+                1.0 / (omega * omega),
+            ];
             let got = [c.a, c.b, c.c, c.d];
             let want = [x.a, x.b, x.c, x.d];
             for j in 0..4 {

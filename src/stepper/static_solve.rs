@@ -136,4 +136,3 @@ pub fn train_static_envelope(
     }
     envelope
 }
-

@@ -83,7 +83,12 @@ pub fn position_load(
     impl ShapeVisitor for Build<'_> {
         type Output = PositionLoad;
         fn visit<S: ShapeEval>(self, shapes: &S) -> PositionLoad {
-            let Build { model, m, loads, ds } = self;
+            let Build {
+                model,
+                m,
+                loads,
+                ds,
+            } = self;
             let n = model.modes();
             let width = n + m;
             let reach = loads.length() + model.length;
@@ -140,6 +145,56 @@ pub fn position_load(
     )
 }
 
+/// A train scenario's metrics at its start: the points at rest (`wpoint`), and the axle
+/// loads, which are constant, once as the contact columns.
+fn start_metrics(
+    loads: &TrainLoads,
+    settings: &SolverSettings,
+    wpoint: &[f64],
+) -> MetricsAccumulator {
+    let nc = loads.contacts();
+    let mut acc = MetricsAccumulator::new(wpoint.len(), loads.mean_wheel_load(), settings.contact);
+    acc.record_points(wpoint);
+    let start_x: Vec<f64> = loads.offset.iter().map(|o| -o).collect();
+    acc.record_contacts(
+        0.0,
+        0.0,
+        &loads.force,
+        &vec![1.0; nc],
+        &vec![true; nc],
+        &start_x,
+    );
+    acc
+}
+
+/// What a train scenario shows its observer at a step: the modes and the points (no
+/// vehicle, no contact terms).
+fn train_snapshot<'a>(
+    time: f64,
+    step: usize,
+    q: &'a [f64],
+    qd: &'a [f64],
+    omega: &'a [f64],
+    point_deflection: &'a [f64],
+) -> Snapshot<'a> {
+    Snapshot {
+        time,
+        step,
+        contact_x: &[],
+        elevation: &[],
+        contact_phi: &[],
+        q,
+        qd,
+        omega,
+        y: &[],
+        ydd: &[],
+        force: &[],
+        wheels: &[],
+        point_deflection,
+        iterations: 1,
+    }
+}
+
 /// The time loop of one train scenario under the exact integrator (chosen by
 /// `run_vehicle` where the train has its position table): each mode by its recurrence,
 /// the load linear between the steps' samples of the table.
@@ -156,7 +211,6 @@ pub(super) fn simulate_train_exact<O: Observer>(
     let dt = settings.newmark.dt;
     let v = input.speed;
     let np = points.x.len();
-    let nc = loads.contacts();
     // --- set-up (allocations happen here, once per scenario) ---
     let zeta = input.damping_ratio;
     let recurrence: Vec<ModalRecurrence<f64>> = model
@@ -174,33 +228,20 @@ pub(super) fn simulate_train_exact<O: Observer>(
     let mut wpoint = padded(np);
     let mut apoint = padded(points.deflection_points());
     let first = np - points.moments;
-    let wheels = vec![1.0; nc];
-    let active = vec![true; nc];
-    let mut acc = MetricsAccumulator::new(np, loads.mean_wheel_load(), settings.contact);
     // The structure starts at rest, the train's front at the structure's start.
-    acc.record_points(&wpoint);
-    let start_x: Vec<f64> = loads.offset.iter().map(|o| -o).collect();
-    acc.record_contacts(0.0, 0.0, &loads.force, &wheels, &active, &start_x);
+    let mut acc = start_metrics(loads, settings, &wpoint);
     table.lookup(0.0, &mut row);
     load.copy_from_slice(&row[..n]);
     macro_rules! snapshot {
         ($time:expr, $step:expr) => {
-            observer.record(&Snapshot {
-                time: $time,
-                step: $step,
-                contact_x: &[],
-                elevation: &[],
-                contact_phi: &[],
-                q: &q,
-                qd: &qd,
-                omega: &model.omega,
-                y: &[],
-                ydd: &[],
-                force: &[],
-                wheels: &[],
-                point_deflection: &wpoint,
-                iterations: 1,
-            })
+            observer.record(&train_snapshot(
+                $time,
+                $step,
+                &q,
+                &qd,
+                &model.omega,
+                &wpoint,
+            ))
         };
     }
     if O::ACTIVE {
@@ -270,33 +311,19 @@ pub(super) fn simulate_train<S: ShapeEval, O: Observer>(
     let mut wpoint = padded(np);
     // Accelerations at the deflection points only (not of the moment rows).
     let mut apoint = padded(points.deflection_points());
-    let wheels = vec![1.0; nc];
-    let active = vec![true; nc];
-    let mut acc = MetricsAccumulator::new(np, loads.mean_wheel_load(), settings.contact);
     // The structure starts at rest with no axle on it: q̈ = 0.
-    acc.record_points(&wpoint);
-    // The axle loads are constant: the contact columns report them once.
-    let start_x: Vec<f64> = loads.offset.iter().map(|o| -o).collect();
-    acc.record_contacts(0.0, 0.0, &loads.force, &wheels, &active, &start_x);
+    let mut acc = start_metrics(loads, settings, &wpoint);
     let (mut lo, mut hi) = (0, 0);
     macro_rules! snapshot {
         ($time:expr, $step:expr) => {
-            observer.record(&Snapshot {
-                time: $time,
-                step: $step,
-                contact_x: &[],
-                elevation: &[],
-                contact_phi: &[],
-                q: &q,
-                qd: &qd,
-                omega: &model.omega,
-                y: &[],
-                ydd: &[],
-                force: &[],
-                wheels: &[],
-                point_deflection: &wpoint,
-                iterations: 1,
-            })
+            observer.record(&train_snapshot(
+                $time,
+                $step,
+                &q,
+                &qd,
+                &model.omega,
+                &wpoint,
+            ))
         };
     }
     if O::ACTIVE {

@@ -4,50 +4,20 @@
 //! Newmark at a very small step, by superposition of single axles, and for its dt = "auto"
 //! rule and its refusals.
 use crate::common::*;
+use crate::railway::{L, fryba_w_mid, omega, simply_supported};
 use std::f64::consts::PI;
 use vbisweep::analysis::history::scenario_history;
 use vbisweep::backend::run_sweep;
 use vbisweep::config::{Integrator, Sweep};
 
-const L: f64 = 10.0;
-const EI: f64 = 1.0e7;
-const M: f64 = 1000.0;
-
-fn omega(i: usize) -> f64 {
-    (i as f64 * PI / L).powi(2) * (EI / M).sqrt()
-}
-
-/// A sweep over the simple span with a train file of `axles` (offset, load).
+/// A sweep over the railway tests' simple span (`modes` modes) with a train file of
+/// `axles` (offset, load).
 fn train_sweep(tag: &str, axles: &[(f64, f64)], modes: usize, body: &str) -> Sweep {
-    let dir = temp_dir(tag);
-    let mut csv = String::from("offset,load\n");
-    for (o, p) in axles {
-        csv.push_str(&format!("{o},{p}\n"));
-    }
-    std::fs::write(dir.join("train.csv"), csv).unwrap();
     let text = format!(
-        "[structure]\nkind = \"simply_supported\"\nlength = {L}\nEI = {EI}\nmass_per_length = {M}\nmodes = {modes}\n[car]\nmodel = \"train\"\ntrain = \"train.csv\"\n{body}"
+        "{}[car]\nmodel = \"train\"\ntrain = \"train.csv\"\n{body}",
+        simply_supported(modes)
     );
-    let path = dir.join("sweep.toml");
-    std::fs::write(&path, text).unwrap();
-    Sweep::from_file(&path).unwrap_or_else(|e| panic!("bad test sweep: {e}"))
-}
-
-/// Mid-span deflection of the undamped span under one force P entering at t = 0 (Fryba,
-/// *Vibration of solids and structures under moving loads*, ch. 1), with `modes` modes.
-fn fryba_w_mid(t: f64, v: f64, p: f64, modes: usize) -> f64 {
-    if !(0.0..=L / v).contains(&t) {
-        return 0.0;
-    }
-    let a = (2.0 / (M * L)).sqrt();
-    (1..=modes)
-        .map(|i| {
-            let w = omega(i);
-            let big = i as f64 * PI * v / L;
-            let q = -p * a / (w * w - big * big) * ((big * t).sin() - big / w * (w * t).sin());
-            a * (i as f64 * PI / 2.0).sin() * q
-        })
-        .sum()
+    crate::railway::train_sweep(tag, axles, &text)
 }
 
 #[test]
@@ -115,7 +85,11 @@ fn a_train_is_its_axles_superposed() {
     let mut worst = 0.0f64;
     for (j, &wj) in w.iter().enumerate() {
         let aj = a.get(j).copied().unwrap_or(0.0);
-        let bj = if j >= k { b.get(j - k).copied().unwrap_or(0.0) } else { 0.0 };
+        let bj = if j >= k {
+            b.get(j - k).copied().unwrap_or(0.0)
+        } else {
+            0.0
+        };
         worst = worst.max((wj - aj - bj).abs());
     }
     assert!(w.len() > 1000);
@@ -182,14 +156,20 @@ fn auto_dt_samples_the_highest_mode_twenty_times_a_period() {
         "exact-fast",
         &[(0.0, 1e5)],
         1,
-        &format!("[motion]\nspeed = {}\n[solver]\ndt = \"auto\"\n", 3.0 * L * omega(1) / PI),
+        &format!(
+            "[motion]\nspeed = {}\n[solver]\ndt = \"auto\"\n",
+            3.0 * L * omega(1) / PI
+        ),
     );
     let a = fast.auto_dt.unwrap();
     assert_eq!(
         a.governed_by,
         vbisweep::config::timestep::Governing::LoadPassage
     );
-    assert!(rel(a.highest_frequency_hz, 1.5 * omega(1) / PI) < 1e-9, "{a:?}");
+    assert!(
+        rel(a.highest_frequency_hz, 1.5 * omega(1) / PI) < 1e-9,
+        "{a:?}"
+    );
 }
 
 #[test]

@@ -10,16 +10,16 @@ use vbisweep::backend::gpu::Precision;
 use vbisweep::backend::{Executor, run_sweep, run_sweep_on};
 use vbisweep::config::Sweep;
 
-const L: f64 = 10.0;
-const EI: f64 = 1.0e7;
-const M: f64 = 1000.0;
+pub(crate) const L: f64 = 10.0;
+pub(crate) const EI: f64 = 1.0e7;
+pub(crate) const M: f64 = 1000.0;
 
-fn omega(i: usize) -> f64 {
+pub(crate) fn omega(i: usize) -> f64 {
     (i as f64 * PI / L).powi(2) * (EI / M).sqrt()
 }
 
 /// Writes a train file and a sweep using it into a fresh folder; returns the sweep.
-fn train_sweep(tag: &str, axles: &[(f64, f64)], body: &str) -> Sweep {
+pub(crate) fn train_sweep(tag: &str, axles: &[(f64, f64)], body: &str) -> Sweep {
     let dir = temp_dir(tag);
     let mut csv = String::from("offset,load\n");
     for (o, p) in axles {
@@ -31,14 +31,14 @@ fn train_sweep(tag: &str, axles: &[(f64, f64)], body: &str) -> Sweep {
     Sweep::from_file(&path).unwrap_or_else(|e| panic!("bad test sweep: {e}"))
 }
 
-fn simply_supported(modes: usize) -> String {
+pub(crate) fn simply_supported(modes: usize) -> String {
     format!(
         "[structure]\nkind = \"simply_supported\"\nlength = {L}\nEI = {EI}\nmass_per_length = {M}\nmodes = {modes}\n"
     )
 }
 
 /// Mid-span deflection of the undamped beam under one force P entering at t = 0 (Fryba).
-fn fryba_w_mid(t: f64, v: f64, p: f64, modes: usize) -> f64 {
+pub(crate) fn fryba_w_mid(t: f64, v: f64, p: f64, modes: usize) -> f64 {
     if !(0.0..=L / v).contains(&t) {
         return 0.0;
     }
@@ -198,7 +198,9 @@ fn the_gpu_runs_hslm_trains_as_the_cpu_does() {
 
 fn gpu_runs_hslm_trains_as_the_cpu_does(integrator: &str) {
     let Some(g) = crate::gpu::open() else { return };
-    let text = format!("[structure]\nkind = \"beam\"\nspans = [20.0, 20.0]\nelements_per_span = 10\nsection = {{ EI = 1.5e10, mass_per_length = 15000.0 }}\nmodes = {{ up_to_hz = 30 }}\ndamping_ratio = 0.01\n[car]\nmodel = \"train\"\n[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 2e-3\nintegrator = \"{integrator}\"\n[sweep]\ntrain = [\"HSLM-A1\", \"HSLM-A6\", \"HSLM-A10\"]\nspeed_kmh = [150, 250, 330, 400]\n[output]\nmonitor = [7.5]\n");
+    let text = format!(
+        "[structure]\nkind = \"beam\"\nspans = [20.0, 20.0]\nelements_per_span = 10\nsection = {{ EI = 1.5e10, mass_per_length = 15000.0 }}\nmodes = {{ up_to_hz = 30 }}\ndamping_ratio = 0.01\n[car]\nmodel = \"train\"\n[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 2e-3\nintegrator = \"{integrator}\"\n[sweep]\ntrain = [\"HSLM-A1\", \"HSLM-A6\", \"HSLM-A10\"]\nspeed_kmh = [150, 250, 330, 400]\n[output]\nmonitor = [7.5]\n"
+    );
     let s = sweep(&text);
     let cpu = run_sweep(&s, 0).unwrap().results;
     let mut exec = Executor::Gpu {

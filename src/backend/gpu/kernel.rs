@@ -312,7 +312,13 @@ pub(super) fn shader_source<R: Real>(
         (s.tolerance, s.tolerance_floor)
     };
     let mut c = String::new();
-    for (name, v) in constants(n, points.x.len(), variant, exact_trains(sweep), model_consts) {
+    for (name, v) in constants(
+        n,
+        points.x.len(),
+        variant,
+        exact_trains(sweep),
+        model_consts,
+    ) {
         c.push_str(&format!("const {name}: u32 = {v}u;\n"));
     }
     c.push_str(&format!(
@@ -405,5 +411,8 @@ pub fn kernel_source(sweep: &Sweep, precision: super::Precision) -> (String, Vec
         super::Precision::F64 => shader_source::<f64>(sweep, &points, variant, damped, &consts),
     };
     let exact = exact_trains(sweep);
-    (src, constants(m.modes(), points.x.len(), variant, exact, &consts))
+    (
+        src,
+        constants(m.modes(), points.x.len(), variant, exact, &consts),
+    )
 }

@@ -264,6 +264,31 @@ pub(crate) fn run_train_group<S: ShapeEval, V: pulp::Simd>(
     drive(&mut lanes, &mut acc, g.order.len(), g.progress)
 }
 
+/// Lane `l`'s start as the scalar train steppers record it: the structure at rest
+/// (`wpoint`), and the axle loads, which are constant, once as the contact columns.
+fn record_start<V: pulp::Simd>(
+    simd: V,
+    acc: &mut LaneMetrics,
+    l: usize,
+    loads: &TrainLoads,
+    wpoint: &[L],
+) {
+    acc.reset(l, loads.mean_wheel_load());
+    let mut lane = [false; W];
+    lane[l] = true;
+    acc.record_points(simd, &lane, wpoint);
+    let lane_of = |v: f64| {
+        let mut x = L::ZERO;
+        x[l] = v;
+        x
+    };
+    let force: Vec<L> = loads.force.iter().map(|&f| lane_of(f)).collect();
+    let wheels = vec![L::splat(1.0); loads.contacts()];
+    let active = vec![[true; W]; loads.contacts()];
+    let x: Vec<L> = loads.offset.iter().map(|&o| lane_of(-o)).collect();
+    acc.record_contacts(&lane, &L::ZERO, 0.0, &force, &wheels, &active, &x);
+}
+
 /// The slice, its shapes and its lanes.
 struct Trains<'a, 'b, S, V> {
     simd: V,
@@ -287,21 +312,7 @@ impl<'b, S: ShapeEval, V: pulp::Simd> LaneSet for Trains<'_, 'b, S, V> {
         let index = input.train.expect("a train slice holds train scenarios");
         let loads = &g.trains[index];
         d.fill(g, l, k, input, loads);
-        acc.reset(l, loads.mean_wheel_load());
-        let mut lane = [false; W];
-        lane[l] = true;
-        acc.record_points(self.simd, &lane, &d.wpoint);
-        // The axle loads are constant: the contact columns take them once, at the start.
-        let lane_of = |v: f64| {
-            let mut x = L::ZERO;
-            x[l] = v;
-            x
-        };
-        let force: Vec<L> = loads.force.iter().map(|&f| lane_of(f)).collect();
-        let wheels = vec![L::splat(1.0); loads.contacts()];
-        let active = vec![[true; W]; loads.contacts()];
-        let x: Vec<L> = loads.offset.iter().map(|&o| lane_of(-o)).collect();
-        acc.record_contacts(&lane, &L::ZERO, 0.0, &force, &wheels, &active, &x);
+        record_start(self.simd, acc, l, loads, &d.wpoint);
         input.steps > 0
     }
 
@@ -484,20 +495,7 @@ impl<'b, V: pulp::Simd> LaneSet for ExactTrains<'_, 'b, V> {
         for w in &mut d.wpoint {
             w[l] = 0.0;
         }
-        acc.reset(l, loads.mean_wheel_load());
-        let mut lane = [false; W];
-        lane[l] = true;
-        acc.record_points(self.simd, &lane, &d.wpoint);
-        let lane_of = |v: f64| {
-            let mut x = L::ZERO;
-            x[l] = v;
-            x
-        };
-        let force: Vec<L> = loads.force.iter().map(|&f| lane_of(f)).collect();
-        let wheels = vec![L::splat(1.0); loads.contacts()];
-        let active = vec![[true; W]; loads.contacts()];
-        let x: Vec<L> = loads.offset.iter().map(|&o| lane_of(-o)).collect();
-        acc.record_contacts(&lane, &L::ZERO, 0.0, &force, &wheels, &active, &x);
+        record_start(self.simd, acc, l, loads, &d.wpoint);
         input.steps > 0
     }
 
