@@ -4,6 +4,7 @@
 use super::*;
 
 /// The `[solver]`: the coupling settings and the time step (chosen here when "auto").
+#[allow(clippy::too_many_arguments)]
 pub(super) fn build_solver(
     file: &str,
     r: &RawSolver,

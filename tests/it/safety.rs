@@ -392,7 +392,7 @@ fn messages_speak_the_sweep_file_s_words() {
         "{help}"
     );
     let help = String::from_utf8_lossy(&cli(&["bench", "--help"]).stdout).into_owned();
-    for case in ["paper", "plate", "hslm", "rail", "rough"] {
+    for case in ["paper", "plate", "hslm", "rail", "rough", "railway"] {
         assert!(help.contains(case), "{case}: {help}");
     }
     // A speed_kmh axis plotted against, and fixed by `where`.
