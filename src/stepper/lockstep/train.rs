@@ -204,22 +204,55 @@ fn step<S: ShapeEval, V: pulp::Simd>(
         *q = q1;
         finite_sum += q1;
     }
-    acc.record_solver(&d.clock.live, &[1; W], &[true; W]);
+    let points = g.points;
+    let state = StepEnd {
+        live: &d.clock.live,
+        finite_sum,
+        q: &d.q,
+        qdd: &d.qdd,
+        correction: &d.correction,
+    };
+    record_step(simd, points, n, state, &mut d.wpoint, &mut d.apoint, acc)
+}
+
+/// What a step of train lanes ends with, to record.
+struct StepEnd<'a> {
+    live: &'a Mask,
+    finite_sum: L,
+    q: &'a [L],
+    qdd: &'a [L],
+    /// The load effects' static correction.
+    correction: &'a [L],
+}
+
+/// The end of a step of train lanes (either integrator), as the scalar train steppers
+/// record it: the solver counts, the points (the effects with their correction) and the
+/// deck accelerations; returns which lanes' states are finite.
+#[inline(always)]
+fn record_step<V: pulp::Simd>(
+    simd: V,
+    points: &TrackedPoints,
+    n: usize,
+    end: StepEnd,
+    wpoint: &mut [L],
+    apoint: &mut [L],
+    acc: &mut LaneMetrics,
+) -> Mask {
+    acc.record_solver(end.live, &[1; W], &[true; W]);
     let mut finite = [false; W];
     let mut on = [false; W];
     for l in 0..W {
-        finite[l] = finite_sum[l].is_finite();
-        on[l] = d.clock.live[l] && finite[l];
+        finite[l] = end.finite_sum[l].is_finite();
+        on[l] = end.live[l] && finite[l];
     }
-    let points = g.points;
-    point_sums(&points.phi, n, &d.q, &mut d.wpoint);
-    let first = d.wpoint.len() - points.moments;
-    for (w, e) in d.wpoint[first..].iter_mut().zip(&d.correction) {
+    point_sums(&points.phi, n, end.q, wpoint);
+    let first = wpoint.len() - points.moments;
+    for (w, e) in wpoint[first..].iter_mut().zip(end.correction) {
         *w += *e;
     }
-    point_sums(&points.phi, n, &d.qdd, &mut d.apoint);
-    acc.record_points(simd, &on, &d.wpoint);
-    acc.record_point_accels(simd, &on, &d.apoint);
+    point_sums(&points.phi, n, end.qdd, apoint);
+    acc.record_points(simd, &on, wpoint);
+    acc.record_point_accels(simd, &on, apoint);
     finite
 }
 
@@ -430,23 +463,14 @@ fn step_exact<V: pulp::Simd>(
         d.load[i] = p1;
         finite_sum += q1;
     }
-    acc.record_solver(&d.clock.live, &[1; W], &[true; W]);
-    let mut finite = [false; W];
-    let mut on = [false; W];
-    for l in 0..W {
-        finite[l] = finite_sum[l].is_finite();
-        on[l] = d.clock.live[l] && finite[l];
-    }
-    let points = g.points;
-    point_sums(&points.phi, n, &d.q, &mut d.wpoint);
-    let first = d.wpoint.len() - points.moments;
-    for (w, e) in d.wpoint[first..].iter_mut().zip(&d.row[n..]) {
-        *w += *e;
-    }
-    point_sums(&points.phi, n, &d.qdd, &mut d.apoint);
-    acc.record_points(simd, &on, &d.wpoint);
-    acc.record_point_accels(simd, &on, &d.apoint);
-    finite
+    let state = StepEnd {
+        live: &d.clock.live,
+        finite_sum,
+        q: &d.q,
+        qdd: &d.qdd,
+        correction: &d.row[n..],
+    };
+    record_step(simd, g.points, n, state, &mut d.wpoint, &mut d.apoint, acc)
 }
 
 /// The slice and its exact-integrator lanes.
