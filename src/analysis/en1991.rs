@@ -223,6 +223,16 @@ const PEAK_SHARE: f64 = 0.7;
 
 /// Runs the check of `sweep` on `exec`.
 pub fn check(sweep: &Sweep, opts: &En1991Options, exec: &Executor) -> Result<En1991Report> {
+    if !sweep.bridges.is_empty() {
+        // The check and its report are one structure's: run it per bridge.
+        return Err(InputError::new(
+            sweep.file.display().to_string(),
+            "sweep.bridge",
+            "(a bridges file)",
+            "one structure: en1991 checks one bridge (give its spans and section in [structure]); `run` sweeps the file",
+        )
+        .into());
+    }
     let names = train_names(sweep)?;
     let speed_axis = sweep
         .axes

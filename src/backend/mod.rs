@@ -204,6 +204,20 @@ impl Executor {
             Executor::Cpu { threads, engine } => Some(cpu::PreparedCpu::new(*threads, *engine)?),
             Executor::Gpu { .. } => None,
         };
+        if !sweep.bridges.is_empty() {
+            // A bridge's tables are needed only while its scenarios run: each is prepared
+            // then (in id order the bridges come one after another) and dropped after.
+            return Ok(Prepared {
+                sweep,
+                points: TrackedPoints::new(&sweep.modal_model, &sweep.monitor),
+                kind: PreparedKind::Bridges {
+                    executor: self,
+                    pool,
+                },
+                trains: Vec::new(),
+                train_static: Vec::new(),
+            });
+        }
         if !sweep.states.is_empty() {
             let states = sweep
                 .states
@@ -270,6 +284,12 @@ enum PreparedKind<'a> {
     Gpu(Box<gpu::PreparedGpu<'a>>),
     /// One per structure state (`Sweep::states`).
     States(Vec<Prepared<'a>>),
+    /// A sweep over bridges (`Sweep::bridges`, each a state): a bridge is prepared when a
+    /// batch has its scenarios, on the one pool.
+    Bridges {
+        executor: &'a Executor,
+        pool: Option<cpu::PreparedCpu>,
+    },
 }
 
 /// A backend prepared for one sweep: run it on any number of batches.
@@ -290,6 +310,7 @@ impl Prepared<'_> {
             PreparedKind::Cpu(c) => c.threads(),
             PreparedKind::Gpu(_) => 1,
             PreparedKind::States(s) => s.first().map_or(1, |p| p.threads()),
+            PreparedKind::Bridges { pool, .. } => pool.as_ref().map_or(1, |p| p.threads()),
         }
     }
 
@@ -299,6 +320,10 @@ impl Prepared<'_> {
         match &self.kind {
             PreparedKind::Cpu(c) => c.install(f),
             PreparedKind::Gpu(_) => f(),
+            PreparedKind::Bridges { pool, .. } => match pool {
+                Some(p) => p.install(f),
+                None => f(),
+            },
             PreparedKind::States(s) => match s.first() {
                 Some(p) => p.install(f),
                 None => f(),
@@ -313,7 +338,17 @@ impl Prepared<'_> {
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<(Vec<ScenarioResult>, BatchStats)> {
         let (metrics, stats) = match &self.kind {
-            PreparedKind::States(states) => return run_states(states, batch, progress),
+            PreparedKind::States(states) => {
+                return run_states(batch, |k, b| states[k].run_with_progress(b, progress));
+            }
+            PreparedKind::Bridges { executor, pool } => {
+                let sweep = self.sweep;
+                return run_states(batch, |k, b| {
+                    executor
+                        .prepare_one(sweep.state(k), pool.as_ref())?
+                        .run_with_progress(b, progress)
+                });
+            }
             PreparedKind::Cpu(c) => {
                 let (m, lane_steps) =
                     c.run(self.sweep, &self.points, &self.trains, batch, progress);
@@ -465,18 +500,18 @@ impl Prepared<'_> {
 /// Runs each structure state's scenarios of `batch` on that state's prepared backend and
 /// puts the results back in batch order.
 fn run_states(
-    states: &[Prepared],
     batch: &ScenarioBatch,
-    progress: &(dyn Fn(usize) + Sync),
+    run: impl Fn(usize, &ScenarioBatch) -> Result<(Vec<ScenarioResult>, BatchStats)>,
 ) -> Result<(Vec<ScenarioResult>, BatchStats)> {
     let mut results: Vec<Option<ScenarioResult>> = (0..batch.len()).map(|_| None).collect();
     let mut stats = BatchStats::default();
-    for (k, state) in states.iter().enumerate() {
+    let count = batch.state.iter().max().map_or(0, |k| k + 1);
+    for k in 0..count {
         let js: Vec<usize> = (0..batch.len()).filter(|&j| batch.state[j] == k).collect();
         if js.is_empty() {
             continue;
         }
-        let (r, s) = state.run_with_progress(&batch.select(&js), progress)?;
+        let (r, s) = run(k, &batch.select(&js))?;
         stats.add(&s);
         for (j, r) in js.into_iter().zip(r) {
             results[j] = Some(r);

@@ -73,7 +73,7 @@ impl ScenarioBatch {
             let mut mass = base.mass;
             let mut spacing = base.axle_spacing;
             let mut stiffness = base.contact_stiffness;
-            let mut zeta = sweep.damping_ratio;
+            let mut zeta = None;
             let mut lateral = base.lateral_offset;
             let mut train = 0;
             let mut seed = sweep.irregularity_seed;
@@ -88,17 +88,19 @@ impl ScenarioBatch {
                     AxisName::AxleSpacing => spacing = v,
                     AxisName::SpanRatio => spacing = v * sweep.first_span(),
                     AxisName::ContactStiffness => stiffness = v,
-                    AxisName::DampingRatio => zeta = v,
+                    AxisName::DampingRatio => zeta = Some(v),
                     AxisName::LateralOffset => lateral = v,
                     AxisName::SpeedKmh => speed = v / 3.6,
                     AxisName::Train => train = v as usize,
                     AxisName::IrregularitySeed => seed = v.round() as u64,
                     // The structure states in axis order, last fastest (`Sweep::states`).
-                    AxisName::DamageFactor | AxisName::ModulusFactor => {
+                    AxisName::DamageFactor | AxisName::ModulusFactor | AxisName::Bridge => {
                         state = state * axis.values.len() + k;
                     }
                 }
             }
+            // The structure's damping, that of its state (a bridge has its own).
+            let zeta = zeta.unwrap_or(sweep.state(state).damping_ratio);
             // Roll inertia follows the mass as pitch inertia does.
             let (inertia, roll) = match sweep.pitch_inertia_scaling {
                 PitchInertiaScaling::RadiusOfGyration => (
@@ -156,13 +158,15 @@ impl ScenarioBatch {
             }
             None => Car::new(&vehicle, rails).length(),
         };
+        // The window on the scenario's structure, at its step (a bridge has its own).
+        let state = sweep.state(self.state[j]);
         self.steps[j] = window_steps(
-            sweep.modal_model.length,
+            state.modal_model.length,
             rear,
             speed,
             sweep.end,
             sweep.free_vibration,
-            sweep.settings.newmark.dt,
+            state.settings.newmark.dt,
         );
     }
 

@@ -31,10 +31,12 @@ pub enum AxisName {
     DamageFactor,
     /// The factor on every element's modulus (temperature).
     ModulusFactor,
+    /// `sweep.bridge`: the bridge's index in its file (each a modal model).
+    Bridge,
 }
 
 impl AxisName {
-    pub const ALL: [AxisName; 14] = [
+    pub const ALL: [AxisName; 15] = [
         AxisName::Speed,
         AxisName::SpeedRatio,
         AxisName::CarMass,
@@ -49,6 +51,7 @@ impl AxisName {
         AxisName::IrregularitySeed,
         AxisName::DamageFactor,
         AxisName::ModulusFactor,
+        AxisName::Bridge,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -67,12 +70,16 @@ impl AxisName {
             AxisName::IrregularitySeed => "irregularity_seed",
             AxisName::DamageFactor => "damage_factor",
             AxisName::ModulusFactor => "modulus_factor",
+            AxisName::Bridge => "bridge",
         }
     }
 
     /// An axis of the structure's state: each of its values is a modal model of its own.
     pub fn is_structure_state(self) -> bool {
-        matches!(self, AxisName::DamageFactor | AxisName::ModulusFactor)
+        matches!(
+            self,
+            AxisName::DamageFactor | AxisName::ModulusFactor | AxisName::Bridge
+        )
     }
 
     pub fn parse(s: &str) -> Option<AxisName> {
@@ -92,6 +99,7 @@ impl AxisName {
             AxisName::IrregularitySeed => "irregularity seed",
             AxisName::DamageFactor => "damage factor",
             AxisName::ModulusFactor => "modulus factor",
+            AxisName::Bridge => "bridge",
         }
     }
 
@@ -107,6 +115,8 @@ impl AxisName {
             AxisName::LateralOffset => Ok(()),
             AxisName::Train if v < 0.0 || v.fract() != 0.0 => Err("a train index"),
             AxisName::Train => Ok(()),
+            AxisName::Bridge if v < 0.0 || v.fract() != 0.0 => Err("a bridge index"),
+            AxisName::Bridge => Ok(()),
             AxisName::IrregularitySeed if v < 0.0 || v.fract() != 0.0 || v > MAX_SEED => {
                 Err("an integer seed from 0 to 2^53")
             }

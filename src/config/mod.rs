@@ -7,6 +7,7 @@
 //! was expected.
 
 pub mod axes;
+pub mod bridges;
 mod check;
 mod consist;
 mod motion;
@@ -180,6 +181,11 @@ pub struct Sweep {
     /// The sweep's slowest speed (m/s): it sets the node spacing of the trains' position
     /// tables (`stepper::train_loads`), the same for every batch of the sweep.
     pub slowest_speed: f64,
+    /// … and its fastest (m/s): each bridge's dt = "auto" (`states.rs`).
+    pub fastest_speed: f64,
+    /// `sweep.bridge`: the bridges of its file, in the order the `bridge` axis indexes
+    /// them (each a structure state); empty otherwise.
+    pub bridges: Vec<bridges::Bridge>,
     /// Speeds were given in km/h (`motion.speed_kmh` or a `speed_kmh` axis).
     pub speed_kmh: bool,
     pub damping_ratio: f64,
@@ -241,6 +247,7 @@ impl Sweep {
             monitors: self.monitor.len(),
             speed_kmh: self.speed_kmh,
             free_vibration: self.free_vibration_auto,
+            bridges: !self.bridges.is_empty(),
         }
     }
 
@@ -272,9 +279,24 @@ impl Sweep {
     pub fn from_str_in(files: &dyn Files, text: &str, path: &Path) -> Result<Sweep> {
         let file = path.display().to_string();
         let raw: RawSweep = crate::error::parse_toml(text, &file)?;
-        let raw_structure = raw.structure.clone();
-        let structure = structure::build(raw.structure.clone(), path, files)?;
+        let mut raw = raw;
         let mut inputs = vec![structure::InputFile::new(path, text.as_bytes())];
+        let bridges = bridges::resolve(
+            &raw.sweep,
+            &raw.structure,
+            raw.car.model,
+            &file,
+            path,
+            files,
+            &mut inputs,
+        )
+        .map_err(Error::Input)?;
+        let raw_structure = raw.structure.clone();
+        if let Some(first) = bridges.first() {
+            // The sweep's own structure is its first bridge (every bridge is a state).
+            raw.structure = bridges::structure_of(&raw.structure, first);
+        }
+        let structure = structure::build(raw.structure.clone(), path, files)?;
         inputs.extend(structure.inputs.iter().cloned());
         let trains = trains::resolve(&raw.car, &raw.sweep, &file, path, files, &mut inputs)
             .map_err(Error::Input)?;
@@ -282,8 +304,18 @@ impl Sweep {
             consist::resolve(&raw.car, &file, path, files, &mut inputs).map_err(Error::Input)?;
         let profile_file = track::read_file(raw.track.as_ref(), &file, path, files, &mut inputs)
             .map_err(Error::Input)?;
-        let mut sweep = build(raw, structure, trains, consist, profile_file, &file, path)
-            .map_err(Error::Input)?;
+        let bridge_count = bridges.len();
+        let mut sweep = build(
+            raw,
+            structure,
+            (trains, bridge_count),
+            consist,
+            profile_file,
+            &file,
+            path,
+        )
+        .map_err(Error::Input)?;
+        sweep.bridges = bridges;
         sweep.inputs = inputs;
         sweep.states = structure_states(&sweep, &raw_structure, &file, path, files)?;
         Ok(sweep)
@@ -328,7 +360,16 @@ impl Sweep {
         let mut s = self.clone();
         let newmark = self.settings.newmark;
         s.settings.newmark = Newmark::new(newmark.gamma, newmark.beta, dt);
-        s.states = self.states.iter().map(|st| st.with_dt(dt)).collect();
+        // Each state by the same factor (a bridge has a step of its own).
+        let factor = dt / newmark.dt;
+        s.states = self
+            .states
+            .iter()
+            .map(|st| match st.settings.newmark.dt {
+                own if own == newmark.dt => st.with_dt(dt),
+                own => st.with_dt(own * factor),
+            })
+            .collect();
         s
     }
 
@@ -365,7 +406,7 @@ fn not_used<T: std::fmt::Debug>(
 fn build(
     raw: RawSweep,
     structure: structure::Structure,
-    trains: Vec<crate::model::train::Train>,
+    (trains, bridges): (Vec<crate::model::train::Train>, usize),
     consist: &'static [(f64, VehicleParams)],
     profile_file: Option<&'static crate::model::profile::FileProfile>,
     file: &str,
@@ -377,7 +418,7 @@ fn build(
             .unwrap_or_default()
     });
     let modal_model = structure.modal_model;
-    let axis_list = build_axes(file, &raw.sweep, trains.len())?;
+    let axis_list = build_axes(file, &raw.sweep, trains.len(), bridges)?;
     let has_axis = |n: &[AxisName]| axis_list.iter().any(|a| n.contains(&a.name));
     let (vehicle, contact, pitch_inertia_scaling) = build_car(file, &raw.car, &axis_list, consist)?;
     if vehicle.roll_inertia > 0.0 && modal_model.rails.len() < 2 {
@@ -462,6 +503,8 @@ fn build(
         free_vibration: motion.free_vibration,
         free_vibration_auto: motion.free_vibration_auto,
         slowest_speed: reach.v_min,
+        fastest_speed: reach.v_max,
+        bridges: Vec::new(),
         speed_kmh,
         damping_ratio: structure.damping_ratio,
         axes: axis_list,
@@ -528,14 +571,21 @@ fn build_axes(
     file: &str,
     sweep: &toml::Table,
     trains: usize,
+    bridges: usize,
 ) -> std::result::Result<Vec<Axis>, InputError> {
     let mut axis_list = Vec::new();
     for (key, value) in sweep {
-        // The train axis's names were resolved (and checked) by `trains::resolve`.
+        // The train axis's names were resolved (and checked) by `trains::resolve`, the
+        // bridges' file by `bridges::resolve`.
         let axis = if key == "train" {
             Axis {
                 name: AxisName::Train,
                 values: axes::Values::List((0..trains).map(|k| k as f64).collect()),
+            }
+        } else if key == "bridge" {
+            Axis {
+                name: AxisName::Bridge,
+                values: axes::Values::List((0..bridges).map(|k| k as f64).collect()),
             }
         } else {
             axes::parse_axis(file, key, value)?
@@ -604,6 +654,7 @@ fn build_output(
         monitors: monitor.len(),
         speed_kmh,
         free_vibration,
+        bridges: axis_list.iter().any(|a| a.name == AxisName::Bridge),
     }
     .header();
     for (i, p) in plots.iter().enumerate() {
@@ -643,6 +694,7 @@ fn overridden_keys(
             AxisName::DampingRatio => "structure.damping_ratio",
             AxisName::LateralOffset => "car.lateral_offset",
             AxisName::Train => "car.train",
+            AxisName::Bridge => "structure",
             AxisName::IrregularitySeed => "track.irregularity_seed",
             AxisName::DamageFactor => "structure.damage.factor",
             AxisName::ModulusFactor => "structure.modulus_factor",

@@ -31,6 +31,8 @@ pub struct Columns {
     /// The structure's free vibration after the last axle leaves is followed until no later
     /// peak is possible (`motion.free_vibration = "auto"`): its length and whether it closed.
     pub free_vibration: bool,
+    /// A sweep over bridges (`sweep.bridge`): the bridge's name.
+    pub bridges: bool,
 }
 
 impl Columns {
@@ -43,6 +45,9 @@ impl Columns {
         if self.free_vibration {
             h.push("free_vibration".to_string());
             h.push("window_closed".to_string());
+        }
+        if self.bridges {
+            h.push("bridge".to_string());
         }
         h
     }

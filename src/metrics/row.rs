@@ -102,6 +102,8 @@ pub struct ScenarioRow {
     pub modulus_factor: Option<f64>,
     /// The speed in km/h, where the sweep gives speeds so (`Columns::speed_kmh`).
     pub speed_kmh: Option<f64>,
+    /// A sweep over bridges: the scenario's bridge (`Columns::bridges`).
+    pub bridge: Option<&'static str>,
     /// The free vibration followed after the window, where the sweep follows it.
     pub free_vibration: Option<super::FreeTail>,
 }
@@ -146,9 +148,10 @@ impl ScenarioRow {
         ScenarioRow {
             id: (batch.first_id + j) as u64,
             speed: batch.speed[j],
-            speed_ratio: batch.speed[j] / sweep.critical_speed,
+            // Relative to the scenario's structure (a bridge has its own).
+            speed_ratio: batch.speed[j] / state.critical_speed,
             car_mass,
-            mass_ratio: car_mass / model.total_mass,
+            mass_ratio: car_mass / state.modal_model.total_mass,
             axle_spacing: has_spacing.then_some(spacing),
             span_ratio: has_spacing.then(|| spacing / sweep.first_span()),
             // A consist's vehicles each have their own (in its file).
@@ -192,6 +195,7 @@ impl ScenarioRow {
             damage_factor: stiffness.damage.map(|d| d.factor),
             modulus_factor: bridge_state.then_some(stiffness.modulus),
             speed_kmh: sweep.speed_kmh.then_some(3.6 * batch.speed[j]),
+            bridge: (!sweep.bridges.is_empty()).then(|| sweep.bridges[batch.state[j]].name),
             // A scenario that never reached its end (non-finite) has no tail: not closed.
             free_vibration: sweep.free_vibration_auto.then(|| {
                 m.free_vibration.unwrap_or(super::FreeTail {
@@ -269,6 +273,9 @@ impl ScenarioRow {
         if let Some(t) = self.free_vibration {
             c.push(Cell::Num(t.seconds));
             c.push(Cell::Int(t.closed as u64));
+        }
+        if let Some(b) = self.bridge {
+            c.push(Cell::Text(b));
         }
         c
     }

@@ -10,6 +10,7 @@ mod common;
 mod bad_input;
 mod boundary;
 mod bridge_states;
+mod bridges;
 mod car_and_energy;
 mod cli;
 mod converge;
