@@ -5,7 +5,6 @@
 
 use std::path::Path;
 
-use super::states::MAX_STRUCTURE_STATES;
 use super::{Files, RawStructure, structure::InputFile, structure::StructureKind};
 use crate::error::InputError;
 use crate::model::vehicle::VehicleKind;
@@ -22,6 +21,10 @@ pub struct Bridge {
     pub mass_per_length: f64,
     pub damping_ratio: f64,
 }
+
+/// The most bridges one file may hold (each is a modal model; as many as a sweep's
+/// structure states).
+pub const MAX_BRIDGES: usize = 10_000;
 
 /// The header of a bridges file.
 pub const HEADER: [&str; 5] = ["name", "spans", "EI", "mass_per_length", "damping_ratio"];
@@ -181,12 +184,12 @@ pub fn parse(bfile: &str, text: &str) -> Result<Vec<Bridge>, InputError> {
                     "a damping ratio in [0, 1)",
                 )
             })?;
-        if bridges.len() == MAX_STRUCTURE_STATES {
+        if bridges.len() == MAX_BRIDGES {
             return Err(InputError::new(
                 bfile,
                 at("name"),
                 name,
-                format!("at most {MAX_STRUCTURE_STATES} bridges (each is a modal model)"),
+                format!("at most {MAX_BRIDGES} bridges (each is a modal model)"),
             ));
         }
         bridges.push(Bridge {

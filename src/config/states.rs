@@ -4,7 +4,7 @@
 use super::*;
 
 /// The most structure states (distinct modal models) one sweep may build.
-pub const MAX_STRUCTURE_STATES: usize = 10_000;
+pub const MAX_STRUCTURE_STATES: usize = super::bridges::MAX_BRIDGES;
 
 /// Per combination of the `damage_factor` and `modulus_factor` axes, the sweep with the
 /// modal model of that state (see `Sweep::states`).
