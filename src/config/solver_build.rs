@@ -21,6 +21,14 @@ pub(super) fn build_solver(
     let integrator = match r.integrator {
         None if train => Integrator::Exact,
         None => Integrator::Newmark,
+        Some(Integrator::Exact) if vehicle.kind == VehicleKind::Force => {
+            return Err(InputError::new(
+                file,
+                "solver.integrator",
+                "\"exact\"",
+                "\"newmark\" for model = \"force\" (it runs through the car's stepper); for the exact integrator give the force as a train: car.model = \"train\" with a train file of its axles (offset,load)",
+            ));
+        }
         Some(Integrator::Exact) if !train => {
             return Err(InputError::new(
                 file,

@@ -180,6 +180,11 @@ fn the_exact_integrator_is_for_prescribed_loads_only() {
             paper_car("iterative", "", "integrator = \"exact\"\n", "speed = [1.0]"),
             "solver.integrator",
         ),
+        // The force model runs through the car's stepper: a train file gives it exactly.
+        (
+            "[structure]\nkind = \"simply_supported\"\nlength = 10\nEI = 1e7\nmass_per_length = 1000\nmodes = 3\n[car]\nmodel = \"force\"\nmass = 500\n[motion]\nspeed = 5\n[solver]\ndt = 1e-3\nintegrator = \"exact\"\n".to_string(),
+            "solver.integrator",
+        ),
         // Newmark's γ, β mean nothing to it.
         (
             format!("{train}newmark = {{ gamma = 0.5, beta = 0.25 }}\n"),
