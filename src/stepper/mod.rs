@@ -5,8 +5,9 @@
 //! scenario's car and speed, the solver settings, an observer) and returns the scenario's
 //! metrics. The coupling method, the contact law, the shape representation and the
 //! observer are type parameters, chosen once in [`run_vehicle`] (which also routes a
-//! train to `train::simulate_train`); the time loop itself neither allocates nor branches
-//! on configuration.
+//! train to `train::simulate_train`, or to `train::simulate_train_exact` where it has its
+//! position table: the exact integrator, `recurrence`); the time loop itself neither
+//! allocates nor branches on configuration.
 
 mod car;
 mod coupled;

@@ -19,7 +19,7 @@
 //! The engine serves the paper's car, the oscillator, the rigid car with roll and the
 //! force model, on every structure and track, with both couplings and both contact laws
 //! (the single-vehicle stepper's whole domain); trains of moving axle loads (`train.rs`:
-//! the train stepper's); and sprung vehicles, trains and consists of them (`sprung.rs`: the
+//! the train steppers', under Newmark and under the exact integrator); and sprung vehicles, trains and consists of them (`sprung.rs`: the
 //! sprung stepper's). `history` (one scenario, every step observed) stays on the scalar
 //! steppers, as does a sprung vehicle of over 16 DOFs (which that stepper flags).
 
