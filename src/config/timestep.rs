@@ -42,6 +42,18 @@ pub struct AutoDt {
     pub governed_by: Governing,
 }
 
+impl AutoDt {
+    /// dt = 1 / (points_per_period · f_max) for f_max (Hz) and what set it.
+    fn rule((f, governed_by): (f64, Governing), points_per_period: f64) -> AutoDt {
+        AutoDt {
+            dt: 1.0 / (points_per_period * f),
+            highest_frequency_hz: f,
+            points_per_period,
+            governed_by,
+        }
+    }
+}
+
 /// Highest natural frequency (Hz) of the coupled system with the front axle at `x_front`.
 fn coupled_highest_hz(model: &ModalModel, car: &Car, x_front: f64) -> f64 {
     let n = model.modes();
@@ -123,13 +135,7 @@ pub fn highest_frequency(model: &ModalModel, cars: &[Car]) -> (f64, Governing) {
 
 /// dt = 1 / (points_per_period · f_max).
 pub fn auto_dt(model: &ModalModel, cars: &[Car], points_per_period: f64) -> AutoDt {
-    let (f, governed_by) = highest_frequency(model, cars);
-    AutoDt {
-        dt: 1.0 / (points_per_period * f),
-        highest_frequency_hz: f,
-        points_per_period,
-        governed_by,
-    }
+    AutoDt::rule(highest_frequency(model, cars), points_per_period)
 }
 
 /// dt = "auto" for the sprung stepper's vehicles: f_max is the largest of the highest
@@ -154,12 +160,7 @@ pub fn auto_dt_sprung(
             }
         }
     }
-    AutoDt {
-        dt: 1.0 / (points_per_period * best.0),
-        highest_frequency_hz: best.0,
-        points_per_period,
-        governed_by: best.1,
-    }
+    AutoDt::rule(best, points_per_period)
 }
 
 /// Points per period of f_max for the exact integrator (`[solver] integrator = "exact"`)
@@ -216,10 +217,5 @@ pub fn auto_dt_exact(model: &ModalModel, v_max: f64, points_per_period: f64) -> 
             best = (f, Governing::LoadPassage);
         }
     }
-    AutoDt {
-        dt: 1.0 / (points_per_period * best.0),
-        highest_frequency_hz: best.0,
-        points_per_period,
-        governed_by: best.1,
-    }
+    AutoDt::rule(best, points_per_period)
 }

@@ -343,6 +343,19 @@ impl TrainLoads {
         self.offset.len()
     }
 
+    /// Moves the window `[lo, hi)` of the contacts on a structure of `length` forward to
+    /// the front's position `front`: those with offset ≤ front and offset ≥ front − length
+    /// (the contacts are front first, so the window's ends only move forward).
+    #[inline(always)]
+    pub fn advance_window(&self, front: f64, length: f64, (lo, hi): (&mut usize, &mut usize)) {
+        while *hi < self.offset.len() && self.offset[*hi] <= front {
+            *hi += 1;
+        }
+        while *lo < *hi && self.offset[*lo] < front - length {
+            *lo += 1;
+        }
+    }
+
     /// Distance from the first to the last contact (m).
     pub fn length(&self) -> f64 {
         self.offset.last().copied().unwrap_or(0.0)

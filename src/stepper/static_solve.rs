@@ -99,17 +99,11 @@ pub fn train_static_envelope(
     let (mut correction, mut w) = (vec![0.0; m], vec![0.0; np]);
     let (mut phi, mut slope, mut residual) = (vec![0.0; n], vec![0.0; n], vec![0.0; m]);
     let (mut lo, mut hi) = (0, 0);
-    let nc = loads.contacts();
     for k in 0..=positions {
         let front = k as f64 * dx;
         q.fill(0.0);
         correction.fill(0.0);
-        while hi < nc && loads.offset[hi] <= front {
-            hi += 1;
-        }
-        while lo < hi && loads.offset[lo] < front - length {
-            lo += 1;
-        }
+        loads.advance_window(front, length, (&mut lo, &mut hi));
         for c in lo..hi {
             let x = front - loads.offset[c];
             if !(0.0..=length).contains(&x) {

@@ -98,16 +98,10 @@ pub fn position_load(
             let mut phi = padded(n);
             let mut slopes = padded(n);
             let mut residual = vec![0.0; m];
-            let nc = loads.contacts();
             let (mut lo, mut hi) = (0, 0);
             for (k, row) in data.chunks_exact_mut(width).enumerate() {
                 let front = k as f64 * ds;
-                while hi < nc && loads.offset[hi] <= front {
-                    hi += 1;
-                }
-                while lo < hi && loads.offset[lo] < front - model.length {
-                    lo += 1;
-                }
+                loads.advance_window(front, model.length, (&mut lo, &mut hi));
                 let (load, correction) = row.split_at_mut(n);
                 for c in lo..hi {
                     shapes.eval_residual::<false>(
@@ -165,6 +159,27 @@ fn start_metrics(
         &start_x,
     );
     acc
+}
+
+/// A train step's tracked points into `acc`: the deflections Φ q with the load effects'
+/// static `correction` added to their rows (into `wpoint`) and the deck accelerations Φ q̈
+/// at the deflection points (into `apoint`), as both integrators record them.
+#[inline(always)]
+fn record_points(
+    acc: &mut MetricsAccumulator,
+    points: &TrackedPoints,
+    (q, qdd): (&[f64], &[f64]),
+    correction: &[f64],
+    (wpoint, apoint): (&mut [f64], &mut [f64]),
+) {
+    point_deflections(points, q, wpoint);
+    let first = wpoint.len() - points.moments;
+    for (w, e) in wpoint[first..].iter_mut().zip(correction) {
+        *w += e;
+    }
+    point_deflections(points, qdd, apoint);
+    acc.record_points(wpoint);
+    acc.record_point_accels(apoint);
 }
 
 /// What a train scenario shows its observer at a step: the modes and the points (no
@@ -227,7 +242,6 @@ pub(super) fn simulate_train_exact<O: Observer>(
     let mut load = padded(n);
     let mut wpoint = padded(np);
     let mut apoint = padded(points.deflection_points());
-    let first = np - points.moments;
     // The structure starts at rest, the train's front at the structure's start.
     let mut acc = start_metrics(loads, settings, &wpoint);
     table.lookup(0.0, &mut row);
@@ -266,13 +280,13 @@ pub(super) fn simulate_train_exact<O: Observer>(
             acc.mark_nonfinite(time);
             break;
         }
-        point_deflections(points, &q, &mut wpoint);
-        for (w, e) in wpoint[first..].iter_mut().zip(&row[n..]) {
-            *w += e;
-        }
-        point_deflections(points, &qdd, &mut apoint);
-        acc.record_points(&wpoint);
-        acc.record_point_accels(&apoint);
+        record_points(
+            &mut acc,
+            points,
+            (&q, &qdd),
+            &row[n..],
+            (&mut wpoint, &mut apoint),
+        );
         if O::ACTIVE {
             snapshot!(time, step);
         }
@@ -295,7 +309,6 @@ pub(super) fn simulate_train<S: ShapeEval, O: Observer>(
     let v = input.speed;
     let np = points.x.len();
     let length = model.length;
-    let nc = loads.contacts();
     // --- set-up (allocations happen here, once per scenario) ---
     let (cmodal, dinv) = super::modal_diagonal(model, input.damping_ratio, newmark);
     let mut q = padded(n);
@@ -334,12 +347,7 @@ pub(super) fn simulate_train<S: ShapeEval, O: Observer>(
         let time = step as f64 * newmark.dt;
         let front = v * time;
         // The window of contacts on the structure: offset ≤ v t and offset ≥ v t − L.
-        while hi < nc && loads.offset[hi] <= front {
-            hi += 1;
-        }
-        while lo < hi && loads.offset[lo] < front - length {
-            lo += 1;
-        }
+        loads.advance_window(front, length, (&mut lo, &mut hi));
         for i in 0..n {
             let vq = newmark.velocity_history(q[i], qd[i], qdd[i]);
             load[i] = newmark.inertia_history(q[i], qd[i], qdd[i]) + cmodal[i] * vq;
@@ -375,14 +383,13 @@ pub(super) fn simulate_train<S: ShapeEval, O: Observer>(
             acc.mark_nonfinite(time);
             break;
         }
-        point_deflections(points, &q, &mut wpoint);
-        let first = np - m;
-        for (w, e) in wpoint[first..].iter_mut().zip(&correction) {
-            *w += e;
-        }
-        point_deflections(points, &qdd, &mut apoint);
-        acc.record_points(&wpoint);
-        acc.record_point_accels(&apoint);
+        record_points(
+            &mut acc,
+            points,
+            (&q, &qdd),
+            &correction,
+            (&mut wpoint, &mut apoint),
+        );
         if O::ACTIVE {
             snapshot!(time, step);
         }

@@ -133,12 +133,7 @@ fn step<S: ShapeEval, V: pulp::Simd>(
     let mut widest = 0;
     for l in 0..W {
         let Some(t) = d.loads[l] else { continue };
-        while d.hi[l] < t.contacts() && t.offset[d.hi[l]] <= front[l] {
-            d.hi[l] += 1;
-        }
-        while d.lo[l] < d.hi[l] && t.offset[d.lo[l]] < front[l] - length {
-            d.lo[l] += 1;
-        }
+        t.advance_window(front[l], length, (&mut d.lo[l], &mut d.hi[l]));
         if d.clock.live[l] {
             widest = widest.max(d.hi[l] - d.lo[l]);
         }
