@@ -309,27 +309,26 @@ impl PositionLoad {
     /// The row at position `s` ≥ 0 into `out` (`width` values), linear between nodes.
     #[inline(always)]
     pub fn lookup(&self, s: f64, out: &mut [f64]) {
-        let (k, w) = self.node(s);
-        let Some(k) = k else {
-            out[..self.width].fill(0.0);
-            return;
-        };
-        let a = &self.data[k * self.width..(k + 1) * self.width];
-        let b = &self.data[(k + 1) * self.width..(k + 2) * self.width];
-        for ((o, &a), &b) in out.iter_mut().zip(a).zip(b) {
-            *o = a + w * (b - a);
-        }
+        self.interpolate(s, |j, v| out[j] = v);
     }
 
-    /// The node k below `s` and the weight of node k + 1 (None past the table: zero load).
+    /// Value j of the row at position `s` ≥ 0, linear between nodes (0 past the table),
+    /// given to `put(j, value)` for every j < `width`: `lookup`, and each lane's row in the
+    /// lockstep engine, the same operations.
     #[inline(always)]
-    pub fn node(&self, s: f64) -> (Option<usize>, f64) {
+    pub fn interpolate(&self, s: f64, mut put: impl FnMut(usize, f64)) {
         let u = s / self.ds;
         let k = u.floor();
         if !(k >= 0.0 && k + 1.0 < self.nodes as f64) {
-            return (None, 0.0);
+            (0..self.width).for_each(|j| put(j, 0.0));
+            return;
         }
-        (Some(k as usize), u - k)
+        let (w, k) = (u - k, k as usize);
+        let a = &self.data[k * self.width..(k + 1) * self.width];
+        let b = &self.data[(k + 1) * self.width..(k + 2) * self.width];
+        for (j, (&a, &b)) in a.iter().zip(b).enumerate() {
+            put(j, a + w * (b - a));
+        }
     }
 
     /// Bytes of the table.

@@ -413,22 +413,7 @@ impl<'a> ExactTrainLanes<'a> {
     /// Lane `l` of the step's row: `table` at `s`, as `PositionLoad::lookup` reads it.
     #[inline(always)]
     fn read_row(row: &mut [L], l: usize, table: &PositionLoad, s: f64) {
-        let (k, w) = table.node(s);
-        let width = table.width;
-        match k {
-            None => {
-                for r in row.iter_mut() {
-                    r[l] = 0.0;
-                }
-            }
-            Some(k) => {
-                let a = &table.data[k * width..(k + 1) * width];
-                let b = &table.data[(k + 1) * width..(k + 2) * width];
-                for ((r, &a), &b) in row.iter_mut().zip(a).zip(b) {
-                    r[l] = a + w * (b - a);
-                }
-            }
-        }
+        table.interpolate(s, |j, v| row[j][l] = v);
     }
 }
 
