@@ -4,7 +4,7 @@
 // time (src/backend/gpu/kernel.rs, `KERNEL_SOURCE`): data (this file: the Model and the
 // Data, the buffers and the invocation's state), history_terms, shapes, contact_terms,
 // coupling (prescribed_solve, train_solve, iterative_solve, coupled_solve), newmark,
-// recurrence (trains under the exact integrator), metrics, sprung (trains of sprung vehicles, as src/stepper/sprung.rs) and main (the time
+// recurrence (prescribed loads under the exact integrator), metrics, sprung (trains of sprung vehicles, as src/stepper/sprung.rs) and main (the time
 // loop). The host fills the placeholders {{…}} once per sweep and kernel variant, so
 // sizes, method and contact law are compile-time constants, and every buffer offset comes
 // from src/backend/gpu/layout.rs.
@@ -34,8 +34,9 @@ const INCREMENTS: bool = {{INCREMENTS}};
 // A train of moving axle loads (prescribed forces, any number of axles, from the model
 // buffer's train table) instead of the car.
 const TRAIN: bool = {{TRAIN}};
-// Those trains under the exact integrator (recurrence): each mode's exact step, the loads
-// from the train's position table in the model buffer.
+// Prescribed loads (those trains, or the car's prescribed forces: DOFS = 0) under the
+// exact integrator (recurrence): each mode's exact step, the loads from a position table
+// in the model buffer.
 const EXACT: bool = {{EXACT}};
 // A train of sprung vehicles (model::sprung: any number of vehicles, DOFs and wheels)
 // instead of the car: the sprung_* functions below, as the CPU's simulate_sprung.

@@ -29,11 +29,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     train_lo = 0u;
     sp_lo = 0u; sp_hi = 0u; sp_entered = 0u;
     let end = min(steps, chunk.first_step + chunk.count - 1u);
-    if (TRAIN && EXACT) { exact_start(s, real(chunk.first_step - 1u) * nm(0u)); }
+    if (EXACT) { exact_start(s, real(chunk.first_step - 1u) * nm(0u)); }
     for (var step = chunk.first_step; step <= end; step++) {
         if (!loops_intact(mo)) { break; }
         let time = real(step) * nm(0u);
-        if (TRAIN && EXACT) {
+        if (EXACT) {
             position_row(s, par(s, P_SPEED) * time);
             let finite_sum = exact_update(s);
             let sol = Solution(real(0.0), real(0.0), real(0.0), 1u, true);

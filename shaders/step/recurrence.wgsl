@@ -1,33 +1,50 @@
-// Trains of axle loads under the exact integrator (src/stepper/recurrence.rs and
+// Prescribed loads under the exact integrator (src/stepper/recurrence.rs and
 // src/stepper/train.rs `simulate_train_exact`): the step's modal loads and the effects'
-// corrections from the train's position table at s = v t, then each mode's exact step
-// for a load linear over it.
+// corrections from a position table at s = v t, then each mode's exact step for a load
+// linear over it.
 
 // The modes' loads at the start of the step.
 var<private> pload: array<real, N>;
 // The step's row of the table: the modes' loads (the effects' corrections go to mcorr).
 var<private> prow: array<real, N>;
 
-// The train's table at `front` (PositionLoad::lookup): linear between nodes, zero past the
-// last. Train k's table: [offset, node spacing, nodes] at POSITION_TABLE + 3k.
+// Prescribed loads at `front` through the scenario's taps (model::train::Taps): a train
+// (NC = 0) reads its own table once at its front; a moving force reads the unit force's
+// once a contact, at the contact's offset, scaled by its prescribed force (and moves its
+// contacts, which the metrics record).
 fn position_row(s: u32, front: real) {
+    if (NC == 0u) {
+        position_tap(s, front, real(1.0), true);
+    }
+    for (var c = 0u; c < NC; c++) {
+        xc[c] = front - par(s, P_OFFSET + c);
+        position_tap(s, xc[c], par(s, P_PRESCRIBED + c), c == 0u);
+    }
+}
+
+// weight × the table at `at` (PositionLoad::interpolate: linear between nodes, zero off
+// the table), stored (`first`) or added. Table k: [offset, node spacing, nodes] at
+// POSITION_TABLE + 3k.
+fn position_tap(s: u32, at: real, weight: real, first: bool) {
     let k = u32(par(s, P_TRAIN));
     let base = u32(model[POSITION_TABLE + 3u * k]);
     let ds = model[POSITION_TABLE + 3u * k + 1u];
     let nodes = model[POSITION_TABLE + 3u * k + 2u];
-    let u = front / ds;
+    let u = at / ds;
     let node = floor(u);
     let inside = node >= real(0.0) && node + real(1.0) < nodes;
     let width = N + NM;
     let a = base + u32(max(node, real(0.0))) * width;
     let w = u - node;
     for (var i = 0u; i < N; i++) {
-        prow[i] = real(0.0);
-        if (inside) { prow[i] = model[a + i] + w * (model[a + width + i] - model[a + i]); }
+        var v = real(0.0);
+        if (inside) { v = model[a + i] + w * (model[a + width + i] - model[a + i]); }
+        if (first) { prow[i] = weight * v; } else { prow[i] += weight * v; }
     }
     for (var j = 0u; j < NM; j++) {
-        mcorr[j] = real(0.0);
-        if (inside) { mcorr[j] = model[a + N + j] + w * (model[a + width + N + j] - model[a + N + j]); }
+        var v = real(0.0);
+        if (inside) { v = model[a + N + j] + w * (model[a + width + N + j] - model[a + N + j]); }
+        if (first) { mcorr[j] = weight * v; } else { mcorr[j] += weight * v; }
     }
 }
 

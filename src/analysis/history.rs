@@ -125,7 +125,7 @@ pub fn history_columns(sweep: &Sweep, id: usize) -> Result<Vec<String>> {
 /// first vehicle, for a train of sprung vehicles; none for prescribed forces).
 fn contacts_and_dofs(sweep: &Sweep, input: &ScenarioInput) -> (usize, Vec<&'static str>) {
     use crate::model::vehicle::VehicleKind;
-    if input.train.is_some() {
+    if input.vehicle.kind == VehicleKind::Train {
         return (0, Vec::new());
     }
     let car = ["car_heave", "car_pitch", "car_roll"];

@@ -7,6 +7,7 @@ mod window;
 pub use window::window_steps;
 
 use crate::config::{AxisName, Sweep, axes};
+use crate::model::train::Taps;
 use crate::model::vehicle::{Car, PitchInertiaScaling, VehicleKind, VehicleParams};
 
 /// One scenario's dynamic inputs.
@@ -19,13 +20,28 @@ pub struct ScenarioInput {
     pub damping_ratio: f64,
     /// Number of time steps of the window.
     pub steps: usize,
-    /// `model = "train"`: the index of the scenario's train in `Sweep::trains`.
+    /// Prescribed loads on the train steppers: the index of the scenario's loads in the
+    /// run's `stepper::train_loads` (`model = "train"`: its train, as in `Sweep::trains`;
+    /// `model = "force"` under the exact integrator: the unit force, read at its axles
+    /// through `taps`). None for a vehicle with DOFs and a force under Newmark.
     pub train: Option<usize>,
     /// The vehicle's parameters (the sprung stepper builds its vehicles from them).
     pub vehicle: VehicleParams,
     /// The track's profile (`[track]`), and the seed of a random one.
     pub track: crate::model::profile::Track,
     pub irregularity_seed: u64,
+}
+
+impl ScenarioInput {
+    /// How the scenario reads its position table under the exact integrator: a train its
+    /// own at its front, a moving force the unit force's at each axle, scaled by its load.
+    pub fn taps(&self) -> Taps {
+        if self.vehicle.kind == VehicleKind::Force {
+            Taps::of_forces(&self.car)
+        } else {
+            Taps::TRAIN
+        }
+    }
 }
 
 /// Parameters of scenarios `first_id .. first_id + len`, one entry per scenario.
@@ -191,14 +207,16 @@ impl ScenarioBatch {
             speed: self.speed[j],
             damping_ratio: self.damping_ratio[j],
             steps: self.steps[j],
-            train: self.train_of(sweep, j),
+            train: self
+                .train_of(sweep, j)
+                .or(sweep.exact_forces().then_some(0)),
             vehicle,
             track: sweep.track,
             irregularity_seed: self.irregularity_seed[j],
         }
     }
 
-    /// The train of scenario `j` (None unless the model is a train).
+    /// The train of scenario `j` in `Sweep::trains` (None unless the model is a train).
     pub fn train_of(&self, sweep: &Sweep, j: usize) -> Option<usize> {
         (sweep.vehicle.kind == VehicleKind::Train).then_some(self.train[j])
     }

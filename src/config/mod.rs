@@ -373,6 +373,13 @@ impl Sweep {
         s
     }
 
+    /// Moving forces (`model = "force"`) under the exact integrator: every scenario reads
+    /// the unit force's position table (`model::train::Taps`).
+    pub fn exact_forces(&self) -> bool {
+        self.vehicle.kind == crate::model::vehicle::VehicleKind::Force
+            && self.settings.integrator == Integrator::Exact
+    }
+
     /// The forces of each of the sweep's trains on its structure (in `trains` order).
     pub fn train_loads(&self) -> Vec<crate::model::train::TrainLoads> {
         self.trains

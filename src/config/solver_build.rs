@@ -15,26 +15,18 @@ pub(super) fn build_solver(
     pitch_inertia_scaling: PitchInertiaScaling,
     v_max: f64,
 ) -> std::result::Result<(SolverSettings, Option<crate::config::timestep::AutoDt>), InputError> {
-    // Prescribed loads (trains of axle loads) take the exact step unless told otherwise;
-    // interaction needs Newmark's implicit coupled step.
-    let train = vehicle.kind == VehicleKind::Train;
+    // Prescribed loads (trains of axle loads, moving forces) take the exact step unless
+    // told otherwise; interaction needs Newmark's implicit coupled step.
+    let prescribed = matches!(vehicle.kind, VehicleKind::Train | VehicleKind::Force);
     let integrator = match r.integrator {
-        None if train => Integrator::Exact,
+        None if prescribed => Integrator::Exact,
         None => Integrator::Newmark,
-        Some(Integrator::Exact) if vehicle.kind == VehicleKind::Force => {
+        Some(Integrator::Exact) if !prescribed => {
             return Err(InputError::new(
                 file,
                 "solver.integrator",
                 "\"exact\"",
-                "\"newmark\" for model = \"force\" (it runs through the car's stepper); for the exact integrator give the force as a train: car.model = \"train\" with a train file of its axles (offset,load)",
-            ));
-        }
-        Some(Integrator::Exact) if !train => {
-            return Err(InputError::new(
-                file,
-                "solver.integrator",
-                "\"exact\"",
-                "\"newmark\": the exact recurrence integrates prescribed loads only (car.model = \"train\"); a vehicle with DOFs is coupled to the structure inside Newmark's step",
+                "\"newmark\": the exact recurrence integrates prescribed loads only (car.model = \"train\" or \"force\"); a vehicle with DOFs is coupled to the structure inside Newmark's step",
             ));
         }
         Some(i) => i,

@@ -7,6 +7,7 @@
 //! positive); on a model with two rail lines each rail carries −P/2.
 
 use crate::error::InputError;
+use crate::model::vehicle::{Car, MAX_CONTACTS};
 
 /// Most axles a train of sprung vehicles may have.
 pub const MAX_AXLES: usize = 100;
@@ -331,13 +332,80 @@ impl PositionLoad {
         }
     }
 
+    /// Value j of the row `taps` read at position `s`: Σ_t weight_t · table(s − offset_t),
+    /// given to `put(j, value, first)` tap by tap (`first`: the first tap's value, to be
+    /// stored; the others' to be added). A train's one tap of weight 1 gives `interpolate`'s
+    /// values exactly.
+    #[inline(always)]
+    pub fn interpolate_taps(&self, taps: &Taps, s: f64, mut put: impl FnMut(usize, f64, bool)) {
+        for t in 0..taps.count {
+            let weight = taps.weight[t];
+            self.interpolate(s - taps.offset[t], |j, v| put(j, weight * v, t == 0));
+        }
+    }
+
     /// Bytes of the table.
     pub fn bytes(&self) -> usize {
         self.data.len() * std::mem::size_of::<f64>()
     }
 }
 
+/// How a scenario reads its position table: the sum over its taps of
+/// weight · table(s − offset). A train reads its own table once, at its front (`TRAIN`); a
+/// moving force (one or two axles, its load an axis of the sweep) reads the unit force's
+/// table once an axle, at the axle's offset, scaled by the axle's force (`of_forces`): the
+/// table is linear in the loads, so every mass and spacing of the sweep shares it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Taps {
+    pub count: usize,
+    /// Distance behind the front (m).
+    pub offset: [f64; MAX_CONTACTS],
+    pub weight: [f64; MAX_CONTACTS],
+}
+
+impl Taps {
+    /// A train's own table, once at its front.
+    pub const TRAIN: Taps = Taps {
+        count: 1,
+        offset: [0.0; MAX_CONTACTS],
+        weight: [1.0, 0.0, 0.0, 0.0],
+    };
+
+    /// The prescribed forces of `car` (`model = "force"`) on the unit force's table
+    /// ([`TrainLoads::unit_force`]): one tap a contact, its weight the contact's force.
+    pub fn of_forces(car: &Car) -> Taps {
+        Taps {
+            count: car.contacts,
+            offset: car.offset,
+            weight: car.prescribed_force,
+        }
+    }
+}
+
 impl TrainLoads {
+    /// A force of 1 N upward on the first rail line: the table that every moving force of
+    /// a sweep reads through its [`Taps`].
+    pub fn unit_force() -> TrainLoads {
+        TrainLoads {
+            offset: vec![0.0],
+            rail: vec![0],
+            force: vec![1.0],
+            position_load: None,
+        }
+    }
+
+    /// The prescribed forces of `car` (`model = "force"`) as a train's contacts: what its
+    /// start records as the contact forces.
+    pub fn of_forces(car: &Car) -> TrainLoads {
+        let n = car.contacts;
+        TrainLoads {
+            offset: car.offset[..n].to_vec(),
+            rail: car.rail[..n].to_vec(),
+            force: car.prescribed_force[..n].to_vec(),
+            position_load: None,
+        }
+    }
+
     pub fn contacts(&self) -> usize {
         self.offset.len()
     }

@@ -18,6 +18,7 @@ use crate::config::{Integrator, SolverSettings, Sweep};
 use crate::metrics::{MetricsAccumulator, ScenarioMetrics};
 use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
 use crate::model::train::{PositionLoad, TrainLoads};
+use crate::model::vehicle::VehicleKind;
 
 /// Position-table nodes per step of the sweep's slowest scenario: the table's own
 /// interpolation error is then at most a quarter of the time sampling's, which it adds to
@@ -29,12 +30,17 @@ pub const NODES_PER_STEP: f64 = 2.0;
 pub const MAX_POSITION_LOAD_BYTES: usize = 64 << 20;
 
 /// The sweep's trains as forces on `model` (a state of the sweep may have its own), each
-/// with its position table when the sweep integrates them exactly: made here once per run,
+/// with its position table when the sweep integrates them exactly (for moving forces, the
+/// unit force alone, which every force reads at its axles): made here once per run,
 /// on the node spacing the sweep's slowest speed and time step give, so every batch, engine
 /// and backend of the sweep reads the same table.
 pub fn train_loads(sweep: &Sweep, model: &ModalModel, points: &TrackedPoints) -> Vec<TrainLoads> {
     use rayon::prelude::*;
     let mut loads = sweep.train_loads();
+    if sweep.exact_forces() {
+        // Every moving force of the sweep reads this one table (`ScenarioInput::taps`).
+        loads.push(TrainLoads::unit_force());
+    }
     if sweep.settings.integrator == Integrator::Exact {
         loads.par_iter_mut().for_each(|t| {
             let width = model.modes() + points.moments;
@@ -210,9 +216,23 @@ fn train_snapshot<'a>(
     }
 }
 
-/// The time loop of one train scenario under the exact integrator (chosen by
-/// `run_vehicle` where the train has its position table): each mode by its recurrence,
-/// the load linear between the steps' samples of the table.
+/// The contact forces a prescribed scenario records: its train's axle loads (`loads`), or
+/// a moving force's own axles (its `loads` are the unit force that its taps read).
+pub(crate) fn recorded_forces<'a>(
+    loads: &'a TrainLoads,
+    input: &ScenarioInput,
+) -> std::borrow::Cow<'a, TrainLoads> {
+    if input.vehicle.kind == VehicleKind::Force {
+        std::borrow::Cow::Owned(TrainLoads::of_forces(&input.car))
+    } else {
+        std::borrow::Cow::Borrowed(loads)
+    }
+}
+
+/// The time loop of one prescribed-load scenario under the exact integrator (chosen by
+/// `run_vehicle` where its loads have their position table): each mode by its recurrence,
+/// the load linear between the steps' samples of the table, read through the scenario's
+/// taps (a train's own table; a moving force's axles on the unit force's).
 pub(super) fn simulate_train_exact<O: Observer>(
     model: &ModalModel,
     points: &TrackedPoints,
@@ -227,6 +247,8 @@ pub(super) fn simulate_train_exact<O: Observer>(
     let v = input.speed;
     let np = points.x.len();
     // --- set-up (allocations happen here, once per scenario) ---
+    let taps = input.taps();
+    let forces = recorded_forces(loads, input);
     let zeta = input.damping_ratio;
     let recurrence: Vec<ModalRecurrence<f64>> = model
         .omega
@@ -242,21 +264,45 @@ pub(super) fn simulate_train_exact<O: Observer>(
     let mut load = padded(n);
     let mut wpoint = padded(np);
     let mut apoint = padded(points.deflection_points());
-    // The structure starts at rest, the train's front at the structure's start.
-    let mut acc = start_metrics(loads, settings, &wpoint);
-    table.lookup(0.0, &mut row);
+    let read = |s: f64, row: &mut [f64]| {
+        table.interpolate_taps(
+            &taps,
+            s,
+            |j, v, first| {
+                if first { row[j] = v } else { row[j] += v }
+            },
+        )
+    };
+    // The structure starts at rest, the front at the structure's start.
+    let mut acc = start_metrics(&forces, settings, &wpoint);
+    read(0.0, &mut row);
     load.copy_from_slice(&row[..n]);
+    // A moving force's history shows its contacts (a train's shows none).
+    let contacts = if input.vehicle.kind == VehicleKind::Force {
+        forces.contacts()
+    } else {
+        0
+    };
+    let wheels = vec![1.0; contacts];
+    let elevation = vec![0.0; contacts];
+    let mut contact_x = vec![0.0; contacts];
+    let mut contact_phi = vec![0.0; contacts * n];
     macro_rules! snapshot {
-        ($time:expr, $step:expr) => {
-            observer.record(&train_snapshot(
-                $time,
-                $step,
-                &q,
-                &qd,
-                &model.omega,
-                &wpoint,
-            ))
-        };
+        ($time:expr, $step:expr) => {{
+            for c in 0..contacts {
+                contact_x[c] = v * $time - forces.offset[c];
+                let phi = model.shapes_at(contact_x[c], forces.rail[c]);
+                contact_phi[c * n..(c + 1) * n].copy_from_slice(&phi);
+            }
+            observer.record(&Snapshot {
+                contact_x: &contact_x,
+                elevation: &elevation,
+                contact_phi: &contact_phi,
+                force: &forces.force[..contacts],
+                wheels: &wheels,
+                ..train_snapshot($time, $step, &q, &qd, &model.omega, &wpoint)
+            })
+        }};
     }
     if O::ACTIVE {
         snapshot!(0.0, 0);
@@ -264,7 +310,7 @@ pub(super) fn simulate_train_exact<O: Observer>(
 
     for step in 1..=input.steps {
         let time = step as f64 * dt;
-        table.lookup(v * time, &mut row);
+        read(v * time, &mut row);
         let mut finite_sum = 0.0;
         for i in 0..n {
             let p1 = row[i];

@@ -173,18 +173,21 @@ fn tail_energy(text: &str) -> Vec<f64> {
 
 #[test]
 fn undamped_free_vibration_keeps_its_energy() {
-    let e = tail_energy(&free_vibration_case("", 0.0));
-    assert!(e.len() > 1500);
-    assert!(e[0] > 0.0);
-    let drift = e.iter().map(|x| rel(*x, e[0])).fold(0.0, f64::max);
-    // Exactly conserved by the scheme; what is left is rounding over 2000 steps.
-    assert!(
-        drift < 1e-10,
-        "average-acceleration Newmark must conserve energy: drift {drift}"
-    );
+    // Average-acceleration Newmark, and the exact recurrence (the force model's default).
+    for integrator in ["integrator = \"newmark\"", ""] {
+        let e = tail_energy(&free_vibration_case(integrator, 0.0));
+        assert!(e.len() > 1500);
+        assert!(e[0] > 0.0);
+        let drift = e.iter().map(|x| rel(*x, e[0])).fold(0.0, f64::max);
+        // Exactly conserved by the scheme; what is left is rounding over 2000 steps.
+        assert!(
+            drift < 1e-10,
+            "{integrator:?} must conserve energy: drift {drift}"
+        );
+    }
     // The check can fail: Newmark with numerical dissipation (γ > 1/2) loses energy.
     let e = tail_energy(&free_vibration_case(
-        "newmark = { gamma = 0.6, beta = 0.3025 }",
+        "integrator = \"newmark\"\nnewmark = { gamma = 0.6, beta = 0.3025 }",
         0.0,
     ));
     assert!(*e.last().unwrap() < 0.99 * e[0]);

@@ -1,8 +1,9 @@
-//! The exact integrator of prescribed loads (trains of axle loads): each mode advanced by
-//! its exact step for a load linear between samples, the load read from the train's
-//! position table. Checked against the analytic series of one moving force (Fryba), against
-//! Newmark at a very small step, by superposition of single axles, and for its dt = "auto"
-//! rule and its refusals.
+//! The exact integrator of prescribed loads (trains of axle loads, moving forces): each mode
+//! advanced by its exact step for a load linear between samples, the load read from a
+//! position table (a train's own; the unit force's, at each axle of a moving force).
+//! Checked against the analytic series of one moving force (Fryba), against Newmark at a
+//! very small step, by superposition of single axles, a moving force against the train
+//! of its axles, and for its dt = "auto" rule and its refusals.
 use crate::common::*;
 use crate::railway::{L, fryba_w_mid, omega, simply_supported};
 use std::f64::consts::PI;
@@ -25,43 +26,163 @@ fn one_moving_force_follows_the_fryba_series_to_a_millionth() {
     // Half the critical speed, five modes, no damping: at every step of the crossing the
     // mid-span deflection is the series' at that instant within 1e-6 of its peak. The
     // error is the load's sampling, ~(Ω_i dt)²/8 of mode i's load: 8e-7 for the first.
+    // The force as a one-axle train file, and as `model = "force"` (the unit force's table
+    // read at its axle, scaled by its weight).
     let v_cr = L * omega(1) / PI;
     let (v, p, modes, dt) = (0.5 * v_cr, 1.0e5, 5, 5e-4);
-    let s = train_sweep(
-        "exact-fryba",
-        &[(0.0, p)],
-        modes,
-        &format!("[motion]\nspeed = {v}\nfree_vibration = 0\n[solver]\ndt = {dt}\n"),
+    let body = format!("[motion]\nspeed = {v}\nfree_vibration = 0\n[solver]\ndt = {dt}\n");
+    let as_train = train_sweep("exact-fryba", &[(0.0, p)], modes, &body);
+    let as_force = sweep(&format!(
+        "{}[car]\nmodel = \"force\"\nmass = {}\ngravity = 10.0\n{body}",
+        simply_supported(modes),
+        p / 10.0
+    ));
+    for s in [as_train, as_force] {
+        assert_eq!(s.settings.integrator, Integrator::Exact);
+        let (h, _) = scenario_history(&s, 0).unwrap();
+        let times = h.series("time");
+        let w = h.series("w_mid_1");
+        let peak = times
+            .iter()
+            .map(|&t| fryba_w_mid(t, v, p, modes).abs())
+            .fold(0.0, f64::max);
+        // While the force is on the span (the series is the crossing's).
+        let worst = times
+            .iter()
+            .zip(&w)
+            .filter(|(t, _)| **t <= L / v)
+            .map(|(&t, &w)| (w - fryba_w_mid(t, v, p, modes)).abs())
+            .fold(0.0, f64::max);
+        assert!(times.len() > 1000, "{} steps", times.len());
+        assert!(worst < 1e-6 * peak, "{:e} of the peak off", worst / peak);
+        // Halving dt divides the error by four (second order): the sampling, not a bias.
+        let fine = s.with_dt(dt / 2.0);
+        let (hf, _) = scenario_history(&fine, 0).unwrap();
+        let worst_fine = hf
+            .series("time")
+            .iter()
+            .zip(hf.series("w_mid_1"))
+            .filter(|(t, _)| **t <= L / v)
+            .map(|(&t, w)| (w - fryba_w_mid(t, v, p, modes)).abs())
+            .fold(0.0, f64::max);
+        let ratio = worst / worst_fine;
+        assert!((3.0..5.0).contains(&ratio), "error ratio at dt/2: {ratio}");
+    }
+}
+
+#[test]
+fn a_moving_force_is_the_train_of_its_axles() {
+    // `model = "force"` over axes of its mass and axle spacing (one table for them all,
+    // read at each axle and scaled) against each scenario written as a train file of its
+    // axles (a table of its own), on the damped two-span beam with its moments' static
+    // correction. Both tables have nodes every ds = v dt / 2 = 15.5 mm: where the spacing
+    // is a whole number of nodes (0, 3.1 m) the two read the same samples and agree to
+    // rounding; elsewhere (2.5 m) each interpolates the rear axle's shapes between its own
+    // nodes, and they differ by the tables' interpolation error, ~(π ds / 12 m)² / 8 = 1e-6.
+    let structure = "[structure]\nkind = \"beam\"\nspans = [12.0, 12.0]\nelements_per_span = 8\nsection = { EI = 2.0e9, mass_per_length = 8000.0 }\nmodes = 4\ndamping_ratio = 0.02\n";
+    let motion = "[motion]\nspeed = 31.0\nend = \"rear_leaves\"\nfree_vibration = 0.3\n[solver]\ndt = 1e-3\n";
+    let (g, mass) = (9.81, 2.0e4);
+    let spacings = [(0.0, 1e-12), (3.1, 1e-12), (2.5, 1e-5)];
+    let force = sweep(&format!(
+        "{structure}[car]\nmodel = \"force\"\nmass = {mass}\naxle_spacing = 3.0\n{motion}[sweep]\ncar_mass = [1.0e4, 2.5e4]\naxle_spacing = [0.0, 3.1, 2.5]\n"
+    ));
+    assert_eq!(force.settings.integrator, Integrator::Exact);
+    let rows = run_sweep(&force, 0).unwrap().results;
+    assert_eq!(rows.len(), 6);
+    let mut k = 0;
+    let mut worst_between = 0.0f64;
+    for m in [1.0e4, 2.5e4] {
+        for (a, tol) in spacings {
+            let p = m * g;
+            let axles: Vec<(f64, f64)> = if a == 0.0 {
+                vec![(0.0, p)]
+            } else {
+                vec![(0.0, p / 2.0), (a, p / 2.0)]
+            };
+            let text =
+                format!("{structure}[car]\nmodel = \"train\"\ntrain = \"train.csv\"\n{motion}");
+            let train = crate::railway::train_sweep(&format!("exact-force-{k}"), &axles, &text);
+            let expected = &run_sweep(&train, 0).unwrap().results[0];
+            let (x, y) = (&rows[k].metrics, &expected.metrics);
+            assert_eq!(x.steps, y.steps, "mass {m}, spacing {a}");
+            let pairs = x
+                .max_down
+                .iter()
+                .zip(&y.max_down)
+                .chain(x.max_moment.iter().zip(&y.max_moment))
+                .chain(x.max_deck_accel.iter().zip(&y.max_deck_accel));
+            for (u, w) in pairs {
+                assert!(rel(*u, *w) < tol, "mass {m}, spacing {a}: {u} vs {w}");
+                if tol > 1e-12 {
+                    worst_between = worst_between.max(rel(*u, *w));
+                }
+            }
+            assert_eq!(x.max_moment.len(), 2);
+            // The contact columns are the force's own axles.
+            assert!(rel(x.min_contact_force, p / axles.len() as f64) < 1e-12);
+            k += 1;
+        }
+    }
+    // Off the nodes the difference is the interpolation's, not zero by accident.
+    assert!(worst_between > 1e-9, "{worst_between:e}");
+}
+
+#[test]
+fn a_moving_force_runs_alike_under_both_integrators() {
+    // The same crossings under the exact step and under Newmark at a very small step: the
+    // tables agree, and so do the histories' contact columns (the force's positions and
+    // loads, the rail under it).
+    let text = |integrator: &str, dt: f64| {
+        format!(
+            "{}damping_ratio = 0.01\n[car]\nmodel = \"force\"\nmass = 3000\naxle_spacing = 2.0\n[motion]\nfree_vibration = 0.5\n[solver]\ndt = {dt}\nintegrator = \"{integrator}\"\n[sweep]\nspeed = [8.0, 23.0, 41.0]\n",
+            simply_supported(4)
+        )
+    };
+    let exact = sweep(&text("exact", 5e-4));
+    let newmark = sweep(&text("newmark", 2e-5));
+    assert_eq!(newmark.settings.integrator, Integrator::Newmark);
+    let (a, b) = (
+        run_sweep(&exact, 0).unwrap().results,
+        run_sweep(&newmark, 0).unwrap().results,
     );
-    assert_eq!(s.settings.integrator, Integrator::Exact);
-    let (h, _) = scenario_history(&s, 0).unwrap();
-    let times = h.series("time");
-    let w = h.series("w_mid_1");
-    let peak = times
+    for (x, y) in a.iter().zip(&b) {
+        assert!(
+            rel(x.daf(0), y.daf(0)) < 1e-4,
+            "{} vs {}",
+            x.daf(0),
+            y.daf(0)
+        );
+        assert!(rel(x.metrics.max_deck_accel[0], y.metrics.max_deck_accel[0]) < 1e-3);
+        assert_eq!(x.metrics.min_contact_force, y.metrics.min_contact_force);
+        assert_eq!(x.static_down, y.static_down);
+    }
+    let (he, _) = scenario_history(&exact, 1).unwrap();
+    let (hn, _) = scenario_history(&newmark, 1).unwrap();
+    assert_eq!(he.columns, hn.columns);
+    // Newmark's steps are 25 to one exact step: compare at the exact step's times.
+    let (te, tn) = (he.series("time"), hn.series("time"));
+    let scale = hn
+        .series("rail_w_1")
         .iter()
-        .map(|&t| fryba_w_mid(t, v, p, modes).abs())
-        .fold(0.0, f64::max);
-    // While the force is on the span (the series is the crossing's).
-    let worst = times
-        .iter()
-        .zip(&w)
-        .filter(|(t, _)| **t <= L / v)
-        .map(|(&t, &w)| (w - fryba_w_mid(t, v, p, modes)).abs())
-        .fold(0.0, f64::max);
-    assert!(times.len() > 1000, "{} steps", times.len());
-    assert!(worst < 1e-6 * peak, "{:e} of the peak off", worst / peak);
-    // Halving dt divides the error by four (second order): the sampling, not a bias.
-    let fine = s.with_dt(dt / 2.0);
-    let (hf, _) = scenario_history(&fine, 0).unwrap();
-    let worst_fine = hf
-        .series("time")
-        .iter()
-        .zip(hf.series("w_mid_1"))
-        .filter(|(t, _)| **t <= L / v)
-        .map(|(&t, w)| (w - fryba_w_mid(t, v, p, modes)).abs())
-        .fold(0.0, f64::max);
-    let ratio = worst / worst_fine;
-    assert!((3.0..5.0).contains(&ratio), "error ratio at dt/2: {ratio}");
+        .fold(0.0f64, |m, w| m.max(w.abs()));
+    for col in ["x_1", "x_2", "contact_force_1", "rail_w_1", "rail_w_2"] {
+        let (e, n) = (he.series(col), hn.series(col));
+        for (j, t) in te.iter().enumerate().step_by(37) {
+            let k = (t / 2e-5).round() as usize;
+            assert!((tn[k] - t).abs() < 1e-9);
+            let tol = if col.starts_with("rail_w") {
+                1e-4 * scale
+            } else {
+                1e-9
+            };
+            assert!(
+                (e[j] - n[k]).abs() <= tol,
+                "{col} at t = {t}: {} vs {}",
+                e[j],
+                n[k]
+            );
+        }
+    }
 }
 
 #[test]
@@ -180,10 +301,10 @@ fn the_exact_integrator_is_for_prescribed_loads_only() {
             paper_car("iterative", "", "integrator = \"exact\"\n", "speed = [1.0]"),
             "solver.integrator",
         ),
-        // The force model runs through the car's stepper: a train file gives it exactly.
+        // Nor for a force: γ, β are Newmark's.
         (
-            "[structure]\nkind = \"simply_supported\"\nlength = 10\nEI = 1e7\nmass_per_length = 1000\nmodes = 3\n[car]\nmodel = \"force\"\nmass = 500\n[motion]\nspeed = 5\n[solver]\ndt = 1e-3\nintegrator = \"exact\"\n".to_string(),
-            "solver.integrator",
+            "[structure]\nkind = \"simply_supported\"\nlength = 10\nEI = 1e7\nmass_per_length = 1000\nmodes = 3\n[car]\nmodel = \"force\"\nmass = 500\n[motion]\nspeed = 5\n[solver]\ndt = 1e-3\nnewmark = { gamma = 0.5, beta = 0.25 }\n".to_string(),
+            "solver.newmark",
         ),
         // Newmark's γ, β mean nothing to it.
         (
@@ -196,4 +317,86 @@ fn the_exact_integrator_is_for_prescribed_loads_only() {
         "{train}integrator = \"newmark\"\nnewmark = {{ gamma = 0.6, beta = 0.3025 }}\n"
     ));
     assert_eq!(s.settings.newmark.gamma, 0.6);
+}
+
+#[test]
+fn the_gpu_runs_moving_forces_exactly_as_the_cpu_does() {
+    // One and two axles (the spacing axis gives both kernels), two masses, a moment's
+    // static correction: f64 against the CPU to 1e-9, f32 within 1e-3 in DAF.
+    use vbisweep::backend::gpu::Precision;
+    use vbisweep::backend::{Executor, run_sweep_on};
+    let Some(g) = crate::gpu::open() else { return };
+    let s = sweep(
+        "[structure]\nkind = \"beam\"\nspans = [15.0, 15.0]\nelements_per_span = 8\nsection = { EI = 4.0e9, mass_per_length = 9000.0 }\nmodes = 3\ndamping_ratio = 0.015\n[car]\nmodel = \"force\"\nmass = 2.0e4\naxle_spacing = 3.0\n[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 2e-3\n[sweep]\naxle_spacing = [0.0, 4.0]\ncar_mass = [1.0e4, 3.0e4]\nspeed = [12.0, 35.0, 60.0]\n[output]\nmonitor = [5.0]\n",
+    );
+    assert_eq!(s.settings.integrator, Integrator::Exact);
+    let cpu = run_sweep(&s, 0).unwrap().results;
+    let mut exec = Executor::Gpu {
+        gpu: Box::new(g),
+        precision: Precision::F64,
+    };
+    let gpu64 = run_sweep_on(&s, &exec).unwrap().results;
+    assert_eq!(cpu.len(), 12);
+    for (a, b) in cpu.iter().zip(&gpu64) {
+        let (x, y) = (&a.metrics, &b.metrics);
+        assert_eq!(x.steps, y.steps);
+        assert_eq!(x.min_contact_force, y.min_contact_force);
+        assert_eq!(x.max_moment.len(), 2);
+        let pairs = x
+            .max_down
+            .iter()
+            .zip(&y.max_down)
+            .chain(x.max_moment.iter().zip(&y.max_moment))
+            .chain(x.max_deck_accel.iter().zip(&y.max_deck_accel));
+        for (p, q) in pairs {
+            assert!(rel(*p, *q) < 1e-9, "{p} vs {q}");
+        }
+    }
+    if let Executor::Gpu { precision, .. } = &mut exec {
+        *precision = Precision::F32;
+    }
+    let gpu32 = run_sweep_on(&s, &exec).unwrap().results;
+    for (a, b) in cpu.iter().zip(&gpu32) {
+        assert!(
+            rel(a.daf(0), b.daf(0)) < 1e-3,
+            "f32 DAF {} vs {}",
+            b.daf(0),
+            a.daf(0)
+        );
+    }
+}
+
+#[test]
+fn moving_forces_run_alike_on_both_cpu_engines() {
+    // The lockstep lanes, each its own taps on the one table, bit for bit with the scalar
+    // engine (one thread, refilled lanes: three crossing lengths).
+    use vbisweep::backend::{CpuEngine, Executor, run_sweep_on};
+    let s = sweep(&format!(
+        "{}damping_ratio = 0.02\n[car]\nmodel = \"force\"\nmass = 5000\naxle_spacing = 2.0\n[motion]\nfree_vibration = 0.2\n[solver]\ndt = 1e-3\n[sweep]\naxle_spacing = [0.0, 1.5, 3.0]\ncar_mass = [2000, 6000, 9000]\nspeed = [9.0, 21.0, 40.0]\n",
+        simply_supported(5)
+    ));
+    let on = |engine| {
+        let out = run_sweep_on(&s, &Executor::Cpu { threads: 1, engine }).unwrap();
+        assert_eq!(
+            out.backend.lockstep_efficiency.is_some(),
+            engine == CpuEngine::Lockstep
+        );
+        out.results
+    };
+    let (a, b) = (on(CpuEngine::Scalar), on(CpuEngine::Lockstep));
+    assert_eq!(a.len(), 27);
+    for (x, y) in a.iter().zip(&b) {
+        let bits = |r: &vbisweep::metrics::ScenarioResult| -> Vec<u64> {
+            let m = &r.metrics;
+            m.max_down
+                .iter()
+                .chain(&m.max_deck_accel)
+                .chain(&m.max_moment)
+                .chain([&m.min_contact_force])
+                .map(|v| v.to_bits())
+                .collect()
+        };
+        assert_eq!(bits(x), bits(y));
+        assert_eq!(x.metrics.steps, y.metrics.steps);
+    }
 }

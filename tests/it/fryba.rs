@@ -57,6 +57,11 @@ fn analytic_daf(alpha: f64, modes: usize) -> f64 {
 }
 
 fn force_sweep(modes: usize, dt: f64, axis: &str) -> String {
+    force_sweep_on("exact", modes, dt, axis)
+}
+
+/// The moving force under `integrator` (its default is "exact").
+fn force_sweep_on(integrator: &str, modes: usize, dt: f64, axis: &str) -> String {
     format!(
         r#"
 [structure]
@@ -73,6 +78,7 @@ mass = {MASS}
 free_vibration = 0
 [solver]
 dt = {dt}
+integrator = "{integrator}"
 [sweep]
 speed_ratio = {axis}
 "#
@@ -92,17 +98,21 @@ fn daf_follows_the_analytic_series_from_slow_to_critical() {
     );
     let modes = 5;
     // ω_5 dt = 0.25: Newmark's period error on the stiffest mode kept is (ω dt)²/12 ≈ 0.5 %,
-    // on a mode that carries 1/625 of the static mid-span deflection.
-    let (_, results) = run(&force_sweep(modes, 1e-3, &list));
+    // on a mode that carries 1/625 of the static mid-span deflection; the exact step's
+    // error is the load's sampling alone. Newmark's run is checked too, the exact one kept.
     let mut dafs = Vec::new();
-    for (alpha, r) in alphas.iter().zip(&results) {
-        let engine = r.daf(0);
-        let exact = analytic_daf(*alpha, modes);
-        assert!(
-            rel(engine, exact) < 1e-3,
-            "α = {alpha}: engine DAF {engine}, analytic {exact}"
-        );
-        dafs.push(engine);
+    for integrator in ["newmark", "exact"] {
+        let (_, results) = run(&force_sweep_on(integrator, modes, 1e-3, &list));
+        dafs.clear();
+        for (alpha, r) in alphas.iter().zip(&results) {
+            let engine = r.daf(0);
+            let exact = analytic_daf(*alpha, modes);
+            assert!(
+                rel(engine, exact) < 1e-3,
+                "{integrator}, α = {alpha}: engine DAF {engine}, analytic {exact}"
+            );
+            dafs.push(engine);
+        }
     }
     // Fryba's undamped curve peaks near α ≈ 0.6 at about 1.7.
     let (k, peak) = dafs

@@ -242,6 +242,11 @@ fn the_force_model_and_the_oscillator_match_the_scalar_engine() {
         let text = car_on(&beam, car, "iterative", law, axes, "");
         assert_engines_agree(label, &text, ITERATIVE_TOL);
     }
+    // The force under Newmark's step too (its default is the exact one): the car's stepper.
+    let text = car_on(&beam, force, "iterative", "", axes, "")
+        .replace("[solver]\n", "[solver]\nintegrator = \"newmark\"\n");
+    assert!(text.contains("integrator = \"newmark\""));
+    assert_engines_agree("force, newmark", &text, ITERATIVE_TOL);
 }
 
 #[test]

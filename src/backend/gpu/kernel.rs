@@ -312,13 +312,7 @@ pub(super) fn shader_source<R: Real>(
         (s.tolerance, s.tolerance_floor)
     };
     let mut c = String::new();
-    for (name, v) in constants(
-        n,
-        points.x.len(),
-        variant,
-        exact_trains(sweep),
-        model_consts,
-    ) {
+    for (name, v) in constants(n, points.x.len(), variant, exact_loads(sweep), model_consts) {
         c.push_str(&format!("const {name}: u32 = {v}u;\n"));
     }
     c.push_str(&format!(
@@ -345,7 +339,7 @@ pub(super) fn shader_source<R: Real>(
             "{{TRAIN}}",
             flag(sweep.vehicle.kind == crate::model::vehicle::VehicleKind::Train),
         )
-        .replace("{{EXACT}}", flag(exact_trains(sweep)))
+        .replace("{{EXACT}}", flag(exact_loads(sweep)))
         .replace("{{SPRUNG}}", flag(variant.is_sprung()))
         .replace("{{ROUGH}}", flag(!sweep.track.is_smooth()))
         .replace("{{CONSTS}}", &c)
@@ -369,10 +363,12 @@ fn constants(
     v
 }
 
-/// Trains of axle loads under the exact integrator: the kernel's `EXACT` (the scenarios'
-/// recurrences in their parameters, the loads from the model buffer's position tables).
-pub(super) fn exact_trains(sweep: &Sweep) -> bool {
-    sweep.vehicle.kind == crate::model::vehicle::VehicleKind::Train
+/// Prescribed loads (trains of axle loads, moving forces) under the exact integrator: the
+/// kernel's `EXACT` (the scenarios' recurrences in their parameters, the loads from the
+/// model buffer's position tables).
+pub(super) fn exact_loads(sweep: &Sweep) -> bool {
+    use crate::model::vehicle::VehicleKind;
+    matches!(sweep.vehicle.kind, VehicleKind::Train | VehicleKind::Force)
         && sweep.settings.integrator == crate::config::Integrator::Exact
 }
 
@@ -410,7 +406,7 @@ pub fn kernel_source(sweep: &Sweep, precision: super::Precision) -> (String, Vec
         super::Precision::F32 => shader_source::<f32>(sweep, &points, variant, damped, &consts),
         super::Precision::F64 => shader_source::<f64>(sweep, &points, variant, damped, &consts),
     };
-    let exact = exact_trains(sweep);
+    let exact = exact_loads(sweep);
     (
         src,
         constants(m.modes(), points.x.len(), variant, exact, &consts),

@@ -171,7 +171,7 @@ impl<'a> PreparedGpu<'a> {
         let mut stats = GpuStats::default();
         for same in order.chunk_by(|&a, &b| variants[a] == variants[b]) {
             let variant = variants[same[0]];
-            let exact = super::kernel::exact_trains(sweep);
+            let exact = super::kernel::exact_loads(sweep);
             let layouts = Layouts::new(
                 self.modes,
                 points.x.len(),

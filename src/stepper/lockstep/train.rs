@@ -8,7 +8,8 @@
 //!
 //! Under the exact integrator (the trains carry their position tables) the lanes are
 //! `ExactTrainLanes`: `stepper::train::simulate_train_exact` a lane, each lane reading its
-//! own train's table at its own s = v t, then every mode's recurrence on whole lanes.
+//! own table through its own taps at its own s = v t (a train its own table, a moving force
+//! the unit force's at its axles), then every mode's recurrence on whole lanes.
 
 use super::driver::{Clock, LaneSet, drive};
 use super::lanes::{History, L, Mask, W, point_sums};
@@ -17,7 +18,7 @@ use crate::batch::ScenarioInput;
 use crate::config::SolverSettings;
 use crate::metrics::ScenarioMetrics;
 use crate::model::modal_model::{LaneElements, ModalModel, ShapeEval};
-use crate::model::train::{PositionLoad, TrainLoads};
+use crate::model::train::{PositionLoad, Taps, TrainLoads};
 use crate::stepper::TrackedPoints;
 use crate::stepper::recurrence::{ModalRecurrence, modal_acceleration};
 
@@ -365,6 +366,8 @@ struct ExactTrainLanes<'a> {
     clock: Clock,
     speed: L,
     tables: [Option<&'a PositionLoad>; W],
+    /// How each lane reads its table (`ScenarioInput::taps`).
+    taps: [Taps; W],
     recurrence: Vec<ModalRecurrence<L>>,
     damping: Vec<L>,
     stiffness: Vec<L>,
@@ -397,6 +400,7 @@ impl<'a> ExactTrainLanes<'a> {
             clock: Clock::new(),
             speed: L::ZERO,
             tables: [None; W],
+            taps: [Taps::TRAIN; W],
             recurrence: vec![at_rest; n],
             damping: modes(),
             stiffness: modes(),
@@ -410,10 +414,17 @@ impl<'a> ExactTrainLanes<'a> {
         }
     }
 
-    /// Lane `l` of the step's row: `table` at `s`, as `PositionLoad::lookup` reads it.
+    /// Lane `l` of the step's row: `table` at `s` through `taps`, as
+    /// `simulate_train_exact` reads it.
     #[inline(always)]
-    fn read_row(row: &mut [L], l: usize, table: &PositionLoad, s: f64) {
-        table.interpolate(s, |j, v| row[j][l] = v);
+    fn read_row(row: &mut [L], l: usize, table: &PositionLoad, taps: &Taps, s: f64) {
+        table.interpolate_taps(
+            taps,
+            s,
+            |j, v, first| {
+                if first { row[j][l] = v } else { row[j][l] += v }
+            },
+        );
     }
 }
 
@@ -430,7 +441,7 @@ fn step_exact<V: pulp::Simd>(
     let s = d.speed * d.clock.time;
     for l in 0..W {
         if let (true, Some(t)) = (d.clock.live[l], d.tables[l]) {
-            ExactTrainLanes::read_row(&mut d.row, l, t, s[l]);
+            ExactTrainLanes::read_row(&mut d.row, l, t, &d.taps[l], s[l]);
         }
     }
     let mut finite_sum = L::ZERO;
@@ -480,6 +491,7 @@ impl<'b, V: pulp::Simd> LaneSet for ExactTrains<'_, 'b, V> {
         d.clock.start(l, k, input.steps);
         d.speed[l] = input.speed;
         d.tables[l] = Some(table);
+        d.taps[l] = input.taps();
         let zeta = input.damping_ratio;
         for (i, &w) in g.model.omega.iter().enumerate() {
             let r = ModalRecurrence::new(w, zeta, dt);
@@ -492,14 +504,15 @@ impl<'b, V: pulp::Simd> LaneSet for ExactTrains<'_, 'b, V> {
             d.qd[i][l] = 0.0;
             d.qdd[i][l] = 0.0;
         }
-        ExactTrainLanes::read_row(&mut d.row, l, table, 0.0);
+        ExactTrainLanes::read_row(&mut d.row, l, table, &d.taps[l], 0.0);
         for i in 0..g.model.modes() {
             d.load[i][l] = d.row[i][l];
         }
         for w in &mut d.wpoint {
             w[l] = 0.0;
         }
-        record_start(self.simd, acc, l, loads, &d.wpoint);
+        let forces = crate::stepper::train::recorded_forces(loads, input);
+        record_start(self.simd, acc, l, &forces, &d.wpoint);
         input.steps > 0
     }
 
