@@ -310,33 +310,13 @@ struct On {
 
 impl On {
     fn executor(&self) -> Result<Executor> {
-        Ok(
-            Executor::new(self.backend, self.precision, checked_threads(self.threads)?)?
-                .with_cpu_engine(self.cpu_engine),
-        )
+        Ok(Executor::new(
+            self.backend,
+            self.precision,
+            vbisweep::backend::checked_threads(self.threads, "(command line)", "--threads")?,
+        )?
+        .with_cpu_engine(self.cpu_engine))
     }
-}
-
-/// The most worker threads `--threads` may ask for, per core of this machine: more only
-/// oversubscribe the cores (and thousands of threads can stall a shared node).
-const THREADS_PER_CORE: usize = 4;
-
-/// `--threads`: 0 (one per core) or at most [`THREADS_PER_CORE`] × the cores.
-fn checked_threads(n: usize) -> Result<usize> {
-    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
-    if n <= THREADS_PER_CORE * cores {
-        return Ok(n);
-    }
-    Err(vbisweep::error::InputError::new(
-        "(command line)",
-        "--threads",
-        n,
-        format!(
-            "0 (one per core) or at most {} ({THREADS_PER_CORE} × the {cores} cores here)",
-            THREADS_PER_CORE * cores
-        ),
-    )
-    .into())
 }
 
 #[derive(Subcommand)]
@@ -465,6 +445,7 @@ fn execute(command: Command) -> Result<()> {
                     sample_rate: r,
                 }),
                 allow_long,
+                handle_signals: true,
             },
         ),
         Command::Merge { dirs, out, check } => commands::merge(&dirs, out.as_deref(), check),
@@ -538,16 +519,7 @@ fn execute(command: Command) -> Result<()> {
             p_loss,
             on,
         } => {
-            if let Some(p) = p_loss.iter().find(|p| !(**p > 0.0 && **p < 1.0)) {
-                return Err(vbisweep::error::Error::Input(
-                    vbisweep::error::InputError::new(
-                        "(command line)",
-                        "--p-loss",
-                        p,
-                        "probability levels in (0, 1)",
-                    ),
-                ));
-            }
+            vbisweep::analysis::boundary::check_p_loss(&p_loss, "(command line)", "--p-loss")?;
             let opts = BoundaryOptions {
                 search: SearchParams {
                     resolution,
@@ -567,7 +539,13 @@ fn execute(command: Command) -> Result<()> {
             sample,
             tolerance,
             threads,
-        } => commands::converge(&sweep, &out, sample, tolerance, checked_threads(threads)?),
+        } => commands::converge(
+            &sweep,
+            &out,
+            sample,
+            tolerance,
+            vbisweep::backend::checked_threads(threads, "(command line)", "--threads")?,
+        ),
         Command::Check {
             sweep,
             sample,
@@ -597,7 +575,7 @@ fn execute(command: Command) -> Result<()> {
             precision,
             scenarios,
             json,
-            checked_threads(threads)?,
+            vbisweep::backend::checked_threads(threads, "(command line)", "--threads")?,
             min_seconds,
             cpu_engine,
         ),

@@ -99,6 +99,29 @@ impl BatchStats {
     }
 }
 
+/// The most worker threads a run may ask for, per core of this machine: more only
+/// oversubscribe the cores (and thousands of threads can stall a shared node).
+pub const THREADS_PER_CORE: usize = 4;
+
+/// A requested thread count: 0 (one per core) or at most [`THREADS_PER_CORE`] × the cores;
+/// `file` and `key` name where it was given (`--threads` on the command line).
+pub fn checked_threads(n: usize, file: &str, key: &str) -> Result<usize> {
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    if n <= THREADS_PER_CORE * cores {
+        return Ok(n);
+    }
+    Err(InputError::new(
+        file,
+        key,
+        n,
+        format!(
+            "0 (one per core) or at most {} ({THREADS_PER_CORE} × the {cores} cores here)",
+            THREADS_PER_CORE * cores
+        ),
+    )
+    .into())
+}
+
 impl Executor {
     /// The CPU with `threads` workers (0: one per core) and the lockstep engine.
     pub fn cpu(threads: usize) -> Executor {

@@ -45,6 +45,10 @@ pub struct RunOptions {
     pub histories: Option<crate::analysis::history::HistorySpec>,
     /// Run even when the estimate exceeds [`MAX_HOURS_UNASKED`] on this machine.
     pub allow_long: bool,
+    /// Install the Ctrl-C / SIGTERM / SIGHUP handler (the command line). An embedding
+    /// program that keeps its own signals (the Python package) leaves it off and calls
+    /// [`request_stop`] instead.
+    pub handle_signals: bool,
 }
 
 /// A run (or a shard's share) estimated to take longer than this many hours needs
@@ -62,6 +66,7 @@ impl Default for RunOptions {
             force: false,
             histories: None,
             allow_long: false,
+            handle_signals: true,
         }
     }
 }
@@ -108,6 +113,14 @@ pub fn shard_range(sweep: &Sweep, shard: Shard) -> Range<usize> {
 /// Set by Ctrl-C; the run stops after the chunk in progress.
 static STOP: AtomicBool = AtomicBool::new(false);
 static PRESSES: AtomicUsize = AtomicUsize::new(0);
+
+/// Stops the runs in flight after their chunks in progress, as a first Ctrl-C does: each
+/// returns `Error::Interrupted`, its completed chunks kept and resumable. For a program
+/// that embeds the engine with its own signal handling (`RunOptions::handle_signals` off);
+/// the next run clears it when it starts.
+pub fn request_stop() {
+    STOP.store(true, Ordering::SeqCst);
+}
 
 /// The command that continues the run in flight (what a stop prints).
 static RESUME: std::sync::Mutex<String> = std::sync::Mutex::new(String::new());
@@ -495,7 +508,12 @@ fn run_chunks(
     if let Ok(mut r) = RESUME.lock() {
         *r = resume_command(sweep, out, manifest, opts.allow_long);
     }
-    install_ctrl_c();
+    if opts.handle_signals {
+        install_ctrl_c();
+    } else {
+        // A stop requested for an earlier run is not this one's.
+        STOP.store(false, Ordering::SeqCst);
+    }
     let done: std::collections::BTreeSet<usize> =
         manifest.completed.iter().map(|c| c.chunk).collect();
     let rows_done: usize = manifest.completed.iter().map(|c| c.rows).sum();

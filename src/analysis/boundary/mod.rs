@@ -155,6 +155,17 @@ impl Default for BoundaryOptions {
     }
 }
 
+/// Refuses probability levels of loss of contact outside (0, 1) (`p_loss`, given as `key`
+/// in `file`).
+pub fn check_p_loss(p_loss: &[f64], file: &str, key: &str) -> crate::error::Result<()> {
+    match p_loss.iter().find(|p| !(**p > 0.0 && **p < 1.0)) {
+        Some(p) => {
+            Err(crate::error::InputError::new(file, key, p, "probability levels in (0, 1)").into())
+        }
+        None => Ok(()),
+    }
+}
+
 /// The most halvings of dt a near miss may take (dt / 1024: 1024× the steps of a point).
 pub const MAX_DT_HALVINGS: usize = search::MAX_STEPS - 1;
 
