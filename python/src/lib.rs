@@ -369,22 +369,21 @@ impl Sweep {
     }
 }
 
-/// `vbisweep modes`: a structure file's modal model as (frequencies in Hz, kinds, total
-/// mass, rail lines, x, shapes), the shapes mode-major f64 at x on every rail line
-/// (mode i, line r at [(i·lines + r)·points, …)).
-#[pyfunction]
-fn modes<'py>(
-    py: Python<'py>,
-    path: PathBuf,
-    points: usize,
-) -> PyResult<(
+/// What `modes` gives: frequencies (Hz), kinds, total mass, rail lines, x, shapes.
+type ModalModelParts<'py> = (
     Vec<f64>,
     Vec<String>,
     f64,
     usize,
     Vec<f64>,
     Bound<'py, PyBytes>,
-)> {
+);
+
+/// `vbisweep modes`: a structure file's modal model as (frequencies in Hz, kinds, total
+/// mass, rail lines, x, shapes), the shapes mode-major f64 at x on every rail line
+/// (mode i, line r at [(i·lines + r)·points, …)).
+#[pyfunction]
+fn modes<'py>(py: Python<'py>, path: PathBuf, points: usize) -> PyResult<ModalModelParts<'py>> {
     if points < 2 {
         return Err(bad_argument(
             "points",

@@ -14,9 +14,9 @@ fn eval_shapes(c: u32, x: real, rail: u32) {
     }
     // Element lookup as ElementIndex::element: bins, then a short forward scan.
     let bo = u32(model[RAIL_BIN_OFF + rail]);
-    let nb = u32(model[RAIL_BINS + rail]);
+    let bin_count = u32(model[RAIL_BINS + rail]);
     let inv_w = model[RAIL_BIN_INV + rail];
-    let b = min(u32(max((x - x0) * inv_w, real(0.0))), nb - 1u);
+    let b = min(u32(max((x - x0) * inv_w, real(0.0))), bin_count - 1u);
     var e = bins[bo + b];
     let last = nodes - 2u;
     while (e < last && x > model[xo + e + 1u]) { e++; }
