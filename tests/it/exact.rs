@@ -70,6 +70,18 @@ fn one_moving_force_follows_the_fryba_series_to_a_millionth() {
     }
 }
 
+/// Every tracked deflection, moment and deck acceleration of two scenarios, side by side.
+fn tracked_pairs<'a>(
+    x: &'a vbisweep::metrics::ScenarioMetrics,
+    y: &'a vbisweep::metrics::ScenarioMetrics,
+) -> impl Iterator<Item = (&'a f64, &'a f64)> {
+    x.max_down
+        .iter()
+        .zip(&y.max_down)
+        .chain(x.max_moment.iter().zip(&y.max_moment))
+        .chain(x.max_deck_accel.iter().zip(&y.max_deck_accel))
+}
+
 #[test]
 fn a_moving_force_is_the_train_of_its_axles() {
     // `model = "force"` over axes of its mass and axle spacing (one table for them all,
@@ -105,13 +117,7 @@ fn a_moving_force_is_the_train_of_its_axles() {
             let expected = &run_sweep(&train, 0).unwrap().results[0];
             let (x, y) = (&rows[k].metrics, &expected.metrics);
             assert_eq!(x.steps, y.steps, "mass {m}, spacing {a}");
-            let pairs = x
-                .max_down
-                .iter()
-                .zip(&y.max_down)
-                .chain(x.max_moment.iter().zip(&y.max_moment))
-                .chain(x.max_deck_accel.iter().zip(&y.max_deck_accel));
-            for (u, w) in pairs {
+            for (u, w) in tracked_pairs(x, y) {
                 assert!(rel(*u, *w) < tol, "mass {m}, spacing {a}: {u} vs {w}");
                 if tol > 1e-12 {
                     worst_between = worst_between.max(rel(*u, *w));
@@ -321,49 +327,15 @@ fn the_exact_integrator_is_for_prescribed_loads_only() {
 
 #[test]
 fn the_gpu_runs_moving_forces_exactly_as_the_cpu_does() {
-    // One and two axles (the spacing axis gives both kernels), two masses, a moment's
-    // static correction: f64 against the CPU to 1e-9, f32 within 1e-3 in DAF.
-    use vbisweep::backend::gpu::Precision;
-    use vbisweep::backend::{Executor, run_sweep_on};
+    // One and two axles (the spacing axis gives both kernels), two masses, the moments'
+    // static correction, as the HSLM trains are checked (railway.rs).
     let Some(g) = crate::gpu::open() else { return };
     let s = sweep(
         "[structure]\nkind = \"beam\"\nspans = [15.0, 15.0]\nelements_per_span = 8\nsection = { EI = 4.0e9, mass_per_length = 9000.0 }\nmodes = 3\ndamping_ratio = 0.015\n[car]\nmodel = \"force\"\nmass = 2.0e4\naxle_spacing = 3.0\n[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 2e-3\n[sweep]\naxle_spacing = [0.0, 4.0]\ncar_mass = [1.0e4, 3.0e4]\nspeed = [12.0, 35.0, 60.0]\n[output]\nmonitor = [5.0]\n",
     );
     assert_eq!(s.settings.integrator, Integrator::Exact);
-    let cpu = run_sweep(&s, 0).unwrap().results;
-    let mut exec = Executor::Gpu {
-        gpu: Box::new(g),
-        precision: Precision::F64,
-    };
-    let gpu64 = run_sweep_on(&s, &exec).unwrap().results;
-    assert_eq!(cpu.len(), 12);
-    for (a, b) in cpu.iter().zip(&gpu64) {
-        let (x, y) = (&a.metrics, &b.metrics);
-        assert_eq!(x.steps, y.steps);
-        assert_eq!(x.min_contact_force, y.min_contact_force);
-        assert_eq!(x.max_moment.len(), 2);
-        let pairs = x
-            .max_down
-            .iter()
-            .zip(&y.max_down)
-            .chain(x.max_moment.iter().zip(&y.max_moment))
-            .chain(x.max_deck_accel.iter().zip(&y.max_deck_accel));
-        for (p, q) in pairs {
-            assert!(rel(*p, *q) < 1e-9, "{p} vs {q}");
-        }
-    }
-    if let Executor::Gpu { precision, .. } = &mut exec {
-        *precision = Precision::F32;
-    }
-    let gpu32 = run_sweep_on(&s, &exec).unwrap().results;
-    for (a, b) in cpu.iter().zip(&gpu32) {
-        assert!(
-            rel(a.daf(0), b.daf(0)) < 1e-3,
-            "f32 DAF {} vs {}",
-            b.daf(0),
-            a.daf(0)
-        );
-    }
+    assert_eq!(s.scenario_count(), 12);
+    crate::railway::assert_gpu_agrees_with_the_cpu(&s, g);
 }
 
 #[test]
@@ -386,17 +358,11 @@ fn moving_forces_run_alike_on_both_cpu_engines() {
     let (a, b) = (on(CpuEngine::Scalar), on(CpuEngine::Lockstep));
     assert_eq!(a.len(), 27);
     for (x, y) in a.iter().zip(&b) {
-        let bits = |r: &vbisweep::metrics::ScenarioResult| -> Vec<u64> {
-            let m = &r.metrics;
-            m.max_down
-                .iter()
-                .chain(&m.max_deck_accel)
-                .chain(&m.max_moment)
-                .chain([&m.min_contact_force])
-                .map(|v| v.to_bits())
-                .collect()
-        };
-        assert_eq!(bits(x), bits(y));
-        assert_eq!(x.metrics.steps, y.metrics.steps);
+        let (x, y) = (&x.metrics, &y.metrics);
+        for (u, w) in tracked_pairs(x, y) {
+            assert_eq!(u.to_bits(), w.to_bits(), "{u} vs {w}");
+        }
+        assert_eq!(x.min_contact_force.to_bits(), y.min_contact_force.to_bits());
+        assert_eq!(x.steps, y.steps);
     }
 }

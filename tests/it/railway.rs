@@ -201,13 +201,20 @@ fn gpu_runs_hslm_trains_as_the_cpu_does(integrator: &str) {
     let text = format!(
         "[structure]\nkind = \"beam\"\nspans = [20.0, 20.0]\nelements_per_span = 10\nsection = {{ EI = 1.5e10, mass_per_length = 15000.0 }}\nmodes = {{ up_to_hz = 30 }}\ndamping_ratio = 0.01\n[car]\nmodel = \"train\"\n[motion]\nend = \"rear_leaves\"\n[solver]\ndt = 2e-3\nintegrator = \"{integrator}\"\n[sweep]\ntrain = [\"HSLM-A1\", \"HSLM-A6\", \"HSLM-A10\"]\nspeed_kmh = [150, 250, 330, 400]\n[output]\nmonitor = [7.5]\n"
     );
-    let s = sweep(&text);
-    let cpu = run_sweep(&s, 0).unwrap().results;
+    assert_gpu_agrees_with_the_cpu(&sweep(&text), g);
+}
+
+/// A two-span sweep of prescribed loads on the GPU against the CPU: f64 within 1e-9 in
+/// every deflection, deck acceleration and mid-span moment (the DAF and the contact force
+/// alike), f32 within 1e-3 in DAF and 1e-2 in deck acceleration.
+pub(crate) fn assert_gpu_agrees_with_the_cpu(s: &Sweep, g: vbisweep::backend::gpu::Gpu) {
+    let cpu = run_sweep(s, 0).unwrap().results;
     let mut exec = Executor::Gpu {
         gpu: Box::new(g),
         precision: Precision::F64,
     };
-    let gpu64 = run_sweep_on(&s, &exec).unwrap().results;
+    let gpu64 = run_sweep_on(s, &exec).unwrap().results;
+    assert_eq!(cpu.len(), gpu64.len());
     for (a, b) in cpu.iter().zip(&gpu64) {
         for (p, q) in a.metrics.max_down.iter().zip(&b.metrics.max_down) {
             assert!(rel(*p, *q) < 1e-9, "max_down {p} vs {q}");
@@ -231,7 +238,7 @@ fn gpu_runs_hslm_trains_as_the_cpu_does(integrator: &str) {
     if let Executor::Gpu { precision, .. } = &mut exec {
         *precision = Precision::F32;
     }
-    let gpu32 = run_sweep_on(&s, &exec).unwrap().results;
+    let gpu32 = run_sweep_on(s, &exec).unwrap().results;
     for (a, b) in cpu.iter().zip(&gpu32) {
         assert!(
             rel(a.daf(0), b.daf(0)) < 1e-3,
