@@ -50,6 +50,7 @@ with tempfile.TemporaryDirectory() as out:
     result = sweep.run(backend="cpu", out=out, progress=False,
                        histories=["car_heave", "profile_1"], sample_rate=1000.0)
     samples = pl.read_parquet(Path(out) / "histories" / "*.parquet")
+    scenarios = result.table.height  # read while the folder is there
 crossings = (
     samples.group_by("id", maintain_order=True)
     .agg(pl.col("speed").first(), pl.col("modulus_factor").first(),
@@ -63,4 +64,4 @@ error = np.abs(model.predict(x[test]) - y[test]).max()
 print(crossings.head())
 print(f"{len(y)} crossings; the modulus factor from the car's sag: R² {model.score(x[~test], y[~test]):.4f} "
       f"on the training speeds, {model.score(x[test], y[test]):.4f} at 2 m/s (largest error {error:.4f})")
-assert result.table.height == len(y) == 36
+assert scenarios == len(y) == 36

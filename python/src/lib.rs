@@ -244,6 +244,8 @@ impl Sweep {
             allow_long,
             handle_signals: false,
         };
+        // Before the worker starts: a Ctrl-C from now on stops this run.
+        vbisweep::outputs::stream::clear_stop();
         detached(py, || {
             vbisweep::outputs::stream::stream_to_dir(&self.inner, &out, &exec, &opts).map(|_| ())
         })

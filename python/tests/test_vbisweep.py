@@ -45,6 +45,10 @@ def test_the_table_is_the_command_lines_byte_for_byte(cli, root, tmp_path):
     reference = pl.read_csv(tmp_path / "cli" / "scenarios.csv", infer_schema_length=None)
     assert result.table.equals(reference)
     assert streamed.table.equals(reference)
+    # A run into a folder can be scanned lazily, without reading the table whole.
+    assert streamed.scan().filter(pl.col("mass_ratio") == 0.8).collect().equals(
+        reference.filter(pl.col("mass_ratio") == 0.8))
+    assert result.scan().collect().equals(reference)
     assert result.table.height == 112
     assert result.summary["scenarios"] == 112
     assert result.summary["name"] == "fig10-speed"

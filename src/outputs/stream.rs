@@ -116,10 +116,16 @@ static PRESSES: AtomicUsize = AtomicUsize::new(0);
 
 /// Stops the runs in flight after their chunks in progress, as a first Ctrl-C does: each
 /// returns `Error::Interrupted`, its completed chunks kept and resumable. For a program
-/// that embeds the engine with its own signal handling (`RunOptions::handle_signals` off);
-/// the next run clears it when it starts.
+/// that embeds the engine with its own signal handling (`RunOptions::handle_signals` off).
+/// The request stands, for every run that starts, until [`clear_stop`].
 pub fn request_stop() {
     STOP.store(true, Ordering::SeqCst);
+}
+
+/// Withdraws a [`request_stop`]: what an embedding program calls before it starts a run,
+/// so that a stop it requested of an earlier one does not end this one.
+pub fn clear_stop() {
+    STOP.store(false, Ordering::SeqCst);
 }
 
 /// The command that continues the run in flight (what a stop prints).
@@ -510,9 +516,6 @@ fn run_chunks(
     }
     if opts.handle_signals {
         install_ctrl_c();
-    } else {
-        // A stop requested for an earlier run is not this one's.
-        STOP.store(false, Ordering::SeqCst);
     }
     let done: std::collections::BTreeSet<usize> =
         manifest.completed.iter().map(|c| c.chunk).collect();

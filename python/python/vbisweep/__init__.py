@@ -67,7 +67,6 @@ def _to_pandas(frame: pl.DataFrame) -> Any:
     return pd.DataFrame({c: frame[c].to_numpy() for c in frame.columns})
 
 
-@dataclass
 class Result:
     """What ``Sweep.run`` gives: the scenario table, the summary and the seed statistics.
 
@@ -75,25 +74,62 @@ class Result:
     scenario in id order, the columns of docs/outputs.md; ``summary`` is ``summary.json``;
     ``statistics`` is ``statistics.csv`` for sweeps over an ``irregularity_seed`` axis
     (None otherwise); ``out`` is the folder the run wrote (None when it was temporary).
+    A run into a folder reads its table only when ``table`` is first asked for, and
+    ``scan()`` gives a polars LazyFrame over the file, so that a table of 10⁶ rows need
+    never be in memory whole.
     """
 
-    table: pl.DataFrame
-    summary: dict
-    statistics: Optional[pl.DataFrame] = None
-    out: Optional[Path] = None
+    def __init__(
+        self,
+        summary: dict,
+        statistics: Optional[pl.DataFrame],
+        out: Optional[Path],
+        table: Optional[pl.DataFrame] = None,
+    ) -> None:
+        self.summary = summary
+        self.statistics = statistics
+        self.out = out
+        self._table = table
+
+    def _file(self) -> Path:
+        assert self.out is not None
+        csv = self.out / "scenarios.csv"
+        return csv if csv.exists() else self.out / "scenarios.parquet"
+
+    @property
+    def table(self) -> pl.DataFrame:
+        """The scenario table (read from the run's folder on first use)."""
+        if self._table is None:
+            f = self._file()
+            self._table = _read_csv(f) if f.suffix == ".csv" else pl.read_parquet(f)
+        return self._table
+
+    def scan(self) -> pl.LazyFrame:
+        """The scenario table as a polars LazyFrame (over the file of a run into a folder)."""
+        if self.out is None:
+            return self.table.lazy()
+        f = self._file()
+        return pl.scan_csv(f, infer_schema_length=None) if f.suffix == ".csv" else pl.scan_parquet(f)
 
     def to_pandas(self) -> Any:
         """The scenario table as a pandas DataFrame."""
         return _to_pandas(self.table)
 
+    def __repr__(self) -> str:
+        where = "in memory" if self.out is None else str(self.out)
+        return f"<vbisweep.Result {self.summary.get('name')!r}: {self.summary.get('scenarios')} scenarios, {where}>"
+
 
 def _result_of(out: Path, keep: bool) -> Result:
-    csv = out / "scenarios.csv"
-    table = _read_csv(csv) if csv.exists() else pl.read_parquet(out / "scenarios.parquet")
     summary = json.loads((out / "summary.json").read_text())
     stats = out / "statistics.csv"
     statistics = _read_csv(stats) if stats.exists() else None
-    return Result(table=table, summary=summary, statistics=statistics, out=out if keep else None)
+    result = Result(summary=summary, statistics=statistics, out=out)
+    if keep:
+        return result
+    # A temporary folder is removed after this: its table is read now.
+    table = result.table
+    return Result(summary=summary, statistics=statistics, out=None, table=table)
 
 
 class Sweep:
@@ -117,7 +153,7 @@ class Sweep:
         """A sweep from a dict of the sweep file's sections (``{"structure": {...}, ...}``).
 
         Files it names (a structure, a train, a consist) are looked for in ``base``; its
-        errors name the file as ``<dict>``. Axes expand in the dict's order, as a file's do.
+        errors name the file ``base/<dict>``. Axes expand in the dict's order, as a file's do.
         """
         return cls(_vbisweep.Sweep.from_toml(to_toml(spec), str(Path(base) / "<dict>")))
 
