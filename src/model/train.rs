@@ -292,8 +292,8 @@ pub struct TrainLoads {
 /// A train's loads on the retained modes as a function of the position s of its first
 /// axle: p_i(s) = Σ_a F_a φ_i(s − x_a), and beside them the static correction of every
 /// load effect, Σ_a F_a R_j(s − x_a). Neither depends on the speed, so one table serves
-/// every speed of the train: a scenario reads it at s = v t (`lookup`), linearly between
-/// nodes s_k = k·ds. Past the last node (every axle has left) the load is zero.
+/// every speed of the train: a scenario reads it at s = v t (`lookup`, through its
+/// taps), linearly between nodes s_k = k·ds. Past the last node (every axle has left) the load is zero.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PositionLoad {
     /// Node spacing (m).
@@ -307,15 +307,22 @@ pub struct PositionLoad {
 }
 
 impl PositionLoad {
-    /// The row at position `s` ≥ 0 into `out` (`width` values), linear between nodes.
+    /// The row `taps` read at position `s` ≥ 0 into `out` (`width` values): a train's own
+    /// table at its front, or a moving force's axles on the unit force's.
     #[inline(always)]
-    pub fn lookup(&self, s: f64, out: &mut [f64]) {
-        self.interpolate(s, |j, v| out[j] = v);
+    pub fn lookup(&self, taps: &Taps, s: f64, out: &mut [f64]) {
+        self.interpolate_taps(
+            taps,
+            s,
+            |j, v, first| {
+                if first { out[j] = v } else { out[j] += v }
+            },
+        );
     }
 
     /// Value j of the row at position `s` ≥ 0, linear between nodes (0 past the table),
-    /// given to `put(j, value)` for every j < `width`: `lookup`, and each lane's row in the
-    /// lockstep engine, the same operations.
+    /// given to `put(j, value)` for every j < `width`: each tap of `interpolate_taps`, for
+    /// the scalar `lookup` and each lane's row in the lockstep engine, the same operations.
     #[inline(always)]
     pub fn interpolate(&self, s: f64, mut put: impl FnMut(usize, f64)) {
         let u = s / self.ds;

@@ -264,18 +264,9 @@ pub(super) fn simulate_train_exact<O: Observer>(
     let mut load = padded(n);
     let mut wpoint = padded(np);
     let mut apoint = padded(points.deflection_points());
-    let read = |s: f64, row: &mut [f64]| {
-        table.interpolate_taps(
-            &taps,
-            s,
-            |j, v, first| {
-                if first { row[j] = v } else { row[j] += v }
-            },
-        )
-    };
     // The structure starts at rest, the front at the structure's start.
     let mut acc = start_metrics(&forces, settings, &wpoint);
-    read(0.0, &mut row);
+    table.lookup(&taps, 0.0, &mut row);
     load.copy_from_slice(&row[..n]);
     // A moving force's history shows its contacts (a train's shows none).
     let contacts = if input.vehicle.kind == VehicleKind::Force {
@@ -310,7 +301,7 @@ pub(super) fn simulate_train_exact<O: Observer>(
 
     for step in 1..=input.steps {
         let time = step as f64 * dt;
-        read(v * time, &mut row);
+        table.lookup(&taps, v * time, &mut row);
         let mut finite_sum = 0.0;
         for i in 0..n {
             let p1 = row[i];

@@ -37,34 +37,30 @@ fn one_moving_force_follows_the_fryba_series_to_a_millionth() {
         simply_supported(modes),
         p / 10.0
     ));
+    // The largest error of a run's mid-span deflection while the force is on the span (the
+    // series is the crossing's).
+    let worst_of = |s: &Sweep| {
+        let (h, _) = scenario_history(s, 0).unwrap();
+        h.series("time")
+            .iter()
+            .zip(h.series("w_mid_1"))
+            .filter(|(t, _)| **t <= L / v)
+            .map(|(&t, w)| (w - fryba_w_mid(t, v, p, modes)).abs())
+            .fold(0.0, f64::max)
+    };
     for s in [as_train, as_force] {
         assert_eq!(s.settings.integrator, Integrator::Exact);
         let (h, _) = scenario_history(&s, 0).unwrap();
         let times = h.series("time");
-        let w = h.series("w_mid_1");
         let peak = times
             .iter()
             .map(|&t| fryba_w_mid(t, v, p, modes).abs())
             .fold(0.0, f64::max);
-        // While the force is on the span (the series is the crossing's).
-        let worst = times
-            .iter()
-            .zip(&w)
-            .filter(|(t, _)| **t <= L / v)
-            .map(|(&t, &w)| (w - fryba_w_mid(t, v, p, modes)).abs())
-            .fold(0.0, f64::max);
+        let worst = worst_of(&s);
         assert!(times.len() > 1000, "{} steps", times.len());
         assert!(worst < 1e-6 * peak, "{:e} of the peak off", worst / peak);
         // Halving dt divides the error by four (second order): the sampling, not a bias.
-        let fine = s.with_dt(dt / 2.0);
-        let (hf, _) = scenario_history(&fine, 0).unwrap();
-        let worst_fine = hf
-            .series("time")
-            .iter()
-            .zip(hf.series("w_mid_1"))
-            .filter(|(t, _)| **t <= L / v)
-            .map(|(&t, w)| (w - fryba_w_mid(t, v, p, modes)).abs())
-            .fold(0.0, f64::max);
+        let worst_fine = worst_of(&s.with_dt(dt / 2.0));
         let ratio = worst / worst_fine;
         assert!((3.0..5.0).contains(&ratio), "error ratio at dt/2: {ratio}");
     }

@@ -367,9 +367,8 @@ fn constants(
 /// kernel's `EXACT` (the scenarios' recurrences in their parameters, the loads from the
 /// model buffer's position tables).
 pub(super) fn exact_loads(sweep: &Sweep) -> bool {
-    use crate::model::vehicle::VehicleKind;
-    matches!(sweep.vehicle.kind, VehicleKind::Train | VehicleKind::Force)
-        && sweep.settings.integrator == crate::config::Integrator::Exact
+    // The sweep file refuses the exact integrator for a vehicle with DOFs.
+    sweep.settings.integrator == crate::config::Integrator::Exact
 }
 
 /// The per-dispatch uniform; its layout is checked against `struct Chunk` of the kernel
