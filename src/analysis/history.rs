@@ -129,10 +129,9 @@ fn contacts_and_dofs(sweep: &Sweep, input: &ScenarioInput) -> (usize, Vec<&'stat
         return (0, Vec::new());
     }
     let car = ["car_heave", "car_pitch", "car_roll"];
-    if !input.vehicle.needs_sprung_stepper() {
+    let Some(train) = &input.sprung else {
         return (input.car.contacts, car[..input.car.dofs].to_vec());
-    }
-    let train = crate::model::sprung::SprungTrain::new(&input.vehicle, &sweep.modal_model.rails);
+    };
     // A consist records its first vehicle.
     let first = match input.vehicle.sprung.consist.first() {
         Some((_, m)) if input.vehicle.kind == VehicleKind::Consist => *m,

@@ -405,7 +405,7 @@ fn profile_evaluations(sweep: &Sweep) -> (Option<f64>, Option<f64>, Option<f64>)
             &sweep.modal_model,
             &crate::batch::ScenarioInput {
                 irregularity_seed: seed,
-                ..input
+                ..input.clone()
             },
             &sweep.settings,
         ));

@@ -7,7 +7,7 @@
 use rayon::prelude::*;
 
 use super::{BatchMetrics, CpuEngine};
-use crate::batch::{ScenarioBatch, ScenarioInput};
+use crate::batch::ScenarioInput;
 use crate::config::Sweep;
 use crate::error::{Error, Result};
 use crate::metrics::ScenarioMetrics;
@@ -54,7 +54,8 @@ impl PreparedCpu {
         self.pool.install(f)
     }
 
-    /// Runs every scenario of `batch`; `progress` is called once per finished scenario.
+    /// Runs every scenario of a batch (`inputs`: theirs, `ScenarioBatch::input`);
+    /// `progress` is called once per finished scenario.
     /// Returns the metrics in batch order and, where the lockstep engine ran, the lane-steps
     /// it executed.
     pub fn run(
@@ -62,16 +63,12 @@ impl PreparedCpu {
         sweep: &Sweep,
         points: &TrackedPoints,
         trains: &[crate::model::train::TrainLoads],
-        batch: &ScenarioBatch,
+        inputs: &[ScenarioInput],
         progress: &(dyn Fn(usize) + Sync),
     ) -> (BatchMetrics, Option<u64>) {
         let model = &sweep.modal_model;
         let threads = self.threads();
         self.pool.install(|| {
-            let inputs: Vec<ScenarioInput> = (0..batch.len())
-                .into_par_iter()
-                .map(|j| batch.input(sweep, j))
-                .collect();
             let scalar = |j: usize| {
                 let m = run_vehicle(
                     model,
@@ -85,13 +82,16 @@ impl PreparedCpu {
                 m
             };
             if self.engine == CpuEngine::Scalar {
-                return ((0..batch.len()).into_par_iter().map(scalar).collect(), None);
+                return (
+                    (0..inputs.len()).into_par_iter().map(scalar).collect(),
+                    None,
+                );
             }
             // Group by layout (first appearance order), the rest to the scalar steppers.
             let mut groups: Vec<(Layout, Vec<usize>)> = Vec::new();
             let mut rest = Vec::new();
             for (j, input) in inputs.iter().enumerate() {
-                match Layout::of(input, &model.rails) {
+                match Layout::of(input) {
                     Some(layout) => match groups.iter_mut().find(|(l, _)| *l == layout) {
                         Some((_, js)) => js.push(j),
                         None => groups.push((layout, vec![j])),
@@ -121,7 +121,7 @@ impl PreparedCpu {
                                 points,
                                 &sweep.settings,
                                 trains,
-                                &inputs,
+                                inputs,
                                 order,
                                 progress,
                             );
@@ -131,7 +131,7 @@ impl PreparedCpu {
                 },
                 || rest.par_iter().map(|&j| (j, scalar(j))).collect::<Vec<_>>(),
             );
-            let mut out: Vec<Option<ScenarioMetrics>> = vec![None; batch.len()];
+            let mut out: Vec<Option<ScenarioMetrics>> = vec![None; inputs.len()];
             let mut executed = 0;
             for (order, metrics, e) in lanes {
                 executed += e;

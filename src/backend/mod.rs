@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::batch::ScenarioBatch;
+use crate::batch::{ScenarioBatch, ScenarioInput};
 use crate::config::Sweep;
 use crate::error::{Error, InputError, Result};
 use crate::metrics::{ScenarioMetrics, ScenarioResult};
@@ -360,6 +360,18 @@ impl Prepared<'_> {
         batch: &ScenarioBatch,
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<(Vec<ScenarioResult>, BatchStats)> {
+        // Every scenario's input, its vehicle model built here once for the engine and the
+        // static references.
+        let sweep = self.sweep;
+        let inputs: Vec<ScenarioInput> = match &self.kind {
+            PreparedKind::States(_) | PreparedKind::Bridges { .. } => Vec::new(),
+            _ => self.install(|| {
+                (0..batch.len())
+                    .into_par_iter()
+                    .map(|j| batch.input(sweep, j))
+                    .collect()
+            }),
+        };
         let (metrics, stats) = match &self.kind {
             PreparedKind::States(states) => {
                 return run_states(batch, |k, b| states[k].run_with_progress(b, progress));
@@ -374,7 +386,7 @@ impl Prepared<'_> {
             }
             PreparedKind::Cpu(c) => {
                 let (m, lane_steps) =
-                    c.run(self.sweep, &self.points, &self.trains, batch, progress);
+                    c.run(self.sweep, &self.points, &self.trains, &inputs, progress);
                 (
                     m,
                     BatchStats {
@@ -384,7 +396,7 @@ impl Prepared<'_> {
                 )
             }
             PreparedKind::Gpu(g) => {
-                let (m, s) = g.run(self.sweep, &self.points, batch, progress)?;
+                let (m, s) = g.run(self.sweep, &self.points, batch, &inputs, progress)?;
                 (
                     m,
                     BatchStats {
@@ -395,7 +407,7 @@ impl Prepared<'_> {
             }
         };
         let metrics = self.follow_free_vibration(batch, metrics);
-        let statics = self.static_references(batch);
+        let statics = self.static_references(batch, &inputs);
         let moments = self.points.moments;
         let results = metrics
             .into_iter()
@@ -453,7 +465,11 @@ impl Prepared<'_> {
     /// loads or of sprung vehicles), the largest static deflection there as the train crawls
     /// across (EN 1991-2's y_stat).
     /// With each, the static sagging moment at every mid-span (beam models; the same load).
-    fn static_references(&self, batch: &ScenarioBatch) -> Vec<(Vec<f64>, Vec<f64>)> {
+    fn static_references(
+        &self,
+        batch: &ScenarioBatch,
+        inputs: &[ScenarioInput],
+    ) -> Vec<(Vec<f64>, Vec<f64>)> {
         let sweep = self.sweep;
         let model = &sweep.modal_model;
         let mid = model.mid_spans();
@@ -463,14 +479,10 @@ impl Prepared<'_> {
         // Sprung vehicles: their static wheel loads crawling across (as for a train). The
         // loads depend on the vehicles only, not the speed: one envelope per distinct set.
         let mut sprung_loads: Vec<crate::model::train::TrainLoads> = Vec::new();
-        let sprung_group: Vec<Option<usize>> = (0..batch.len())
-            .map(|j| {
-                let vehicle = batch.vehicle(&sweep.vehicle, j);
-                if !vehicle.needs_sprung_stepper() {
-                    return None;
-                }
-                let loads =
-                    crate::model::sprung::SprungTrain::new(&vehicle, &model.rails).static_loads();
+        let sprung_group: Vec<Option<usize>> = inputs
+            .iter()
+            .map(|input| {
+                let loads = input.sprung.as_ref()?.static_loads();
                 Some(match sprung_loads.iter().position(|l| *l == loads) {
                     Some(k) => k,
                     None => {
@@ -501,10 +513,10 @@ impl Prepared<'_> {
                 return split(&sprung_static[k]);
             }
             // The car's centre at mid-span j: its deflection and (beams) its moment there.
-            let car = batch.input(sweep, j).car;
+            let car = &inputs[j].car;
             let at: Vec<Vec<f64>> = mid
                 .iter()
-                .map(|&x| static_deflection(model, &self.points, &car, x))
+                .map(|&x| static_deflection(model, &self.points, car, x))
                 .collect();
             (
                 (0..spans).map(|s| at[s][s]).collect(),

@@ -7,13 +7,18 @@ mod window;
 pub use window::window_steps;
 
 use crate::config::{AxisName, Sweep, axes};
+use crate::model::sprung::SprungTrain;
 use crate::model::train::Taps;
 use crate::model::vehicle::{Car, PitchInertiaScaling, VehicleKind, VehicleParams};
 
-/// One scenario's dynamic inputs.
-#[derive(Debug, Clone, Copy)]
+/// One scenario's dynamic inputs, with its vehicle model built once (`ScenarioBatch::input`)
+/// for every engine and every stage that reads it.
+#[derive(Debug, Clone)]
 pub struct ScenarioInput {
     pub car: Car,
+    /// The vehicles as the sprung stepper sees them, where the vehicle needs it
+    /// (`VehicleParams::needs_sprung_stepper`); None otherwise.
+    pub sprung: Option<SprungTrain>,
     /// Constant speed v (m/s).
     pub speed: f64,
     /// Modal damping ratio of every mode.
@@ -169,9 +174,7 @@ impl ScenarioBatch {
         let rails = &sweep.modal_model.rails;
         let rear = match self.train_of(sweep, j) {
             Some(k) => sweep.trains[k].length(),
-            None if vehicle.needs_sprung_stepper() => {
-                crate::model::sprung::SprungTrain::new(&vehicle, rails).length()
-            }
+            None if vehicle.needs_sprung_stepper() => SprungTrain::new(&vehicle, rails).length(),
             None => Car::new(&vehicle, rails).length(),
         };
         // The window on the scenario's structure, at its step (a bridge has its own).
@@ -202,8 +205,12 @@ impl ScenarioBatch {
     /// The stepper input of scenario `j` (batch index).
     pub fn input(&self, sweep: &Sweep, j: usize) -> ScenarioInput {
         let vehicle = self.vehicle(&sweep.vehicle, j);
+        let rails = &sweep.modal_model.rails;
         ScenarioInput {
-            car: Car::new(&vehicle, &sweep.modal_model.rails),
+            car: Car::new(&vehicle, rails),
+            sprung: vehicle
+                .needs_sprung_stepper()
+                .then(|| SprungTrain::new(&vehicle, rails)),
             speed: self.speed[j],
             damping_ratio: self.damping_ratio[j],
             steps: self.steps[j],

@@ -74,8 +74,10 @@ pub fn run_vehicle<O: Observer>(
                     model, shapes, points, &trains[k], input, settings, observer,
                 );
             }
-            if input.vehicle.needs_sprung_stepper() {
-                return simulate_sprung_vehicle(model, shapes, points, input, settings, observer);
+            if let Some(train) = &input.sprung {
+                return simulate_sprung_vehicle(
+                    model, shapes, points, input, train, settings, observer,
+                );
             }
             let s = settings;
             let iterative = || iterative::Settings {
@@ -155,7 +157,17 @@ pub fn run_sprung<O: Observer>(
         type Output = ScenarioMetrics;
         fn visit<S: ShapeEval>(self, shapes: &S) -> ScenarioMetrics {
             let v = self;
-            simulate_sprung_vehicle(v.model, shapes, v.points, v.input, v.settings, v.observer)
+            // A single car or oscillator carries no sprung model (it has its own stepper):
+            // built here for this path.
+            let train = match &v.input.sprung {
+                Some(t) => std::borrow::Cow::Borrowed(t),
+                None => std::borrow::Cow::Owned(crate::model::sprung::SprungTrain::new(
+                    &v.input.vehicle,
+                    &v.model.rails,
+                )),
+            };
+            let (p, i, s, o) = (v.points, v.input, v.settings, v.observer);
+            simulate_sprung_vehicle(v.model, shapes, p, i, &train, s, o)
         }
     }
     let visit = Visit {
@@ -174,13 +186,13 @@ pub(super) fn simulate_sprung_vehicle<S: ShapeEval, O: Observer>(
     shapes: &S,
     points: &TrackedPoints,
     input: &ScenarioInput,
+    train: &crate::model::sprung::SprungTrain,
     settings: &SolverSettings,
     observer: &mut O,
 ) -> ScenarioMetrics {
     use sprung::simulate_sprung as run;
-    let train = crate::model::sprung::SprungTrain::new(&input.vehicle, &model.rails);
     let damped = train.contact_damping.iter().any(|&c| c != 0.0);
-    let (p, s, o, t) = (points, settings, observer, &train);
+    let (p, s, o, t) = (points, settings, observer, train);
     let coupled = settings.method == Method::Coupled;
     // Profile, dampers and method as type parameters: decided here, once per scenario.
     macro_rules! on {

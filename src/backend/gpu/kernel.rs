@@ -395,10 +395,9 @@ pub fn kernel_source(sweep: &Sweep, precision: super::Precision) -> (String, Vec
     let trains = crate::stepper::train_loads(sweep, &sweep.modal_model, &points);
     let (_, _, consts) = model_buffer(sweep, &points, &trains);
     let m = &sweep.modal_model;
-    let variant = if input.vehicle.needs_sprung_stepper() {
-        Variant::of_sprung(&SprungTrain::new(&input.vehicle, &m.rails), m.length)
-    } else {
-        Variant::of(&input.car)
+    let variant = match &input.sprung {
+        Some(train) => Variant::of_sprung(train, m.length),
+        None => Variant::of(&input.car),
     };
     let damped = contact_dampers(sweep);
     let src = match precision {

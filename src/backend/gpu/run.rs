@@ -99,17 +99,19 @@ impl<'a> PreparedGpu<'a> {
         })
     }
 
-    /// Runs every scenario of `batch`; metrics in batch order.
+    /// Runs every scenario of `batch` (`inputs`: theirs, `ScenarioBatch::input`); metrics
+    /// in batch order.
     pub fn run(
         &self,
         sweep: &Sweep,
         points: &TrackedPoints,
         batch: &ScenarioBatch,
+        inputs: &[ScenarioInput],
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<(BatchMetrics, GpuStats)> {
         match self.precision {
-            Precision::F32 => self.run_typed::<f32>(sweep, points, batch, progress),
-            Precision::F64 => self.run_typed::<f64>(sweep, points, batch, progress),
+            Precision::F32 => self.run_typed::<f32>(sweep, points, batch, inputs, progress),
+            Precision::F64 => self.run_typed::<f64>(sweep, points, batch, inputs, progress),
         }
     }
 
@@ -158,9 +160,10 @@ impl<'a> PreparedGpu<'a> {
         sweep: &Sweep,
         points: &TrackedPoints,
         batch: &ScenarioBatch,
+        inputs: &[ScenarioInput],
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<(BatchMetrics, GpuStats)> {
-        let scenarios = Scenarios::new(sweep, batch);
+        let scenarios = Scenarios::new(sweep, batch, inputs);
         let variants = &scenarios.variants;
         let real_bytes = std::mem::size_of::<R>();
         let limits = &self.gpu.limits;
@@ -328,9 +331,8 @@ impl<'a> PreparedGpu<'a> {
             // At t = 0 the structure is at rest: w = 0 at every point (as the CPU records).
             m[ml.max_down..ml.max_deck_accel].fill(-0.0);
             m[ml.max_deck_accel..ml.stride].fill(0.0);
-            if scenarios.variants[j].is_sprung() {
-                let input = &scenarios.inputs[j];
-                let sc = SprungScenario::new(sweep, input);
+            if let Some(train) = &scenarios.inputs[j].sprung {
+                let sc = SprungScenario::new(sweep, train);
                 fill_sprung(layouts, sweep, &sc, p, s, m);
             } else {
                 fill_car(
@@ -503,8 +505,8 @@ fn loops_per_step(variant: &Variant, n: usize, np: usize, nm: usize, sweep: &Swe
 }
 
 /// A batch's scenarios as the kernels receive them.
-struct Scenarios {
-    inputs: Vec<ScenarioInput>,
+struct Scenarios<'a> {
+    inputs: &'a [ScenarioInput],
     /// Per scenario, its kernel.
     variants: Vec<Variant>,
     /// Per scenario, the reference wheel load of the contact-force ratio and the least
@@ -514,31 +516,26 @@ struct Scenarios {
 }
 
 /// A train of sprung vehicles: what the CPU's sprung stepper derives from it once per
-/// scenario, the same numbers for the kernel. Built per GPU batch, as its buffers are
-/// filled (a batch of the sweep may hold 10⁵ scenarios: their trains are not kept).
-struct SprungScenario {
-    train: SprungTrain,
+/// scenario, the same numbers for the kernel. Derived per GPU batch, as its buffers are
+/// filled (a batch of the sweep may hold 10⁵ scenarios: their terms are not kept).
+struct SprungScenario<'a> {
+    train: &'a SprungTrain,
     g: Vec<f64>,
     /// The vehicles' terms and their rigid-ground equilibrium; None: a mechanism.
     terms: Option<(VehicleTerms, Vec<f64>)>,
 }
 
-impl Scenarios {
-    fn new(sweep: &Sweep, batch: &ScenarioBatch) -> Scenarios {
+impl Scenarios<'_> {
+    fn new<'a>(sweep: &Sweep, batch: &ScenarioBatch, inputs: &'a [ScenarioInput]) -> Scenarios<'a> {
         let m = &sweep.modal_model;
-        let inputs: Vec<ScenarioInput> = (0..batch.len()).map(|j| batch.input(sweep, j)).collect();
-        // A sprung train's kernel and reference wheel load (the train itself is rebuilt
-        // when its batch's buffers are filled).
+        // A sprung train's kernel and reference wheel load.
         let sprung: Vec<Option<(Variant, f64)>> = inputs
             .iter()
             .map(|input| {
-                input.vehicle.needs_sprung_stepper().then(|| {
-                    let train = SprungTrain::new(&input.vehicle, &m.rails);
-                    (
-                        Variant::of_sprung(&train, m.length),
-                        train.mean_wheel_load(),
-                    )
-                })
+                input
+                    .sprung
+                    .as_ref()
+                    .map(|train| (Variant::of_sprung(train, m.length), train.mean_wheel_load()))
             })
             .collect();
         // A train's wheel loads are its axle loads: the mean one is its reference (as on
@@ -569,12 +566,11 @@ impl Scenarios {
     }
 }
 
-impl SprungScenario {
-    fn new(sweep: &Sweep, input: &ScenarioInput) -> SprungScenario {
+impl SprungScenario<'_> {
+    fn new<'a>(sweep: &Sweep, train: &'a SprungTrain) -> SprungScenario<'a> {
         let newmark = &sweep.settings.newmark;
-        let train = SprungTrain::new(&input.vehicle, &sweep.modal_model.rails);
-        let g = contact_g(&train, newmark);
-        let terms = vehicle_terms(&train, newmark, &g).zip(train.rigid_ground_equilibrium());
+        let g = contact_g(train, newmark);
+        let terms = vehicle_terms(train, newmark, &g).zip(train.rigid_ground_equilibrium());
         SprungScenario { train, g, terms }
     }
 }

@@ -39,7 +39,6 @@ use crate::batch::ScenarioInput;
 use crate::config::{Method, SolverSettings};
 use crate::metrics::ScenarioMetrics;
 use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
-use crate::model::sprung::SprungTrain;
 use crate::model::train::TrainLoads;
 use crate::model::vehicle::{ContactLaw, MAX_CONTACTS};
 use crate::stepper::TrackedPoints;
@@ -67,10 +66,9 @@ pub struct Layout {
 }
 
 impl Layout {
-    /// The scenario's layout on a structure with rail lines at `rails`, or None where the
-    /// lockstep engine does not run it (a sprung vehicle of over 16 DOFs: the scalar
-    /// stepper flags it).
-    pub fn of(input: &ScenarioInput, rails: &[f64]) -> Option<Layout> {
+    /// The scenario's layout, or None where the lockstep engine does not run it (a sprung
+    /// vehicle of over 16 DOFs: the scalar stepper flags it).
+    pub fn of(input: &ScenarioInput) -> Option<Layout> {
         let none = Layout {
             train: false,
             sprung: None,
@@ -86,9 +84,8 @@ impl Layout {
                 ..none
             });
         }
-        if input.vehicle.needs_sprung_stepper() {
-            let train = SprungTrain::new(&input.vehicle, rails);
-            let shape = SprungShape::of(&train)?;
+        if let Some(train) = &input.sprung {
+            let shape = SprungShape::of(train)?;
             return Some(Layout {
                 sprung: Some(shape),
                 ..none
@@ -134,10 +131,7 @@ pub fn run_lockstep(
     order: &[usize],
     progress: &(dyn Fn(usize) + Sync),
 ) -> (Vec<ScenarioMetrics>, u64) {
-    let Some(layout) = order
-        .first()
-        .and_then(|&j| Layout::of(&inputs[j], &model.rails))
-    else {
+    let Some(layout) = order.first().and_then(|&j| Layout::of(&inputs[j])) else {
         return (Vec::new(), 0);
     };
     if let Some(shape) = &layout.sprung {

@@ -303,8 +303,11 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
         let (g, shapes, ix, d) = (self.g, self.shapes, &self.ix, &mut self.d);
         let newmark = &g.settings.newmark;
         let input = &g.inputs[g.order[k]];
-        let train = SprungTrain::new(&input.vehicle, &g.model.rails);
-        let gc = contact_g(&train, newmark);
+        let train = input
+            .sprung
+            .as_ref()
+            .expect("a sprung group's scenarios carry their vehicles (Layout::of)");
+        let gc = contact_g(train, newmark);
         acc.reset(l, train.mean_wheel_load());
         d.clock.start(l, k, input.steps);
         let (Some(vt), Some(y_eq)) = (
