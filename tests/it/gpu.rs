@@ -487,3 +487,64 @@ fn the_gpu_bench_script_prints_its_table_on_any_adapter() {
     assert_eq!(o.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no vbisweep binary"));
 }
+
+/// The iterative coupling at a tight tolerance: the f64 kernel and the CPU agree within
+/// what the tolerance itself allows, no closer. The two compute the same operations, but
+/// a Vulkan driver may rewrite a shader's floating-point expressions as real arithmetic
+/// permits (naga marks none of them exact; lavapipe turns a·b + c·a into a·(b + c) and
+/// (a + b) − b into a, docs/gpu.md), so the two differ at rounding level in every step.
+/// Where a step's residual sits within rounding of the threshold, its convergence decision
+/// flips and one side iterates once more: the state then differs by at most the correction
+/// the other side did not take, which the test bounds by ε (‖q′ − q₀‖ + floor ‖q′‖) ≤ ε
+/// times the state's scale. So:
+/// - peaks of the state (deflections, DAF) differ by a few ε: asserted ≤ 10 ε;
+/// - accelerations are second differences of the state, δq̈ = δq / (β dt²): relative to
+///   ω₁² q, a difference ε q is amplified by 1 / (β (ω₁ dt)²); the car's acceleration and
+///   the contact force (its mass times that acceleration, plus its weight) alike, and the
+///   moments, whose static correction is linear in the contact forces;
+/// - a flip adds or drops one iteration of one step: the totals differ by well under one
+///   step in a thousand.
+#[test]
+fn the_f64_kernel_agrees_with_the_cpu_to_the_iteration_tolerance() {
+    let Some(mut g) = open() else { return };
+    let eps = 1e-10;
+    let solver = format!("tolerance = {eps}\nmax_iterations = 200");
+    let axes = "speed = [0.5, 1.0, 2.0, 3.0, 4.0, 5.0]\nmass_ratio = [0.2, 0.6, 1.0]";
+    let simply_supported = paper_car("iterative", "", &solver, axes);
+    // The same span as a finite-element beam: Hermite shapes, no trigonometry.
+    let fe_beam = simply_supported.replace(
+        "kind = \"simply_supported\"\nmodes = 8\nlength = 3.6\nEI = 241.4\nmass_per_length = 2.942",
+        "kind = \"beam\"\nmodes = 8\nspans = [3.6]\nelements_per_span = 24\nsection = { EI = 241.4, mass_per_length = 2.942 }",
+    );
+    assert_ne!(fe_beam, simply_supported);
+    for (label, text) in [("simply supported", simply_supported), ("FE beam", fe_beam)] {
+        let (s, cpu) = run(&text);
+        let (gpu, back) = on_gpu(g, &text, Precision::F64);
+        g = back;
+        let omega_dt = s.modal_model.omega[0] * s.settings.newmark.dt;
+        let accelerations = eps / (s.settings.newmark.beta * omega_dt * omega_dt);
+        let ids: Vec<usize> = (0..cpu.len()).collect();
+        let (diffs, flags) = compare(&ids, &cpu, &gpu, true);
+        assert!(flags.is_empty(), "{label}: flags differ: {flags:?}");
+        for d in &diffs {
+            let q = d.quantity.as_str();
+            let bound = if q.contains("iterations") {
+                1e-3
+            } else if q.contains("accel") || q.contains("contact") || q.contains("moment") {
+                accelerations
+            } else {
+                10.0 * eps
+            };
+            eprintln!("{label}: {q} {:.2e} (bound {bound:.1e})", d.largest);
+            assert!(
+                d.largest <= bound,
+                "{label}: {q} differs by {:.3e} at scenario {} (bound {bound:.1e})",
+                d.largest,
+                d.at_id
+            );
+        }
+        for q in ["daf_1", "total_iterations", "max_deck_accel_1"] {
+            assert!(diffs.iter().any(|d| d.quantity == q), "{label}: {q} compared");
+        }
+    }
+}
