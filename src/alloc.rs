@@ -7,8 +7,8 @@ pub fn padded(len: usize) -> Vec<f64> {
     padded_with(len, 0.0)
 }
 
-/// [`padded`], filled with `value`.
-pub fn padded_with(len: usize, value: f64) -> Vec<f64> {
+/// [`padded`], filled with `value` (f64, or lanes of them: the gap is 8 values either way).
+pub fn padded_with<T: Clone>(len: usize, value: T) -> Vec<T> {
     let mut v = Vec::with_capacity(len.div_ceil(8) * 8 + 8);
     v.resize(len, value);
     v

@@ -4,7 +4,8 @@
 //! it (no import loops; `tests/it/layering.rs` checks it):
 //!
 //! ```text
-//! error, alloc   typed errors; padded allocations for the hot loops
+//! error, alloc,  typed errors; padded allocations for the hot loops; one f64 quantity
+//! lanes          of 1 or 8 scenarios (the arithmetic code shared by both CPU engines runs on)
 //! model          modal models (analytic, FE beam, imported), vehicles — shared, read-only
 //! config         sweep files: raw TOML → a validated Sweep (builds the model), axes,
 //!                solver settings, the output column schema, plot specs, dt = "auto"
@@ -22,6 +23,7 @@
 
 pub mod alloc;
 pub mod error;
+pub mod lanes;
 
 pub mod model;
 

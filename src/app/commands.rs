@@ -536,10 +536,15 @@ pub fn bench(
         }
     } else if scenarios.is_none()
         && matches!(case, BenchCase::Hslm | BenchCase::Rail | BenchCase::Railway)
-        && b.seconds < min_seconds
     {
-        let repeats = (1.2 * min_seconds / b.seconds.max(1e-3)).ceil() as usize;
-        b = crate::app::bench::bench(case, None, &exec, repeats.clamp(2, 1000))?;
+        // Until the repeats last long enough: one run's time predicts them, but the
+        // machine's speed drifts between the two.
+        let mut repeats = 1;
+        while b.seconds < min_seconds && repeats < 1000 {
+            let per_run = b.seconds.max(1e-3) / repeats as f64;
+            repeats = ((1.2 * min_seconds / per_run).ceil() as usize).clamp(repeats + 1, 1000);
+            b = crate::app::bench::bench(case, None, &exec, repeats)?;
+        }
     }
     // The baseline where the lockstep engine ran (`instruction_set` says it did).
     if b.instruction_set.is_some() {

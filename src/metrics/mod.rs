@@ -1,8 +1,10 @@
 //! What one scenario reports: its metrics, accumulated step by step inside the time loop,
 //! its static reference, and the typed row of `scenarios.csv` they make.
 
+mod accumulate;
 pub mod row;
 
+pub use accumulate::LaneMetrics;
 pub use row::ScenarioRow;
 
 use crate::model::vehicle::ContactLaw;
@@ -155,52 +157,30 @@ impl ScenarioMetrics {
     }
 }
 
-/// Accumulates [`ScenarioMetrics`] without allocating per step.
-pub struct MetricsAccumulator {
-    m: ScenarioMetrics,
-    law: ContactLaw,
-}
+/// Accumulates one scenario's [`ScenarioMetrics`] without allocating per step: the
+/// one-lane face of [`LaneMetrics`], for the scalar steppers.
+pub struct MetricsAccumulator(LaneMetrics<f64>);
+
+/// The one lane of a scalar scenario.
+const ONE: [bool; 1] = [true];
 
 impl MetricsAccumulator {
     pub fn new(points: usize, static_wheel_load: f64, law: ContactLaw) -> Self {
-        MetricsAccumulator {
-            m: ScenarioMetrics {
-                // Written every step: keep it off other threads' cache lines (see stepper::padded).
-                max_down: crate::alloc::padded_with(points, f64::NEG_INFINITY),
-                max_deck_accel: crate::alloc::padded_with(points, 0.0),
-                min_contact_force: f64::INFINITY,
-                static_wheel_load,
-                loss: None,
-                airborne_time: 0.0,
-                max_car_accel: 0.0,
-                max_car_disp_change: 0.0,
-                steps: 0,
-                total_iterations: 0,
-                max_iterations: 0,
-                unconverged_steps: 0,
-                nonfinite_time: None,
-                max_moment: Vec::new(),
-                final_state: Vec::new(),
-                free_vibration: None,
-            },
-            law,
-        }
+        let mut m = LaneMetrics::new(points, points, law);
+        m.reset(0, static_wheel_load);
+        MetricsAccumulator(m)
     }
 
     /// Deflections w (upward positive) at the tracked points.
     #[inline(always)]
     pub fn record_points(&mut self, w: &[f64]) {
-        for (m, wp) in self.m.max_down.iter_mut().zip(w) {
-            *m = m.max(-wp);
-        }
+        self.0.record_points(pulp::Scalar::new(), &ONE, w);
     }
 
     /// Accelerations (any sign) at the tracked points.
     #[inline(always)]
     pub fn record_point_accels(&mut self, a: &[f64]) {
-        for (m, ap) in self.m.max_deck_accel.iter_mut().zip(a) {
-            *m = m.max(ap.abs());
-        }
+        self.0.record_point_accels(pulp::Scalar::new(), &ONE, a);
     }
 
     /// Contact forces on the structure (upward positive) at `time`; `dt` is the step just taken.
@@ -214,56 +194,32 @@ impl MetricsAccumulator {
         active: &[bool],
         x: &[f64],
     ) {
-        let mut airborne = false;
-        for c in 0..force.len() {
-            // + 0.0 turns the −0.0 of a lifted wheel into 0.
-            let compression = -force[c] / wheels[c] + 0.0;
-            self.m.min_contact_force = self.m.min_contact_force.min(compression);
-            let lost = match self.law {
-                ContactLaw::Bilateral => compression < 0.0,
-                ContactLaw::Unilateral => !active[c],
-            };
-            if lost {
-                airborne = true;
-                if self.m.loss.is_none() {
-                    self.m.loss = Some(LossOfContact {
-                        time,
-                        contact: c,
-                        position: x[c],
-                    });
-                }
-            }
-        }
-        if airborne && self.law == ContactLaw::Unilateral {
-            self.m.airborne_time += dt;
-        }
+        self.0
+            .record_contacts(&ONE, &time, dt, force, wheels, |c| [active[c]], x);
     }
 
     #[inline(always)]
     pub fn record_car(&mut self, accel: f64, disp_change: f64) {
-        self.m.max_car_accel = self.m.max_car_accel.max(accel);
-        self.m.max_car_disp_change = self.m.max_car_disp_change.max(disp_change);
+        self.0.record_car(&ONE, &accel, &disp_change);
     }
 
     #[inline(always)]
     pub fn record_solver(&mut self, iterations: u32, converged: bool) {
-        self.m.steps += 1;
-        self.m.total_iterations += iterations as u64;
-        self.m.max_iterations = self.m.max_iterations.max(iterations);
-        self.m.unconverged_steps += (!converged) as u64;
+        self.0.record_solver(&ONE, &[iterations], &[converged]);
     }
 
     pub fn mark_nonfinite(&mut self, time: f64) {
-        self.m.nonfinite_time = Some(time);
+        self.0.mark_nonfinite(0, time);
     }
 
     pub fn finish(self) -> ScenarioMetrics {
-        self.m
+        self.0.finish(0)
     }
 
     /// `finish`, with the structure's modal state at the end of the window (q, q̇).
-    pub fn finish_with_state(mut self, q: &[f64], qd: &[f64]) -> ScenarioMetrics {
-        self.m.final_state = q.iter().chain(qd).copied().collect();
-        self.m
+    pub fn finish_with_state(self, q: &[f64], qd: &[f64]) -> ScenarioMetrics {
+        let mut m = self.0.finish(0);
+        m.final_state = q.iter().chain(qd).copied().collect();
+        m
     }
 }

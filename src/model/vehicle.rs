@@ -12,6 +12,8 @@
 //! axle on a one-line beam model) are lumped into one contact of `wheels[c]` springs: the
 //! two springs see the same elongation, so the lumped spring is exact and halves the work.
 
+use crate::lanes::Lanes;
+
 /// Largest number of vehicle degrees of freedom (heave, pitch, roll).
 pub const MAX_DOFS: usize = 3;
 /// Largest number of contacts (two axles on two rail lines).
@@ -403,29 +405,11 @@ impl Car {
     }
 }
 
-/// The arithmetic of the car's solves: `f64`, or a group of lanes of them (the lockstep
-/// engine's), so that both engines run the one formula below, operation for operation.
-pub trait CarScalar:
-    Copy
-    + std::ops::Add<Output = Self>
-    + std::ops::Sub<Output = Self>
-    + std::ops::Mul<Output = Self>
-    + std::ops::Div<Output = Self>
-{
-    const ZERO: Self;
-    const ONE: Self;
-}
-
-impl CarScalar for f64 {
-    const ZERO: f64 = 0.0;
-    const ONE: f64 = 1.0;
-}
-
 /// Solves the car's system of `dofs` ≤ 3 DOFs (the padded ones carry identity rows and
 /// zero loads, so they stay 0) by Cramer's rule, at its own size: the 2-DOF car (the
 /// paper's) pays for a 2×2 solve, not a 3×3 one.
 #[inline(always)]
-pub fn solve_car_dofs<T: CarScalar>(
+pub fn solve_car_dofs<T: Lanes>(
     dofs: usize,
     a: [[T; MAX_DOFS]; MAX_DOFS],
     b: [T; MAX_DOFS],
@@ -436,7 +420,7 @@ pub fn solve_car_dofs<T: CarScalar>(
 /// Solves the car's 3×3 system (padded DOFs carry identity rows) by Cramer's rule:
 /// branch-free and exact enough for the well-conditioned car blocks.
 #[inline(always)]
-pub fn solve_car<T: CarScalar>(a: [[T; MAX_DOFS]; MAX_DOFS], b: [T; MAX_DOFS]) -> [T; MAX_DOFS] {
+pub fn solve_car<T: Lanes>(a: [[T; MAX_DOFS]; MAX_DOFS], b: [T; MAX_DOFS]) -> [T; MAX_DOFS] {
     CarSolver::new(3, a).solve(b)
 }
 
@@ -454,7 +438,7 @@ pub struct CarSolver<T> {
     scale: T,
 }
 
-impl<T: CarScalar> CarSolver<T> {
+impl<T: Lanes> CarSolver<T> {
     #[inline(always)]
     pub fn new(dofs: usize, a: [[T; MAX_DOFS]; MAX_DOFS]) -> CarSolver<T> {
         if dofs == 3 {

@@ -8,7 +8,8 @@ use super::{
     Coupling, ForceHistory, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response,
     prepare_modal,
 };
-use crate::model::vehicle::{CarScalar, MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
+use crate::lanes::Lanes;
+use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
 
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Settings {
@@ -221,27 +222,6 @@ pub(crate) struct ContactTerms<T = f64> {
     pub ee: T,
 }
 
-/// What the contact-space combinations ask of a number: f64 here, every lane's at once in
-/// the lockstep engine (`lockstep::L`), so that both engines combine the sums with one
-/// piece of code.
-pub(crate) trait ContactScalar:
-    CarScalar + std::ops::AddAssign + std::ops::Mul<f64, Output = Self>
-{
-    /// −0, where a sum starts (as `Iterator::sum`).
-    const NEG_ZERO: Self;
-    /// Zero where a rounded sum of squares came out below zero (NaN is kept: never
-    /// converged).
-    fn non_negative(self) -> Self;
-}
-
-impl ContactScalar for f64 {
-    const NEG_ZERO: f64 = -0.0;
-    #[inline(always)]
-    fn non_negative(self) -> f64 {
-        if self < 0.0 { 0.0 } else { self }
-    }
-}
-
 impl ContactTerms<f64> {
     /// The sums over the modes (`psi` and `dinv_phi` contact-major, n per contact), each in
     /// mode order from −0 (as `Iterator::sum`).
@@ -273,7 +253,7 @@ impl ContactTerms<f64> {
     }
 }
 
-impl<T: ContactScalar> ContactTerms<T> {
+impl<T: Lanes> ContactTerms<T> {
     /// Every sum 0 (to be filled).
     #[inline(always)]
     pub fn zero() -> ContactTerms<T> {

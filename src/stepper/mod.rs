@@ -29,7 +29,7 @@ pub use dispatch::*;
 
 pub(crate) use coupled::coupled_solve;
 pub(crate) use iterative::Settings as IterativeSettings;
-pub(crate) use iterative::{CONTACT_SPACE_CONTACTS, ContactScalar, ContactTerms};
+pub(crate) use iterative::{CONTACT_SPACE_CONTACTS, ContactTerms};
 
 use crate::alloc::padded;
 use crate::batch::ScenarioInput;
@@ -321,7 +321,7 @@ pub(crate) fn modal_constants(w: f64, zeta: f64, newmark: &Newmark) -> (f64, f64
 /// R_j(x_c) (`residual[c · m + j]`, m moments; `ShapeEval::eval_residual`), the last m rows
 /// of `w` (moments as −M, like deflections) gain Σ_c F_c R_j(x_c).
 #[inline(always)]
-pub(crate) fn correct_moments<T: ContactScalar>(
+pub(crate) fn correct_moments<T: crate::lanes::Lanes>(
     m: usize,
     force: &[T],
     residual: &[T],

@@ -544,7 +544,10 @@ fn the_f64_kernel_agrees_with_the_cpu_to_the_iteration_tolerance() {
             );
         }
         for q in ["daf_1", "total_iterations", "max_deck_accel_1"] {
-            assert!(diffs.iter().any(|d| d.quantity == q), "{label}: {q} compared");
+            assert!(
+                diffs.iter().any(|d| d.quantity == q),
+                "{label}: {q} compared"
+            );
         }
     }
 }

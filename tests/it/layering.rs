@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 /// The layers, lowest first: a module may use its own layer and those before it.
 const LAYERS: &[&[&str]] = &[
-    &["error", "alloc"],
+    &["error", "alloc", "lanes"],
     &["model"],
     &["config"],
     &["batch"],

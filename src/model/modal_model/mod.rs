@@ -13,6 +13,7 @@ pub mod hermite;
 pub mod modes_file;
 pub mod simply_supported;
 
+pub(crate) use crate::lanes::{blend, lanewise};
 pub use fe_beam::{FeBeam, FeError, Restraint, Support};
 pub use fe_plate::{FePlate, Longitudinal, PlateSection, RailSection};
 pub use hermite::{HermiteShapes, InfluenceColumns, LaneElements};
@@ -63,44 +64,10 @@ pub trait ShapeEval: Sync {
     );
 }
 
-/// `f` on each of the instruction set's registers that hold the lanes of `x` (one AVX-512
-/// register or two AVX2 ones for 8 lanes; single f64 on the scalar set): vector
-/// instructions as written. Left to itself, the loop vectorizer turned some loops over the
-/// modes of whole-lane expressions into loops over the modes of one lane, gathering it
-/// from every entry (found in the disassembly). The same IEEE operations: the same bits.
-#[inline(always)]
-pub(crate) fn lanewise<V: pulp::Simd, const W: usize, const N: usize>(
-    x: [&[f64; W]; N],
-    f: impl Fn([V::f64s; N]) -> V::f64s,
-) -> [f64; W] {
-    let mut out = [0.0; W];
-    let (head, tail) = V::as_mut_simd_f64s(&mut out);
-    // The lockstep engine's W = 8 is a whole number of registers at every level pulp has.
-    assert!(tail.is_empty(), "lanes a whole number of registers");
-    for (j, o) in head.iter_mut().enumerate() {
-        *o = f(std::array::from_fn(|m| V::as_simd_f64s(x[m]).0[j]));
-    }
-    out
-}
-
 /// Lane l of `value` where `inside[l]`, else 0 (a point off the structure).
 #[inline(always)]
 pub(crate) fn inside_or_zero<const W: usize>(inside: &[bool; W], value: [f64; W]) -> [f64; W] {
     blend(inside, value, [0.0; W])
-}
-
-/// Lane l of `a` where `mask[l]`, else of `b`, as bitwise arithmetic on the lanes' bits
-/// (all ones where the mask is set): the compiler turns it into a few vector instructions,
-/// where a per-lane choice between two values had it split the lanes into scalar and
-/// part-width pieces around branches. The bits are moved, not computed: the same values.
-#[inline(always)]
-pub(crate) fn blend<const W: usize>(mask: &[bool; W], a: [f64; W], b: [f64; W]) -> [f64; W] {
-    let mut out = [0.0; W];
-    for l in 0..W {
-        let m = (mask[l] as u64).wrapping_neg();
-        out[l] = f64::from_bits((a[l].to_bits() & m) | (b[l].to_bits() & !m));
-    }
-    out
 }
 
 /// The mode-shape representations a modal model may carry.

@@ -4,7 +4,7 @@
 //! idle except at the slice's very end.
 
 use super::lanes::{L, Mask, W};
-use super::metrics::LaneMetrics;
+use crate::metrics::LaneMetrics;
 use crate::metrics::ScenarioMetrics;
 
 /// Which scenario each lane runs and how far it has got.
@@ -53,9 +53,9 @@ pub(crate) trait LaneSet {
     fn clock(&self) -> &Clock;
     /// Lane `l` takes the slice's `k`-th scenario: its state at t = 0, recorded into `acc`
     /// (after `acc.reset`). False if it has no step to take (its metrics are final).
-    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics) -> bool;
+    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics<L>) -> bool;
     /// One step of every live lane; returns the lanes whose state is finite.
-    fn step(&mut self, acc: &mut LaneMetrics) -> Mask;
+    fn step(&mut self, acc: &mut LaneMetrics<L>) -> Mask;
     /// Lane `l` has ended: it stops stepping (and lets go of its scenario's tables).
     fn release(&mut self, l: usize);
     /// Lane `l`'s modal state, q then q̇ (`ScenarioMetrics::final_state`).
@@ -72,7 +72,7 @@ pub(crate) fn lane_state(q: &[L], qd: &[L], l: usize) -> Vec<f64> {
 #[inline(always)]
 pub(crate) fn drive<T: LaneSet>(
     lanes: &mut T,
-    acc: &mut LaneMetrics,
+    acc: &mut LaneMetrics<L>,
     scenarios: usize,
     progress: &(dyn Fn(usize) + Sync),
 ) -> (Vec<ScenarioMetrics>, u64) {
@@ -113,7 +113,7 @@ pub(crate) fn drive<T: LaneSet>(
 /// finishes at once and the next one is tried.
 fn refill<T: LaneSet>(
     lanes: &mut T,
-    acc: &mut LaneMetrics,
+    acc: &mut LaneMetrics<L>,
     out: &mut [Option<ScenarioMetrics>],
     next: &mut usize,
     l: usize,

@@ -27,16 +27,16 @@ mod coupling;
 mod data;
 mod driver;
 mod lanes;
-mod metrics;
 mod sprung;
 mod step;
 mod train;
 
+pub use crate::lanes::W;
 pub(crate) use lanes::L;
-pub use lanes::W;
 
 use crate::batch::ScenarioInput;
 use crate::config::{Method, SolverSettings};
+use crate::metrics::LaneMetrics;
 use crate::metrics::ScenarioMetrics;
 use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
 use crate::model::train::TrainLoads;
@@ -46,7 +46,6 @@ use coupling::{Coupled, Iterative, LaneCoupling, LaneSolution, Prescribed};
 use data::{LaneData, LaneModel};
 use driver::{Clock, LaneSet, drive};
 use lanes::Mask;
-use metrics::LaneMetrics;
 pub use sprung::SprungShape;
 use sprung::{SprungGroup, run_sprung_group};
 use train::{TrainGroup, run_train_group};
@@ -334,7 +333,7 @@ impl<S: ShapeEval, C: LaneCoupling, V: pulp::Simd> LaneSet for CarLanes<'_, '_, 
     }
 
     /// The slice's k-th scenario into lane `l`, its start recorded.
-    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics) -> bool {
+    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics<L>) -> bool {
         let (g, m, d) = (self.g, self.m, &mut self.d);
         let input = &g.inputs[g.order[k]];
         // None on a smooth track (and for the force model, which refuses a profile).
@@ -352,14 +351,14 @@ impl<S: ShapeEval, C: LaneCoupling, V: pulp::Simd> LaneSet for CarLanes<'_, '_, 
             0.0,
             &d.force[..nc],
             &d.wheels[..nc],
-            &d.active[..nc],
+            |c| d.active[c],
             &d.xc[..nc],
         );
         input.steps > 0
     }
 
     #[inline(always)]
-    fn step(&mut self, acc: &mut LaneMetrics) -> Mask {
+    fn step(&mut self, acc: &mut LaneMetrics<L>) -> Mask {
         let (simd, m, coupling) = (self.simd, self.m, self.coupling);
         step::step::<S, C, V>(simd, m, coupling, &mut self.d, acc, &mut self.sol)
     }

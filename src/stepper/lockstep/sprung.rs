@@ -13,10 +13,10 @@
 
 use super::driver::{Clock, LaneSet, drive};
 use super::lanes::{History, L, Mask, W, dot, point_sums};
-use super::metrics::LaneMetrics;
 use super::step::profile_at;
 use crate::batch::ScenarioInput;
 use crate::config::{Method, SolverSettings};
+use crate::metrics::LaneMetrics;
 use crate::metrics::ScenarioMetrics;
 use crate::model::modal_model::{LaneElements, ModalModel, ShapeEval};
 use crate::model::profile::ProfileTable;
@@ -299,7 +299,7 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
     /// The slice's k-th scenario into lane `l`, in the state the scalar stepper starts
     /// from: the vehicles in equilibrium on rigid ground (y measured from it), the
     /// structure at rest with the static loads of the wheels at x ≤ 0.
-    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics) -> bool {
+    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics<L>) -> bool {
         let (g, shapes, ix, d) = (self.g, self.shapes, &self.ix, &mut self.d);
         let newmark = &g.settings.newmark;
         let input = &g.inputs[g.order[k]];
@@ -379,12 +379,20 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
         let mut lane = [false; W];
         lane[l] = true;
         acc.record_points(self.simd, &lane, &d.wpoint);
-        acc.record_contacts(&lane, &L::ZERO, 0.0, &d.force, &d.wheels, &d.active, &d.xc);
+        acc.record_contacts(
+            &lane,
+            &L::ZERO,
+            0.0,
+            &d.force,
+            &d.wheels,
+            |c| d.active[c],
+            &d.xc,
+        );
         input.steps > 0
     }
 
     #[inline(always)]
-    fn step(&mut self, acc: &mut LaneMetrics) -> Mask {
+    fn step(&mut self, acc: &mut LaneMetrics<L>) -> Mask {
         step::<S, V, COUPLED>(self.simd, self.g, self.shapes, &self.ix, &mut self.d, acc)
     }
 
@@ -427,7 +435,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     shapes: &S,
     ix: &Index,
     d: &mut SprungLanes,
-    acc: &mut LaneMetrics,
+    acc: &mut LaneMetrics<L>,
 ) -> Mask {
     let newmark = &g.settings.newmark;
     let n = g.model.modes();
@@ -685,7 +693,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
         newmark.dt,
         &d.force,
         &d.wheels,
-        &d.active,
+        |c| d.active[c],
         &d.xc,
     );
     acc.record_car(&on, &car_accel, &car_disp);

@@ -6,7 +6,7 @@
 use super::coupling::{LaneCoupling, LaneSolution};
 use super::data::{LaneData, LaneModel};
 use super::lanes::{History, L, Mask, W, dot, lever_dot, point_sums};
-use super::metrics::LaneMetrics;
+use crate::metrics::LaneMetrics;
 use crate::model::modal_model::ShapeEval;
 use crate::model::profile::{Elevation, ProfileTable};
 use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS};
@@ -32,7 +32,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     m: &LaneModel<S>,
     coupling: &C,
     d: &mut LaneData,
-    acc: &mut LaneMetrics,
+    acc: &mut LaneMetrics<L>,
     sol: &mut LaneSolution,
 ) -> Mask {
     let newmark = *m.newmark();
@@ -158,7 +158,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
         newmark.dt,
         &d.force[..nc],
         &d.wheels[..nc],
-        &d.active[..nc],
+        |c| d.active[c],
         &d.xc[..nc],
     );
     acc.record_car(&on, &d.ydd[0].abs(), &(d.y[0] - d.y_start).abs());

@@ -13,9 +13,9 @@
 
 use super::driver::{Clock, LaneSet, drive};
 use super::lanes::{History, L, Mask, W, point_sums};
-use super::metrics::LaneMetrics;
 use crate::batch::ScenarioInput;
 use crate::config::SolverSettings;
+use crate::metrics::LaneMetrics;
 use crate::metrics::ScenarioMetrics;
 use crate::model::modal_model::{LaneElements, ModalModel, ShapeEval};
 use crate::model::train::{PositionLoad, Taps, TrainLoads};
@@ -122,7 +122,7 @@ fn step<S: ShapeEval, V: pulp::Simd>(
     g: &TrainGroup,
     shapes: &S,
     d: &mut TrainLanes,
-    acc: &mut LaneMetrics,
+    acc: &mut LaneMetrics<L>,
 ) -> Mask {
     let newmark = &g.settings.newmark;
     let n = g.model.modes();
@@ -232,7 +232,7 @@ fn record_step<V: pulp::Simd>(
     end: StepEnd,
     wpoint: &mut [L],
     apoint: &mut [L],
-    acc: &mut LaneMetrics,
+    acc: &mut LaneMetrics<L>,
 ) -> Mask {
     acc.record_solver(end.live, &[1; W], &[true; W]);
     let mut finite = [false; W];
@@ -297,7 +297,7 @@ pub(crate) fn run_train_group<S: ShapeEval, V: pulp::Simd>(
 /// (`wpoint`), and the axle loads, which are constant, once as the contact columns.
 fn record_start<V: pulp::Simd>(
     simd: V,
-    acc: &mut LaneMetrics,
+    acc: &mut LaneMetrics<L>,
     l: usize,
     loads: &TrainLoads,
     wpoint: &[L],
@@ -315,7 +315,7 @@ fn record_start<V: pulp::Simd>(
     let wheels = vec![L::splat(1.0); loads.contacts()];
     let active = vec![[true; W]; loads.contacts()];
     let x: Vec<L> = loads.offset.iter().map(|&o| lane_of(-o)).collect();
-    acc.record_contacts(&lane, &L::ZERO, 0.0, &force, &wheels, &active, &x);
+    acc.record_contacts(&lane, &L::ZERO, 0.0, &force, &wheels, |c| active[c], &x);
 }
 
 /// The slice, its shapes and its lanes.
@@ -334,7 +334,7 @@ impl<'b, S: ShapeEval, V: pulp::Simd> LaneSet for Trains<'_, 'b, S, V> {
     /// The slice's k-th scenario and its train into lane `l`, its start recorded as the
     /// scalar stepper does (the structure at rest, the axle loads once as the contact
     /// forces).
-    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics) -> bool {
+    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics<L>) -> bool {
         let g: &TrainGroup<'b> = self.g;
         let d = &mut self.d;
         let input = &g.inputs[g.order[k]];
@@ -346,7 +346,7 @@ impl<'b, S: ShapeEval, V: pulp::Simd> LaneSet for Trains<'_, 'b, S, V> {
     }
 
     #[inline(always)]
-    fn step(&mut self, acc: &mut LaneMetrics) -> Mask {
+    fn step(&mut self, acc: &mut LaneMetrics<L>) -> Mask {
         step(self.simd, self.g, self.shapes, &mut self.d, acc)
     }
 
@@ -434,7 +434,7 @@ fn step_exact<V: pulp::Simd>(
     simd: V,
     g: &TrainGroup,
     d: &mut ExactTrainLanes,
-    acc: &mut LaneMetrics,
+    acc: &mut LaneMetrics<L>,
 ) -> Mask {
     let n = g.model.modes();
     d.clock.tick(g.settings.newmark.dt);
@@ -478,7 +478,7 @@ impl<'b, V: pulp::Simd> LaneSet for ExactTrains<'_, 'b, V> {
 
     /// The slice's k-th scenario into lane `l`, its start recorded as
     /// `simulate_train_exact` records it.
-    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics) -> bool {
+    fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics<L>) -> bool {
         let g: &TrainGroup<'b> = self.g;
         let d = &mut self.d;
         let input = &g.inputs[g.order[k]];
@@ -517,7 +517,7 @@ impl<'b, V: pulp::Simd> LaneSet for ExactTrains<'_, 'b, V> {
     }
 
     #[inline(always)]
-    fn step(&mut self, acc: &mut LaneMetrics) -> Mask {
+    fn step(&mut self, acc: &mut LaneMetrics<L>) -> Mask {
         step_exact(self.simd, self.g, &mut self.d, acc)
     }
 
