@@ -7,7 +7,7 @@ use crate::batch::{ScenarioBatch, ScenarioInput};
 use crate::config::Sweep;
 use crate::error::{Error, Result};
 use crate::metrics::ScenarioMetrics;
-use crate::stepper::{Observer, Snapshot, TrackedPoints, dot, run_vehicle};
+use crate::stepper::{Observer, Snapshot, TrackedPoints, Watch, dot, run_vehicle};
 
 /// A recorded time history: column names and rows.
 #[derive(Debug, Clone, Default)]
@@ -93,7 +93,12 @@ pub fn history_columns(sweep: &Sweep, id: usize) -> Result<Vec<String>> {
         )));
     }
     let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
-    let (nc, dof_names) = contacts_and_dofs(sweep, &batch.input(sweep, 0));
+    Ok(columns_of(sweep, &batch.input(sweep, 0)))
+}
+
+/// The columns of the history of the scenario with `input`.
+fn columns_of(sweep: &Sweep, input: &ScenarioInput) -> Vec<String> {
+    let (nc, dof_names) = contacts_and_dofs(sweep, input);
     let mut columns = vec!["time".to_string()];
     columns.extend((1..=nc).map(|c| format!("x_{c}")));
     columns.extend((1..=nc).map(|c| format!("rail_w_{c}")));
@@ -118,7 +123,7 @@ pub fn history_columns(sweep: &Sweep, id: usize) -> Result<Vec<String>> {
     columns.push("iterations".into());
     columns.push("structure_energy".into());
     columns.extend((1..=sweep.modal_model.modes()).map(|i| format!("q_{i}")));
-    Ok(columns)
+    columns
 }
 
 /// The contacts a scenario's history reports and the names of the DOFs it records (of the
@@ -161,14 +166,16 @@ fn contacts_and_dofs(sweep: &Sweep, input: &ScenarioInput) -> (usize, Vec<&'stat
 /// Runs scenario `id` of `sweep` and records its time history.
 pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMetrics)> {
     let columns = history_columns(sweep, id)?;
-    let (rec, metrics) = observe(sweep, id, |input, dofs, moments| Recorder {
-        dofs,
-        moments,
-        history: History {
-            columns,
-            rows: Vec::with_capacity(input.steps + 1),
-        },
-    });
+    let (rec, metrics) = observe(sweep, id, |input, dofs, moments| {
+        Ok(Recorder {
+            dofs,
+            moments,
+            history: History {
+                columns,
+                rows: Vec::with_capacity(input.steps + 1),
+            },
+        })
+    })?;
     Ok((rec.history, metrics))
 }
 
@@ -177,14 +184,14 @@ pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMe
 fn observe<O: Observer>(
     sweep: &Sweep,
     id: usize,
-    make: impl FnOnce(&ScenarioInput, usize, usize) -> O,
-) -> (O, ScenarioMetrics) {
+    make: impl FnOnce(&ScenarioInput, usize, usize) -> Result<O>,
+) -> Result<(O, ScenarioMetrics)> {
     let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
     let input = batch.input(sweep, 0);
     let model = &sweep.state(batch.state[0]).modal_model;
     let points = TrackedPoints::new(model, &sweep.monitor);
     let dofs = contacts_and_dofs(sweep, &input).1.len();
-    let mut observer = make(&input, dofs, points.moments);
+    let mut observer = make(&input, dofs, points.moments)?;
     let trains = crate::stepper::train_loads(sweep, model, &points);
     let metrics = run_vehicle(
         model,
@@ -194,7 +201,7 @@ fn observe<O: Observer>(
         &sweep.settings,
         &mut observer,
     );
-    (observer, metrics)
+    Ok((observer, metrics))
 }
 
 /// What `run --histories` keeps of each scenario: the chosen columns at a fixed rate.
@@ -231,6 +238,15 @@ struct Sampler {
     before: Vec<f64>,
     now: Vec<f64>,
     out: SampledHistory,
+}
+
+impl Watch for Sampler {
+    fn record(&mut self, s: &Snapshot) {
+        Observer::record(self, s);
+    }
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any + Send> {
+        self
+    }
 }
 
 impl Observer for Sampler {
@@ -274,7 +290,43 @@ impl Observer for Sampler {
 /// lies above rate / 2 folds into the band); an input error naming `--histories` when the
 /// scenario's history has no such column.
 pub fn sampled_history(sweep: &Sweep, id: usize, spec: &HistorySpec) -> Result<SampledHistory> {
-    let names = history_columns(sweep, id)?;
+    history_columns(sweep, id)?;
+    let (sampler, _) = observe(sweep, id, |input, dofs, moments| {
+        sampler(sweep, spec, id, input, dofs, moments)
+    })?;
+    Ok(sampler.out)
+}
+
+/// What `Prepared::run_watched` carries for scenario `id` (its `input`) of a run with
+/// `--histories`: the sampler `sampled_history` runs, so that the scenario's row and its
+/// samples come from one pass; `moments`: the run's tracked load-effect rows. Read back
+/// with [`sampled_of`].
+pub fn history_watch(
+    sweep: &Sweep,
+    spec: &HistorySpec,
+    id: usize,
+    input: &ScenarioInput,
+    moments: usize,
+) -> Result<Box<dyn Watch>> {
+    let dofs = contacts_and_dofs(sweep, input).1.len();
+    Ok(Box::new(sampler(sweep, spec, id, input, dofs, moments)?))
+}
+
+/// The samples a [`history_watch`] took (None: not one of its watches).
+pub fn sampled_of(watch: Box<dyn Watch>) -> Option<SampledHistory> {
+    watch.into_any().downcast::<Sampler>().ok().map(|s| s.out)
+}
+
+/// The sampler of scenario `id` (its `input`, its vehicle's DOF count, the moment rows).
+fn sampler(
+    sweep: &Sweep,
+    spec: &HistorySpec,
+    id: usize,
+    input: &ScenarioInput,
+    dofs: usize,
+    moments: usize,
+) -> Result<Sampler> {
+    let names = columns_of(sweep, input);
     let columns = spec
         .columns
         .iter()
@@ -296,24 +348,20 @@ pub fn sampled_history(sweep: &Sweep, id: usize, spec: &HistorySpec) -> Result<S
                 })
         })
         .collect::<Result<Vec<usize>>>()?;
-    let (sampler, _) = observe(sweep, id, |input, dofs, moments| {
-        let samples =
-            (input.steps as f64 * sweep.settings.newmark.dt * spec.sample_rate) as usize + 2;
-        Sampler {
-            dofs,
-            moments,
-            rate: spec.sample_rate,
-            row: Vec::with_capacity(names.len()),
-            previous: None,
-            before: Vec::with_capacity(columns.len()),
-            now: Vec::with_capacity(columns.len()),
-            out: SampledHistory {
-                id,
-                time: Vec::with_capacity(samples),
-                series: vec![Vec::with_capacity(samples); columns.len()],
-            },
-            columns,
-        }
-    });
-    Ok(sampler.out)
+    let samples = (input.steps as f64 * sweep.settings.newmark.dt * spec.sample_rate) as usize + 2;
+    Ok(Sampler {
+        dofs,
+        moments,
+        rate: spec.sample_rate,
+        row: Vec::with_capacity(names.len()),
+        previous: None,
+        before: Vec::with_capacity(columns.len()),
+        now: Vec::with_capacity(columns.len()),
+        out: SampledHistory {
+            id,
+            time: Vec::with_capacity(samples),
+            series: vec![Vec::with_capacity(samples); columns.len()],
+        },
+        columns,
+    })
 }

@@ -12,7 +12,7 @@ use crate::config::Sweep;
 use crate::error::{Error, Result};
 use crate::metrics::ScenarioMetrics;
 use crate::stepper::lockstep::{self, Layout};
-use crate::stepper::{NoObserver, TrackedPoints, run_vehicle};
+use crate::stepper::{NoObserver, TrackedPoints, Watch, run_vehicle};
 
 /// The thread pool of a run, and its engine.
 pub struct PreparedCpu {
@@ -55,9 +55,12 @@ impl PreparedCpu {
     }
 
     /// Runs every scenario of a batch (`inputs`: theirs, `ScenarioBatch::input`);
-    /// `progress` is called once per finished scenario.
-    /// Returns the metrics in batch order and, where the lockstep engine ran, the lane-steps
-    /// it executed.
+    /// `progress` is called once per finished scenario. A scenario `watch` gives an
+    /// observer runs on the scalar stepper with it (its history from the pass that
+    /// computes its metrics; the engines agree bit for bit), and gets it back.
+    /// Returns the metrics in batch order, where the lockstep engine ran the lane-steps
+    /// it executed, and the observers.
+    #[allow(clippy::type_complexity)]
     pub fn run(
         &self,
         sweep: &Sweep,
@@ -65,32 +68,46 @@ impl PreparedCpu {
         trains: &[crate::model::train::TrainLoads],
         inputs: &[ScenarioInput],
         progress: &(dyn Fn(usize) + Sync),
-    ) -> (BatchMetrics, Option<u64>) {
+        watch: &(dyn Fn(usize, &ScenarioInput) -> Option<Box<dyn Watch>> + Sync),
+    ) -> (BatchMetrics, Option<u64>, Vec<Option<Box<dyn Watch>>>) {
         let model = &sweep.modal_model;
         let threads = self.threads();
         self.pool.install(|| {
-            let scalar = |j: usize| {
-                let m = run_vehicle(
-                    model,
-                    points,
-                    trains,
-                    &inputs[j],
-                    &sweep.settings,
-                    &mut NoObserver,
-                );
+            let mut watches: Vec<Option<Box<dyn Watch>>> = (0..inputs.len())
+                .into_par_iter()
+                .map(|j| watch(j, &inputs[j]))
+                .collect();
+            let scalar = |j: usize, w: Option<Box<dyn Watch>>| {
+                let (s, input) = (&sweep.settings, &inputs[j]);
+                let out = match w {
+                    Some(mut w) => {
+                        let m = run_vehicle(model, points, trains, input, s, &mut w);
+                        (m, Some(w))
+                    }
+                    None => (
+                        run_vehicle(model, points, trains, input, s, &mut NoObserver),
+                        None,
+                    ),
+                };
                 progress(1);
-                m
+                out
             };
             if self.engine == CpuEngine::Scalar {
-                return (
-                    (0..inputs.len()).into_par_iter().map(scalar).collect(),
-                    None,
-                );
+                let (metrics, watches) = watches
+                    .into_par_iter()
+                    .enumerate()
+                    .map(|(j, w)| scalar(j, w))
+                    .unzip();
+                return (metrics, None, watches);
             }
             // Group by layout (first appearance order), the rest to the scalar steppers.
             let mut groups: Vec<(Layout, Vec<usize>)> = Vec::new();
             let mut rest = Vec::new();
             for (j, input) in inputs.iter().enumerate() {
+                if watches[j].is_some() {
+                    rest.push(j);
+                    continue;
+                }
                 match Layout::of(input) {
                     Some(layout) => match groups.iter_mut().find(|(l, _)| *l == layout) {
                         Some((_, js)) => js.push(j),
@@ -129,7 +146,13 @@ impl PreparedCpu {
                         })
                         .collect::<Vec<_>>()
                 },
-                || rest.par_iter().map(|&j| (j, scalar(j))).collect::<Vec<_>>(),
+                || {
+                    let rest: Vec<(usize, Option<Box<dyn Watch>>)> =
+                        rest.iter().map(|&j| (j, watches[j].take())).collect();
+                    rest.into_par_iter()
+                        .map(|(j, w)| (j, scalar(j, w)))
+                        .collect::<Vec<_>>()
+                },
             );
             let mut out: Vec<Option<ScenarioMetrics>> = vec![None; inputs.len()];
             let mut executed = 0;
@@ -139,14 +162,17 @@ impl PreparedCpu {
                     out[j] = Some(m);
                 }
             }
-            for (j, m) in scalar_runs {
+            let mut watches: Vec<Option<Box<dyn Watch>>> =
+                (0..inputs.len()).map(|_| None).collect();
+            for (j, (m, w)) in scalar_runs {
                 out[j] = Some(m);
+                watches[j] = w;
             }
             let metrics = out
                 .into_iter()
                 .map(|m| m.expect("every scenario of the batch ran"))
                 .collect();
-            (metrics, (executed > 0).then_some(executed))
+            (metrics, (executed > 0).then_some(executed), watches)
         })
     }
 }

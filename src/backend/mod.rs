@@ -16,8 +16,8 @@ use crate::batch::{ScenarioBatch, ScenarioInput};
 use crate::config::Sweep;
 use crate::error::{Error, InputError, Result};
 use crate::metrics::{ScenarioMetrics, ScenarioResult};
-use crate::stepper::TrackedPoints;
 use crate::stepper::static_solve::{static_deflection, train_static_envelope};
+use crate::stepper::{TrackedPoints, Watch};
 use gpu::{Gpu, Precision};
 
 /// Which backend runs the scenarios (`--backend`).
@@ -360,6 +360,23 @@ impl Prepared<'_> {
         batch: &ScenarioBatch,
         progress: &(dyn Fn(usize) + Sync),
     ) -> Result<(Vec<ScenarioResult>, BatchStats)> {
+        let (results, stats, _) = self.run_watched(batch, progress, &|_, _| None)?;
+        Ok((results, stats))
+    }
+
+    /// [`run_with_progress`](Self::run_with_progress), where scenario j (batch index)
+    /// carries the observer `watch(j, its input)` gives: on the CPU it runs with it, so that its
+    /// history and its row come from one pass, and the observer comes back (in batch
+    /// order). Elsewhere (a GPU, structure states or bridges) nothing is observed and
+    /// every entry comes back None: the caller observes those scenarios on its own.
+    #[allow(clippy::type_complexity)]
+    pub fn run_watched(
+        &self,
+        batch: &ScenarioBatch,
+        progress: &(dyn Fn(usize) + Sync),
+        watch: &(dyn Fn(usize, &ScenarioInput) -> Option<Box<dyn Watch>> + Sync),
+    ) -> Result<(Vec<ScenarioResult>, BatchStats, Vec<Option<Box<dyn Watch>>>)> {
+        let unwatched = || (0..batch.len()).map(|_| None).collect::<Vec<_>>();
         // Every scenario's input, its vehicle model built here once for the engine and the
         // static references.
         let sweep = self.sweep;
@@ -372,38 +389,42 @@ impl Prepared<'_> {
                     .collect()
             }),
         };
-        let (metrics, stats) = match &self.kind {
+        let (metrics, stats, watches) = match &self.kind {
             PreparedKind::States(states) => {
-                return run_states(batch, |k, b| states[k].run_with_progress(b, progress));
+                let (r, s) = run_states(batch, |k, b| states[k].run_with_progress(b, progress))?;
+                return Ok((r, s, unwatched()));
             }
             PreparedKind::Bridges { executor, pool } => {
                 let sweep = self.sweep;
-                return run_states(batch, |k, b| {
+                let (r, s) = run_states(batch, |k, b| {
                     executor
                         .prepare_one(sweep.state(k), pool.as_ref())?
                         .run_with_progress(b, progress)
-                });
+                })?;
+                return Ok((r, s, unwatched()));
             }
             PreparedKind::Cpu(c) => {
-                let (m, lane_steps) =
-                    c.run(self.sweep, &self.points, &self.trains, &inputs, progress);
-                (
-                    m,
-                    BatchStats {
-                        lockstep_steps: lane_steps,
-                        gpu_batches: None,
-                    },
-                )
+                let (m, lane_steps, watches) = c.run(
+                    self.sweep,
+                    &self.points,
+                    &self.trains,
+                    &inputs,
+                    progress,
+                    watch,
+                );
+                let stats = BatchStats {
+                    lockstep_steps: lane_steps,
+                    gpu_batches: None,
+                };
+                (m, stats, watches)
             }
             PreparedKind::Gpu(g) => {
                 let (m, s) = g.run(self.sweep, &self.points, batch, &inputs, progress)?;
-                (
-                    m,
-                    BatchStats {
-                        lockstep_steps: Some(s.executed_steps),
-                        gpu_batches: Some(s.batches),
-                    },
-                )
+                let stats = BatchStats {
+                    lockstep_steps: Some(s.executed_steps),
+                    gpu_batches: Some(s.batches),
+                };
+                (m, stats, unwatched())
             }
         };
         let metrics = self.follow_free_vibration(batch, metrics);
@@ -421,7 +442,7 @@ impl Prepared<'_> {
                 }
             })
             .collect();
-        Ok((results, stats))
+        Ok((results, stats, watches))
     }
 
     /// The free vibration after each scenario's window, followed where the sweep asks for

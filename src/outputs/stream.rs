@@ -536,6 +536,11 @@ fn run_chunks(
         steps: steps_done,
     };
     let pb = super::progress::Progress::new(&sweep.name, total, so_far, opts.progress);
+    // The load-effect rows a history records as values (`stepper::TrackedPoints`).
+    let moments = match &opts.histories {
+        Some(_) => crate::stepper::TrackedPoints::new(&sweep.modal_model, &sweep.monitor).moments,
+        None => 0,
+    };
     for k in 0..manifest.chunks {
         if done.contains(&k) {
             continue;
@@ -556,8 +561,21 @@ fn run_chunks(
         let start = Instant::now();
         // The backends report scenarios done; each counts as the chunk's mean steps.
         let mean_steps = batch.scenario_steps() as f64 / batch.len().max(1) as f64;
-        let (results, gpu) =
-            prepared.run_with_progress(&batch, &|n| pb.inc(n, (n as f64 * mean_steps) as u64))?;
+        let progress = |n| pb.inc(n, (n as f64 * mean_steps) as u64);
+        // With histories, each scenario carries its sampler through the run (on the CPU its
+        // samples come from the pass that computes its row).
+        let (results, gpu, watches) = match &opts.histories {
+            Some(h) => {
+                let watch = |j: usize, input: &crate::batch::ScenarioInput| {
+                    crate::analysis::history::history_watch(sweep, h, a + j, input, moments).ok()
+                };
+                prepared.run_watched(&batch, &progress, &watch)?
+            }
+            None => {
+                let (results, gpu) = prepared.run_with_progress(&batch, &progress)?;
+                (results, gpu, Vec::new())
+            }
+        };
         let seconds = start.elapsed().as_secs_f64();
         let rows: Vec<ScenarioRow> = results
             .iter()
@@ -565,7 +583,7 @@ fn run_chunks(
             .map(|(j, r)| ScenarioRow::new(sweep, &batch, j, r))
             .collect();
         if let Some(h) = &opts.histories {
-            prepared.install(|| write_histories(sweep, out, k, a..b, &rows, h))?;
+            prepared.install(|| write_histories(sweep, out, k, a..b, &rows, watches, h))?;
         }
         let bytes = rows_csv(&rows)?;
         write_atomic(&chunk_path(out, k), &bytes)?;
@@ -633,12 +651,22 @@ fn write_histories(
     k: usize,
     ids: std::ops::Range<usize>,
     rows: &[ScenarioRow],
+    watches: Vec<Option<Box<dyn crate::stepper::Watch>>>,
     h: &crate::analysis::history::HistorySpec,
 ) -> Result<()> {
+    use crate::analysis::history::{sampled_history, sampled_of};
     use rayon::prelude::*;
+    // What the run sampled; a scenario it did not observe (a GPU run, structure states) is
+    // run again for its samples.
+    let mut watches = watches;
+    watches.resize_with(ids.len(), || None);
     let series = ids
         .into_par_iter()
-        .map(|id| crate::analysis::history::sampled_history(sweep, id, h))
+        .zip(watches)
+        .map(|(id, w)| match w.and_then(sampled_of) {
+            Some(s) => Ok(s),
+            None => sampled_history(sweep, id, h),
+        })
         .collect::<Result<Vec<_>>>()?;
     let rows: Vec<&ScenarioRow> = rows.iter().collect();
     super::histories::write_part(&histories_part(out, k), &h.columns, &rows, &series)
@@ -651,6 +679,7 @@ fn write_histories(
     _: usize,
     _: std::ops::Range<usize>,
     _: &[ScenarioRow],
+    _: Vec<Option<Box<dyn crate::stepper::Watch>>>,
     _: &crate::analysis::history::HistorySpec,
 ) -> Result<()> {
     Err(Error::Run(

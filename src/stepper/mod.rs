@@ -128,6 +128,23 @@ pub trait Observer {
     fn record(&mut self, snapshot: &Snapshot);
 }
 
+/// An observer one scenario of a batch carries through the backend (`Prepared::run_watched`),
+/// so that its history comes from the pass that computes its row: an [`Observer`] as a
+/// trait object, handed back when the scenario is done.
+pub trait Watch: Send {
+    fn record(&mut self, snapshot: &Snapshot);
+    /// Back to the concrete observer (`Box<dyn Any>::downcast`).
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any + Send>;
+}
+
+impl Observer for Box<dyn Watch> {
+    const ACTIVE: bool = true;
+    #[inline(always)]
+    fn record(&mut self, snapshot: &Snapshot) {
+        (**self).record(snapshot);
+    }
+}
+
 /// The observer of sweeps: records nothing.
 pub struct NoObserver;
 

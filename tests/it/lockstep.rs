@@ -395,3 +395,53 @@ fn flagged_sprung_scenarios_are_flagged_alike_beside_ordinary_ones() {
         );
     }
 }
+
+/// Counts what it is shown: one snapshot at t = 0 and one per step.
+struct Count(usize);
+
+impl vbisweep::stepper::Watch for Count {
+    fn record(&mut self, _: &vbisweep::stepper::Snapshot) {
+        self.0 += 1;
+    }
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any + Send> {
+        self
+    }
+}
+
+/// A scenario observed in a run (`run --histories`) is observed in the pass that computes
+/// its row: its observer comes back having seen every step, and every row is bit for bit
+/// the lockstep engine's (the observed ones run on the scalar stepper).
+#[test]
+fn observed_scenarios_are_observed_in_the_pass_that_computes_their_rows() {
+    let s = sweep(&paper_car(
+        "iterative",
+        "",
+        "",
+        "speed = [1.0, 2.0, 3.0]\nmass_ratio = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2]",
+    ));
+    let exec = Executor::Cpu {
+        threads: 1,
+        engine: CpuEngine::Lockstep,
+    };
+    let prepared = exec.prepare(&s).unwrap();
+    let batch = vbisweep::batch::ScenarioBatch::from_sweep(&s, 0..s.scenario_count());
+    let plain = prepared.run(&batch).unwrap();
+    // Every other scenario observed.
+    let watch = |j: usize, _: &vbisweep::batch::ScenarioInput| {
+        (j % 2 == 0).then(|| Box::new(Count(0)) as Box<dyn vbisweep::stepper::Watch>)
+    };
+    let (watched, stats, watches) = prepared.run_watched(&batch, &|_| {}, &watch).unwrap();
+    assert!(
+        stats.lockstep_steps.is_some(),
+        "the unobserved ones ran in lanes"
+    );
+    assert_eq!(watches.len(), batch.len());
+    for (j, w) in watches.into_iter().enumerate() {
+        let seen = w.map(|w| w.into_any().downcast::<Count>().unwrap().0);
+        let want = (j % 2 == 0).then_some(batch.steps[j] + 1);
+        assert_eq!(seen, want, "scenario {j}");
+    }
+    for (j, (a, b)) in plain.iter().zip(&watched).enumerate() {
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "scenario {j}");
+    }
+}

@@ -832,6 +832,13 @@ fn histories_at_a_fixed_rate_are_the_steps_interpolated_for_any_chunking() {
     let ra = read_histories(&a.join("histories"), &cols);
     let rb = read_histories(&b.join("histories"), &cols);
     assert_eq!(ra, rb, "the dataset does not depend on the chunking");
+    // The rows of the observed pass are the table a run without histories writes.
+    let plain = d.join("plain");
+    run_cli(&f, &plain, &["--chunk", "2"]);
+    assert_eq!(
+        std::fs::read(a.join("scenarios.csv")).unwrap(),
+        std::fs::read(plain.join("scenarios.csv")).unwrap()
+    );
     assert_eq!(std::fs::read_dir(a.join("histories")).unwrap().count(), 3);
     // Scenario 4 against its full history (every step), interpolated here at k / 400 s.
     let (hh, rows) = history_csv(&f, 4, &d.join("h4.csv"));

@@ -20,8 +20,9 @@
 //! force model, on every structure and track, with both couplings and both contact laws
 //! (the single-vehicle stepper's whole domain); trains of moving axle loads (`train.rs`:
 //! the train steppers', under Newmark and under the exact integrator); and sprung vehicles, trains and consists of them (`sprung.rs`: the
-//! sprung stepper's). `history` (one scenario, every step observed) stays on the scalar
-//! steppers, as does a sprung vehicle of over 16 DOFs (which that stepper flags).
+//! sprung stepper's). An observed scenario (`history`, `run --histories`: every step
+//! recorded) runs on the scalar steppers with its observer, as does a sprung vehicle of
+//! over 16 DOFs (which that stepper flags).
 
 mod coupling;
 mod data;
