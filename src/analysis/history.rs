@@ -7,7 +7,7 @@ use crate::batch::{ScenarioBatch, ScenarioInput};
 use crate::config::Sweep;
 use crate::error::{Error, Result};
 use crate::metrics::ScenarioMetrics;
-use crate::stepper::{Observer, Snapshot, TrackedPoints, Watch, dot, run_vehicle};
+use crate::stepper::{Snapshot, TrackedPoints, Watch, dot, run_vehicle};
 
 /// A recorded time history: column names and rows.
 #[derive(Debug, Clone, Default)]
@@ -72,8 +72,10 @@ fn history_row(s: &Snapshot, dofs: usize, moments: usize, row: &mut Vec<f64>) {
     row.extend_from_slice(s.q);
 }
 
-impl Observer for Recorder {
-    const ACTIVE: bool = true;
+impl Watch for Recorder {
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any + Send> {
+        self
+    }
     fn record(&mut self, s: &Snapshot) {
         let mut row = Vec::with_capacity(self.history.columns.len());
         history_row(s, self.dofs, self.moments, &mut row);
@@ -167,25 +169,31 @@ fn contacts_and_dofs(sweep: &Sweep, input: &ScenarioInput) -> (usize, Vec<&'stat
 pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMetrics)> {
     let columns = history_columns(sweep, id)?;
     let (rec, metrics) = observe(sweep, id, |input, dofs, moments| {
-        Ok(Recorder {
+        Ok(Box::new(Recorder {
             dofs,
             moments,
             history: History {
                 columns,
                 rows: Vec::with_capacity(input.steps + 1),
             },
-        })
+        }))
     })?;
+    let rec = rec
+        .into_any()
+        .downcast::<Recorder>()
+        .expect("the observer made above");
     Ok((rec.history, metrics))
 }
 
 /// Runs scenario `id` on its structure state's model (damage, temperature) with the observer
-/// `make` builds from its input, its vehicle's DOF count and its moment rows.
-fn observe<O: Observer>(
+/// `make` builds from its input, its vehicle's DOF count and its moment rows. (Observers
+/// pass as `dyn Watch`: the steppers are compiled for it and for none, not once per kind
+/// of observer.)
+fn observe(
     sweep: &Sweep,
     id: usize,
-    make: impl FnOnce(&ScenarioInput, usize, usize) -> Result<O>,
-) -> Result<(O, ScenarioMetrics)> {
+    make: impl FnOnce(&ScenarioInput, usize, usize) -> Result<Box<dyn Watch>>,
+) -> Result<(Box<dyn Watch>, ScenarioMetrics)> {
     let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
     let input = batch.input(sweep, 0);
     let model = &sweep.state(batch.state[0]).modal_model;
@@ -241,16 +249,9 @@ struct Sampler {
 }
 
 impl Watch for Sampler {
-    fn record(&mut self, s: &Snapshot) {
-        Observer::record(self, s);
-    }
     fn into_any(self: Box<Self>) -> Box<dyn std::any::Any + Send> {
         self
     }
-}
-
-impl Observer for Sampler {
-    const ACTIVE: bool = true;
     fn record(&mut self, s: &Snapshot) {
         history_row(s, self.dofs, self.moments, &mut self.row);
         let t = self.row[0];
@@ -292,9 +293,9 @@ impl Observer for Sampler {
 pub fn sampled_history(sweep: &Sweep, id: usize, spec: &HistorySpec) -> Result<SampledHistory> {
     history_columns(sweep, id)?;
     let (sampler, _) = observe(sweep, id, |input, dofs, moments| {
-        sampler(sweep, spec, id, input, dofs, moments)
+        Ok(Box::new(sampler(sweep, spec, id, input, dofs, moments)?))
     })?;
-    Ok(sampler.out)
+    Ok(sampled_of(sampler).expect("the observer made above"))
 }
 
 /// What `Prepared::run_watched` carries for scenario `id` (its `input`) of a run with

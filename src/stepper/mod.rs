@@ -130,7 +130,9 @@ pub trait Observer {
 
 /// An observer one scenario of a batch carries through the backend (`Prepared::run_watched`),
 /// so that its history comes from the pass that computes its row: an [`Observer`] as a
-/// trait object, handed back when the scenario is done.
+/// trait object, handed back when the scenario is done. Every recorder (`history`,
+/// `run --histories`) is one: the steppers are compiled for it and for [`NoObserver`]
+/// only (each further observer type was a further copy of every stepper, docs/speed.md).
 pub trait Watch: Send {
     fn record(&mut self, snapshot: &Snapshot);
     /// Back to the concrete observer (`Box<dyn Any>::downcast`).
