@@ -111,6 +111,7 @@ impl<T: Lanes> LaneMetrics<T> {
     /// Contact forces on the structure (upward positive) at each lane's `time`; `dt` is
     /// the step just taken; `active(c)`: the lanes where contact c is closed (the
     /// unilateral law's loss).
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub fn record_contacts(
         &mut self,

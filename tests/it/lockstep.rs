@@ -428,7 +428,8 @@ fn observed_scenarios_are_observed_in_the_pass_that_computes_their_rows() {
     let plain = prepared.run(&batch).unwrap();
     // Every other scenario observed.
     let watch = |j: usize, _: &vbisweep::batch::ScenarioInput| {
-        (j % 2 == 0).then(|| Box::new(Count(0)) as Box<dyn vbisweep::stepper::Watch>)
+        j.is_multiple_of(2)
+            .then(|| Box::new(Count(0)) as Box<dyn vbisweep::stepper::Watch>)
     };
     let (watched, stats, watches) = prepared.run_watched(&batch, &|_| {}, &watch).unwrap();
     assert!(
@@ -438,7 +439,7 @@ fn observed_scenarios_are_observed_in_the_pass_that_computes_their_rows() {
     assert_eq!(watches.len(), batch.len());
     for (j, w) in watches.into_iter().enumerate() {
         let seen = w.map(|w| w.into_any().downcast::<Count>().unwrap().0);
-        let want = (j % 2 == 0).then_some(batch.steps[j] + 1);
+        let want = j.is_multiple_of(2).then_some(batch.steps[j] + 1);
         assert_eq!(seen, want, "scenario {j}");
     }
     for (j, (a, b)) in plain.iter().zip(&watched).enumerate() {

@@ -311,7 +311,7 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
         acc.reset(l, train.mean_wheel_load());
         d.clock.start(l, k, input.steps);
         let (Some(vt), Some(y_eq)) = (
-            vehicle_terms(&train, newmark, &gc),
+            vehicle_terms(train, newmark, &gc),
             train.rigid_ground_equilibrium(),
         ) else {
             // A vehicle that is a mechanism has no step: flagged, nothing stepped.
