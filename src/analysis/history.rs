@@ -1,7 +1,8 @@
-//! Single-scenario time histories (`vbisweep history`): an [`Observer`] that keeps one
-//! row per step. Displacements are upward positive contact forces per wheel,
-//! compression positive; `profile_c` is the track's elevation r under wheel c, as the
-//! stepper reads it from its own profile table.
+//! Single-scenario time histories (`vbisweep history`): a [`Watch`] that keeps one row
+//! per step, and one that samples chosen columns at a fixed rate (`run --histories`).
+//! Displacements are upward positive, contact forces per wheel compression positive;
+//! `profile_c` is the track's elevation r under wheel c, as the stepper reads it from its
+//! own profile table.
 
 use crate::batch::{ScenarioBatch, ScenarioInput};
 use crate::config::Sweep;
@@ -291,6 +292,7 @@ impl Watch for Sampler {
 /// lies above rate / 2 folds into the band); an input error naming `--histories` when the
 /// scenario's history has no such column.
 pub fn sampled_history(sweep: &Sweep, id: usize, spec: &HistorySpec) -> Result<SampledHistory> {
+    // An id out of range is refused before anything runs.
     history_columns(sweep, id)?;
     let (sampler, _) = observe(sweep, id, |input, dofs, moments| {
         Ok(Box::new(sampler(sweep, spec, id, input, dofs, moments)?))
