@@ -96,11 +96,12 @@ pub fn history_columns(sweep: &Sweep, id: usize) -> Result<Vec<String>> {
         )));
     }
     let batch = ScenarioBatch::from_sweep(sweep, id..id + 1);
-    Ok(columns_of(sweep, &batch.input(sweep, 0)))
+    Ok(columns_of(sweep, &batch.input(sweep, 0)).0)
 }
 
-/// The columns of the history of the scenario with `input`.
-fn columns_of(sweep: &Sweep, input: &ScenarioInput) -> Vec<String> {
+/// The columns of the history of the scenario with `input`, and how many vehicle DOFs
+/// they record.
+fn columns_of(sweep: &Sweep, input: &ScenarioInput) -> (Vec<String>, usize) {
     let (nc, dof_names) = contacts_and_dofs(sweep, input);
     let mut columns = vec!["time".to_string()];
     columns.extend((1..=nc).map(|c| format!("x_{c}")));
@@ -126,7 +127,7 @@ fn columns_of(sweep: &Sweep, input: &ScenarioInput) -> Vec<String> {
     columns.push("iterations".into());
     columns.push("structure_energy".into());
     columns.extend((1..=sweep.modal_model.modes()).map(|i| format!("q_{i}")));
-    columns
+    (columns, dof_names.len())
 }
 
 /// The contacts a scenario's history reports and the names of the DOFs it records (of the
@@ -294,8 +295,8 @@ impl Watch for Sampler {
 pub fn sampled_history(sweep: &Sweep, id: usize, spec: &HistorySpec) -> Result<SampledHistory> {
     // An id out of range is refused before anything runs.
     history_columns(sweep, id)?;
-    let (sampler, _) = observe(sweep, id, |input, dofs, moments| {
-        Ok(Box::new(sampler(sweep, spec, id, input, dofs, moments)?))
+    let (sampler, _) = observe(sweep, id, |input, _, moments| {
+        Ok(Box::new(sampler(sweep, spec, id, input, moments)?))
     })?;
     Ok(sampled_of(sampler).expect("the observer made above"))
 }
@@ -311,8 +312,7 @@ pub fn history_watch(
     input: &ScenarioInput,
     moments: usize,
 ) -> Result<Box<dyn Watch>> {
-    let dofs = contacts_and_dofs(sweep, input).1.len();
-    Ok(Box::new(sampler(sweep, spec, id, input, dofs, moments)?))
+    Ok(Box::new(sampler(sweep, spec, id, input, moments)?))
 }
 
 /// The samples a [`history_watch`] took (None: not one of its watches).
@@ -320,16 +320,15 @@ pub fn sampled_of(watch: Box<dyn Watch>) -> Option<SampledHistory> {
     watch.into_any().downcast::<Sampler>().ok().map(|s| s.out)
 }
 
-/// The sampler of scenario `id` (its `input`, its vehicle's DOF count, the moment rows).
+/// The sampler of scenario `id` (its `input`, the run's moment rows).
 fn sampler(
     sweep: &Sweep,
     spec: &HistorySpec,
     id: usize,
     input: &ScenarioInput,
-    dofs: usize,
     moments: usize,
 ) -> Result<Sampler> {
-    let names = columns_of(sweep, input);
+    let (names, dofs) = columns_of(sweep, input);
     let columns = spec
         .columns
         .iter()

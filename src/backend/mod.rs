@@ -327,6 +327,11 @@ pub struct Prepared<'a> {
 }
 
 impl Prepared<'_> {
+    /// The rows every scenario tracks (`stepper::TrackedPoints`), prepared once per run.
+    pub fn points(&self) -> &TrackedPoints {
+        &self.points
+    }
+
     /// Worker threads of this backend (the GPU host counts as one).
     pub fn threads(&self) -> usize {
         match &self.kind {

@@ -162,7 +162,7 @@ impl ScenarioMetrics {
 pub struct MetricsAccumulator(LaneMetrics<f64>);
 
 /// The one lane of a scalar scenario.
-const ONE: [bool; 1] = [true];
+const ONE_LANE: [bool; 1] = [true];
 
 impl MetricsAccumulator {
     pub fn new(points: usize, static_wheel_load: f64, law: ContactLaw) -> Self {
@@ -174,13 +174,14 @@ impl MetricsAccumulator {
     /// Deflections w (upward positive) at the tracked points.
     #[inline(always)]
     pub fn record_points(&mut self, w: &[f64]) {
-        self.0.record_points(pulp::Scalar::new(), &ONE, w);
+        self.0.record_points(pulp::Scalar::new(), &ONE_LANE, w);
     }
 
     /// Accelerations (any sign) at the tracked points.
     #[inline(always)]
     pub fn record_point_accels(&mut self, a: &[f64]) {
-        self.0.record_point_accels(pulp::Scalar::new(), &ONE, a);
+        self.0
+            .record_point_accels(pulp::Scalar::new(), &ONE_LANE, a);
     }
 
     /// Contact forces on the structure (upward positive) at `time`; `dt` is the step just taken.
@@ -195,17 +196,17 @@ impl MetricsAccumulator {
         x: &[f64],
     ) {
         self.0
-            .record_contacts(&ONE, &time, dt, force, wheels, |c| [active[c]], x);
+            .record_contacts(&ONE_LANE, &time, dt, force, wheels, |c| [active[c]], x);
     }
 
     #[inline(always)]
     pub fn record_car(&mut self, accel: f64, disp_change: f64) {
-        self.0.record_car(&ONE, &accel, &disp_change);
+        self.0.record_car(&ONE_LANE, &accel, &disp_change);
     }
 
     #[inline(always)]
     pub fn record_solver(&mut self, iterations: u32, converged: bool) {
-        self.0.record_solver(&ONE, &[iterations], &[converged]);
+        self.0.record_solver(&ONE_LANE, &[iterations], &[converged]);
     }
 
     pub fn mark_nonfinite(&mut self, time: f64) {

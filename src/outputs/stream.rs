@@ -536,11 +536,6 @@ fn run_chunks(
         steps: steps_done,
     };
     let pb = super::progress::Progress::new(&sweep.name, total, so_far, opts.progress);
-    // The load-effect rows a history records as values (`stepper::TrackedPoints`).
-    let moments = match &opts.histories {
-        Some(_) => crate::stepper::TrackedPoints::new(&sweep.modal_model, &sweep.monitor).moments,
-        None => 0,
-    };
     for k in 0..manifest.chunks {
         if done.contains(&k) {
             continue;
@@ -566,6 +561,10 @@ fn run_chunks(
         // samples come from the pass that computes its row).
         let (results, gpu, watches) = match &opts.histories {
             Some(h) => {
+                // The load-effect rows a history records as values.
+                let moments = prepared.points().moments;
+                // A column a scenario's history lacks leaves it unwatched: its second pass
+                // (`write_histories`) then reports the error.
                 let watch = |j: usize, input: &crate::batch::ScenarioInput| {
                     crate::analysis::history::history_watch(sweep, h, a + j, input, moments).ok()
                 };

@@ -4,8 +4,7 @@
 //! idle except at the slice's very end.
 
 use super::lanes::{L, Mask, W};
-use crate::metrics::LaneMetrics;
-use crate::metrics::ScenarioMetrics;
+use crate::metrics::{LaneMetrics, ScenarioMetrics};
 
 /// Which scenario each lane runs and how far it has got.
 pub(crate) struct Clock {

@@ -37,8 +37,7 @@ pub(crate) use lanes::L;
 
 use crate::batch::ScenarioInput;
 use crate::config::{Method, SolverSettings};
-use crate::metrics::LaneMetrics;
-use crate::metrics::ScenarioMetrics;
+use crate::metrics::{LaneMetrics, ScenarioMetrics};
 use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
 use crate::model::train::TrainLoads;
 use crate::model::vehicle::{ContactLaw, MAX_CONTACTS};
