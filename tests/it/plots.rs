@@ -37,6 +37,63 @@ fn spectrum_recovers_amplitude_and_frequency_of_known_sinusoids() {
     assert!(rest < 1e-9, "leakage {rest}");
 }
 
+/// The plots' own transform against a direct O(n²) sum and against rustfft, at powers of
+/// two (radix 2), primes and composites (Bluestein), and a long prime record whose chirp
+/// phases would lose digits without their reduction.
+#[test]
+fn the_fft_is_the_discrete_fourier_transform_at_every_length() {
+    use rustfft::{FftPlanner, num_complex::Complex as Rc};
+    use vbisweep::outputs::plot::fft::{Complex, forward};
+    let signal = |n: usize| -> Vec<Complex> {
+        (0..n)
+            .map(|j| {
+                let t = j as f64;
+                Complex {
+                    re: (0.37 * t).sin() + 0.2 * (t * t * 1e-3).cos(),
+                    im: 0.5 * (1.3 * t).cos(),
+                }
+            })
+            .collect()
+    };
+    for n in [1, 2, 3, 4, 5, 7, 8, 12, 64, 97, 100, 128, 1000, 1021] {
+        let x = signal(n);
+        let mut ours = x.clone();
+        forward(&mut ours);
+        let scale = x.iter().map(|c| c.norm()).sum::<f64>().max(1.0);
+        if n <= 128 {
+            for (k, o) in ours.iter().enumerate() {
+                let (mut re, mut im) = (0.0, 0.0);
+                for (j, c) in x.iter().enumerate() {
+                    let th = -2.0 * std::f64::consts::PI * ((j * k) % n) as f64 / n as f64;
+                    re += c.re * th.cos() - c.im * th.sin();
+                    im += c.re * th.sin() + c.im * th.cos();
+                }
+                let e = (o.re - re).hypot(o.im - im) / scale;
+                assert!(e < 1e-14, "n = {n}, k = {k}: {e:e}");
+            }
+        }
+        let mut theirs: Vec<Rc<f64>> = x.iter().map(|c| Rc { re: c.re, im: c.im }).collect();
+        FftPlanner::new().plan_fft_forward(n).process(&mut theirs);
+        for (k, (o, t)) in ours.iter().zip(&theirs).enumerate() {
+            let e = (o.re - t.re).hypot(o.im - t.im) / scale;
+            assert!(e < 1e-13, "n = {n}, k = {k}: {e:e}");
+        }
+    }
+    let n = 100_003;
+    let x = signal(n);
+    let mut ours = x.clone();
+    forward(&mut ours);
+    let mut theirs: Vec<Rc<f64>> = x.iter().map(|c| Rc { re: c.re, im: c.im }).collect();
+    FftPlanner::new().plan_fft_forward(n).process(&mut theirs);
+    let scale = x.iter().map(|c| c.norm()).sum::<f64>();
+    let worst = ours
+        .iter()
+        .zip(&theirs)
+        .map(|(o, t)| (o.re - t.re).hypot(o.im - t.im) / scale)
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-13, "n = {n}: {worst:e}");
+}
+
 #[test]
 fn run_draws_the_plots_and_plot_redraws_them() {
     let d = temp_dir("plots-draw");

@@ -1,7 +1,7 @@
 //! Report plots (SVG and PNG, with plotters): a metric against one axis with one line per
 //! value of another (or per span, or one panel per span), 2-D maps with the loss-of-contact
 //! region, drawn from a run's `scenarios.csv`; time histories and their single-sided
-//! amplitude spectra (rustfft).
+//! amplitude spectra (`fft`).
 
 use std::path::{Path, PathBuf};
 
@@ -9,6 +9,7 @@ use crate::config::plot_spec::{Metric, PlotSpec, validate};
 use crate::error::{Error, InputError, Result};
 
 pub mod display;
+pub mod fft;
 pub mod figure;
 mod svg_text;
 
@@ -398,13 +399,13 @@ fn filter_note(spec: &PlotSpec) -> String {
 /// Single-sided amplitude spectrum of a uniformly sampled signal: (frequencies in Hz,
 /// amplitudes in the signal's unit). A sinusoid A sin(2πft) on a bin gives A at f.
 pub fn amplitude_spectrum(signal: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
-    use rustfft::{FftPlanner, num_complex::Complex};
+    use fft::Complex;
     let n = signal.len();
     if n == 0 {
         return (vec![], vec![]);
     }
-    let mut buf: Vec<Complex<f64>> = signal.iter().map(|&v| Complex { re: v, im: 0.0 }).collect();
-    FftPlanner::new().plan_fft_forward(n).process(&mut buf);
+    let mut buf: Vec<Complex> = signal.iter().map(|&v| Complex { re: v, im: 0.0 }).collect();
+    fft::forward(&mut buf);
     let half = n / 2 + 1;
     let freqs = (0..half).map(|k| k as f64 / (n as f64 * dt)).collect();
     let amps = (0..half)
