@@ -231,13 +231,15 @@ pub trait Elevation: Sync {
     fn at(&self, x: f64, line: usize) -> (f64, f64);
 }
 
-/// The smooth track: compiled away.
-pub struct Smooth;
-
-impl Elevation for Smooth {
+/// A scenario's track as the steppers hold it: its table, or None where it is smooth
+/// (r = r′ = 0, as a table's outside its path).
+impl Elevation for Option<&ProfileTable> {
     #[inline(always)]
-    fn at(&self, _x: f64, _line: usize) -> (f64, f64) {
-        (0.0, 0.0)
+    fn at(&self, x: f64, line: usize) -> (f64, f64) {
+        match self {
+            Some(t) => t.at(x, line),
+            None => (0.0, 0.0),
+        }
     }
 }
 

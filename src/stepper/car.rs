@@ -4,13 +4,16 @@
 
 use super::*;
 
-/// The time loop of one scenario; `DAMPED` (contact dampers present) adds the slope terms,
-/// `R` is the track profile.
+/// The time loop of one scenario; `damped` (contact dampers present) adds the slope terms,
+/// `profile` is the track's table (None: smooth). Both are run-time flags tested once per
+/// contact and step, as the lockstep engine tests them: as type parameters they made four
+/// copies of this loop for a branch the predictor takes for free.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn simulate<S: ShapeEval, C: Coupling, O: Observer, R: Elevation, const DAMPED: bool>(
+pub(super) fn simulate<S: ShapeEval, C: Coupling, O: Observer>(
     model: &ModalModel,
     shapes: &S,
-    profile: &R,
+    profile: Option<&ProfileTable>,
+    damped: bool,
     points: &TrackedPoints,
     input: &ScenarioInput,
     settings: &SolverSettings,
@@ -58,12 +61,15 @@ pub(super) fn simulate<S: ShapeEval, C: Coupling, O: Observer, R: Elevation, con
     let mut force = start.force;
     xc[..nc].copy_from_slice(&start.x[..nc]);
     for c in 0..nc {
-        shapes.eval::<DAMPED>(
-            xc[c],
-            car.rail[c],
+        let (pc, dc) = (
             &mut phi[c * n..(c + 1) * n],
             &mut phi_slope[c * n..(c + 1) * n],
         );
+        if damped {
+            shapes.eval::<true>(xc[c], car.rail[c], pc, dc);
+        } else {
+            shapes.eval::<false>(xc[c], car.rail[c], pc, dc);
+        }
         for (a, p) in qdd.iter_mut().zip(&phi[c * n..(c + 1) * n]) {
             *a += p * force[c];
         }
@@ -122,9 +128,10 @@ pub(super) fn simulate<S: ShapeEval, C: Coupling, O: Observer, R: Elevation, con
         let (vy, car_rhs) = history_terms(
             newmark, car, &cmodal, &q, &qd, &qdd, &y, &yd, &ydd, &mut vq, &mut rq,
         );
-        let r = contact_terms::<S, R, DAMPED>(
+        let r = contact_terms(
             shapes,
             profile,
+            damped,
             car,
             v,
             time,
@@ -228,9 +235,10 @@ pub(super) fn history_terms(
 /// F_c = g_c l_c·y − ψ_c·q + r_c (returned: r).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(super) fn contact_terms<S: ShapeEval, R: Elevation, const DAMPED: bool>(
+pub(super) fn contact_terms<S: ShapeEval>(
     shapes: &S,
-    profile: &R,
+    profile: Option<&ProfileTable>,
+    damped: bool,
     car: &Car,
     v: f64,
     time: f64,
@@ -252,14 +260,13 @@ pub(super) fn contact_terms<S: ShapeEval, R: Elevation, const DAMPED: bool>(
             &mut phi[c * n..(c + 1) * n],
             &mut phi_slope[c * n..(c + 1) * n],
         );
-        shapes.eval_residual::<DAMPED>(
-            xc[c],
-            car.rail[c],
-            pc,
-            dc,
-            &mut residual[c * m..(c + 1) * m],
-        );
-        if DAMPED {
+        let rc = &mut residual[c * m..(c + 1) * m];
+        if damped {
+            shapes.eval_residual::<true>(xc[c], car.rail[c], pc, dc, rc);
+        } else {
+            shapes.eval_residual::<false>(xc[c], car.rail[c], pc, dc, rc);
+        }
+        if damped {
             let cd = car.damping[c];
             let cv = cd * v;
             for ((s, p), d) in psi[c * n..(c + 1) * n]

@@ -1,6 +1,6 @@
 //! Which stepper runs a scenario: the car's, the sprung vehicles', the trains' or the
-//! forces', monomorphised once per scenario for its shapes, coupling, track and dampers;
-//! and the scenario's profile table.
+//! forces', monomorphised once per scenario for its shapes and coupling; and the
+//! scenario's profile table.
 
 use super::*;
 
@@ -35,26 +35,20 @@ pub fn run_vehicle<O: Observer>(
                 coupling: &C,
                 observer: &mut O,
             ) -> ScenarioMetrics {
-                // Dampers and profile as type parameters: decided here, once per scenario.
+                // Dampers and profile: run-time flags of the time loop (`car::simulate`).
                 let damped = input.car.damping.iter().any(|&c| c != 0.0);
                 let table = profile_table(model, input, settings);
-                macro_rules! on {
-                    ($r:expr) => {
-                        if damped {
-                            crate::stepper::simulate::<S, C, O, _, true>(
-                                model, shapes, $r, points, input, settings, coupling, observer,
-                            )
-                        } else {
-                            crate::stepper::simulate::<S, C, O, _, false>(
-                                model, shapes, $r, points, input, settings, coupling, observer,
-                            )
-                        }
-                    };
-                }
-                match &table {
-                    None => on!(&Smooth),
-                    Some(t) => on!(t),
-                }
+                crate::stepper::simulate(
+                    model,
+                    shapes,
+                    table.as_ref(),
+                    damped,
+                    points,
+                    input,
+                    settings,
+                    coupling,
+                    observer,
+                )
             }
             let Visit {
                 model,
@@ -180,7 +174,8 @@ pub fn run_sprung<O: Observer>(
     with_shapes(model, visit)
 }
 
-/// The sprung stepper, monomorphised for the contact dampers and the track profile.
+/// The sprung stepper, monomorphised for the method (dampers and the profile are run-time
+/// flags of its time loop, as in `car::simulate`).
 pub(super) fn simulate_sprung_vehicle<S: ShapeEval, O: Observer>(
     model: &ModalModel,
     shapes: &S,
@@ -192,24 +187,11 @@ pub(super) fn simulate_sprung_vehicle<S: ShapeEval, O: Observer>(
 ) -> ScenarioMetrics {
     use sprung::simulate_sprung as run;
     let damped = train.contact_damping.iter().any(|&c| c != 0.0);
-    let (p, s, o, t) = (points, settings, observer, train);
-    let coupled = settings.method == Method::Coupled;
-    // Profile, dampers and method as type parameters: decided here, once per scenario.
-    macro_rules! on {
-        ($r:expr) => {
-            match (damped, coupled) {
-                (false, false) => {
-                    run::<S, _, O, false, false>(model, shapes, $r, p, t, input, s, o)
-                }
-                (false, true) => run::<S, _, O, false, true>(model, shapes, $r, p, t, input, s, o),
-                (true, false) => run::<S, _, O, true, false>(model, shapes, $r, p, t, input, s, o),
-                (true, true) => run::<S, _, O, true, true>(model, shapes, $r, p, t, input, s, o),
-            }
-        };
-    }
-    match profile_table(model, input, settings) {
-        None => on!(&Smooth),
-        Some(t) => on!(&t),
+    let table = profile_table(model, input, settings);
+    let (p, s, o, t, r) = (points, settings, observer, train, table.as_ref());
+    match settings.method {
+        Method::Coupled => run::<S, O, true>(model, shapes, r, damped, p, t, input, s, o),
+        Method::Iterative => run::<S, O, false>(model, shapes, r, damped, p, t, input, s, o),
     }
 }
 

@@ -37,7 +37,7 @@ use crate::config::Newmark;
 use crate::config::{Method, SolverSettings};
 use crate::metrics::{MetricsAccumulator, ScenarioMetrics};
 use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
-use crate::model::profile::{Elevation, ProfileTable, Smooth};
+use crate::model::profile::{Elevation, ProfileTable};
 use crate::model::vehicle::{Car, ContactLaw, MAX_CONTACTS, MAX_DOFS};
 
 /// Linear functionals of q that are tracked: the deflections at the mid-spans, then at the

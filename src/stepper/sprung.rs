@@ -26,7 +26,7 @@ use crate::batch::ScenarioInput;
 use crate::config::{Newmark, SolverSettings};
 use crate::metrics::{MetricsAccumulator, ScenarioMetrics};
 use crate::model::modal_model::{ModalModel, ShapeEval};
-use crate::model::profile::Elevation;
+use crate::model::profile::{Elevation, ProfileTable};
 use crate::model::sprung::SprungTrain;
 
 /// The most DOFs of one vehicle (the rail vehicle has 10): its load vector lives on the stack.
@@ -144,20 +144,15 @@ fn solve_in_place(a: &mut [f64], m: usize, b: &mut [f64]) -> bool {
     true
 }
 
-/// The time loop of one scenario of sprung vehicles (chosen by `run_vehicle`); `DAMPED`:
-/// contact dampers present; `COUPLED`: the coupled method (else the iterative one); `R`:
-/// the track profile.
+/// The time loop of one scenario of sprung vehicles (chosen by `run_vehicle`); `damped`:
+/// contact dampers present; `COUPLED`: the coupled method (else the iterative one);
+/// `profile`: the track's table (None: smooth).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn simulate_sprung<
-    S: ShapeEval,
-    R: Elevation,
-    O: Observer,
-    const DAMPED: bool,
-    const COUPLED: bool,
->(
+pub(super) fn simulate_sprung<S: ShapeEval, O: Observer, const COUPLED: bool>(
     model: &ModalModel,
     shapes: &S,
-    profile: &R,
+    profile: Option<&ProfileTable>,
+    damped: bool,
     points: &TrackedPoints,
     train: &SprungTrain,
     input: &ScenarioInput,
@@ -336,25 +331,24 @@ pub(super) fn simulate_sprung<
             let (kc, cc) = (train.contact_stiffness[c], train.contact_damping[c]);
             let (elev, elev_slope) = profile.at(xc[c], train.rail[c]);
             r[c] = -kc * elev - cc * v * elev_slope;
-            if DAMPED {
+            if damped {
                 r[c] -= cc * dot(&train.lever[c], ys);
             }
         }
         for c in lo..hi {
             let (pc, sc) = (&mut phi[c * n..(c + 1) * n], &mut slope[c * n..(c + 1) * n]);
-            shapes.eval_residual::<DAMPED>(
-                xc[c],
-                train.rail[c],
-                pc,
-                sc,
-                &mut residual[c * moments..(c + 1) * moments],
-            );
+            let rc = &mut residual[c * moments..(c + 1) * moments];
+            if damped {
+                shapes.eval_residual::<true>(xc[c], train.rail[c], pc, sc, rc);
+            } else {
+                shapes.eval_residual::<false>(xc[c], train.rail[c], pc, sc, rc);
+            }
             let cv = train.contact_damping[c] * v;
             for i in 0..n {
-                psi[c * n + i] = g[c] * pc[i] + if DAMPED { cv * sc[i] } else { 0.0 };
+                psi[c * n + i] = g[c] * pc[i] + if damped { cv * sc[i] } else { 0.0 };
                 dinv_phi[c * n + i] = dinv[i] * pc[i];
             }
-            if DAMPED {
+            if damped {
                 r[c] += train.contact_damping[c] * dot(pc, &vq[..n]);
             }
         }

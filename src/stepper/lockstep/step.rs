@@ -13,7 +13,7 @@ use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS};
 use crate::stepper::correct_moments;
 
 /// Each lane's profile r, r′ at its wheel: from its table, 0 where it has none (a smooth
-/// track: the same arithmetic as the scalar stepper's `Smooth`, whose r and r′ are 0).
+/// track: the same arithmetic as the scalar stepper's table-less track, whose r and r′ are 0).
 #[inline(always)]
 pub(crate) fn profile_at(tables: &[Option<ProfileTable>; W], x: &L, line: usize) -> (L, L) {
     let (mut r, mut s) = (L::ZERO, L::ZERO);
