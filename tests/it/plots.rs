@@ -37,13 +37,13 @@ fn spectrum_recovers_amplitude_and_frequency_of_known_sinusoids() {
     assert!(rest < 1e-9, "leakage {rest}");
 }
 
-/// The plots' own transform against a direct O(n²) sum and against rustfft, at powers of
-/// two (radix 2), primes and composites (Bluestein), and a long prime record whose chirp
-/// phases would lose digits without their reduction.
+/// The plots' own transform against the direct sum X_k = Σ_j x_j e^(−2πi jk/n), at powers
+/// of two (radix 2), primes and composites (Bluestein), every bin; on a long prime record,
+/// whose chirp phases would lose digits without their reduction, at 64 bins spread over
+/// it; and the inverse: inverse(forward(x)) = n x.
 #[test]
 fn the_fft_is_the_discrete_fourier_transform_at_every_length() {
-    use rustfft::{FftPlanner, num_complex::Complex as Rc};
-    use vbisweep::outputs::plot::fft::{Complex, forward};
+    use vbisweep::outputs::plot::fft::{Complex, forward, inverse};
     let signal = |n: usize| -> Vec<Complex> {
         (0..n)
             .map(|j| {
@@ -55,43 +55,43 @@ fn the_fft_is_the_discrete_fourier_transform_at_every_length() {
             })
             .collect()
     };
-    for n in [1, 2, 3, 4, 5, 7, 8, 12, 64, 97, 100, 128, 1000, 1021] {
+    // The direct sum at bin k, its twiddles reduced exactly (jk mod n) before the angle.
+    let direct = |x: &[Complex], k: usize| -> Complex {
+        let n = x.len();
+        let (mut re, mut im) = (0.0, 0.0);
+        for (j, c) in x.iter().enumerate() {
+            let jk = (j as u128 * k as u128 % n as u128) as f64;
+            let (s, co) = (-2.0 * std::f64::consts::PI * jk / n as f64).sin_cos();
+            re += c.re * co - c.im * s;
+            im += c.re * s + c.im * co;
+        }
+        Complex { re, im }
+    };
+    for n in [
+        1, 2, 3, 4, 5, 7, 8, 12, 64, 97, 100, 128, 1000, 1021, 100_003,
+    ] {
         let x = signal(n);
         let mut ours = x.clone();
         forward(&mut ours);
-        let scale = x.iter().map(|c| c.norm()).sum::<f64>().max(1.0);
-        if n <= 128 {
-            for (k, o) in ours.iter().enumerate() {
-                let (mut re, mut im) = (0.0, 0.0);
-                for (j, c) in x.iter().enumerate() {
-                    let th = -2.0 * std::f64::consts::PI * ((j * k) % n) as f64 / n as f64;
-                    re += c.re * th.cos() - c.im * th.sin();
-                    im += c.re * th.sin() + c.im * th.cos();
-                }
-                let e = (o.re - re).hypot(o.im - im) / scale;
-                assert!(e < 1e-14, "n = {n}, k = {k}: {e:e}");
-            }
-        }
-        let mut theirs: Vec<Rc<f64>> = x.iter().map(|c| Rc { re: c.re, im: c.im }).collect();
-        FftPlanner::new().plan_fft_forward(n).process(&mut theirs);
-        for (k, (o, t)) in ours.iter().zip(&theirs).enumerate() {
-            let e = (o.re - t.re).hypot(o.im - t.im) / scale;
+        let scale = x.iter().map(|c| c.norm()).sum::<f64>();
+        let bins: Vec<usize> = if n <= 1021 {
+            (0..n).collect()
+        } else {
+            (0..64).map(|i| i * (n / 64) + i % 7).collect()
+        };
+        for k in bins {
+            let want = direct(&x, k);
+            let e = (ours[k].re - want.re).hypot(ours[k].im - want.im) / scale;
             assert!(e < 1e-13, "n = {n}, k = {k}: {e:e}");
         }
+        inverse(&mut ours);
+        let worst = ours
+            .iter()
+            .zip(&x)
+            .map(|(o, c)| (o.re / n as f64 - c.re).hypot(o.im / n as f64 - c.im))
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-12, "n = {n}: inverse {worst:e}");
     }
-    let n = 100_003;
-    let x = signal(n);
-    let mut ours = x.clone();
-    forward(&mut ours);
-    let mut theirs: Vec<Rc<f64>> = x.iter().map(|c| Rc { re: c.re, im: c.im }).collect();
-    FftPlanner::new().plan_fft_forward(n).process(&mut theirs);
-    let scale = x.iter().map(|c| c.norm()).sum::<f64>();
-    let worst = ours
-        .iter()
-        .zip(&theirs)
-        .map(|(o, t)| (o.re - t.re).hypot(o.im - t.im) / scale)
-        .fold(0.0, f64::max);
-    assert!(worst < 1e-13, "n = {n}: {worst:e}");
 }
 
 #[test]

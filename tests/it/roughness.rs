@@ -33,8 +33,7 @@ fn german_low(n: f64) -> f64 {
 /// Welch's estimate (Hann windows, half overlap) of the one-sided PSD of `x` sampled at
 /// `dx`, segments of `len`, added to `acc` (bins k / (len dx)); returns the segments.
 fn welch(x: &[f64], dx: f64, len: usize, acc: &mut [f64]) -> usize {
-    use rustfft::{FftPlanner, num_complex::Complex};
-    let fft = FftPlanner::<f64>::new().plan_fft_forward(len);
+    use vbisweep::outputs::plot::fft::{Complex, forward};
     let w: Vec<f64> = (0..len)
         .map(|i| 0.5 - 0.5 * (2.0 * PI * i as f64 / len as f64).cos())
         .collect();
@@ -42,13 +41,16 @@ fn welch(x: &[f64], dx: f64, len: usize, acc: &mut [f64]) -> usize {
     let mut segments = 0;
     let mut start = 0;
     while start + len <= x.len() {
-        let mut buf: Vec<Complex<f64>> = (0..len)
-            .map(|i| Complex::new(x[start + i] * w[i], 0.0))
+        let mut buf: Vec<Complex> = (0..len)
+            .map(|i| Complex {
+                re: x[start + i] * w[i],
+                im: 0.0,
+            })
             .collect();
-        fft.process(&mut buf);
+        forward(&mut buf);
         for (k, a) in acc.iter_mut().enumerate() {
             // One-sided: 2 |X|² dx / U.
-            *a += 2.0 * buf[k].norm_sqr() * dx / u;
+            *a += 2.0 * buf[k].norm().powi(2) * dx / u;
         }
         segments += 1;
         start += len / 2;
@@ -159,7 +161,7 @@ fn generated_profiles_do_not_repeat_along_any_path() {
     // 3 km or more of a process correlated over ~100 m scatters by ~0.1, 0.33 at worst over
     // these lags and seeds). Equally spaced
     // frequencies made ρ̂(1/Δn) = 1 (ISO's default band: 182 m) and ρ̂(1/2Δn) = −1.
-    use rustfft::{FftPlanner, num_complex::Complex};
+    use vbisweep::outputs::plot::fft::{Complex, forward, inverse};
     for (name, psd, band) in CLASSES {
         let dx = 0.25;
         let (length, max_lag) = (6000.0, 3000.0);
@@ -185,15 +187,20 @@ fn generated_profiles_do_not_repeat_along_any_path() {
             let x = sampled(name, 100 + seed, 2.0, length, dx);
             let m = x.len();
             let size = (2 * m).next_power_of_two();
-            let mut buf: Vec<Complex<f64>> = (0..size)
-                .map(|i| Complex::new(if i < m { x[i] } else { 0.0 }, 0.0))
+            let mut buf: Vec<Complex> = (0..size)
+                .map(|i| Complex {
+                    re: if i < m { x[i] } else { 0.0 },
+                    im: 0.0,
+                })
                 .collect();
-            let mut planner = FftPlanner::<f64>::new();
-            planner.plan_fft_forward(size).process(&mut buf);
+            forward(&mut buf);
             for b in buf.iter_mut() {
-                *b = Complex::new(b.norm_sqr(), 0.0);
+                *b = Complex {
+                    re: b.norm().powi(2),
+                    im: 0.0,
+                };
             }
-            planner.plan_fft_inverse(size).process(&mut buf);
+            inverse(&mut buf);
             // The unbiased estimate: the sum of products over the m − k overlapping pairs.
             let c0 = buf[0].re / m as f64;
             let rho: Vec<f64> = (0..=lags)

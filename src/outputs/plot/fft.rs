@@ -7,7 +7,7 @@
 //! ≥ 2n − 1: O(n log n) at every length. The twiddles are each evaluated directly (no
 //! recurrence), and the chirp's phase is taken of j² mod 2n, so that a long record's
 //! phases keep full precision. (A general FFT library's planner, with its many
-//! length-specialised kernels, more than doubled what this crate gives the code generator
+//! length-specialised kernels, was a sixth of this crate's code for the code generator,
 //! for one spectrum per plot: docs/speed.md, "The build".)
 
 use std::f64::consts::PI;
@@ -27,7 +27,7 @@ impl Complex {
         }
     }
 
-    fn conj(self) -> Complex {
+    pub fn conj(self) -> Complex {
         Complex {
             re: self.re,
             im: -self.im,
@@ -55,6 +55,18 @@ pub fn forward(x: &mut [Complex]) {
         radix2(x, false);
     } else {
         bluestein(x);
+    }
+}
+
+/// The inverse transform of `x`, in place and not scaled: x_j = Σ_k X_k e^(+2πi jk/n) is
+/// n times the original (the conjugate of the forward transform of the conjugate).
+pub fn inverse(x: &mut [Complex]) {
+    for c in x.iter_mut() {
+        *c = c.conj();
+    }
+    forward(x);
+    for c in x.iter_mut() {
+        *c = c.conj();
     }
 }
 
