@@ -2,8 +2,9 @@
 //!
 //! Shift-invert Lanczos (shift 0): the operator A = K⁻¹ M is symmetric in the M inner
 //! product and its largest eigenvalues θ = 1/λ are the structure's lowest, so a few dozen
-//! Krylov steps find them. K is factored once by faer's sparse Cholesky (fill-reducing
-//! ordering included); every step is one pair of triangular solves and one product with M.
+//! Krylov steps find them. K is factored once (`cholesky`: envelope form after a reverse
+//! Cuthill–McKee ordering); every step is one pair of triangular solves and one product
+//! with M.
 //! The Krylov basis is kept M-orthonormal by full re-orthogonalisation (twice), which costs
 //! n · steps² and is what makes plain Lanczos reliable at these sizes (a few thousand
 //! DOFs, under a hundred steps). The Ritz vectors are then mass-normalised by construction.
@@ -11,17 +12,9 @@
 //! A stiffness matrix that is not positive definite (a mechanism, a rigid-body mode, an
 //! unsupported DOF) makes the factorisation fail: that is reported, never papered over.
 
-use faer::Side;
-use faer::linalg::solvers::Solve;
-use faer::sparse::{SparseColMat, Triplet};
+use super::cholesky::EnvelopeCholesky;
+pub use super::sparse::{OutOfRange, SymmetricSparse};
 use nalgebra::{DMatrix, SymmetricEigen};
-
-/// A symmetric sparse matrix, both triangles stored (duplicates are summed on assembly).
-#[derive(Debug, Clone)]
-pub struct SymmetricSparse {
-    pub n: usize,
-    matrix: SparseColMat<usize, f64>,
-}
 
 /// Settings of the Lanczos iteration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,7 +54,7 @@ pub enum EigenError {
         steps: usize,
     },
     #[error("the sparse matrix could not be built: {0}")]
-    Assembly(String),
+    Assembly(#[from] OutOfRange),
 }
 
 /// Eigenvalues λ (ascending) and M-normalised eigenvectors.
@@ -71,40 +64,6 @@ pub struct Eigenpairs {
     pub vectors: Vec<Vec<f64>>,
     /// Krylov steps taken.
     pub steps: usize,
-}
-
-impl SymmetricSparse {
-    /// From (row, column, value) entries of both triangles; repeated entries are summed.
-    pub fn from_entries(n: usize, entries: &[(usize, usize, f64)]) -> Result<Self, EigenError> {
-        let triplets: Vec<Triplet<usize, usize, f64>> = entries
-            .iter()
-            .map(|&(row, col, val)| Triplet { row, col, val })
-            .collect();
-        let matrix = SparseColMat::try_new_from_triplets(n, n, &triplets)
-            .map_err(|e| EigenError::Assembly(format!("{e:?}")))?;
-        Ok(SymmetricSparse { n, matrix })
-    }
-
-    /// y = A x.
-    pub fn mul(&self, x: &[f64], y: &mut [f64]) {
-        y.fill(0.0);
-        let a = self.matrix.as_ref();
-        let (col_ptr, row_idx, val) = (a.symbolic().col_ptr(), a.symbolic().row_idx(), a.val());
-        for (j, &xj) in x.iter().enumerate() {
-            for p in col_ptr[j]..col_ptr[j + 1] {
-                y[row_idx[p]] += val[p] * xj;
-            }
-        }
-    }
-
-    /// The diagonal entry (i, i).
-    pub fn diagonal(&self, i: usize) -> f64 {
-        let a = self.matrix.as_ref();
-        let (col_ptr, row_idx, val) = (a.symbolic().col_ptr(), a.symbolic().row_idx(), a.val());
-        (col_ptr[i]..col_ptr[i + 1])
-            .find(|&p| row_idx[p] == i)
-            .map_or(0.0, |p| val[p])
-    }
 }
 
 fn m_dot(a: &[f64], b: &[f64]) -> f64 {
@@ -140,15 +99,10 @@ pub fn lowest_modes(
             available: n,
         });
     }
-    let llt = k.matrix.sp_cholesky(Side::Lower).map_err(|e| match e {
-        faer::sparse::linalg::LltError::Numeric(
-            faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index },
-        ) => EigenError::NotPositiveDefinite { pivot: index },
-        other => EigenError::Assembly(format!("{other:?}")),
-    })?;
-    let solve = |x: &mut Vec<f64>| {
-        llt.solve_in_place(faer::MatMut::from_column_major_slice_mut(x, n, 1));
-    };
+    let llt = EnvelopeCholesky::factor(k)
+        .map_err(|e| EigenError::NotPositiveDefinite { pivot: e.index })?;
+    let mut work = vec![0.0; n];
+    let mut solve = |x: &mut Vec<f64>| llt.solve_in_place(x, &mut work);
 
     // Enough room for slow convergence of close pairs, but not n vectors of a big model.
     let max_steps = params.max_steps.min(4 * count + 80).min(n).max(count);

@@ -31,7 +31,7 @@
 //! Rotary inertia of the plate about its own mid-surface (ρ h³/12) is neglected, as
 //! Kirchhoff plate theory and the Lévy solutions it is tested against neglect it.
 
-use super::eigen::{LanczosParams, SymmetricSparse, lowest_modes};
+use super::eigen::{EigenError, LanczosParams, SymmetricSparse, lowest_modes};
 use super::{FeError, HermiteShapes, ModalModel, ModeShapes, line_kind};
 
 /// DOFs per node: u, v, w, ∂w/∂x, ∂w/∂y, ∂²w/∂x∂y, θz.
@@ -358,8 +358,8 @@ impl FePlate {
         Ok(Assembled {
             mesh,
             free,
-            stiffness: SymmetricSparse::from_entries(count, &kk)?,
-            mass: SymmetricSparse::from_entries(count, &mm)?,
+            stiffness: SymmetricSparse::from_entries(count, &kk).map_err(EigenError::from)?,
+            mass: SymmetricSparse::from_entries(count, &mm).map_err(EigenError::from)?,
         })
     }
 

@@ -6,12 +6,14 @@
 //! Structure models (the analytic simply supported beam, the FE beam, the FE plate with rails,
 //! imported modes) only have to fill a [`ModalModel`]; the steppers never see which one it was.
 
+pub mod cholesky;
 pub mod eigen;
 pub mod fe_beam;
 pub mod fe_plate;
 pub mod hermite;
 pub mod modes_file;
 pub mod simply_supported;
+pub mod sparse;
 
 pub(crate) use crate::lanes::{blend, lanewise};
 pub use fe_beam::{FeBeam, FeError, Restraint, Support};
