@@ -78,7 +78,8 @@ impl EnvelopeCholesky {
             for k in fi..i {
                 d -= values[si + k - fi] * values[si + k - fi];
             }
-            if !(d > 0.0) {
+            // A NaN pivot (from a NaN entry) is refused as well.
+            if d.is_nan() || d <= 0.0 {
                 return Err(NonPositivePivot { index: order[i] });
             }
             values[si + i - fi] = d.sqrt();
