@@ -6,10 +6,11 @@
 //! metrics. The coupling method, the contact law, the shape representation and the
 //! observer are type parameters, chosen once in [`run_vehicle`] (which also routes a
 //! train to `train::simulate_train`, or to `train::simulate_train_exact` where it has its
-//! position table: the exact integrator, `recurrence`); the time loop allocates nothing,
-//! and its only tests of configuration are the contact dampers and the track's table,
-//! once per contact and step (as in the lockstep engine: each as a type parameter was a
-//! further copy of every loop for a branch the predictor takes for free).
+//! position table: the exact integrator, `recurrence`); the time loop allocates nothing.
+//! What it tests at run time is the car's DOF count (its loops' bounds), and the contact
+//! dampers and the track's table once per contact and step (as the lockstep engine does:
+//! each as a type parameter was a further copy of every loop for a branch the predictor
+//! takes for free).
 
 mod car;
 mod coupled;
