@@ -189,10 +189,10 @@ fn reverse_cuthill_mckee(a: &SymmetricSparse) -> Vec<usize> {
         while head < order.len() {
             let i = order[head];
             head += 1;
+            // A column holds each row once (duplicates are summed on assembly).
             next.clear();
             next.extend(neighbours(i).filter(|&r| !placed[r]));
             next.sort_by_key(|&r| (degree[r], r));
-            next.dedup();
             for &r in &next {
                 placed[r] = true;
                 order.push(r);
