@@ -282,8 +282,8 @@ enum Command {
         /// Without --scenarios, the shortest run that counts (s).
         #[arg(long, default_value_t = 2.0)]
         min_seconds: f64,
-        /// The CPU engine measured; with lockstep (the default) the scalar engine runs the
-        /// same sweep in the same call, as the baseline.
+        /// The CPU engine measured; with lockstep (the default) the same sweep runs on
+        /// scalar instructions in the same call, as the baseline.
         #[arg(long, value_enum, default_value = "lockstep")]
         cpu_engine: CpuEngine,
     },
@@ -302,8 +302,9 @@ struct On {
     /// Worker threads on the CPU (0: one per core).
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// How the CPU steps: lockstep (eight scenarios per vector lane group) or scalar (one
-    /// at a time; the same numbers, bit for bit).
+    /// How the CPU steps: lockstep (eight scenarios per lane group on vector
+    /// instructions) or scalar (the same engine on scalar instructions; the same numbers,
+    /// bit for bit).
     #[arg(long, value_enum, default_value = "lockstep")]
     cpu_engine: CpuEngine,
 }

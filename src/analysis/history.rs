@@ -8,7 +8,8 @@ use crate::batch::{ScenarioBatch, ScenarioInput};
 use crate::config::Sweep;
 use crate::error::{Error, Result};
 use crate::metrics::ScenarioMetrics;
-use crate::stepper::{Snapshot, TrackedPoints, Watch, dot, run_vehicle};
+use crate::stepper::lockstep::run_observed;
+use crate::stepper::{Snapshot, TrackedPoints, Watch, dot};
 
 /// A recorded time history: column names and rows.
 #[derive(Debug, Clone, Default)]
@@ -188,9 +189,8 @@ pub fn scenario_history(sweep: &Sweep, id: usize) -> Result<(History, ScenarioMe
 }
 
 /// Runs scenario `id` on its structure state's model (damage, temperature) with the observer
-/// `make` builds from its input, its vehicle's DOF count and its moment rows. (Observers
-/// pass as `dyn Watch`: the steppers are compiled for it and for none, not once per kind
-/// of observer.)
+/// `make` builds from its input, its vehicle's DOF count and its moment rows, in lockstep
+/// (a slice of one).
 fn observe(
     sweep: &Sweep,
     id: usize,
@@ -201,16 +201,10 @@ fn observe(
     let model = &sweep.state(batch.state[0]).modal_model;
     let points = TrackedPoints::new(model, &sweep.monitor);
     let dofs = contacts_and_dofs(sweep, &input).1.len();
-    let mut observer = make(&input, dofs, points.moments)?;
+    let observer = make(&input, dofs, points.moments)?;
     let trains = crate::stepper::train_loads(sweep, model, &points);
-    let metrics = run_vehicle(
-        model,
-        &points,
-        &trains,
-        &input,
-        &sweep.settings,
-        &mut observer,
-    );
+    let settings = &sweep.settings;
+    let (metrics, observer) = run_observed(model, &points, settings, &trains, &input, observer);
     Ok((observer, metrics))
 }
 

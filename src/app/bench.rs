@@ -88,7 +88,8 @@ pub struct BenchReport {
     pub lockstep_efficiency: Option<f64>,
     pub unconverged: usize,
     pub nonfinite: usize,
-    /// The lockstep engine's run: the scalar engine on the same sweep, same call.
+    /// The lockstep engine's run: the same engine on scalar instructions, same sweep, same
+    /// call.
     pub scalar_scenario_steps_per_s: Option<f64>,
     pub lockstep_speedup: Option<f64>,
     /// `rough`: the same scenarios on the smooth track, run in the same call.
@@ -186,7 +187,7 @@ pub fn bench(
         adapter: b.adapter.clone(),
         precision: b.precision.into(),
         engine,
-        // Only where lanes ran (a sweep the engine leaves to the scalar steppers: none).
+        // Only where lanes ran (not on a GPU).
         instruction_set: (engine == Some(CpuEngine::Lockstep) && b.lockstep_efficiency.is_some())
             .then(|| crate::stepper::lockstep::instruction_set().to_string()),
         method: sweep.settings.method,
@@ -283,9 +284,9 @@ fn railway_check(
     })
 }
 
-/// The same bench (`scenarios` as given to [`bench`]) on the scalar CPU engine with
-/// `threads` workers, in this call: the lockstep engine's baseline. Fills the report's
-/// scalar rate and the speed-up.
+/// The same bench (`scenarios` as given to [`bench`]) on scalar instructions
+/// (`--cpu-engine scalar`) with `threads` workers, in this call: the vector instructions'
+/// baseline. Fills the report's scalar rate and the speed-up.
 pub fn scalar_baseline(
     report: &mut BenchReport,
     scenarios: Option<usize>,

@@ -584,7 +584,7 @@ pub fn bench(
         b.lockstep_speedup,
     ) {
         say(&format!(
-            "  lockstep engine ({isa}, {} lanes); the scalar engine, same sweep, same call: {scalar:.3e} scenario-steps/s: {x:.2}x\n",
+            "  lockstep engine ({isa}, {} lanes); on scalar instructions, same sweep, same call: {scalar:.3e} scenario-steps/s: {x:.2}x\n",
             crate::stepper::lockstep::W
         ))?;
     }

@@ -1,8 +1,7 @@
-//! The CPU backend: every scenario in f64, in parallel with rayon on a thread pool built
-//! once per run. The lockstep engine (`stepper::lockstep`) takes the scenarios it serves,
-//! grouped by layout and cut into slices (a slice is one task: its lanes refill from it);
-//! the rest, and every scenario with `--cpu-engine scalar`, run one per task on the scalar
-//! steppers.
+//! The CPU backend: every scenario in f64 on the lockstep engine (`stepper::lockstep`),
+//! grouped by layout and cut into slices, in parallel with rayon on a thread pool built
+//! once per run (a slice is one task: its lanes refill from it). `--cpu-engine scalar`
+//! runs the same engine on scalar instructions.
 
 use rayon::prelude::*;
 
@@ -12,7 +11,7 @@ use crate::config::Sweep;
 use crate::error::{Error, Result};
 use crate::metrics::ScenarioMetrics;
 use crate::stepper::lockstep::{self, Layout};
-use crate::stepper::{NoObserver, TrackedPoints, Watch, run_vehicle};
+use crate::stepper::{TrackedPoints, Watch};
 
 /// The thread pool of a run, and its engine.
 pub struct PreparedCpu {
@@ -54,12 +53,11 @@ impl PreparedCpu {
         self.pool.install(f)
     }
 
-    /// Runs every scenario of a batch (`inputs`: theirs, `ScenarioBatch::input`);
-    /// `progress` is called once per finished scenario. A scenario `watch` gives an
-    /// observer runs on the scalar stepper with it (its history from the pass that
-    /// computes its metrics; the engines agree bit for bit), and gets it back.
-    /// Returns the metrics in batch order, where the lockstep engine ran the lane-steps
-    /// it executed, and the observers.
+    /// Runs every scenario of a batch (`inputs`: theirs, `ScenarioBatch::input`) in
+    /// lockstep, grouped by layout and cut into slices; `progress` is called once per
+    /// finished scenario. A scenario `watch` gives an observer is seen by it in the pass
+    /// that computes its metrics, and gets it back. Returns the metrics in batch order, the
+    /// lane-steps executed, and the observers.
     #[allow(clippy::type_complexity)]
     pub fn run(
         &self,
@@ -72,52 +70,24 @@ impl PreparedCpu {
     ) -> (BatchMetrics, Option<u64>, Vec<Option<Box<dyn Watch>>>) {
         let model = &sweep.modal_model;
         let threads = self.threads();
+        let vector = self.engine == CpuEngine::Lockstep;
         self.pool.install(|| {
             let mut watches: Vec<Option<Box<dyn Watch>>> = (0..inputs.len())
                 .into_par_iter()
                 .map(|j| watch(j, &inputs[j]))
                 .collect();
-            let scalar = |j: usize, w: Option<Box<dyn Watch>>| {
-                let (s, input) = (&sweep.settings, &inputs[j]);
-                let out = match w {
-                    Some(mut w) => {
-                        let m = run_vehicle(model, points, trains, input, s, &mut w);
-                        (m, Some(w))
-                    }
-                    None => (
-                        run_vehicle(model, points, trains, input, s, &mut NoObserver),
-                        None,
-                    ),
-                };
-                progress(1);
-                out
-            };
-            if self.engine == CpuEngine::Scalar {
-                let (metrics, watches) = watches
-                    .into_par_iter()
-                    .enumerate()
-                    .map(|(j, w)| scalar(j, w))
-                    .unzip();
-                return (metrics, None, watches);
-            }
-            // Group by layout (first appearance order), the rest to the scalar steppers.
+            // Group by layout (first appearance order).
             let mut groups: Vec<(Layout, Vec<usize>)> = Vec::new();
-            let mut rest = Vec::new();
             for (j, input) in inputs.iter().enumerate() {
-                if watches[j].is_some() {
-                    rest.push(j);
-                    continue;
-                }
-                match Layout::of(input) {
-                    Some(layout) => match groups.iter_mut().find(|(l, _)| *l == layout) {
-                        Some((_, js)) => js.push(j),
-                        None => groups.push((layout, vec![j])),
-                    },
-                    None => rest.push(j),
+                let layout = Layout::of(input);
+                match groups.iter_mut().find(|(l, _)| *l == layout) {
+                    Some((_, js)) => js.push(j),
+                    None => groups.push((layout, vec![j])),
                 }
             }
-            // Each group cut into about two slices per thread, at most MAX_SLICE each.
-            let slices: Vec<&[usize]> = groups
+            // Each group cut into about two slices per thread, at most MAX_SLICE each; each
+            // slice takes its scenarios' observers.
+            let slices: Vec<(&[usize], Vec<Option<Box<dyn Watch>>>)> = groups
                 .iter()
                 .flat_map(|(_, js)| {
                     let size = js
@@ -127,46 +97,36 @@ impl PreparedCpu {
                         .clamp(lockstep::W, MAX_SLICE);
                     js.chunks(size)
                 })
+                .map(|order| (order, order.iter().map(|&j| watches[j].take()).collect()))
                 .collect();
-            let (lanes, scalar_runs) = rayon::join(
-                || {
-                    slices
-                        .par_iter()
-                        .map(|order| {
-                            let (m, executed) = lockstep::run_lockstep(
-                                model,
-                                points,
-                                &sweep.settings,
-                                trains,
-                                inputs,
-                                order,
-                                progress,
-                            );
-                            (*order, m, executed)
-                        })
-                        .collect::<Vec<_>>()
-                },
-                || {
-                    let rest: Vec<(usize, Option<Box<dyn Watch>>)> =
-                        rest.iter().map(|&j| (j, watches[j].take())).collect();
-                    rest.into_par_iter()
-                        .map(|(j, w)| (j, scalar(j, w)))
-                        .collect::<Vec<_>>()
-                },
-            );
+            let lanes: Vec<_> = slices
+                .into_par_iter()
+                .map(|(order, mut seen)| {
+                    let run = lockstep::RunWith {
+                        vector,
+                        progress,
+                        watches: &mut seen,
+                    };
+                    let (m, executed) = lockstep::run_lockstep(
+                        model,
+                        points,
+                        &sweep.settings,
+                        trains,
+                        inputs,
+                        order,
+                        run,
+                    );
+                    (order, m, executed, seen)
+                })
+                .collect();
             let mut out: Vec<Option<ScenarioMetrics>> = vec![None; inputs.len()];
             let mut executed = 0;
-            for (order, metrics, e) in lanes {
+            for (order, metrics, e, seen) in lanes {
                 executed += e;
-                for (&j, m) in order.iter().zip(metrics) {
+                for ((&j, m), w) in order.iter().zip(metrics).zip(seen) {
                     out[j] = Some(m);
+                    watches[j] = w;
                 }
-            }
-            let mut watches: Vec<Option<Box<dyn Watch>>> =
-                (0..inputs.len()).map(|_| None).collect();
-            for (j, (m, w)) in scalar_runs {
-                out[j] = Some(m);
-                watches[j] = w;
             }
             let metrics = out
                 .into_iter()

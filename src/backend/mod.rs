@@ -34,11 +34,12 @@ pub enum Backend {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CpuEngine {
-    /// Eight scenarios per vector lane group (`stepper::lockstep`), every vehicle and
-    /// train included; the scalar stepper only for a sprung vehicle of over 16 DOFs.
+    /// Eight scenarios per lane group (`stepper::lockstep`) on the widest vector
+    /// instructions the CPU has.
     #[default]
     Lockstep,
-    /// One scenario at a time (the reference the lockstep engine is tested against).
+    /// The same engine on scalar instructions, one lane at a time (the same numbers, bit
+    /// for bit: the baseline of the vector instructions' speed-up).
     Scalar,
 }
 

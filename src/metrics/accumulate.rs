@@ -1,9 +1,8 @@
-//! The metrics of a scenario accumulated in the time loop, written once for both CPU
-//! engines: `LaneMetrics<f64>` for one scenario (the scalar steppers, through
-//! [`MetricsAccumulator`](super::MetricsAccumulator)), `LaneMetrics<L>` for eight at once
-//! (the lockstep engine), every lane the same rules in the same order. Per-point maxima
-//! are kept in structure-of-arrays form, so that a step records all lanes in a few vector
-//! operations; nothing is allocated after `new`.
+//! The metrics of a scenario accumulated in the time loop, generic over the lane type
+//! (`crate::lanes::Lanes`; the lockstep engine's `LaneMetrics<L>` holds eight scenarios),
+//! every lane the same rules in the same order. Per-point maxima are kept in
+//! structure-of-arrays form, so that a step records all lanes in a few vector operations;
+//! nothing is allocated after `new`.
 
 use super::{LossOfContact, ScenarioMetrics};
 use crate::lanes::Lanes;

@@ -7,8 +7,6 @@ pub mod row;
 pub use accumulate::LaneMetrics;
 pub use row::ScenarioRow;
 
-use crate::model::vehicle::ContactLaw;
-
 /// What a backend returns for one scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScenarioResult {
@@ -154,73 +152,5 @@ impl ScenarioMetrics {
 
     pub fn min_contact_ratio(&self) -> f64 {
         self.min_contact_force / self.static_wheel_load
-    }
-}
-
-/// Accumulates one scenario's [`ScenarioMetrics`] without allocating per step: the
-/// one-lane face of [`LaneMetrics`], for the scalar steppers.
-pub struct MetricsAccumulator(LaneMetrics<f64>);
-
-/// The one lane of a scalar scenario.
-const ONE_LANE: [bool; 1] = [true];
-
-impl MetricsAccumulator {
-    pub fn new(points: usize, static_wheel_load: f64, law: ContactLaw) -> Self {
-        let mut m = LaneMetrics::new(points, points, law);
-        m.reset(0, static_wheel_load);
-        MetricsAccumulator(m)
-    }
-
-    /// Deflections w (upward positive) at the tracked points.
-    #[inline(always)]
-    pub fn record_points(&mut self, w: &[f64]) {
-        self.0.record_points(pulp::Scalar::new(), &ONE_LANE, w);
-    }
-
-    /// Accelerations (any sign) at the tracked points.
-    #[inline(always)]
-    pub fn record_point_accels(&mut self, a: &[f64]) {
-        self.0
-            .record_point_accels(pulp::Scalar::new(), &ONE_LANE, a);
-    }
-
-    /// Contact forces on the structure (upward positive) at `time`; `dt` is the step just taken.
-    #[inline(always)]
-    pub fn record_contacts(
-        &mut self,
-        time: f64,
-        dt: f64,
-        force: &[f64],
-        wheels: &[f64],
-        active: &[bool],
-        x: &[f64],
-    ) {
-        self.0
-            .record_contacts(&ONE_LANE, &time, dt, force, wheels, |c| [active[c]], x);
-    }
-
-    #[inline(always)]
-    pub fn record_car(&mut self, accel: f64, disp_change: f64) {
-        self.0.record_car(&ONE_LANE, &accel, &disp_change);
-    }
-
-    #[inline(always)]
-    pub fn record_solver(&mut self, iterations: u32, converged: bool) {
-        self.0.record_solver(&ONE_LANE, &[iterations], &[converged]);
-    }
-
-    pub fn mark_nonfinite(&mut self, time: f64) {
-        self.0.mark_nonfinite(0, time);
-    }
-
-    pub fn finish(self) -> ScenarioMetrics {
-        self.0.finish(0)
-    }
-
-    /// `finish`, with the structure's modal state at the end of the window (q, q̇).
-    pub fn finish_with_state(self, q: &[f64], qd: &[f64]) -> ScenarioMetrics {
-        let mut m = self.0.finish(0);
-        m.final_state = q.iter().chain(qd).copied().collect();
-        m
     }
 }

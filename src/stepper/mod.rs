@@ -1,22 +1,14 @@
-//! Time stepping of one scenario: modal superposition + Newmark, with the structure–car
-//! coupling solved inside every step.
-//!
-//! [`simulate`] takes everything it touches explicitly (the shared modal model, the
-//! scenario's car and speed, the solver settings, an observer) and returns the scenario's
-//! metrics. The coupling method, the contact law, the shape representation and the
-//! observer are type parameters, chosen once in [`run_vehicle`] (which also routes a
-//! train to `train::simulate_train`, or to `train::simulate_train_exact` where it has its
-//! position table: the exact integrator, `recurrence`); the time loop allocates nothing.
-//! What it tests at run time is the car's DOF count (its loops' bounds), and the contact
-//! dampers and the track's table once per contact and step (as the lockstep engine does:
-//! each as a type parameter was a further copy of every loop for a branch the predictor
-//! takes for free).
+//! Time stepping: modal superposition + Newmark, with the structure–vehicle coupling solved
+//! inside every step, on the lockstep engine ([`lockstep`]: W scenarios per lane group, one
+//! time loop for every vehicle, scalar or vector instructions); the exact integrator's
+//! recurrence ([`recurrence`]); the static references ([`static_solve`]); the free
+//! vibration after a train has left ([`free_vibration`]); and what every stepper shares:
+//! the tracked rows, the observer's snapshot, the modal constants, the moments' static
+//! correction, the trains' loads and the sprung vehicles' terms.
 
-mod car;
+mod contact_space;
 mod coupled;
-mod dispatch;
 pub mod free_vibration;
-mod iterative;
 pub mod lockstep;
 mod sprung;
 pub(crate) use sprung::{
@@ -27,21 +19,14 @@ pub mod static_solve;
 mod train;
 pub use train::{node_spacing, position_load, train_loads};
 
-use car::*;
-pub use dispatch::*;
+pub(crate) use contact_space::Settings as IterativeSettings;
+pub(crate) use contact_space::{CONTACT_SPACE_CONTACTS, ContactTerms};
+pub(crate) use coupled::{Scratch, StepTerms, coupled_solve};
 
-pub(crate) use coupled::coupled_solve;
-pub(crate) use iterative::Settings as IterativeSettings;
-pub(crate) use iterative::{CONTACT_SPACE_CONTACTS, ContactTerms};
-
-use crate::alloc::padded;
 use crate::batch::ScenarioInput;
-use crate::config::Newmark;
-use crate::config::{Method, SolverSettings};
-use crate::metrics::{MetricsAccumulator, ScenarioMetrics};
-use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
-use crate::model::profile::{Elevation, ProfileTable};
-use crate::model::vehicle::{Car, ContactLaw, MAX_CONTACTS, MAX_DOFS};
+use crate::config::{Newmark, SolverSettings};
+use crate::model::modal_model::ModalModel;
+use crate::model::profile::ProfileTable;
 
 /// Linear functionals of q that are tracked: the deflections at the mid-spans, then at the
 /// monitor points, then (beam models) the load effects with a static correction: the
@@ -125,208 +110,19 @@ pub struct Snapshot<'a> {
     pub iterations: u32,
 }
 
-/// Receives every step of a scenario (time histories). [`NoObserver`] compiles away.
-pub trait Observer {
-    const ACTIVE: bool;
-    fn record(&mut self, snapshot: &Snapshot);
-}
-
-/// An observer one scenario of a batch carries through the backend (`Prepared::run_watched`),
-/// so that its history comes from the pass that computes its row: an [`Observer`] as a
-/// trait object, handed back when the scenario is done. Every recorder (`history`,
-/// `run --histories`) is one: the steppers are compiled for it and for [`NoObserver`]
-/// only (each further observer type was a further copy of every stepper, docs/speed.md).
+/// Receives every step of one scenario (time histories: `history`, `run --histories`),
+/// carried through the backend (`Prepared::run_watched`) so that its history comes from the
+/// pass that computes its row, and handed back when the scenario is done. A trait object:
+/// the time loop tests once per step whether its slice has any (`lockstep::driver`).
 pub trait Watch: Send {
     fn record(&mut self, snapshot: &Snapshot);
     /// Back to the concrete observer (`Box<dyn Any>::downcast`).
     fn into_any(self: Box<Self>) -> Box<dyn std::any::Any + Send>;
 }
 
-impl Observer for Box<dyn Watch> {
-    const ACTIVE: bool = true;
-    #[inline(always)]
-    fn record(&mut self, snapshot: &Snapshot) {
-        (**self).record(snapshot);
-    }
-}
-
-/// The observer of sweeps: records nothing.
-pub struct NoObserver;
-
-impl Observer for NoObserver {
-    const ACTIVE: bool = false;
-    #[inline(always)]
-    fn record(&mut self, _: &Snapshot) {}
-}
-
-/// Per-step contact terms shared by the coupling solvers. For contact c:
-/// F_c(y, q) = g_c lever_c·y − ψ_c·q + r_c, with g_c = k_c + a1 c_c,
-/// ψ_c = g_c φ_c + c_c v φ′_c (the convective part of ẇ) and r_c the velocity history.
-pub(crate) struct StepTerms<'a> {
-    pub n: usize,
-    pub nc: usize,
-    pub phi: &'a [f64],
-    pub psi: &'a [f64],
-    pub g: [f64; MAX_CONTACTS],
-    pub r: [f64; MAX_CONTACTS],
-    pub lever: &'a [[f64; MAX_DOFS]; MAX_CONTACTS],
-    /// 1 / (ω² + a0 + a1 2ζω) per mode.
-    pub dinv: &'a [f64],
-    /// Modal effective load without contact forces.
-    pub rq: &'a [f64],
-    /// Diagonal of the car's effective mass term (a0 M; padded DOFs 1).
-    pub car_diag: [f64; MAX_DOFS],
-    /// Car effective load without contact forces (inertia history + gravity).
-    pub car_rhs: [f64; MAX_DOFS],
-    /// The car's DOFs (the rest are padding): the car systems are solved at this size.
-    pub dofs: usize,
-}
-
-/// Scratch vectors of a coupling solver, allocated once per scenario.
-pub(crate) struct Scratch {
-    pub q_k: Vec<f64>,
-    pub q_prime: Vec<f64>,
-    pub u: Vec<f64>,
-    /// dinv ⊙ φ_c, contact-major.
-    pub dinv_phi: Vec<f64>,
-}
-
-impl Scratch {
-    pub(crate) fn new(n: usize) -> Scratch {
-        Scratch {
-            q_k: padded(n),
-            q_prime: padded(n),
-            u: padded(n),
-            dinv_phi: padded(n * MAX_CONTACTS),
-        }
-    }
-}
-
-/// Result of one step's coupling solve (q1 is written in place).
-pub(crate) struct StepSolution {
-    pub y: [f64; MAX_DOFS],
-    pub force: [f64; MAX_CONTACTS],
-    pub iterations: u32,
-    pub converged: bool,
-}
-
-/// The contact forces of the last three steps (the iterative coupling's predictor).
-pub(crate) struct ForceHistory {
-    pub now: [f64; MAX_CONTACTS],
-    pub old: [f64; MAX_CONTACTS],
-    pub old2: [f64; MAX_CONTACTS],
-}
-
-/// A coupling method: solves the step's structure + car equations for q1, y1, F.
-pub(crate) trait Coupling {
-    fn solve(
-        &self,
-        t: &StepTerms,
-        q0: &[f64],
-        history: &ForceHistory,
-        active: &mut [bool; MAX_CONTACTS],
-        scratch: &mut Scratch,
-        q1: &mut [f64],
-    ) -> StepSolution;
-}
-
-/// The force model: the contact forces are given, the step is one modal solve.
-pub(crate) struct Prescribed {
-    pub force: [f64; MAX_CONTACTS],
-}
-
-impl Coupling for Prescribed {
-    #[inline]
-    fn solve(
-        &self,
-        t: &StepTerms,
-        _q0: &[f64],
-        _history: &ForceHistory,
-        _active: &mut [bool; MAX_CONTACTS],
-        _scratch: &mut Scratch,
-        q1: &mut [f64],
-    ) -> StepSolution {
-        modal_solve(t, &self.force, q1);
-        StepSolution {
-            y: [0.0; MAX_DOFS],
-            force: self.force,
-            iterations: 1,
-            converged: true,
-        }
-    }
-}
-
-/// q = dinv ⊙ (rq + Σ_c φ_c F_c): the diagonal modal Newmark solve.
-#[inline(always)]
-pub(crate) fn modal_solve(t: &StepTerms, force: &[f64; MAX_CONTACTS], q: &mut [f64]) {
-    let n = t.n;
-    q[..n].copy_from_slice(&t.rq[..n]);
-    for c in 0..t.nc {
-        let f = force[c];
-        for (qi, p) in q[..n].iter_mut().zip(&t.phi[c * n..(c + 1) * n]) {
-            *qi += p * f;
-        }
-    }
-    for (qi, d) in q[..n].iter_mut().zip(&t.dinv[..n]) {
-        *qi *= d;
-    }
-}
-
-/// Fills `scratch.u = D⁻¹ rq` (the step with no contact force) and `scratch.dinv_phi` =
-/// D⁻¹ φ_c per contact, so that a modal solve becomes q = u + Σ_c dphi_c F_c.
-#[inline(always)]
-pub(crate) fn prepare_modal(t: &StepTerms, scratch: &mut Scratch) {
-    let n = t.n;
-    for i in 0..n {
-        scratch.u[i] = t.dinv[i] * t.rq[i];
-    }
-    for c in 0..t.nc {
-        for i in 0..n {
-            scratch.dinv_phi[c * n + i] = t.dinv[i] * t.phi[c * n + i];
-        }
-    }
-}
-
-/// q = u + Σ_c dphi_c F_c (after [`prepare_modal`]).
-#[inline(always)]
-pub(crate) fn modal_response(
-    n: usize,
-    nc: usize,
-    u: &[f64],
-    dinv_phi: &[f64],
-    force: &[f64; MAX_CONTACTS],
-    q: &mut [f64],
-) {
-    q[..n].copy_from_slice(&u[..n]);
-    for c in 0..nc {
-        let f = force[c];
-        for (qi, p) in q[..n].iter_mut().zip(&dinv_phi[c * n..(c + 1) * n]) {
-            *qi += p * f;
-        }
-    }
-}
-
 #[inline(always)]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-pub(crate) use crate::model::vehicle::lever_dot;
-
-/// The modal damping 2ζω and the inverse diagonal 1 / (ω² + a0 + a1 2ζω) of the modal
-/// Newmark system, padded (once per scenario).
-pub(crate) fn modal_diagonal(
-    model: &ModalModel,
-    zeta: f64,
-    newmark: &Newmark,
-) -> (Vec<f64>, Vec<f64>) {
-    let n = model.modes();
-    let mut cmodal = padded(n);
-    let mut dinv = padded(n);
-    for (i, &w) in model.omega.iter().enumerate() {
-        (cmodal[i], dinv[i]) = modal_constants(w, zeta, newmark);
-    }
-    (cmodal, dinv)
 }
 
 /// One mode's damping coefficient 2ζω and 1 / (ω² + a0 + a1 · 2ζω), the diagonal of the
@@ -357,4 +153,34 @@ pub(crate) fn correct_moments<T: crate::lanes::Lanes>(
         }
         w[first + j] += sum;
     }
+}
+
+/// The scenario's profile table over the wheels' whole path (front axle at v·t_end), once
+/// per scenario; None on a smooth track.
+pub fn profile_table(
+    model: &ModalModel,
+    input: &ScenarioInput,
+    settings: &SolverSettings,
+) -> Option<ProfileTable> {
+    input.track.table(
+        input.irregularity_seed,
+        path_end(input, settings),
+        model.rails.len(),
+    )
+}
+
+/// The reals of [`profile_table`]'s data, without building it (the GPU sizes its buffer).
+pub fn profile_table_reals(
+    model: &ModalModel,
+    input: &ScenarioInput,
+    settings: &SolverSettings,
+) -> usize {
+    input
+        .track
+        .table_reals(path_end(input, settings), model.rails.len())
+}
+
+/// The front axle's position at the window's last step: the farthest any wheel gets.
+pub fn path_end(input: &ScenarioInput, settings: &SolverSettings) -> f64 {
+    input.speed * input.steps as f64 * settings.newmark.dt
 }

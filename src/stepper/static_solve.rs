@@ -59,9 +59,8 @@ pub fn static_deflection(
             car_rhs: car.gravity_load,
             dofs: car.dofs,
         };
-        let mut active = [true; MAX_CONTACTS];
         let mut scratch = Scratch::new(n);
-        force = coupled_solve::<false>(&terms, &mut active, &mut scratch, &mut q).1;
+        force = coupled_solve(&terms, &mut scratch, &mut q).1;
     }
     let np = points.x.len();
     let mut w: Vec<f64> = (0..np)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Two builds timed against each other on a machine whose speed drifts: `bench` calls of A
 # and B alternate, N rounds, so that a slow minute hits both; prints each build's best and
-# median lockstep rate, and its best ratio to the scalar engine of the same call.
+# median lockstep rate, and its best ratio to scalar instructions in the same call.
 #
 #   sweeps/bench/ab.sh N BINARY_A BINARY_B [bench arguments]
 #
@@ -42,7 +42,7 @@ for line in open(path):
 for key, name in (("A", a), ("B", b)):
     rates = [r["scenario_steps_per_s"] for r in runs[key]]
     ratios = [r["lockstep_speedup"] for r in runs[key] if r.get("lockstep_speedup")]
-    best_ratio = f", best {max(ratios):.2f}x the scalar engine" if ratios else ""
+    best_ratio = f", best {max(ratios):.2f}x scalar instructions" if ratios else ""
     print(f"{name}: best {max(rates):.3e}, median {statistics.median(rates):.3e} "
           f"scenario-steps/s over {len(rates)} calls{best_ratio}")
 PY

@@ -184,7 +184,7 @@ fn the_ab_script_alternates_two_builds_and_names_bad_arguments() {
     for (line, name) in lines.iter().zip([exe, other]) {
         assert!(line.starts_with(&format!("{name}: best ")), "{line}");
         assert!(
-            line.contains("over 2 calls") && line.contains("x the scalar engine"),
+            line.contains("over 2 calls") && line.contains("x scalar instructions"),
             "{line}"
         );
         let cells: Vec<&str> = line.split_whitespace().collect();

@@ -335,9 +335,9 @@ fn the_gpu_runs_moving_forces_exactly_as_the_cpu_does() {
 }
 
 #[test]
-fn moving_forces_run_alike_on_both_cpu_engines() {
-    // The lockstep lanes, each its own taps on the one table, bit for bit with the scalar
-    // engine (one thread, refilled lanes: three crossing lengths).
+fn moving_forces_run_alike_on_vector_and_scalar_instructions() {
+    // The lockstep lanes, each its own taps on the one table, bit for bit on the CPU's vector
+    // instructions and on scalar ones (one thread, refilled lanes: three crossing lengths).
     use vbisweep::backend::{CpuEngine, Executor, run_sweep_on};
     let s = sweep(&format!(
         "{}damping_ratio = 0.02\n[car]\nmodel = \"force\"\nmass = 5000\naxle_spacing = 2.0\n[motion]\nfree_vibration = 0.2\n[solver]\ndt = 1e-3\n[sweep]\naxle_spacing = [0.0, 1.5, 3.0]\ncar_mass = [2000, 6000, 9000]\nspeed = [9.0, 21.0, 40.0]\n",
@@ -345,10 +345,7 @@ fn moving_forces_run_alike_on_both_cpu_engines() {
     ));
     let on = |engine| {
         let out = run_sweep_on(&s, &Executor::Cpu { threads: 1, engine }).unwrap();
-        assert_eq!(
-            out.backend.lockstep_efficiency.is_some(),
-            engine == CpuEngine::Lockstep
-        );
+        assert!(out.backend.lockstep_efficiency.is_some(), "{engine:?}");
         out.results
     };
     let (a, b) = (on(CpuEngine::Scalar), on(CpuEngine::Lockstep));

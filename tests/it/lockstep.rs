@@ -1,15 +1,20 @@
-//! The lockstep CPU engine (eight scenarios per vector lane group, `stepper::lockstep`)
-//! against the scalar engine, the reference it reproduces, across the feature matrix:
+//! The lockstep CPU engine (eight scenarios per lane group, `stepper::lockstep`) on the
+//! CPU's vector instructions against the same code on scalar instructions (one lane at a
+//! time: `--cpu-engine scalar`), and every scenario in lanes full of neighbours against the
+//! same scenario alone in its group, with its time history, across the feature matrix:
 //! both couplings, both contact laws, the FE beam's Hermite shapes and the simply
 //! supported beam's sines, the plate's two rail lines with the rolling car, contact
 //! dampers, a rough track, the force model and the oscillator, trains of axle loads,
-//! sprung vehicles and trains and consists of them, flagged scenarios; sweeps whose crossings differ in length, so that lanes are refilled
-//! mid-run. The contract is bit for bit: every field of every scenario's result the same
-//! (compared by their bits, so that a NaN of a flagged scenario equals its twin). Before
-//! that, the flags, iteration counts and steps are compared, and every number within 1e-10
-//! relative for the coupled step, 10× the iteration tolerance for the iterative one, so
-//! that a change which breaks the contract is named by the first field it moves and by how
-//! much.
+//! sprung vehicles and trains and consists of them, flagged scenarios; sweeps whose
+//! crossings differ in length, so that lanes are refilled mid-run. The contract is bit for
+//! bit: every field of every scenario's result the same (compared by their bits, so that a
+//! NaN of a flagged scenario equals its twin), and every number of every step of its
+//! history. Before that, the flags, iteration counts and steps are compared, and every
+//! number within 1e-10 relative for the coupled step, 10× the iteration tolerance for the
+//! iterative one, so that a change which breaks the contract is named by the first field
+//! it moves and by how much. (The physics is checked against independent references in
+//! the other modules; these tests pin that neither the instruction set nor a lane's
+//! neighbours change a result.)
 
 use crate::common::*;
 use vbisweep::backend::{CpuEngine, Executor, run_sweep_on};
@@ -21,15 +26,83 @@ use vbisweep::metrics::ScenarioResult;
 fn on_sweep(engine: CpuEngine, s: &Sweep) -> Vec<ScenarioResult> {
     let exec = Executor::Cpu { threads: 1, engine };
     let out = run_sweep_on(s, &exec).expect("run");
-    // The lockstep engine reports its lanes' occupancy: none would mean that it left the
-    // sweep to the scalar steppers, and the comparison below would be empty.
-    let lanes_ran = out.backend.lockstep_efficiency.is_some();
-    assert_eq!(
-        lanes_ran,
-        engine == CpuEngine::Lockstep,
-        "{engine:?} ran lanes: {lanes_ran}"
+    assert!(
+        out.backend.lockstep_efficiency.is_some(),
+        "{engine:?} ran lanes"
     );
     out.results
+}
+
+/// Every step an observer is shown, as text (equal text: equal bits).
+struct Record(Vec<String>);
+
+impl vbisweep::stepper::Watch for Record {
+    fn record(&mut self, s: &vbisweep::stepper::Snapshot) {
+        self.0.push(format!(
+            "{:?} {} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {:?} {}",
+            s.time,
+            s.step,
+            s.contact_x,
+            s.elevation,
+            s.contact_phi,
+            s.q,
+            s.qd,
+            s.y,
+            s.ydd,
+            s.force,
+            s.wheels,
+            s.point_deflection,
+            s.iterations
+        ));
+    }
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any + Send> {
+        self
+    }
+}
+
+/// The sweep's rows and histories with every scenario observed, in one batch (lanes full
+/// of neighbours, refilled) or `alone` (a batch of one scenario each: one lane of eight).
+fn observed(s: &Sweep, alone: bool) -> Vec<(String, Vec<String>)> {
+    let exec = Executor::Cpu {
+        threads: 1,
+        engine: CpuEngine::Lockstep,
+    };
+    let prepared = exec.prepare(s).unwrap();
+    let watch = |_: usize, _: &vbisweep::batch::ScenarioInput| {
+        Some(Box::new(Record(Vec::new())) as Box<dyn vbisweep::stepper::Watch>)
+    };
+    let count = s.scenario_count();
+    let batches = if alone {
+        (0..count).map(|k| k..k + 1).collect()
+    } else {
+        vec![0..count]
+    };
+    let mut out = Vec::new();
+    for ids in batches {
+        let batch = vbisweep::batch::ScenarioBatch::from_sweep(s, ids);
+        let (rows, _, watches) = prepared.run_watched(&batch, &|_| {}, &watch).unwrap();
+        for (row, w) in rows.iter().zip(watches) {
+            let seen = w.expect("observed on the CPU").into_any();
+            out.push((format!("{row:?}"), seen.downcast::<Record>().unwrap().0));
+        }
+    }
+    out
+}
+
+/// Each scenario's row and history alike in full lanes and alone.
+fn assert_lanes_independent(label: &str, s: &Sweep) {
+    let (full, alone) = (observed(s, false), observed(s, true));
+    assert_eq!(full.len(), alone.len(), "{label}");
+    for (k, (a, b)) in full.iter().zip(&alone).enumerate() {
+        assert_eq!(
+            a.0, b.0,
+            "{label}, scenario {k}: its row beside neighbours and alone"
+        );
+        assert_eq!(a.1.len(), b.1.len(), "{label}, scenario {k}: snapshots");
+        for (step, (x, y)) in a.1.iter().zip(&b.1).enumerate() {
+            assert_eq!(x, y, "{label}, scenario {k}, snapshot {step}");
+        }
+    }
 }
 
 fn on(engine: CpuEngine, text: &str) -> Vec<ScenarioResult> {
@@ -99,7 +172,7 @@ fn assert_engines_agree_on(label: &str, s: &Sweep, tol: f64) -> (usize, usize) {
     assert_eq!(
         identical,
         scalar.len(),
-        "{label}: scenarios bit for bit the same as the scalar engine's"
+        "{label}: scenarios bit for bit the same on scalar instructions"
     );
     (identical, scalar.len())
 }
@@ -128,7 +201,7 @@ fn car_on(structure: &str, car: &str, method: &str, law: &str, sweep: &str, extr
 }
 
 #[test]
-fn the_fe_beam_with_both_couplings_and_both_laws_matches_the_scalar_engine() {
+fn the_fe_beam_with_both_couplings_and_both_laws_agrees_across_instruction_sets_and_lanes() {
     // 3 speeds (three window lengths: lanes refill mid-run) × 3 masses × 2 stiffnesses;
     // the soft fast ones lose contact.
     let axes =
@@ -146,7 +219,7 @@ fn the_fe_beam_with_both_couplings_and_both_laws_matches_the_scalar_engine() {
 }
 
 #[test]
-fn dampers_on_the_fe_beam_match_the_scalar_engine() {
+fn dampers_on_the_fe_beam_agree_across_instruction_sets_and_lanes() {
     // The Hermite shapes with their slopes (contact dampers) and the moments' influence
     // lines at the wheels, each lane its own element; both couplings, both laws.
     let beam = structure_from("four-span-beam.toml");
@@ -163,7 +236,7 @@ fn dampers_on_the_fe_beam_match_the_scalar_engine() {
 }
 
 #[test]
-fn trains_of_axle_loads_match_the_scalar_engine() {
+fn trains_of_axle_loads_agree_across_instruction_sets_and_lanes() {
     // HSLM trains, each lane its own train and window of axles on the structure: over a
     // two-span FE beam (a monitor point beside the mid-spans and their moments) and over
     // the plate's two rail lines; speeds whose crossings differ in length (lane refill).
@@ -199,7 +272,7 @@ fn trains_of_axle_loads_match_the_scalar_engine() {
 }
 
 #[test]
-fn the_plate_with_the_rolling_car_matches_the_scalar_engine() {
+fn the_plate_with_the_rolling_car_agrees_across_instruction_sets_and_lanes() {
     // Two rail lines, four contacts, three car DOFs; an off-centre car.
     let plate = structure_from("plate-coarse.toml");
     let car = format!("{PAPER_CAR}roll_inertia = 0.004\n");
@@ -212,7 +285,7 @@ fn the_plate_with_the_rolling_car_matches_the_scalar_engine() {
 }
 
 #[test]
-fn dampers_on_a_rough_track_over_sine_modes_match_the_scalar_engine() {
+fn dampers_on_a_rough_track_over_sine_modes_agree_across_instruction_sets_and_lanes() {
     // The simply supported beam's analytic shapes, contact dampers (the slope terms) and
     // ISO 8608 class C: each lane its own seed's table.
     for method in ["iterative", "coupled"] {
@@ -230,7 +303,7 @@ fn dampers_on_a_rough_track_over_sine_modes_match_the_scalar_engine() {
 }
 
 #[test]
-fn the_force_model_and_the_oscillator_match_the_scalar_engine() {
+fn the_force_model_and_the_oscillator_agree_across_instruction_sets_and_lanes() {
     let beam = structure_from("four-span-beam.toml");
     let force = "[car]\nmodel = \"force\"\nmass = 4.335\naxle_spacing = 0.126\n";
     let oscillator = "[car]\nmodel = \"oscillator\"\nmass = 4.335\ncontact_stiffness = 3e4\n";
@@ -283,7 +356,7 @@ fn rail_vehicle(table: &str, head: &str) -> String {
 }
 
 #[test]
-fn trains_of_rail_vehicles_match_the_scalar_engine_with_both_methods() {
+fn trains_of_rail_vehicles_agree_across_instruction_sets_and_lanes_with_both_methods() {
     // Three 10-DOF vehicles, twelve wheelsets, each lane its own mass, speed and window of
     // wheels on the structure (the coupled system's size changes step by step and lane by
     // lane); a monitor point and the mid-span moments' static correction.
@@ -302,7 +375,7 @@ fn trains_of_rail_vehicles_match_the_scalar_engine_with_both_methods() {
 }
 
 #[test]
-fn damped_quarter_cars_over_a_bump_and_a_rough_track_match_the_scalar_engine() {
+fn damped_quarter_cars_over_a_bump_and_a_rough_track_agree_across_instruction_sets_and_lanes() {
     // Contact dampers (the slope terms), suspension damping, the bump's table and ISO 8608
     // class C (each lane its own seed's table) over the Hermite shapes and the sines.
     let beam = "[structure]\nkind = \"beam\"\nspans = [10.0]\nelements_per_span = 10\nsection = { EI = 1.0e9, mass_per_length = 1000.0 }\nmodes = 4\ndamping_ratio = 0.02\n";
@@ -334,7 +407,7 @@ fn damped_quarter_cars_over_a_bump_and_a_rough_track_match_the_scalar_engine() {
 }
 
 #[test]
-fn a_consist_and_a_train_of_rolling_cars_on_the_plate_match_the_scalar_engine() {
+fn a_consist_and_a_train_of_rolling_cars_on_the_plate_agree_across_instruction_sets_and_lanes() {
     // A consist of a rail vehicle (10 DOFs) and a half car (4 DOFs): blocks of two sizes in
     // one lane. Then two of the paper's cars with roll on the plate's two rail lines (eight
     // wheels on two lines; the car with roll through the sprung stepper).
@@ -371,7 +444,7 @@ fn flagged_sprung_scenarios_are_flagged_alike_beside_ordinary_ones() {
     // singular in the first step and the state non-finite, reported as unconverged, the root
     // cause, with the blow-up's time), and with at most two iterations a step, one on a
     // contact spring of 1e13 N/m (which needs three: unconverged); each beside ordinary ones
-    // in the same lanes, which must come out as the scalar engine's.
+    // in the same lanes, which must come out as on scalar instructions.
     let beam = "[structure]\nkind = \"beam\"\nspans = [10.0]\nelements_per_span = 10\nsection = { EI = 1.0e9, mass_per_length = 1000.0 }\nmodes = 4\ndamping_ratio = 0.02\n";
     let car = "[car]\nmodel = \"quarter_car\"\nmass = 400.0\ncontact_stiffness = 2e5\n[car.suspension]\nunsprung_mass = 40.0\nstiffness = 2e4\ndamping = 1500.0\n";
     for (method, axis, blows_up) in [
@@ -410,7 +483,7 @@ impl vbisweep::stepper::Watch for Count {
 
 /// A scenario observed in a run (`run --histories`) is observed in the pass that computes
 /// its row: its observer comes back having seen every step, and every row is bit for bit
-/// the lockstep engine's (the observed ones run on the scalar stepper).
+/// the unobserved run's.
 #[test]
 fn observed_scenarios_are_observed_in_the_pass_that_computes_their_rows() {
     let s = sweep(&paper_car(

@@ -8,8 +8,11 @@ use crate::common::*;
 use std::f64::consts::PI;
 use vbisweep::analysis::history::scenario_history;
 use vbisweep::batch::ScenarioBatch;
+use vbisweep::batch::ScenarioInput;
+use vbisweep::config::Sweep;
+use vbisweep::metrics::ScenarioMetrics;
 use vbisweep::model::sprung::SprungTrain;
-use vbisweep::stepper::{NoObserver, TrackedPoints, run_sprung, run_vehicle};
+use vbisweep::stepper::{TrackedPoints, lockstep};
 
 /// Symmetric generalised eigenvalues of (K, diag M), as frequencies (Hz), ascending.
 fn frequencies(k: &[Vec<f64>], m: &[f64]) -> Vec<f64> {
@@ -202,9 +205,22 @@ fn a_quarter_car_over_a_bump_follows_the_closed_form_and_then_vibrates_freely() 
     }
 }
 
+/// One scenario in its lanes, unobserved.
+fn alone(s: &Sweep, points: &TrackedPoints, input: &ScenarioInput) -> ScenarioMetrics {
+    let run = lockstep::RunWith {
+        vector: true,
+        progress: &|_| {},
+        watches: &mut [],
+    };
+    let inputs = std::slice::from_ref(input);
+    let (m, _) =
+        lockstep::run_lockstep(&s.modal_model, points, &s.settings, &[], inputs, &[0], run);
+    m.into_iter().next().unwrap()
+}
+
 #[test]
 fn the_paper_s_car_in_the_library_gives_its_old_numbers() {
-    // The single rigid car has its own ≤ 4-contact stepper; the library's general one, given
+    // The single rigid car has its own ≤ 4-contact lanes; the library's general ones, given
     // the same car as bodies and wheels, must reproduce it. The two factor the same step
     // differently (a Schur complement in the forces there, the vehicle's inverse here), so
     // the coupled method agrees to rounding — amplified in the accelerations, which Newmark
@@ -223,21 +239,12 @@ fn the_paper_s_car_in_the_library_gives_its_old_numbers() {
             let batch = ScenarioBatch::from_sweep(&s, 0..s.scenario_count());
             for j in 0..batch.len() {
                 let input = batch.input(&s, j);
-                let own = run_vehicle(
-                    &s.modal_model,
-                    &points,
-                    &[],
-                    &input,
-                    &s.settings,
-                    &mut NoObserver,
-                );
-                let lib = run_sprung(
-                    &s.modal_model,
-                    &points,
-                    &input,
-                    &s.settings,
-                    &mut NoObserver,
-                );
+                let own = alone(&s, &points, &input);
+                // The same car as the sprung vehicles' bodies and wheels.
+                let mut as_bodies = input.clone();
+                let train = SprungTrain::new(&input.vehicle, &s.modal_model.rails);
+                as_bodies.sprung = Some(train);
+                let lib = alone(&s, &points, &as_bodies);
                 let pairs = [
                     (own.max_down[0], lib.max_down[0]),
                     (own.min_contact_force, lib.min_contact_force),

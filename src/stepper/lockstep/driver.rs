@@ -1,10 +1,12 @@
 //! The time loop every kind of lane group shares: step every live lane; when a lane's
 //! scenario ends (its window, or a blow-up), record its metrics and refill the lane with the
 //! slice's next scenario at once, so that crossings of different lengths never leave lanes
-//! idle except at the slice's very end.
+//! idle except at the slice's very end. An observed scenario (a time history) has its lane
+//! shown to its observer after every step, in the same pass.
 
 use super::lanes::{L, Mask, W};
 use crate::metrics::{LaneMetrics, ScenarioMetrics};
+use crate::stepper::Watch;
 
 /// Which scenario each lane runs and how far it has got.
 pub(crate) struct Clock {
@@ -59,6 +61,9 @@ pub(crate) trait LaneSet {
     fn release(&mut self, l: usize);
     /// Lane `l`'s modal state, q then q̇ (`ScenarioMetrics::final_state`).
     fn modal_state(&self, l: usize) -> Vec<f64>;
+    /// Shows lane `l` as it stands (after its start, or after a step whose state is
+    /// `finite` or not) to `watch`, as one scenario's `Snapshot`.
+    fn observe(&mut self, l: usize, finite: bool, watch: &mut dyn Watch);
 }
 
 /// Lane `l` of the modal coordinates and velocities, q then q̇.
@@ -66,24 +71,45 @@ pub(crate) fn lane_state(q: &[L], qd: &[L], l: usize) -> Vec<f64> {
     q.iter().chain(qd).map(|v| v[l]).collect()
 }
 
+/// A slice's observers: one per scenario of the slice (None: not observed), or none at all.
+pub(crate) type Watches<'a> = &'a mut [Option<Box<dyn Watch>>];
+
 /// Runs the `scenarios` of a slice through `lanes`; returns their metrics in the slice's
-/// order and the lane-steps executed (W per group step). `progress(1)` per scenario done.
+/// order and the lane-steps executed (W per group step). `progress(1)` per scenario done;
+/// `watches[k]` (if any) sees the slice's k-th scenario at its start and after every step.
 #[inline(always)]
 pub(crate) fn drive<T: LaneSet>(
     lanes: &mut T,
     acc: &mut LaneMetrics<L>,
     scenarios: usize,
     progress: &(dyn Fn(usize) + Sync),
+    watches: Watches,
 ) -> (Vec<ScenarioMetrics>, u64) {
     let mut out: Vec<Option<ScenarioMetrics>> = vec![None; scenarios];
     let mut next = 0;
     let mut executed = 0u64;
+    // Tested once per step: a slice without observers pays one predicted branch.
+    let observed = watches.iter().any(Option::is_some);
+    let mut run = Run {
+        out: &mut out,
+        next: &mut next,
+        progress,
+        watches,
+    };
     for l in 0..W {
-        refill(lanes, acc, &mut out, &mut next, l, progress);
+        refill(lanes, acc, &mut run, l);
     }
     while lanes.clock().live.contains(&true) {
         executed += W as u64;
         let finite = lanes.step(acc);
+        if observed {
+            for l in 0..W {
+                let k = lanes.clock().scenario[l];
+                if let (true, Some(w)) = (lanes.clock().live[l], run.watch(k)) {
+                    lanes.observe(l, finite[l], w);
+                }
+            }
+        }
         for l in 0..W {
             let c = lanes.clock();
             if !c.live[l] || (finite[l] && c.step[l] < c.steps[l]) {
@@ -95,10 +121,10 @@ pub(crate) fn drive<T: LaneSet>(
             }
             let mut m = acc.finish(l);
             m.final_state = lanes.modal_state(l);
-            out[c.scenario[l]] = Some(m);
+            run.out[c.scenario[l]] = Some(m);
             progress(1);
             lanes.release(l);
-            refill(lanes, acc, &mut out, &mut next, l, progress);
+            refill(lanes, acc, &mut run, l);
         }
     }
     let metrics = out
@@ -108,26 +134,42 @@ pub(crate) fn drive<T: LaneSet>(
     (metrics, executed)
 }
 
+/// Where a slice's run stands: its metrics so far, the next scenario to start, and its
+/// observers.
+struct Run<'a, 'w> {
+    out: &'a mut [Option<ScenarioMetrics>],
+    next: &'a mut usize,
+    progress: &'a (dyn Fn(usize) + Sync),
+    watches: Watches<'w>,
+}
+
+impl Run<'_, '_> {
+    /// The slice's k-th scenario's observer, if it has one.
+    fn watch(&mut self, k: usize) -> Option<&mut dyn Watch> {
+        match self.watches.get_mut(k) {
+            Some(Some(w)) => Some(w.as_mut()),
+            _ => None,
+        }
+    }
+}
+
 /// Puts the slice's next scenario (if any) into lane `l`; a scenario with no step to take
 /// finishes at once and the next one is tried.
-fn refill<T: LaneSet>(
-    lanes: &mut T,
-    acc: &mut LaneMetrics<L>,
-    out: &mut [Option<ScenarioMetrics>],
-    next: &mut usize,
-    l: usize,
-    progress: &(dyn Fn(usize) + Sync),
-) {
-    while *next < out.len() {
-        let k = *next;
-        *next += 1;
-        if lanes.fill(l, k, acc) {
+fn refill<T: LaneSet>(lanes: &mut T, acc: &mut LaneMetrics<L>, run: &mut Run, l: usize) {
+    while *run.next < run.out.len() {
+        let k = *run.next;
+        *run.next += 1;
+        let steps = lanes.fill(l, k, acc);
+        if let Some(w) = run.watch(k) {
+            lanes.observe(l, true, w);
+        }
+        if steps {
             return;
         }
         let mut m = acc.finish(l);
         m.final_state = lanes.modal_state(l);
-        out[k] = Some(m);
-        progress(1);
+        run.out[k] = Some(m);
+        (run.progress)(1);
         lanes.release(l);
     }
 }

@@ -28,6 +28,7 @@ mod coupling;
 mod data;
 mod driver;
 mod lanes;
+mod observe;
 mod sprung;
 mod step;
 mod train;
@@ -39,13 +40,15 @@ use crate::batch::ScenarioInput;
 use crate::config::{Method, SolverSettings};
 use crate::metrics::{LaneMetrics, ScenarioMetrics};
 use crate::model::modal_model::{ModalModel, ShapeEval, ShapeVisitor, with_shapes};
+use crate::model::profile::Elevation;
 use crate::model::train::TrainLoads;
 use crate::model::vehicle::{ContactLaw, MAX_CONTACTS};
-use crate::stepper::TrackedPoints;
+use crate::stepper::{TrackedPoints, Watch};
 use coupling::{Coupled, Iterative, LaneCoupling, LaneSolution, Prescribed};
 use data::{LaneData, LaneModel};
-use driver::{Clock, LaneSet, drive};
+use driver::{Clock, LaneSet, Watches, drive};
 use lanes::Mask;
+use observe::LaneView;
 pub use sprung::SprungShape;
 use sprung::{SprungGroup, run_sprung_group};
 use train::{TrainGroup, run_train_group};
@@ -65,9 +68,8 @@ pub struct Layout {
 }
 
 impl Layout {
-    /// The scenario's layout, or None where the lockstep engine does not run it (a sprung
-    /// vehicle of over 16 DOFs: the scalar stepper flags it).
-    pub fn of(input: &ScenarioInput) -> Option<Layout> {
+    /// The scenario's layout.
+    pub fn of(input: &ScenarioInput) -> Layout {
         let none = Layout {
             train: false,
             sprung: None,
@@ -77,31 +79,29 @@ impl Layout {
             damped: false,
         };
         if input.train.is_some() {
-            // As `run_vehicle`, which sends a train of axle loads to its stepper first.
-            return Some(Layout {
+            // A train of axle loads, whatever else the scenario carries.
+            return Layout {
                 train: true,
                 ..none
-            });
+            };
         }
         if let Some(train) = &input.sprung {
-            let shape = SprungShape::of(train)?;
-            return Some(Layout {
-                sprung: Some(shape),
+            return Layout {
+                sprung: Some(SprungShape::of(train)),
                 ..none
-            });
+            };
         }
         let car = &input.car;
         let mut rail = [0; MAX_CONTACTS];
         rail[..car.contacts].copy_from_slice(&car.rail[..car.contacts]);
-        Some(Layout {
+        Layout {
             train: false,
             sprung: None,
             dofs: car.dofs,
             contacts: car.contacts,
             rail,
-            // As the scalar stepper decides its `DAMPED`.
             damped: car.damping.iter().any(|&c| c != 0.0),
-        })
+        }
     }
 }
 
@@ -116,11 +116,23 @@ pub fn instruction_set() -> &'static str {
     }
 }
 
+/// What a slice runs with beside its scenarios: the instruction set, a progress callback,
+/// and the slice's observers.
+pub struct RunWith<'a> {
+    /// The widest instruction set the CPU has (else scalar instructions: the same
+    /// operations one lane at a time, `--cpu-engine scalar`).
+    pub vector: bool,
+    /// Called with 1 per scenario done.
+    pub progress: &'a (dyn Fn(usize) + Sync),
+    /// One per scenario of the slice (`order`'s order), None where it is not observed; or
+    /// empty.
+    pub watches: Watches<'a>,
+}
+
 /// Runs the scenarios `inputs[order[k]]` (all of one [`Layout`]) in lockstep; returns
 /// their metrics in `order`'s order and the lane-steps executed (W per group step: the
 /// useful scenario-steps over it is the lane occupancy). `trains`: the sweep's train
-/// loads (`ScenarioInput::train` indexes them). `progress(1)` per scenario done.
-#[allow(clippy::too_many_arguments)]
+/// loads (`ScenarioInput::train` indexes them).
 pub fn run_lockstep(
     model: &ModalModel,
     points: &TrackedPoints,
@@ -128,69 +140,100 @@ pub fn run_lockstep(
     trains: &[TrainLoads],
     inputs: &[ScenarioInput],
     order: &[usize],
-    progress: &(dyn Fn(usize) + Sync),
+    run: RunWith,
 ) -> (Vec<ScenarioMetrics>, u64) {
-    let Some(layout) = order.first().and_then(|&j| Layout::of(&inputs[j])) else {
+    let Some(&first) = order.first() else {
         return (Vec::new(), 0);
     };
-    if let Some(shape) = &layout.sprung {
-        let group = SprungGroup {
-            model,
-            points,
-            settings,
-            inputs,
-            order,
-            shape,
-            progress,
-        };
-        return with_shapes(model, OnShapes(&group));
-    }
-    if layout.train {
-        let group = TrainGroup {
-            model,
-            points,
-            settings,
-            trains,
-            inputs,
-            order,
-            progress,
-        };
-        return with_shapes(model, OnShapes(&group));
-    }
-    let group = Group {
+    let layout = Layout::of(&inputs[first]);
+    let sprung = layout.sprung.clone();
+    let slice = Slice {
         model,
         points,
         settings,
         inputs,
         order,
-        layout,
-        progress,
+        vector: run.vector,
+        progress: run.progress,
+        watches: std::cell::Cell::new(Some(run.watches)),
     };
-    with_shapes(model, group)
+    if let Some(shape) = &sprung {
+        let group = SprungGroup { slice, shape };
+        return with_shapes(model, OnShapes(&group));
+    }
+    if layout.train {
+        let group = TrainGroup { slice, trains };
+        return with_shapes(model, OnShapes(&group));
+    }
+    with_shapes(model, Group { slice, layout })
+}
+
+/// Runs one scenario in lockstep (a slice of one) with `watch` seeing every step; returns
+/// its metrics and the observer.
+pub fn run_observed(
+    model: &ModalModel,
+    points: &TrackedPoints,
+    settings: &SolverSettings,
+    trains: &[TrainLoads],
+    input: &ScenarioInput,
+    watch: Box<dyn Watch>,
+) -> (ScenarioMetrics, Box<dyn Watch>) {
+    let mut watches = [Some(watch)];
+    let run = RunWith {
+        vector: true,
+        progress: &|_| {},
+        watches: &mut watches,
+    };
+    let inputs = std::slice::from_ref(input);
+    let (mut metrics, _) = run_lockstep(model, points, settings, trains, inputs, &[0], run);
+    let [Some(watch)] = watches else {
+        unreachable!("the slice's observer stays in its place")
+    };
+    (metrics.remove(0), watch)
+}
+
+/// What every kind of slice has: its scenarios and what they share, and how it runs.
+pub(crate) struct Slice<'a> {
+    pub model: &'a ModalModel,
+    pub points: &'a TrackedPoints,
+    pub settings: &'a SolverSettings,
+    pub inputs: &'a [ScenarioInput],
+    pub order: &'a [usize],
+    pub vector: bool,
+    pub progress: &'a (dyn Fn(usize) + Sync),
+    /// Taken once, by the slice's time loop (`watches`).
+    watches: std::cell::Cell<Option<Watches<'a>>>,
+}
+
+impl<'a> Slice<'a> {
+    /// The slice's observers, for its time loop (empty after the first call).
+    pub fn watches(&self) -> Watches<'a> {
+        self.watches.take().unwrap_or_default()
+    }
+
+    /// The slice's k-th scenario.
+    pub fn input(&self, k: usize) -> &'a ScenarioInput {
+        &self.inputs[self.order[k]]
+    }
 }
 
 /// One group's run, before the shape type is known.
 struct Group<'a> {
-    model: &'a ModalModel,
-    points: &'a TrackedPoints,
-    settings: &'a SolverSettings,
-    inputs: &'a [ScenarioInput],
-    order: &'a [usize],
+    slice: Slice<'a>,
     layout: Layout,
-    progress: &'a (dyn Fn(usize) + Sync),
 }
 
 impl ShapeVisitor for Group<'_> {
     type Output = (Vec<ScenarioMetrics>, u64);
 
     fn visit<S: ShapeEval>(self, shapes: &S) -> Self::Output {
-        let s = self.settings;
+        let s = self.slice.settings;
         let lanes = LaneModel {
             shapes,
-            omega: &self.model.omega,
-            points: self.points,
+            omega: &self.slice.model.omega,
+            points: self.slice.points,
             settings: s,
-            n: self.model.modes(),
+            n: self.slice.model.modes(),
             dofs: self.layout.dofs,
             nc: self.layout.contacts,
             rail: self.layout.rail,
@@ -226,18 +269,26 @@ impl ShapeVisitor for Group<'_> {
 }
 
 /// A slice of one kind of lanes, run once the shape type and the instruction set are known.
-trait SliceRun {
+trait KindRun {
+    /// Whether it runs on the widest instruction set (`Slice::vector`).
+    fn vector(&self) -> bool;
     fn run<S: ShapeEval, V: pulp::Simd>(&self, simd: V, shapes: &S) -> (Vec<ScenarioMetrics>, u64);
 }
 
-impl SliceRun for TrainGroup<'_> {
+impl KindRun for TrainGroup<'_> {
+    fn vector(&self) -> bool {
+        self.slice.vector
+    }
     #[inline(always)]
     fn run<S: ShapeEval, V: pulp::Simd>(&self, simd: V, shapes: &S) -> (Vec<ScenarioMetrics>, u64) {
         run_train_group(simd, self, shapes)
     }
 }
 
-impl SliceRun for SprungGroup<'_> {
+impl KindRun for SprungGroup<'_> {
+    fn vector(&self) -> bool {
+        self.slice.vector
+    }
     #[inline(always)]
     fn run<S: ShapeEval, V: pulp::Simd>(&self, simd: V, shapes: &S) -> (Vec<ScenarioMetrics>, u64) {
         run_sprung_group(simd, self, shapes)
@@ -247,35 +298,42 @@ impl SliceRun for SprungGroup<'_> {
 /// A slice's run before the shape type is known, then under the best instruction set.
 struct OnShapes<'a, G>(&'a G);
 
-impl<G: SliceRun> ShapeVisitor for OnShapes<'_, G> {
+impl<G: KindRun> ShapeVisitor for OnShapes<'_, G> {
     type Output = (Vec<ScenarioMetrics>, u64);
 
     fn visit<S: ShapeEval>(self, shapes: &S) -> Self::Output {
         struct Op<'a, G, S>(&'a G, &'a S);
-        impl<G: SliceRun, S: ShapeEval> pulp::WithSimd for Op<'_, G, S> {
+        impl<G: KindRun, S: ShapeEval> pulp::WithSimd for Op<'_, G, S> {
             type Output = (Vec<ScenarioMetrics>, u64);
             #[inline(always)]
             fn with_simd<V: pulp::Simd>(self, simd: V) -> Self::Output {
                 self.0.run(simd, self.1)
             }
         }
-        on_best_simd(Op(self.0, shapes))
+        on_simd(self.0.vector(), Op(self.0, shapes))
     }
 }
 
 /// Runs `op` under the best instruction set the CPU has (`pulp`'s runtime dispatch: the
-/// whole time loop is inlined into the instruction set's function). The library's own unit
-/// tests do not run the lockstep engine (the integration tests do, on the normal build):
-/// one instruction set there keeps that second build short.
+/// whole time loop is inlined into the instruction set's function), or where not `vector`
+/// under scalar instructions (the same code: one of the sets that dispatch compiles). The
+/// library's own unit tests do not run the lockstep engine (the integration tests do, on
+/// the normal build): one instruction set there keeps that second build short.
 #[inline(always)]
-fn on_best_simd<Op: pulp::WithSimd>(op: Op) -> Op::Output {
+fn on_simd<Op: pulp::WithSimd>(vector: bool, op: Op) -> Op::Output {
     #[cfg(test)]
-    return pulp::Simd::vectorize(pulp::Scalar::new(), op);
+    {
+        let _ = vector;
+        pulp::Simd::vectorize(pulp::Scalar::new(), op)
+    }
     #[cfg(not(test))]
-    pulp::Arch::new().dispatch(op)
+    match vector {
+        true => pulp::Arch::new().dispatch(op),
+        false => pulp::Simd::vectorize(pulp::Scalar::new(), op),
+    }
 }
 
-/// Runs the group under the best instruction set (`on_best_simd`).
+/// Runs the group under its instruction set (`on_simd`).
 fn dispatch<S: ShapeEval, C: LaneCoupling>(
     g: &Group,
     lanes: &LaneModel<S>,
@@ -293,7 +351,7 @@ fn dispatch<S: ShapeEval, C: LaneCoupling>(
             run_group::<S, C, V>(simd, self.g, self.lanes, self.coupling)
         }
     }
-    on_best_simd(Op::<S, C> { g, lanes, coupling })
+    on_simd(g.slice.vector, Op::<S, C> { g, lanes, coupling })
 }
 
 /// The time loop of a group (`driver::drive`) over the car lanes.
@@ -313,8 +371,10 @@ fn run_group<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
         coupling,
         d: LaneData::new(m),
         sol: LaneSolution::new(),
+        view: LaneView::default(),
     };
-    drive(&mut lanes, &mut acc, g.order.len(), g.progress)
+    let g = &g.slice;
+    drive(&mut lanes, &mut acc, g.order.len(), g.progress, g.watches())
 }
 
 /// W single-vehicle scenarios: the group, its shared model and the lanes' data.
@@ -325,6 +385,7 @@ struct CarLanes<'a, 'b, S: ShapeEval, C, V> {
     coupling: &'a C,
     d: LaneData,
     sol: LaneSolution,
+    view: LaneView,
 }
 
 impl<S: ShapeEval, C: LaneCoupling, V: pulp::Simd> LaneSet for CarLanes<'_, '_, S, C, V> {
@@ -334,8 +395,8 @@ impl<S: ShapeEval, C: LaneCoupling, V: pulp::Simd> LaneSet for CarLanes<'_, '_, 
 
     /// The slice's k-th scenario into lane `l`, its start recorded.
     fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics<L>) -> bool {
-        let (g, m, d) = (self.g, self.m, &mut self.d);
-        let input = &g.inputs[g.order[k]];
+        let (g, m, d) = (&self.g.slice, self.m, &mut self.d);
+        let input = g.input(k);
         // None on a smooth track (and for the force model, which refuses a profile).
         let table = crate::stepper::profile_table(g.model, input, g.settings);
         d.fill(m, l, k, input, table);
@@ -369,5 +430,39 @@ impl<S: ShapeEval, C: LaneCoupling, V: pulp::Simd> LaneSet for CarLanes<'_, '_, 
 
     fn modal_state(&self, l: usize) -> Vec<f64> {
         driver::lane_state(&self.d.q[..self.m.n], &self.d.qd[..self.m.n], l)
+    }
+
+    /// Lane `l` as the scalar car stepper showed it: its contacts, the profile under them,
+    /// the shapes there (evaluated here at the start, where the step has not yet), the
+    /// car's DOFs, the forces and the points.
+    fn observe(&mut self, l: usize, _finite: bool, watch: &mut dyn Watch) {
+        let (m, d, v) = (self.m, &self.d, &mut self.view);
+        let (n, nc) = (m.n, m.nc);
+        let step = d.clock.step[l];
+        observe::lane_of(&mut v.contact_x, &d.xc[..nc], l);
+        let table = d.profile[l].as_ref();
+        v.elevation.clear();
+        v.elevation
+            .extend((0..nc).map(|c| table.at(v.contact_x[c], m.rail[c]).0));
+        v.contact_phi.resize(nc * n, 0.0);
+        for c in 0..nc {
+            let phi = &mut v.contact_phi[c * n..(c + 1) * n];
+            if step == 0 {
+                let mut slope = vec![0.0; n];
+                m.shapes
+                    .eval::<false>(v.contact_x[c], m.rail[c], phi, &mut slope);
+            } else {
+                phi.iter_mut()
+                    .zip(&d.phi[c * n..(c + 1) * n])
+                    .for_each(|(p, lanes)| *p = lanes[l]);
+            }
+        }
+        observe::lane_of(&mut v.y, &d.y[..m.dofs], l);
+        observe::lane_of(&mut v.ydd, &d.ydd[..m.dofs], l);
+        observe::lane_of(&mut v.force, &d.force[..nc], l);
+        observe::lane_of(&mut v.wheels, &d.wheels[..nc], l);
+        v.structure(l, &d.q, &d.qd, &d.wpoint);
+        let it = if step == 0 { 0 } else { self.sol.iterations[l] };
+        v.show(watch, d.clock.time[l], step, m.omega, it);
     }
 }

@@ -11,18 +11,19 @@
 //! products and then solved lane by lane by the scalar stepper's own elimination
 //! (`stepper::solve_coupled_system`): each lane's pivots are its own.
 
+use super::Slice;
 use super::driver::{Clock, LaneSet, drive};
 use super::lanes::{History, L, Mask, W, dot, point_sums};
+use super::observe::{LaneView, lane_of};
 use super::step::profile_at;
-use crate::batch::ScenarioInput;
-use crate::config::{Method, SolverSettings};
+use crate::config::Method;
 use crate::metrics::{LaneMetrics, ScenarioMetrics};
-use crate::model::modal_model::{LaneElements, ModalModel, ShapeEval};
+use crate::model::modal_model::{LaneElements, ShapeEval};
+use crate::model::profile::Elevation;
 use crate::model::profile::ProfileTable;
 use crate::model::sprung::{SprungTrain, VehicleBlock};
 use crate::stepper::{
-    MAX_VEHICLE_DOFS, TrackedPoints, contact_g, modal_constants, solve_coupled_system,
-    vehicle_terms,
+    MAX_VEHICLE_DOFS, Watch, contact_g, modal_constants, solve_coupled_system, vehicle_terms,
 };
 
 /// What the scenarios of one sprung slice have in common.
@@ -36,17 +37,14 @@ pub struct SprungShape {
 }
 
 impl SprungShape {
-    /// The train's shape, or None where the lockstep engine leaves it to the scalar stepper
-    /// (a vehicle of more DOFs than a step's load vector holds: that stepper flags it).
-    pub(crate) fn of(train: &SprungTrain) -> Option<SprungShape> {
-        if train.vehicles.iter().any(|b| b.dofs > MAX_VEHICLE_DOFS) {
-            return None;
-        }
-        Some(SprungShape {
+    /// The train's shape. (A vehicle of more DOFs than a step's load vector holds has no
+    /// `vehicle_terms`: its lanes are flagged at their start, never stepped.)
+    pub(crate) fn of(train: &SprungTrain) -> SprungShape {
+        SprungShape {
             vehicles: train.vehicles.clone(),
             rail: train.rail.clone(),
             damped: train.contact_damping.iter().any(|&c| c != 0.0),
-        })
+        }
     }
 
     fn wheels(&self) -> usize {
@@ -58,15 +56,10 @@ impl SprungShape {
     }
 }
 
-/// One slice of sprung scenarios (`inputs[order[k]]`, all of `shape`).
+/// One slice of sprung scenarios, all of `shape`.
 pub(crate) struct SprungGroup<'a> {
-    pub model: &'a ModalModel,
-    pub points: &'a TrackedPoints,
-    pub settings: &'a SolverSettings,
-    pub inputs: &'a [ScenarioInput],
-    pub order: &'a [usize],
+    pub slice: Slice<'a>,
     pub shape: &'a SprungShape,
-    pub progress: &'a (dyn Fn(usize) + Sync),
 }
 
 /// Where each wheel's and vehicle's numbers start in the lanes' flat arrays.
@@ -180,13 +173,21 @@ struct SprungLanes {
     zb: Vec<f64>,
     start_phi: Vec<f64>,
     start_slope: Vec<f64>,
+    // --- what an observer sees beside the state ---
+    /// The lanes flagged at their start (a vehicle without `vehicle_terms`): never stepped.
+    flagged: Mask,
+    /// The step's iteration count per lane.
+    iterations: [u32; W],
+    /// The first vehicle's static equilibrium on rigid ground (y is measured from it).
+    y_eq: Vec<L>,
+    view: LaneView,
 }
 
 impl SprungLanes {
     fn new(g: &SprungGroup, ix: &Index) -> SprungLanes {
-        let (n, nc, nd) = (g.model.modes(), g.shape.wheels(), g.shape.dofs());
+        let (n, nc, nd) = (g.slice.model.modes(), g.shape.wheels(), g.shape.dofs());
         let z = |len: usize| vec![L::ZERO; len];
-        let mm = g.points.moments;
+        let mm = g.slice.points.moments;
         SprungLanes {
             clock: Clock::new(),
             speed: L::ZERO,
@@ -234,8 +235,8 @@ impl SprungLanes {
             psi: z(nc * n),
             dinv_phi: z(nc * n),
             residual: z(nc * mm),
-            wpoint: z(g.points.x.len()),
-            apoint: z(g.points.deflection_points()),
+            wpoint: z(g.slice.points.x.len()),
+            apoint: z(g.slice.points.deflection_points()),
             elements: vec![LaneElements::new(n + mm); nc],
             pmat: z(nc * nc),
             psi_u: z(nc),
@@ -244,6 +245,10 @@ impl SprungLanes {
             zb: vec![0.0; nc],
             start_phi: vec![0.0; n],
             start_slope: vec![0.0; n],
+            flagged: [false; W],
+            iterations: [0; W],
+            y_eq: z(g.shape.vehicles.first().map_or(0, |b| b.dofs)),
+            view: LaneView::default(),
         }
     }
 }
@@ -266,11 +271,15 @@ pub(crate) fn run_sprung_group<S: ShapeEval, V: pulp::Simd>(
     g: &SprungGroup,
     shapes: &S,
 ) -> (Vec<ScenarioMetrics>, u64) {
-    let np = g.points.x.len();
-    let mut acc = LaneMetrics::new(np, g.points.deflection_points(), g.settings.contact);
+    let np = g.slice.points.x.len();
+    let mut acc = LaneMetrics::new(
+        np,
+        g.slice.points.deflection_points(),
+        g.slice.settings.contact,
+    );
     let ix = Index::new(g.shape);
     let d = SprungLanes::new(g, &ix);
-    let (scenarios, progress) = (g.order.len(), g.progress);
+    let (scenarios, progress, watches) = (g.slice.order.len(), g.slice.progress, g.slice.watches());
     macro_rules! on {
         ($coupled:literal) => {{
             let mut lanes = Sprung::<S, V, $coupled> {
@@ -280,10 +289,10 @@ pub(crate) fn run_sprung_group<S: ShapeEval, V: pulp::Simd>(
                 ix,
                 d,
             };
-            drive(&mut lanes, &mut acc, scenarios, progress)
+            drive(&mut lanes, &mut acc, scenarios, progress, watches)
         }};
     }
-    if g.settings.method == Method::Coupled {
+    if g.slice.settings.method == Method::Coupled {
         on!(true)
     } else {
         on!(false)
@@ -300,8 +309,8 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
     /// structure at rest with the static loads of the wheels at x ≤ 0.
     fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics<L>) -> bool {
         let (g, shapes, ix, d) = (self.g, self.shapes, &self.ix, &mut self.d);
-        let newmark = &g.settings.newmark;
-        let input = &g.inputs[g.order[k]];
+        let newmark = &g.slice.settings.newmark;
+        let input = g.slice.input(k);
         let train = input
             .sprung
             .as_ref()
@@ -313,13 +322,19 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
             vehicle_terms(train, newmark, &gc),
             train.rigid_ground_equilibrium(),
         ) else {
-            // A vehicle that is a mechanism has no step: flagged, nothing stepped.
+            // A vehicle that is a mechanism (or of over 16 DOFs) has no step: flagged,
+            // nothing stepped.
             acc.mark_nonfinite(l, 0.0);
+            d.flagged[l] = true;
             return false;
         };
+        d.flagged[l] = false;
+        for (e, y) in d.y_eq.iter_mut().zip(&y_eq) {
+            e[l] = *y;
+        }
         d.speed[l] = input.speed;
-        d.profile[l] = crate::stepper::profile_table(g.model, input, g.settings);
-        for (i, &w) in g.model.omega.iter().enumerate() {
+        d.profile[l] = crate::stepper::profile_table(g.slice.model, input, g.slice.settings);
+        for (i, &w) in g.slice.model.omega.iter().enumerate() {
             (d.cmodal[i][l], d.dinv[i][l]) = modal_constants(w, input.damping_ratio, newmark);
             d.q[i][l] = 0.0;
             d.qd[i][l] = 0.0;
@@ -373,8 +388,8 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
                 }
             }
         }
-        let n = g.model.modes();
-        point_sums(&g.points.phi, n, &d.q, &mut d.wpoint);
+        let n = g.slice.model.modes();
+        point_sums(&g.slice.points.phi, n, &d.q, &mut d.wpoint);
         let mut lane = [false; W];
         lane[l] = true;
         acc.record_points(self.simd, &lane, &d.wpoint);
@@ -401,8 +416,50 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
     }
 
     fn modal_state(&self, l: usize) -> Vec<f64> {
-        let n = self.g.model.modes();
+        let n = self.g.slice.model.modes();
         super::driver::lane_state(&self.d.q[..n], &self.d.qd[..n], l)
+    }
+
+    /// Lane `l` as the scalar sprung stepper showed it: every wheel's position and the
+    /// profile under it, the shapes of the wheels on the structure (0 off it; at the start
+    /// those at x ≤ 0, evaluated here), the first vehicle's DOFs (absolute: y + y_eq) and
+    /// accelerations, the forces and the points. A lane flagged at its start shows nothing.
+    fn observe(&mut self, l: usize, _finite: bool, watch: &mut dyn Watch) {
+        let (g, shapes, d) = (&self.g.slice, self.shapes, &mut self.d);
+        if d.flagged[l] {
+            return;
+        }
+        let shape = self.g.shape;
+        let (n, nc, step) = (g.model.modes(), shape.wheels(), d.clock.step[l]);
+        let v = &mut d.view;
+        lane_of(&mut v.contact_x, &d.xc, l);
+        let table = d.profile[l].as_ref();
+        v.elevation.clear();
+        v.elevation
+            .extend((0..nc).map(|c| table.at(v.contact_x[c], shape.rail[c]).0));
+        v.contact_phi.clear();
+        v.contact_phi.resize(nc * n, 0.0);
+        for c in 0..nc {
+            let phi = &mut v.contact_phi[c * n..(c + 1) * n];
+            if step == 0 {
+                if d.offset[c][l] <= 0.0 {
+                    let x = v.contact_x[c];
+                    shapes.eval::<false>(x, shape.rail[c], phi, &mut d.start_slope);
+                }
+            } else if d.on[c][l] {
+                for (p, lanes) in phi.iter_mut().zip(&d.phi[c * n..(c + 1) * n]) {
+                    *p = lanes[l];
+                }
+            }
+        }
+        v.y.clear();
+        v.y.extend(d.y.iter().zip(&d.y_eq).map(|(y, e)| y[l] + e[l]));
+        lane_of(&mut v.ydd, &d.ydd[..d.y_eq.len()], l);
+        lane_of(&mut v.force, &d.force, l);
+        lane_of(&mut v.wheels, &d.wheels, l);
+        v.structure(l, &d.q, &d.qd, &d.wpoint);
+        let it = if step == 0 { 0 } else { d.iterations[l] };
+        v.show(watch, d.clock.time[l], step, &g.model.omega, it);
     }
 }
 
@@ -436,12 +493,12 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     d: &mut SprungLanes,
     acc: &mut LaneMetrics<L>,
 ) -> Mask {
-    let newmark = &g.settings.newmark;
-    let n = g.model.modes();
-    let length = g.model.length;
+    let newmark = &g.slice.settings.newmark;
+    let n = g.slice.model.modes();
+    let length = g.slice.model.length;
     let shape = g.shape;
     let nc = shape.wheels();
-    let mm = g.points.moments;
+    let mm = g.slice.points.moments;
     let damped = shape.damped;
     d.clock.tick(newmark.dt);
     let live = d.clock.live;
@@ -606,6 +663,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
             &mut converged,
         );
     }
+    d.iterations = iterations;
     // Forces, vehicles and structure from the rail terms.
     d.force_old2.copy_from_slice(&d.force_old);
     d.force_old.copy_from_slice(&d.force);
@@ -671,7 +729,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     let finite: Mask = std::array::from_fn(|l| finite_sum[l].is_finite());
     acc.record_solver(&live, &iterations, &converged);
     // The tracked points (the moments' static correction from the wheels on the structure).
-    let points = g.points;
+    let points = g.slice.points;
     point_sums(&points.phi, n, &d.q, &mut d.wpoint);
     let first = d.wpoint.len() - mm;
     for j in 0..mm {
@@ -718,7 +776,7 @@ fn coupled_rail_terms(
     if uhi <= ulo {
         return;
     }
-    let n = g.model.modes();
+    let n = g.slice.model.modes();
     let wide = uhi - ulo;
     for c in ulo..uhi {
         let psi = &d.psi[c * n..(c + 1) * n];
@@ -776,8 +834,8 @@ fn iterative_rail_terms<V: pulp::Simd>(
     iterations: &mut [u32; W],
     converged: &mut [bool; W],
 ) {
-    let n = g.model.modes();
-    let s = g.settings;
+    let n = g.slice.model.modes();
+    let s = g.slice.settings;
     let mut running: Mask = std::array::from_fn(|l| d.clock.live[l] && !empty[l]);
     if !running.contains(&true) {
         return;

@@ -11,25 +11,21 @@
 //! own table through its own taps at its own s = v t (a train its own table, a moving force
 //! the unit force's at its axles), then every mode's recurrence on whole lanes.
 
+use super::Slice;
 use super::driver::{Clock, LaneSet, drive};
 use super::lanes::{History, L, Mask, W, point_sums};
+use super::observe::LaneView;
 use crate::batch::ScenarioInput;
-use crate::config::SolverSettings;
 use crate::metrics::{LaneMetrics, ScenarioMetrics};
-use crate::model::modal_model::{LaneElements, ModalModel, ShapeEval};
+use crate::model::modal_model::{LaneElements, ShapeEval};
 use crate::model::train::{PositionLoad, Taps, TrainLoads};
-use crate::stepper::TrackedPoints;
 use crate::stepper::recurrence::{ModalRecurrence, modal_acceleration};
+use crate::stepper::{TrackedPoints, Watch};
 
-/// One slice of train scenarios (`inputs[order[k]]`, every one with `input.train`).
+/// One slice of train scenarios (every one with `input.train`), and the sweep's trains.
 pub(crate) struct TrainGroup<'a> {
-    pub model: &'a ModalModel,
-    pub points: &'a TrackedPoints,
-    pub settings: &'a SolverSettings,
+    pub slice: Slice<'a>,
     pub trains: &'a [TrainLoads],
-    pub inputs: &'a [ScenarioInput],
-    pub order: &'a [usize],
-    pub progress: &'a (dyn Fn(usize) + Sync),
 }
 
 /// The state of W train scenarios (mode-sized arrays allocated once per group).
@@ -95,13 +91,13 @@ impl<'a> TrainLanes<'a> {
         input: &ScenarioInput,
         loads: &'a TrainLoads,
     ) {
-        let newmark = &g.settings.newmark;
+        let newmark = &g.slice.settings.newmark;
         self.clock.start(l, scenario, input.steps);
         self.speed[l] = input.speed;
         self.loads[l] = Some(loads);
         self.lo[l] = 0;
         self.hi[l] = 0;
-        for (i, &w) in g.model.omega.iter().enumerate() {
+        for (i, &w) in g.slice.model.omega.iter().enumerate() {
             let (c, dinv) = crate::stepper::modal_constants(w, input.damping_ratio, newmark);
             (self.cmodal[i][l], self.dinv[i][l]) = (c, dinv);
             self.q[i][l] = 0.0;
@@ -123,10 +119,10 @@ fn step<S: ShapeEval, V: pulp::Simd>(
     d: &mut TrainLanes,
     acc: &mut LaneMetrics<L>,
 ) -> Mask {
-    let newmark = &g.settings.newmark;
-    let n = g.model.modes();
-    let length = g.model.length;
-    let lines = g.model.rails.len();
+    let newmark = &g.slice.settings.newmark;
+    let n = g.slice.model.modes();
+    let length = g.slice.model.length;
+    let lines = g.slice.model.rails.len();
     d.clock.tick(newmark.dt);
     let front = d.speed * d.clock.time;
     // Each lane's window: offset ≤ v t and offset ≥ v t − L; the widest sets the passes.
@@ -199,7 +195,7 @@ fn step<S: ShapeEval, V: pulp::Simd>(
         *q = q1;
         finite_sum += q1;
     }
-    let points = g.points;
+    let points = g.slice.points;
     let state = StepEnd {
         live: &d.clock.live,
         finite_sum,
@@ -258,38 +254,48 @@ pub(crate) fn run_train_group<S: ShapeEval, V: pulp::Simd>(
     g: &TrainGroup,
     shapes: &S,
 ) -> (Vec<ScenarioMetrics>, u64) {
-    let np = g.points.x.len();
-    let mut acc = LaneMetrics::new(np, g.points.deflection_points(), g.settings.contact);
+    let np = g.slice.points.x.len();
+    let mut acc = LaneMetrics::new(
+        np,
+        g.slice.points.deflection_points(),
+        g.slice.settings.contact,
+    );
     // The sweep's integrator: its trains all have position tables, or none has.
     let exact = g
+        .slice
         .order
         .first()
-        .and_then(|&j| g.inputs[j].train)
+        .and_then(|&j| g.slice.inputs[j].train)
         .is_some_and(|t| g.trains[t].position_load.is_some());
     if exact {
         let mut lanes = ExactTrains {
             simd,
             g,
-            d: ExactTrainLanes::new(g.model.modes(), g.points),
+            d: ExactTrainLanes::new(g.slice.model.modes(), g.slice.points),
+            view: LaneView::default(),
         };
-        return drive(&mut lanes, &mut acc, g.order.len(), g.progress);
+        let s = &g.slice;
+        return drive(&mut lanes, &mut acc, s.order.len(), s.progress, s.watches());
     }
     // Every lane's window is part of its train: the longest train bounds the slots.
     let axles = g
+        .slice
         .order
         .iter()
-        .filter_map(|&j| g.inputs[j].train)
+        .filter_map(|&j| g.slice.inputs[j].train)
         .map(|t| g.trains[t].contacts())
         .max()
         .unwrap_or(0);
-    let lines = g.model.rails.len();
+    let lines = g.slice.model.rails.len();
     let mut lanes = Trains {
         simd,
         g,
         shapes,
-        d: TrainLanes::new(g.model.modes(), g.points, axles, lines),
+        d: TrainLanes::new(g.slice.model.modes(), g.slice.points, axles, lines),
+        view: LaneView::default(),
     };
-    drive(&mut lanes, &mut acc, g.order.len(), g.progress)
+    let s = &g.slice;
+    drive(&mut lanes, &mut acc, s.order.len(), s.progress, s.watches())
 }
 
 /// Lane `l`'s start as the scalar train steppers record it: the structure at rest
@@ -323,6 +329,7 @@ struct Trains<'a, 'b, S, V> {
     g: &'a TrainGroup<'b>,
     shapes: &'a S,
     d: TrainLanes<'b>,
+    view: LaneView,
 }
 
 impl<'b, S: ShapeEval, V: pulp::Simd> LaneSet for Trains<'_, 'b, S, V> {
@@ -336,7 +343,7 @@ impl<'b, S: ShapeEval, V: pulp::Simd> LaneSet for Trains<'_, 'b, S, V> {
     fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics<L>) -> bool {
         let g: &TrainGroup<'b> = self.g;
         let d = &mut self.d;
-        let input = &g.inputs[g.order[k]];
+        let input = g.slice.input(k);
         let index = input.train.expect("a train slice holds train scenarios");
         let loads = &g.trains[index];
         d.fill(g, l, k, input, loads);
@@ -355,8 +362,20 @@ impl<'b, S: ShapeEval, V: pulp::Simd> LaneSet for Trains<'_, 'b, S, V> {
     }
 
     fn modal_state(&self, l: usize) -> Vec<f64> {
-        let n = self.g.model.modes();
+        let n = self.g.slice.model.modes();
         super::driver::lane_state(&self.d.q[..n], &self.d.qd[..n], l)
+    }
+
+    /// Lane `l`'s modes and points (a train shows no vehicle and no contacts); a step that
+    /// blew up is not shown (the scalar train stepper stopped before it).
+    fn observe(&mut self, l: usize, finite: bool, watch: &mut dyn Watch) {
+        if !finite {
+            return;
+        }
+        let (d, v) = (&self.d, &mut self.view);
+        v.structure(l, &d.q, &d.qd, &d.wpoint);
+        let omega = &self.g.slice.model.omega;
+        v.show(watch, d.clock.time[l], d.clock.step[l], omega, 1);
     }
 }
 
@@ -435,8 +454,8 @@ fn step_exact<V: pulp::Simd>(
     d: &mut ExactTrainLanes,
     acc: &mut LaneMetrics<L>,
 ) -> Mask {
-    let n = g.model.modes();
-    d.clock.tick(g.settings.newmark.dt);
+    let n = g.slice.model.modes();
+    d.clock.tick(g.slice.settings.newmark.dt);
     let s = d.speed * d.clock.time;
     for l in 0..W {
         if let (true, Some(t)) = (d.clock.live[l], d.tables[l]) {
@@ -460,7 +479,15 @@ fn step_exact<V: pulp::Simd>(
         qdd: &d.qdd,
         correction: &d.row[n..],
     };
-    record_step(simd, g.points, n, state, &mut d.wpoint, &mut d.apoint, acc)
+    record_step(
+        simd,
+        g.slice.points,
+        n,
+        state,
+        &mut d.wpoint,
+        &mut d.apoint,
+        acc,
+    )
 }
 
 /// The slice and its exact-integrator lanes.
@@ -468,6 +495,7 @@ struct ExactTrains<'a, 'b, V> {
     simd: V,
     g: &'a TrainGroup<'b>,
     d: ExactTrainLanes<'b>,
+    view: LaneView,
 }
 
 impl<'b, V: pulp::Simd> LaneSet for ExactTrains<'_, 'b, V> {
@@ -480,19 +508,19 @@ impl<'b, V: pulp::Simd> LaneSet for ExactTrains<'_, 'b, V> {
     fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics<L>) -> bool {
         let g: &TrainGroup<'b> = self.g;
         let d = &mut self.d;
-        let input = &g.inputs[g.order[k]];
+        let input = g.slice.input(k);
         let index = input.train.expect("a train slice holds train scenarios");
         let loads: &'b TrainLoads = &g.trains[index];
         let Some(table) = loads.position_load.as_deref() else {
             unreachable!("the slice's trains all have position tables")
         };
-        let dt = g.settings.newmark.dt;
+        let dt = g.slice.settings.newmark.dt;
         d.clock.start(l, k, input.steps);
         d.speed[l] = input.speed;
         d.tables[l] = Some(table);
         d.taps[l] = input.taps();
         let zeta = input.damping_ratio;
-        for (i, &w) in g.model.omega.iter().enumerate() {
+        for (i, &w) in g.slice.model.omega.iter().enumerate() {
             let r = ModalRecurrence::new(w, zeta, dt);
             let c = &mut d.recurrence[i];
             (c.a[l], c.b[l], c.c[l], c.d[l]) = (r.a, r.b, r.c, r.d);
@@ -504,7 +532,7 @@ impl<'b, V: pulp::Simd> LaneSet for ExactTrains<'_, 'b, V> {
             d.qdd[i][l] = 0.0;
         }
         ExactTrainLanes::read_row(&mut d.row, l, table, &d.taps[l], 0.0);
-        for i in 0..g.model.modes() {
+        for i in 0..g.slice.model.modes() {
             d.load[i][l] = d.row[i][l];
         }
         for w in &mut d.wpoint {
@@ -526,7 +554,40 @@ impl<'b, V: pulp::Simd> LaneSet for ExactTrains<'_, 'b, V> {
     }
 
     fn modal_state(&self, l: usize) -> Vec<f64> {
-        let n = self.g.model.modes();
+        let n = self.g.slice.model.modes();
         super::driver::lane_state(&self.d.q[..n], &self.d.qd[..n], l)
+    }
+
+    /// Lane `l`'s modes and points, and a moving force's contacts (a train shows none): the
+    /// axles' positions, the shapes there and the forces. A step that blew up is not shown.
+    fn observe(&mut self, l: usize, finite: bool, watch: &mut dyn Watch) {
+        if !finite {
+            return;
+        }
+        let (g, d, v) = (&self.g.slice, &self.d, &mut self.view);
+        let (model, k) = (g.model, d.clock.scenario[l]);
+        let input = g.input(k);
+        let index = input.train.expect("a train slice holds train scenarios");
+        let forces = crate::stepper::train::recorded_forces(&self.g.trains[index], input);
+        let contacts = if input.vehicle.kind == crate::model::vehicle::VehicleKind::Force {
+            forces.contacts()
+        } else {
+            0
+        };
+        let time = d.clock.time[l];
+        v.contact_x.clear();
+        v.contact_x
+            .extend((0..contacts).map(|c| input.speed * time - forces.offset[c]));
+        v.contact_phi.clear();
+        for c in 0..contacts {
+            let phi = model.shapes_at(v.contact_x[c], forces.rail[c]);
+            v.contact_phi.extend(phi);
+        }
+        v.elevation = vec![0.0; contacts];
+        v.wheels = vec![1.0; contacts];
+        v.force.clear();
+        v.force.extend_from_slice(&forces.force[..contacts]);
+        v.structure(l, &d.q, &d.qd, &d.wpoint);
+        v.show(watch, time, d.clock.step[l], &model.omega, 1);
     }
 }

@@ -1,15 +1,11 @@
-//! The paper's iterative coupling (after Yang & Fonder): alternate between the
-//! car's Newmark equation (given the rail displacements) and the diagonal modal Newmark
-//! equation (given the contact forces) until the modal coordinates stop changing. With one
-//! or two contacts each iteration works in contact space ([`ContactTerms`]), with more it is
-//! one pass over the modes ([`OverTheModes`]): the same iterates, to rounding.
+//! The paper's iterative coupling (after Yang & Fonder) in contact space: its settings, and
+//! the sums over the modes that let an iteration with one or two contacts cost
+//! O(contacts²) ([`ContactTerms`]; the iteration itself: `lockstep::coupling`).
 
-use super::{
-    Coupling, ForceHistory, Scratch, StepSolution, StepTerms, dot, lever_dot, modal_response,
-    prepare_modal,
-};
+#[cfg(test)]
+use super::dot;
 use crate::lanes::Lanes;
-use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS, solve_car_dofs};
+use crate::model::vehicle::MAX_CONTACTS;
 
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Settings {
@@ -19,186 +15,10 @@ pub(crate) struct Settings {
     pub max_iterations: u32,
 }
 
-/// Iterative coupling; `UNILATERAL` selects the contact law at compile time.
-pub(crate) struct Iterative<const UNILATERAL: bool>(pub Settings);
-
 /// The most contacts for which the iteration runs in contact space ([`ContactTerms`]); with
 /// more, its set-up (about 2 nc² sums over the modes) costs as much as the passes over the
 /// modes it saves, and it spills registers: the plate's four contacts ran 25 % slower.
 pub(crate) const CONTACT_SPACE_CONTACTS: usize = 2;
-
-impl<const UNILATERAL: bool> Coupling for Iterative<UNILATERAL> {
-    #[inline]
-    fn solve(
-        &self,
-        t: &StepTerms,
-        q0: &[f64],
-        history: &ForceHistory,
-        active: &mut [bool; MAX_CONTACTS],
-        scratch: &mut Scratch,
-        q1: &mut [f64],
-    ) -> StepSolution {
-        let (n, nc) = (t.n, t.nc);
-        // Predictor: the structure's answer, at the new positions, to the contact forces
-        // extrapolated from the last three steps. The fixed point is the same; the start is
-        // much closer than q0.
-        prepare_modal(t, scratch);
-        // Contact forces extrapolated quadratically in time: the first iterate's
-        // generalized forces g (q⁽⁰⁾ = u + Σ_c D⁻¹φ_c g_c).
-        let mut guess = [0.0; MAX_CONTACTS];
-        for c in 0..nc {
-            guess[c] = 3.0 * history.now[c] - 3.0 * history.old[c] + history.old2[c];
-        }
-        let w = self.0.relaxation;
-        let Scratch {
-            q_k,
-            q_prime,
-            u,
-            dinv_phi,
-        } = scratch;
-        if nc <= CONTACT_SPACE_CONTACTS {
-            let terms = ContactTerms::new(n, nc, t.psi, u, dinv_phi, q0);
-            let rail = terms.rail(nc, &guess);
-            let mut it = InContactSpace {
-                terms,
-                g: guess,
-                rail,
-                nc,
-                w,
-            };
-            let sol = converge::<UNILATERAL, _>(&self.0, t, active, &mut it);
-            // q1 = q′ = u + Σ_c D⁻¹φ_c F_c.
-            modal_response(n, nc, u, dinv_phi, &sol.force, q1);
-            sol
-        } else {
-            modal_response(n, nc, u, dinv_phi, &guess, q_k);
-            // Rail terms ψ_c · q⁽ᵏ⁾ (the rail displacement, plus its rate with a damper).
-            let mut rail = [0.0; MAX_CONTACTS];
-            for (c, rc) in rail.iter_mut().enumerate().take(nc) {
-                *rc = dot(&t.psi[c * n..(c + 1) * n], &q_k[..n]);
-            }
-            let mut it = OverTheModes {
-                t,
-                q0,
-                u,
-                dinv_phi,
-                q_k,
-                q_prime,
-                rail,
-                w,
-            };
-            let sol = converge::<UNILATERAL, _>(&self.0, t, active, &mut it);
-            q1[..n].copy_from_slice(&it.q_prime[..n]);
-            sol
-        }
-    }
-}
-
-/// The structure's side of an iteration: the rail terms of the iterate, and at the car's
-/// forces F the convergence norms ‖q′ − q⁽ᵏ⁾‖², ‖q′ − q0‖², ‖q′‖² with the relaxed next
-/// iterate q⁽ᵏ⁺¹⁾ = q⁽ᵏ⁾ + w (q′ − q⁽ᵏ⁾).
-trait Iterates {
-    fn rail(&self) -> [f64; MAX_CONTACTS];
-    fn relax(&mut self, force: &[f64; MAX_CONTACTS]) -> (f64, f64, f64);
-}
-
-/// Iterates until the test passes or `max_iterations`.
-#[inline(always)]
-fn converge<const UNILATERAL: bool, I: Iterates>(
-    s: &Settings,
-    t: &StepTerms,
-    active: &mut [bool; MAX_CONTACTS],
-    it: &mut I,
-) -> StepSolution {
-    let mut iterations = 0;
-    loop {
-        iterations += 1;
-        let (y, force, car_ok) = car_solve::<UNILATERAL>(t, &it.rail(), active);
-        let (diff2, step2, norm2) = it.relax(&force);
-        // NaN compares false: a blown-up iteration never counts as converged.
-        let converged =
-            car_ok && diff2.sqrt() <= s.tolerance * (step2.sqrt() + s.floor * norm2.sqrt());
-        if converged || iterations >= s.max_iterations {
-            return StepSolution {
-                y,
-                force,
-                iterations,
-                converged,
-            };
-        }
-    }
-}
-
-/// The iterate as its generalized forces g (q⁽ᵏ⁾ = u + Σ_c D⁻¹φ_c g_c).
-struct InContactSpace {
-    terms: ContactTerms,
-    g: [f64; MAX_CONTACTS],
-    rail: [f64; MAX_CONTACTS],
-    nc: usize,
-    w: f64,
-}
-
-impl Iterates for InContactSpace {
-    #[inline(always)]
-    fn rail(&self) -> [f64; MAX_CONTACTS] {
-        self.rail
-    }
-
-    #[inline(always)]
-    fn relax(&mut self, force: &[f64; MAX_CONTACTS]) -> (f64, f64, f64) {
-        let norms;
-        (norms, self.rail) = self.terms.relax(self.nc, &mut self.g, force, self.w);
-        norms
-    }
-}
-
-/// The iterate over the modes, one pass an iteration (more contacts than
-/// [`CONTACT_SPACE_CONTACTS`]).
-struct OverTheModes<'a> {
-    t: &'a StepTerms<'a>,
-    q0: &'a [f64],
-    u: &'a [f64],
-    dinv_phi: &'a [f64],
-    q_k: &'a mut [f64],
-    q_prime: &'a mut [f64],
-    rail: [f64; MAX_CONTACTS],
-    w: f64,
-}
-
-impl Iterates for OverTheModes<'_> {
-    #[inline(always)]
-    fn rail(&self) -> [f64; MAX_CONTACTS] {
-        self.rail
-    }
-
-    /// One pass over the modes: q′ = u + Σ_c D⁻¹φ_c F_c, the norms, the relaxed next
-    /// iterate and its rail terms.
-    #[inline(always)]
-    fn relax(&mut self, force: &[f64; MAX_CONTACTS]) -> (f64, f64, f64) {
-        let (n, nc) = (self.t.n, self.t.nc);
-        let (mut diff2, mut step2, mut norm2) = (0.0, 0.0, 0.0);
-        let mut next_rail = [0.0; MAX_CONTACTS];
-        for i in 0..n {
-            let mut qp = self.u[i];
-            for c in 0..nc {
-                qp += self.dinv_phi[c * n + i] * force[c];
-            }
-            self.q_prime[i] = qp;
-            let d = qp - self.q_k[i];
-            let e = qp - self.q0[i];
-            diff2 += d * d;
-            step2 += e * e;
-            norm2 += qp * qp;
-            let qn = self.q_k[i] + self.w * d;
-            self.q_k[i] = qn;
-            for c in 0..nc {
-                next_rail[c] += self.t.psi[c * n + i] * qn;
-            }
-        }
-        self.rail = next_rail;
-        (diff2, step2, norm2)
-    }
-}
 
 /// The iterative coupling in contact space (up to [`CONTACT_SPACE_CONTACTS`]). With
 /// u = D⁻¹ rq and e = u − q0, every iterate of the structure is q⁽ᵏ⁾ = u + Σ_c D⁻¹φ_c g_c
@@ -222,6 +42,7 @@ pub(crate) struct ContactTerms<T = f64> {
     pub ee: T,
 }
 
+#[cfg(test)]
 impl ContactTerms<f64> {
     /// The sums over the modes (`psi` and `dinv_phi` contact-major, n per contact), each in
     /// mode order from −0 (as `Iterator::sum`).
@@ -344,58 +165,6 @@ impl<T: Lanes> ContactTerms<T> {
         }
         sum
     }
-}
-
-/// The car's Newmark equation with the rail terms held fixed:
-/// (a0 M + Σ_active g_c l_c l_cᵀ) y = rhs − Σ_active l_c (r_c − rail_c).
-/// With the unilateral law the active set is found by trial (a contact is active when its
-/// force is compressive); returns false if that search does not settle.
-#[inline(always)]
-fn car_solve<const UNILATERAL: bool>(
-    t: &StepTerms,
-    rail: &[f64; MAX_CONTACTS],
-    active: &mut [bool; MAX_CONTACTS],
-) -> ([f64; MAX_DOFS], [f64; MAX_CONTACTS], bool) {
-    let trials = if UNILATERAL { 2 * t.nc + 2 } else { 1 };
-    let mut y = [0.0; MAX_DOFS];
-    let mut force = [0.0; MAX_CONTACTS];
-    for _ in 0..trials {
-        let mut a = [[0.0; MAX_DOFS]; MAX_DOFS];
-        for (k, row) in a.iter_mut().enumerate() {
-            row[k] = t.car_diag[k];
-        }
-        let mut b = t.car_rhs;
-        for c in 0..t.nc {
-            if UNILATERAL && !active[c] {
-                continue;
-            }
-            let l = &t.lever[c];
-            for p in 0..t.dofs {
-                for q in 0..t.dofs {
-                    a[p][q] += t.g[c] * l[p] * l[q];
-                }
-                b[p] -= l[p] * (t.r[c] - rail[c]);
-            }
-        }
-        y = solve_car_dofs(t.dofs, a, b);
-        let mut settled = true;
-        for c in 0..t.nc {
-            let f = t.g[c] * lever_dot(&t.lever[c], &y) - rail[c] + t.r[c];
-            if UNILATERAL {
-                // Compression is F ≤ 0 (the spring pushes the rail down).
-                let now_active = f <= 0.0;
-                settled &= now_active == active[c];
-                active[c] = now_active;
-                force[c] = if now_active { f } else { 0.0 };
-            } else {
-                force[c] = f;
-            }
-        }
-        if settled {
-            return (y, force, true);
-        }
-    }
-    (y, force, false)
 }
 
 #[cfg(test)]
