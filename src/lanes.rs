@@ -1,8 +1,8 @@
 //! Lanes: one f64 quantity of several scenarios at once, with element-wise arithmetic.
 //!
-//! [`Lanes`] is what the physics written once for both CPU engines asks of a number: `f64`
-//! is one lane (the scalar steppers, W = 1), [`L`] eight (the lockstep engine, W = 8: one
-//! AVX-512 register or two AVX2 ones). Whole-lane expressions on local values are what the
+//! [`Lanes`] is what code generic over the lane count asks of a number: `f64` is one lane
+//! (W = 1: the static references, the unit tests of the contact-space sums), [`L`] eight
+//! (the lockstep engine, W = 8: one AVX-512 register or two AVX2 ones). Whole-lane expressions on local values are what the
 //! compiler turns into vector instructions; each lane's result is the scalar expression's,
 //! operation for operation, so both widths give the same bits.
 

@@ -26,7 +26,7 @@ fn prescribed_solve(s: u32) -> Solution {
 // front first, so those that have left are a prefix, and the window only moves forward.
 var<private> train_lo: u32;
 
-// A train (as the CPU's simulate_train): the forces of the contacts on the structure,
+// A train (as the CPU's train lanes, src/stepper/lockstep/train.rs): the forces of the contacts on the structure,
 // q1 = D⁻¹ (rq + Σ_c φ_c F_c). Train table k: [offset, count] at TRAIN_TABLE + 2k, then
 // offsets, rails and forces of its contacts.
 fn train_solve(s: u32, time: real) -> Solution {

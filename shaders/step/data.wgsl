@@ -39,7 +39,7 @@ const TRAIN: bool = {{TRAIN}};
 // in the model buffer.
 const EXACT: bool = {{EXACT}};
 // A train of sprung vehicles (model::sprung: any number of vehicles, DOFs and wheels)
-// instead of the car: the sprung_* functions below, as the CPU's simulate_sprung.
+// instead of the car: the sprung_* functions below, as the CPU's sprung lanes (src/stepper/lockstep/sprung.rs).
 const SPRUNG: bool = {{SPRUNG}};
 // A track profile (its table per scenario in `profile`); false: the smooth track.
 const ROUGH: bool = {{ROUGH}};

@@ -1,5 +1,5 @@
-// Prescribed loads under the exact integrator (src/stepper/recurrence.rs and
-// src/stepper/train.rs `simulate_train_exact`): the step's modal loads and the effects'
+// Prescribed loads under the exact integrator (src/stepper/recurrence.rs and the CPU's
+// exact train lanes, src/stepper/lockstep/train.rs): the step's modal loads and the effects'
 // corrections from a position table at s = v t, then each mode's exact step for a load
 // linear over it.
 

@@ -48,9 +48,8 @@ impl Newmark {
         self.a1 * x + self.a4 * v + self.a5 * a
     }
 
-    /// Advances (x0, ẋ0, ẍ0) to t1 given x1: returns (ẋ1, ẍ1). Written once for every
-    /// engine: `T` is f64 in the scalar steppers and a vector of lanes in the lockstep
-    /// engine, each lane the same operations in the same order.
+    /// Advances (x0, ẋ0, ẍ0) to t1 given x1: returns (ẋ1, ẍ1). `T`: f64, or a vector of
+    /// lanes (the lockstep engine), each lane the same operations in the same order.
     #[inline(always)]
     pub fn update<T>(&self, x0: T, v0: T, a0: T, x1: T) -> (T, T)
     where

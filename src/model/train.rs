@@ -307,22 +307,9 @@ pub struct PositionLoad {
 }
 
 impl PositionLoad {
-    /// The row `taps` read at position `s` ≥ 0 into `out` (`width` values): a train's own
-    /// table at its front, or a moving force's axles on the unit force's.
-    #[inline(always)]
-    pub fn lookup(&self, taps: &Taps, s: f64, out: &mut [f64]) {
-        self.interpolate_taps(
-            taps,
-            s,
-            |j, v, first| {
-                if first { out[j] = v } else { out[j] += v }
-            },
-        );
-    }
-
     /// Value j of the row at position `s` ≥ 0, linear between nodes (0 past the table),
     /// given to `put(j, value)` for every j < `width`: each tap of `interpolate_taps`, for
-    /// the scalar `lookup` and each lane's row in the lockstep engine, the same operations.
+    /// each lane's row in the lockstep engine.
     #[inline(always)]
     pub fn interpolate(&self, s: f64, mut put: impl FnMut(usize, f64)) {
         let u = s / self.ds;

@@ -7,8 +7,9 @@
 //! so a mode advances by eight multiply-adds whatever ωΔt is: the only error is that of
 //! sampling the load (it is exact for a load that is piecewise linear between samples),
 //! and the step is unconditionally stable. q̈ follows from the equation itself.
-//! Written once for every engine: `T` is f64 in the scalar stepper and a vector of lanes
-//! in the lockstep engine (each lane its own ζ), with the same operations in the same order.
+//! Generic over the number type: the coefficients are computed in f64 (for the GPU kernel
+//! too), and the lockstep engine advances its lanes (each lane its own ζ) by the same
+//! expressions.
 
 /// The eight coefficients of one mode's step (unit modal mass).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -151,8 +151,8 @@ pub(crate) fn vehicle_of(train: &SprungTrain, c: usize) -> usize {
 /// The coupled method's system over the m wheels [lo, lo + m) on the structure, solved
 /// into `zb`: (I + P − P H) z = Ψᵀu + P f0, with `pmat` = P (m × m, filled), `psi_u(i)` =
 /// ψ·u of the i-th of them, `f0(c)` and `h(d, k)` = H between wheel d and the k-th wheel
-/// of its vehicle, whose wheels are `vehicle(d)` = (first, count). False if singular. Both
-/// engines call it (the lockstep one lane by lane), so that they keep the same bits.
+/// of its vehicle, whose wheels are `vehicle(d)` = (first, count). False if singular. The
+/// lockstep engine calls it lane by lane.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn solve_coupled_system(

@@ -1,14 +1,13 @@
-//! A train of moving axle loads: prescribed forces, any number of axles, no coupling.
+//! The loads of the sweep's trains of moving axle loads (prescribed forces, any number of
+//! axles, no coupling; stepped in lockstep, `lockstep::train`), prepared once per sweep.
 //!
-//! Each step is one diagonal modal Newmark solve, q1 = D⁻¹ (rq + Σ_c φ_c F_c), summed over
-//! the contacts on the structure only. The contacts are sorted front first, so those on the
-//! structure at time t (v t − L ≤ offset ≤ v t) are one contiguous window [lo, hi) whose ends
-//! only move forward: contacts before or after the structure cost nothing.
-//!
-//! Under the exact integrator (`simulate_train_exact`) a step reads the train's modal load
-//! and the effects' static correction from its position table at s = v t (the table made
-//! once per sweep by [`train_loads`], shared by every speed) and advances each mode by its
-//! exact recurrence: no shape is evaluated in the time loop.
+//! Under Newmark each step is one diagonal modal solve, q1 = D⁻¹ (rq + Σ_c φ_c F_c), summed
+//! over the contacts on the structure only: the contacts are sorted front first, so those
+//! on the structure at time t (v t − L ≤ offset ≤ v t) are one contiguous window [lo, hi)
+//! whose ends only move forward. Under the exact integrator a step reads the train's modal
+//! load and the effects' static correction from its position table at s = v t
+//! ([`position_load`], made once per sweep by [`train_loads`], shared by every speed) and
+//! advances each mode by its exact recurrence: no shape is evaluated in the time loop.
 
 use super::TrackedPoints;
 use crate::alloc::padded;
@@ -70,8 +69,8 @@ pub fn node_spacing(slowest_speed: f64, dt: f64, reach: f64, width: usize) -> f6
 
 /// The table of `loads` on `model` at node spacing `ds`: at s_k = k·ds, the modal loads
 /// Σ F_c φ_i(s_k − x_c) and the effects' corrections Σ F_c R_j(s_k − x_c), summed over the
-/// contacts then on the structure (x_c ≤ s_k ≤ x_c + L) front first, as `simulate_train`
-/// sums them; from the train's front at 0 to past its last contact's leaving.
+/// contacts then on the structure (x_c ≤ s_k ≤ x_c + L) front first, as the Newmark step
+/// sums them (`lockstep::train`); from the train's front at 0 to past its last contact's leaving.
 pub fn position_load(
     model: &ModalModel,
     points: &TrackedPoints,

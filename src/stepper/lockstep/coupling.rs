@@ -1,8 +1,12 @@
-//! The coupling solvers of the lockstep engine, one per scalar one (`iterative.rs`,
-//! `coupled.rs`, the force model), each lane computed with the scalar solver's operations
-//! in the scalar solver's order. The iterative one carries a per-lane convergence mask:
-//! the group iterates while any lane does, and a lane that has converged keeps the
-//! solution of its own last iteration.
+//! The coupling solvers of the lockstep engine: the paper's iterative coupling (after Yang &
+//! Fonder: the car's Newmark equation given the rail displacements, and the diagonal modal
+//! one given the contact forces, alternated until the modal coordinates stop changing; in
+//! contact space with one or two contacts, `contact_space::ContactTerms`, else one pass
+//! over the modes an iteration), the exact coupled step (the modal coordinates eliminated,
+//! q = u + D⁻¹ Φ F: a ≤ 4×4 Schur complement in the forces and a ≤ 3×3 car system, as
+//! `stepper::coupled` derives it), and the force model (the forces given). The iterative
+//! one carries a per-lane convergence mask: the group iterates while any lane does, and a
+//! lane that has converged keeps the solution of its own last iteration.
 
 use nalgebra::Matrix4;
 
@@ -89,8 +93,8 @@ impl<const UNILATERAL: bool> LaneCoupling for Iterative<UNILATERAL> {
     }
 }
 
-/// The contact-space sums of the iterative coupling over lanes (`iterative::ContactTerms`,
-/// each lane's in the scalar engine's order), and u = D⁻¹ rq and D⁻¹φ_c into the rows (for
+/// The contact-space sums of the iterative coupling over lanes (`contact_space::ContactTerms`,
+/// each lane's sums in mode order), and u = D⁻¹ rq and D⁻¹φ_c into the rows (for
 /// `modal_state`): two passes per register of lanes, so that each pass keeps its sums in
 /// registers (the fifteen of two contacts at once spill on AVX2's sixteen).
 #[inline(always)]
@@ -161,9 +165,8 @@ fn contact_terms<V: pulp::Simd, const NC: usize>(
     t
 }
 
-/// The iterative coupling with `NC` contacts (`iterative::Iterative::solve`, lane by lane):
-/// in contact space up to `CONTACT_SPACE_CONTACTS`, else one pass over the modes an
-/// iteration, as the scalar engine chooses.
+/// The iterative coupling with `NC` contacts: in contact space up to
+/// `CONTACT_SPACE_CONTACTS`, else one pass over the modes an iteration.
 #[inline(always)]
 fn iterative_solve<const UNILATERAL: bool, const NC: usize, S: ShapeEval, V: pulp::Simd>(
     s: &crate::stepper::IterativeSettings,
@@ -551,9 +554,9 @@ fn car_solve<const UNILATERAL: bool, S: ShapeEval>(
     (y, force, ok)
 }
 
-/// The exact coupled step over lanes (`coupled::Coupled`): the Schur complement's entries
-/// for all lanes at once, then each lane's ≤ 4×4 LU and active-set trials as the scalar
-/// solver does them.
+/// The exact coupled step over lanes: the Schur complement's entries for all lanes at
+/// once, then each lane's ≤ 4×4 LU and active-set trials (the unilateral law) lane by
+/// lane.
 pub(crate) struct Coupled<const UNILATERAL: bool>;
 
 impl<const UNILATERAL: bool> LaneCoupling for Coupled<UNILATERAL> {

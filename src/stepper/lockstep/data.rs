@@ -1,7 +1,7 @@
 //! The lockstep engine's Model and Data: what a group of scenarios shares (read-only), and
 //! the per-scenario state with a trailing lane axis (`[f64; W]` per quantity), as the GPU
-//! kernel holds its scenarios. A lane is filled from one `ScenarioInput` exactly as the
-//! scalar stepper sets up its scenario, so that the two agree bit for bit.
+//! kernel holds its scenarios. A lane is filled from its own `ScenarioInput` alone, so that
+//! a scenario's numbers do not depend on its lane or its neighbours.
 
 use super::driver::Clock;
 use super::{L, W};
@@ -173,8 +173,8 @@ impl LaneData {
         }
     }
 
-    /// Puts scenario `input` (the group's `scenario`-th) into lane `l`, in the state the
-    /// scalar stepper starts from: the car in equilibrium on the rigid ramp, the structure
+    /// Puts scenario `input` (the group's `scenario`-th) into lane `l`, in its start
+    /// state: the car in equilibrium on the rigid ramp, the structure
     /// at rest (its acceleration from the wheel loads), the contact forces static.
     pub fn fill<S: ShapeEval>(
         &mut self,

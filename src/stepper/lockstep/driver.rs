@@ -39,7 +39,7 @@ impl Clock {
         self.time[l] = 0.0;
     }
 
-    /// Every live lane on to its next step (time = step · dt, as the scalar steppers count).
+    /// Every live lane on to its next step (time = step · dt, not a running sum).
     #[inline(always)]
     pub fn tick(&mut self, dt: f64) {
         for l in 0..W {

@@ -22,8 +22,7 @@ pub fn dot_shared(a: &[f64], b: &[L]) -> L {
     s
 }
 
-/// Each tracked row · q per lane, `rows` row-major with `n` columns (the scalar steppers'
-/// `point_deflections`). Rows by `chunks_exact`, not index ranges: a range's bounds checks
+/// Each tracked row · q per lane, `rows` row-major with `n` columns. Rows by `chunks_exact`, not index ranges: a range's bounds checks
 /// and set-up cost as much as an 8-mode sum's arithmetic. (A model has at least one mode,
 /// validated; the max(1) only keeps `chunks_exact` from panicking.)
 #[inline(always)]
@@ -33,7 +32,7 @@ pub fn point_sums(rows: &[f64], n: usize, q: &[L], out: &mut [L]) {
     }
 }
 
-/// The Newmark history terms over lanes as the scalar steppers form them, with a0 … a5
+/// The Newmark history terms over lanes (`Newmark::velocity_history`, `inertia_history`), with a0 … a5
 /// splat once (per step), on the instruction set's registers (`L::lanewise`: the loops
 /// over the modes that call these stay one mode at a time, all lanes in registers).
 pub(crate) struct History<V: pulp::Simd> {

@@ -3,9 +3,10 @@
 //! scenarios), compiled for the widest instruction set the CPU has (AVX-512, else AVX2 +
 //! FMA, else scalar) and chosen at run time through `pulp`.
 //!
-//! - Every lane computes what the scalar stepper (`stepper::simulate`) computes for its
-//!   scenario, with the same operations in the same order, so the two engines agree bit
-//!   for bit (no fused multiply-adds are formed: Rust does not contract floating point).
+//! - Every lane computes its own scenario with the same operations in the same order,
+//!   whatever its neighbours and whatever the instruction set (no fused multiply-adds are
+//!   formed: Rust does not contract floating point), so a scenario's numbers are the same
+//!   bit for bit alone or beside others, on vector or on scalar instructions (tested).
 //! - The iterative coupling iterates while any lane has not converged; a converged lane
 //!   keeps its own solution (a per-lane mask).
 //! - **Lane refill:** when a lane's scenario ends (its window, or a blow-up), the next
@@ -16,13 +17,13 @@
 //!   not; a train of axle loads; or a sprung train's shape): `Layout`. The driver
 //!   (`backend::cpu`) groups a batch and runs each group's slices on the thread pool.
 //!
-//! The engine serves the paper's car, the oscillator, the rigid car with roll and the
-//! force model, on every structure and track, with both couplings and both contact laws
-//! (the single-vehicle stepper's whole domain); trains of moving axle loads (`train.rs`:
-//! the train steppers', under Newmark and under the exact integrator); and sprung vehicles, trains and consists of them (`sprung.rs`: the
-//! sprung stepper's). An observed scenario (`history`, `run --histories`: every step
-//! recorded) runs on the scalar steppers with its observer, as does a sprung vehicle of
-//! over 16 DOFs (which that stepper flags).
+//! The engine runs every scenario: the paper's car, the oscillator, the rigid car with roll
+//! and the force model, on every structure and track, with both couplings and both contact
+//! laws (`step.rs`, `coupling.rs`); trains of moving axle loads (`train.rs`, under Newmark
+//! and under the exact integrator); and sprung vehicles, trains and consists of them
+//! (`sprung.rs`; a vehicle of over 16 DOFs is flagged at its lane's start). An observed
+//! scenario (`history`, `run --histories`) is shown to its observer from its lane after
+//! every step (`observe.rs`), in the pass that computes its row.
 
 mod coupling;
 mod data;
@@ -432,7 +433,7 @@ impl<S: ShapeEval, C: LaneCoupling, V: pulp::Simd> LaneSet for CarLanes<'_, '_, 
         driver::lane_state(&self.d.q[..self.m.n], &self.d.qd[..self.m.n], l)
     }
 
-    /// Lane `l` as the scalar car stepper showed it: its contacts, the profile under them,
+    /// Lane `l` as its observer sees it: its contacts, the profile under them,
     /// the shapes there (evaluated here at the start, where the step has not yet), the
     /// car's DOFs, the forces and the points.
     fn observe(&mut self, l: usize, _finite: bool, watch: &mut dyn Watch) {

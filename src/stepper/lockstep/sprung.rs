@@ -1,15 +1,15 @@
-//! Sprung vehicles and trains of them in lockstep: `stepper::sprung::simulate_sprung`, one
-//! scenario per lane. The lanes of a slice share the train's shape ([`SprungShape`]: its
+//! Sprung vehicles and trains of them in lockstep (`stepper::sprung`: the vehicles' terms),
+//! one scenario per lane. The lanes of a slice share the train's shape ([`SprungShape`]: its
 //! vehicles' DOFs and wheels, the wheels' rail lines, dampers or not); each lane has its
 //! own vehicles' parameters (and so its own Â⁻¹, a_c and H), speed, track and window of
 //! wheels on the structure.
 //!
-//! Every lane does the scalar stepper's operations in its order. A wheel off that lane's
+//! Every lane does its own scenario's operations in their order. A wheel off that lane's
 //! structure, or a vehicle that has not reached it yet, is masked: its sums are left alone
-//! (not added zeros) and its state kept, so that the two engines agree bit for bit. The
-//! coupled method's small system over the wheels on the structure is filled with whole-lane
-//! products and then solved lane by lane by the scalar stepper's own elimination
-//! (`stepper::solve_coupled_system`): each lane's pivots are its own.
+//! (not added zeros) and its state kept, so that a scenario's numbers do not depend on its
+//! neighbours. The coupled method's small system over the wheels on the structure is filled
+//! with whole-lane products and then solved lane by lane (`stepper::solve_coupled_system`):
+//! each lane's pivots are its own.
 
 use super::Slice;
 use super::driver::{Clock, LaneSet, drive};
@@ -32,7 +32,7 @@ pub struct SprungShape {
     pub vehicles: Vec<VehicleBlock>,
     /// Each wheel's rail line.
     pub rail: Vec<usize>,
-    /// Contact dampers present (the scalar stepper's `DAMPED`).
+    /// Contact dampers present.
     pub damped: bool,
 }
 
@@ -143,7 +143,7 @@ struct SprungLanes {
     lever: Vec<L>,
     a: Vec<L>,
     h: Vec<L>,
-    /// The lanes the wheel is on the structure in (the scalar stepper's window [lo, hi)).
+    /// The lanes the wheel is on the structure in (a window [lo, hi): the wheels are front first).
     on: Vec<Mask>,
     active: Vec<Mask>,
     // --- modal ---
@@ -253,8 +253,8 @@ impl SprungLanes {
     }
 }
 
-/// The slice, its shapes and index, and its lanes; `COUPLED` as in the scalar stepper
-/// (decided once per slice). The dampers are the shape's flag, tested once per wheel and
+/// The slice, its shapes and index, and its lanes; `COUPLED`: the coupled method, else the
+/// iterative one (decided once per slice). The dampers are the shape's flag, tested once per wheel and
 /// step: fewer copies of the time loop keep the build lean.
 struct Sprung<'a, 'b, S, V, const COUPLED: bool> {
     simd: V,
@@ -304,8 +304,7 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
         &self.d.clock
     }
 
-    /// The slice's k-th scenario into lane `l`, in the state the scalar stepper starts
-    /// from: the vehicles in equilibrium on rigid ground (y measured from it), the
+    /// The slice's k-th scenario into lane `l`, in its start state: the vehicles in equilibrium on rigid ground (y measured from it), the
     /// structure at rest with the static loads of the wheels at x ≤ 0.
     fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics<L>) -> bool {
         let (g, shapes, ix, d) = (self.g, self.shapes, &self.ix, &mut self.d);
@@ -420,7 +419,7 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
         super::driver::lane_state(&self.d.q[..n], &self.d.qd[..n], l)
     }
 
-    /// Lane `l` as the scalar sprung stepper showed it: every wheel's position and the
+    /// Lane `l` as its observer sees it: every wheel's position and the
     /// profile under it, the shapes of the wheels on the structure (0 off it; at the start
     /// those at x ≤ 0, evaluated here), the first vehicle's DOFs (absolute: y + y_eq) and
     /// accelerations, the forces and the points. A lane flagged at its start shows nothing.
@@ -464,7 +463,7 @@ impl<S: ShapeEval, V: pulp::Simd, const COUPLED: bool> LaneSet for Sprung<'_, '_
 }
 
 /// Wheel c's force from the rail terms z of the wheels on the structure, per lane
-/// (`stepper::sprung::wheel_force`): F_c = f0_c + Σ_{d∈v} H_cd z_d − z_c.
+/// F_c = f0_c + Σ_{d∈v} H_cd z_d − z_c.
 #[inline(always)]
 fn wheel_force(shape: &SprungShape, ix: &Index, d: &SprungLanes, c: usize) -> L {
     let b = &shape.vehicles[ix.owner[c]];
@@ -482,7 +481,7 @@ fn both(a: &Mask, b: &Mask) -> Mask {
     std::array::from_fn(|l| a[l] && b[l])
 }
 
-/// Advances every live lane one step, in the scalar stepper's order; returns which lanes'
+/// Advances every live lane one step; returns which lanes'
 /// states are finite.
 #[inline(always)]
 fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
@@ -503,7 +502,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     d.clock.tick(newmark.dt);
     let live = d.clock.live;
     let front = d.speed * d.clock.time;
-    // The vehicles that have reached the structure (the scalar `entered`: a prefix, the
+    // The vehicles that have reached the structure (a prefix, the
     // wheels being sorted front first), and each lane's window [lo, hi) of wheels on it.
     let mut vehicles = 0;
     for (v, b) in shape.vehicles.iter().enumerate() {
@@ -522,7 +521,6 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
         let o = d.offset[c];
         let mut on = [false; W];
         for l in 0..W {
-            // Off the far end once offset < v t − L (the scalar test, negated).
             on[l] = live[l] && o[l] <= front[l] && o[l] >= front[l] - length;
             if on[l] {
                 lo[l] = lo[l].min(c);
@@ -609,7 +607,8 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
                 });
             }
         } else {
-            // The scalar stepper's `+ 0.0` where there is no damper term.
+            // ψ = g φ + 0 where there is no damper term: the +0 turns a −0 product into
+            // +0, as ψ has always been formed here (the results' bits).
             let zero = simd.splat_f64s(0.0);
             for (ps, p) in psi.iter_mut().zip(phi) {
                 *ps = L::lanewise::<V, 2>([&gc, p], |[gc, p]| add(mul(gc, p), zero));
@@ -757,9 +756,9 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     finite
 }
 
-/// The coupled method (`stepper::sprung::coupled_rail_terms`): P and Ψᵀu over the wheels
+/// The coupled method: P and Ψᵀu over the wheels
 /// [ulo, uhi) on in some lane as whole-lane products, then each lane's system over its own
-/// window [lo, hi) solved by the scalar elimination. Writes z; a singular lane's
+/// window [lo, hi) solved lane by lane (`stepper::solve_coupled_system`). Writes z; a singular lane's
 /// `converged` is false.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -818,7 +817,7 @@ fn coupled_rail_terms(
     }
 }
 
-/// The iterative method (`stepper::sprung::iterative_rail_terms`) with a per-lane
+/// The iterative method (the single car's predictor and convergence test) with a per-lane
 /// convergence mask: the lanes with wheels on the structure iterate while any of them has
 /// not converged; one that has keeps the z and q1 of its own last iteration.
 #[allow(clippy::too_many_arguments)]

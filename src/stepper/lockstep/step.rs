@@ -1,7 +1,7 @@
-//! One time step of every lane, as a plain list of calls in the scalar stepper's order
-//! (`stepper::simulate`): history terms, contact terms, the coupling solve, the Newmark
-//! update, the tracked points, the metrics. Each line is a whole-lane expression whose
-//! lanes are the scalar expression, operation for operation.
+//! One time step of every lane, as a plain list of calls: history terms, contact terms, the
+//! coupling solve, the Newmark update, the tracked points, the metrics (the GPU kernel's
+//! stages, in the same order: `shaders/step/`). Each line is a whole-lane expression, every
+//! lane the same operations in the same order.
 
 use super::coupling::{LaneCoupling, LaneSolution};
 use super::data::{LaneData, LaneModel};
@@ -13,7 +13,7 @@ use crate::model::vehicle::{MAX_CONTACTS, MAX_DOFS};
 use crate::stepper::correct_moments;
 
 /// Each lane's profile r, r′ at its wheel: from its table, 0 where it has none (a smooth
-/// track: the same arithmetic as the scalar stepper's table-less track, whose r and r′ are 0).
+/// track: r = r′ = 0).
 #[inline(always)]
 pub(crate) fn profile_at(tables: &[Option<ProfileTable>; W], x: &L, line: usize) -> (L, L) {
     let (mut r, mut s) = (L::ZERO, L::ZERO);

@@ -1,13 +1,12 @@
-//! Trains of moving axle loads in lockstep: `stepper::train::simulate_train`, one train
-//! scenario per lane, each lane with its own train, speed and window of axles on the
+//! Trains of moving axle loads in lockstep, one train scenario per lane, each lane with its own train, speed and window of axles on the
 //! structure. The forces are given (no coupling): a step is the modal history terms, the
 //! axles' loads and the moments' static correction summed over each lane's window, one
-//! diagonal solve and the Newmark update. Every lane does the scalar stepper's operations
-//! in its order; a lane whose window is shorter than its neighbours' is masked (its sums
-//! are left alone, not added zeros), so the two agree bit for bit.
+//! diagonal solve and the Newmark update. Every lane does its own scenario's operations
+//! in their order; a lane whose window is shorter than its neighbours' is masked (its sums
+//! are left alone, not added zeros), so its numbers do not depend on its neighbours.
 //!
 //! Under the exact integrator (the trains carry their position tables) the lanes are
-//! `ExactTrainLanes`: `stepper::train::simulate_train_exact` a lane, each lane reading its
+//! `ExactTrainLanes`: each lane reading its
 //! own table through its own taps at its own s = v t (a train its own table, a moving force
 //! the unit force's at its axles), then every mode's recurrence on whole lanes.
 
@@ -216,8 +215,7 @@ struct StepEnd<'a> {
     correction: &'a [L],
 }
 
-/// The end of a step of train lanes (either integrator), as the scalar train steppers
-/// record it: the solver counts, the points (the effects with their correction) and the
+/// The end of a step of train lanes (either integrator): the solver counts, the points (the effects with their correction) and the
 /// deck accelerations; returns which lanes' states are finite.
 #[inline(always)]
 fn record_step<V: pulp::Simd>(
@@ -298,7 +296,7 @@ pub(crate) fn run_train_group<S: ShapeEval, V: pulp::Simd>(
     drive(&mut lanes, &mut acc, s.order.len(), s.progress, s.watches())
 }
 
-/// Lane `l`'s start as the scalar train steppers record it: the structure at rest
+/// Lane `l`'s start: the structure at rest
 /// (`wpoint`), and the axle loads, which are constant, once as the contact columns.
 fn record_start<V: pulp::Simd>(
     simd: V,
@@ -337,8 +335,7 @@ impl<'b, S: ShapeEval, V: pulp::Simd> LaneSet for Trains<'_, 'b, S, V> {
         &self.d.clock
     }
 
-    /// The slice's k-th scenario and its train into lane `l`, its start recorded as the
-    /// scalar stepper does (the structure at rest, the axle loads once as the contact
+    /// The slice's k-th scenario and its train into lane `l`, its start recorded (the structure at rest, the axle loads once as the contact
     /// forces).
     fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics<L>) -> bool {
         let g: &TrainGroup<'b> = self.g;
@@ -367,7 +364,7 @@ impl<'b, S: ShapeEval, V: pulp::Simd> LaneSet for Trains<'_, 'b, S, V> {
     }
 
     /// Lane `l`'s modes and points (a train shows no vehicle and no contacts); a step that
-    /// blew up is not shown (the scalar train stepper stopped before it).
+    /// blew up is not shown (the scenario ends there, flagged).
     fn observe(&mut self, l: usize, finite: bool, watch: &mut dyn Watch) {
         if !finite {
             return;
@@ -433,7 +430,7 @@ impl<'a> ExactTrainLanes<'a> {
     }
 
     /// Lane `l` of the step's row: `table` at `s` through `taps`, as
-    /// `simulate_train_exact` reads it.
+    /// each step reads it.
     #[inline(always)]
     fn read_row(row: &mut [L], l: usize, table: &PositionLoad, taps: &Taps, s: f64) {
         table.interpolate_taps(
@@ -503,8 +500,7 @@ impl<'b, V: pulp::Simd> LaneSet for ExactTrains<'_, 'b, V> {
         &self.d.clock
     }
 
-    /// The slice's k-th scenario into lane `l`, its start recorded as
-    /// `simulate_train_exact` records it.
+    /// The slice's k-th scenario into lane `l`, its start recorded.
     fn fill(&mut self, l: usize, k: usize, acc: &mut LaneMetrics<L>) -> bool {
         let g: &TrainGroup<'b> = self.g;
         let d = &mut self.d;
