@@ -76,6 +76,40 @@ impl<V: pulp::Simd> History<V> {
     }
 }
 
+impl<V: pulp::Simd> History<V> {
+    /// The modes' history terms, one mode at a time: the velocity history v into `vq` and
+    /// the effective load a0 q + a2 q̇ + a3 q̈ + c v into `load` (c = 2ζω per mode). Every
+    /// kind of lanes forms them here.
+    #[inline(always)]
+    pub fn modes(&self, q: &[L], qd: &[L], qdd: &[L], c: &[L], vq: &mut [L], load: &mut [L]) {
+        let state = q.iter().zip(qd).zip(qdd.iter().zip(c));
+        for ((vq, load), ((q, qd), (qdd, c))) in vq.iter_mut().zip(load.iter_mut()).zip(state) {
+            let v = self.velocity(q, qd, qdd);
+            *vq = v;
+            *load = self.load(q, qd, qdd, c, &v);
+        }
+    }
+}
+
+/// The modes' Newmark update to the step's solution `q1` (`Newmark::update`), every kind
+/// of lanes' Newmark step; returns Σ q1, finite in a lane while its state is.
+#[inline(always)]
+pub fn update_modes(
+    newmark: &crate::config::Newmark,
+    q: &mut [L],
+    qd: &mut [L],
+    qdd: &mut [L],
+    q1: &[L],
+) -> L {
+    let mut sum = L::ZERO;
+    for (((q, qd), qdd), q1) in q.iter_mut().zip(qd.iter_mut()).zip(qdd.iter_mut()).zip(q1) {
+        (*qd, *qdd) = newmark.update(*q, *qd, *qdd, *q1);
+        *q = *q1;
+        sum += *q1;
+    }
+    sum
+}
+
 /// l · y per lane (`stepper::lever_dot`).
 #[inline(always)]
 pub fn lever_dot(lever: &[L; 3], y: &[L; 3]) -> L {

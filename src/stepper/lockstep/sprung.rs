@@ -13,7 +13,7 @@
 
 use super::Slice;
 use super::driver::{Clock, LaneSet, drive};
-use super::lanes::{History, L, Mask, W, dot, point_sums};
+use super::lanes::{History, L, Mask, W, dot, point_sums, update_modes};
 use super::observe::{LaneView, lane_of};
 use super::step::profile_at;
 use crate::config::Method;
@@ -537,11 +537,9 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
     let empty: Mask = std::array::from_fn(|l| hi[l] <= lo[l]);
     // History terms of the structure and of the vehicles.
     let history = History::new(simd, newmark);
-    for i in 0..n {
-        let (q, qd, qdd) = (&d.q[i], &d.qd[i], &d.qdd[i]);
-        let vq = history.velocity(q, qd, qdd);
-        d.vq[i] = vq;
-        d.u[i] = d.dinv[i] * history.load(q, qd, qdd, &d.cmodal[i], &vq);
+    history.modes(&d.q, &d.qd, &d.qdd, &d.cmodal, &mut d.vq, &mut d.u);
+    for (u, dinv) in d.u.iter_mut().zip(&d.dinv) {
+        *u = *dinv * *u;
     }
     for (v, b) in shape.vehicles[..vehicles].iter().enumerate() {
         let (o, nd) = (b.first_dof, b.dofs);
@@ -701,13 +699,7 @@ fn step<S: ShapeEval, V: pulp::Simd, const COUPLED: bool>(
         }
     }
     // Newmark updates (`Newmark::update`); a lane is finite while its state is.
-    let mut finite_sum = L::ZERO;
-    for i in 0..n {
-        let q1 = d.q1[i];
-        (d.qd[i], d.qdd[i]) = newmark.update(d.q[i], d.qd[i], d.qdd[i], q1);
-        d.q[i] = q1;
-        finite_sum += q1;
-    }
+    let mut finite_sum = update_modes(newmark, &mut d.q, &mut d.qd, &mut d.qdd, &d.q1);
     for (v, b) in shape.vehicles[..vehicles].iter().enumerate() {
         let e = d.entered[v];
         for k in b.first_dof..b.first_dof + b.dofs {

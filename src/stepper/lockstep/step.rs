@@ -5,7 +5,7 @@
 
 use super::coupling::{LaneCoupling, LaneSolution};
 use super::data::{LaneData, LaneModel};
-use super::lanes::{History, L, Mask, W, dot, lever_dot, point_sums};
+use super::lanes::{History, L, Mask, W, dot, lever_dot, point_sums, update_modes};
 use crate::metrics::LaneMetrics;
 use crate::model::modal_model::ShapeEval;
 use crate::model::profile::{Elevation, ProfileTable};
@@ -40,16 +40,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     d.clock.tick(newmark.dt);
     // History terms of the structure (vq, rq) and of the car (vy, car_rhs).
     let history = History::new(simd, &newmark);
-    for (((vq, rq), (q, qd)), (qdd, cm)) in
-        d.vq.iter_mut()
-            .zip(d.rq.iter_mut())
-            .zip(d.q.iter().zip(&d.qd))
-            .zip(d.qdd.iter().zip(&d.cmodal))
-    {
-        let v = history.velocity(q, qd, qdd);
-        *vq = v;
-        *rq = history.load(q, qd, qdd, cm, &v);
-    }
+    history.modes(&d.q, &d.qd, &d.qdd, &d.cmodal, &mut d.vq, &mut d.rq);
     let mut vy = [L::ZERO; MAX_DOFS];
     let mut car_rhs = [L::ZERO; MAX_DOFS];
     for k in 0..dofs {
@@ -109,17 +100,7 @@ pub(crate) fn step<S: ShapeEval, C: LaneCoupling, V: pulp::Simd>(
     }
     solve_apart(simd, m, coupling, d, &r, &car_rhs, sol);
     // Newmark update (`Newmark::update`); a lane is finite while its state is.
-    let mut sum_q = L::NEG_ZERO;
-    for (((q, qd), qdd), q1) in
-        d.q.iter_mut()
-            .zip(d.qd.iter_mut())
-            .zip(d.qdd.iter_mut())
-            .zip(&d.q1)
-    {
-        (*qd, *qdd) = newmark.update(*q, *qd, *qdd, *q1);
-        *q = *q1;
-        sum_q += *q1;
-    }
+    let sum_q = update_modes(&newmark, &mut d.q, &mut d.qd, &mut d.qdd, &d.q1);
     for k in 0..dofs {
         let y1 = sol.y[k];
         (d.yd[k], d.ydd[k]) = newmark.update(d.y[k], d.yd[k], d.ydd[k], y1);

@@ -12,7 +12,7 @@
 
 use super::Slice;
 use super::driver::{Clock, LaneSet, drive};
-use super::lanes::{History, L, Mask, W, point_sums};
+use super::lanes::{History, L, Mask, W, point_sums, update_modes};
 use super::observe::LaneView;
 use crate::batch::ScenarioInput;
 use crate::metrics::{LaneMetrics, ScenarioMetrics};
@@ -40,6 +40,9 @@ struct TrainLanes<'a> {
     q: Vec<L>,
     qd: Vec<L>,
     qdd: Vec<L>,
+    /// The modes' velocity history (`History::modes`).
+    vq: Vec<L>,
+    /// The modes' effective load, then (after the diagonal solve) q1.
     load: Vec<L>,
     phi: Vec<L>,
     slope: Vec<L>,
@@ -69,6 +72,7 @@ impl<'a> TrainLanes<'a> {
             q: modes(),
             qd: modes(),
             qdd: modes(),
+            vq: modes(),
             load: modes(),
             phi: modes(),
             slope: modes(),
@@ -134,14 +138,7 @@ fn step<S: ShapeEval, V: pulp::Simd>(
         }
     }
     let history = History::new(simd, newmark);
-    for (load, ((q, qd), (qdd, cm))) in d
-        .load
-        .iter_mut()
-        .zip(d.q.iter().zip(&d.qd).zip(d.qdd.iter().zip(&d.cmodal)))
-    {
-        let vq = history.velocity(q, qd, qdd);
-        *load = history.load(q, qd, qdd, cm, &vq);
-    }
+    history.modes(&d.q, &d.qd, &d.qdd, &d.cmodal, &mut d.vq, &mut d.load);
     d.correction.fill(L::ZERO);
     // The k-th axle of every lane's window, one rail line at a time (a lane's axle is on
     // one line; the lanes off it, or past their window, are masked).
@@ -182,18 +179,10 @@ fn step<S: ShapeEval, V: pulp::Simd>(
         }
     }
     // The diagonal solve and the Newmark update; a lane is finite while its state is.
-    let mut finite_sum = L::ZERO;
-    for (((q, qd), qdd), (dinv, load)) in
-        d.q.iter_mut()
-            .zip(d.qd.iter_mut())
-            .zip(d.qdd.iter_mut())
-            .zip(d.dinv.iter().zip(&d.load))
-    {
-        let q1 = *dinv * *load;
-        (*qd, *qdd) = newmark.update(*q, *qd, *qdd, q1);
-        *q = q1;
-        finite_sum += q1;
+    for (load, dinv) in d.load.iter_mut().zip(&d.dinv) {
+        *load = *dinv * *load;
     }
+    let finite_sum = update_modes(newmark, &mut d.q, &mut d.qd, &mut d.qdd, &d.load);
     let points = g.slice.points;
     let state = StepEnd {
         live: &d.clock.live,
