@@ -53,7 +53,7 @@ def test_the_table_is_the_command_lines_byte_for_byte(cli, root, tmp_path):
     assert result.summary["scenarios"] == 112
     assert result.summary["name"] == "fig10-speed"
     assert result.statistics is None
-    # The lockstep and scalar engines agree bit for bit here too.
+    # Vector and scalar instructions agree bit for bit here too.
     scalar = sweep.run(backend="cpu", cpu_engine="scalar", threads=1, progress=False)
     assert scalar.table.equals(reference)
 
