@@ -72,10 +72,10 @@ fn observed(s: &Sweep, alone: bool) -> Vec<(String, Vec<String>)> {
         Some(Box::new(Record(Vec::new())) as Box<dyn vbisweep::stepper::Watch>)
     };
     let count = s.scenario_count();
-    let batches = if alone {
+    let batches: Vec<std::ops::Range<usize>> = if alone {
         (0..count).map(|k| k..k + 1).collect()
     } else {
-        vec![0..count]
+        std::iter::once(0..count).collect()
     };
     let mut out = Vec::new();
     for ids in batches {
@@ -122,6 +122,7 @@ fn assert_engines_agree(label: &str, text: &str, tol: f64) -> (usize, usize) {
 }
 
 fn assert_engines_agree_on(label: &str, s: &Sweep, tol: f64) -> (usize, usize) {
+    assert_lanes_independent(label, s);
     let scalar = on_sweep(CpuEngine::Scalar, s);
     let lanes = on_sweep(CpuEngine::Lockstep, s);
     assert_eq!(scalar.len(), lanes.len(), "{label}");
