@@ -1,7 +1,8 @@
 //! What an observer of one lane sees: that lane's numbers copied out of the lanes into one
 //! scenario's vectors, as a `Snapshot` holds them (each kind of lanes fills them in its
-//! `LaneSet::observe`). The vectors keep their room from step to step: after the first
-//! snapshot nothing is allocated.
+//! `LaneSet::observe`). The vectors keep their room from step to step (what allocates is
+//! an observed lane's own: the start's shapes, and a moving force's under the exact
+//! integrator, evaluated through the model); unobserved lanes pay one test a step.
 
 use super::lanes::L;
 use crate::stepper::{Snapshot, Watch};

@@ -568,8 +568,10 @@ impl<'b, V: pulp::Simd> LaneSet for ExactTrains<'_, 'b, V> {
             let phi = model.shapes_at(v.contact_x[c], forces.rail[c]);
             v.contact_phi.extend(phi);
         }
-        v.elevation = vec![0.0; contacts];
-        v.wheels = vec![1.0; contacts];
+        v.elevation.clear();
+        v.elevation.resize(contacts, 0.0);
+        v.wheels.clear();
+        v.wheels.resize(contacts, 1.0);
         v.force.clear();
         v.force.extend_from_slice(&forces.force[..contacts]);
         v.structure(l, &d.q, &d.qd, &d.wpoint);
