@@ -85,14 +85,12 @@ pub(crate) fn drive<T: LaneSet>(
     progress: &(dyn Fn(usize) + Sync),
     watches: Watches,
 ) -> (Vec<ScenarioMetrics>, u64) {
-    let mut out: Vec<Option<ScenarioMetrics>> = vec![None; scenarios];
-    let mut next = 0;
     let mut executed = 0u64;
     // Tested once per step: a slice without observers pays one predicted branch.
     let observed = watches.iter().any(Option::is_some);
     let mut run = Run {
-        out: &mut out,
-        next: &mut next,
+        out: vec![None; scenarios],
+        next: 0,
         progress,
         watches,
     };
@@ -119,15 +117,13 @@ pub(crate) fn drive<T: LaneSet>(
                 // A blown-up scenario stops here; what it computed so far is kept and flagged.
                 acc.mark_nonfinite(l, c.time[l]);
             }
-            let mut m = acc.finish(l);
-            m.final_state = lanes.modal_state(l);
-            run.out[c.scenario[l]] = Some(m);
-            progress(1);
-            lanes.release(l);
+            let k = c.scenario[l];
+            run.finish(lanes, acc, l, k);
             refill(lanes, acc, &mut run, l);
         }
     }
-    let metrics = out
+    let metrics = run
+        .out
         .into_iter()
         .map(|m| m.expect("every scenario of a slice runs to its end"))
         .collect();
@@ -137,13 +133,23 @@ pub(crate) fn drive<T: LaneSet>(
 /// Where a slice's run stands: its metrics so far, the next scenario to start, and its
 /// observers.
 struct Run<'a, 'w> {
-    out: &'a mut [Option<ScenarioMetrics>],
-    next: &'a mut usize,
+    out: Vec<Option<ScenarioMetrics>>,
+    next: usize,
     progress: &'a (dyn Fn(usize) + Sync),
     watches: Watches<'w>,
 }
 
 impl Run<'_, '_> {
+    /// Lane `l`'s scenario, the slice's k-th, is done: its metrics and final state kept,
+    /// the lane let go.
+    fn finish<T: LaneSet>(&mut self, lanes: &mut T, acc: &mut LaneMetrics<L>, l: usize, k: usize) {
+        let mut m = acc.finish(l);
+        m.final_state = lanes.modal_state(l);
+        self.out[k] = Some(m);
+        (self.progress)(1);
+        lanes.release(l);
+    }
+
     /// The slice's k-th scenario's observer, if it has one.
     fn watch(&mut self, k: usize) -> Option<&mut dyn Watch> {
         match self.watches.get_mut(k) {
@@ -156,9 +162,9 @@ impl Run<'_, '_> {
 /// Puts the slice's next scenario (if any) into lane `l`; a scenario with no step to take
 /// finishes at once and the next one is tried.
 fn refill<T: LaneSet>(lanes: &mut T, acc: &mut LaneMetrics<L>, run: &mut Run, l: usize) {
-    while *run.next < run.out.len() {
-        let k = *run.next;
-        *run.next += 1;
+    while run.next < run.out.len() {
+        let k = run.next;
+        run.next += 1;
         let steps = lanes.fill(l, k, acc);
         if let Some(w) = run.watch(k) {
             lanes.observe(l, true, w);
@@ -166,10 +172,6 @@ fn refill<T: LaneSet>(lanes: &mut T, acc: &mut LaneMetrics<L>, run: &mut Run, l:
         if steps {
             return;
         }
-        let mut m = acc.finish(l);
-        m.final_state = lanes.modal_state(l);
-        run.out[k] = Some(m);
-        (run.progress)(1);
-        lanes.release(l);
+        run.finish(lanes, acc, l, k);
     }
 }

@@ -446,10 +446,11 @@ impl<S: ShapeEval, C: LaneCoupling, V: pulp::Simd> LaneSet for CarLanes<'_, '_, 
         v.elevation
             .extend((0..nc).map(|c| table.at(v.contact_x[c], m.rail[c]).0));
         v.contact_phi.resize(nc * n, 0.0);
+        // The start's shapes only (the slopes do not enter the snapshot).
+        let mut slope = if step == 0 { vec![0.0; n] } else { Vec::new() };
         for c in 0..nc {
             let phi = &mut v.contact_phi[c * n..(c + 1) * n];
             if step == 0 {
-                let mut slope = vec![0.0; n];
                 m.shapes
                     .eval::<false>(v.contact_x[c], m.rail[c], phi, &mut slope);
             } else {
